@@ -1,0 +1,50 @@
+<?xml version="1.0"?>
+<!-- The spatial 3R of Ambike, Schmiedeler and Stanisic (Fig. 1): DH a1 = 0, alpha1 = pi/2,
+     a2 = 1, alpha2 = 0, a3 = 1.5, alpha3 = 0, all d = 0. joint1 is nu (about the base Z axis),
+     joint2 is lambda and joint3 is mu (parallel horizontal axes); frame "tip" is the point P.
+     P = [(a2 cos(l) + a3 cos(l+m)) cos(n), (a2 cos(l) + a3 cos(l+m)) sin(n), a2 sin(l) + a3 sin(l+m)]. -->
+<robot name="spatial_3r">
+  <material name="base_grey"><color rgba="0.45 0.45 0.5 1"/></material>
+  <material name="link_blue"><color rgba="0.2 0.4 0.8 1"/></material>
+  <material name="link_orange"><color rgba="0.9 0.55 0.15 1"/></material>
+  <material name="tip_red"><color rgba="0.85 0.1 0.1 1"/></material>
+
+  <link name="base">
+    <visual><origin xyz="0 0 -0.15"/><geometry><cylinder radius="0.12" length="0.3"/></geometry>
+      <material name="base_grey"/></visual>
+  </link>
+  <link name="link1">
+    <visual><geometry><sphere radius="0.1"/></geometry><material name="base_grey"/></visual>
+  </link>
+  <link name="link2">
+    <visual><origin xyz="0.5 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.05" length="1.0"/></geometry><material name="link_blue"/></visual>
+  </link>
+  <link name="link3">
+    <visual><origin xyz="0.75 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.04" length="1.5"/></geometry><material name="link_orange"/></visual>
+  </link>
+  <link name="tip">
+    <visual><geometry><sphere radius="0.06"/></geometry><material name="tip_red"/></visual>
+  </link>
+
+  <joint name="joint1" type="revolute">
+    <parent link="base"/><child link="link1"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3.14159" upper="3.14159" effort="10" velocity="2"/>
+  </joint>
+  <joint name="joint2" type="revolute">
+    <parent link="link1"/><child link="link2"/>
+    <origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3.14159" upper="3.14159" effort="10" velocity="2"/>
+  </joint>
+  <joint name="joint3" type="revolute">
+    <parent link="link2"/><child link="link3"/>
+    <origin xyz="1.0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3.14159" upper="3.14159" effort="10" velocity="2"/>
+  </joint>
+  <joint name="tip_joint" type="fixed">
+    <parent link="link3"/><child link="tip"/>
+    <origin xyz="1.5 0 0" rpy="0 0 0"/>
+  </joint>
+</robot>

@@ -1,0 +1,149 @@
+"""Shared problem factories for the tests: random chains written as URDF, curves through P,
+and the error-law measurement."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+import tracker as tk
+
+ROOT = Path(__file__).resolve().parent.parent
+SPATIAL_3R = ROOT / "robots" / "spatial_3r.urdf"
+PAPER_Q0 = np.radians([40.0, 10.0, 70.0])  # ν0, λ0, μ0
+PAPER_T = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)
+PAPER_N = np.array([-1.0, 0.0, 0.0])
+# The paper's table (leading joint2): n = joint3 (μ), k = joint1 (ν).
+PAPER_RATIOS = {"joint3": [-1.4905, -0.2985, 0.3481], "joint1": [0.5272, -0.4606, -0.5945]}
+
+
+def paper_chain() -> tk.Chain:
+    return tk.load_chain(SPATIAL_3R)
+
+
+def paper_helix(chain: tk.Chain) -> tk.Helix:
+    return tk.Helix.from_frenet(chain.position(PAPER_Q0), PAPER_T, PAPER_N, 0.5, 0.5)
+
+
+def _origin(xyz, rpy) -> str:
+    return f'<origin xyz="{xyz[0]:.12g} {xyz[1]:.12g} {xyz[2]:.12g}" rpy="{rpy[0]:.12g} {rpy[1]:.12g} {rpy[2]:.12g}"/>'
+
+
+def random_chain_urdf(rng: np.random.Generator, kinds=None, base=None) -> str:
+    """A URDF of a serial chain with random link offsets, orientations and joint axes.
+
+    ``kinds`` lists the joint types ("revolute", "prismatic", "continuous"); default three
+    random ones, at least one revolute. ``base`` = (xyz, rpy) places the chain in a world
+    link through a fixed joint.
+    """
+    if kinds is None:
+        kinds = list(rng.choice(["revolute", "revolute", "prismatic", "continuous"], size=3))
+        if "revolute" not in kinds and "continuous" not in kinds:
+            kinds[0] = "revolute"
+    links = ["<link name='base'/>"]
+    joints = []
+    parent = "base"
+    if base is not None:
+        links.append("<link name='world'/>")
+        joints.append(f"<joint name='world_fixed' type='fixed'><parent link='world'/><child link='base'/>"
+                      f"{_origin(*base)}</joint>")
+    for i, kind in enumerate(kinds):
+        child = f"link{i + 1}"
+        links.append(f"<link name='{child}'/>")
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        xyz = rng.uniform(-0.6, 0.6, size=3) if i else rng.uniform(-0.2, 0.2, size=3)
+        rpy = rng.uniform(-np.pi, np.pi, size=3)
+        limit = "" if kind == "continuous" else "<limit lower='-10' upper='10' effort='1' velocity='1'/>"
+        joints.append(f"<joint name='j{i + 1}' type='{kind}'><parent link='{parent}'/><child link='{child}'/>"
+                      f"{_origin(xyz, rpy)}<axis xyz='{axis[0]:.12g} {axis[1]:.12g} {axis[2]:.12g}'/>{limit}</joint>")
+        parent = child
+    links.append("<link name='tip'/>")
+    joints.append(f"<joint name='tip_fixed' type='fixed'><parent link='{parent}'/><child link='tip'/>"
+                  f"{_origin(rng.uniform(-0.6, 0.6, size=3), (0, 0, 0))}</joint>")
+    return "<robot name='random_chain'>" + "".join(links) + "".join(joints) + "</robot>"
+
+
+def write_random_chain(tmp_path: Path, rng: np.random.Generator, **kwargs) -> tk.Chain:
+    path = tmp_path / f"chain_{rng.integers(1 << 30)}.urdf"
+    path.write_text(random_chain_urdf(rng, **kwargs))
+    return tk.load_chain(path)
+
+
+def random_frame(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    t = rng.normal(size=3)
+    t /= np.linalg.norm(t)
+    n = rng.normal(size=3)
+    n -= (n @ t) * t
+    return t, n / np.linalg.norm(n)
+
+
+def well_conditioned_pose(chain: tk.Chain, rng: np.random.Generator, tangent_fn, max_condition=30.0, tries=200):
+    """A random pose whose coordination matrix (best leading joint) is well conditioned."""
+    from tracker.ratios import _coordination_matrix, choose_leading
+
+    for _ in range(tries):
+        q0 = rng.uniform(-np.pi, np.pi, size=chain.n_joints)
+        point = chain.position(q0)
+        jac = chain.jacobian(q0)
+        tangent = tangent_fn(point, jac)
+        lead = int(choose_leading(jac, tangent))
+        if np.linalg.cond(_coordination_matrix(jac, tangent, lead)) < max_condition and np.linalg.cond(jac) < max_condition:
+            return q0
+    raise RuntimeError("no well-conditioned pose found")
+
+
+def curve_through(kind: str, point: np.ndarray, tangent: np.ndarray, normal: np.ndarray, rng) -> tk.Path:
+    """A desired curve of the named kind through ``point`` with the given unit tangent and normal."""
+    if kind == "helix":
+        return tk.Helix.from_frenet(point, tangent, normal, rng.uniform(0.3, 1.5), rng.uniform(-1.0, 1.0))
+    if kind == "varying":  # κ' and τ' (and κ'') non-zero
+        return tk.FrenetPath(point, tangent, normal, curvature=[rng.uniform(0.3, 1.0), rng.uniform(-1, 1),
+                                                                 rng.uniform(-1, 1)],
+                             torsion=[rng.uniform(-1, 1), rng.uniform(-1, 1)])
+    if kind == "inflection":  # κ = 0, κ' ≠ 0, at P
+        return tk.FrenetPath(point, tangent, normal, curvature=[0.0, rng.uniform(0.5, 1.5)],
+                             torsion=[rng.uniform(-0.5, 0.5)])
+    if kind == "line":
+        return tk.Line(point, tangent)
+    if kind == "parametric":  # a cubic-ish curve in a non-arc-length parameter, P at t = 0
+        b = np.cross(tangent, normal)
+        c1, c2, c3 = rng.uniform(0.5, 1.5), rng.uniform(-0.6, 0.6), rng.uniform(-0.4, 0.4)
+
+        def curve(t):
+            return [point[i] + c1 * tangent[i] * (t + 0.3 * t * t) + c2 * normal[i] * t * t
+                    + c3 * b[i] * t * t * t + 0.1 * normal[i] * np.sin(2 * t) * t for i in range(3)]
+
+        return tk.ParametricPath(curve, (-0.5, 0.5))
+    raise ValueError(kind)
+
+
+def tracking_errors(chain: tk.Chain, result: tk.SpeedRatios, path: tk.Path, lams: np.ndarray) -> np.ndarray:
+    """Distance from P(q(λ)) (Pinocchio forward kinematics) to the desired path, for each λ."""
+    out = []
+    for lam in lams:
+        point = chain.position(result.joint_positions(lam))
+        out.append(path.closest(point, s_guess=float(result.arc_length(lam))).distance)
+    return np.array(out)
+
+
+NOISE_FLOOR = 1e-13  # [m]: distances below this are dominated by rounding, not by the law
+
+
+def error_slope(chain, result, path, sign: float = 1.0, s_max: float = 0.4) -> float:
+    """Log-log slope of the tracking error against |λ| at the smallest |λ| where the error is
+    above the rounding floor: the fit uses the first 5 points of a geometric grid whose arc
+    lengths |s'| λ span [1e-3, s_max] [m] and whose error exceeds NOISE_FLOOR."""
+    rate = max(abs(float(result.arc_length_rates[0])), 1e-3)
+    kept_lam, kept_err = [], []
+    for lam in sign * np.geomspace(1e-3, s_max, 30) / rate:
+        err = tracking_errors(chain, result, path, np.array([lam]))[0]
+        if err > NOISE_FLOOR:
+            kept_lam.append(abs(lam))
+            kept_err.append(err)
+            if len(kept_lam) == 5:
+                break
+    if len(kept_lam) < 3:
+        raise AssertionError(f"error below the floor {NOISE_FLOOR} m up to s = {s_max} m")
+    return float(np.polyfit(np.log(kept_lam), np.log(kept_err), 1)[0])

@@ -1,0 +1,28 @@
+"""tracker: geometric path tracking with non-redundant manipulators by speed-ratio control."""
+
+from .chain import Chain, Joint, load_chain
+from .exceptions import (
+    ChainLoadError,
+    FrameNotFoundError,
+    InvalidConfigurationError,
+    InvalidOrderError,
+    InvalidPathError,
+    JointSelectionError,
+    LeadingJointDwellError,
+    PathNotTrackableError,
+    PointNotOnPathError,
+    SingularPoseError,
+    TrackerError,
+)
+from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path
+from .ratios import SpeedRatios, speed_ratios
+
+__all__ = [
+    "Chain", "Joint", "load_chain",
+    "Path", "ClosestPoint", "Line", "Circle", "Helix", "FrenetPath", "ParametricPath",
+    "SpeedRatios", "speed_ratios",
+    "TrackerError", "ChainLoadError", "FrameNotFoundError", "InvalidConfigurationError", "InvalidOrderError",
+    "InvalidPathError", "JointSelectionError", "LeadingJointDwellError", "PathNotTrackableError",
+    "PointNotOnPathError", "SingularPoseError",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,55 @@
+"""The errors of tracker: one root, one subclass for each kind of bad input.
+
+Each error says what was wrong and what would have been valid. Errors raised while
+wrapping a library (Pinocchio, yourdfpy) chain the original with ``raise ... from``.
+"""
+
+from __future__ import annotations
+
+
+class TrackerError(Exception):
+    """Root of every error that tracker raises on purpose."""
+
+
+class ChainLoadError(TrackerError):
+    """The robot source could not be loaded (missing file, malformed URDF, unknown name)."""
+
+
+class JointSelectionError(TrackerError):
+    """The joints asked for do not form a tracked chain (unknown, wrong count, off the chain)."""
+
+
+class FrameNotFoundError(TrackerError):
+    """The tracked frame is not a frame of the robot."""
+
+
+class InvalidConfigurationError(TrackerError):
+    """A joint vector or joint series has the wrong shape or non-finite entries."""
+
+
+class InvalidOrderError(TrackerError):
+    """The requested derivative or coordination order is not a whole number >= 1."""
+
+
+class InvalidPathError(TrackerError):
+    """A desired path is described inconsistently (e.g. a non-orthonormal Frenet frame)."""
+
+
+class PointNotOnPathError(TrackerError):
+    """The tracked point is farther from the desired path than the tolerance."""
+
+    def __init__(self, message: str, distance: float):
+        super().__init__(message)
+        self.distance = distance
+
+
+class LeadingJointDwellError(TrackerError):
+    """The leading joint is at a dwell: its rate vanishes for the desired tangent."""
+
+
+class SingularPoseError(TrackerError):
+    """The chain's Jacobian loses rank at the zero position."""
+
+
+class PathNotTrackableError(TrackerError):
+    """The desired path leaves the space the chain can move its point in (planar chains)."""

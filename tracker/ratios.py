@@ -1,0 +1,230 @@
+"""Speed ratios of any order: the coordination equations, one linear solve per order.
+
+With λ the leading joint, the other joints follow μ(λ) = Σ_i μ^{(i)} λ^i / i! (the speed
+ratios μ^{(i)} = n^{(i)}, k^{(i)} of the paper's eq. 2). Order-p coordination asks the
+generated path P(q(λ)) to match the desired path R(s) to order p, i.e. for some arc-length
+function s(λ) = s_0 + Σ_i s^{(i)} λ^i / i!,
+
+.. math::  P(q(\\lambda)) - R(s(\\lambda)) = O(\\lambda^{p+1}).
+
+Compare the λ^p coefficients (normalized, x_p = x^{(p)}/p!). Both sides are linear in the
+newest unknowns — P_p = P̃_p + J a_p (Faà di Bruno: the p-th joint coefficient enters only
+through the Jacobian J, the paper's Appendix A) and R_p = R̃_p + T σ_p (only the first
+derivative R' = T meets σ_p) — so order p is the linear system
+
+.. math::  [\\,J_{\\text{others}} \\;\\; -T\\,] \\begin{bmatrix} a_p \\\\ \\sigma_p \\end{bmatrix}
+           = \\tilde R_p - \\tilde P_p ,
+
+with the *same* matrix at every order (factored once). Taking the cross product with T
+eliminates σ_p and gives back the paper's eqs. (5), (8), (9), (10); keeping σ_p as an unknown
+makes the system square (3×3, spatial) and hands over the arc-length rates s^{(i)} for free.
+The matrix is singular exactly when T lies in the span of the other joints' columns — the
+leading joint is at a dwell — or when J itself loses rank (a singular pose). For a 2-joint
+chain the system is 3×2 and consistent when the path lies on the surface the point can
+reach (a planar chain with a path in its plane); it is solved by least squares and its
+residual is checked.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .chain import Chain, check_order
+from .exceptions import (
+    JointSelectionError,
+    LeadingJointDwellError,
+    PathNotTrackableError,
+    PointNotOnPathError,
+    SingularPoseError,
+)
+from .jets import factorials
+from .kinematics import ChainJet
+from .paths import Path
+
+SINGULAR_RTOL = 1e-9  # σ_min/σ_max of J below this is a singular pose
+DWELL_RTOL = 1e-9  # σ_min/σ_max of the coordination matrix below this is a dwell
+
+
+@dataclass(frozen=True)
+class SpeedRatios:
+    """The speed ratios of one pose.
+
+    ``ratios[j, i-1]`` = d^i q_j / dλ^i at the zero position (the leading joint's row is
+    [1, 0, …]); ``arc_length_rates[i-1]`` = d^i s / dλ^i. ``residual`` is the largest
+    residual of the coordination equations over all orders [m]; ``condition`` the condition
+    number of their matrix.
+    """
+
+    joint_names: list[str]
+    leading: str
+    q0: np.ndarray
+    s: float
+    ratios: np.ndarray
+    arc_length_rates: np.ndarray
+    residual: float
+    condition: float
+    residuals: np.ndarray = field(repr=False)
+
+    @property
+    def order(self) -> int:
+        return int(self.ratios.shape[1])
+
+    @property
+    def leading_index(self) -> int:
+        return self.joint_names.index(self.leading)
+
+    def ratio(self, joint: str, order: int) -> float:
+        """d^order q_joint / dλ^order."""
+        return float(self.ratios[self.joint_names.index(joint), order - 1])
+
+    def joint_positions(self, lam) -> np.ndarray:
+        """q(λ) = q0 + Σ_i ratios[:, i-1] λ^i / i!, for an array of λ [rad or m of the leading
+        joint]; shape (len(λ), n) (or (n,) for a scalar λ)."""
+        lam = np.asarray(lam, dtype=float)
+        powers = lam[..., None] ** np.arange(1, self.order + 1) / factorials(self.order + 1)[1:]
+        return self.q0 + powers @ self.ratios.T
+
+    def arc_length(self, lam) -> np.ndarray:
+        """s(λ) = s0 + Σ_i s^{(i)} λ^i / i!."""
+        lam = np.asarray(lam, dtype=float)
+        powers = lam[..., None] ** np.arange(1, self.order + 1) / factorials(self.order + 1)[1:]
+        return self.s + powers @ self.arc_length_rates
+
+    def is_exact(self, tol: float = 1e-9) -> bool:
+        """True when every coordination equation holds to ``tol`` [m] (non-singular, on-path)."""
+        return bool(self.residual <= tol)
+
+    def table(self) -> str:
+        """A text table: one row per joint, one column per order."""
+        head = f"{'joint':>14} " + " ".join(f"{'d^%d/dλ^%d' % (i, i):>11}" for i in range(1, self.order + 1))
+        rows = [head]
+        for name, row in zip(self.joint_names, self.ratios):
+            mark = " (lead)" if name == self.leading else ""
+            rows.append(f"{name + mark:>14} " + " ".join(f"{v:11.4f}" for v in row))
+        rows.append(f"{'s':>14} " + " ".join(f"{v:11.4f}" for v in self.arc_length_rates))
+        return "\n".join(rows)
+
+
+def _coordination_matrix(jac: np.ndarray, tangent: np.ndarray, lead: int) -> np.ndarray:
+    others = [j for j in range(jac.shape[-1]) if j != lead]
+    return np.concatenate([jac[..., others], -tangent[..., None]], axis=-1)
+
+
+def _rank_ratio(m: np.ndarray) -> np.ndarray:
+    sv = np.linalg.svd(m, compute_uv=False)
+    return sv[..., -1] / np.maximum(sv[..., 0], 1e-300)
+
+
+def choose_leading(jac: np.ndarray, tangent: np.ndarray) -> np.ndarray:
+    """Index of the joint whose coordination matrix is best conditioned (farthest from a dwell)."""
+    scores = np.stack([_rank_ratio(_coordination_matrix(jac, tangent, j)) for j in range(jac.shape[-1])], -1)
+    return np.argmax(scores, axis=-1)
+
+
+def solve_coefficients(chain: Chain, q0: np.ndarray, path_taylor: np.ndarray, lead: np.ndarray, order: int):
+    """The order-by-order solve for a batch of poses (shape (N, n) q0, (N, order+1, 3) path
+    coefficients ρ_k = R^{(k)}(s0)/k!, (N,) leading-joint indices).
+
+    Returns normalized joint coefficients a (N, n, order+1), arc-length coefficients σ
+    (N, order+1), residuals (N, order), the Jacobian (N, 3, n) and the condition numbers (N,).
+    Poses whose matrix is singular get NaN; the caller decides what that means.
+    """
+    batch, n = q0.shape
+    jet = ChainJet(chain.kinematics, q0, order)
+    jac = chain.kinematics.jacobian(q0)
+    tangent = path_taylor[:, 1]
+    rows = np.arange(batch)
+    others = np.array([[j for j in range(n) if j != lead_j] for lead_j in lead])
+    mat = np.concatenate([jac[rows[:, None], :, others].transpose(0, 2, 1), -tangent[..., None]], axis=-1)
+    u, sv, vt = np.linalg.svd(mat, full_matrices=False)
+    condition = sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
+    inv_sv = np.where(sv > sv[:, :1] * DWELL_RTOL, 1.0 / np.maximum(sv, 1e-300), np.nan)
+    pinv = np.einsum("nji,nj,nkj->nik", vt, inv_sv, u)  # V S⁻¹ Uᵀ
+    jet.a[rows, lead, 1] = 1.0
+    sigma = np.zeros((batch, order + 1))
+    powers = np.zeros((batch, order + 1, order + 1))  # powers[:, j, m] = [σ^j]_m
+    residuals = np.zeros((batch, order))
+    for m in range(1, order + 1):
+        p_known = jet.coefficient(m)
+        if m >= 2:
+            powers[:, 2 : m + 1, m] = np.einsum("njk,nk->nj", powers[:, 1:m, m - 1 : 0 : -1], sigma[:, 1:m])
+            r_known = np.einsum("njx,nj->nx", path_taylor[:, 2 : m + 1], powers[:, 2 : m + 1, m])
+        else:
+            r_known = np.zeros((batch, 3))
+        rhs = r_known - p_known
+        x = np.einsum("nij,nj->ni", pinv, rhs)
+        residuals[:, m - 1] = np.linalg.norm(np.einsum("nij,nj->ni", mat, x) - rhs, axis=-1)
+        jet.a[rows[:, None], others, m] = x[:, :-1]
+        sigma[:, m] = x[:, -1]
+        powers[:, 1, m] = x[:, -1]
+        jet.coefficient(m)
+    return jet.a, sigma, residuals, jac, condition
+
+
+def speed_ratios(chain: Chain, q0, path: Path, order: int, leading: str | None = None,
+                 s: float | None = None, tol: float = 1e-6) -> SpeedRatios:
+    """Speed ratios of orders 1..order at pose ``q0`` for the desired ``path``.
+
+    ``leading`` names the leading joint (default: the one farthest from a dwell). ``s`` is
+    the path's arc length at P (default: the closest point; P must lie within ``tol`` [m]
+    of the path).
+
+    Raises :class:`PointNotOnPathError`, :class:`SingularPoseError`,
+    :class:`LeadingJointDwellError`, :class:`PathNotTrackableError` (a 2-joint chain whose
+    path leaves the surface it can reach) and the input errors of :meth:`Chain.check_q`.
+    """
+    order = check_order(order)
+    q0 = chain.check_q(q0, "q0")
+    point = chain.kinematics.position(q0)
+    if s is None:
+        near = path.closest(point)
+        s, distance = near.s, near.distance
+    else:
+        distance = float(np.linalg.norm(path.position(float(s)) - point))
+    if distance > tol:
+        raise PointNotOnPathError(
+            f"the tracked point {np.round(point, 6).tolist()} is {distance:.3g} m from the path at s = {s:.6g} "
+            f"(tolerance {tol:g} m); start from a pose on the path", distance)
+    derivs = path.derivatives(float(s), order)
+    taylor = derivs / factorials(order + 1)[:, None]
+    jac = chain.kinematics.jacobian(q0)
+    n = chain.n_joints
+    if _rank_ratio(jac) < SINGULAR_RTOL:
+        raise SingularPoseError(
+            f"the Jacobian of {chain.frame_name!r} has rank < {n} at q0 = {np.round(q0, 6).tolist()}: a "
+            f"singular pose; move away from it (e.g. unfold a straight elbow)")
+    tangent = derivs[1] / np.linalg.norm(derivs[1])
+    if leading is None:
+        lead = int(choose_leading(jac, tangent))
+    else:
+        if leading not in chain.joint_names:
+            raise JointSelectionError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}")
+        lead = chain.joint_names.index(leading)
+    if _rank_ratio(_coordination_matrix(jac, tangent, lead)) < DWELL_RTOL:
+        rates = np.linalg.lstsq(jac, tangent, rcond=None)[0]
+        free = [chain.joint_names[j] for j in range(n) if abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
+        raise LeadingJointDwellError(
+            f"leading joint {chain.joint_names[lead]!r} is at a dwell for this tangent (its rate is zero); "
+            f"lead with one of {free}, or pass leading=None to choose")
+    a, sigma, residuals, _, condition = solve_coefficients(chain, q0[None], taylor[None], np.array([lead]), order)
+    fact = factorials(order + 1)
+    raw_residuals = residuals[0] * fact[1:]
+    scale = max(1.0, float(np.max(np.abs(a[0, :, 1:] * fact[1:]))))
+    if n == 2 and raw_residuals.max() > 1e-7 * scale:
+        worst = int(np.argmax(raw_residuals)) + 1
+        raise PathNotTrackableError(
+            f"a 2-joint chain moves P on a surface; the path leaves it at order {worst} (residual "
+            f"{raw_residuals[worst - 1]:.3g} m). Give a path on the chain's surface (a planar chain: in its plane)")
+    return SpeedRatios(
+        joint_names=chain.joint_names,
+        leading=chain.joint_names[lead],
+        q0=q0,
+        s=float(s),
+        ratios=a[0, :, 1:] * fact[1:],
+        arc_length_rates=sigma[0, 1:] * fact[1:],
+        residual=float(raw_residuals.max()),
+        condition=float(condition[0]),
+        residuals=raw_residuals,
+    )
