@@ -11,7 +11,6 @@ from problems import paper_chain, write_random_chain
 NAMED = [
     ("ur5", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]),
     ("solo12", ["FL_HAA", "FL_HFE", "FL_KFE"]),
-    ("double_pendulum", None),
 ]
 
 
@@ -25,7 +24,8 @@ def _chains(tmp_path, count=6):
 
 @pytest.fixture(scope="module")
 def named_chains():
-    return [tk.load_chain(name, joints=joints) for name, joints in NAMED]
+    chains = [tk.load_chain(name, joints=joints) for name, joints in NAMED if name != "double_pendulum"]
+    return chains + [tk.load_chain("double_pendulum", frame="link2", offset=(0.0, 0.0, 0.2))]
 
 
 def test_multilinear_form_equals_pinocchio_forward_kinematics(tmp_path, named_chains):

@@ -263,7 +263,7 @@ def _default_tip(model: pin.Model, last_joint: int) -> str:
     return names[-1] if names else model.names[last_joint]
 
 
-def load_chain(source, joints=None, frame=None, locked=None) -> Chain:
+def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Chain:
     """Load a tracked chain.
 
     Parameters
@@ -279,6 +279,10 @@ def load_chain(source, joints=None, frame=None, locked=None) -> Chain:
         the chain's last joint (the tip).
     locked : dict of str to float, optional
         Values of the other joints (one coordinate each, as above); default: neutral.
+    offset : 3 numbers, optional
+        P is this point of ``frame`` [m, in the frame's axes] instead of its origin (a tool
+        tip, or the end of a link that has no frame there); it becomes a frame named
+        ``"<frame>_offset"``.
     """
     name, urdf, package_dirs = _resolve_source(source)
     try:
@@ -331,6 +335,14 @@ def load_chain(source, joints=None, frame=None, locked=None) -> Chain:
         frames = [f.name for f in full.frames]
         raise FrameNotFoundError(f"{frame!r} is not a frame of {name}; frames: {frames}")
     frame_id = model.getFrameId(frame)
+    if offset is not None:
+        shift = np.asarray(offset, dtype=float).reshape(-1)
+        if shift.shape != (3,) or not np.all(np.isfinite(shift)):
+            raise InvalidConfigurationError(f"offset must be 3 finite numbers [m], got {offset!r}")
+        parent = model.frames[frame_id]
+        placement = parent.placement * pin.SE3(np.eye(3), shift)
+        frame = f"{frame}_offset"
+        frame_id = model.addFrame(pin.Frame(frame, parent.parentJoint, frame_id, placement, pin.FrameType.OP_FRAME))
 
     ancestors = []
     j = model.frames[frame_id].parentJoint
@@ -356,4 +368,18 @@ def load_chain(source, joints=None, frame=None, locked=None) -> Chain:
             lo = -np.inf if lo < -1e300 else lo
             hi = np.inf if hi > 1e300 else hi
         chain_joints.append(Joint(model.names[i], kind, axis / np.linalg.norm(axis), lo, hi))
-    return Chain(model, frame, chain_joints, name, urdf, full, reference, package_dirs)
+    chain = Chain(model, frame, chain_joints, name, urdf, full, reference, package_dirs)
+    _check_every_joint_moves_p(chain)
+    return chain
+
+
+def _check_every_joint_moves_p(chain: Chain) -> None:
+    """A joint whose Jacobian column vanishes at every pose (P on its axis) cannot track."""
+    rng = np.random.default_rng(0)
+    qs = rng.uniform(-np.pi, np.pi, size=(4, chain.n_joints))
+    norms = np.linalg.norm(chain.kinematics.jacobian(qs), axis=-2).max(axis=0)  # (n,)
+    dead = [chain.joint_names[j] for j in range(chain.n_joints) if norms[j] < 1e-12]
+    if dead:
+        raise JointSelectionError(
+            f"joints {dead} never move the origin of frame {chain.frame_name!r} (it lies on their axis); "
+            f"track another frame, or a point of it with offset=(x, y, z)")

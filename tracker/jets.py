@@ -39,8 +39,11 @@ def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def div(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Quotient c = a / b from :math:`b_0 c_k = a_k - \\sum_{j=1}^{k} b_j c_{k-j}`."""
-    a, b = np.broadcast_arrays(np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+    """Quotient c = a / b from :math:`b_0 c_k = a_k - \\sum_{j=1}^{k} b_j c_{k-j}`, truncated to
+    the common length."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    size = min(a.shape[-1], b.shape[-1])
+    a, b = np.broadcast_arrays(a[..., :size], b[..., :size])
     out = np.zeros(a.shape)
     for k in range(a.shape[-1]):
         acc = a[..., k] - np.sum(b[..., 1 : k + 1] * out[..., k - 1 :: -1][..., :k], axis=-1)

@@ -213,10 +213,10 @@ def speed_ratios(chain: Chain, q0, path: Path, order: int, leading: str | None =
     raw_residuals = residuals[0] * fact[1:]
     scale = max(1.0, float(np.max(np.abs(a[0, :, 1:] * fact[1:]))))
     if n == 2 and raw_residuals.max() > 1e-7 * scale:
-        worst = int(np.argmax(raw_residuals)) + 1
+        first = int(np.argmax(raw_residuals > 1e-7 * scale)) + 1
         raise PathNotTrackableError(
-            f"a 2-joint chain moves P on a surface; the path leaves it at order {worst} (residual "
-            f"{raw_residuals[worst - 1]:.3g} m). Give a path on the chain's surface (a planar chain: in its plane)")
+            f"a 2-joint chain moves P on a surface; the path leaves it at order {first} (residual "
+            f"{raw_residuals[first - 1]:.3g} m). Give a path on the chain's surface (a planar chain: in its plane)")
     return SpeedRatios(
         joint_names=chain.joint_names,
         leading=chain.joint_names[lead],

@@ -1,0 +1,102 @@
+"""Desired paths: arc-length derivatives and closest points, by independent routes."""
+
+import numpy as np
+import pytest
+
+import tracker as tk
+from tracker.paths import frenet_derivatives
+from problems import random_frame
+
+
+def _fd_derivative(path, s, k, h=1e-3):
+    """Central finite difference of the (k-1)-th analytic derivative."""
+    return (path.derivatives(s + h, k - 1)[k - 1] - path.derivatives(s - h, k - 1)[k - 1]) / (2 * h)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_helix_derivatives_and_invariants(seed):
+    """Helix: R^(k) equals the finite difference of R^(k-1); |R'| = 1; |R''| = κ; the helix of
+    Helix.from_frenet passes through the point with the given T and N, κ and τ."""
+    rng = np.random.default_rng(seed)
+    t, n = random_frame(rng)
+    kappa, tau = rng.uniform(0.2, 2), rng.uniform(-1, 1)
+    point = rng.normal(size=3)
+    helix = tk.Helix.from_frenet(point, t, n, kappa, tau)
+    d = helix.derivatives(0.0, 3)
+    np.testing.assert_allclose(d[0], point, atol=1e-12)
+    np.testing.assert_allclose(d[1], t, atol=1e-12)
+    np.testing.assert_allclose(d[2], kappa * n, atol=1e-12)
+    assert helix.curvature == pytest.approx(kappa) and helix.torsion == pytest.approx(tau)
+    b = np.cross(t, n)
+    np.testing.assert_allclose(d[3], -kappa**2 * t + kappa * tau * b, atol=1e-12)  # Frenet-Serret
+    for s in rng.uniform(-3, 3, 4):
+        for k in (1, 2, 3, 4):
+            np.testing.assert_allclose(helix.derivatives(s, k)[k], _fd_derivative(helix, s, k), atol=1e-5)
+
+
+def test_frenet_recursion_with_constant_curvature_is_the_helix():
+    """frenet_derivatives with constant κ, τ equals the helix's analytic derivatives to order 12."""
+    rng = np.random.default_rng(1)
+    t, n = random_frame(rng)
+    helix = tk.Helix.from_frenet(np.zeros(3), t, n, 0.7, -0.4)
+    np.testing.assert_allclose(frenet_derivatives(t, n, [0.7], [-0.4], 12), helix.derivatives(0.0, 12)[1:], atol=1e-12)
+
+
+def test_frenet_path_carries_its_curvature_derivatives():
+    """FrenetPath with κ(s) = κ0 + κ1 s + κ2 s²/2, τ(s) = τ0 + τ1 s: curvature |R' x R''| and
+    torsion (R' x R'')·R'''/κ² measured on its Taylor polynomial at s = ±0.01 match κ(s), τ(s)."""
+    rng = np.random.default_rng(2)
+    t, n = random_frame(rng)
+    k0, k1, k2, t0, t1 = 0.8, -0.5, 0.3, 0.4, 0.6
+    path = tk.FrenetPath(np.zeros(3), t, n, [k0, k1, k2], [t0, t1])
+    for s in (-0.01, 0.01, 0.05):
+        d = path.derivatives(s, 3)
+        cross = np.cross(d[1], d[2])
+        assert np.linalg.norm(d[1]) == pytest.approx(1.0, abs=1e-9)
+        assert np.linalg.norm(cross) == pytest.approx(k0 + k1 * s + k2 * s * s / 2, abs=1e-9)
+        assert cross @ d[3] / (cross @ cross) == pytest.approx(t0 + t1 * s, abs=1e-8)
+
+
+def test_parametric_path_is_unit_speed_in_arc_length():
+    """ParametricPath: d/ds has |R'| = 1, R'·R'' = 0, and R'·R''' = -|R''|² at random s, and its
+    curvature matches the closed form of the parametric curve."""
+
+    def curve(t):
+        return [t, t * t, 0.3 * t**3]
+
+    path = tk.ParametricPath(curve, (-1.0, 1.0))
+    rng = np.random.default_rng(3)
+    for s in rng.uniform(0.2, path.s_range[1] - 0.2, 5):
+        d = path.derivatives(s, 3)
+        assert np.linalg.norm(d[1]) == pytest.approx(1.0, abs=1e-12)
+        assert d[1] @ d[2] == pytest.approx(0.0, abs=1e-12)
+        assert d[1] @ d[3] == pytest.approx(-(d[2] @ d[2]), abs=1e-10)
+        t = path.parameter(s)
+        xd, xdd = np.array([1, 2 * t, 0.9 * t * t]), np.array([0, 2, 1.8 * t])
+        kappa = np.linalg.norm(np.cross(xd, xdd)) / np.linalg.norm(xd) ** 3
+        assert np.linalg.norm(d[2]) == pytest.approx(kappa, rel=1e-10)
+        assert path.arc_length(t) == pytest.approx(s, abs=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["line", "circle", "helix", "parametric"])
+def test_closest_point_beats_dense_sampling(kind):
+    """The closest point is a true nearest point: no sample of a dense grid is nearer, and the
+    offset to it is perpendicular to the tangent."""
+    rng = np.random.default_rng(4)
+    paths = {
+        "line": tk.Line([0.1, 0.2, 0.3], [1, 1, 0], length=3.0),
+        "circle": tk.Circle([0, 0, 0], 0.8, normal=[0, 1, 1]),
+        "helix": tk.Helix([0, 0, 0], 0.5, 0.1, turns=3),
+        "parametric": tk.ParametricPath(lambda t: [np.cos(t), np.sin(2 * t), 0.2 * t], (0.0, 3.0)),
+    }
+    path = paths[kind]
+    lo, hi = path.s_range if np.isfinite(path.s_range[1]) else (-10.0, 10.0)
+    grid = np.linspace(lo, hi, 4000)
+    samples = path.positions(grid)
+    for _ in range(5):
+        x = samples[rng.integers(len(grid))] + rng.normal(scale=0.1, size=3)
+        near = path.closest(x)
+        assert near.distance <= np.linalg.norm(samples - x, axis=1).min() + 1e-12
+        np.testing.assert_allclose(near.point, path.position(near.s), atol=1e-9)
+        if lo + 1e-6 < near.s < hi - 1e-6:
+            assert abs(path.derivatives(near.s, 1)[1] @ (x - near.point)) < 1e-8

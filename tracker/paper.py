@@ -1,0 +1,67 @@
+"""The paper's illustrative example (Ambike, Schmiedeler, Stanisic): the spatial 3R of its
+Fig. 1 (bundled as ``robots/spatial_3r.urdf``) tracking a helix with κ = τ = 1/2."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .chain import Chain, load_chain
+from .exceptions import ChainLoadError
+from .paths import Helix
+from .ratios import SpeedRatios, speed_ratios
+
+ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
+
+Q0_DEGREES = (40.0, 10.0, 70.0)  # ν0 (joint1), λ0 (joint2), μ0 (joint3)
+TANGENT = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)
+NORMAL = np.array([-1.0, 0.0, 0.0])
+CURVATURE = TORSION = 0.5
+LEADING = "joint2"
+# The paper's table: n^(i) of μ (joint3) and k^(i) of ν (joint1), i = 1..3.
+TABLE = {"joint3": (-1.4905, -0.2985, 0.3481), "joint1": (0.5272, -0.4606, -0.5945)}
+SYMBOLS = {"joint3": "n", "joint1": "k"}
+
+
+def bundled_robot(name: str) -> Path:
+    """Path of a URDF bundled in the checkout's ``robots/`` folder."""
+    path = ROBOTS_DIR / f"{name}.urdf"
+    if not path.is_file():
+        available = sorted(p.stem for p in ROBOTS_DIR.glob("*.urdf")) if ROBOTS_DIR.is_dir() else []
+        raise ChainLoadError(f"no bundled robot {name!r} in {ROBOTS_DIR} (available: {available}); "
+                             "the bundled robots ship with the source checkout (pip install -e .)")
+    return path
+
+
+def paper_chain() -> Chain:
+    return load_chain(bundled_robot("spatial_3r"))
+
+
+def paper_q0() -> np.ndarray:
+    return np.radians(Q0_DEGREES)
+
+
+def paper_helix(chain: Chain) -> Helix:
+    """The helix of eq. (23) through P at the paper's pose (its axis is parallel to Z)."""
+    return Helix.from_frenet(chain.position(paper_q0()), TANGENT, NORMAL, CURVATURE, TORSION)
+
+
+def paper_ratios(order: int = 6) -> SpeedRatios:
+    chain = paper_chain()
+    return speed_ratios(chain, paper_q0(), paper_helix(chain), order, leading=LEADING)
+
+
+def comparison_table(result: SpeedRatios) -> str:
+    """The ratios beside the paper's values (the paper gives orders 1-3)."""
+    lines = [
+        f"{'order':<7}{'n(i) = d^i μ/dλ^i, joint3':>26}  {'k(i) = d^i ν/dλ^i, joint1':>26}",
+        (f"{'':<7}" + f"{'tracker':>12}{'paper':>14}  " * 2).rstrip(),
+    ]
+    for i in range(1, result.order + 1):
+        row = f"{i:<7}"
+        for joint in ("joint3", "joint1"):
+            paper = f"{TABLE[joint][i - 1]:14.4f}" if i <= 3 else f"{'-':>14}"
+            row += f"{result.ratio(joint, i):12.4f}{paper}  "
+        lines.append(row.rstrip())
+    return "\n".join(lines)
