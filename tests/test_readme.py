@@ -10,7 +10,19 @@ from tracker import cli
 
 
 def _blocks(text: str, lang: str) -> list[str]:
-    return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
+    """Fenced code blocks whose opening fence names ``lang`` ("" for a bare fence)."""
+    blocks, current, opened = [], None, None
+    for line in text.splitlines():
+        if line.startswith("```"):
+            if current is None:
+                current, opened = [], line[3:].strip()
+            else:
+                if opened == lang:
+                    blocks.append("\n".join(current))
+                current = None
+        elif current is not None:
+            current.append(line)
+    return blocks
 
 
 def test_readme_example_prints_its_expected_output(monkeypatch):
