@@ -111,14 +111,6 @@ def test_leading_joint_at_a_dwell():
     assert tk.speed_ratios(chain, PAPER_Q0, line, 2).leading in ("joint1", "joint3")
 
 
-def test_singular_pose():
-    """Elbow straight (μ0 = 0): the 3R's Jacobian has rank 2."""
-    chain = paper_chain()
-    q0 = np.radians([40.0, 10.0, 0.0])
-    with pytest.raises(tk.SingularPoseError, match="singular pose"):
-        tk.speed_ratios(chain, q0, tk.Line(chain.position(q0), [0, 0, 1]), 2)
-
-
 def test_unknown_leading_joint():
     chain = paper_chain()
     with pytest.raises(tk.JointSelectionError, match="joint2"):

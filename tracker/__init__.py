@@ -11,11 +11,12 @@ from .exceptions import (
     LeadingJointDwellError,
     PathNotTrackableError,
     PointNotOnPathError,
-    SingularPoseError,
+    InvalidParameterError,
     TrackerError,
 )
 from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path
 from .ratios import SpeedRatios, speed_ratios
+from .track import Correction, TrackResult, track
 
 __all__ = [
     "Chain", "Joint", "load_chain",
@@ -23,6 +24,7 @@ __all__ = [
     "SpeedRatios", "speed_ratios",
     "TrackerError", "ChainLoadError", "FrameNotFoundError", "InvalidConfigurationError", "InvalidOrderError",
     "InvalidPathError", "JointSelectionError", "LeadingJointDwellError", "PathNotTrackableError",
-    "PointNotOnPathError", "SingularPoseError",
+    "PointNotOnPathError", "InvalidParameterError",
+    "TrackResult", "Correction", "track",
 ]
 __version__ = "0.1.0"

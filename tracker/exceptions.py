@@ -47,9 +47,9 @@ class LeadingJointDwellError(TrackerError):
     """The leading joint is at a dwell: its rate vanishes for the desired tangent."""
 
 
-class SingularPoseError(TrackerError):
-    """The chain's Jacobian loses rank at the zero position."""
-
-
 class PathNotTrackableError(TrackerError):
     """The desired path leaves the space the chain can move its point in (planar chains)."""
+
+
+class InvalidParameterError(TrackerError):
+    """A tracking or timing parameter is out of its valid range (step, error limit, length...)."""

@@ -347,40 +347,41 @@ class FrenetPath(Path):
         return ClosestPoint(s, p, float(np.linalg.norm(p - x)))
 
 
-class ParametricPath(Path):
-    """A user's curve x(t) in any regular parameter t ∈ [t_min, t_max].
+def arc_length_derivatives(x: np.ndarray, order: int) -> np.ndarray:
+    """R, R', …, R^(order) in arc length from the Taylor coefficients x (3, order+2) of a curve
+    in a regular parameter τ: σ(τ) = ∫|x'| dτ is reversed to τ(σ) and composed, R(σ) = x(τ(σ))."""
+    velocity = jets.derivative(x)
+    speed = jets.power(np.sum(jets.mul(velocity, velocity), axis=0), 0.5)
+    sigma = jets.integral(speed)[: order + 1]  # σ(τ), σ_0 = 0
+    coeffs = jets.compose(x[:, : order + 1], jets.reverse(sigma))  # (3, order+1) in σ
+    coeffs[:, 0] = x[:, 0]
+    return (coeffs * jets.factorials(order + 1)).T
 
-    ``function(t)`` returns 3 coordinates and must be written with Python arithmetic and numpy
-    functions (``np.sin``, ``np.cos``, ``np.exp``, ``np.sqrt``, ...): it is evaluated on a
-    :class:`tracker.jets.Jet` to get its Taylor coefficients in t, of any order. Arc length is
-    measured from t_min. The derivatives in arc length come by series reversion:
-    σ(τ) = ∫|x'| dτ is inverted to τ(σ), and R(s0 + σ) = x(t0 + τ(σ)).
+
+class ReparameterizedPath(Path):
+    """A curve x(t) in a regular parameter t ∈ [t_min, t_max], re-parameterized by arc length.
+
+    Subclasses give ``taylor(t, order)``: the normalized Taylor coefficients of x at t, shape
+    (3, order+1). Arc length is measured from t_min by Gauss-Legendre quadrature of |x'(t)|;
+    the derivatives in arc length come by series reversion: σ(τ) = ∫|x'| dτ is inverted to
+    τ(σ), and R(s0 + σ) = x(t0 + τ(σ)).
     """
 
-    _PANELS = 256
     _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(10)
 
-    def __init__(self, function: Callable, t_range: tuple[float, float]):
+    def __init__(self, t_range: tuple[float, float], panels: int = 256):
         t_min, t_max = (float(v) for v in t_range)
         if not (np.isfinite(t_min) and np.isfinite(t_max) and t_max > t_min):
             raise InvalidPathError(f"t_range must be two finite numbers with t_min < t_max, got {t_range!r}")
-        self.function = function
         self.t_range = (t_min, t_max)
+        self._PANELS = int(panels)
         self._edges = np.linspace(t_min, t_max, self._PANELS + 1)
         lengths = [self._arc(a, b) for a, b in zip(self._edges[:-1], self._edges[1:])]
         self._cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
         self.s_range = (0.0, float(self._cumulative[-1]))
 
-    def taylor(self, t: float, order: int) -> np.ndarray:
-        """Normalized Taylor coefficients of x at t, shape (3, order+1)."""
-        value = self.function(jets.Jet.variable(float(t), order))
-        try:
-            rows = [v.c if isinstance(v, jets.Jet) else np.r_[float(v), np.zeros(order)] for v in value]
-        except TypeError as e:
-            raise InvalidPathError("the path function must return 3 coordinates") from e
-        if len(rows) != 3:
-            raise InvalidPathError(f"the path function must return 3 coordinates, got {len(rows)}")
-        return np.array(rows)
+    def taylor(self, t: float, order: int) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
 
     def _speed(self, t: float) -> float:
         return float(np.linalg.norm(self.taylor(t, 1)[:, 1]))
@@ -408,15 +409,7 @@ class ParametricPath(Path):
         return float(t)
 
     def derivatives(self, s: float, order: int) -> np.ndarray:
-        t0 = self.parameter(s)
-        x = self.taylor(t0, order + 1)
-        velocity = jets.derivative(x)
-        speed = jets.power(np.sum(jets.mul(velocity, velocity), axis=0), 0.5)
-        sigma = jets.integral(speed)[: order + 1]  # σ(τ), σ_0 = 0
-        tau = jets.reverse(sigma)
-        coeffs = jets.compose(x[:, : order + 1], tau)  # (3, order+1) in σ
-        coeffs[:, 0] = x[:, 0]
-        return (coeffs * jets.factorials(order + 1)).T
+        return arc_length_derivatives(self.taylor(self.parameter(s), order + 1), order)
 
     def closest(self, point, s_guess=None) -> ClosestPoint:
         x = _vector(point, "point")
@@ -439,3 +432,28 @@ class ParametricPath(Path):
             t = t_new
         p = self.taylor(t, 0)[:, 0]
         return ClosestPoint(self.arc_length(t), p, float(np.linalg.norm(p - x)))
+
+
+class ParametricPath(ReparameterizedPath):
+    """A user's curve x(t) in any regular parameter t ∈ [t_min, t_max].
+
+    ``function(t)`` returns 3 coordinates and must be written with Python arithmetic and numpy
+    functions (``np.sin``, ``np.cos``, ``np.exp``, ``np.sqrt``, ...): it is evaluated on a
+    :class:`tracker.jets.Jet` to get its Taylor coefficients in t, of any order; arc length
+    comes by series reversion (:class:`ReparameterizedPath`), so it need not be given.
+    """
+
+    def __init__(self, function: Callable, t_range: tuple[float, float]):
+        self.function = function
+        super().__init__(t_range)
+
+    def taylor(self, t: float, order: int) -> np.ndarray:
+        """Normalized Taylor coefficients of x at t, shape (3, order+1)."""
+        value = self.function(jets.Jet.variable(float(t), order))
+        try:
+            rows = [v.c if isinstance(v, jets.Jet) else np.r_[float(v), np.zeros(order)] for v in value]
+        except TypeError as e:
+            raise InvalidPathError("the path function must return 3 coordinates") from e
+        if len(rows) != 3:
+            raise InvalidPathError(f"the path function must return 3 coordinates, got {len(rows)}")
+        return np.array(rows)

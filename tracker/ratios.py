@@ -27,7 +27,7 @@ residual is checked.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -37,7 +37,6 @@ from .exceptions import (
     LeadingJointDwellError,
     PathNotTrackableError,
     PointNotOnPathError,
-    SingularPoseError,
 )
 from .jets import factorials
 from .kinematics import ChainJet
@@ -45,6 +44,7 @@ from .paths import Path
 
 SINGULAR_RTOL = 1e-9  # σ_min/σ_max of J below this is a singular pose
 DWELL_RTOL = 1e-9  # σ_min/σ_max of the coordination matrix below this is a dwell
+RESIDUAL_RTOL = 1e-9  # a coordination equation holds when its residual is below this (relative)
 
 
 @dataclass(frozen=True)
@@ -52,9 +52,10 @@ class SpeedRatios:
     """The speed ratios of one pose.
 
     ``ratios[j, i-1]`` = d^i q_j / dλ^i at the zero position (the leading joint's row is
-    [1, 0, …]); ``arc_length_rates[i-1]`` = d^i s / dλ^i. ``residual`` is the largest
-    residual of the coordination equations over all orders [m]; ``condition`` the condition
-    number of their matrix.
+    [1, 0, …]); ``arc_length_rates[i-1]`` = d^i s / dλ^i. ``residuals[i-1]`` is the residual
+    of the order-i coordination equation [m]; ``condition`` the condition number of their
+    matrix; ``rank`` the rank of the chain's Jacobian. At a singular pose the equations are
+    solved in the least-squares, minimum-norm sense and ``warning`` says what is still matched.
     """
 
     joint_names: list[str]
@@ -63,17 +64,49 @@ class SpeedRatios:
     s: float
     ratios: np.ndarray
     arc_length_rates: np.ndarray
-    residual: float
-    condition: float
     residuals: np.ndarray = field(repr=False)
+    condition: float = 1.0
+    rank: int = 3
+    warning: str | None = None
 
     @property
     def order(self) -> int:
         return int(self.ratios.shape[1])
 
     @property
+    def residual(self) -> float:
+        """The largest residual of the coordination equations [m]."""
+        return float(np.max(self.residuals))
+
+    @property
+    def singular(self) -> bool:
+        return self.rank < len(self.joint_names)
+
+    @property
     def leading_index(self) -> int:
         return self.joint_names.index(self.leading)
+
+    @property
+    def matched_order(self) -> int:
+        """Highest p such that the coordination equations of orders 1..p all hold."""
+        scale = max(1.0, float(np.max(np.abs(self.ratios))), float(np.max(np.abs(self.arc_length_rates))))
+        ok = self.residuals <= RESIDUAL_RTOL * scale
+        return int(self.order if ok.all() else np.argmin(ok))
+
+    @property
+    def geometric_order(self) -> int:
+        """Order of contact of the generated path with the desired one, in arc length.
+
+        The distance is O(λ^(m+1)) with m = matched_order; if the path variable dwells
+        (s' = … = s^(d-1) = 0, first non-zero rate at order d), s ~ λ^d, so the distance is
+        O(s^((m+1)/d)) and the geometry is matched to order ⌊(m+1)/d⌋ - 1 (0: position only).
+        """
+        rates = np.abs(self.arc_length_rates[: max(self.matched_order, 1)])
+        nonzero = np.flatnonzero(rates > 1e-9 * max(1.0, float(rates.max(initial=0.0))))
+        if nonzero.size == 0:
+            return 0
+        dwell = int(nonzero[0]) + 1
+        return max((self.matched_order + 1) // dwell - 1, 0)
 
     def ratio(self, joint: str, order: int) -> float:
         """d^order q_joint / dλ^order."""
@@ -82,15 +115,15 @@ class SpeedRatios:
     def joint_positions(self, lam) -> np.ndarray:
         """q(λ) = q0 + Σ_i ratios[:, i-1] λ^i / i!, for an array of λ [rad or m of the leading
         joint]; shape (len(λ), n) (or (n,) for a scalar λ)."""
-        lam = np.asarray(lam, dtype=float)
-        powers = lam[..., None] ** np.arange(1, self.order + 1) / factorials(self.order + 1)[1:]
-        return self.q0 + powers @ self.ratios.T
+        return self.q0 + self._powers(lam) @ self.ratios.T
 
     def arc_length(self, lam) -> np.ndarray:
         """s(λ) = s0 + Σ_i s^{(i)} λ^i / i!."""
+        return self.s + self._powers(lam) @ self.arc_length_rates
+
+    def _powers(self, lam) -> np.ndarray:
         lam = np.asarray(lam, dtype=float)
-        powers = lam[..., None] ** np.arange(1, self.order + 1) / factorials(self.order + 1)[1:]
-        return self.s + powers @ self.arc_length_rates
+        return lam[..., None] ** np.arange(1, self.order + 1) / factorials(self.order + 1)[1:]
 
     def is_exact(self, tol: float = 1e-9) -> bool:
         """True when every coordination equation holds to ``tol`` [m] (non-singular, on-path)."""
@@ -127,9 +160,11 @@ def solve_coefficients(chain: Chain, q0: np.ndarray, path_taylor: np.ndarray, le
     """The order-by-order solve for a batch of poses (shape (N, n) q0, (N, order+1, 3) path
     coefficients ρ_k = R^{(k)}(s0)/k!, (N,) leading-joint indices).
 
-    Returns normalized joint coefficients a (N, n, order+1), arc-length coefficients σ
-    (N, order+1), residuals (N, order), the Jacobian (N, 3, n) and the condition numbers (N,).
-    Poses whose matrix is singular get NaN; the caller decides what that means.
+    Each order is solved with the pseudo-inverse of the coordination matrix, truncated below
+    DWELL_RTOL·σ_max: the exact solution where the matrix is regular, the least-squares,
+    minimum-norm one where it is not (singular poses). Returns normalized joint coefficients
+    a (N, n, order+1), arc-length coefficients σ (N, order+1), residuals (N, order) and the
+    condition numbers (N,).
     """
     batch, n = q0.shape
     jet = ChainJet(chain.kinematics, q0, order)
@@ -140,8 +175,8 @@ def solve_coefficients(chain: Chain, q0: np.ndarray, path_taylor: np.ndarray, le
     mat = np.concatenate([jac[rows[:, None], :, others].transpose(0, 2, 1), -tangent[..., None]], axis=-1)
     u, sv, vt = np.linalg.svd(mat, full_matrices=False)
     condition = sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
-    inv_sv = np.where(sv > sv[:, :1] * DWELL_RTOL, 1.0 / np.maximum(sv, 1e-300), np.nan)
-    pinv = np.einsum("nji,nj,nkj->nik", vt, inv_sv, u)  # V S⁻¹ Uᵀ
+    inv_sv = np.where(sv > sv[:, :1] * DWELL_RTOL, 1.0 / np.maximum(sv, 1e-300), 0.0)
+    pinv = np.einsum("nji,nj,nkj->nik", vt, inv_sv, u)  # V S⁺ Uᵀ
     jet.a[rows, lead, 1] = 1.0
     sigma = np.zeros((batch, order + 1))
     powers = np.zeros((batch, order + 1, order + 1))  # powers[:, j, m] = [σ^j]_m
@@ -160,7 +195,57 @@ def solve_coefficients(chain: Chain, q0: np.ndarray, path_taylor: np.ndarray, le
         sigma[:, m] = x[:, -1]
         powers[:, 1, m] = x[:, -1]
         jet.coefficient(m)
-    return jet.a, sigma, residuals, jac, condition
+    return jet.a, sigma, residuals, condition
+
+
+def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: int, leading: str | None = None,
+                s: float = 0.0) -> SpeedRatios:
+    """Speed ratios at pose q0 for a path whose arc-length derivatives at P are
+    ``derivatives`` (rows 1..order: R', R'', …; row 0 is not used). No distance check: the
+    tracker uses this to follow the local geometry from a point slightly off the path."""
+    n = chain.n_joints
+    jac = chain.kinematics.jacobian(q0)
+    sv = np.linalg.svd(jac, compute_uv=False)
+    rank = int(np.sum(sv > sv[0] * SINGULAR_RTOL))
+    tangent = derivatives[1] / np.linalg.norm(derivatives[1])
+    if leading is None:
+        lead = int(choose_leading(jac, tangent))
+    else:
+        if leading not in chain.joint_names:
+            raise JointSelectionError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}")
+        lead = chain.joint_names.index(leading)
+    if rank == n and _rank_ratio(_coordination_matrix(jac, tangent, lead)) < DWELL_RTOL:
+        rates = np.linalg.lstsq(jac, tangent, rcond=None)[0]
+        free = [chain.joint_names[j] for j in range(n) if abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
+        raise LeadingJointDwellError(
+            f"leading joint {chain.joint_names[lead]!r} is at a dwell for this tangent (its rate is zero); "
+            f"lead with one of {free}, or pass leading=None to choose")
+    taylor = derivatives[: order + 1] / factorials(order + 1)[:, None]
+    a, sigma, residuals, condition = solve_coefficients(chain, q0[None], taylor[None], np.array([lead]), order)
+    fact = factorials(order + 1)
+    result = SpeedRatios(
+        joint_names=chain.joint_names,
+        leading=chain.joint_names[lead],
+        q0=q0,
+        s=float(s),
+        ratios=a[0, :, 1:] * fact[1:],
+        arc_length_rates=sigma[0, 1:] * fact[1:],
+        residuals=residuals[0] * fact[1:],
+        condition=float(condition[0]),
+        rank=rank,
+    )
+    if rank < n:
+        return replace(result, warning=(
+            f"singular pose: the Jacobian has rank {rank} < {n}; the coordination equations were solved in the "
+            f"least-squares, minimum-norm sense. They hold to order {result.matched_order}; the path variable "
+            f"dwells where ds/dλ = 0 (here {result.arc_length_rates[0]:.3g}), and the geometry of the path is "
+            f"matched to order {result.geometric_order} (1: tangent, 2: curvature, ...)"))
+    if result.matched_order < order:
+        first = result.matched_order + 1
+        raise PathNotTrackableError(
+            f"a {n}-joint chain moves P on a surface; the path leaves it at order {first} (residual "
+            f"{result.residuals[first - 1]:.3g} m). Give a path on the chain's surface (a planar chain: in its plane)")
+    return result
 
 
 def speed_ratios(chain: Chain, q0, path: Path, order: int, leading: str | None = None,
@@ -169,11 +254,11 @@ def speed_ratios(chain: Chain, q0, path: Path, order: int, leading: str | None =
 
     ``leading`` names the leading joint (default: the one farthest from a dwell). ``s`` is
     the path's arc length at P (default: the closest point; P must lie within ``tol`` [m]
-    of the path).
+    of the path). At a singular pose the result carries a ``warning`` (see SpeedRatios).
 
-    Raises :class:`PointNotOnPathError`, :class:`SingularPoseError`,
-    :class:`LeadingJointDwellError`, :class:`PathNotTrackableError` (a 2-joint chain whose
-    path leaves the surface it can reach) and the input errors of :meth:`Chain.check_q`.
+    Raises :class:`PointNotOnPathError`, :class:`LeadingJointDwellError`,
+    :class:`PathNotTrackableError` (a 2-joint chain whose path leaves the surface it can
+    reach) and the input errors of :meth:`Chain.check_q`.
     """
     order = check_order(order)
     q0 = chain.check_q(q0, "q0")
@@ -187,44 +272,4 @@ def speed_ratios(chain: Chain, q0, path: Path, order: int, leading: str | None =
         raise PointNotOnPathError(
             f"the tracked point {np.round(point, 6).tolist()} is {distance:.3g} m from the path at s = {s:.6g} "
             f"(tolerance {tol:g} m); start from a pose on the path", distance)
-    derivs = path.derivatives(float(s), order)
-    taylor = derivs / factorials(order + 1)[:, None]
-    jac = chain.kinematics.jacobian(q0)
-    n = chain.n_joints
-    if _rank_ratio(jac) < SINGULAR_RTOL:
-        raise SingularPoseError(
-            f"the Jacobian of {chain.frame_name!r} has rank < {n} at q0 = {np.round(q0, 6).tolist()}: a "
-            f"singular pose; move away from it (e.g. unfold a straight elbow)")
-    tangent = derivs[1] / np.linalg.norm(derivs[1])
-    if leading is None:
-        lead = int(choose_leading(jac, tangent))
-    else:
-        if leading not in chain.joint_names:
-            raise JointSelectionError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}")
-        lead = chain.joint_names.index(leading)
-    if _rank_ratio(_coordination_matrix(jac, tangent, lead)) < DWELL_RTOL:
-        rates = np.linalg.lstsq(jac, tangent, rcond=None)[0]
-        free = [chain.joint_names[j] for j in range(n) if abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
-        raise LeadingJointDwellError(
-            f"leading joint {chain.joint_names[lead]!r} is at a dwell for this tangent (its rate is zero); "
-            f"lead with one of {free}, or pass leading=None to choose")
-    a, sigma, residuals, _, condition = solve_coefficients(chain, q0[None], taylor[None], np.array([lead]), order)
-    fact = factorials(order + 1)
-    raw_residuals = residuals[0] * fact[1:]
-    scale = max(1.0, float(np.max(np.abs(a[0, :, 1:] * fact[1:]))))
-    if n == 2 and raw_residuals.max() > 1e-7 * scale:
-        first = int(np.argmax(raw_residuals > 1e-7 * scale)) + 1
-        raise PathNotTrackableError(
-            f"a 2-joint chain moves P on a surface; the path leaves it at order {first} (residual "
-            f"{raw_residuals[first - 1]:.3g} m). Give a path on the chain's surface (a planar chain: in its plane)")
-    return SpeedRatios(
-        joint_names=chain.joint_names,
-        leading=chain.joint_names[lead],
-        q0=q0,
-        s=float(s),
-        ratios=a[0, :, 1:] * fact[1:],
-        arc_length_rates=sigma[0, 1:] * fact[1:],
-        residual=float(raw_residuals.max()),
-        condition=float(condition[0]),
-        residuals=raw_residuals,
-    )
+    return solve_local(chain, q0, path.derivatives(float(s), order), order, leading, float(s))

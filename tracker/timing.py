@@ -1,0 +1,189 @@
+"""Timing: the joint path is the same at every speed; a speed law gives it a clock.
+
+A tracked run (:class:`tracker.track.TrackResult`) is a chain of series segments
+q_k(λ) = q_k + Σ_i ratios_k[:, i-1] λ^i/i!, each with its arc-length series s_k(λ). A speed
+law s(t) fixes λ(t) on each segment by s_k(λ(t)) = s(t); then q(t) = q_k(λ(t)) and every
+time derivative follows by the chain rule — here in Taylor form: with δ a small time shift,
+the series of s(t + δ), reversed through s_k, gives λ(t + δ) as a series in δ, and composing
+q_k with it gives q(t + δ), whose coefficients times i! are q̇, q̈, q⃛, … (Faà di Bruno).
+
+The other direction is the paper's eq. (13): speed ratios from time derivatives of the joints
+(:func:`ratios_from_time_derivatives`), and the time derivatives of the joints from the
+time-based inverse kinematics, eq. (11) (:func:`time_derivatives`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import comb
+from typing import Callable
+
+import numpy as np
+
+from . import jets
+from .chain import Chain, check_order
+from .exceptions import InvalidConfigurationError, InvalidParameterError
+from .jets import factorials
+from .kinematics import ChainJet
+from .paths import Path
+
+
+@dataclass(frozen=True)
+class TimedTrajectory:
+    """Joint motion sampled at ``times`` [s]: ``derivatives[i]`` is d^i q/dt^i, shape
+    (order+1, len(times), n); ``s`` the arc length at each time [m]."""
+
+    times: np.ndarray
+    s: np.ndarray
+    derivatives: np.ndarray
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.derivatives[0]
+
+    @property
+    def qd(self) -> np.ndarray:
+        return self.derivatives[1]
+
+    @property
+    def qdd(self) -> np.ndarray:
+        return self.derivatives[2]
+
+
+def constant_speed(speed: float, s0: float = 0.0) -> Callable:
+    """The speed law s(t) = s0 + speed·t [m/s]."""
+    return lambda t: s0 + speed * t
+
+
+def _series_in_time(s_of_t: Callable, t: float, order: int) -> np.ndarray:
+    value = s_of_t(jets.Jet.variable(float(t), order))
+    if isinstance(value, jets.Jet):
+        return value.c
+    out = np.zeros(order + 1)
+    out[0] = float(value)
+    return out
+
+
+def _poly_shift(coeffs: np.ndarray, x0: float) -> np.ndarray:
+    """Coefficients (last axis, ascending) of p(x0 + δ) in δ for a polynomial p."""
+    size = coeffs.shape[-1]
+    out = np.zeros(coeffs.shape)
+    binom = np.array([[float(comb(j, i)) for j in range(size)] for i in range(size)])  # C(j, i), 0 for i > j
+    powers = x0 ** np.arange(size)
+    for i in range(size):
+        j = np.arange(i, size)
+        out[..., i] = np.sum(coeffs[..., j] * binom[i, j] * powers[j - i], axis=-1)
+    return out
+
+
+def timed_trajectory(result, s_of_t: Callable, times, order: int = 2) -> TimedTrajectory:
+    """q(t) and its time derivatives up to ``order`` for a tracked run and a speed law.
+
+    ``s_of_t(t)`` [m] must increase along the run (for ``direction=-1`` runs: decrease) and be
+    written with Python arithmetic and numpy functions, so that it can be evaluated on a
+    :class:`tracker.jets.Jet` (e.g. :func:`constant_speed`, or ``lambda t: 0.5 * t**2``).
+    Each segment's own arc-length series is rescaled to end where the next segment starts,
+    so s is continuous along the run.
+    """
+    order = check_order(order)
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    n_seg = result.n_steps
+    if n_seg == 0:
+        raise InvalidParameterError("the run has no steps to time")
+    p = result.order
+    fact = factorials(p + 1)
+    direction = 1.0 if result.s[-1] >= result.s[0] else -1.0
+    out = np.zeros((order + 1, len(times), len(result.joint_names)))
+    s_out = np.zeros(len(times))
+    for idx, t in enumerate(times):
+        st = _series_in_time(s_of_t, t, order)
+        s_now = st[0]
+        progress = direction * (s_now - result.s[0])
+        ends = direction * (result.s[1:] - result.s[0])
+        k = int(np.clip(np.searchsorted(ends, progress), 0, n_seg - 1))
+        lam_k = result.lambdas[k]
+        # segment polynomials in λ (ascending, normalized): joints (n, p+1) and arc length (p+1,)
+        qk = np.concatenate([result.q[k][:, None], result.ratios[k] / fact[1:]], axis=1)
+        sk = np.concatenate([[result.s[k]], result.arc_length_rates[k] / fact[1:]])
+        s_end_series = float(np.polyval(sk[::-1], lam_k))
+        scale = (result.s[k + 1] - result.s[k]) / (s_end_series - result.s[k]) if s_end_series != result.s[k] else 1.0
+        sk[1:] *= scale  # continuous s from segment to segment
+        # λ* with s_k(λ*) = s(t): Newton from the linear guess
+        lam = lam_k * (s_now - result.s[k]) / (result.s[k + 1] - result.s[k]) if result.s[k + 1] != result.s[k] else 0
+        for _ in range(50):
+            val = np.polyval(sk[::-1], lam) - s_now
+            slope = np.polyval((sk[1:] * np.arange(1, p + 1))[::-1], lam)
+            lam_new = lam - val / slope
+            if abs(lam_new - lam) < 1e-15 * (1 + abs(lam)):
+                lam = lam_new
+                break
+            lam = lam_new
+        size = order + 1
+        s_local = np.zeros(size)
+        shifted_s = _poly_shift(sk, lam)[:size]
+        s_local[: len(shifted_s)] = shifted_s
+        delta_s = st.copy()  # s(t+δ) - s_k(λ*) as a series in δ: zero constant term
+        delta_s[0] = 0.0
+        inverse = jets.reverse(np.concatenate([[0.0], s_local[1:]])) if size > 1 else np.zeros(1)
+        dlam = jets.compose(inverse, delta_s)  # λ(t+δ) - λ*
+        q_shift = _poly_shift(qk, lam)  # (n, p+1) in Δλ
+        qpad = np.zeros((qk.shape[0], size))
+        m = min(size, q_shift.shape[1])
+        qpad[:, :m] = q_shift[:, :m]
+        q_series = jets.compose(qpad, dlam)  # (n, size) in δ
+        out[:, idx, :] = (q_series * factorials(size)).T
+        s_out[idx] = s_now
+    return TimedTrajectory(times, s_out, out)
+
+
+def ratios_from_time_derivatives(time_derivatives, leading: int) -> np.ndarray:
+    """Speed ratios from time derivatives of the joints: the paper's eq. (13).
+
+    ``time_derivatives[i-1]`` = d^i q/dt^i at t = 0 (shape (p, n)); the leading joint's
+    λ(t) = q_lead(t) − q_lead(0) must move (λ̇ ≠ 0). Writing μ(t) = μ(λ(t)) with
+    μ(λ) = Σ n^(g) λ^g/g!, Faà di Bruno's formula gives d^p μ/dt^p as n^(p) λ̇^p plus terms in
+    n^(1..p-1); so, order by order,
+    n^(p) = (d^p μ/dt^p − Σ_{g<p} [Bell terms]) / λ̇^p. In normalized Taylor coefficients the
+    Bell terms are the t^p coefficient of Σ_{g<p} (n^(g)/g!) λ(t)^g. Returns ratios (n, p).
+    """
+    d = np.asarray(time_derivatives, dtype=float)
+    if d.ndim != 2 or not np.all(np.isfinite(d)):
+        raise InvalidConfigurationError(f"time_derivatives must be a finite (p, n) array, got shape {d.shape}")
+    p, n = d.shape
+    fact = factorials(p + 1)
+    mu_t = np.concatenate([np.zeros((n, 1)), (d / fact[1:, None]).T], axis=1)  # (n, p+1) in t
+    lam_t = mu_t[leading]
+    if abs(lam_t[1]) < 1e-12:
+        raise InvalidConfigurationError("the leading joint does not move (its rate is zero): eq. (13) divides by it")
+    powers = np.zeros((p + 1, p + 1))  # powers[g] = λ(t)^g as series
+    powers[0, 0] = 1.0
+    for g in range(1, p + 1):
+        powers[g] = jets.mul(powers[g - 1], lam_t)
+    ratio_coeffs = np.zeros((n, p + 1))  # normalized: n^(g)/g!
+    for order in range(1, p + 1):
+        known = ratio_coeffs[:, 1:order] @ powers[1:order, order]
+        ratio_coeffs[:, order] = (mu_t[:, order] - known) / lam_t[1] ** order
+    return ratio_coeffs[:, 1:] * fact[1:]
+
+
+def time_derivatives(chain: Chain, q0, path: Path, s_rates, s: float | None = None) -> np.ndarray:
+    """Joint time derivatives d^i q/dt^i, i = 1..p, that move P along ``path`` with the arc-length
+    time derivatives ``s_rates`` = (ṡ, s̈, …): the time-based inverse kinematics of eq. (11),
+    J q^{(p)} = r^{(p)} − [known terms], solved order by order (non-singular poses)."""
+    q0 = chain.check_q(q0, "q0")
+    rates = np.atleast_1d(np.asarray(s_rates, dtype=float))
+    p = len(rates)
+    fact = factorials(p + 1)
+    if s is None:
+        s = path.closest(chain.position(q0)).s
+    taylor_s = path.derivatives(float(s), p) / fact[:, None]  # R in (s - s0)
+    sigma_t = np.concatenate([[0.0], rates / fact[1:]])  # s(t) - s0
+    r_t = jets.compose(taylor_s.T, sigma_t)  # (3, p+1): R(s(t))
+    jet = ChainJet(chain.kinematics, q0[None], p)
+    jac = chain.kinematics.jacobian(q0)
+    pinv = np.linalg.pinv(jac)
+    for m in range(1, p + 1):
+        known = jet.coefficient(m)[0]
+        jet.a[0, :, m] = pinv @ (r_t[:, m] - known)
+        jet.coefficient(m)
+    return (jet.a[0, :, 1:] * fact[1:]).T
