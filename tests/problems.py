@@ -131,11 +131,12 @@ def tracking_errors(chain: tk.Chain, result: tk.SpeedRatios, path: tk.Path, lams
 NOISE_FLOOR = 1e-13  # [m]: distances below this are dominated by rounding, not by the law
 
 
-def error_slope(chain, result, path, sign: float = 1.0, s_max: float = 0.4) -> float:
+def error_slope(chain, result, path, sign: float = 1.0, s_max: float = 0.4, rate: float | None = None) -> float:
     """Log-log slope of the tracking error against |λ| at the smallest |λ| where the error is
     above the rounding floor: the fit uses the first 5 points of a geometric grid whose arc
-    lengths |s'| λ span [1e-3, s_max] [m] and whose error exceeds NOISE_FLOOR."""
-    rate = max(abs(float(result.arc_length_rates[0])), 1e-3)
+    lengths |s'| λ span [1e-3, s_max] [m] and whose error exceeds NOISE_FLOOR. ``rate`` [m per unit λ]
+    overrides |s'| (where s' = 0)."""
+    rate = rate or max(abs(float(result.arc_length_rates[0])), 1e-3)
     kept_lam, kept_err = [], []
     for lam in sign * np.geomspace(1e-3, s_max, 30) / rate:
         err = tracking_errors(chain, result, path, np.array([lam]))[0]
@@ -147,3 +148,19 @@ def error_slope(chain, result, path, sign: float = 1.0, s_max: float = 0.4) -> f
     if len(kept_lam) < 3:
         raise AssertionError(f"error below the floor {NOISE_FLOOR} m up to s = {s_max} m")
     return float(np.polyfit(np.log(kept_lam), np.log(kept_err), 1)[0])
+
+
+def inverse_kinematics(chain: tk.Chain, target, q_guess, iterations: int = 60) -> np.ndarray:
+    """Newton's method on the position (for placing a test's start pose on a path)."""
+    q = np.asarray(q_guess, dtype=float)
+    for _ in range(iterations):
+        q = q + np.linalg.lstsq(chain.jacobian(q), target - chain.position(q), rcond=None)[0]
+    assert np.linalg.norm(chain.position(q) - target) < 1e-12
+    return q
+
+
+def workspace_helix_start(chain: tk.Chain) -> tuple[tk.Helix, np.ndarray]:
+    """A helix turn inside the 3R's workspace (vertical axis through (1.2, 0.3), radius 0.3 m,
+    rise 0.05 m/rad; κ ≈ 3.2 m⁻¹) and a pose with P at its start."""
+    helix = tk.Helix([1.2, 0.3, 0.4], 0.3, 0.05, axis=[0, 0, 1], start=[1, 0, 0])
+    return helix, inverse_kinematics(chain, helix.position(0.0), np.radians([20, 10, 60]))

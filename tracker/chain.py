@@ -47,7 +47,7 @@ class Joint:
     name: str
     kind: str  # "revolute" | "continuous" | "prismatic"
     axis: np.ndarray
-    lower: float  # [rad] or [m]; -inf when unbounded
+    lower: float  # [rad] or [m]; -inf when unbounded (also when the URDF gives lower >= upper)
     upper: float
 
 
@@ -367,6 +367,8 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
             lo, hi = float(model.lowerPositionLimit[jm.idx_q]), float(model.upperPositionLimit[jm.idx_q])
             lo = -np.inf if lo < -1e300 else lo
             hi = np.inf if hi > 1e300 else hi
+            if lo >= hi:  # e.g. lower = upper = 0, as some exporters write "no limit"
+                lo, hi = -np.inf, np.inf
         chain_joints.append(Joint(model.names[i], kind, axis / np.linalg.norm(axis), lo, hi))
     chain = Chain(model, frame, chain_joints, name, urdf, full, reference, package_dirs)
     _check_every_joint_moves_p(chain)

@@ -1,0 +1,84 @@
+"""Time invariance, timed trajectories and the paper's eq. (13)."""
+
+import numpy as np
+import pytest
+
+import tracker as tk
+from problems import paper_chain, random_frame, well_conditioned_pose, workspace_helix_start, write_random_chain
+from tracker import timing
+
+
+@pytest.fixture(scope="module")
+def run():
+    chain = paper_chain()
+    helix, q0 = workspace_helix_start(chain)
+    return tk.track(chain, q0, helix, 3, 0.005, 1e-3, length=1.0)
+
+
+def _laws():
+    """Two speed laws covering the first metre: constant 0.25 m/s, and s = 0.1 t² (accelerating)."""
+    return timing.constant_speed(0.25), (lambda t: 0.1 * t * t)
+
+
+def test_the_same_joint_path_for_two_speed_laws(run):
+    """At equal arc length the two laws put the joints at the same place (1e-12): the joint
+    path does not depend on the speed."""
+    fast, accelerating = _laws()
+    s_values = np.linspace(0.01, 0.99, 40)
+    a = timing.timed_trajectory(run, fast, s_values / 0.25, order=1)
+    b = timing.timed_trajectory(run, accelerating, np.sqrt(s_values / 0.1), order=1)
+    np.testing.assert_allclose(a.s, s_values, atol=1e-12)
+    np.testing.assert_allclose(a.q, b.q, atol=1e-12)
+    # and the speeds differ as the laws say: q̇ scales with ṡ
+    ratio = (0.2 * np.sqrt(s_values / 0.1)) / 0.25
+    np.testing.assert_allclose(b.qd, a.qd * ratio[:, None], rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("law", [0, 1])
+def test_time_derivatives_equal_finite_differences(run, law):
+    """q̇, q̈ and q⃛ of the timed trajectory equal central finite differences of q(t) (and of q̈),
+    at times in the middle of the run's segments (each segment is one polynomial; across a
+    segment boundary q̈ jumps by the O(step^p) kink between two steps' series)."""
+    s_of_t = _laws()[law]
+    mids = 0.5 * (run.s[1:] + run.s[:-1])[5:-5:8]
+    times = mids / 0.25 if law == 0 else np.sqrt(mids / 0.1)
+    dt = 3e-5  # [s]: the truncation of the q⃛ difference scales as dt² (checked: 1e-3 → 1e-3, 1e-4 → 1e-5)
+    traj = timing.timed_trajectory(run, s_of_t, times, order=3)
+    plus = timing.timed_trajectory(run, s_of_t, times + dt, order=2)
+    minus = timing.timed_trajectory(run, s_of_t, times - dt, order=2)
+    np.testing.assert_allclose(traj.qd, (plus.q - minus.q) / (2 * dt), atol=1e-7)
+    np.testing.assert_allclose(traj.qdd, (plus.q - 2 * traj.q + minus.q) / dt**2, atol=1e-4)
+    np.testing.assert_allclose(traj.derivatives[3], (plus.qdd - minus.qdd) / (2 * dt), atol=1e-5)
+
+
+def test_timed_points_move_along_the_path_at_the_commanded_speed(run):
+    """P(q(t)) is on the path and |dP/dt| = ṡ (the laws' speed), to the run's accuracy."""
+    chain = paper_chain()
+    fast, _ = _laws()
+    times = np.linspace(0.1, 3.9, 20)
+    traj = timing.timed_trajectory(run, fast, times, order=1)
+    for q, qd in zip(traj.q, traj.qd):
+        assert np.linalg.norm(chain.jacobian(q) @ qd) == pytest.approx(0.25, rel=1e-4)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_eq13_gives_the_geometric_ratios(tmp_path, seed):
+    """Speed ratios from the time-based solution (eq. 11 inverted order by order, then eq. 13)
+    equal the geometric solver's, to 1e-9, orders 1-5, at non-singular poses of random chains,
+    for random speed laws."""
+    rng = np.random.default_rng(200 + seed)
+    chain = write_random_chain(tmp_path, rng)
+    t, n = random_frame(rng)
+    q0 = well_conditioned_pose(chain, rng, lambda point, jac: t)
+    path = tk.Helix.from_frenet(chain.position(q0), t, n, rng.uniform(0.3, 1.5), rng.uniform(-1, 1))
+    for p in range(1, 6):
+        geometric = tk.speed_ratios(chain, q0, path, p)
+        s_rates = rng.uniform(0.3, 1.0, p) * rng.choice([-1, 1], p)
+        derivs = timing.time_derivatives(chain, q0, path, s_rates, s=geometric.s)
+        from_time = timing.ratios_from_time_derivatives(derivs, geometric.leading_index)
+        np.testing.assert_allclose(from_time, geometric.ratios, atol=1e-9 * max(1, np.abs(geometric.ratios).max()))
+
+
+def test_eq13_rejects_a_still_leading_joint():
+    with pytest.raises(tk.InvalidConfigurationError, match="does not move"):
+        timing.ratios_from_time_derivatives(np.array([[1.0, 0.0, 2.0]]), leading=1)

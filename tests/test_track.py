@@ -1,0 +1,214 @@
+"""Tracking whole paths: error under the limit, corrections, leading-joint switching, stops."""
+
+import numpy as np
+import pytest
+
+import tracker as tk
+from problems import PAPER_Q0, error_slope, inverse_kinematics, paper_chain, paper_helix, workspace_helix_start
+from tracker.baseline import resolved_rate
+from tracker.ratios import _coordination_matrix, _rank_ratio
+
+STEP = 0.0025  # [rad]
+LIMIT = 1e-3  # [m]
+
+
+@pytest.fixture(scope="module")
+def helix_runs():
+    chain = paper_chain()
+    helix, q0 = workspace_helix_start(chain)
+    turn = 2 * np.pi / helix.omega
+    return chain, helix, q0, {p: tk.track(chain, q0, helix, p, STEP, LIMIT, length=turn) for p in (1, 2, 3, 4)}
+
+
+def test_error_stays_under_the_limit_for_a_whole_helix_turn(helix_runs):
+    """Orders 1-4, one full turn (1.91 m, κ ≈ 3.2 m⁻¹), step 0.0025 rad: the run reaches the end
+    and the distance from the helix stays below the 1 mm limit at every pose."""
+    _, helix, _, runs = helix_runs
+    for p, run in runs.items():
+        assert run.stop_reason == "end of path", (p, run.summary())
+        assert run.arc_length == pytest.approx(2 * np.pi / helix.omega, abs=1e-6)
+        assert run.max_error < LIMIT, (p, run.summary())
+
+
+def test_higher_order_needs_fewer_corrections(helix_runs):
+    """For a fixed step the count of corrections does not grow with the order, and order 1
+    needs some where order 4 needs none."""
+    counts = [len(helix_runs[3][p].corrections) for p in (1, 2, 3, 4)]
+    assert counts == sorted(counts, reverse=True)
+    assert counts[0] > 0 and counts[-1] == 0
+    maxima = [helix_runs[3][p].max_error for p in (2, 3, 4)]
+    assert maxima == sorted(maxima, reverse=True)
+
+
+def test_corrections_bring_the_error_down(helix_runs):
+    """Every correction of the order-1 run ends with an error below where it started."""
+    run = helix_runs[3][1]
+    for c in run.corrections:
+        stretch = run.errors[c.step :]
+        ends = np.flatnonzero(~run.correcting[c.step + 1 :])
+        end = c.step + 1 + (ends[0] if ends.size else len(stretch) - 1)
+        assert run.errors[end] < c.error
+
+
+def _varying_curve():
+    """A conical spiral: curvature and torsion both vary along it."""
+    def curve(t):
+        r = 0.25 + 0.04 * t
+        return [1.2 + r * np.cos(t), 0.3 + r * np.sin(t), 0.3 + 0.06 * t + 0.02 * t * t]
+
+    return tk.ParametricPath(curve, (0.0, 2 * np.pi))
+
+
+def test_varying_curvature_and_torsion_under_the_limit():
+    """A curve with varying κ and τ (ParametricPath, tracked through its arc-length reversion),
+    orders 1-4: under the limit to the end."""
+    chain = paper_chain()
+    path = _varying_curve()
+    q0 = inverse_kinematics(chain, path.position(0.0), np.radians([20, 10, 60]))
+    corrections = []
+    for p in (1, 2, 3, 4):
+        run = tk.track(chain, q0, path, p, 0.005, 2e-3)
+        assert run.stop_reason == "end of path" and run.max_error < 2e-3, (p, run.summary())
+        corrections.append(len(run.corrections))
+    assert corrections == sorted(corrections, reverse=True)
+
+
+def test_leading_joint_switch_keeps_the_joint_path_continuous(helix_runs):
+    """Along the helix the first leading joint approaches a dwell (its coordination matrix loses
+    conditioning) and another takes over; the joint path has no jump there (each step moves the
+    joints by at most a few steps' worth), and the error law holds for the new leader."""
+    chain, helix, _, runs = helix_runs
+    run = runs[3]
+    switches = np.flatnonzero(np.diff(run.leading)) + 1
+    assert switches.size >= 1
+    k = int(switches[0])
+    old, new = run.leading[k - 1], run.leading[k]
+    tangent = helix.derivatives(run.s[k], 1)[1]
+    jac = chain.jacobian(run.q[k])
+    assert _rank_ratio(_coordination_matrix(jac, tangent, old)) < 0.5 * _rank_ratio(_coordination_matrix(jac, tangent, new))
+    steps = np.abs(np.diff(run.q, axis=0)).max(axis=1)
+    assert steps.max() < 5 * STEP
+    assert abs(steps[k] - steps[k - 1]) < 2 * STEP
+    # error law across the switch: from the switch pose, led by the new joint, on the helix
+    # through P there (the run is within the error limit of the desired one)
+    helix_here = tk.Helix.from_frenet(chain.position(run.q[k]), tangent, helix.frenet(run.s[k])[1],
+                                      helix.curvature, helix.torsion)
+    for p in (1, 2, 3):
+        ratios = tk.speed_ratios(chain, run.q[k], helix_here, p, leading=chain.joint_names[new])
+        assert error_slope(chain, ratios, helix_here) == pytest.approx(p + 1, abs=0.3)
+
+
+def test_geometric_tracking_beats_open_loop_resolved_rate_with_the_same_steps(helix_runs):
+    """Same helix, same number of steps: the order-3 geometric run's worst error is below both
+    the open-loop resolved-rate run's and the closed-loop (one Newton step per point) run's."""
+    chain, helix, q0, runs = helix_runs
+    run = runs[3]
+    open_loop = resolved_rate(chain, q0, helix, run.n_steps, run.arc_length, feedback=0.0)
+    closed_loop = resolved_rate(chain, q0, helix, run.n_steps, run.arc_length, feedback=1.0)
+    assert run.max_error < closed_loop.max_error < open_loop.max_error
+
+
+def test_paper_helix_stops_at_the_edge_of_the_workspace():
+    """The paper's helix leaves the 3R's reach (|P| = a2 + a3): the run stops, unreachable, with
+    the elbow nearly straight, and keeps every pose computed."""
+    chain = paper_chain()
+    run = tk.track(chain, PAPER_Q0, paper_helix(chain), 3, 0.02, 1e-3, length=5.0)
+    assert run.stop_reason == "unreachable"
+    assert run.n_steps > 10 and len(run.q) == run.n_steps + 1
+    assert abs(run.q[-1][2]) < np.radians(5)
+    assert run.max_error < 1e-3
+
+
+def test_planar_chains_track_circles_in_their_plane():
+    """The bundled planar 2R and example-robot-data's double pendulum (P at 0.2 m on link2)."""
+    for chain in (tk.load_chain(paper_chain().urdf_path.replace("spatial_3r", "planar_2r")),
+                  tk.load_chain("double_pendulum", frame="link2", offset=(0, 0, 0.2))):
+        q0 = np.array([0.4, 1.1])
+        jac = chain.jacobian(q0)
+        normal = np.cross(jac[:, 0], jac[:, 1])
+        normal /= np.linalg.norm(normal)
+        point = chain.position(q0)
+        reach = np.linalg.norm(jac[:, 0])
+        circle = tk.Circle(point + 0.3 * reach * jac[:, 1] / np.linalg.norm(jac[:, 1]), 0.3 * reach, normal=normal)
+        run = tk.track(chain, q0, circle, 3, 0.005, 1e-3 * reach, length=np.pi * 0.3 * reach)
+        assert run.stop_reason in ("end of path", "unreachable", "joint limit"), run.summary()
+        assert run.n_steps > 20 and run.max_error < 1e-3 * reach
+
+
+class TestBadInput:
+    def setup_method(self):
+        self.chain = paper_chain()
+        self.helix = paper_helix(self.chain)
+
+    @pytest.mark.parametrize("step", [0, -0.01, np.nan, "x"])
+    def test_bad_step(self, step):
+        with pytest.raises(tk.InvalidParameterError, match="step"):
+            tk.track(self.chain, PAPER_Q0, self.helix, 2, step, 1e-3, length=0.1)
+
+    @pytest.mark.parametrize("limit", [0, -1e-3, np.inf])
+    def test_bad_error_limit(self, limit):
+        with pytest.raises(tk.InvalidParameterError, match="error_limit"):
+            tk.track(self.chain, PAPER_Q0, self.helix, 2, 0.01, limit, length=0.1)
+
+    def test_start_off_the_path(self):
+        with pytest.raises(tk.PointNotOnPathError, match="start pose"):
+            tk.track(self.chain, PAPER_Q0 + 0.1, self.helix, 2, 0.01, 1e-3, length=0.1)
+
+    def test_unbounded_path_needs_a_length(self):
+        with pytest.raises(tk.InvalidParameterError, match="length="):
+            tk.track(self.chain, PAPER_Q0, self.helix, 2, 0.01, 1e-3)
+
+    def test_path_shorter_than_one_step_ends_exactly_at_its_end(self):
+        point = self.chain.position(PAPER_Q0)
+        line = tk.Line(point, [0, 1, 1], length=0.001)
+        run = tk.track(self.chain, PAPER_Q0, line, 3, 0.05, 1e-3)
+        assert run.stop_reason == "end of path" and run.n_steps == 1
+        assert run.s[-1] == pytest.approx(0.001, abs=1e-9)
+
+    def test_joint_limit_stops_the_run_and_keeps_it(self, tmp_path):
+        urdf = open(self.chain.urdf_path).read().replace(
+            '<limit lower="-3.14159" upper="3.14159" effort="10" velocity="2"/>\n  </joint>\n  <joint name="joint3"',
+            '<limit lower="-3.14159" upper="0.3" effort="10" velocity="2"/>\n  </joint>\n  <joint name="joint3"')
+        assert 'upper="0.3"' in urdf
+        path = tmp_path / "limited.urdf"
+        path.write_text(urdf)
+        chain = tk.load_chain(path)
+        run = tk.track(chain, PAPER_Q0, paper_helix(chain), 3, 0.02, 1e-3, length=1.0)
+        assert run.stop_reason == "joint limit" and "joint2" in run.message
+        assert run.n_steps > 0 and np.all(run.q[:, 1] <= 0.3)
+
+    def test_interrupt_keeps_what_was_computed(self):
+        calls = []
+
+        def progress(done, total):
+            calls.append(done)
+            if len(calls) == 5:
+                raise KeyboardInterrupt
+
+        run = tk.track(self.chain, PAPER_Q0, self.helix, 2, 0.01, 1e-3, length=0.3, progress=progress)
+        assert run.stop_reason == "interrupted" and run.n_steps == 5 and len(run.q) == 6
+
+
+def test_save_and_load_round_trip(tmp_path, helix_runs):
+    run = helix_runs[3][2]
+    target = tmp_path / "run.npz"
+    run.save(target)
+    back = tk.TrackResult.load(target)
+    np.testing.assert_array_equal(back.q, run.q)
+    np.testing.assert_array_equal(back.ratios, run.ratios)
+    assert back.stop_reason == run.stop_reason and back.corrections == run.corrections
+    assert back.joint_names == run.joint_names and back.order == run.order
+
+
+def test_interrupted_save_leaves_no_file(tmp_path, helix_runs, monkeypatch):
+    """An error while writing leaves neither a half-written target nor a temporary file."""
+    run = helix_runs[3][2]
+
+    def broken(handle, **arrays):
+        handle.write(b"partial")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(np, "savez", broken)
+    with pytest.raises(OSError):
+        run.save(tmp_path / "run.npz")
+    assert list(tmp_path.iterdir()) == []
