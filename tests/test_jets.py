@@ -64,7 +64,7 @@ def test_reversion_is_the_compositional_inverse(a):
     """compose(a, reverse(a)) = σ for a_0 = 0, a_1 ≠ 0."""
     a = a.copy()
     a[0] = 0.0
-    a[1] = 0.5 + abs(a[1])
+    a[1] = 1.0 + abs(a[1])  # |a_1| >= 1 keeps the reversed coefficients O(1) (they grow like (a_2/a_1²)^k)
     identity = np.zeros(len(a))
     identity[1] = 1.0
     np.testing.assert_allclose(jets.compose(a, jets.reverse(a)), identity, atol=1e-9)
