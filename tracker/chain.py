@@ -130,6 +130,28 @@ class Chain:
                 out[idx] = q[j]
         return out
 
+    def full_configuration(self, q) -> np.ndarray:
+        """The full robot's Pinocchio configuration: the locked joints at their reference, the
+        chain's joints at q (for display)."""
+        q = self.check_q(q)
+        out = self.reference_q.copy()
+        for j, joint in enumerate(self.joints):
+            idx = self.full_model.joints[self.full_model.getJointId(joint.name)].idx_q
+            if joint.kind == "continuous":
+                out[idx : idx + 2] = np.cos(q[j]), np.sin(q[j])
+            else:
+                out[idx] = q[j]
+        return out
+
+    def reference_coordinates(self) -> np.ndarray:
+        """The chain's coordinates in the reference configuration (neutral unless locked)."""
+        out = np.zeros(self.n_joints)
+        for j, joint in enumerate(self.joints):
+            idx = self.full_model.joints[self.full_model.getJointId(joint.name)].idx_q
+            ref = self.reference_q
+            out[j] = np.arctan2(ref[idx + 1], ref[idx]) if joint.kind == "continuous" else ref[idx]
+        return out
+
     # -- kinematics ----------------------------------------------------------------------
     def position(self, q) -> np.ndarray:
         """P in the world frame [m] at joint coordinates q (Pinocchio forward kinematics)."""

@@ -1,32 +1,307 @@
-"""The ``tracker`` command line."""
+"""The ``tracker`` command line: inspect a robot, solve speed ratios, track a path, replay it
+in Meshcat, reproduce the paper.
+
+SOURCE is a URDF file or an example-robot-data robot name; SPEC a path description
+(:mod:`tracker.spec`), e.g. ``"helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"``.
+"""
 
 from __future__ import annotations
 
 import argparse
+import itertools
+import json
 import sys
+from pathlib import Path as FilePath
 
 import numpy as np
 
-from .exceptions import TrackerError
+from .exceptions import ChainLoadError, TrackerError
+
+PAPER_PATH_SPEC = "helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, no usage dump
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+# -- shared helpers ----------------------------------------------------------------------
+
+def _chain(args):
+    from .chain import load_chain
+
+    return load_chain(args.source, joints=args.joints, frame=args.frame, offset=args.offset)
+
+
+def _q0(args, chain) -> np.ndarray:
+    if args.q0 is None:
+        return chain.reference_coordinates()
+    q = np.asarray(args.q0, dtype=float)
+    if args.degrees and len(q) == chain.n_joints:  # prismatic coordinates stay in metres
+        q = np.where([j.kind == "prismatic" for j in chain.joints], q, np.radians(q))
+    return chain.check_q(q, "--q0")
+
+
+def _path(args, chain, q0):
+    from . import spec
+
+    return spec.build(args.path, chain.position(q0))
+
+
+def _add_chain_args(p, path_required: bool = True) -> None:
+    p.add_argument("source", help="URDF file or example-robot-data robot name")
+    p.add_argument("--joints", nargs="+", help="the 3 (or 2) joints that move; default: all when 2 or 3")
+    p.add_argument("--frame", help="frame whose origin is P (default: the chain's tip)")
+    p.add_argument("--offset", nargs=3, type=float, metavar=("X", "Y", "Z"), help="P as a point of the frame [m]")
+    p.add_argument("--q0", nargs="+", type=float, help="start pose, one number per joint, root to tip")
+    p.add_argument("--degrees", action="store_true", help="--q0 angles in degrees (prismatic stay in m)")
+    p.add_argument("--path", required=path_required, metavar="SPEC", help="desired path through P (see tracker.spec)")
+    p.add_argument("--order", type=int, default=3, help="order of coordination (default 3)")
+    p.add_argument("--leading", help="leading joint (default: the one farthest from a dwell)")
+
+
+# -- subcommands -------------------------------------------------------------------------
+
+def _cmd_inspect(args) -> int:
+    """Joints and frames as the URDF states them (yourdfpy), then the joint triples (or pairs)
+    that make a full-rank chain for a frame origin (Pinocchio)."""
+    import yourdfpy
+
+    from .chain import _resolve_source, load_chain
+
+    name, urdf, _ = _resolve_source(args.source)
+    try:
+        robot = yourdfpy.URDF.load(urdf, build_scene_graph=False, load_meshes=False)
+    except Exception as e:  # yourdfpy raises many kinds; report its words
+        raise ChainLoadError(f"could not read URDF {urdf}: {e}") from e
+    print(f"{name}: {urdf}")
+    print(f"{'joint':<28}{'type':<12}{'axis':<20}{'limits':<22}parent -> child")
+    movable = []
+    for joint in robot.robot.joints:
+        axis = "" if joint.type == "fixed" else np.array2string(np.asarray(joint.axis, dtype=float), precision=3)
+        lim = ""
+        if joint.limit is not None and joint.type in ("revolute", "prismatic"):
+            lo, hi = joint.limit.lower, joint.limit.upper
+            lim = f"[{lo:.4g}, {hi:.4g}]" + (" (none)" if lo is not None and hi is not None and lo >= hi else "")
+        print(f"{joint.name:<28}{joint.type:<12}{axis:<20}{lim:<22}{joint.parent} -> {joint.child}")
+        if joint.type in ("revolute", "continuous", "prismatic") and joint.mimic is None:
+            movable.append(joint.name)
+    print(f"\nlinks (frames): {', '.join(link.name for link in robot.robot.links)}")
+    chains = []
+    for size in (3, 2):
+        for combo in itertools.combinations(movable, size):
+            try:
+                chain = load_chain(args.source, joints=list(combo))
+            except TrackerError:
+                continue
+            q = np.random.default_rng(0).uniform(-1, 1, chain.n_joints)
+            if np.linalg.matrix_rank(chain.jacobian(q), tol=1e-9) == size:
+                chains.append((combo, chain.frame_name))
+        if chains:
+            break
+    print("\nnon-redundant regional chains (joints -> default tracked frame):")
+    for combo, frame in chains[:40]:
+        print(f"  {', '.join(combo)} -> {frame}")
+    if not chains:
+        print("  none: no 3 (or 2) movable joints on one chain move a frame origin with full rank "
+              "(try --frame/--offset with tracker ratios)")
+    elif len(chains) > 40:
+        print(f"  ... and {len(chains) - 40} more")
+    return 0
+
+
+def _ratios_json(result) -> dict:
+    return {
+        "joint_names": result.joint_names, "leading": result.leading, "q0": result.q0.tolist(), "s": result.s,
+        "order": result.order, "ratios": {n: row.tolist() for n, row in zip(result.joint_names, result.ratios)},
+        "arc_length_rates": result.arc_length_rates.tolist(), "residual": result.residual,
+        "condition": result.condition, "rank": result.rank, "warning": result.warning,
+    }
+
+
+def _cmd_ratios(args) -> int:
+    from .ratios import speed_ratios
+
+    chain = _chain(args)
+    q0 = _q0(args, chain)
+    result = speed_ratios(chain, q0, _path(args, chain, q0), args.order, leading=args.leading)
+    if args.json:
+        print(json.dumps(_ratios_json(result), indent=2))
+        return 0
+    print(result.table())
+    print(f"\nresidual {result.residual:.1e} m, condition number {result.condition:.3g}")
+    if result.warning:
+        print(f"warning: {result.warning}")
+    return 0
+
+
+class _ProgressBar:
+    """A tqdm bar on stderr, opened at the first update (so bad input prints no empty bar)."""
+
+    def __init__(self, label: str):
+        self.label, self.bar = label, None
+
+    def update(self, done: float, total: float) -> None:
+        if self.bar is None:
+            try:
+                from tqdm import tqdm
+            except ImportError:  # the bar is a nicety: run without it
+                return
+            self.bar = tqdm(total=1000, desc=self.label, unit="‰", file=sys.stderr, leave=False, mininterval=0.2)
+        self.bar.n = int(1000 * done / total) if total else 0
+        self.bar.refresh()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _track(args, chain, q0, path):
+    from .track import track
+
+    bar = None if getattr(args, "quiet", False) else _ProgressBar("tracking")
+    try:
+        return track(chain, q0, path, args.order, args.step, args.error_limit, length=args.length,
+                     leading=args.leading, progress=bar.update if bar else None)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _add_track_args(p) -> None:
+    p.add_argument("--step", type=float, default=0.01, help="step of the leading joint [rad or m] (default 0.01)")
+    p.add_argument("--error-limit", type=float, default=1e-3, help="largest distance from the path [m]")
+    p.add_argument("--length", type=float, help="arc length to track [m] (default: to the path's end)")
+
+
+def _cmd_track(args) -> int:
+    chain = _chain(args)
+    q0 = _q0(args, chain)
+    run = _track(args, chain, q0, _path(args, chain, q0))
+    print(run.summary())
+    for w in run.warnings[:3]:
+        print(f"warning: {w}")
+    if args.out:
+        run.save(args.out)
+        print(f"saved {args.out}")
+    return 0
+
+
+def _generated_paths(chain, q0, path, order, leading, span: float = 0.4) -> dict:
+    """P(q(λ)) for orders 1..order, λ covering about ``span`` [m] of arc length each way."""
+    from .ratios import speed_ratios
+
+    out = {}
+    for p in range(1, order + 1):
+        result = speed_ratios(chain, q0, path, p, leading=leading)
+        rate = max(abs(result.arc_length_rates[0]), 1e-3)
+        lam = np.linspace(-span / rate, span / rate, 241)
+        out[p] = chain.kinematics.position(result.joint_positions(lam))
+    return out
+
+
+def _cmd_view(args) -> int:
+    from . import view
+    from .track import TrackResult
+
+    chain = _chain(args)
+    q0 = _q0(args, chain)
+    path = _path(args, chain, q0)
+    run = None
+    if args.run:
+        run = TrackResult.load(args.run)
+        q0 = run.q[0]
+    elif args.length:
+        run = _track(args, chain, q0, path)
+    generated = _generated_paths(chain, q0, path, args.order, args.leading)
+    t, n, _ = path.frenet(path.closest(chain.position(q0)).s)
+    scene = view.replay(chain, path, q0, generated, run=run, frenet=(chain.position(q0), t, n))
+    if args.no_robot:
+        scene.show_robot(False)
+    if args.html:
+        scene.save_html(args.html)
+        print(f"wrote {args.html}")
+        return 0
+    print(f"Meshcat viewer: {scene.url}  (Ctrl-C to stop)")
+    try:
+        while True:
+            import time
+
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from . import paper, plots
+
+    out = FilePath(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    print(paper.comparison_table(paper.paper_ratios(args.order)))
+    data = paper.generated_paths(step_degrees=args.step_degrees)
+    chain = paper.paper_chain()
+    fig2 = plots.figure2(data, paper.paper_helix(chain), out / "fig2_generated_paths.png")
+    fig3 = plots.figure3(data, out / "fig3_tracking_error.png")
+    np.savez(out / "fig3_tracking_error.npz", **{k: v for k, v in data.items() if not k.startswith("points")})
+    print(f"\nwrote {fig2}, {fig3} and {out / 'fig3_tracking_error.npz'}")
+    return 0
 
 
 def _cmd_demo(args) -> int:
     from . import paper
+    from .track import track
 
     result = paper.paper_ratios(args.order)
     print("The paper's example: spatial 3R (robots/spatial_3r.urdf), ν0 = 40°, λ0 = 10°, μ0 = 70°,")
     print("helix κ = τ = 1/2, leading joint λ = joint2.\n")
     print(paper.comparison_table(result))
     print(f"\ncoordination residual {result.residual:.1e} m, condition number {result.condition:.2f}")
+    chain = paper.paper_chain()
+    print("\nTracking 0.5 m of the helix from there (step 0.01 rad, error limit 1 mm):")
+    for order in (1, 2, 3):
+        run = track(chain, paper.paper_q0(), paper.paper_helix(chain), order, 0.01, 1e-3, length=0.5)
+        print(f"  order {order}: {run.summary()}")
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="tracker", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="the paper's ratio table from the bundled 3R URDF")
-    demo.add_argument("--order", type=int, default=6, help="highest order (default 6)")
-    demo.set_defaults(run=_cmd_demo)
+    parser = _Parser(prog="tracker", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("inspect", help="joints, frames and the joint triples that can track")
+    p.add_argument("source", help="URDF file or example-robot-data robot name")
+    p.set_defaults(handler=_cmd_inspect)
+
+    p = sub.add_parser("ratios", help="speed ratios of any order at a pose")
+    _add_chain_args(p)
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.set_defaults(handler=_cmd_ratios)
+
+    p = sub.add_parser("track", help="track a path with correction")
+    _add_chain_args(p)
+    _add_track_args(p)
+    p.add_argument("--out", help="save the run (.npz, written atomically)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_cmd_track)
+
+    p = sub.add_parser("view", help="replay in Meshcat (or --html FILE for a self-contained page)")
+    _add_chain_args(p)
+    _add_track_args(p)
+    p.add_argument("--run", help="a saved run (.npz) to animate; else --length tracks a fresh one")
+    p.add_argument("--html", help="write a static page instead of serving")
+    p.add_argument("--no-robot", action="store_true", help="hide the robot's meshes")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_cmd_view)
+
+    p = sub.add_parser("reproduce", help="the paper's table, Fig. 2 and Fig. 3 (PNG)")
+    p.add_argument("--out", default="paper_figures", help="output folder (default paper_figures)")
+    p.add_argument("--order", type=int, default=6, help="highest order in the table (default 6)")
+    p.add_argument("--step-degrees", type=float, default=1e-3, help="λ sampling for the figures (default 1e-3°)")
+    p.set_defaults(handler=_cmd_reproduce)
+
+    p = sub.add_parser("demo", help="the paper's ratio table and a short tracked run")
+    p.add_argument("--order", type=int, default=6, help="highest order (default 6)")
+    p.set_defaults(handler=_cmd_demo)
     return parser
 
 
@@ -34,8 +309,11 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.run(args)
+        return args.handler(args)
     except TrackerError as e:
+        print(f"tracker: error: {e}", file=sys.stderr)
+        return 2
+    except ImportError as e:
         print(f"tracker: error: {e}", file=sys.stderr)
         return 2
 

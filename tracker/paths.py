@@ -211,6 +211,22 @@ class Helix(Path):
         return (self.center + self.radius * (np.cos(theta) * self.e1 + np.sin(theta) * self.e2)
                 + self.rise * theta * self.axis)
 
+    def distances(self, points: np.ndarray, s_guess: np.ndarray, iterations: int = 30) -> tuple[np.ndarray, np.ndarray]:
+        """Vectorized local closest points: Newton on |R(s) - X|² from each guess, for many
+        points at once (used for error curves sampled finely). Returns (s, distance)."""
+        x = np.asarray(points, dtype=float)
+        s = np.asarray(s_guess, dtype=float).copy()
+        for _ in range(iterations):
+            theta = self.omega * s[:, None]
+            rel = self.center + self.radius * (np.cos(theta) * self.e1 + np.sin(theta) * self.e2) \
+                + self.rise * theta * self.axis - x
+            d1 = self.omega * (self.radius * (-np.sin(theta) * self.e1 + np.cos(theta) * self.e2) + self.rise * self.axis)
+            d2 = -self.omega**2 * self.radius * (np.cos(theta) * self.e1 + np.sin(theta) * self.e2)
+            grad = np.sum(d1 * rel, axis=1)
+            curv = np.sum(d2 * rel, axis=1) + np.sum(d1 * d1, axis=1)
+            s = np.clip(s - grad / curv, *self.s_range)
+        return s, np.linalg.norm(self.positions(s) - x, axis=1)
+
     def closest(self, point, s_guess=None) -> ClosestPoint:
         x = _vector(point, "point")
         lo, hi = self.s_range

@@ -223,7 +223,7 @@ def track(chain: Chain, q_start, path: Path, order: int, step: float, error_limi
     lead = None if leading is None else chain.joint_names.index(leading)
     correction: Correction | None = None
     stop, message = "max steps", ""
-    reference_progress, stalled, step_arc = None, 0, 0.0
+    reference_progress, best_progress, stalled, step_arc = None, 0.0, 0, 0.0
     try:
         for k in range(max_steps):
             if correction is not None:
@@ -293,10 +293,13 @@ def track(chain: Chain, q_start, path: Path, order: int, step: float, error_limi
                 if rejoin > 0:
                     correction = Correction(k + 1, near.s, near.distance, rejoin)
                     corrections.append(correction)
-            progress_made = direction * (near.s - ss[-2])
+            progress_made = direction * (near.s - s0)
             reference_progress = reference_progress or abs(progress_made)
-            stalled = stalled + 1 if progress_made < 1e-3 * reference_progress else 0
-            if stalled >= 3:
+            if progress_made > best_progress + 1e-3 * reference_progress:
+                best_progress, stalled = progress_made, 0
+            else:
+                stalled += 1  # no new ground: stepping back and forth at the edge of the workspace
+            if stalled >= 10:
                 stop, message = "unreachable", (f"P stopped advancing at s = {near.s:.6g} m (the edge of the workspace "
                                                 f"or a singular pose; Jacobian rank {ratios.rank})")
                 break

@@ -1,0 +1,104 @@
+"""The command line: every subcommand on the bundled 3R (short settings), and bad input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import tracker as tk
+from problems import PAPER_Q0, ROOT, SPATIAL_3R, paper_chain, paper_helix
+from tracker import cli
+
+PAPER = ["--q0", "40", "10", "70", "--degrees", "--path", cli.PAPER_PATH_SPEC, "--leading", "joint2"]
+
+
+def run_cli(capsys, *argv) -> tuple[int, str, str]:
+    code = cli.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_ratios_json_equals_the_library(capsys):
+    """`tracker ratios ... --json` on the bundled 3R equals speed_ratios, all orders 1-6."""
+    code, out, _ = run_cli(capsys, "ratios", SPATIAL_3R, *PAPER, "--order", 6, "--json")
+    assert code == 0
+    data = json.loads(out)
+    chain = paper_chain()
+    lib = tk.speed_ratios(chain, PAPER_Q0, paper_helix(chain), 6, leading="joint2")
+    assert data["joint_names"] == lib.joint_names and data["leading"] == "joint2"
+    for name, row in zip(lib.joint_names, lib.ratios):
+        np.testing.assert_allclose(data["ratios"][name], row, atol=1e-12)
+    np.testing.assert_allclose(data["arc_length_rates"], lib.arc_length_rates, atol=1e-12)
+
+
+def test_ratios_table(capsys):
+    code, out, _ = run_cli(capsys, "ratios", SPATIAL_3R, *PAPER, "--order", 3)
+    assert code == 0 and "-1.4905" in out and "0.5272" in out and "(lead)" in out
+
+
+def test_ratios_with_a_frenet_spec_in_json(capsys):
+    spec = json.dumps({"kind": "frenet", "tangent": [0, 1, 1], "normal": [-1, 0, 0], "curvature": [0.5],
+                       "torsion": [0.5]})
+    code, out, _ = run_cli(capsys, "ratios", SPATIAL_3R, "--q0", 40, 10, 70, "--degrees", "--path", spec,
+                           "--leading", "joint2", "--json")
+    assert code == 0 and json.loads(out)["ratios"]["joint3"][2] == pytest.approx(0.3481, abs=5e-5)
+
+
+def test_inspect_lists_joints_and_chains(capsys):
+    code, out, _ = run_cli(capsys, "inspect", SPATIAL_3R)
+    assert code == 0 and "tip_joint" in out and "fixed" in out and "joint1, joint2, joint3 -> tip" in out
+
+
+def test_track_saves_a_run(capsys, tmp_path):
+    target = tmp_path / "run.npz"
+    code, out, _ = run_cli(capsys, "track", SPATIAL_3R, *PAPER, "--order", 3, "--step", 0.02, "--length", 0.3,
+                           "--out", target, "--quiet")
+    assert code == 0 and "end of path" in out
+    run = tk.TrackResult.load(target)
+    assert run.arc_length == pytest.approx(0.3, abs=1e-9) and run.max_error < 1e-3
+
+
+def test_view_writes_a_page(capsys, tmp_path):
+    target = tmp_path / "scene.html"
+    code, out, _ = run_cli(capsys, "view", SPATIAL_3R, *PAPER, "--order", 2, "--length", 0.2, "--step", 0.02,
+                           "--html", target, "--quiet")
+    assert code == 0 and target.stat().st_size > 10_000 and "<html" in target.read_text()[:2000].lower()
+
+
+def test_reproduce_writes_figures_whose_error_falls_with_the_order(capsys, tmp_path):
+    """`tracker reproduce`: the PNGs exist, and by the data saved beside them the error near s = 0
+    (|s| < 0.05 m) is smaller for each higher order."""
+    code, out, _ = run_cli(capsys, "reproduce", "--out", tmp_path, "--step-degrees", 0.01)
+    assert code == 0 and "-1.4905" in out
+    for name in ("fig2_generated_paths.png", "fig3_tracking_error.png"):
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    data = np.load(tmp_path / "fig3_tracking_error.npz")
+    near = [data[f"error_{p}"][np.abs(data[f"s_{p}"]) < 0.05].max() for p in (1, 2, 3)]
+    assert near[0] > near[1] > near[2] > 0
+
+
+def test_demo(capsys):
+    code, out, _ = run_cli(capsys, "demo", "--order", 3)
+    assert code == 0 and out.count("end of path") == 3
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["ratios", "ur55", "--path", "line direction=0,0,1"], "neither a URDF file"),
+    (["ratios", "missing.urdf", "--path", "line direction=0,0,1"], "not found"),
+    (["ratios", str(SPATIAL_3R), "--path", "blob x=1"], "unknown path kind"),
+    (["ratios", str(SPATIAL_3R), "--path", "helix tangent=0,1,1"], "needs keys"),
+    (["ratios", str(SPATIAL_3R), "--path", "helix tangent=0,1,1 normal=0,1,0 curvature=1 torsion=0"],
+     "perpendicular"),
+    (["ratios", str(SPATIAL_3R), "--q0", "1", "2", "--path", "line direction=0,0,1"], "3 entries"),
+    (["ratios", str(SPATIAL_3R), "--q0", "a", "--path", "line direction=0,0,1"], "invalid float"),
+    (["ratios", str(SPATIAL_3R), "--order", "0", "--path", "line direction=0,0,1"], ">= 1"),
+    (["track", str(SPATIAL_3R), "--step", "-1", "--path", "line direction=0,0,1 length=1"], "step"),
+])
+def test_bad_input_prints_one_line_and_exits_non_zero(argv, words):
+    """Run as a user would (a subprocess): exit code 2, one line on stderr, no traceback."""
+    proc = subprocess.run([sys.executable, "-m", "tracker.cli", *argv], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0] and "Traceback" not in proc.stderr, proc.stderr
