@@ -14,7 +14,7 @@ def run(script, *args, cwd=None):
 
 
 def test_speed_ratios_script():
-    out = run("speed_ratios.py", SPATIAL_3R, "--order", 3)
+    out = run("speed_ratios.py", SPATIAL_3R, "--order", 3, "--leading", "joint2")
     assert "-1.4905" in out and "0.5272" in out
 
 

@@ -16,14 +16,22 @@ series and so differentiated to any order (used by :class:`tracker.paths.Paramet
 
 from __future__ import annotations
 
+from functools import lru_cache
 from math import factorial
 
 import numpy as np
 
 
+@lru_cache(maxsize=64)
+def _factorials(count: int) -> np.ndarray:
+    out = np.array([float(factorial(k)) for k in range(count)])
+    out.flags.writeable = False
+    return out
+
+
 def factorials(count: int) -> np.ndarray:
-    """``[0!, 1!, ..., (count-1)!]`` as floats."""
-    return np.array([float(factorial(k)) for k in range(count)])
+    """``[0!, 1!, ..., (count-1)!]`` as floats (a cached, read-only array)."""
+    return _factorials(int(count))
 
 
 def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:

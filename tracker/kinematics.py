@@ -74,10 +74,22 @@ class MultilinearChain:
     def basis(self, q: np.ndarray) -> np.ndarray:
         """u(q) of every joint, shape (..., n, 3) (q may be complex: an analytic extension)."""
         q = np.asarray(q)
-        return np.stack(
-            [np.ones_like(q), np.where(self.prismatic, q, np.cos(q)), np.where(self.prismatic, 0.0, np.sin(q))],
-            axis=-1,
-        )
+        u = np.empty(q.shape + (3,), dtype=np.result_type(q, float))
+        u[..., 0] = 1.0
+        u[..., 1] = np.cos(q)
+        u[..., 2] = np.sin(q)
+        if self.prismatic.any():
+            u[..., 1] = np.where(self.prismatic, q, u[..., 1])
+            u[..., 2] = np.where(self.prismatic, 0.0, u[..., 2])
+        return u
+
+    def basis_derivative(self, q: np.ndarray) -> np.ndarray:
+        """du/dq of every joint, shape (..., n, 3): (0, -sin q, cos q), prismatic (0, 1, 0)."""
+        q = np.asarray(q, dtype=float)
+        du = np.zeros(q.shape + (3,))
+        du[..., 1] = np.where(self.prismatic, 1.0, -np.sin(q))
+        du[..., 2] = np.where(self.prismatic, 0.0, np.cos(q))
+        return du
 
     def _contract(self, u: np.ndarray) -> np.ndarray:
         """C contracted with one basis vector per joint, u of shape (..., n, 3) → (..., 3)."""
@@ -87,23 +99,31 @@ class MultilinearChain:
         return w @ self.tensor.T
 
     def position(self, q: np.ndarray) -> np.ndarray:
-        """P(q), shape (..., 3)."""
+        """P(q), shape (..., 3) (complex q: the analytic extension, by numpy)."""
+        q = np.asarray(q)
+        from . import compiled
+
+        if compiled.active() and q.dtype.kind in "fi":
+            flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]), dtype=float)
+            return compiled.position_batch(self.tensor, self.prismatic, flat).reshape(q.shape[:-1] + (3,))
         return self._contract(self.basis(q))
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """∂P/∂q, shape (..., 3, n): joint j's basis replaced by its derivative."""
+        """∂P/∂q, shape (..., 3, n): all n columns in one contraction, column j with joint j's
+        basis replaced by its derivative."""
         q = np.asarray(q, dtype=float)
+        from . import compiled
+
+        if compiled.active():
+            flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]))
+            out = compiled.jacobian_batch(self.tensor, self.prismatic, flat)
+            return out.reshape(q.shape[:-1] + (3, q.shape[-1]))
+        n = self.n_joints
         u = self.basis(q)
-        du = np.stack(
-            [np.zeros_like(q), np.where(self.prismatic, 1.0, -np.sin(q)), np.where(self.prismatic, 0.0, np.cos(q))],
-            axis=-1,
-        )
-        cols = []
-        for j in range(self.n_joints):
-            v = u.copy()
-            v[..., j, :] = du[..., j, :]
-            cols.append(self._contract(v))
-        return np.stack(cols, axis=-1)
+        v = np.repeat(u[..., None, :, :], n, axis=-3)  # (..., n columns, n joints, 3)
+        idx = np.arange(n)
+        v[..., idx, idx, :] = self.basis_derivative(q)
+        return np.swapaxes(self._contract(v), -1, -2)
 
 
 class ChainJet:
@@ -111,8 +131,10 @@ class ChainJet:
 
     ``a`` (batch, n, K+1) holds the normalized joint coefficients a_k = q^{(k)}/k!; the caller
     fills ``a[..., m]`` and calls :meth:`coefficient` (m) for m = 1, 2, … in order. The
-    coefficient returned is linear in a[..., m] with slope the Jacobian:
-    P_m = P_m|_{a_m=0} + J a_m, which the speed-ratio solve exploits.
+    coefficient is affine in a[..., m] with slope the Jacobian, P_m = P_m|_{a_m=0} + J a_m:
+    the speed-ratio solve computes the known part with a_m = 0, solves, then applies
+    :meth:`add_newest` — every series at coefficient m is affine in a_m (through
+    u_m += u'(q0) a_m), so no second pass is needed.
     """
 
     def __init__(self, chain: MultilinearChain, q0: np.ndarray, order: int):
@@ -124,49 +146,76 @@ class ChainJet:
         size = order + 1
         self.a = np.zeros(batch + (n, size))
         self.a[..., 0] = q0
-        self.cs = np.zeros(batch + (n, 2, size))  # cos, sin series
+        self.cs = np.zeros(batch + (n, size, 2))  # (cos, sin) series, coefficient axis before the pair
         self.cs[..., 0, 0] = np.cos(q0)
-        self.cs[..., 1, 0] = np.sin(q0)
-        self.u = np.zeros(batch + (n, 3, size))
-        self.u[..., 0] = chain.basis(q0)
+        self.cs[..., 0, 1] = np.sin(q0)
+        self.u = np.zeros(batch + (n, size, 3))  # basis series, coefficient axis before the basis
+        self.u[..., 0, :] = chain.basis(q0)
+        self.du0 = chain.basis_derivative(q0)  # (batch, n, 3)
+        self.dcs0 = np.stack([-np.sin(q0), np.cos(q0)], axis=-1)  # (batch, n, 2)
         self._k = np.arange(1, size, dtype=float)
-        # partial products W_j = u_1 ⊗ ... ⊗ u_j as series, shape (batch, 3**j, K+1)
+        self._any_prismatic = bool(chain.prismatic.any())
+        # partial products W_j = u_1 ⊗ ... ⊗ u_{j+1} as series, shape (batch, K+1, 3**(j+1))
         self.w = [self.u[..., 0, :, :]]
         for j in range(1, n):
-            self.w.append(np.zeros(batch + (3 ** (j + 1), size)))
+            self.w.append(np.zeros(batch + (size, 3 ** (j + 1))))
+        for j in range(1, n):
             self._product(j, 0)
-        self.p = np.zeros(batch + (3, size))
-        self.p[..., 0] = self.w[-1][..., 0] @ chain.tensor.T
+        self.p = np.zeros(batch + (size, 3))
+        self.p[..., 0, :] = self.w[-1][..., 0, :] @ chain.tensor.T
 
     def _product(self, j: int, m: int) -> None:
         """W_j[m] = Σ_i W_{j-1}[i] ⊗ u_j[m-i]."""
-        left = self.w[j - 1][..., : m + 1]
-        right = self.u[..., j, :, m::-1] if m > 0 else self.u[..., j, :, :1]
-        prod = left @ np.swapaxes(right, -1, -2)
-        self.w[j][..., m] = prod.reshape(prod.shape[:-2] + (-1,))
+        left = self.w[j - 1][..., : m + 1, :]  # (batch, m+1, 3^j)
+        right = self.u[..., j, m::-1, :] if m > 0 else self.u[..., j, :1, :]  # (batch, m+1, 3)
+        prod = np.swapaxes(left, -1, -2) @ right  # (batch, 3^j, 3)
+        self.w[j][..., m, :] = prod.reshape(prod.shape[:-2] + (-1,))
 
     def coefficient(self, m: int) -> np.ndarray:
         """Compute and store coefficient m (≥ 1) of every series from a[..., :m+1]; return P_m."""
-        ka = self.a[..., 1 : m + 1] * self._k[:m]
+        ka = (self.a[..., 1 : m + 1] * self._k[:m])[..., None, :]  # (batch, n, 1, m)
         # (Σ j a_j c_{m-j}, Σ j a_j s_{m-j}) / m = (s_m, -c_m)
-        acc = np.einsum("...k,...ck->...c", ka, self.cs[..., m - 1 :: -1][..., :m]) / m
-        self.cs[..., 0, m] = -acc[..., 1]
-        self.cs[..., 1, m] = acc[..., 0]
-        prism = self.chain.prismatic
-        self.u[..., 1, m] = np.where(prism, self.a[..., m], self.cs[..., 0, m])
-        self.u[..., 2, m] = np.where(prism, 0.0, self.cs[..., 1, m])
+        acc = (ka @ self.cs[..., m - 1 :: -1, :][..., :m, :])[..., 0, :] / m  # (batch, n, 2)
+        self.cs[..., m, 0] = -acc[..., 1]
+        self.cs[..., m, 1] = acc[..., 0]
+        self.u[..., m, 1:] = self.cs[..., m, :]
+        if self._any_prismatic:
+            prism = self.chain.prismatic
+            self.u[..., m, 1] = np.where(prism, self.a[..., m], self.u[..., m, 1])
+            self.u[..., m, 2] = np.where(prism, 0.0, self.u[..., m, 2])
         for j in range(1, self.chain.n_joints):
             self._product(j, m)
-        self.p[..., m] = self.w[-1][..., m] @ self.chain.tensor.T
-        return self.p[..., m]
+        self.p[..., m, :] = self.w[-1][..., m, :] @ self.chain.tensor.T
+        return self.p[..., m, :]
+
+    def add_newest(self, m: int, a_m: np.ndarray, jacobian: np.ndarray) -> None:
+        """Add a_m (batch, n) to coefficient m of the joints and update every series at m
+        (coefficient m must have been computed with a[..., m] = 0)."""
+        self.a[..., m] += a_m
+        self.cs[..., m, :] += self.dcs0 * a_m[..., None]
+        delta_u = self.du0 * a_m[..., None]  # (batch, n, 3)
+        self.u[..., m, :] += delta_u  # W_0 is a view of u_1: already updated
+        delta_w = delta_u[..., 0, :]
+        for j in range(1, self.chain.n_joints):
+            delta_w = (delta_w[..., :, None] * self.u[..., j, 0, None, :]
+                       + self.w[j - 1][..., 0, :, None] * delta_u[..., j, None, :])
+            delta_w = delta_w.reshape(delta_w.shape[:-2] + (-1,))
+            self.w[j][..., m, :] += delta_w
+        self.p[..., m, :] += (jacobian @ a_m[..., None])[..., 0]
 
 
 def position_series(chain: MultilinearChain, joint_series: np.ndarray) -> np.ndarray:
     """Normalized jet of P along a whole joint series a (..., n, K+1); returns (..., 3, K+1)."""
     a = np.asarray(joint_series, dtype=float)
     order = a.shape[-1] - 1
+    from . import compiled
+
+    if compiled.active():
+        flat = np.ascontiguousarray(a.reshape((-1,) + a.shape[-2:]))
+        out = compiled.position_series(chain.tensor, chain.prismatic, flat)
+        return out.reshape(a.shape[:-2] + out.shape[-2:])
     jet = ChainJet(chain, a[..., 0], order)
     jet.a[...] = a
     for m in range(1, order + 1):
         jet.coefficient(m)
-    return jet.p
+    return np.swapaxes(jet.p, -1, -2)

@@ -168,6 +168,7 @@ class Helix(Path):
             raise InvalidPathError("start must not be parallel to the axis")
         self.e1 = e1 / np.linalg.norm(e1)
         self.e2 = np.cross(self.axis, self.e1)
+        self._plane = np.stack([self.e1, self.e2])
         self.radius = float(radius)
         self.rise = float(rise)
         self.omega = 1.0 / np.hypot(self.radius, self.rise)
@@ -197,10 +198,10 @@ class Helix(Path):
 
     def derivatives(self, s: float, order: int) -> np.ndarray:
         theta = self.omega * s
-        out = np.zeros((order + 1, 3))
-        for k in range(order + 1):
-            phase = theta + k * np.pi / 2
-            out[k] = self.radius * self.omega**k * (np.cos(phase) * self.e1 + np.sin(phase) * self.e2)
+        k = np.arange(order + 1)
+        phase = theta + k * (np.pi / 2)
+        scale = self.radius * self.omega**k
+        out = np.stack([scale * np.cos(phase), scale * np.sin(phase)], axis=-1) @ self._plane  # (order+1, 3)
         out[0] += self.center + self.rise * theta * self.axis
         if order >= 1:
             out[1] += self.rise * self.omega * self.axis

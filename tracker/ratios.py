@@ -28,6 +28,7 @@ residual is checked.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -39,6 +40,7 @@ from .exceptions import (
     PointNotOnPathError,
 )
 from .jets import factorials
+from . import compiled
 from .kinematics import ChainJet
 from .paths import Path
 
@@ -86,12 +88,12 @@ class SpeedRatios:
     def leading_index(self) -> int:
         return self.joint_names.index(self.leading)
 
-    @property
+    @cached_property
     def matched_order(self) -> int:
         """Highest p such that the coordination equations of orders 1..p all hold."""
-        scale = max(1.0, float(np.max(np.abs(self.ratios))), float(np.max(np.abs(self.arc_length_rates))))
-        ok = self.residuals <= RESIDUAL_RTOL * scale
-        return int(self.order if ok.all() else np.argmin(ok))
+        scale = max(1.0, np.abs(self.ratios).max(), np.abs(self.arc_length_rates).max())
+        failing = np.flatnonzero(self.residuals > RESIDUAL_RTOL * scale)
+        return int(failing[0]) if failing.size else self.order
 
     @property
     def geometric_order(self) -> int:
@@ -145,57 +147,141 @@ def _coordination_matrix(jac: np.ndarray, tangent: np.ndarray, lead: int) -> np.
     return np.concatenate([jac[..., others], -tangent[..., None]], axis=-1)
 
 
-def _rank_ratio(m: np.ndarray) -> np.ndarray:
-    sv = np.linalg.svd(m, compute_uv=False)
-    return sv[..., -1] / np.maximum(sv[..., 0], 1e-300)
+def normalized_volume(m: np.ndarray) -> np.ndarray:
+    """|det| of a (..., 3, k) matrix's columns over the product of their lengths (k = 2: the
+    area of the parallelogram), in [0, 1]: 1 for orthogonal columns, 0 when they are dependent.
+    A cheap stand-in for σ_min/σ_max (both vanish together, at the same rate)."""
+    norms = np.linalg.norm(m, axis=-2)
+    if m.shape[-1] == 3:
+        vol = np.abs(np.einsum("...i,...i->...", m[..., 0], np.cross(m[..., 1], m[..., 2])))
+    else:
+        vol = np.linalg.norm(np.cross(m[..., 0], m[..., 1]), axis=-1)
+    return vol / np.maximum(np.prod(norms, axis=-1), 1e-300)
+
+
+def _pseudo_inverse(mat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pseudo-inverses (..., k, 3) of (..., 3, k) matrices (k = 2 or 3) and their Frobenius
+    condition numbers ‖M‖‖M⁺‖. Regular matrices by the adjugate (k = 3) or the normal
+    equations (k = 2); the others by an SVD truncated below DWELL_RTOL·σ_max (least squares,
+    minimum norm)."""
+    k = mat.shape[-1]
+    regular = normalized_volume(mat) > DWELL_RTOL
+    pinv = np.zeros(mat.shape[:-2] + (k, 3))
+    if k == 3:
+        c1, c2, c3 = mat[..., 0], mat[..., 1], mat[..., 2]
+        adj = np.stack([np.cross(c2, c3), np.cross(c3, c1), np.cross(c1, c2)], axis=-2)
+        det = np.einsum("...i,...i->...", c1, adj[..., 0, :])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pinv = np.where(regular[..., None, None], adj / det[..., None, None], 0.0)
+    else:
+        gram = np.swapaxes(mat, -1, -2) @ mat
+        det = gram[..., 0, 0] * gram[..., 1, 1] - gram[..., 0, 1] ** 2
+        inv = np.stack([np.stack([gram[..., 1, 1], -gram[..., 0, 1]], -1),
+                        np.stack([-gram[..., 0, 1], gram[..., 0, 0]], -1)], -2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pinv = np.where(regular[..., None, None], (inv / det[..., None, None]) @ np.swapaxes(mat, -1, -2), 0.0)
+    if not np.all(regular):
+        bad = ~regular
+        u, sv, vt = np.linalg.svd(mat[bad], full_matrices=False)
+        inv_sv = np.where(sv > sv[..., :1] * DWELL_RTOL, 1.0 / np.maximum(sv, 1e-300), 0.0)
+        pinv[bad] = np.swapaxes(vt, -1, -2) @ (inv_sv[..., None] * np.swapaxes(u, -1, -2))
+    condition = np.linalg.norm(mat, axis=(-2, -1)) * np.linalg.norm(pinv, axis=(-2, -1))
+    return pinv, np.where(regular, condition, np.inf)
+
+
+def leading_scores(jac: np.ndarray, tangent: np.ndarray) -> np.ndarray:
+    """For each choice of leading joint, the normalized volume of its coordination matrix,
+    (..., n): 0 at a dwell of that joint. By Cramer's rule it is proportional to |q̇_j|·|J_j|
+    (q̇ = J⁻¹T, the joint rates that move P along T): the share of P's motion the joint makes,
+    whatever its units. Where every volume vanishes (T in the range of a singular Jacobian) the
+    scores are |q̇_j|·|J_j| with the least-squares rates q̇ = J⁺T."""
+    n = jac.shape[-1]
+    mats = np.stack([_coordination_matrix(jac, tangent, j) for j in range(n)], axis=-3)  # (..., n, 3, n)
+    scores = normalized_volume(mats)
+    undecided = scores.max(axis=-1) <= DWELL_RTOL
+    if np.any(undecided):
+        rates = (np.linalg.pinv(jac[undecided]) @ tangent[undecided][..., None])[..., 0]
+        scores[undecided] = np.abs(rates) * np.linalg.norm(jac[undecided], axis=-2)
+    return scores
 
 
 def choose_leading(jac: np.ndarray, tangent: np.ndarray) -> np.ndarray:
     """Index of the joint whose coordination matrix is best conditioned (farthest from a dwell)."""
-    scores = np.stack([_rank_ratio(_coordination_matrix(jac, tangent, j)) for j in range(jac.shape[-1])], -1)
-    return np.argmax(scores, axis=-1)
+    return np.argmax(leading_scores(jac, tangent), axis=-1)
 
 
-def solve_coefficients(chain: Chain, q0: np.ndarray, path_taylor: np.ndarray, lead: np.ndarray, order: int):
+def jacobian_rank(jac: np.ndarray) -> np.ndarray:
+    """Rank of (..., 3, n) Jacobians: n unless the normalized volume is below SINGULAR_RTOL."""
+    n = jac.shape[-1]
+    if compiled.active():
+        flat = np.ascontiguousarray(jac.reshape((-1,) + jac.shape[-2:]))
+        full = (compiled.volumes(flat) > SINGULAR_RTOL).reshape(jac.shape[:-2])
+    else:
+        full = normalized_volume(jac) > SINGULAR_RTOL
+    if np.all(full):
+        return np.full(jac.shape[:-2], n)
+    sv = np.linalg.svd(jac, compute_uv=False)
+    return np.where(full, n, np.sum(sv > sv[..., :1] * SINGULAR_RTOL, axis=-1))
+
+
+def solve_coefficients(chain: Chain, q0: np.ndarray, path_taylor: np.ndarray, lead: np.ndarray, order: int,
+                       jac: np.ndarray | None = None):
     """The order-by-order solve for a batch of poses (shape (N, n) q0, (N, order+1, 3) path
-    coefficients ρ_k = R^{(k)}(s0)/k!, (N,) leading-joint indices).
+    coefficients ρ_k = R^{(k)}(s0)/k!, (N,) leading-joint indices, -1 for "the best one"; the
+    Jacobian (N, 3, n) if already known).
 
     Each order is solved with the pseudo-inverse of the coordination matrix, truncated below
     DWELL_RTOL·σ_max: the exact solution where the matrix is regular, the least-squares,
     minimum-norm one where it is not (singular poses). Returns normalized joint coefficients
-    a (N, n, order+1), arc-length coefficients σ (N, order+1), residuals (N, order) and the
-    condition numbers (N,).
+    a (N, n, order+1), arc-length coefficients σ (N, order+1), residuals (N, order), the
+    Frobenius condition numbers (N,) of the matrix (inf where it is singular) and the leading
+    joints (N,).
     """
     batch, n = q0.shape
-    jet = ChainJet(chain.kinematics, q0, order)
-    jac = chain.kinematics.jacobian(q0)
+    if jac is None:
+        jac = chain.kinematics.jacobian(q0)
     tangent = path_taylor[:, 1]
+    if compiled.active():
+        lead = np.array(lead, dtype=np.int64)
+        mat, pinv, lead, regular, condition = compiled.prepare_batch(jac, np.ascontiguousarray(tangent), lead,
+                                                                     DWELL_RTOL)
+        undecided = np.asarray(lead) < 0
+        if np.any(undecided):  # no volume to choose by: least-squares rates (leading_scores)
+            lead[undecided] = np.argmax(leading_scores(jac[undecided], tangent[undecided]), axis=-1)
+            mat[undecided], pinv[undecided], _, regular[undecided], condition[undecided] = compiled.prepare_batch(
+                jac[undecided], np.ascontiguousarray(tangent[undecided]), lead[undecided], DWELL_RTOL)
+        if not np.all(regular):  # singular poses: least squares, minimum norm, by SVD
+            pinv[~regular] = _pseudo_inverse(mat[~regular])[0]
+        a, sigma, residuals = compiled.solve_batch(chain.kinematics.tensor, chain.kinematics.prismatic, q0,
+                                                   path_taylor, lead, pinv, mat, order)
+        return a, sigma, residuals, condition, lead
+    if np.any(np.asarray(lead) < 0):
+        lead = np.where(np.asarray(lead) < 0, choose_leading(jac, tangent), lead)
     rows = np.arange(batch)
     others = np.array([[j for j in range(n) if j != lead_j] for lead_j in lead])
     mat = np.concatenate([jac[rows[:, None], :, others].transpose(0, 2, 1), -tangent[..., None]], axis=-1)
-    u, sv, vt = np.linalg.svd(mat, full_matrices=False)
-    condition = sv[:, 0] / np.maximum(sv[:, -1], 1e-300)
-    inv_sv = np.where(sv > sv[:, :1] * DWELL_RTOL, 1.0 / np.maximum(sv, 1e-300), 0.0)
-    pinv = np.einsum("nji,nj,nkj->nik", vt, inv_sv, u)  # V S⁺ Uᵀ
+    pinv, condition = _pseudo_inverse(mat)
+    jet = ChainJet(chain.kinematics, q0, order)
     jet.a[rows, lead, 1] = 1.0
     sigma = np.zeros((batch, order + 1))
     powers = np.zeros((batch, order + 1, order + 1))  # powers[:, j, m] = [σ^j]_m
     residuals = np.zeros((batch, order))
+    a_m = np.zeros((batch, n))
     for m in range(1, order + 1):
         p_known = jet.coefficient(m)
         if m >= 2:
-            powers[:, 2 : m + 1, m] = np.einsum("njk,nk->nj", powers[:, 1:m, m - 1 : 0 : -1], sigma[:, 1:m])
-            r_known = np.einsum("njx,nj->nx", path_taylor[:, 2 : m + 1], powers[:, 2 : m + 1, m])
+            powers[:, 2 : m + 1, m] = (powers[:, 1:m, m - 1 : 0 : -1] @ sigma[:, 1:m, None])[..., 0]
+            r_known = (powers[:, None, 2 : m + 1, m] @ path_taylor[:, 2 : m + 1])[:, 0]
+            rhs = r_known - p_known
         else:
-            r_known = np.zeros((batch, 3))
-        rhs = r_known - p_known
-        x = np.einsum("nij,nj->ni", pinv, rhs)
-        residuals[:, m - 1] = np.linalg.norm(np.einsum("nij,nj->ni", mat, x) - rhs, axis=-1)
-        jet.a[rows[:, None], others, m] = x[:, :-1]
+            rhs = -p_known
+        x = (pinv @ rhs[..., None])[..., 0]
+        residuals[:, m - 1] = np.linalg.norm((mat @ x[..., None])[..., 0] - rhs, axis=-1)
+        a_m[rows[:, None], others] = x[:, :-1]
+        jet.add_newest(m, a_m, jac)
         sigma[:, m] = x[:, -1]
         powers[:, 1, m] = x[:, -1]
-        jet.coefficient(m)
-    return jet.a, sigma, residuals, condition
+    return jet.a, sigma, residuals, condition, lead
 
 
 def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: int, leading: str | None = None,
@@ -205,23 +291,25 @@ def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: in
     tracker uses this to follow the local geometry from a point slightly off the path."""
     n = chain.n_joints
     jac = chain.kinematics.jacobian(q0)
-    sv = np.linalg.svd(jac, compute_uv=False)
-    rank = int(np.sum(sv > sv[0] * SINGULAR_RTOL))
-    tangent = derivatives[1] / np.linalg.norm(derivatives[1])
+    rank = int(jacobian_rank(jac))
     if leading is None:
-        lead = int(choose_leading(jac, tangent))
+        lead = -1
     else:
         if leading not in chain.joint_names:
             raise JointSelectionError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}")
         lead = chain.joint_names.index(leading)
-    if rank == n and _rank_ratio(_coordination_matrix(jac, tangent, lead)) < DWELL_RTOL:
+    taylor = derivatives[: order + 1] / factorials(order + 1)[:, None]
+    taylor[1] /= np.linalg.norm(taylor[1])  # the unit tangent
+    a, sigma, residuals, condition, leads = solve_coefficients(chain, q0[None], taylor[None], np.array([lead]), order,
+                                                               jac[None])
+    lead = int(leads[0])
+    tangent = taylor[1]
+    if rank == n and not np.isfinite(condition[0]):
         rates = np.linalg.lstsq(jac, tangent, rcond=None)[0]
         free = [chain.joint_names[j] for j in range(n) if abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
         raise LeadingJointDwellError(
             f"leading joint {chain.joint_names[lead]!r} is at a dwell for this tangent (its rate is zero); "
             f"lead with one of {free}, or pass leading=None to choose")
-    taylor = derivatives[: order + 1] / factorials(order + 1)[:, None]
-    a, sigma, residuals, condition = solve_coefficients(chain, q0[None], taylor[None], np.array([lead]), order)
     fact = factorials(order + 1)
     result = SpeedRatios(
         joint_names=chain.joint_names,
@@ -264,12 +352,11 @@ def speed_ratios(chain: Chain, q0, path: Path, order: int, leading: str | None =
     q0 = chain.check_q(q0, "q0")
     point = chain.kinematics.position(q0)
     if s is None:
-        near = path.closest(point)
-        s, distance = near.s, near.distance
-    else:
-        distance = float(np.linalg.norm(path.position(float(s)) - point))
+        s = path.closest(point).s
+    derivatives = path.derivatives(float(s), order)
+    distance = float(np.linalg.norm(derivatives[0] - point))
     if distance > tol:
         raise PointNotOnPathError(
             f"the tracked point {np.round(point, 6).tolist()} is {distance:.3g} m from the path at s = {s:.6g} "
             f"(tolerance {tol:g} m); start from a pose on the path", distance)
-    return solve_local(chain, q0, path.derivatives(float(s), order), order, leading, float(s))
+    return solve_local(chain, q0, derivatives, order, leading, float(s))

@@ -184,6 +184,5 @@ def time_derivatives(chain: Chain, q0, path: Path, s_rates, s: float | None = No
     pinv = np.linalg.pinv(jac)
     for m in range(1, p + 1):
         known = jet.coefficient(m)[0]
-        jet.a[0, :, m] = pinv @ (r_t[:, m] - known)
-        jet.coefficient(m)
+        jet.add_newest(m, (pinv @ (r_t[:, m] - known))[None], jac[None])
     return (jet.a[0, :, 1:] * fact[1:]).T

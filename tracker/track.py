@@ -31,7 +31,7 @@ from .chain import Chain, check_order
 from .correction import correction_derivatives
 from .exceptions import InvalidParameterError, PointNotOnPathError
 from .paths import Path
-from .ratios import _coordination_matrix, _rank_ratio, solve_local
+from .ratios import leading_scores, solve_local
 
 SWITCH_RATIO = 0.5  # switch the leading joint when its conditioning falls below this share of the best's
 
@@ -144,7 +144,7 @@ def _positive(value, name: str, unit: str) -> float:
 
 
 def _choose_lead(jac, tangent, current: int | None, fixed: bool) -> int:
-    scores = np.array([_rank_ratio(_coordination_matrix(jac, tangent, j)) for j in range(jac.shape[1])])
+    scores = leading_scores(jac, tangent)
     best = int(np.argmax(scores))
     if current is None:
         return best
