@@ -28,11 +28,18 @@ SPEC = ["--path", cli.PAPER_PATH_SPEC]
 def screenshot(html, png) -> np.ndarray:
     import matplotlib.image
 
-    subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-                    "--disable-dev-shm-usage", "--disable-quic", "--no-first-run", "--disable-background-networking",
-                    "--disable-component-update", "--disable-sync", f"--user-data-dir={tempfile.mkdtemp()}",
-                    "--window-size=1000,750", "--virtual-time-budget=8000", f"--screenshot={png}",
-                    f"file://{html}"], check=True, capture_output=True, timeout=120)
+    command = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+               "--disable-dev-shm-usage", "--disable-quic", "--no-first-run", "--disable-background-networking",
+               "--disable-component-update", "--disable-sync", "--window-size=1000,750", "--virtual-time-budget=8000",
+               f"--screenshot={png}", f"file://{html}"]
+    for attempt in range(3):  # a headless start can hang now and then: retry with a fresh profile
+        try:
+            subprocess.run(command + [f"--user-data-dir={tempfile.mkdtemp()}"], check=True, capture_output=True,
+                           timeout=60)
+            break
+        except subprocess.TimeoutExpired:
+            if attempt == 2:
+                raise
     image = (matplotlib.image.imread(png)[..., :3] * 255).astype(int)
     return image[30:]  # below the "Open Controls" bar
 

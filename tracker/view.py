@@ -82,14 +82,13 @@ class Scene:
         self.display(q_path[0])
         self.viewer.set_animation(anim, play=True, repetitions=0)
 
-    def look_at(self, target, eye) -> None:
-        """Camera on ``eye`` looking at ``target`` (world coordinates, Z up)."""
-        target = np.asarray(target, dtype=float)
-        offset = np.asarray(eye, dtype=float) - target
-        self.viewer["/Cameras/default"].set_transform(_translation(target))
+    def look_from(self, eye) -> None:
+        """Camera at ``eye`` (world coordinates, Z up), looking at the origin: meshcat's orbit
+        controls always target the origin of the scene (here the robot's base)."""
+        eye = np.asarray(eye, dtype=float)
         # meshcat's camera node is Y-up: (x, y, z)_world -> (x, z, -y)
         self.viewer["/Cameras/default/rotated/<object>"].set_property(
-            "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+            "position", [float(eye[0]), float(eye[2]), float(-eye[1])])
 
     def static_html(self) -> str:
         return self.viewer.static_html()
@@ -103,12 +102,6 @@ class Scene:
 
 def _rgb(color: int) -> np.ndarray:
     return np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255], dtype=np.float32) / 255.0
-
-
-def _translation(p) -> np.ndarray:
-    t = np.eye(4)
-    t[:3, 3] = p
-    return t
 
 
 def open_scene(chain: Chain, q=None, grid: bool = False) -> Scene:
@@ -151,8 +144,8 @@ def replay(chain: Chain, path, q0, generated: dict, run=None, frenet=None) -> Sc
     if run is not None:
         scene.add_path("tracked", run.points, 0x808080, size=POINT_SIZE * 0.5)
         scene.animate(run.q)
-    everything = np.vstack([desired, *generated.values(), point[None]])
+    everything = np.vstack([desired, *generated.values(), point[None], np.zeros((1, 3))])
     center = 0.5 * (everything.min(axis=0) + everything.max(axis=0))
     radius = max(float(np.ptp(everything, axis=0).max()), 0.5)
-    scene.look_at(center, center + radius * np.array([1.6, -1.4, 0.9]))
+    scene.look_from(center + radius * np.array([1.2, -1.05, 0.7]))  # the orbit target stays the origin
     return scene
