@@ -30,7 +30,7 @@ import pinocchio as pin
 import tracker as tk
 from tracker import batch, paper
 
-ORDERS = (1, 2, 3, 5, 8, 10, 12)
+ORDERS = (1, 2, 3, 5, 6, 8, 10, 12)  # the orders, and 6 for its 10^4x target
 RTB_GROWTH = 7.0  # measured: partial_fkine0 costs ~6-7x more per order for 3 joints
 UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
 

@@ -172,6 +172,7 @@ def _add_track_args(p) -> None:
     p.add_argument("--step", type=float, default=0.01, help="step of the leading joint [rad or m] (default 0.01)")
     p.add_argument("--error-limit", type=float, default=1e-3, help="largest distance from the path [m]")
     p.add_argument("--length", type=float, help="arc length to track [m] (default: to the path's end)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _cmd_track(args) -> int:
@@ -187,7 +188,7 @@ def _cmd_track(args) -> int:
     return 0
 
 
-def _generated_paths(chain, q0, path, order, leading, span: float = 0.4) -> dict:
+def _generated_paths(chain, q0, path, order, leading, span: float = 1.0) -> dict:
     """P(q(λ)) for orders 1..order, λ covering about ``span`` [m] of arc length each way."""
     from .ratios import speed_ratios
 
@@ -281,7 +282,6 @@ def build_parser() -> argparse.ArgumentParser:
     _add_chain_args(p)
     _add_track_args(p)
     p.add_argument("--out", help="save the run (.npz, written atomically)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=_cmd_track)
 
     p = sub.add_parser("view", help="replay in Meshcat (or --html FILE for a self-contained page)")
@@ -290,7 +290,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run", help="a saved run (.npz) to animate; else --length tracks a fresh one")
     p.add_argument("--html", help="write a static page instead of serving")
     p.add_argument("--no-robot", action="store_true", help="hide the robot's meshes")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(handler=_cmd_view)
 
     p = sub.add_parser("reproduce", help="the paper's table, Fig. 2 and Fig. 3 (PNG)")

@@ -17,6 +17,7 @@ equations reduce to there.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -26,6 +27,7 @@ from . import jets
 from .exceptions import InvalidPathError
 
 _UNIT_TOL = 1e-6
+_QUARTER_TURNS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]] * 16)  # (cos, sin)(kπ/2), k < 64
 
 
 @dataclass(frozen=True)
@@ -172,6 +174,7 @@ class Helix(Path):
         self.radius = float(radius)
         self.rise = float(rise)
         self.omega = 1.0 / np.hypot(self.radius, self.rise)
+        self._scales = self.radius * self.omega ** np.arange(len(_QUARTER_TURNS))  # r ω^k
         if turns is not None:
             self.s_range = (0.0, float(turns) * 2 * np.pi / self.omega)
 
@@ -198,10 +201,11 @@ class Helix(Path):
 
     def derivatives(self, s: float, order: int) -> np.ndarray:
         theta = self.omega * s
-        k = np.arange(order + 1)
-        phase = theta + k * (np.pi / 2)
-        scale = self.radius * self.omega**k
-        out = np.stack([scale * np.cos(phase), scale * np.sin(phase)], axis=-1) @ self._plane  # (order+1, 3)
+        quarter = _QUARTER_TURNS[: order + 1]  # (cos, sin)(k π/2), k = 0..order
+        c, si = math.cos(theta), math.sin(theta)
+        # (cos, sin)(θ + kπ/2) = rotation of (cos θ, sin θ) by k quarter turns
+        rotated = quarter @ np.array([[c, si], [-si, c]])
+        out = self._scales[: order + 1, None] * (rotated @ self._plane)
         out[0] += self.center + self.rise * theta * self.axis
         if order >= 1:
             out[1] += self.rise * self.omega * self.axis

@@ -218,7 +218,9 @@ def jacobian_rank(jac: np.ndarray) -> np.ndarray:
         full = (compiled.volumes(flat) > SINGULAR_RTOL).reshape(jac.shape[:-2])
     else:
         full = normalized_volume(jac) > SINGULAR_RTOL
-    if np.all(full):
+    if full.ndim == 0 and full:
+        return n
+    if full.all():
         return np.full(jac.shape[:-2], n)
     sv = np.linalg.svd(jac, compute_uv=False)
     return np.where(full, n, np.sum(sv > sv[..., :1] * SINGULAR_RTOL, axis=-1))
@@ -322,6 +324,8 @@ def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: in
         condition=float(condition[0]),
         rank=rank,
     )
+    if rank == n == 3:  # three regular equations in three unknowns: nothing to check
+        return result
     if rank < n:
         return replace(result, warning=(
             f"singular pose: the Jacobian has rank {rank} < {n}; the coordination equations were solved in the "

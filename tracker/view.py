@@ -128,13 +128,14 @@ def replay(chain: Chain, path, q0, generated: dict, run=None, frenet=None) -> Sc
     motion animated when ``run`` is given. The camera frames everything."""
     scene = open_scene(chain, q0)
     point = chain.position(q0)
+    # the desired path over the generated paths' extent each way from P, and over the run
+    span = max((np.ptp(p, axis=0).max() for p in generated.values()), default=1.0)
+    near = path.closest(point).s
+    first, last = near - span, near + span
     if run is not None:
-        s = np.linspace(run.s.min(), run.s.max(), 400)
-    else:
-        span = max((np.ptp(p, axis=0).max() for p in generated.values()), default=1.0)
-        near = path.closest(point).s
-        lo, hi = path.s_range
-        s = np.linspace(max(lo, near - span), min(hi, near + span), 400)
+        first, last = min(first, run.s.min()), max(last, run.s.max())
+    lo, hi = path.s_range
+    s = np.linspace(max(lo, first), min(hi, last), 600)
     desired = path.positions(s)
     scene.add_path("desired", desired, DESIRED_COLOR)
     for order, pts in sorted(generated.items()):
