@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import compiled
+
 
 def _skew(w: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
@@ -101,8 +103,6 @@ class MultilinearChain:
     def position(self, q: np.ndarray) -> np.ndarray:
         """P(q), shape (..., 3) (complex q: the analytic extension, by numpy)."""
         q = np.asarray(q)
-        from . import compiled
-
         if compiled.active() and q.dtype.kind in "fi":
             flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]), dtype=float)
             return compiled.position_batch(self.tensor, self.prismatic, flat).reshape(q.shape[:-1] + (3,))
@@ -112,8 +112,6 @@ class MultilinearChain:
         """∂P/∂q, shape (..., 3, n): all n columns in one contraction, column j with joint j's
         basis replaced by its derivative."""
         q = np.asarray(q, dtype=float)
-        from . import compiled
-
         if compiled.active():
             flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]))
             out = compiled.jacobian_batch(self.tensor, self.prismatic, flat)
@@ -208,8 +206,6 @@ def position_series(chain: MultilinearChain, joint_series: np.ndarray) -> np.nda
     """Normalized jet of P along a whole joint series a (..., n, K+1); returns (..., 3, K+1)."""
     a = np.asarray(joint_series, dtype=float)
     order = a.shape[-1] - 1
-    from . import compiled
-
     if compiled.active():
         flat = np.ascontiguousarray(a.reshape((-1,) + a.shape[-2:]))
         out = compiled.position_series(chain.tensor, chain.prismatic, flat)
