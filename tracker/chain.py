@@ -32,6 +32,7 @@ from .exceptions import (
     InvalidOrderError,
     JointSelectionError,
 )
+from .checks import check_order  # re-exported: tracker.chain.check_order
 from .jets import factorials
 from .kinematics import MultilinearChain, position_series
 
@@ -49,13 +50,6 @@ class Joint:
     axis: np.ndarray
     lower: float  # [rad] or [m]; -inf when unbounded (also when the URDF gives lower >= upper)
     upper: float
-
-
-def check_order(order) -> int:
-    """A derivative or coordination order: a whole number >= 1."""
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
-        raise InvalidOrderError(f"order must be a whole number >= 1, got {order!r}")
-    return int(order)
 
 
 class Chain:
