@@ -17,7 +17,8 @@ def main(argv=None) -> None:
     parser.add_argument("urdf", help="URDF file or example-robot-data name")
     parser.add_argument("--joints", nargs="+")
     parser.add_argument("--order", type=int, default=3)
-    parser.add_argument("--step", type=float, default=0.005, help="[rad] of the leading joint")
+    parser.add_argument("--step", type=float, default=None,
+                        help="fixed step [rad] of the leading joint (default: chosen from the error law)")
     parser.add_argument("--error-limit", type=float, default=1e-3, help="[m]")
     parser.add_argument("--turns", type=float, default=1.0)
     parser.add_argument("--out", help="save the run (.npz)")
@@ -28,7 +29,7 @@ def main(argv=None) -> None:
     q_guess = np.radians([20.0, 10.0, 60.0])[: chain.n_joints]
     start = chain.position(q_guess)
     helix = tk.Helix(start - [0.3, 0.0, 0.0], 0.3, 0.05, axis=[0, 0, 1], start=[1, 0, 0])
-    run = tk.track(chain, q_guess, helix, args.order, args.step, args.error_limit,
+    run = tk.track(chain, q_guess, helix, args.order, step=args.step, error_limit=args.error_limit,
                    length=args.turns * 2 * np.pi / helix.omega)
     print(run.summary())
     for speed in (0.1, 0.5):  # [m/s]: the same joint path, two clocks

@@ -81,7 +81,8 @@ def random_frame(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
 
 def well_conditioned_pose(chain: tk.Chain, rng: np.random.Generator, tangent_fn, max_condition=30.0, tries=200):
     """A random pose whose coordination matrix (best leading joint) is well conditioned."""
-    from tracker.ratios import _coordination_matrix, choose_leading
+    from tracker.leading import choose_leading
+    from tracker.ratios import coordination_matrix
 
     for _ in range(tries):
         q0 = rng.uniform(-np.pi, np.pi, size=chain.n_joints)
@@ -89,7 +90,7 @@ def well_conditioned_pose(chain: tk.Chain, rng: np.random.Generator, tangent_fn,
         jac = chain.jacobian(q0)
         tangent = tangent_fn(point, jac)
         lead = int(choose_leading(jac, tangent))
-        if np.linalg.cond(_coordination_matrix(jac, tangent, lead)) < max_condition and np.linalg.cond(jac) < max_condition:
+        if np.linalg.cond(coordination_matrix(jac, tangent, lead)) < max_condition and np.linalg.cond(jac) < max_condition:
             return q0
     raise RuntimeError("no well-conditioned pose found")
 

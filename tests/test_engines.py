@@ -24,25 +24,21 @@ def _cases(tmp_path, count=5):
 
 
 def test_compiled_and_numpy_engines_agree(tmp_path):
-    """Derivatives (order 12), Jacobians and speed ratios (order 8, every leading joint) from the
-    kernels equal the numpy engine's to 1e-12 relative, on random chains with prismatic and
-    continuous joints."""
+    """Derivatives (order 12) and Jacobians from the kernels equal the numpy engine's to 1e-12
+    relative, on random chains with prismatic and continuous joints (the speed-ratio solve has
+    one implementation, the kernels; its references are Pinocchio, finite differences and the
+    paper's closed forms)."""
     rng = np.random.default_rng(5)
     for chain, q0, helix in _cases(tmp_path):
         series = rng.normal(size=(12, chain.n_joints)) * 0.5
-        fast = (chain.position_derivatives(q0, series, 12), chain.kinematics.jacobian(q0),
-                [tk.speed_ratios(chain, q0, helix, 8, leading=j) for j in chain.joint_names])
+        fast = (chain.position_derivatives(q0, series, 12), chain.kinematics.jacobian(q0))
         previous = compiled.use("numpy")
         try:
-            slow = (chain.position_derivatives(q0, series, 12), chain.kinematics.jacobian(q0),
-                    [tk.speed_ratios(chain, q0, helix, 8, leading=j) for j in chain.joint_names])
+            slow = (chain.position_derivatives(q0, series, 12), chain.kinematics.jacobian(q0))
         finally:
             compiled.use(previous)
         np.testing.assert_allclose(fast[0], slow[0], rtol=1e-12, atol=1e-12 * np.abs(slow[0]).max())
         np.testing.assert_allclose(fast[1], slow[1], atol=1e-14)
-        for a, b in zip(fast[2], slow[2]):
-            np.testing.assert_allclose(a.ratios, b.ratios, rtol=1e-12, atol=1e-12 * np.abs(b.ratios).max())
-            np.testing.assert_allclose(a.arc_length_rates, b.arc_length_rates, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("engine", ["compiled", "numpy"])

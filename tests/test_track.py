@@ -1,4 +1,4 @@
-"""Tracking whole paths: error under the limit, corrections, leading-joint switching, stops."""
+"""Tracking whole paths: error under the limit, adaptive steps, leading-joint switching, stops."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,7 @@ import pytest
 import tracker as tk
 from problems import PAPER_Q0, error_slope, inverse_kinematics, paper_chain, paper_helix, workspace_helix_start
 from tracker.baseline import resolved_rate
-from tracker.ratios import leading_scores
+from tracker.leading import joint_rates
 
 STEP = 0.002  # [rad]
 LIMIT = 1e-3  # [m]
@@ -30,24 +30,33 @@ def test_error_stays_under_the_limit_for_a_whole_helix_turn(helix_runs):
         assert run.max_error < LIMIT, (p, run.summary())
 
 
-def test_higher_order_needs_fewer_corrections(helix_runs):
-    """For a fixed step the count of corrections does not grow with the order, and order 1
-    needs some where order 4 needs none."""
-    counts = [len(helix_runs[3][p].corrections) for p in (1, 2, 3, 4)]
-    assert counts == sorted(counts, reverse=True)
-    assert counts[0] > 0 and counts[-1] == 0
-    maxima = [helix_runs[3][p].max_error for p in (2, 3, 4)]
-    assert maxima == sorted(maxima, reverse=True)
+def test_adaptive_steps_need_fewer_steps_at_higher_order(helix_runs):
+    """With steps chosen from the error law (step=None) the same turn needs fewer steps the
+    higher the order, every pose stays under the limit, and no step was measured over it."""
+    chain, helix, q0, _ = helix_runs
+    turn = 2 * np.pi / helix.omega
+    runs = [tk.track(chain, q0, helix, p, error_limit=LIMIT, length=turn) for p in (1, 2, 3, 4, 6)]
+    steps = [run.n_steps for run in runs]
+    assert steps == sorted(steps, reverse=True) and steps[0] > 3 * steps[-1], steps
+    for run in runs:
+        assert run.stop_reason == "end of path" and run.max_error <= LIMIT, run.summary()
+        assert run.step is None
 
 
-def test_corrections_bring_the_error_down(helix_runs):
-    """Every correction of the order-1 run ends with an error below where it started."""
-    run = helix_runs[3][1]
-    for c in run.corrections:
-        stretch = run.errors[c.step :]
-        ends = np.flatnonzero(~run.correcting[c.step + 1 :])
-        end = c.step + 1 + (ends[0] if ends.size else len(stretch) - 1)
-        assert run.errors[end] < c.error
+def test_drift_does_not_build_up_over_a_long_path():
+    """100 m of a 0.3 m-radius circle in the 3R's arm plane (53 turns), order 3, adaptive: the
+    corrective path keeps the offset bounded, so the last turn's worst error is no larger than
+    the first's (within 20 %) and every pose is under the limit."""
+    chain = paper_chain()
+    point = chain.position(PAPER_Q0)
+    radial = np.array([np.cos(PAPER_Q0[0]), np.sin(PAPER_Q0[0]), 0.0])
+    circle = tk.Circle(point - 0.3 * radial, 0.3, normal=np.cross(radial, [0, 0, 1]), start=radial)
+    run = tk.track(chain, PAPER_Q0, circle, 3, error_limit=LIMIT, length=100.0)
+    assert run.stop_reason == "end of path" and run.arc_length == pytest.approx(100.0)
+    assert run.max_error <= LIMIT
+    turn = 2 * np.pi * 0.3
+    first, last = run.errors[run.s - run.s[0] < turn], run.errors[run.s - run.s[0] > 100.0 - turn]
+    assert last.max() <= 1.2 * first.max()
 
 
 def _varying_curve():
@@ -65,12 +74,14 @@ def test_varying_curvature_and_torsion_under_the_limit():
     chain = paper_chain()
     path = _varying_curve()
     q0 = inverse_kinematics(chain, path.position(0.0), np.radians([20, 10, 60]))
-    corrections = []
+    steps = []
     for p in (1, 2, 3, 4):
-        run = tk.track(chain, q0, path, p, 0.0025, 2e-3)
+        fixed = tk.track(chain, q0, path, p, 0.0025, 2e-3)
+        assert fixed.stop_reason == "end of path" and fixed.max_error < 2e-3, (p, fixed.summary())
+        run = tk.track(chain, q0, path, p, error_limit=2e-3)
         assert run.stop_reason == "end of path" and run.max_error < 2e-3, (p, run.summary())
-        corrections.append(len(run.corrections))
-    assert corrections == sorted(corrections, reverse=True)
+        steps.append(run.n_steps)
+    assert steps == sorted(steps, reverse=True)
 
 
 def test_leading_joint_switch_keeps_the_joint_path_continuous(helix_runs):
@@ -85,8 +96,8 @@ def test_leading_joint_switch_keeps_the_joint_path_continuous(helix_runs):
     old, new = run.leading[k - 1], run.leading[k]
     tangent = helix.derivatives(run.s[k], 1)[1]
     jac = chain.jacobian(run.q[k])
-    scores = leading_scores(jac, tangent)
-    assert scores[old] < 0.5 * scores[new]
+    rates = np.abs(joint_rates(jac, tangent, chain.joint_scale))
+    assert rates[old] < 0.5 * rates[new] * 1.01  # the old leader's rate fell under half the best's
     steps = np.abs(np.diff(run.q, axis=0)).max(axis=1)
     assert steps.max() < 5 * STEP
     assert abs(steps[k] - steps[k - 1]) < 2 * STEP
@@ -187,7 +198,7 @@ class TestBadInput:
             if len(calls) == 5:
                 raise KeyboardInterrupt
 
-        run = tk.track(self.chain, PAPER_Q0, self.helix, 2, 0.01, 1e-3, length=0.3, progress=progress)
+        run = tk.track(self.chain, PAPER_Q0, self.helix, 2, 0.005, 1e-3, length=0.3, progress=progress)
         assert run.stop_reason == "interrupted" and run.n_steps == 5 and len(run.q) == 6
 
 
@@ -198,7 +209,8 @@ def test_save_and_load_round_trip(tmp_path, helix_runs):
     back = tk.TrackResult.load(target)
     np.testing.assert_array_equal(back.q, run.q)
     np.testing.assert_array_equal(back.ratios, run.ratios)
-    assert back.stop_reason == run.stop_reason and back.corrections == run.corrections
+    assert back.stop_reason == run.stop_reason and back.retries == run.retries and back.step == run.step
+    np.testing.assert_array_equal(back.max_ratios, run.max_ratios)
     assert back.joint_names == run.joint_names and back.order == run.order
 
 

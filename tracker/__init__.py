@@ -16,7 +16,8 @@ from .exceptions import (
 )
 from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path
 from .ratios import SpeedRatios, speed_ratios
-from .track import Correction, TrackResult, track
+from .result import TrackResult
+from .track import Tracker, track
 
 __all__ = [
     "Chain", "Joint", "load_chain",
@@ -25,6 +26,6 @@ __all__ = [
     "TrackerError", "ChainLoadError", "FrameNotFoundError", "InvalidConfigurationError", "InvalidOrderError",
     "InvalidPathError", "JointSelectionError", "LeadingJointDwellError", "PathNotTrackableError",
     "PointNotOnPathError", "InvalidParameterError",
-    "TrackResult", "Correction", "track",
+    "TrackResult", "Tracker", "track",
 ]
 __version__ = "0.1.0"

@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -84,6 +85,25 @@ class Chain:
     @property
     def n_joints(self) -> int:
         return len(self.joints)
+
+    @cached_property
+    def length_scale(self) -> float:
+        """L [m], the chain's characteristic length: the median distance P moves per radian of
+        its revolute joints (the Jacobian's column lengths) over random poses; 1 m when every
+        joint is prismatic. Prismatic coordinates are measured in units of L wherever revolute
+        and prismatic columns are compared (rank, choice of the leading joint)."""
+        revolute = np.array([j.kind != "prismatic" for j in self.joints])
+        if not revolute.any():
+            return 1.0
+        qs = np.random.default_rng(0).uniform(-np.pi, np.pi, size=(16, self.n_joints))
+        norms = np.linalg.norm(self.kinematics.jacobian(qs), axis=-2)[:, revolute]
+        value = float(np.median(norms))
+        return value if value > 0 else 1.0
+
+    @cached_property
+    def joint_scale(self) -> np.ndarray:
+        """D (n,): 1 for revolute and continuous joints, :attr:`length_scale` for prismatic ones."""
+        return np.array([self.length_scale if j.kind == "prismatic" else 1.0 for j in self.joints])
 
     @property
     def lower_limits(self) -> np.ndarray:

@@ -169,7 +169,8 @@ def _track(args, chain, q0, path):
 
 
 def _add_track_args(p) -> None:
-    p.add_argument("--step", type=float, default=0.01, help="step of the leading joint [rad or m] (default 0.01)")
+    p.add_argument("--step", type=float, default=None,
+                   help="fixed step of the leading joint [rad or m] (default: each step chosen from the error law)")
     p.add_argument("--error-limit", type=float, default=1e-3, help="largest distance from the path [m]")
     p.add_argument("--length", type=float, help="arc length to track [m] (default: to the path's end)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -185,6 +186,9 @@ def _cmd_track(args) -> int:
     if args.out:
         run.save(args.out)
         print(f"saved {args.out}")
+    if not run.kept_limit:  # a fixed step that would have broken the error limit: never a plain success
+        print(f"tracker: error: {run.message}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -258,9 +262,9 @@ def _cmd_demo(args) -> int:
     print(paper.comparison_table(result))
     print(f"\ncoordination residual {result.residual:.1e} m, condition number {result.condition:.2f}")
     chain = paper.paper_chain()
-    print("\nTracking 0.5 m of the helix from there (step 0.01 rad, error limit 1 mm):")
+    print("\nTracking 0.5 m of the helix from there (steps from the error law, error limit 1 mm):")
     for order in (1, 2, 3):
-        run = track(chain, paper.paper_q0(), paper.paper_helix(chain), order, 0.01, 1e-3, length=0.5)
+        run = track(chain, paper.paper_q0(), paper.paper_helix(chain), order, error_limit=1e-3, length=0.5)
         print(f"  order {order}: {run.summary()}")
     return 0
 

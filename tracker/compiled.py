@@ -207,17 +207,23 @@ def jacobian_batch(tensor, prismatic, q):
 
 
 @_njit
-def _volume(m, k):
-    """Normalized volume of the k columns of a 3×k matrix (ratios.normalized_volume)."""
-    n0 = np.sqrt(m[0, 0] ** 2 + m[1, 0] ** 2 + m[2, 0] ** 2)
-    n1 = np.sqrt(m[0, 1] ** 2 + m[1, 1] ** 2 + m[2, 1] ** 2)
-    x = m[1, 0] * m[2, 1] - m[2, 0] * m[1, 1]
-    y = m[2, 0] * m[0, 1] - m[0, 0] * m[2, 1]
-    z = m[0, 0] * m[1, 1] - m[1, 0] * m[0, 1]
+def _certified_volume(m, k, scale):
+    """|det| (k = 3) or |c_1 × c_2| (k = 2) of the 3×k matrix m with its columns scaled by
+    ``scale``, over ‖·‖_F^k: a lower bound of σ_min/σ_max up to a constant (σ_min ≥ |det|/σ_1^(k-1),
+    σ_1 ≤ ‖·‖_F), so a vanishing column counts as singular (see tracker.leading)."""
+    c = np.empty((3, k))
+    frob = 0.0
+    for i in range(k):
+        for r in range(3):
+            c[r, i] = m[r, i] * scale[i]
+            frob += c[r, i] ** 2
+    frob = np.sqrt(frob)
+    x = c[1, 0] * c[2, 1] - c[2, 0] * c[1, 1]
+    y = c[2, 0] * c[0, 1] - c[0, 0] * c[2, 1]
+    z = c[0, 0] * c[1, 1] - c[1, 0] * c[0, 1]
     if k == 2:
-        return np.sqrt(x * x + y * y + z * z) / max(n0 * n1, 1e-300)
-    n2 = np.sqrt(m[0, 2] ** 2 + m[1, 2] ** 2 + m[2, 2] ** 2)
-    return abs(x * m[0, 2] + y * m[1, 2] + z * m[2, 2]) / max(n0 * n1 * n2, 1e-300)
+        return np.sqrt(x * x + y * y + z * z) / max(frob * frob, 1e-300)
+    return abs(x * c[0, 2] + y * c[1, 2] + z * c[2, 2]) / max(frob * frob * frob, 1e-300)
 
 
 @_njit
@@ -234,35 +240,27 @@ def _fill_coordination(jac, tangent, lead, out):
 
 
 @_njit
-def prepare_batch(jac, tangent, lead, dwell_rtol):
-    """Coordination matrices [J_others, -T] (B, 3, n), their pseudo-inverses (B, n, 3) where
-    regular (adjugate for n = 3, normal equations for n = 2; zeros and regular = False where
-    not: the caller finishes those by SVD), the leading joints (best normalized volume where
-    lead < 0; -1 where every volume vanishes, for the caller to decide) and the Frobenius
-    condition numbers."""
+def prepare_batch(jac, tangent, lead, scale, dwell_rtol):
+    """Coordination matrices [J_others, -T] (B, 3, n) for the leading joints ``lead`` (B,), their
+    inverses (B, n, 3) where regular (adjugate for n = 3, normal equations for n = 2; zeros and
+    regular = False where the certified volume in scaled units, ``scale`` (n,) per joint, is at
+    most ``dwell_rtol``: the caller finishes those by SVD) and the Frobenius condition numbers."""
     batch, _, n = jac.shape
     mats = np.zeros((batch, 3, n))
     pinv = np.zeros((batch, n, 3))
-    leads = np.zeros(batch, dtype=np.int64)
     regular = np.zeros(batch, dtype=np.bool_)
     condition = np.full(batch, np.inf)
-    m = np.zeros((3, n))
+    column_scale = np.ones(n)
     for b in range(batch):
-        best = lead[b]
-        if best < 0:
-            score = -1.0
-            for j in range(n):
-                _fill_coordination(jac[b], tangent[b], j, m)
-                v = _volume(m, n)
-                if v > score:
-                    score, best = v, j
-            if score <= dwell_rtol:  # no volume to choose by: the caller decides
-                leads[b] = -1
-                continue
-        leads[b] = best
-        _fill_coordination(jac[b], tangent[b], best, mats[b])
+        _fill_coordination(jac[b], tangent[b], lead[b], mats[b])
+        col = 0
+        for j in range(n):
+            if j != lead[b]:
+                column_scale[col] = scale[j]
+                col += 1
+        column_scale[n - 1] = 1.0
         mb = mats[b]
-        if _volume(mb, n) <= dwell_rtol:
+        if _certified_volume(mb, n, column_scale) <= dwell_rtol:
             continue
         regular[b] = True
         if n == 3:
@@ -290,16 +288,7 @@ def prepare_batch(jac, tangent, lead, dwell_rtol):
                 norm_m += mb[r, i] ** 2
                 norm_p += pinv[b, i, r] ** 2
         condition[b] = np.sqrt(norm_m * norm_p)
-    return mats, pinv, leads, regular, condition
-
-
-@_njit
-def volumes(mats):
-    """Normalized volumes (B,) of (B, 3, k) matrices."""
-    out = np.zeros(mats.shape[0])
-    for b in range(mats.shape[0]):
-        out[b] = _volume(mats[b], mats.shape[2])
-    return out
+    return mats, pinv, regular, condition
 
 
 @_njit

@@ -41,10 +41,17 @@ from .exceptions import (
 )
 from .jets import factorials
 from . import compiled
-from .kinematics import ChainJet
+from .leading import (
+    NEAR_SINGULAR_RTOL,
+    SINGULAR_RTOL,
+    certified_ratio,
+    choose_leading,
+    jacobian_rank,
+    joint_rates,
+    singular_value_ratio,
+)
 from .paths import Path
 
-SINGULAR_RTOL = 1e-9  # σ_min/σ_max of J below this is a singular pose
 DWELL_RTOL = 1e-9  # σ_min/σ_max of the coordination matrix below this is a dwell
 RESIDUAL_RTOL = 1e-9  # a coordination equation holds when its residual is below this (relative)
 
@@ -142,160 +149,70 @@ class SpeedRatios:
         return "\n".join(rows)
 
 
-def _coordination_matrix(jac: np.ndarray, tangent: np.ndarray, lead: int) -> np.ndarray:
+def coordination_matrix(jac: np.ndarray, tangent: np.ndarray, lead: int) -> np.ndarray:
+    """[J_others, -T] (..., 3, n): the matrix of every order's linear system for leading joint ``lead``."""
     others = [j for j in range(jac.shape[-1]) if j != lead]
     return np.concatenate([jac[..., others], -tangent[..., None]], axis=-1)
 
 
-def normalized_volume(m: np.ndarray) -> np.ndarray:
-    """|det| of a (..., 3, k) matrix's columns over the product of their lengths (k = 2: the
-    area of the parallelogram), in [0, 1]: 1 for orthogonal columns, 0 when they are dependent.
-    A cheap stand-in for σ_min/σ_max (both vanish together, at the same rate)."""
-    norms = np.linalg.norm(m, axis=-2)
-    if m.shape[-1] == 3:
-        vol = np.abs(np.einsum("...i,...i->...", m[..., 0], np.cross(m[..., 1], m[..., 2])))
-    else:
-        vol = np.linalg.norm(np.cross(m[..., 0], m[..., 1]), axis=-1)
-    return vol / np.maximum(np.prod(norms, axis=-1), 1e-300)
-
-
-def _pseudo_inverse(mat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pseudo-inverses (..., k, 3) of (..., 3, k) matrices (k = 2 or 3) and their Frobenius
-    condition numbers ‖M‖‖M⁺‖. Regular matrices by the adjugate (k = 3) or the normal
-    equations (k = 2); the others by an SVD truncated below DWELL_RTOL·σ_max (least squares,
-    minimum norm)."""
-    k = mat.shape[-1]
-    regular = normalized_volume(mat) > DWELL_RTOL
-    pinv = np.zeros(mat.shape[:-2] + (k, 3))
-    if k == 3:
-        c1, c2, c3 = mat[..., 0], mat[..., 1], mat[..., 2]
-        adj = np.stack([np.cross(c2, c3), np.cross(c3, c1), np.cross(c1, c2)], axis=-2)
-        det = np.einsum("...i,...i->...", c1, adj[..., 0, :])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            pinv = np.where(regular[..., None, None], adj / det[..., None, None], 0.0)
-    else:
-        gram = np.swapaxes(mat, -1, -2) @ mat
-        det = gram[..., 0, 0] * gram[..., 1, 1] - gram[..., 0, 1] ** 2
-        inv = np.stack([np.stack([gram[..., 1, 1], -gram[..., 0, 1]], -1),
-                        np.stack([-gram[..., 0, 1], gram[..., 0, 0]], -1)], -2)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            pinv = np.where(regular[..., None, None], (inv / det[..., None, None]) @ np.swapaxes(mat, -1, -2), 0.0)
-    if not np.all(regular):
-        bad = ~regular
-        u, sv, vt = np.linalg.svd(mat[bad], full_matrices=False)
-        inv_sv = np.where(sv > sv[..., :1] * DWELL_RTOL, 1.0 / np.maximum(sv, 1e-300), 0.0)
-        pinv[bad] = np.swapaxes(vt, -1, -2) @ (inv_sv[..., None] * np.swapaxes(u, -1, -2))
-    condition = np.linalg.norm(mat, axis=(-2, -1)) * np.linalg.norm(pinv, axis=(-2, -1))
-    return pinv, np.where(regular, condition, np.inf)
-
-
-def leading_scores(jac: np.ndarray, tangent: np.ndarray) -> np.ndarray:
-    """For each choice of leading joint, the normalized volume of its coordination matrix,
-    (..., n): 0 at a dwell of that joint. By Cramer's rule it is proportional to |q̇_j|·|J_j|
-    (q̇ = J⁻¹T, the joint rates that move P along T): the share of P's motion the joint makes,
-    whatever its units. Where every volume vanishes (T in the range of a singular Jacobian) the
-    scores are |q̇_j|·|J_j| with the least-squares rates q̇ = J⁺T."""
-    n = jac.shape[-1]
-    mats = np.stack([_coordination_matrix(jac, tangent, j) for j in range(n)], axis=-3)  # (..., n, 3, n)
-    scores = normalized_volume(mats)
-    undecided = scores.max(axis=-1) <= DWELL_RTOL
-    if np.any(undecided):
-        rates = (np.linalg.pinv(jac[undecided]) @ tangent[undecided][..., None])[..., 0]
-        scores[undecided] = np.abs(rates) * np.linalg.norm(jac[undecided], axis=-2)
-    return scores
-
-
-def choose_leading(jac: np.ndarray, tangent: np.ndarray) -> np.ndarray:
-    """Index of the joint whose coordination matrix is best conditioned (farthest from a dwell)."""
-    return np.argmax(leading_scores(jac, tangent), axis=-1)
-
-
-def jacobian_rank(jac: np.ndarray) -> np.ndarray:
-    """Rank of (..., 3, n) Jacobians: n unless the normalized volume is below SINGULAR_RTOL."""
-    n = jac.shape[-1]
-    if compiled.active():
-        flat = np.ascontiguousarray(jac.reshape((-1,) + jac.shape[-2:]))
-        full = (compiled.volumes(flat) > SINGULAR_RTOL).reshape(jac.shape[:-2])
-    else:
-        full = normalized_volume(jac) > SINGULAR_RTOL
-    if full.ndim == 0 and full:
-        return n
-    if full.all():
-        return np.full(jac.shape[:-2], n)
-    sv = np.linalg.svd(jac, compute_uv=False)
-    return np.where(full, n, np.sum(sv > sv[..., :1] * SINGULAR_RTOL, axis=-1))
+def _least_squares_inverse(mat: np.ndarray, column_scale: np.ndarray) -> np.ndarray:
+    """Minimum-norm least-squares inverses (..., k, 3) of (..., 3, k) matrices in scaled unknowns:
+    with M̃ = M D', x = D' M̃⁺ b; singular values below SINGULAR_RTOL·σ_max are dropped, the
+    Jacobian's own rank tolerance (a singular pose's vanishing direction is not inverted)."""
+    ms = mat * column_scale[..., None, :]
+    u, sv, vt = np.linalg.svd(ms, full_matrices=False)
+    inv_sv = np.where(sv > sv[..., :1] * SINGULAR_RTOL, 1.0 / np.maximum(sv, 1e-300), 0.0)
+    pinv = np.swapaxes(vt, -1, -2) @ (inv_sv[..., None] * np.swapaxes(u, -1, -2))
+    return column_scale[..., :, None] * pinv
 
 
 def solve_coefficients(chain: Chain, q0: np.ndarray, path_taylor: np.ndarray, lead: np.ndarray, order: int,
-                       jac: np.ndarray | None = None):
+                       jac: np.ndarray | None = None, rank: np.ndarray | None = None):
     """The order-by-order solve for a batch of poses (shape (N, n) q0, (N, order+1, 3) path
     coefficients ρ_k = R^{(k)}(s0)/k!, (N,) leading-joint indices, -1 for "the best one"; the
-    Jacobian (N, 3, n) if already known).
+    Jacobian (N, 3, n) and its rank (N,) if already known).
 
-    Each order is solved with the pseudo-inverse of the coordination matrix, truncated below
-    DWELL_RTOL·σ_max: the exact solution where the matrix is regular, the least-squares,
-    minimum-norm one where it is not (singular poses). Returns normalized joint coefficients
-    a (N, n, order+1), arc-length coefficients σ (N, order+1), residuals (N, order), the
-    Frobenius condition numbers (N,) of the matrix (inf where it is singular) and the leading
-    joints (N,).
+    Each order is solved with the pseudo-inverse of the coordination matrix [J_others, -T]:
+    its inverse where it is regular (certified in scaled units, :mod:`tracker.compiled`), the
+    least-squares, minimum-norm one (scaled unknowns, SVD truncated below DWELL_RTOL·σ_max)
+    where it is not (singular poses). Returns normalized joint coefficients a (N, n, order+1),
+    arc-length coefficients σ (N, order+1), residuals (N, order), the Frobenius condition
+    numbers (N,) of the matrix (inf where it is singular) and the leading joints (N,).
     """
-    batch, n = q0.shape
     if jac is None:
         jac = chain.kinematics.jacobian(q0)
-    tangent = path_taylor[:, 1]
-    if compiled.active():
-        lead = np.array(lead, dtype=np.int64)
-        mat, pinv, lead, regular, condition = compiled.prepare_batch(jac, np.ascontiguousarray(tangent), lead,
-                                                                     DWELL_RTOL)
-        undecided = np.asarray(lead) < 0
-        if np.any(undecided):  # no volume to choose by: least-squares rates (leading_scores)
-            lead[undecided] = np.argmax(leading_scores(jac[undecided], tangent[undecided]), axis=-1)
-            mat[undecided], pinv[undecided], _, regular[undecided], condition[undecided] = compiled.prepare_batch(
-                jac[undecided], np.ascontiguousarray(tangent[undecided]), lead[undecided], DWELL_RTOL)
-        if not np.all(regular):  # singular poses: least squares, minimum norm, by SVD
-            pinv[~regular] = _pseudo_inverse(mat[~regular])[0]
-        a, sigma, residuals = compiled.solve_batch(chain.kinematics.tensor, chain.kinematics.prismatic, q0,
-                                                   path_taylor, lead, pinv, mat, order)
-        return a, sigma, residuals, condition, lead
-    if np.any(np.asarray(lead) < 0):
-        lead = np.where(np.asarray(lead) < 0, choose_leading(jac, tangent), lead)
-    rows = np.arange(batch)
-    others = np.array([[j for j in range(n) if j != lead_j] for lead_j in lead])
-    mat = np.concatenate([jac[rows[:, None], :, others].transpose(0, 2, 1), -tangent[..., None]], axis=-1)
-    pinv, condition = _pseudo_inverse(mat)
-    jet = ChainJet(chain.kinematics, q0, order)
-    jet.a[rows, lead, 1] = 1.0
-    sigma = np.zeros((batch, order + 1))
-    powers = np.zeros((batch, order + 1, order + 1))  # powers[:, j, m] = [σ^j]_m
-    residuals = np.zeros((batch, order))
-    a_m = np.zeros((batch, n))
-    for m in range(1, order + 1):
-        p_known = jet.coefficient(m)
-        if m >= 2:
-            powers[:, 2 : m + 1, m] = (powers[:, 1:m, m - 1 : 0 : -1] @ sigma[:, 1:m, None])[..., 0]
-            r_known = (powers[:, None, 2 : m + 1, m] @ path_taylor[:, 2 : m + 1])[:, 0]
-            rhs = r_known - p_known
-        else:
-            rhs = -p_known
-        x = (pinv @ rhs[..., None])[..., 0]
-        residuals[:, m - 1] = np.linalg.norm((mat @ x[..., None])[..., 0] - rhs, axis=-1)
-        a_m[rows[:, None], others] = x[:, :-1]
-        jet.add_newest(m, a_m, jac)
-        sigma[:, m] = x[:, -1]
-        powers[:, 1, m] = x[:, -1]
-    return jet.a, sigma, residuals, condition, lead
+    scale = chain.joint_scale
+    tangent = np.ascontiguousarray(path_taylor[:, 1])
+    lead = np.array(lead, dtype=np.int64)
+    undecided = lead < 0
+    if np.any(undecided):
+        sub_rank = None if rank is None else np.asarray(rank)[undecided]
+        lead[undecided] = choose_leading(jac[undecided], tangent[undecided], scale, sub_rank)
+    mat, pinv, regular, condition = compiled.prepare_batch(jac, tangent, lead, scale, DWELL_RTOL)
+    if not np.all(regular):  # singular poses: least squares, minimum norm, by SVD
+        others = np.array([np.append(np.delete(scale, j), 1.0) for j in lead[~regular]])
+        pinv[~regular] = _least_squares_inverse(mat[~regular], others)
+    a, sigma, residuals = compiled.solve_batch(chain.kinematics.tensor, chain.kinematics.prismatic, q0,
+                                               path_taylor, lead, pinv, mat, order)
+    return a, sigma, residuals, condition, lead
 
 
-def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: int, leading: str | None = None,
-                s: float = 0.0) -> SpeedRatios:
+def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: int, leading=None,
+                s: float = 0.0, *, jac: np.ndarray | None = None, rank: int | None = None) -> SpeedRatios:
     """Speed ratios at pose q0 for a path whose arc-length derivatives at P are
-    ``derivatives`` (rows 1..order: R', R'', …; row 0 is not used). No distance check: the
-    tracker uses this to follow the local geometry from a point slightly off the path."""
+    ``derivatives`` (rows 1..order: R', R'', …; row 0 is not used). ``leading`` is a joint
+    name, an index, or None (the joint with the largest scaled rate, :mod:`tracker.leading`).
+    No distance check: the tracker uses this to follow the local geometry from a point slightly
+    off the path."""
     n = chain.n_joints
-    jac = chain.kinematics.jacobian(q0)
-    rank = int(jacobian_rank(jac))
+    if jac is None:
+        jac = chain.kinematics.jacobian(q0)
+    if rank is None:
+        rank = int(jacobian_rank(jac, chain.joint_scale))
     if leading is None:
         lead = -1
+    elif isinstance(leading, (int, np.integer)) and not isinstance(leading, bool) and 0 <= leading < n:
+        lead = int(leading)
     else:
         if leading not in chain.joint_names:
             raise JointSelectionError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}")
@@ -303,11 +220,11 @@ def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: in
     taylor = derivatives[: order + 1] / factorials(order + 1)[:, None]
     taylor[1] /= np.linalg.norm(taylor[1])  # the unit tangent
     a, sigma, residuals, condition, leads = solve_coefficients(chain, q0[None], taylor[None], np.array([lead]), order,
-                                                               jac[None])
+                                                               jac[None], np.array([rank]))
     lead = int(leads[0])
     tangent = taylor[1]
     if rank == n and not np.isfinite(condition[0]):
-        rates = np.linalg.lstsq(jac, tangent, rcond=None)[0]
+        rates = joint_rates(jac, tangent, chain.joint_scale, rank)
         free = [chain.joint_names[j] for j in range(n) if abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
         raise LeadingJointDwellError(
             f"leading joint {chain.joint_names[lead]!r} is at a dwell for this tangent (its rate is zero); "
@@ -324,14 +241,20 @@ def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: in
         condition=float(condition[0]),
         rank=rank,
     )
+    if rank == n and certified_ratio(jac, chain.joint_scale) < NEAR_SINGULAR_RTOL:
+        ratio = float(singular_value_ratio(jac, chain.joint_scale))
+        if ratio < NEAR_SINGULAR_RTOL:
+            result = replace(result, warning=(
+                f"near a singular pose: σ_min/σ_max of the Jacobian is {ratio:.2g}; the ratios solve the "
+                f"equations exactly but are large (up to {np.abs(result.ratios).max():.3g})"))
     if rank == n == 3:  # three regular equations in three unknowns: nothing to check
         return result
     if rank < n:
+        dwell = ("the path variable dwells (ds/dλ = 0), so " if abs(result.arc_length_rates[0]) <= 1e-9 else "")
         return replace(result, warning=(
             f"singular pose: the Jacobian has rank {rank} < {n}; the coordination equations were solved in the "
-            f"least-squares, minimum-norm sense. They hold to order {result.matched_order}; the path variable "
-            f"dwells where ds/dλ = 0 (here {result.arc_length_rates[0]:.3g}), and the geometry of the path is "
-            f"matched to order {result.geometric_order} (1: tangent, 2: curvature, ...)"))
+            f"least-squares, minimum-norm sense. They hold to order {result.matched_order}; {dwell}the geometry of "
+            f"the path is matched to order {result.geometric_order} (0: position only, 1: tangent, 2: curvature, …)"))
     if result.matched_order < order:
         first = result.matched_order + 1
         raise PathNotTrackableError(

@@ -1,136 +1,88 @@
-"""Tracking a whole path: marching by steps of the leading joint, with correction.
+"""Tracking a whole path: one step at a time, each within the error limit.
 
-Each step starts at the current pose q_k: the closest point s_k of the path being followed
-gives its local geometry R'(s_k), R''(s_k), …; the order-p ratios are solved there
-(:func:`tracker.ratios.solve_local`) and the joints move along their series,
-q_{k+1} = q(λ) with |λ| = ``step``, the sign of λ chosen so that s increases (or decreases,
-``direction=-1``). The tracking error is the paper's: the distance from P to the desired
-path. When it passes half of ``error_limit`` (``correct_at``) the tracker follows a corrective path
-that rejoins the desired path smoothly (:mod:`tracker.correction`: re-planned every step from the
-offset actually present, so drift does not accumulate while correcting).
+A :class:`Tracker` makes one step from a pose q_k whose point P is at distance d_k of the
+desired path R (closest point s_k):
 
-The leading joint is re-chosen each step with hysteresis: the current one is kept while its
-coordination matrix is at least half as well conditioned as the best joint's; otherwise the
-best one takes over (approaching a dwell, the leading joint's rate, and so that
-conditioning, goes to zero). Each step restarts from the pose reached, so a switch never
-makes the joint path jump.
+1. **geometry** — the path followed from P is the corrective path of :mod:`tracker.correction`,
+   C(σ) = R(s_k + dσ) + e^{-σ/ℓ}(P − R(s_k)): it starts at P and rejoins R, so drift never
+   builds up (at d_k = 0 it is R itself);
+2. **leading joint** — kept while its rate is at least half the best joint's, else the best
+   (:mod:`tracker.leading`), so the first-order ratios stay ≤ 2 in length-scaled units;
+3. **speed ratios** of order p + 1 at q_k (:func:`tracker.ratios.solve_local`): the motion uses
+   orders 1..p; order p + 1 predicts the step's error (:mod:`tracker.stepping`);
+4. **step size** — the largest |λ| whose predicted error keeps the distance under the limit's
+   budget, bounded by ``max_step`` (on every joint's motion, in scaled units), twice the last
+   step, the end of the path and the joint limits; or the fixed ``step`` if one is given;
+5. **measure** — P(q(λ)) is computed and its distance to R measured; a step over the limit,
+   or one that would move backwards along R, is shrunk and retried (a fixed step is not: the
+   run stops before the breach, and says so).
+
+:func:`track` repeats this to the end of the path and applies the stop rules: the end,
+a joint limit, a point that cannot advance (the edge of the workspace, a dwell with no joint
+to lead; a few steps at most), a step that cannot keep the limit, ``max_steps``, Ctrl-C. What
+was computed is always returned (:class:`tracker.result.TrackResult`), and every pose in it
+is within ``error_limit`` of the path.
 
 Timing is not part of this: the result is a joint *path*; see :mod:`tracker.timing`.
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
-from dataclasses import dataclass, field
-from pathlib import Path as FilePath
+from collections import deque
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .chain import Chain, check_order
-from .correction import correction_derivatives
-from .exceptions import InvalidParameterError, PointNotOnPathError
-from .paths import Path
-from .ratios import leading_scores, solve_local
+from .chain import Chain
+from .checks import check_order
+from .correction import corrective_derivatives, travel_derivatives
+from .exceptions import InvalidParameterError, LeadingJointDwellError, PointNotOnPathError
+from .jets import factorials
+from .leading import choose_leading, jacobian_rank, keep_or_switch, largest_ratio, lead_scores
+from .paths import ClosestPoint, Path
+from .ratios import SpeedRatios, solve_local
+from .result import TrackResult
+from .stepping import error_coefficients, lambda_to_reach, lambda_within, largest_step, predicted_error
 
-SWITCH_RATIO = 0.5  # switch the leading joint when its conditioning falls below this share of the best's
+SAFETY = 0.25  # a step may add at most this share of error_limit to the distance (predicted)
+TARGET = 0.75  # ... and the predicted distance after it stays under this share
+DECAY_STEPS = 2.0  # the corrective path's decay length ℓ is this many steps' arc length,
+MIN_DECAY_OFFSETS = 20.0  # and at least this many offsets (tangent tilt |e|/ℓ ≤ 0.05)
+GROWTH = 2.0  # a step at most this many times the previous one
+MAX_RETRIES = 30  # halvings of a step measured over the limit before giving up
+STALL_STEPS, STALL_SHARE = 5, 1e-4  # stalled: this many steps each below this share of the longest
+DEFAULT_MAX_STEP = 0.2  # [rad, or length scales for prismatic joints] largest motion of any joint per step
+
+__all__ = ["Step", "Stop", "Tracker", "TrackResult", "track"]
 
 
-@dataclass
-class Correction:
-    """One correction: at step ``step`` the error was ``error`` [m] at arc length ``s``; the
-    corrective path rejoins after ``length`` [m]."""
+@dataclass(frozen=True)
+class Step:
+    """One step made by :meth:`Tracker.step`: the new pose ``q``, its ``point`` P and closest
+    point ``near``; ``lam`` the signed step of the leading joint ``lead``, ``ratios`` the order-p
+    series used, ``max_ratio`` its largest first-order ratio (scaled), ``predicted`` the
+    predicted error of the step [m], ``retries`` how often it was shrunk, ``finishing`` whether
+    it reached the end of the path."""
 
-    step: int
-    s: float
-    error: float
-    length: float
-
-
-@dataclass
-class TrackResult:
-    """A tracked joint path. Arrays have one row per pose (``steps + 1``) or per step.
-
-    ``q`` joint coordinates, ``points`` P [m], ``s`` arc length of P's closest point on the
-    desired path [m], ``errors`` the distance from P to the desired path [m], ``correcting``
-    whether the pose was reached while following a corrective path. Per step: ``leading``
-    (index of the leading joint), ``lambdas`` (signed step of the leading joint),
-    ``ratios`` (n, order) and ``arc_length_rates`` (order,) of the series used.
-    ``stop_reason`` is one of "end of path", "joint limit", "unreachable", "error diverged",
-    "max steps", "interrupted"; ``message`` says more.
-    """
-
-    joint_names: list[str]
-    order: int
-    step: float
-    error_limit: float
     q: np.ndarray
-    points: np.ndarray
-    s: np.ndarray
-    errors: np.ndarray
-    correcting: np.ndarray
-    leading: np.ndarray
-    lambdas: np.ndarray
-    ratios: np.ndarray
-    arc_length_rates: np.ndarray
-    corrections: list[Correction] = field(default_factory=list)
-    stop_reason: str = ""
-    message: str = ""
-    warnings: list[str] = field(default_factory=list)
+    point: np.ndarray
+    near: ClosestPoint
+    lam: float
+    lead: int
+    ratios: SpeedRatios
+    max_ratio: float
+    predicted: float
+    retries: int
+    finishing: bool
 
-    @property
-    def n_steps(self) -> int:
-        return int(len(self.lambdas))
 
-    @property
-    def arc_length(self) -> float:
-        """Arc length covered along the desired path [m]."""
-        return float(abs(self.s[-1] - self.s[0]))
+@dataclass(frozen=True)
+class Stop:
+    """Why :meth:`Tracker.step` could not make a step: ``reason`` (one of the TrackResult stop
+    reasons) and a ``message`` that says where and what to do."""
 
-    @property
-    def max_error(self) -> float:
-        return float(np.max(self.errors))
-
-    @property
-    def leading_names(self) -> list[str]:
-        return [self.joint_names[i] for i in self.leading]
-
-    def summary(self) -> str:
-        return (f"{self.n_steps} steps, arc length {self.arc_length:.4g} m, max error {self.max_error:.3g} m "
-                f"(limit {self.error_limit:g} m), {len(self.corrections)} corrections, stopped: {self.stop_reason}"
-                + (f" ({self.message})" if self.message else ""))
-
-    def save(self, path) -> None:
-        """Write to a .npz file atomically: a temporary file in the same folder, then a rename,
-        so an interrupted write never leaves a half-written file."""
-        target = FilePath(path)
-        arrays = {k: getattr(self, k) for k in ("q", "points", "s", "errors", "correcting", "leading", "lambdas",
-                                                 "ratios", "arc_length_rates")}
-        meta = {"joint_names": np.array(self.joint_names), "order": self.order, "step": self.step,
-                "error_limit": self.error_limit, "stop_reason": self.stop_reason, "message": self.message,
-                "warnings": np.array(self.warnings, dtype=str),
-                "corrections": np.array([[c.step, c.s, c.error, c.length] for c in self.corrections]).reshape(-1, 4)}
-        fd, tmp = tempfile.mkstemp(prefix=target.name + ".", suffix=".tmp", dir=target.parent or ".")
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                np.savez(handle, **arrays, **meta)
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-
-    @classmethod
-    def load(cls, path) -> "TrackResult":
-        with np.load(path, allow_pickle=False) as data:
-            corrections = [Correction(int(c[0]), float(c[1]), float(c[2]), float(c[3])) for c in data["corrections"]]
-            return cls(joint_names=[str(n) for n in data["joint_names"]], order=int(data["order"]),
-                       step=float(data["step"]), error_limit=float(data["error_limit"]), q=data["q"],
-                       points=data["points"], s=data["s"], errors=data["errors"], correcting=data["correcting"],
-                       leading=data["leading"], lambdas=data["lambdas"], ratios=data["ratios"],
-                       arc_length_rates=data["arc_length_rates"], corrections=corrections,
-                       stop_reason=str(data["stop_reason"]), message=str(data["message"]),
-                       warnings=[str(w) for w in data["warnings"]])
+    reason: str
+    message: str
 
 
 def _positive(value, name: str, unit: str) -> float:
@@ -143,179 +95,285 @@ def _positive(value, name: str, unit: str) -> float:
     return v
 
 
-def _choose_lead(jac, tangent, current: int | None, fixed: bool) -> int:
-    scores = leading_scores(jac, tangent)
-    best = int(np.argmax(scores))
-    if current is None:
-        return best
-    if fixed or scores[current] >= SWITCH_RATIO * scores[best]:
-        return current
-    return best
+def _fraction(value, name: str, lo_open: bool) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as e:
+        raise InvalidParameterError(f"{name} must be a number in [0, 1), got {value!r}") from e
+    if not (np.isfinite(v) and (v > 0 if lo_open else v >= 0) and v < 1):
+        raise InvalidParameterError(f"{name} must be a finite number in [0, 1) (a share of error_limit), "
+                                    f"got {value!r}")
+    return v
 
 
-def _lambda_to_reach(progress_of, target: float, lam: float) -> float:
-    """The λ between 0 and ``lam`` where progress_of(λ) reaches ``target`` (bisection)."""
-    lo, hi = 0.0, lam
-    f_lo = progress_of(lo) - target
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        f_mid = progress_of(mid) - target
-        if np.sign(f_mid) == np.sign(f_lo):
-            lo, f_lo = mid, f_mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+class Tracker:
+    """Step-by-step tracking of ``path`` with order-``order`` speed ratios (module docstring).
 
-
-def track(chain: Chain, q_start, path: Path, order: int, step: float, error_limit: float, *,
-          length: float | None = None, leading: str | None = None, fixed_leading: bool = False,
-          direction: int = 1, s_start: float | None = None, max_steps: int = 100_000,
-          rejoin_length: float | None = None, correct_at: float = 0.5, progress=None) -> TrackResult:
-    """Track ``path`` from pose ``q_start`` with order-``order`` speed ratios.
-
-    ``step`` [rad or m of the leading joint] is the size of each step; ``error_limit`` [m] the
-    largest distance from the path to allow. A correction starts when the error passes
-    ``correct_at × error_limit`` (default half the limit): triggered at the limit itself the
-    error would already be past it, so the margin keeps the whole run under the limit as long
-    as the drift of a few steps is below the margin (a step small enough for the order). The run covers ``length`` [m] of
-    arc length (default: to the end of a bounded path). ``leading`` names the first leading
-    joint (default: the best conditioned); it is kept throughout if ``fixed_leading``.
-    ``rejoin_length`` [m] is the length of a corrective path (default 20× the offset, at
-    least 20 steps). ``progress(s_done, s_total)`` is called after each step.
-
-    The run stops at the end, at a joint limit, where the path becomes unreachable, when the
-    error diverges (100× the limit) or after ``max_steps``; Ctrl-C stops it too. In every case
-    what was computed is returned, with the reason in ``stop_reason``.
+    ``error_limit`` [m] is the largest distance from the path any pose may have. ``step``
+    [rad or m of the leading joint]: None (default) chooses every step from the error law;
+    a number fixes it. ``max_step`` bounds the motion of every joint in one step (default
+    0.2 rad; prismatic joints in units of the chain's length scale). ``leading`` names the
+    first leading joint (default: the best), kept throughout if ``fixed_leading``.
+    ``direction`` is +1 (s increasing) or -1. ``rejoin_length`` [m] fixes the corrective
+    path's decay length ℓ (default: two steps, at least 20 offsets); ``correct_at`` is the
+    share of error_limit above which the corrective path is followed (default 0: always).
     """
-    order = check_order(order)
-    step = _positive(step, "step", "rad or m of the leading joint")
-    error_limit = _positive(error_limit, "error_limit", "m")
-    if not 0 < correct_at <= 1:
-        raise InvalidParameterError(f"correct_at must be in (0, 1] (a fraction of error_limit), got {correct_at!r}")
-    direction = 1 if direction >= 0 else -1
+
+    def __init__(self, chain: Chain, path: Path, order: int, error_limit: float, *, step: float | None = None,
+                 max_step: float = DEFAULT_MAX_STEP, leading: str | None = None, fixed_leading: bool = False,
+                 direction: int = 1, rejoin_length: float | None = None, correct_at: float = 0.0):
+        self.chain, self.path = chain, path
+        self.order = check_order(order)
+        self.error_limit = _positive(error_limit, "error_limit", "m")
+        self.step_size = None if step is None else _positive(step, "step", "rad or m of the leading joint")
+        self.max_step = _positive(max_step, "max_step", "rad or length scales")
+        if isinstance(direction, bool) or direction not in (1, -1):
+            raise InvalidParameterError(f"direction must be 1 (s increasing) or -1 (s decreasing), got {direction!r}")
+        self.direction = int(direction)
+        self.rejoin_length = None if rejoin_length is None else _positive(rejoin_length, "rejoin_length", "m")
+        self.correct_at = _fraction(correct_at, "correct_at", lo_open=False)
+        if leading is not None and leading not in chain.joint_names:
+            raise InvalidParameterError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}")
+        self.lead = None if leading is None else chain.joint_names.index(leading)
+        self.fixed_leading = bool(fixed_leading)
+        self._last_arc = None  # arc length of the last full step [m]
+        self._last_lam = None  # |λ| of the last full step
+
+    # -- the pieces of a step ------------------------------------------------------------
+    def _decay_length(self, distance: float) -> float:
+        if self.rejoin_length is not None:
+            return self.rejoin_length
+        arc = self._last_arc if self._last_arc else self.error_limit * 10.0
+        return max(DECAY_STEPS * arc, MIN_DECAY_OFFSETS * distance)
+
+    def followed_derivatives(self, point: np.ndarray, near: ClosestPoint) -> np.ndarray:
+        """Arc-length derivatives (order+2, 3) at P of the path followed from P: R in the
+        direction of travel, or the corrective path once P is off R (:mod:`tracker.correction`)."""
+        offset = point - near.point
+        distance = float(np.linalg.norm(offset))
+        if distance <= max(self.correct_at * self.error_limit, 1e-12 * self.error_limit):
+            return travel_derivatives(self.path, near.s, self.order + 1, self.direction)
+        return corrective_derivatives(self.path, near.s, offset, self._decay_length(distance), self.order + 1,
+                                      self.direction)
+
+    def choose_lead(self, jac: np.ndarray, tangent: np.ndarray, rank: int) -> int:
+        """The leading joint for this step (:func:`tracker.leading.keep_or_switch`)."""
+        if self.fixed_leading and self.lead is not None:
+            return self.lead
+        scale = self.chain.joint_scale
+        best = int(choose_leading(jac, tangent, scale, rank))
+        return keep_or_switch(lead_scores(jac, tangent, scale), self.lead, best)
+
+    def budget(self, distance: float) -> float:
+        """The error a step may add [m]: SAFETY·limit, less where P is already off the path,
+        so that the predicted distance after the step, ρ d + ε, stays under TARGET·limit."""
+        rho = 1.0
+        if self._last_arc and distance > 0:
+            rho = float(np.exp(-self._last_arc / self._decay_length(distance)))
+        return max(min(SAFETY * self.error_limit, TARGET * self.error_limit - rho * distance),
+                   0.02 * self.error_limit)
+
+    # -- one step --------------------------------------------------------------------------
+    def step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float) -> Step | Stop:
+        """One step from pose q (P = ``point``, closest point ``near``) towards arc length ``end``."""
+        chain, p = self.chain, self.order
+        derivs = self.followed_derivatives(point, near)
+        tangent = derivs[1] / np.linalg.norm(derivs[1])
+        jac = chain.kinematics.jacobian(q)
+        rank = int(jacobian_rank(jac, chain.joint_scale))
+        lead = self.choose_lead(jac, tangent, rank)
+        try:
+            full = solve_local(chain, q, derivs, p + 1, lead, 0.0, jac=jac, rank=rank)
+        except LeadingJointDwellError as e:
+            return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
+        fact = factorials(p + 2)
+        ratios = replace(full, ratios=full.ratios[:, :p], arc_length_rates=full.arc_length_rates[:p],
+                         residuals=full.residuals[:p])
+        coefficients = error_coefficients(jac, tangent, full.ratios[:, p] / fact[p + 1], full.residuals / fact[1:])
+        rates = ratios.arc_length_rates
+        if abs(rates[0]) > 1e-9:
+            sign = float(np.sign(rates[0]))
+        elif p >= 2 and rates[1] > 1e-9:
+            sign = 1.0  # the path variable dwells (s' = 0); P still moves forward at second order
+        else:
+            return Stop("unreachable", f"P cannot move forward along the path at s = {near.s:.6g} m (a dwell of "
+                                       f"every joint, or the edge of the workspace; Jacobian rank {rank})")
+        first = ratios.ratios[:, 0]
+        scale = chain.joint_scale
+        cap = self.max_step * float(np.min(scale / np.maximum(np.abs(first), 1e-300)))
+        distance = near.distance
+        if self.step_size is None:
+            if self._last_lam:
+                cap = min(cap, GROWTH * self._last_lam)
+            magnitude = largest_step(coefficients, self.budget(distance), cap)
+        else:
+            magnitude = self.step_size
+        lam = sign * magnitude
+
+        def progress_of(lam_):
+            return float(ratios.arc_length(lam_))  # arc length along the followed path, s(0) = 0
+
+        to_end = abs(end - near.s)
+        finishing = False
+        if progress_of(lam) >= to_end:  # do not run past the end
+            lam = lambda_to_reach(progress_of, to_end, lam)
+            finishing = True
+        lower, upper = chain.lower_limits, chain.upper_limits
+
+        def inside(lam_):
+            q_ = ratios.joint_positions(lam_)
+            return bool(np.all((q_ >= lower) & (q_ <= upper)))
+
+        if not inside(lam):
+            fitted = lambda_within(inside, lam)
+            if abs(fitted) < 1e-2 * abs(lam):
+                q_try = ratios.joint_positions(lam)
+                names = [chain.joint_names[j] for j in np.flatnonzero((q_try < lower) | (q_try > upper))]
+                return Stop("joint limit", f"{names} at their limits at s = {near.s:.6g} m")
+            lam, finishing = fitted, False
+        retries = 0
+        while True:
+            q_new = ratios.joint_positions(lam)
+            point_new = chain.kinematics.position(q_new)
+            s_guess = near.s + self.direction * progress_of(lam)
+            near_new = self.path.closest(point_new, s_guess=float(np.clip(s_guess, *self.path.s_range)))
+            advanced = self.direction * (near_new.s - near.s) > 0
+            if near_new.distance <= self.error_limit and advanced:
+                break
+            if self.step_size is not None or retries >= MAX_RETRIES:
+                return self._refusal(near, near_new, advanced, rank, retries)
+            lam *= 0.5
+            finishing = False
+            retries += 1
+        if not finishing:
+            self._last_arc, self._last_lam = abs(progress_of(lam)), abs(lam)
+        if not self.fixed_leading or self.lead is None:
+            self.lead = lead
+        return Step(q_new, point_new, near_new, float(lam), lead, ratios,
+                    largest_ratio(first, lead, scale), predicted_error(coefficients, lam), retries, finishing)
+
+    def _refusal(self, near: ClosestPoint, near_new: ClosestPoint, advanced: bool, rank: int, retries: int) -> Stop:
+        where = f"at s = {near.s:.6g} m"
+        if not advanced:
+            return Stop("unreachable", f"P cannot advance along the path {where} (the edge of the workspace or a "
+                                       f"singular pose; Jacobian rank {rank})")
+        if self.step_size is not None:
+            return Stop("error limit", f"the fixed step {self.step_size:g} would put P {near_new.distance:.3g} m from "
+                                       f"the path {where}, over the limit {self.error_limit:g} m; use step=None "
+                                       "(steps from the error law) or a smaller step")
+        if rank < self.chain.n_joints:
+            return Stop("unreachable", f"no step keeps P within {self.error_limit:g} m of the path {where} at a "
+                                       f"singular pose (Jacobian rank {rank}): the path leaves the workspace")
+        return Stop("error limit", f"no step keeps P within {self.error_limit:g} m of the path {where} "
+                                   f"({retries} retries; distance {near.distance:.3g} m)")
+
+
+def _stalled(advances: deque) -> bool:
+    """The last STALL_STEPS steps each advanced less than STALL_SHARE of the longest step so far."""
+    if len(advances) < STALL_STEPS + 1:
+        return False
+    longest = max(advances)
+    recent = list(advances)[-STALL_STEPS:]
+    return all(a < STALL_SHARE * longest for a in recent)
+
+
+def track(chain: Chain, q_start, path: Path, order: int, step: float | None = None, error_limit: float = 1e-3, *,
+          length: float | None = None, max_step: float = DEFAULT_MAX_STEP, leading: str | None = None,
+          fixed_leading: bool = False, direction: int = 1, s_start: float | None = None, max_steps: int = 100_000,
+          rejoin_length: float | None = None, correct_at: float = 0.0, progress=None) -> TrackResult:
+    """Track ``path`` from pose ``q_start`` with order-``order`` speed ratios, every pose within
+    ``error_limit`` [m] of the path.
+
+    ``step`` None (default) chooses each step from the error law; a number fixes it [rad or m
+    of the leading joint] (a fixed step that would break the limit stops the run, with stop
+    reason "error limit"). The run covers ``length`` [m] of arc length (default: to the end of
+    a bounded path), from the closest point to P (or ``s_start``, a guess of it). ``max_steps``
+    bounds the number of steps; ``progress(s_done, s_total)`` is called after each step; the
+    other parameters are :class:`Tracker`'s.
+
+    The run stops at the end, at a joint limit, where P cannot advance, where no step keeps the
+    limit, or after ``max_steps``; Ctrl-C stops it too. In every case what was computed is
+    returned, with the reason in ``stop_reason``.
+    """
+    tracker = Tracker(chain, path, order, error_limit, step=step, max_step=max_step, leading=leading,
+                      fixed_leading=fixed_leading, direction=direction, rejoin_length=rejoin_length,
+                      correct_at=correct_at)
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+        raise InvalidParameterError(f"max_steps must be a whole number >= 1, got {max_steps!r}")
     q = chain.check_q(q_start, "q_start")
-    if leading is not None and leading not in chain.joint_names:
-        raise InvalidParameterError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}")
-    point = chain.position(q)
-    near = path.closest(point, s_guess=s_start)
-    if near.distance > error_limit:
-        raise PointNotOnPathError(
-            f"the start pose puts P {near.distance:.3g} m from the path (error_limit {error_limit:g} m); start on "
-            f"the path", near.distance)
-    s0 = near.s
     lo, hi = path.s_range
+    if s_start is not None:
+        try:
+            s_start = float(s_start)
+        except (TypeError, ValueError) as e:
+            raise InvalidParameterError(f"s_start must be a number [m] in {path.s_range}, got {s_start!r}") from e
+        if not (np.isfinite(s_start) and lo <= s_start <= hi):
+            raise InvalidParameterError(f"s_start must be a finite arc length [m] in {path.s_range}, got {s_start!r}")
+    point = chain.kinematics.position(q)
+    near = path.closest(point, s_guess=s_start)
+    if near.distance > tracker.error_limit:
+        raise PointNotOnPathError(
+            f"the start pose puts P {near.distance:.3g} m from the path (error_limit {tracker.error_limit:g} m); start "
+            f"on the path", near.distance)
+    s0 = near.s
     if length is None:
-        end = hi if direction > 0 else lo
+        end = hi if tracker.direction > 0 else lo
         if not np.isfinite(end):
             raise InvalidParameterError("the path is unbounded: give length= (the arc length to track, in m)")
     else:
-        end = s0 + direction * _positive(length, "length", "m")
-        end = float(np.clip(end, lo, hi))
+        end = float(np.clip(s0 + tracker.direction * _positive(length, "length", "m"), lo, hi))
     total = abs(end - s0)
     if total <= 0:
         raise InvalidParameterError(f"nothing to track: the start is at the end of the path (s = {s0:.6g} m)")
 
-    n = chain.n_joints
-    qs, points, ss, errors, correcting = [q], [point], [s0], [near.distance], [False]
-    leads, lambdas, ratio_rows, rate_rows = [], [], [], []
-    corrections: list[Correction] = []
+    qs, points, ss, errors = [q], [point], [s0], [near.distance]
+    leads, lambdas, ratio_rows, rate_rows, max_ratios = [], [], [], [], []
     warnings: list[str] = []
-    lead = None if leading is None else chain.joint_names.index(leading)
-    correction: Correction | None = None
-    stop, message = "max steps", ""
-    reference_progress, best_progress, stalled, step_arc = None, 0.0, 0, 0.0
+    advances: deque = deque(maxlen=64)
+    retries = 0
+    stop, message = "max steps", f"{max_steps} steps made"
     try:
-        for k in range(max_steps):
-            if correction is not None:
-                phase = abs(near.s - correction.s) / correction.length
-                if correction.length * (1.0 - phase) < 2 * step_arc:
-                    correction = None  # rejoined: the planned offset left is w(1 - 2Δ/L) <= 1% of the start
-            if correction is None:
-                derivs = path.derivatives(near.s, order)
-            else:
-                derivs = correction_derivatives(path, near.s, point - near.point, correction.length, phase, order,
-                                                direction)
-            tangent = derivs[1] / np.linalg.norm(derivs[1])
-            lead = _choose_lead(chain.kinematics.jacobian(q), tangent, lead, fixed_leading)
-            ratios = solve_local(chain, q, derivs, order, chain.joint_names[lead], near.s)
-            if ratios.warning:
-                note = f"s = {near.s:.6g} m: {ratios.warning}"
-                if not warnings or warnings[-1].split(": ", 1)[1] != ratios.warning:
-                    warnings.append(note)
-            rates = ratios.arc_length_rates
-            # λ's sign makes s grow along the direction of travel (C_k runs the way R is travelled)
-            forward = direction if correction is None else 1
-            if abs(rates[0]) > 1e-9:
-                lam = step * np.sign(rates[0]) * forward
-            elif order >= 2 and rates[1] * forward > 1e-9:
-                lam = step  # the path variable dwells; P still moves forward at second order
-            else:
-                stop, message = "unreachable", f"P cannot move forward along the path at s = {near.s:.6g} m"
+        for _ in range(max_steps):
+            made = tracker.step(q, point, near, end)
+            if isinstance(made, Stop):
+                stop, message = made.reason, made.message
                 break
-            # progress along the direction of travel, as the series predicts it
-            sign = direction if correction is None else 1
-
-            def progress_of(lam_):
-                return sign * (float(ratios.arc_length(lam_)) - near.s)
-
-            to_end = abs(end - near.s)
-            limit = to_end if correction is None else min(to_end, correction.length * (1.0 - phase))
-            finishing = False
-            if progress_of(lam) >= limit:  # do not run past the end, nor past the rejoin point
-                lam = _lambda_to_reach(progress_of, limit, lam)
-                finishing = limit == to_end
-            s_pred = near.s + direction * progress_of(lam)
-            if not finishing:
-                step_arc = abs(progress_of(lam))  # arc length of a full step [m]
-            q_new = ratios.joint_positions(lam)
-            beyond = (q_new < chain.lower_limits) | (q_new > chain.upper_limits)
-            if np.any(beyond):
-                names = [chain.joint_names[j] for j in np.flatnonzero(beyond)]
-                stop, message = "joint limit", f"{names} would leave their limits at s = {near.s:.6g} m"
-                break
-            q = q_new
-            point = chain.position(q)
-            near = path.closest(point, s_guess=float(np.clip(s_pred, lo, hi)))
+            if made.ratios.singular:
+                note = (f"singular pose (Jacobian rank {made.ratios.rank}): equations solved in the least-squares "
+                        f"sense, matched to order {made.ratios.matched_order}, geometry to order "
+                        f"{made.ratios.geometric_order}")
+                if not warnings or not warnings[-1].endswith(note):
+                    warnings.append(f"s = {near.s:.6g} m: {note}")
+            advances.append(abs(made.near.s - near.s))
+            q, point, near = made.q, made.point, made.near
             qs.append(q)
             points.append(point)
             ss.append(near.s)
             errors.append(near.distance)
-            correcting.append(correction is not None)
-            leads.append(lead)
-            lambdas.append(lam)
-            ratio_rows.append(ratios.ratios)
-            rate_rows.append(ratios.arc_length_rates)
+            leads.append(made.lead)
+            lambdas.append(made.lam)
+            ratio_rows.append(made.ratios.ratios)
+            rate_rows.append(made.ratios.arc_length_rates)
+            max_ratios.append(made.max_ratio)
+            retries += made.retries
             if progress is not None:
                 progress(min(abs(near.s - s0), total), total)
-            if correction is None and near.distance > correct_at * error_limit:
-                remaining = abs(end - near.s)
-                rejoin = min(rejoin_length or max(20 * near.distance, 20 * step_arc), remaining)
-                if rejoin > 0:
-                    correction = Correction(k + 1, near.s, near.distance, rejoin)
-                    corrections.append(correction)
-            progress_made = direction * (near.s - s0)
-            reference_progress = reference_progress or abs(progress_made)
-            if progress_made > best_progress + 1e-3 * reference_progress:
-                best_progress, stalled = progress_made, 0
-            else:
-                stalled += 1  # no new ground: stepping back and forth at the edge of the workspace
-            if stalled >= 10:
-                stop, message = "unreachable", (f"P stopped advancing at s = {near.s:.6g} m (the edge of the workspace "
-                                                f"or a singular pose; Jacobian rank {ratios.rank})")
+            if made.finishing or (near.s - end) * tracker.direction >= -1e-12:
+                stop, message = "end of path", ""
                 break
-            if near.distance > 100 * error_limit:
-                stop, message = "error diverged", f"error {near.distance:.3g} m > 100× the limit; use a smaller step"
-                break
-            if finishing or (near.s - end) * direction >= -1e-12:
-                stop = "end of path"
+            if _stalled(advances):
+                stop, message = "unreachable", (f"P stopped advancing at s = {near.s:.6g} m (the edge of the "
+                                                f"workspace or a singular pose)")
                 break
     except KeyboardInterrupt:
         stop, message = "interrupted", "stopped by the user"
-    ratios_arr = np.array(ratio_rows).reshape(-1, n, order)
-    rates_arr = np.array(rate_rows).reshape(-1, order)
+    if stop == "error limit":
+        warnings.append(message)
+    n = chain.n_joints
     return TrackResult(
-        joint_names=chain.joint_names, order=order, step=step, error_limit=error_limit,
+        joint_names=chain.joint_names, order=tracker.order, step=tracker.step_size, error_limit=tracker.error_limit,
         q=np.array(qs), points=np.array(points), s=np.array(ss), errors=np.array(errors),
-        correcting=np.array(correcting), leading=np.array(leads, dtype=int), lambdas=np.array(lambdas),
-        ratios=ratios_arr, arc_length_rates=rates_arr, corrections=corrections, stop_reason=stop,
-        message=message, warnings=warnings)
+        leading=np.array(leads, dtype=int), lambdas=np.array(lambdas),
+        ratios=np.array(ratio_rows).reshape(-1, n, tracker.order),
+        arc_length_rates=np.array(rate_rows).reshape(-1, tracker.order), max_ratios=np.array(max_ratios),
+        stop_reason=stop, message=message, warnings=warnings, retries=retries)

@@ -1,0 +1,143 @@
+"""The leading joint and the rank of the Jacobian, in length-scaled joint units.
+
+A revolute column of J is in m/rad, a prismatic one in m/m; to compare them, a prismatic
+coordinate is measured in units of the chain's length scale L (:attr:`Chain.length_scale`):
+the scaled Jacobian is :math:`\\tilde J = J D` with D = diag(1 for revolute, L for prismatic).
+
+**Rank.** From the singular values of :math:`\\tilde J` itself: a singular value below
+``SINGULAR_RTOL`` × σ_max does not count. A vanishing column (P on a joint's axis) is a
+vanishing singular value, so it is seen (a normalized volume, which divides by the column
+lengths, cannot see it). A cheap certificate avoids the SVD in the usual case: for a 3×3
+matrix σ_3 ≥ |det| / σ_1² and σ_1 ≤ ‖J‖_F, so |det| > rtol ‖J‖_F³ proves full rank
+(3×2: σ_2 = |c_1 × c_2| / σ_1).
+
+**Leading joint.** Leading with joint j, every order's system has the coordination matrix
+:math:`M_j = [\\tilde J_{\\text{others}}, -T]`; its determinant (in scaled units) is the joint's
+score. Where J is regular, Cramer's rule gives |det M_j| = |q̇_j| |det J̃| with
+:math:`\\dot q = \\tilde J^{-1} T` the joint rates that move P along T, so the best joint is the
+one that moves fastest, and leading with it makes every first-order ratio q̇_i/q̇_j at most 1.
+Where J is singular the same score still finds a joint whose system is regular when there is
+one: the equations are then solved exactly although J has lost rank — the tangent is tracked
+with the path variable at a dwell, as the paper foresees. A joint whose column (nearly)
+vanishes (P on its axis) never leads: it would "track" by not moving P at all. Where no
+system is regular the least-squares rates :math:`\\tilde J^{+} T` decide.
+Along a path the current leader is kept while its score is at least ``SWITCH_SHARE`` of the
+best one's, which bounds every first-order ratio by 1/SWITCH_SHARE at a regular pose: a switch
+happens before the ratios grow, not after.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+SINGULAR_RTOL = 1e-8  # σ_min/σ_max of the scaled Jacobian below this is a singular pose
+NEAR_SINGULAR_RTOL = 1e-5  # ... below this (certified) a regular pose is reported as near-singular
+DEAD_COLUMN_RTOL = 1e-6  # a scaled column shorter than this share of ‖J̃‖_F never leads
+REGULAR_RTOL = 1e-9  # a coordination determinant below this (relative) is no score
+SWITCH_SHARE = 0.5  # keep the leading joint while its rate is at least this share of the best
+
+
+def scaled(jac: np.ndarray, scale: np.ndarray | None) -> np.ndarray:
+    """J D, with D = diag(scale): (..., 3, n)."""
+    return jac if scale is None else jac * scale
+
+
+def certified_ratio(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+    """|det(J D)| / ‖J D‖_F^n (n = 3; |c_1 × c_2| / ‖·‖_F² for n = 2), (...,): a lower bound of
+    σ_min/σ_max (module docstring), zero exactly when the scaled Jacobian is singular."""
+    js = scaled(np.asarray(jac, dtype=float), scale)
+    n = js.shape[-1]
+    frob = np.sqrt(np.sum(js * js, axis=(-2, -1)))
+    if n == 3:
+        vol = np.abs(np.linalg.det(js))
+    else:
+        vol = np.linalg.norm(np.cross(js[..., 0], js[..., 1]), axis=-1)
+    return vol / np.maximum(frob**n, 1e-300)
+
+
+def singular_value_ratio(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+    """σ_min/σ_max of the scaled Jacobian(s), by SVD."""
+    sv = np.linalg.svd(scaled(np.asarray(jac, dtype=float), scale), compute_uv=False)
+    return sv[..., -1] / np.maximum(sv[..., 0], 1e-300)
+
+
+def jacobian_rank(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+    """Rank of (..., 3, n) Jacobians (n = 2 or 3) in scaled units: singular values above
+    SINGULAR_RTOL·σ_max (see the module docstring for the certificate that skips the SVD)."""
+    js = scaled(np.asarray(jac, dtype=float), scale)
+    n = js.shape[-1]
+    certain = certified_ratio(js) > SINGULAR_RTOL
+    if np.all(certain):
+        return np.full(js.shape[:-2], n) if js.ndim > 2 else n
+    sv = np.linalg.svd(js, compute_uv=False)
+    rank = np.sum(sv > sv[..., :1] * SINGULAR_RTOL, axis=-1)
+    out = np.where(certain, n, rank)
+    return out if js.ndim > 2 else int(out)
+
+
+def joint_rates(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None,
+                rank: np.ndarray | int | None = None) -> np.ndarray:
+    """The scaled joint rates q̇ = (J D)⁺ T that move P along T, (..., n): exact where the
+    Jacobian has full rank, least squares (minimum norm, truncated at SINGULAR_RTOL) where not."""
+    js = scaled(np.asarray(jac, dtype=float), scale)
+    t = np.asarray(tangent, dtype=float)
+    n = js.shape[-1]
+    if rank is None:
+        rank = jacobian_rank(js)
+    full = np.asarray(rank) == n
+    if n == 3 and np.all(full):
+        return np.linalg.solve(js, t[..., None])[..., 0]
+    u, sv, vt = np.linalg.svd(js, full_matrices=False)
+    inv = np.where(sv > sv[..., :1] * SINGULAR_RTOL, 1.0 / np.maximum(sv, 1e-300), 0.0)
+    coeff = inv * np.einsum("...ri,...r->...i", u, t)
+    return np.einsum("...ij,...i->...j", vt, coeff)
+
+
+def lead_scores(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+    """|det [J̃_others, -T]| for each choice of leading joint (..., n), 0 for a joint whose scaled
+    column is below DEAD_COLUMN_RTOL of ‖J̃‖_F (module docstring)."""
+    js = scaled(np.asarray(jac, dtype=float), scale)
+    t = np.asarray(tangent, dtype=float)
+    n = js.shape[-1]
+    cols = [js[..., :, j] for j in range(n)]
+    if n == 3:
+        scores = np.stack([np.abs(np.sum(t * np.cross(cols[(j + 1) % 3], cols[(j + 2) % 3]), axis=-1))
+                           for j in range(3)], axis=-1)
+    else:
+        scores = np.stack([np.linalg.norm(np.cross(cols[1 - j], t), axis=-1) for j in range(2)], axis=-1)
+    norms = np.linalg.norm(js, axis=-2)
+    frob = np.sqrt(np.sum(norms**2, axis=-1, keepdims=True))
+    return np.where(norms > DEAD_COLUMN_RTOL * frob, scores, 0.0)
+
+
+def choose_leading(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None,
+                   rank=None) -> np.ndarray:
+    """Index of the best leading joint (..., ): the largest score, or, where no coordination
+    matrix is regular, the largest least-squares rate (never a dead column)."""
+    js = scaled(np.asarray(jac, dtype=float), scale)
+    scores = lead_scores(js, tangent)
+    frob = np.sqrt(np.sum(js * js, axis=(-2, -1)))
+    undecided = scores.max(axis=-1) <= REGULAR_RTOL * frob ** (js.shape[-1] - 1)
+    if np.any(undecided):
+        norms = np.linalg.norm(js, axis=-2)
+        alive = norms > DEAD_COLUMN_RTOL * frob[..., None]
+        rates = np.abs(joint_rates(js, tangent, None, rank)) * alive
+        scores = np.where(undecided[..., None], rates, scores)
+    return np.argmax(scores, axis=-1)
+
+
+def keep_or_switch(scores: np.ndarray, current: int | None, best: int) -> int:
+    """The leading joint for the next step: the current one while its score is at least
+    SWITCH_SHARE of the best one's (every first-order ratio then ≤ 1/SWITCH_SHARE), else ``best``."""
+    if current is None or current == best or scores[current] < SWITCH_SHARE * scores[best]:
+        return best
+    return current
+
+
+def largest_ratio(first_order_ratios: np.ndarray, lead: int, scale: np.ndarray | None = None) -> float:
+    """The largest first-order speed ratio |dq_i/dλ| in scaled units (the leading joint's is 1):
+    with q̃ = q / D, dq̃_i/dq̃_lead = (dq_i/dq_lead) D_lead / D_i."""
+    r = np.abs(np.asarray(first_order_ratios, dtype=float))
+    if scale is not None:
+        r = r * scale[lead] / scale
+    return float(r.max())
