@@ -34,6 +34,7 @@ import numpy as np
 
 from .chain import Chain, check_order
 from .exceptions import (
+    InvalidParameterError,
     JointSelectionError,
     LeadingJointDwellError,
     PathNotTrackableError,
@@ -277,6 +278,12 @@ def speed_ratios(chain: Chain, q0, path: Path, order: int, leading: str | None =
     """
     order = check_order(order)
     q0 = chain.check_q(q0, "q0")
+    try:
+        tol = float(tol)
+    except (TypeError, ValueError) as e:
+        raise InvalidParameterError(f"tol must be a distance > 0 [m], got {tol!r}") from e
+    if not (np.isfinite(tol) and tol > 0):
+        raise InvalidParameterError(f"tol must be a finite distance > 0 [m], got {tol!r}")
     point = chain.kinematics.position(q0)
     if s is None:
         s = path.closest(point).s
