@@ -6,7 +6,8 @@ At every step the tracker follows, from the point P actually reached, the correc
 
 where s_c is the closest point of the desired path R to P, e_0 = P − R(s_c) the offset
 (e_0 ⊥ R'(s_c)), d = ±1 the direction of travel and ℓ the decay length. C(0) = P exactly, so
-the speed ratios are solved on C's own geometry at P (:func:`corrective_derivatives`), and C
+the speed ratios are solved on C's own geometry at P (:func:`corrective_derivatives`, in R's
+arc length σ), and C
 approaches R exponentially: its tangent differs from R's by at most |e_0|/ℓ and its curvature
 by about |e_0|/ℓ², both small when ℓ is many offsets long (the tracker takes ℓ ≥ 20 |e_0|).
 
@@ -25,8 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .jets import factorials
-from .paths import Path, arc_length_derivatives
+from .paths import Path
 
 
 def travel_derivatives(desired: Path, s: float, order: int, direction: int = 1) -> np.ndarray:
@@ -39,15 +39,12 @@ def travel_derivatives(desired: Path, s: float, order: int, direction: int = 1) 
 
 def corrective_derivatives(desired: Path, s: float, offset, decay_length: float, order: int,
                            direction: int = 1) -> np.ndarray:
-    """Arc-length derivatives (order+1, 3) at σ = 0 of C(σ) = R(s + dσ) + exp(−σ/ℓ)·offset.
+    """Derivatives (order+1, 3) in σ at σ = 0 of C(σ) = R(s + dσ) + exp(−σ/ℓ)·offset:
+    C^{(j)}(0) = d^j R^{(j)}(s) + offset (−1/ℓ)^j.
 
-    σ is not C's arc length (|C'| ≠ 1 off the path): C's Taylor coefficients in σ,
-    ρ_j = d^j R^{(j)}/j! + offset (−1/ℓ)^j / j!, are re-parameterized by arc length by series
-    reversion (:func:`tracker.paths.arc_length_derivatives`)."""
-    offset = np.asarray(offset, dtype=float)
-    size = order + 2
-    fact = factorials(size)
-    x = (travel_derivatives(desired, s, order + 1, direction) / fact[:, None]).T  # (3, order+2) in σ
-    decay = (-1.0 / decay_length) ** np.arange(size) / fact
-    x = x + offset[:, None] * decay[None, :]
-    return arc_length_derivatives(x, order)
+    σ is R's arc length, not C's (|C'| = √(1 + |e|²/ℓ²) off the path): the speed ratios are
+    solved in this parameter (``solve_local(..., arc_length=False)``), so their arc-length rates
+    are rates of R's own arc length and no series reversion is needed."""
+    derivs = travel_derivatives(desired, s, order, direction)
+    decay = (-1.0 / decay_length) ** np.arange(order + 1)
+    return derivs + np.asarray(offset, dtype=float)[None, :] * decay[:, None]

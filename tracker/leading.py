@@ -48,10 +48,11 @@ def certified_ratio(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndar
     js = scaled(np.asarray(jac, dtype=float), scale)
     n = js.shape[-1]
     frob = np.sqrt(np.sum(js * js, axis=(-2, -1)))
+    area = _cross(js[..., :, 0], js[..., :, 1])
     if n == 3:
-        vol = np.abs(np.linalg.det(js))
+        vol = np.abs(np.sum(area * js[..., :, 2], axis=-1))
     else:
-        vol = np.linalg.norm(np.cross(js[..., 0], js[..., 1]), axis=-1)
+        vol = np.sqrt(np.sum(area * area, axis=-1))
     return vol / np.maximum(frob**n, 1e-300)
 
 
@@ -93,6 +94,13 @@ def joint_rates(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None =
     return np.einsum("...ij,...i->...j", vt, coeff)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis (3,), without np.cross's axis bookkeeping (a hot path)."""
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
 def lead_scores(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
     """|det [J̃_others, -T]| for each choice of leading joint (..., n), 0 for a joint whose scaled
     column is below DEAD_COLUMN_RTOL of ‖J̃‖_F (module docstring)."""
@@ -101,21 +109,23 @@ def lead_scores(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None =
     n = js.shape[-1]
     cols = [js[..., :, j] for j in range(n)]
     if n == 3:
-        scores = np.stack([np.abs(np.sum(t * np.cross(cols[(j + 1) % 3], cols[(j + 2) % 3]), axis=-1))
+        scores = np.stack([np.abs(np.sum(t * _cross(cols[(j + 1) % 3], cols[(j + 2) % 3]), axis=-1))
                            for j in range(3)], axis=-1)
     else:
-        scores = np.stack([np.linalg.norm(np.cross(cols[1 - j], t), axis=-1) for j in range(2)], axis=-1)
-    norms = np.linalg.norm(js, axis=-2)
+        scores = np.stack([np.sqrt(np.sum(_cross(cols[1 - j], t) ** 2, axis=-1)) for j in range(2)], axis=-1)
+    norms = np.sqrt(np.sum(js * js, axis=-2))
     frob = np.sqrt(np.sum(norms**2, axis=-1, keepdims=True))
     return np.where(norms > DEAD_COLUMN_RTOL * frob, scores, 0.0)
 
 
 def choose_leading(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None,
-                   rank=None) -> np.ndarray:
-    """Index of the best leading joint (..., ): the largest score, or, where no coordination
-    matrix is regular, the largest least-squares rate (never a dead column)."""
+                   rank=None, scores: np.ndarray | None = None) -> np.ndarray:
+    """Index of the best leading joint (..., ): the largest score (``scores``, if already
+    computed by :func:`lead_scores`), or, where no coordination matrix is regular, the largest
+    least-squares rate (never a dead column)."""
     js = scaled(np.asarray(jac, dtype=float), scale)
-    scores = lead_scores(js, tangent)
+    if scores is None:
+        scores = lead_scores(js, tangent)
     frob = np.sqrt(np.sum(js * js, axis=(-2, -1)))
     undecided = scores.max(axis=-1) <= REGULAR_RTOL * frob ** (js.shape[-1] - 1)
     if np.any(undecided):

@@ -199,12 +199,18 @@ def solve_coefficients(chain: Chain, q0: np.ndarray, path_taylor: np.ndarray, le
 
 
 def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: int, leading=None,
-                s: float = 0.0, *, jac: np.ndarray | None = None, rank: int | None = None) -> SpeedRatios:
-    """Speed ratios at pose q0 for a path whose arc-length derivatives at P are
-    ``derivatives`` (rows 1..order: R', R'', …; row 0 is not used). ``leading`` is a joint
-    name, an index, or None (the joint with the largest scaled rate, :mod:`tracker.leading`).
-    No distance check: the tracker uses this to follow the local geometry from a point slightly
-    off the path."""
+                s: float = 0.0, *, jac: np.ndarray | None = None, rank: int | None = None,
+                arc_length: bool = True) -> SpeedRatios:
+    """Speed ratios at pose q0 for a path whose derivatives at P are ``derivatives`` (rows
+    1..order: R', R'', …; row 0 is not used). ``leading`` is a joint name, an index, or None
+    (the best joint, :mod:`tracker.leading`). No distance check: the tracker uses this to
+    follow the local geometry from a point slightly off the path.
+
+    ``arc_length``: the derivatives are in arc length (|R'| = 1, the tangent row is normalized
+    against rounding). With False they are in any regular parameter σ of the curve, and the
+    ``arc_length_rates`` are then the rates d^iσ/dλ^i: the equations P(q(λ)) = R(σ(λ)) hold in
+    any parameter, the unknown σ(λ) absorbs it (the tracker's corrective paths use R's own arc
+    length this way, with no series reversion)."""
     n = chain.n_joints
     if jac is None:
         jac = chain.kinematics.jacobian(q0)
@@ -219,11 +225,12 @@ def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: in
             raise JointSelectionError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}")
         lead = chain.joint_names.index(leading)
     taylor = derivatives[: order + 1] / factorials(order + 1)[:, None]
-    taylor[1] /= np.linalg.norm(taylor[1])  # the unit tangent
+    if arc_length:
+        taylor[1] /= np.linalg.norm(taylor[1])  # the unit tangent
     a, sigma, residuals, condition, leads = solve_coefficients(chain, q0[None], taylor[None], np.array([lead]), order,
                                                                jac[None], np.array([rank]))
     lead = int(leads[0])
-    tangent = taylor[1]
+    tangent = taylor[1] / np.linalg.norm(taylor[1])
     if rank == n and not np.isfinite(condition[0]):
         rates = joint_rates(jac, tangent, chain.joint_scale, rank)
         free = [chain.joint_names[j] for j in range(n) if abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]

@@ -147,8 +147,9 @@ class Tracker:
         return max(DECAY_STEPS * arc, MIN_DECAY_OFFSETS * distance)
 
     def followed_derivatives(self, point: np.ndarray, near: ClosestPoint) -> np.ndarray:
-        """Arc-length derivatives (order+2, 3) at P of the path followed from P: R in the
-        direction of travel, or the corrective path once P is off R (:mod:`tracker.correction`)."""
+        """Derivatives (order+2, 3) at P, in R's arc length σ from s_k, of the path followed
+        from P: R in the direction of travel, or the corrective path once P is off R
+        (:mod:`tracker.correction`)."""
         offset = point - near.point
         distance = float(np.linalg.norm(offset))
         if distance <= max(self.correct_at * self.error_limit, 1e-12 * self.error_limit):
@@ -161,8 +162,9 @@ class Tracker:
         if self.fixed_leading and self.lead is not None:
             return self.lead
         scale = self.chain.joint_scale
-        best = int(choose_leading(jac, tangent, scale, rank))
-        return keep_or_switch(lead_scores(jac, tangent, scale), self.lead, best)
+        scores = lead_scores(jac, tangent, scale)
+        best = int(choose_leading(jac, tangent, scale, rank, scores))
+        return keep_or_switch(scores, self.lead, best)
 
     def budget(self, distance: float) -> float:
         """The error a step may add [m]: SAFETY·limit, less where P is already off the path,
@@ -182,8 +184,8 @@ class Tracker:
         jac = chain.kinematics.jacobian(q)
         rank = int(jacobian_rank(jac, chain.joint_scale))
         lead = self.choose_lead(jac, tangent, rank)
-        try:
-            full = solve_local(chain, q, derivs, p + 1, lead, 0.0, jac=jac, rank=rank)
+        try:  # in σ, the arc length of R from s_k (the corrective path is not unit-speed)
+            full = solve_local(chain, q, derivs, p + 1, lead, 0.0, jac=jac, rank=rank, arc_length=False)
         except LeadingJointDwellError as e:
             return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
         fact = factorials(p + 2)
