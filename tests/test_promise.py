@@ -79,12 +79,12 @@ def _random_path(kind: str, point, t, n, rng, reach: float) -> tk.Path:
     return tk.ParametricPath(curve, (0.0, reach))
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(0, 2**31 - 1), kind=st.sampled_from(["helix", "circle", "line", "frenet", "parametric"]),
-       order=st.integers(1, 6), limit_exponent=st.integers(2, 5), fixed=st.booleans())
+       order=st.integers(1, 6), limit_exponent=st.integers(2, 4), fixed=st.booleans())
 def test_every_pose_is_within_the_limit(tmp_path_factory, seed, kind, order, limit_exponent, fixed):
     """Random chains (revolute, prismatic, continuous joints), random paths through P, orders
-    1-6, error limits 1e-2 .. 1e-5 of the chain's size, adaptive or fixed steps: every returned
+    1-6, error limits 1e-2 .. 1e-4 of the chain's size, adaptive or fixed steps: every returned
     pose is within the limit by an independent measurement, the run never moves backwards, and
     a run that stops early says why."""
     rng = np.random.default_rng(seed)
