@@ -13,20 +13,29 @@ line        direction [, length]                                           Line 
 parametric  x, y, z (expressions in t, numpy functions by name), t=a,b    ParametricPath
 =========== ============================================================== ====================
 
-Text form: ``"helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"``.
+Text form: ``"helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"``; each key once.
 JSON form: ``'{"kind": "helix", "tangent": [0, 1, 1], "normal": [-1, 0, 0], "curvature": 0.5,
 "torsion": 0.5}'``, or the name of a .json file holding that object. Tangent, direction
-and normal are normalized; the normal must be perpendicular to the tangent.
+and normal are normalized; the normal must be perpendicular to the tangent. Scalar keys
+(``length``, ``turns``, and ``curvature``/``torsion`` of a helix or circle) take exactly one
+number; frenet's ``curvature``/``torsion`` take one or more (κ, κ', κ'', …).
+
+Parametric expressions are the safe language of :mod:`tracker.expressions` (numbers, ``t``,
+``pi``, ``+ - * / **`` and sin, cos, tan, exp, log, sqrt), never Python's ``eval``. A SPEC is at
+most :data:`MAX_SPEC_CHARS` characters (a .json file at most that many bytes), JSON nested at
+most :data:`MAX_JSON_DEPTH` levels.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path as FilePath
 
 import numpy as np
 
 from .exceptions import InvalidPathError
+from .expressions import compile_curve
 from .paths import FrenetPath, Helix, Line, ParametricPath, Path
 
 KINDS = {
@@ -36,40 +45,101 @@ KINDS = {
     "line": ({"direction"}, {"length"}),
     "parametric": ({"x", "y", "z", "t"}, set()),
 }
-_EXPRESSION_NAMES = {name: getattr(np, name) for name in ("sin", "cos", "tan", "exp", "log", "sqrt")} | {"pi": np.pi}
+SCALAR_KEYS = {"length", "turns"} | {("helix", "curvature"), ("helix", "torsion"), ("circle", "curvature")}
+EXPRESSION_KEYS = {"x", "y", "z"}
+MAX_SPEC_CHARS = 20_000
+MAX_JSON_DEPTH = 4  # {"kind": ..., "tangent": [..]} is 2 deep
+SAMPLES = 9  # points of [t_min, t_max] where a parametric curve is checked finite
 
 
 def _numbers(value, key: str) -> np.ndarray:
+    """A flat list of finite numbers from ``"1,2,3"``, a number, or a JSON list of numbers."""
+    if isinstance(value, (tuple, np.ndarray)):
+        value = np.asarray(value).tolist()
+    if isinstance(value, (np.integer, np.floating)):
+        value = value.item()
     if isinstance(value, str):
-        value = value.split(",")
-    try:
-        arr = np.atleast_1d(np.asarray(value, dtype=float))
-    except (TypeError, ValueError) as e:
-        raise InvalidPathError(f"path key {key!r} must be numbers, got {value!r}") from e
+        words = value.split(",")
+        try:
+            arr = np.array([float(w) for w in words])
+        except ValueError:
+            raise InvalidPathError(f"path key {key!r} must be comma-separated numbers, got {value!r:.80}") from None
+    elif isinstance(value, bool) or value is None:
+        raise InvalidPathError(f"path key {key!r} must be numbers, got {value!r}")
+    elif isinstance(value, (int, float)):
+        arr = np.array([float(value)]) if abs(value) < 1e308 or isinstance(value, float) else np.array([np.inf])
+    elif isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        try:
+            arr = np.array([float(v) for v in value])
+        except OverflowError:
+            arr = np.array([np.inf])
+    else:
+        raise InvalidPathError(f"path key {key!r} must be a number or a flat list of numbers, got {value!r:.80}")
+    if arr.size == 0:
+        raise InvalidPathError(f"path key {key!r} is empty; give one or more numbers")
     if not np.all(np.isfinite(arr)):
-        raise InvalidPathError(f"path key {key!r} must be finite, got {value!r}")
+        raise InvalidPathError(f"path key {key!r} must be finite, got {value!r:.80}")
     return arr
+
+
+def _scalar(value, key: str) -> float:
+    arr = _numbers(value, key)
+    if arr.shape != (1,):
+        raise InvalidPathError(f"path key {key!r} takes one number, got {arr.size}: {value!r:.80}")
+    return float(arr[0])
 
 
 def _unit(value, key: str) -> np.ndarray:
     v = _numbers(value, key)
-    if v.shape != (3,) or np.linalg.norm(v) < 1e-12:
-        raise InvalidPathError(f"path key {key!r} must be a non-zero 3-vector, got {value!r}")
+    if v.shape != (3,) or not np.linalg.norm(v) > 1e-12 or not np.isfinite(np.linalg.norm(v)):
+        raise InvalidPathError(f"path key {key!r} must be a non-zero 3-vector, got {value!r:.80}")
     return v / np.linalg.norm(v)
+
+
+def _depth(value) -> int:
+    if isinstance(value, dict):
+        return 1 + max((_depth(v) for v in value.values()), default=0)
+    if isinstance(value, list):
+        return 1 + max((_depth(v) for v in value), default=0)
+    return 0
+
+
+def _read_text(spec) -> str:
+    if not isinstance(spec, str):
+        raise InvalidPathError(f"a path SPEC must be text, got {type(spec).__name__}")
+    text = spec.strip()
+    if len(text) > MAX_SPEC_CHARS:
+        raise InvalidPathError(f"path SPEC has {len(text)} characters; at most {MAX_SPEC_CHARS}")
+    if text.lower().endswith(".json") and not text.startswith("{"):
+        file = FilePath(text)
+        if not file.is_file():
+            raise InvalidPathError(f"path SPEC file not found: {text[:200]} (a .json SPEC names a file holding "
+                                   "one JSON object)")
+        if file.stat().st_size > MAX_SPEC_CHARS:
+            raise InvalidPathError(f"path SPEC file {text[:200]} has {file.stat().st_size} bytes; at most "
+                                   f"{MAX_SPEC_CHARS}")
+        try:
+            text = file.read_text(encoding="utf-8").strip()
+        except (OSError, UnicodeDecodeError) as e:
+            raise InvalidPathError(f"path SPEC file {text[:200]} cannot be read: {e}") from e
+        if not text.startswith("{"):
+            raise InvalidPathError(f"path SPEC file {file} must hold one JSON object {{\"kind\": ...}}")
+    return text
 
 
 def parse(spec: str) -> dict:
     """A SPEC string (text form, JSON object, or .json file name) → a dict with "kind"."""
-    text = spec.strip()
-    if text.endswith(".json") and FilePath(text).is_file():
-        text = FilePath(text).read_text()
+    text = _read_text(spec)
     if text.startswith("{"):
         try:
-            data = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise InvalidPathError(f"path SPEC is not valid JSON: {e}") from e
+            data = json.loads(text, parse_constant=lambda c: math.nan)
+        except (json.JSONDecodeError, RecursionError) as e:
+            raise InvalidPathError(f"path SPEC is not valid JSON: {str(e)[:200]}") from None
         if not isinstance(data, dict):
             raise InvalidPathError("a JSON path SPEC must be an object with a 'kind'")
+        if _depth(data) > MAX_JSON_DEPTH:
+            raise InvalidPathError(f"a JSON path SPEC is nested at most {MAX_JSON_DEPTH} levels deep "
+                                   "(an object of numbers, strings and flat lists)")
     else:
         words = text.split()
         if not words:
@@ -77,44 +147,45 @@ def parse(spec: str) -> dict:
         data = {"kind": words[0]}
         for word in words[1:]:
             if "=" not in word:
-                raise InvalidPathError(f"path SPEC word {word!r} is not key=value (e.g. curvature=0.5)")
+                raise InvalidPathError(f"path SPEC word {word[:80]!r} is not key=value (e.g. curvature=0.5)")
             key, value = word.split("=", 1)
+            if key in data:
+                raise InvalidPathError(f"path SPEC key {key[:80]!r} is given twice")
             data[key] = value
+    return _check_keys(data)
+
+
+def _check_keys(data: dict) -> dict:
     kind = data.get("kind")
-    if kind not in KINDS:
-        raise InvalidPathError(f"unknown path kind {kind!r}; kinds: {sorted(KINDS)} (see tracker.spec)")
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise InvalidPathError(f"unknown path kind {kind!r:.80}; kinds: {sorted(KINDS)} (see tracker.spec)")
     required, optional = KINDS[kind]
     missing = required - set(data)
     unknown = set(data) - required - optional - {"kind"}
     if missing or unknown:
         raise InvalidPathError(f"path kind {kind!r} needs keys {sorted(required)} (optional {sorted(optional)}); "
-                               f"missing {sorted(missing)}, unknown {sorted(unknown)}")
+                               f"missing {sorted(missing)}, unknown {sorted(k[:40] for k in unknown)}")
     return data
+
+
+def _is_scalar(kind: str, key: str) -> bool:
+    return key in SCALAR_KEYS or (kind, key) in SCALAR_KEYS
 
 
 def build(spec: str | dict, point) -> Path:
     """The path a SPEC describes, placed through ``point`` (P at the start pose)."""
-    data = parse(spec) if isinstance(spec, str) else dict(spec)
+    data = _check_keys(dict(spec)) if isinstance(spec, dict) else parse(spec)
     kind = data["kind"]
     point = np.asarray(point, dtype=float)
+    for key, value in data.items():  # every value checked, none ignored
+        if key == "kind" or key in EXPRESSION_KEYS and kind == "parametric":
+            continue
+        (_scalar if _is_scalar(kind, key) else _numbers)(value, key)
     if kind == "line":
-        length = float(_numbers(data["length"], "length")[0]) if "length" in data else None
+        length = _scalar(data["length"], "length") if "length" in data else None
         return Line(point, _unit(data["direction"], "direction"), length=length)
     if kind == "parametric":
-        t_range = _numbers(data["t"], "t")
-        if t_range.shape != (2,):
-            raise InvalidPathError(f"parametric key 't' must be two numbers t_min,t_max, got {data['t']!r}")
-        exprs = [str(data[axis]) for axis in "xyz"]
-
-        def curve(t):
-            names = dict(_EXPRESSION_NAMES, t=t)
-            return [eval(e, {"__builtins__": {}}, names) for e in exprs]  # noqa: S307 - names only
-
-        try:
-            curve(float(t_range[0]))
-        except Exception as e:  # a user's expression: report its own words
-            raise InvalidPathError(f"parametric expressions {exprs} cannot be evaluated: {e}") from e
-        return ParametricPath(curve, (float(t_range[0]), float(t_range[1])))
+        return _parametric(data)
     tangent = _unit(data["tangent"], "tangent")
     normal = _unit(data["normal"], "normal")
     if abs(tangent @ normal) > 1e-6:
@@ -122,10 +193,29 @@ def build(spec: str | dict, point) -> Path:
     if kind == "frenet":
         return FrenetPath(point, tangent, normal, _numbers(data.get("curvature", 0.0), "curvature"),
                           _numbers(data.get("torsion", 0.0), "torsion"))
-    curvature = float(_numbers(data["curvature"], "curvature")[0])
-    torsion = float(_numbers(data["torsion"], "torsion")[0]) if kind == "helix" else 0.0
-    turns = float(_numbers(data["turns"], "turns")[0]) if "turns" in data else None
+    curvature = _scalar(data["curvature"], "curvature")
+    torsion = _scalar(data["torsion"], "torsion") if kind == "helix" else 0.0
+    turns = _scalar(data["turns"], "turns") if "turns" in data else None
     helix = Helix.from_frenet(point, tangent, normal, curvature, torsion)
     if turns is not None:  # bounded from P onwards
         helix = Helix(helix.center, helix.radius, helix.rise, axis=helix.axis, start=helix.e1, turns=turns)
     return helix
+
+
+def _parametric(data: dict) -> ParametricPath:
+    t_range = _numbers(data["t"], "t")
+    if t_range.shape != (2,) or not t_range[0] < t_range[1]:
+        raise InvalidPathError(f"parametric key 't' must be two numbers t_min,t_max with t_min < t_max, "
+                               f"got {data['t']!r:.80}")
+    exprs = [data[axis] for axis in "xyz"]
+    for axis, expr in zip("xyz", exprs):
+        if not isinstance(expr, (str, int, float)) or isinstance(expr, bool):
+            raise InvalidPathError(f"parametric key {axis!r} must be an expression in t, got {expr!r:.80}")
+    curve = compile_curve(exprs)
+    for t in np.linspace(t_range[0], t_range[1], SAMPLES):
+        values = np.array([float(v) for v in curve(float(t))])
+        bad = [axis for axis, v in zip("xyz", values) if not np.isfinite(v)]
+        if bad:
+            raise InvalidPathError(f"parametric curve is not finite at t = {t:.6g} in {bad} "
+                                   f"(x, y, z = {values.tolist()}); choose t within its domain")
+    return ParametricPath(curve, (float(t_range[0]), float(t_range[1])))
