@@ -53,3 +53,16 @@ class PathNotTrackableError(TrackerError):
 
 class InvalidParameterError(TrackerError):
     """A tracking or timing parameter is out of its valid range (step, error limit, length...)."""
+
+
+class JetOperationError(TrackerError, TypeError):
+    """A Taylor jet was used where its derivatives would be silently dropped: a comparison, a
+    truth test, ``float(jet)`` (so also ``math.sin(jet)``), or a numpy function it does not carry."""
+
+
+class OutputFileError(TrackerError):
+    """An output file or folder cannot be written (missing folder, not a regular file, disk full)."""
+
+    def __init__(self, message: str, path: str = ""):
+        super().__init__(message)
+        self.path = path

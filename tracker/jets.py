@@ -21,6 +21,8 @@ from math import factorial
 
 import numpy as np
 
+from .exceptions import JetOperationError
+
 
 @lru_cache(maxsize=64)
 def _factorials(count: int) -> np.ndarray:
@@ -176,6 +178,11 @@ class Jet:
     ``Jet.variable(t0, order)`` is the series t0 + τ; evaluating a function written with
     ``+ - * / **`` and ``np.sin``, ``np.cos``, ``np.tan``, ``np.exp``, ``np.log``, ``np.sqrt``
     on it yields the normalized Taylor coefficients of the function at t0.
+
+    Every use that would keep the value and drop the derivatives raises
+    :class:`JetOperationError` instead of giving a silently constant result: ``float(jet)``
+    (and so ``math.sin(jet)``), ``int``, comparisons (``t > 0``, ``t == 0``), truth tests
+    (``if t``, ``t if ... else ...``), and numpy functions other than those above.
     """
 
     __array_priority__ = 1000
@@ -238,8 +245,52 @@ class Jet:
     def __rpow__(self, base):
         return Jet(exp(self.c * np.log(float(base))))
 
+    def _refuse(self, what: str):
+        raise JetOperationError(
+            f"{what} on a Taylor jet would keep its value and drop its derivatives; write the function with "
+            f"+ - * / ** and numpy functions ({', '.join(f'np.{n}' for n in self.SUPPORTED)}) instead of math.* "
+            "functions, float(), comparisons or branches")
+
     def __float__(self):
-        return float(self.c[0])
+        self._refuse("float() (also called by math.sin, math.exp, ...)")
+
+    def __int__(self):
+        self._refuse("int()")
+
+    def __index__(self):
+        self._refuse("use as an index")
+
+    def __complex__(self):
+        self._refuse("complex()")
+
+    def __bool__(self):
+        self._refuse("a truth test (if/and/or/while)")
+
+    def __lt__(self, other):
+        self._refuse("a comparison (<)")
+
+    def __le__(self, other):
+        self._refuse("a comparison (<=)")
+
+    def __gt__(self, other):
+        self._refuse("a comparison (>)")
+
+    def __ge__(self, other):
+        self._refuse("a comparison (>=)")
+
+    def __eq__(self, other):
+        self._refuse("a comparison (==)")
+
+    def __ne__(self, other):
+        self._refuse("a comparison (!=)")
+
+    __hash__ = object.__hash__
+
+    def __round__(self, ndigits=None):
+        self._refuse("round()")
+
+    def __abs__(self):
+        self._refuse("abs()")
 
     _UFUNCS = {
         "sin": lambda c: sincos(c)[0],
@@ -250,11 +301,14 @@ class Jet:
         "sqrt": lambda c: power(c, 0.5),
         "negative": lambda c: -c,
         "square": lambda c: mul(c, c),
+        "positive": lambda c: c,
     }
+    SUPPORTED = ("sin", "cos", "tan", "exp", "log", "sqrt")
 
     def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
         if method != "__call__" or kwargs:
-            return NotImplemented
+            self._refuse(f"np.{ufunc.__name__}.{method}" if method != "__call__" else f"np.{ufunc.__name__} with "
+                         f"keyword arguments {sorted(kwargs)}")
         if ufunc.nin == 1 and ufunc.__name__ in self._UFUNCS:
             return Jet(self._UFUNCS[ufunc.__name__](inputs[0].c))
         binary = {"add": "__add__", "subtract": "__sub__", "multiply": "__mul__",
@@ -264,7 +318,7 @@ class Jet:
             if isinstance(x, Jet):
                 return getattr(x, binary[ufunc.__name__])(y)
             return getattr(Jet(np.zeros(y.c.shape)) + x, binary[ufunc.__name__])(y)
-        return NotImplemented
+        self._refuse(f"np.{ufunc.__name__} (not one of the functions a jet carries)")
 
     def __repr__(self):
         return f"Jet({self.c.tolist()})"
