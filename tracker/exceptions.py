@@ -66,3 +66,7 @@ class OutputFileError(TrackerError):
     def __init__(self, message: str, path: str = ""):
         super().__init__(message)
         self.path = path
+
+
+class ViewerError(TrackerError):
+    """The Meshcat viewer could not be started or fed (its server did not come up, a mesh is missing)."""

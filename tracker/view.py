@@ -8,12 +8,22 @@ zoom and keep exact colours in a screenshot.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import atexit
+import contextlib
+import io
+import os
+import signal
+import subprocess
+import sys
+import threading
+from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 
 import numpy as np
 
 from .chain import Chain
+from .exceptions import ViewerError
+from .files import atomic_write_text
 
 # colours (0xRRGGBB): desired path, generated paths of orders 1.., trihedron T, N, B, P marker
 DESIRED_COLOR = 0x000000
@@ -41,6 +51,7 @@ class Scene:
     viewer: object
     robot: object
     chain: Chain
+    server: subprocess.Popen | None = field(default=None, repr=False)
 
     @property
     def url(self) -> str:
@@ -94,30 +105,107 @@ class Scene:
         return self.viewer.static_html()
 
     def save_html(self, file) -> FilePath:
-        """Write the scene as one self-contained page (works offline, no server needed)."""
-        target = FilePath(file)
-        target.write_text(self.static_html())
-        return target
+        """Write the scene as one self-contained page (works offline, no server needed), atomically:
+        a full disk or a Ctrl-C leaves no half-written page (:func:`tracker.files.atomic_write`)."""
+        return atomic_write_text(file, self.static_html(), "HTML page")
+
+    def close(self) -> None:
+        """Stop this scene's Meshcat server (also done at exit, on SIGTERM and on Ctrl-C)."""
+        if self.server is not None:
+            _stop_server(self.server)
 
 
 def _rgb(color: int) -> np.ndarray:
     return np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255], dtype=np.float32) / 255.0
 
 
+# -- the Meshcat server: our own child process, on 127.0.0.1, ended with us ---------------------
+
+_SERVERS: list[subprocess.Popen] = []
+_SERVER_SCRIPT = FilePath(__file__).with_name("_loopback_server.py")
+SERVER_START_TIMEOUT = 60.0  # [s] for the server to print its URLs
+
+
+def _stop_server(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout=3)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    if proc in _SERVERS:
+        _SERVERS.remove(proc)
+
+
+def _stop_all_servers() -> None:
+    for proc in list(_SERVERS):
+        _stop_server(proc)
+
+
+def _on_sigterm(signum, frame):
+    """End the servers, then die of SIGTERM as if it had not been caught."""
+    _stop_all_servers()
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _install_cleanup() -> None:
+    atexit.register(_stop_all_servers)  # normal exit, sys.exit, KeyboardInterrupt (SIGINT)
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) in (
+            signal.SIG_DFL, None):
+        signal.signal(signal.SIGTERM, _on_sigterm)
+
+
+def start_server() -> tuple[subprocess.Popen, str, str]:
+    """Start meshcat's server on 127.0.0.1 (web and zmq) as a child process; returns it with its
+    zmq and web URLs. It is ended at exit, on SIGTERM, and by itself if this process dies."""
+    proc = subprocess.Popen([sys.executable, "-u", str(_SERVER_SCRIPT), str(os.getpid())],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL,
+                            start_new_session=True)  # a Ctrl-C reaches us, and we end it
+    _SERVERS.append(proc)
+    _install_cleanup()
+    urls: dict[str, str] = {}
+
+    def read_urls():
+        for raw in proc.stdout:
+            key, _, value = raw.decode("utf-8", "replace").strip().partition("=")
+            if key in ("zmq_url", "web_url"):
+                urls[key] = value
+            if len(urls) == 2:
+                return
+
+    reader = threading.Thread(target=read_urls, daemon=True)
+    reader.start()
+    reader.join(SERVER_START_TIMEOUT)
+    if len(urls) != 2:
+        _stop_server(proc)
+        raise ViewerError(f"the Meshcat server did not start within {SERVER_START_TIMEOUT:g} s "
+                          f"(exit code {proc.poll()}); try `python -m meshcat.servers.zmqserver` to see why")
+    return proc, urls["zmq_url"], urls["web_url"]
+
+
 def open_scene(chain: Chain, q=None, grid: bool = False) -> Scene:
-    """Start a Meshcat server on loopback and load the robot's visual meshes."""
+    """Start a Meshcat server on 127.0.0.1 and load the robot's visual meshes."""
     import pinocchio as pin
 
     meshcat, _, _, MeshcatVisualizer = _meshcat()
-    viewer = meshcat.Visualizer()
-    visual = pin.buildGeomFromUrdf(chain.full_model, chain.urdf_path, pin.GeometryType.VISUAL,
-                                   package_dirs=chain.package_dirs)
-    robot = MeshcatVisualizer(chain.full_model, visual, visual)
-    robot.initViewer(viewer=viewer)
-    robot.loadViewerModel(rootNodeName="robot")
+    server, zmq_url, _ = start_server()
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL; the CLI prints its own line
+        viewer = meshcat.Visualizer(zmq_url=zmq_url)
+    try:
+        visual = pin.buildGeomFromUrdf(chain.full_model, chain.urdf_path, pin.GeometryType.VISUAL,
+                                       package_dirs=chain.package_dirs)
+        robot = MeshcatVisualizer(chain.full_model, visual, visual)
+        robot.initViewer(viewer=viewer)
+        robot.loadViewerModel(rootNodeName="robot")
+    except (RuntimeError, ValueError, OSError) as e:  # a missing mesh, an unresolvable package:// URI
+        _stop_server(server)
+        raise ViewerError(f"could not load the visual meshes of {chain.urdf_path} (package folders "
+                          f"{chain.package_dirs}): {str(e).strip()[:300]}") from e
     viewer["/Grid"].set_property("visible", grid)
     viewer["/Axes"].set_property("visible", grid)
-    scene = Scene(viewer, robot, chain)
+    scene = Scene(viewer, robot, chain, server)
     scene.display(chain.reference_coordinates() if q is None else q)
     return scene
 

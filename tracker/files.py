@@ -1,0 +1,121 @@
+"""Output files, safely: checked before a run starts, written atomically, never over a device.
+
+:func:`check_output_path` is called before any work, so a bad ``--out`` costs nothing;
+:func:`atomic_write` writes a temporary file in the target's own folder, flushes it to disk
+(``fsync``), then renames it over the target (``os.replace``, atomic on POSIX): a reader sees
+the old file or the new one, never half of one; an interrupted or failed write (disk full,
+Ctrl-C) removes the temporary file. The result gets the usual permissions of a new file
+(0o666 without the umask bits), not mkstemp's 0o600.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import stat
+import tempfile
+from pathlib import Path
+from typing import BinaryIO, Callable
+
+from .exceptions import OutputFileError
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _text(path) -> str:
+    try:
+        return os.fspath(path)
+    except TypeError:
+        raise OutputFileError(f"an output path must be a file name, got {type(path).__name__} {path!r:.80}") from None
+
+
+def check_output_path(path, what: str = "output file") -> Path:
+    """The target of ``what`` if it can be written: a name that is not empty, in a folder that
+    exists and is writable, and either absent or a regular file (not a folder, a device such as
+    /dev/full, a pipe or a socket). Raises :class:`OutputFileError` otherwise."""
+    text = _text(path)
+    if not text.strip():
+        raise OutputFileError(f"{what} name is empty; give a file name", text)
+    if "\0" in text:
+        raise OutputFileError(f"{what} name contains a NUL character", text)
+    target = Path(text)
+    folder = target.parent
+    try:
+        if target.exists() or target.is_symlink():
+            mode = target.stat().st_mode  # a symlink: what it points to
+            if stat.S_ISDIR(mode):
+                raise OutputFileError(f"{what} {text} is a folder; give a file name", text)
+            if not stat.S_ISREG(mode):
+                raise OutputFileError(f"{what} {text} is not a regular file (a device, pipe or socket); "
+                                      "give the name of a regular file", text)
+        if not folder.is_dir():
+            raise OutputFileError(f"folder {folder} of {what} {text} does not exist", text)
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise OutputFileError(f"folder {folder} of {what} {text} is not writable", text)
+    except OSError as e:  # a name too long, a loop of links, ...
+        raise OutputFileError(f"{what} {text[:200]} cannot be used: {e.strerror or e}", text) from e
+    return target
+
+
+def check_output_folder(path, what: str = "output folder") -> Path:
+    """A folder that exists and is writable, or can be created (its nearest existing ancestor is a
+    writable folder). Nothing is created here."""
+    text = _text(path)
+    if not text.strip():
+        raise OutputFileError(f"{what} name is empty; give a folder name", text)
+    folder = Path(text)
+    try:
+        probe = folder
+        while not probe.exists():
+            if probe.is_symlink():
+                raise OutputFileError(f"{what} {text}: {probe} is a broken link", text)
+            probe = probe.parent
+        if not probe.is_dir():
+            raise OutputFileError(f"{what} {text}: {probe} exists and is not a folder", text)
+        if not os.access(probe, os.W_OK | os.X_OK):
+            raise OutputFileError(f"{what} {text}: folder {probe} is not writable", text)
+    except OSError as e:
+        raise OutputFileError(f"{what} {text[:200]} cannot be used: {e.strerror or e}", text) from e
+    return folder
+
+
+def atomic_write(path, write: Callable[[BinaryIO], None], what: str = "output file") -> Path:
+    """Write a file atomically: ``write(handle)`` fills a binary temporary file in the same folder,
+    which is flushed, fsynced and renamed over ``path``. On any failure (including
+    KeyboardInterrupt) the temporary file is removed and ``path`` is left as it was; OS errors
+    (disk full, read-only file system) become :class:`OutputFileError`."""
+    target = check_output_path(path, what)
+    folder = str(target.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    except OSError as e:
+        raise OutputFileError(f"cannot create a file in {folder} for {what} {target}: {e.strerror or e}",
+                              str(target)) from e
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            write(handle)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
+        check_output_path(target, what)  # still absent or regular (not replaced by a device meanwhile)
+        os.replace(tmp, target)
+    except BaseException as e:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        if isinstance(e, OSError) and not isinstance(e, OutputFileError):
+            reason = "the disk is full" if e.errno in (errno.ENOSPC, errno.EDQUOT) else (e.strerror or str(e))
+            raise OutputFileError(f"could not write {what} {target}: {reason}", str(target)) from e
+        raise
+    return target
+
+
+def atomic_write_text(path, text: str, what: str = "output file") -> Path:
+    """:func:`atomic_write` of a UTF-8 text."""
+    data = text.encode("utf-8")
+    return atomic_write(path, lambda handle: handle.write(data), what)
