@@ -18,7 +18,10 @@ q(λ) = q0 + Σ_i q^{(i)} λ^i / i!:
 from __future__ import annotations
 
 import os
+import sys
 import xml.etree.ElementTree as ElementTree
+from collections.abc import Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,6 +33,7 @@ from .exceptions import (
     FrameNotFoundError,
     InvalidConfigurationError,
     InvalidOrderError,
+    JointLimitError,
     JointSelectionError,
 )
 from .checks import check_order  # re-exported: tracker.chain.check_order
@@ -39,6 +43,9 @@ from .kinematics import MultilinearChain, position_series
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned"}
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+MAX_SOURCE_CHARS = 4096  # a URDF path or robot name
+MAX_OFFSET = 1e3  # [m] largest |offset| of the tracked point from its frame
+LIMIT_TOLERANCE = 1e-9  # [rad or m] slack of the joint-limit check
 
 
 @dataclass(frozen=True)
@@ -57,11 +64,11 @@ class Chain:
 
     def __init__(self, model: pin.Model, frame_name: str, joints: list[Joint], source: str,
                  urdf_path: str | None, full_model: pin.Model, reference_q: np.ndarray,
-                 package_dirs: list[str]):
+                 package_dirs: list[str], frame_id: int | None = None):
         self.model = model
         self.data = model.createData()
         self.frame_name = frame_name
-        self.frame_id = model.getFrameId(frame_name)
+        self.frame_id = _find_frame(model, frame_name, source) if frame_id is None else int(frame_id)
         self.joints = joints
         self.source = source
         self.urdf_path = urdf_path
@@ -98,11 +105,13 @@ class Chain:
         return f"Chain({self.source!r}, joints=[{kinds}], frame={self.frame_name!r})"
 
     # -- validation ----------------------------------------------------------------------
-    def check_q(self, q, name: str = "q") -> np.ndarray:
-        """A joint vector of this chain: n finite numbers, root to tip."""
+    def check_q(self, q, name: str = "q", within_limits: bool = False) -> np.ndarray:
+        """A joint vector of this chain: n finite numbers, root to tip; with ``within_limits``, each
+        inside its joint's [lower, upper] (to :data:`LIMIT_TOLERANCE`), else :class:`JointLimitError`
+        naming the joint, its value and its limits."""
         try:
             arr = np.asarray(q, dtype=float)
-        except (TypeError, ValueError) as e:
+        except (TypeError, ValueError, OverflowError) as e:
             raise InvalidConfigurationError(f"{name} must be {self.n_joints} numbers for joints "
                                             f"{self.joint_names}, got {q!r}") from e
         if arr.shape != (self.n_joints,):
@@ -111,6 +120,14 @@ class Chain:
                 f"got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
             raise InvalidConfigurationError(f"{name} must be finite, got {arr.tolist()}")
+        if within_limits:
+            for joint, value in zip(self.joints, arr):
+                if not joint.lower - LIMIT_TOLERANCE <= value <= joint.upper + LIMIT_TOLERANCE:
+                    unit = "m" if joint.kind == "prismatic" else "rad"
+                    raise JointLimitError(
+                        f"{name}: joint {joint.name!r} at {value:.6g} {unit} is outside its limits "
+                        f"[{joint.lower:.6g}, {joint.upper:.6g}] {unit}", joint.name, float(value), joint.lower,
+                        joint.upper)
         return arr
 
     def to_pinocchio(self, q) -> np.ndarray:
@@ -158,19 +175,25 @@ class Chain:
                                        pin.LOCAL_WORLD_ALIGNED)
         return jac[:3].copy()
 
-    def hessian(self, q) -> np.ndarray:
-        """∂²P/∂q_i∂q_j (3, n, n) from Pinocchio's kinematic Hessian.
-
-        pin 4.1.0 returns the (6, nv, nv) tensor with the wrong memory order; re-reading the
-        C-ordered buffer in Fortran order repairs it (checked against finite differences).
-        """
+    def _raw_hessian(self, q) -> np.ndarray:
         pq = self.to_pinocchio(q)
         pin.computeJointJacobians(self.model, self.data, pq)
         pin.computeJointKinematicHessians(self.model, self.data, pq)
         pin.updateFramePlacements(self.model, self.data)
-        raw = pin.getFrameKinematicHessian(self.model, self.data, self.frame_id, pin.LOCAL_WORLD_ALIGNED)
-        fixed = np.asarray(raw).ravel(order="C").reshape(raw.shape, order="F")
-        return fixed[:3].copy()
+        return np.asarray(pin.getFrameKinematicHessian(self.model, self.data, self.frame_id, pin.LOCAL_WORLD_ALIGNED))
+
+    def hessian(self, q) -> np.ndarray:
+        """∂²P/∂q_i∂q_j (3, n, n) from Pinocchio's kinematic Hessian.
+
+        pin 4.1.0 returns the (6, nv, nv) tensor with the wrong memory order (re-reading the
+        C-ordered buffer in Fortran order repairs it); a later release may fix it. Which reading
+        holds is decided once per process by :func:`_hessian_layout_is_transposed`, against a
+        central difference of the frame Jacobian, not assumed.
+        """
+        raw = self._raw_hessian(q)
+        if _hessian_layout_is_transposed(self):
+            raw = raw.ravel(order="C").reshape(raw.shape, order="F")
+        return raw[:3].copy()
 
     def position_derivatives(self, q0, joint_series, order: int, method: str = "jet") -> np.ndarray:
         """d^i P/dλ^i at λ = 0, i = 1..order, shape (order, 3), for
@@ -234,12 +257,18 @@ def _diagnose_urdf(path: str) -> str:
         ElementTree.parse(path)
     except ElementTree.ParseError as e:
         return f"it is not well-formed XML ({e})"
+    import logging
+
+    log = logging.getLogger("yourdfpy")
+    was_disabled, log.disabled = log.disabled, True  # it logs "Using different parsing approach." on stderr
     try:
         import yourdfpy
 
         yourdfpy.URDF.load(path, build_scene_graph=True, load_meshes=False, build_collision_scene_graph=False)
     except Exception as e:  # yourdfpy raises many kinds; we only want its words
         return f"it is not a valid URDF ({type(e).__name__}: {e})"
+    finally:
+        log.disabled = was_disabled
     return "Pinocchio rejected it"
 
 
@@ -257,6 +286,89 @@ def _resolve_source(source) -> tuple[str, str, list[str]]:
     close = [n for n in names if text.lower() in n or n in text.lower()][:10]
     hint = f"; did you mean one of {close}?" if close else f"; known names include {names[:12]}"
     raise ChainLoadError(f"{text!r} is neither a URDF file nor an example-robot-data robot name{hint}")
+
+
+_HESSIAN_LAYOUT: dict[str, bool] = {}  # "transposed" → the verdict, once decided
+
+
+def _hessian_layout_is_transposed(chain: Chain) -> bool:
+    """Whether Pinocchio's kinematic Hessian must be re-read in Fortran order (pin 4.1.0) or is
+    right as returned: both readings are compared with a central difference of the frame
+    Jacobian, ∂J[:, col]/∂q_var ≈ (J(q + h e_var) − J(q − h e_var))[:, col] / 2h, at a seeded
+    pose. The verdict is kept for the process once the two readings differ (a pose where they
+    agree decides nothing); if neither matches, :class:`ChainLoadError`."""
+    if "transposed" in _HESSIAN_LAYOUT:
+        return _HESSIAN_LAYOUT["transposed"]
+    rng = np.random.default_rng(7)
+    n, h = chain.n_joints, 1e-6
+    for _ in range(4):
+        q = rng.uniform(-1.0, 1.0, n)
+        q = np.clip(q, chain.lower_limits, chain.upper_limits)
+        raw = chain._raw_hessian(q)[:3]
+        as_is = raw
+        reread = chain._raw_hessian(q).ravel(order="C").reshape((6, n, n), order="F")[:3]
+        fd = np.zeros((3, n, n))
+        for var in range(n):
+            e = np.zeros(n)
+            e[var] = h
+            fd[:, :, var] = (chain.jacobian(q + e) - chain.jacobian(q - e)) / (2 * h)
+        scale = 1e-5 * max(1.0, float(np.abs(fd).max()))
+        err_as_is, err_reread = np.abs(as_is - fd).max(), np.abs(reread - fd).max()
+        if abs(err_as_is - err_reread) <= scale:
+            continue  # both readings agree here: no verdict
+        if err_reread <= scale:
+            _HESSIAN_LAYOUT["transposed"] = True
+        elif err_as_is <= scale:
+            _HESSIAN_LAYOUT["transposed"] = False
+        else:
+            raise ChainLoadError(f"Pinocchio {pin.__version__}'s kinematic Hessian matches neither known layout "
+                                 f"(errors {err_as_is:.3g}, {err_reread:.3g} against finite differences); "
+                                 "use method='jet'")
+        return _HESSIAN_LAYOUT["transposed"]
+    return False  # the readings agree at every pose tried: either is right for this chain
+
+
+def _find_frame(model: pin.Model, name, source: str) -> int:
+    """The id of frame ``name``. Several frames may share a name (a link and the fixed joint into
+    it, e.g. z1's ``gripperStator``): when their placements coincide the link (BODY) frame is
+    taken; otherwise the name is ambiguous and refused."""
+    if not isinstance(name, str):
+        raise FrameNotFoundError(f"frame must be a frame name (text), got {type(name).__name__} {name!r:.80}")
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not ids:
+        frames = sorted({f.name for f in model.frames})
+        raise FrameNotFoundError(f"{name[:200]!r} is not a frame of {source}; frames: {frames}")
+    if len(ids) == 1:
+        return ids[0]
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    first = data.oMf[ids[0]]
+    same = all(np.allclose(data.oMf[i].homogeneous, first.homogeneous, atol=1e-12)
+               and model.frames[i].parentJoint == model.frames[ids[0]].parentJoint for i in ids)
+    bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+    if same:
+        return bodies[0] if bodies else ids[0]
+    kinds = [str(model.frames[i].type).rsplit(".", 1)[-1] for i in ids]
+    raise FrameNotFoundError(f"{len(ids)} frames of {source} are named {name!r} ({kinds}) at different places; "
+                             "rename one in the URDF")
+
+
+def _urdf_mimics(urdf: str) -> dict[str, tuple[str, float, float]]:
+    """The URDF's ``<mimic>`` joints: name → (leader, multiplier, offset), q = multiplier·q_leader + offset."""
+    try:
+        root = ElementTree.parse(urdf).getroot()
+    except (ElementTree.ParseError, OSError):
+        return {}
+    out = {}
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is not None and joint.get("name") and mimic.get("joint"):
+            try:
+                out[joint.get("name")] = (mimic.get("joint"), float(mimic.get("multiplier", 1.0)),
+                                          float(mimic.get("offset", 0.0)))
+            except ValueError as e:
+                raise ChainLoadError(f"URDF {urdf}: joint {joint.get('name')!r} has a malformed <mimic>: {e}") from e
+    return out
 
 
 def _joint_kind(joint_model) -> str | None:
@@ -300,61 +412,117 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
         tip, or the end of a link that has no frame there); it becomes a frame named
         ``"<frame>_offset"``.
     """
-    name, urdf, package_dirs = _resolve_source(source)
+    if not isinstance(source, (str, os.PathLike)):
+        raise ChainLoadError(f"source must be a URDF file name or an example-robot-data robot name (text), "
+                             f"got {type(source).__name__} {source!r:.80}")
+    if len(os.fspath(source)) > MAX_SOURCE_CHARS or "\0" in os.fspath(source):
+        raise ChainLoadError(f"source name has {len(os.fspath(source))} characters (or a NUL); a URDF file name or "
+                             f"robot name has at most {MAX_SOURCE_CHARS}")
     try:
-        full = pin.buildModelFromUrdf(urdf)
-    except Exception as e:  # Pinocchio raises RuntimeError/ValueError with parser text
-        raise ChainLoadError(f"could not load URDF {urdf}: {_diagnose_urdf(urdf)}") from e
+        name, urdf, package_dirs = _resolve_source(source)
+    except OSError as e:  # a file name too long for the file system, a loop of links
+        raise ChainLoadError(f"source {os.fspath(source)[:200]!r} cannot be read: {e.strerror or e}") from e
+    with _captured_stderr() as noise:  # urdfdom prints "Error: ..." lines itself; we say it in one line
+        try:
+            full = pin.buildModelFromUrdf(urdf)
+        except Exception as e:  # Pinocchio raises RuntimeError/ValueError with parser text
+            failure = e
+        else:
+            failure = None
+    if failure is not None:
+        said = " ".join(line.strip() for line in noise.text().splitlines() if line.strip())[:300]
+        raise ChainLoadError(f"could not load URDF {urdf}: {_diagnose_urdf(urdf)}"
+                             + (f" (parser: {said})" if said else "")) from failure
 
-    movable = _movable_joint_names(full)
+    mimics = _urdf_mimics(urdf)
+    movable = [j for j in _movable_joint_names(full) if j not in mimics]
     if joints is None:
         if len(movable) not in (2, 3):
             raise JointSelectionError(
                 f"{name} has {len(movable)} movable joints; pass joints=[...] with 3 of them (spatial) "
                 f"or 2 (planar): {movable}")
         joints = movable
+    if isinstance(joints, (str, bytes)) or not hasattr(joints, "__iter__"):
+        raise JointSelectionError(f"joints must be a list of joint names, got {joints!r:.80}; movable joints: "
+                                  f"{movable}")
     joints = list(joints)
+    bad = [j for j in joints if not isinstance(j, str)]
+    if bad:
+        raise JointSelectionError(f"joints must be joint names (text), got {bad!r:.80}; movable joints: {movable}")
     if len(joints) not in (2, 3):
         raise JointSelectionError(f"a non-redundant regional chain has 3 joints (spatial) or 2 (planar); "
-                                  f"got {len(joints)}: {joints}")
+                                  f"got {len(joints)}: {joints!r:.200}")
     if len(set(joints)) != len(joints):
         raise JointSelectionError(f"joints must be distinct, got {joints}")
     for j in joints:
         if not full.existJointName(j):
-            raise JointSelectionError(f"{j!r} is not a joint of {name}; movable joints: {movable}")
+            raise JointSelectionError(f"{j[:200]!r} is not a joint of {name}; movable joints: {movable}")
+        if j in mimics:
+            leader, mult, off = mimics[j]
+            raise JointSelectionError(f"joint {j!r} is a mimic joint (q = {mult:g}·q[{leader!r}] + {off:g}): it "
+                                      f"is not free; movable joints: {movable}")
         if j not in movable:
             raise JointSelectionError(
                 f"joint {j!r} ({full.joints[full.getJointId(j)].shortname()}) is not a 1-DOF revolute, "
                 f"continuous or prismatic joint; movable joints: {movable}")
 
     reference = pin.neutral(full)
-    for jname, value in dict(locked or {}).items():
-        if not full.existJointName(jname):
-            raise JointSelectionError(f"locked joint {jname!r} is not a joint of {name}; joints: {movable}")
-        jm = full.joints[full.getJointId(jname)]
-        kind = _joint_kind(jm)
-        if kind is None or not np.isfinite(value):
+    if locked is None:
+        locked = {}
+    if not isinstance(locked, Mapping):
+        raise InvalidConfigurationError(f"locked must be a mapping of joint name to value, got {locked!r:.80}")
+    values = {}
+    for jname, value in locked.items():
+        if not isinstance(jname, str) or not full.existJointName(jname):
+            raise JointSelectionError(f"locked joint {jname!r:.200} is not a joint of {name}; joints: "
+                                      f"{_movable_joint_names(full)}")
+        if jname in joints:
+            raise InvalidConfigurationError(f"joint {jname!r} is one of the chain's joints {joints}: it moves, so "
+                                            "it cannot be locked; give its start value in q0 instead")
+        if jname in mimics:
+            leader, mult, off = mimics[jname]
+            raise InvalidConfigurationError(f"joint {jname!r} is a mimic joint: it follows {leader!r} "
+                                            f"(q = {mult:g}·q_leader + {off:g}); lock {leader!r} instead")
+        kind = _joint_kind(full.joints[full.getJointId(jname)])
+        try:
+            number = float(value)
+        except (TypeError, ValueError, OverflowError):
+            number = np.nan
+        if kind is None or isinstance(value, bool) or not np.isfinite(number):
             raise InvalidConfigurationError(f"locked value for {jname!r} must be a finite number for a "
-                                            f"1-DOF joint, got {value!r}")
-        if kind == "continuous":
-            reference[jm.idx_q : jm.idx_q + 2] = np.cos(value), np.sin(value)
-        else:
-            reference[jm.idx_q] = value
+                                            f"1-DOF joint, got {value!r:.80}")
+        values[jname] = number
+    for jname, (leader, mult, off) in mimics.items():  # mimic joints follow their leaders
+        if full.existJointName(jname) and jname not in joints:
+            lead_value = values.get(leader, 0.0)
+            values.setdefault(jname, mult * lead_value + off)
+    for jname, number in values.items():
+        jm = full.joints[full.getJointId(jname)]
+        if _joint_kind(jm) == "continuous":
+            reference[jm.idx_q : jm.idx_q + 2] = np.cos(number), np.sin(number)
+        elif _joint_kind(jm) is not None:
+            reference[jm.idx_q] = number
 
+    _rename_shadowed_joint_frames(full)
     to_lock = [i for i in range(1, full.njoints) if full.names[i] not in joints]
-    model = pin.buildReducedModel(full, to_lock, reference) if to_lock else full
+    try:
+        model = pin.buildReducedModel(full, to_lock, reference) if to_lock else full
+    except (RuntimeError, ValueError) as e:
+        raise ChainLoadError(f"Pinocchio could not lock the joints of {name} other than {joints}: {e}") from e
 
     if frame is None:
         ordered = [model.names[i] for i in range(1, model.njoints)]
         frame = _default_tip(model, model.getJointId(ordered[-1]))
-    if not model.existFrame(frame):
-        frames = [f.name for f in full.frames]
-        raise FrameNotFoundError(f"{frame!r} is not a frame of {name}; frames: {frames}")
-    frame_id = model.getFrameId(frame)
+    frame_id = _find_frame(model, frame, name)
+    base_frame = frame
     if offset is not None:
-        shift = np.asarray(offset, dtype=float).reshape(-1)
-        if shift.shape != (3,) or not np.all(np.isfinite(shift)):
-            raise InvalidConfigurationError(f"offset must be 3 finite numbers [m], got {offset!r}")
+        try:
+            shift = np.asarray(offset, dtype=float).reshape(-1)
+        except (TypeError, ValueError, OverflowError):
+            shift = np.full(1, np.nan)
+        if shift.shape != (3,) or not np.all(np.isfinite(shift)) or np.abs(shift).max() > MAX_OFFSET:
+            raise InvalidConfigurationError(f"offset must be 3 finite numbers [m] of size at most {MAX_OFFSET:g} m, "
+                                            f"got {offset!r:.80}")
         parent = model.frames[frame_id]
         placement = parent.placement * pin.SE3(np.eye(3), shift)
         frame = f"{frame}_offset"
@@ -369,6 +537,12 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
     if off_chain:
         raise JointSelectionError(f"joints {off_chain} do not move frame {frame!r}; the joints on its chain "
                                   f"are {list(reversed(ancestors))}")
+    carriers = _full_ancestors(full, full.frames[_find_frame(full, base_frame, name)])
+    driven = [(m, leader) for m, (leader, _, _) in mimics.items() if leader in joints and m in carriers]
+    if driven:
+        raise JointSelectionError(
+            f"mimic joints {[m for m, _ in driven]} follow chain joints {[lead for _, lead in driven]} and move frame "
+            f"{frame!r}: tracker does not follow mimic joints; choose joints whose mimics do not carry the frame")
 
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
@@ -378,6 +552,9 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
         kind = _joint_kind(jm)
         motion = np.asarray(data.joints[i].S).reshape(6)
         axis = motion[:3] if kind == "prismatic" else motion[3:]
+        if not np.isfinite(np.linalg.norm(axis)) or np.linalg.norm(axis) < 1e-12:
+            raise ChainLoadError(f"joint {model.names[i]!r} of {name} has a zero or non-finite axis ({axis.tolist()}); "
+                                 "the URDF must give <axis xyz=...> a non-zero vector")
         lo, hi = -np.inf, np.inf
         if kind != "continuous":
             lo, hi = float(model.lowerPositionLimit[jm.idx_q]), float(model.upperPositionLimit[jm.idx_q])
@@ -386,16 +563,71 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
             if lo >= hi:  # e.g. lower = upper = 0, as some exporters write "no limit"
                 lo, hi = -np.inf, np.inf
         chain_joints.append(Joint(model.names[i], kind, axis / np.linalg.norm(axis), lo, hi))
-    chain = Chain(model, frame, chain_joints, name, urdf, full, reference, package_dirs)
+    chain = Chain(model, frame, chain_joints, name, urdf, full, reference, package_dirs, frame_id=frame_id)
     _check_every_joint_moves_p(chain)
     return chain
 
 
+def _rename_shadowed_joint_frames(model: pin.Model) -> None:
+    """A fixed joint named like its child link (z1's ``gripperStator``) gives two frames of one
+    name, which ``pin.buildReducedModel`` cannot tell apart: the joint's frame becomes
+    ``<name>_joint``; the link's frame keeps the name."""
+    bodies = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
+    taken = {f.name for f in model.frames}
+    for i, f in enumerate(model.frames):
+        if f.type == pin.FrameType.FIXED_JOINT and f.name in bodies and f"{f.name}_joint" not in taken:
+            renamed = model.frames[i]
+            renamed.name = f"{f.name}_joint"
+            model.frames[i] = renamed
+            taken.add(renamed.name)
+
+
+def _full_ancestors(model: pin.Model, frame) -> list[str]:
+    names, j = [], frame.parentJoint
+    while j > 0:
+        names.append(model.names[j])
+        j = model.parents[j]
+    return names
+
+
+class _Captured:
+    def __init__(self):
+        self.saved = ""
+
+    def text(self) -> str:
+        return self.saved
+
+
+@contextmanager
+def _captured_stderr():
+    """Capture what C++ libraries print on file descriptor 2 (urdfdom's "Error: ..." lines)."""
+    import tempfile
+
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as tmp:
+        saved, captured = os.dup(2), _Captured()
+        try:
+            os.dup2(tmp.fileno(), 2)
+            yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            captured.saved = tmp.read(100_000).decode("utf-8", "replace")
+
+
 def _check_every_joint_moves_p(chain: Chain) -> None:
-    """A joint whose Jacobian column vanishes at every pose (P on its axis) cannot track."""
+    """A joint whose Jacobian column vanishes at every pose (P on its axis) cannot track; a chain
+    whose P or Jacobian is not finite (lengths of 1e200 m) cannot be computed with."""
     rng = np.random.default_rng(0)
     qs = rng.uniform(-np.pi, np.pi, size=(4, chain.n_joints))
-    norms = np.linalg.norm(chain.kinematics.jacobian(qs), axis=-2).max(axis=0)  # (n,)
+    with np.errstate(all="ignore"):
+        jac = chain.kinematics.jacobian(qs)
+        point = chain.kinematics.position(qs)
+    if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(point))):
+        raise ChainLoadError(f"the kinematics of {chain.source} to frame {chain.frame_name!r} are not finite (a "
+                             "length or offset too large for float64?)")
+    norms = np.linalg.norm(jac, axis=-2).max(axis=0)  # (n,)
     dead = [chain.joint_names[j] for j in range(chain.n_joints) if norms[j] < 1e-12]
     if dead:
         raise JointSelectionError(

@@ -70,3 +70,11 @@ class OutputFileError(TrackerError):
 
 class ViewerError(TrackerError):
     """The Meshcat viewer could not be started or fed (its server did not come up, a mesh is missing)."""
+
+
+class JointLimitError(InvalidConfigurationError):
+    """A joint coordinate lies outside the joint's limits [lower, upper]."""
+
+    def __init__(self, message: str, joint: str, value: float, lower: float, upper: float):
+        super().__init__(message)
+        self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
