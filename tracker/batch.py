@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chain import Chain, check_order
-from .exceptions import InvalidConfigurationError, InvalidPathError
+from .exceptions import InvalidConfigurationError, InvalidPathError, JointSelectionError
 from .jets import factorials
 from .paths import frenet_derivatives
 from .ratios import jacobian_rank, solve_coefficients
@@ -53,39 +53,74 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
     speed_ratios): inspect ``rank``, ``condition`` and ``residuals``.
     """
     order = check_order(order)
-    q0 = np.asarray(q0, dtype=float)
     n = chain.n_joints
-    if q0.ndim != 2 or q0.shape[1] != n or not np.all(np.isfinite(q0)):
-        raise InvalidConfigurationError(f"q0 must be a finite (N, {n}) array for joints {chain.joint_names}, "
+    try:
+        q0 = np.asarray(q0, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise InvalidConfigurationError(f"q0 must be a finite (N, {n}) array for joints {chain.joint_names}") from e
+    if q0.ndim != 2 or q0.shape[1] != n or q0.shape[0] == 0 or not np.all(np.isfinite(q0)):
+        raise InvalidConfigurationError(f"q0 must be a finite (N, {n}) array (N >= 1) for joints {chain.joint_names}, "
                                         f"got shape {q0.shape}")
-    derivs = np.asarray(derivatives, dtype=float)
+    try:
+        derivs = np.asarray(derivatives, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise InvalidPathError("derivatives must be an (N, order+1, 3) or (order+1, 3) array of numbers") from e
+    if derivs.ndim not in (2, 3):
+        raise InvalidPathError(f"derivatives must have shape (N, order+1, 3) or (order+1, 3); got {derivs.shape}")
     if derivs.ndim == 2:
         derivs = np.broadcast_to(derivs, (q0.shape[0],) + derivs.shape)
     if derivs.shape[0] != q0.shape[0] or derivs.shape[1] < order + 1 or derivs.shape[2] != 3:
         raise InvalidPathError(f"derivatives must have shape (N, order+1, 3) = ({q0.shape[0]}, {order + 1}, 3) "
                                f"or ({order + 1}, 3); got {np.shape(derivatives)}")
-    taylor = np.ascontiguousarray(derivs[:, : order + 1] / factorials(order + 1)[:, None])
-    norm = np.linalg.norm(taylor[:, 1], axis=-1, keepdims=True)
+    if not np.all(np.isfinite(derivs[:, 1 : order + 1])):
+        bad = np.flatnonzero(~np.all(np.isfinite(derivs[:, 1 : order + 1]), axis=(1, 2)))
+        raise InvalidPathError(f"derivatives must be finite; poses {bad[:10].tolist()} have NaN or inf")
+    with np.errstate(all="ignore"):
+        taylor = np.ascontiguousarray(derivs[:, : order + 1] / factorials(order + 1)[:, None])
+        norm = np.linalg.norm(taylor[:, 1], axis=-1, keepdims=True)
+    flat = np.flatnonzero(~(norm[:, 0] > 1e-12) | ~np.isfinite(norm[:, 0]))
+    if flat.size:
+        raise InvalidPathError(f"the tangent R' must be a non-zero vector at every pose; zero at poses "
+                               f"{flat[:10].tolist()}")
     taylor[:, 1] /= norm  # unit tangent
     jac = chain.kinematics.jacobian(q0)
     if leading is None:
         lead = np.full(q0.shape[0], -1)
     elif isinstance(leading, str):
+        if leading not in chain.joint_names:
+            raise JointSelectionError(f"leading joint {leading[:80]!r} is not one of {chain.joint_names}")
         lead = np.full(q0.shape[0], chain.joint_names.index(leading))
     else:
-        lead = np.asarray(leading, dtype=int)
+        try:
+            lead = np.asarray(leading)
+        except (TypeError, ValueError):
+            lead = np.array([None])
+        if (lead.dtype.kind not in "iu" or lead.shape != (q0.shape[0],) or np.any(lead < 0) or np.any(lead >= n)):
+            raise JointSelectionError(f"leading must be None, a joint name of {chain.joint_names}, or {q0.shape[0]} "
+                                      f"joint indices in 0..{n - 1}; got {leading!r:.80}")
+        lead = lead.astype(int)
     rank = jacobian_rank(jac)
     a, sigma, residuals, condition, lead = solve_coefficients(chain, q0, taylor, lead, order, jac)
     fact = factorials(order + 1)
-    return BatchRatios(chain.joint_names, q0, a[:, :, 1:] * fact[1:], sigma[:, 1:] * fact[1:], lead, condition,
-                       rank, residuals * fact[1:])
+    ratios = a[:, :, 1:] * fact[1:]
+    rates = sigma[:, 1:] * fact[1:]
+    broken = np.flatnonzero(~(np.all(np.isfinite(ratios), axis=(1, 2)) & np.all(np.isfinite(rates), axis=1)))
+    if broken.size:
+        raise InvalidConfigurationError(f"the speed ratios are not finite at poses {broken[:10].tolist()} (order "
+                                        f"{order} overflows there); lower the order")
+    return BatchRatios(chain.joint_names, q0, ratios, rates, lead, condition, rank, residuals * fact[1:])
 
 
 def workspace_map(chain: Chain, q0, tangent, normal=None, curvature=0.0, torsion=0.0, order: int = 2,
                   leading=None) -> BatchRatios:
     """How well the chain tracks the direction ``tangent`` (with optional ``normal``, κ and τ: the
     same local path geometry at every pose) over the poses ``q0`` (N, n), e.g. a grid."""
-    t = np.asarray(tangent, dtype=float)
+    try:
+        t = np.asarray(tangent, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise InvalidPathError(f"tangent must be 3 numbers, got {tangent!r:.80}") from e
+    if t.shape != (3,) or not np.all(np.isfinite(t)) or not np.linalg.norm(t) > 1e-12:
+        raise InvalidPathError(f"tangent must be a finite non-zero 3-vector, got {tangent!r:.80}")
     t = t / np.linalg.norm(t)
     if normal is None:
         normal = np.cross(t, np.eye(3)[np.argmin(np.abs(t))])

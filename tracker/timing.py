@@ -50,17 +50,38 @@ class TimedTrajectory:
         return self.derivatives[2]
 
 
+def _finite(value, name: str, unit: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        v = np.nan
+    if isinstance(value, bool) or not np.isfinite(v):
+        raise InvalidParameterError(f"{name} must be a finite number [{unit}], got {value!r:.80}")
+    return v
+
+
 def constant_speed(speed: float, s0: float = 0.0) -> Callable:
     """The speed law s(t) = s0 + speed·t [m/s]."""
+    speed, s0 = _finite(speed, "speed", "m/s"), _finite(s0, "s0", "m")
     return lambda t: s0 + speed * t
 
 
 def _series_in_time(s_of_t: Callable, t: float, order: int) -> np.ndarray:
-    value = s_of_t(jets.Jet.variable(float(t), order))
+    """s(t + δ) as a normalized series in δ; a law that is not finite there is refused."""
+    with np.errstate(all="ignore"):
+        value = s_of_t(jets.Jet.variable(float(t), order))
     if isinstance(value, jets.Jet):
-        return value.c
-    out = np.zeros(order + 1)
-    out[0] = float(value)
+        out = np.asarray(value.c, dtype=float)
+    else:
+        out = np.zeros(order + 1)
+        try:
+            out[0] = float(value)
+        except (TypeError, ValueError) as e:
+            raise InvalidParameterError(f"the speed law s(t) must return a number [m], got {value!r:.80} at t = {t:g}"
+                                        ) from e
+    if out.shape != (order + 1,) or not np.all(np.isfinite(out)):
+        raise InvalidParameterError(f"the speed law s(t) and its first {order} time derivatives must be finite at "
+                                    f"t = {t:g} s, got {np.asarray(out).tolist()}")
     return out
 
 
@@ -86,10 +107,19 @@ def timed_trajectory(result, s_of_t: Callable, times, order: int = 2) -> TimedTr
     so s is continuous along the run.
     """
     order = check_order(order)
-    times = np.atleast_1d(np.asarray(times, dtype=float))
+    if not callable(s_of_t):
+        raise InvalidParameterError(f"s_of_t must be a function of time t [s] giving s [m], got {s_of_t!r:.80}")
+    try:
+        times = np.atleast_1d(np.asarray(times, dtype=float))
+    except (TypeError, ValueError) as e:
+        raise InvalidParameterError(f"times must be numbers [s], got {times!r:.80}") from e
+    if times.ndim != 1 or not np.all(np.isfinite(times)):
+        raise InvalidParameterError(f"times must be a flat list of finite numbers [s], got shape {times.shape}")
     n_seg = result.n_steps
     if n_seg == 0:
         raise InvalidParameterError("the run has no steps to time")
+    s_first, s_last = float(result.s[0]), float(result.s[-1])
+    slack = 1e-9 * max(1.0, abs(s_last - s_first))  # [m] rounding at the ends of the run
     p = result.order
     fact = factorials(p + 1)
     direction = 1.0 if result.s[-1] >= result.s[0] else -1.0
@@ -99,6 +129,11 @@ def timed_trajectory(result, s_of_t: Callable, times, order: int = 2) -> TimedTr
         st = _series_in_time(s_of_t, t, order)
         s_now = st[0]
         progress = direction * (s_now - result.s[0])
+        if not -slack <= progress <= abs(s_last - s_first) + slack:
+            raise InvalidParameterError(
+                f"at t = {t:g} s the speed law gives s = {s_now:.6g} m, outside the run's arc length "
+                f"[{min(s_first, s_last):.6g}, {max(s_first, s_last):.6g}] m; the motion is only known along the "
+                "run (no extrapolation): choose times within it")
         ends = direction * (result.s[1:] - result.s[0])
         k = int(np.clip(np.searchsorted(ends, progress), 0, n_seg - 1))
         lam_k = result.lambdas[k]
@@ -131,7 +166,11 @@ def timed_trajectory(result, s_of_t: Callable, times, order: int = 2) -> TimedTr
         m = min(size, q_shift.shape[1])
         qpad[:, :m] = q_shift[:, :m]
         q_series = jets.compose(qpad, dlam)  # (n, size) in δ
-        out[:, idx, :] = (q_series * factorials(size)).T
+        with np.errstate(all="ignore"):
+            out[:, idx, :] = (q_series * factorials(size)).T
+        if not np.all(np.isfinite(out[:, idx, :])):
+            raise InvalidParameterError(f"the joint motion at t = {t:g} s is not finite (order {order} of a speed "
+                                        f"law with s-derivatives {st.tolist()}); lower the order or the speed")
         s_out[idx] = s_now
     return TimedTrajectory(times, s_out, out)
 
@@ -150,6 +189,9 @@ def ratios_from_time_derivatives(time_derivatives, leading: int) -> np.ndarray:
     if d.ndim != 2 or not np.all(np.isfinite(d)):
         raise InvalidConfigurationError(f"time_derivatives must be a finite (p, n) array, got shape {d.shape}")
     p, n = d.shape
+    check_order(p)
+    if isinstance(leading, bool) or not isinstance(leading, (int, np.integer)) or not 0 <= leading < n:
+        raise InvalidParameterError(f"leading must be a joint index in 0..{n - 1}, got {leading!r:.80}")
     fact = factorials(p + 1)
     mu_t = np.concatenate([np.zeros((n, 1)), (d / fact[1:, None]).T], axis=1)  # (n, p+1) in t
     lam_t = mu_t[leading]
@@ -171,8 +213,13 @@ def time_derivatives(chain: Chain, q0, path: Path, s_rates, s: float | None = No
     time derivatives ``s_rates`` = (ṡ, s̈, …): the time-based inverse kinematics of eq. (11),
     J q^{(p)} = r^{(p)} − [known terms], solved order by order (non-singular poses)."""
     q0 = chain.check_q(q0, "q0")
-    rates = np.atleast_1d(np.asarray(s_rates, dtype=float))
-    p = len(rates)
+    try:
+        rates = np.atleast_1d(np.asarray(s_rates, dtype=float))
+    except (TypeError, ValueError) as e:
+        raise InvalidParameterError(f"s_rates must be numbers (ṡ, s̈, ...), got {s_rates!r:.80}") from e
+    if rates.ndim != 1 or not np.all(np.isfinite(rates)):
+        raise InvalidParameterError(f"s_rates must be a flat list of finite numbers (ṡ, s̈, ...), got {s_rates!r:.80}")
+    p = check_order(len(rates))
     fact = factorials(p + 1)
     if s is None:
         s = path.closest(chain.position(q0)).s
