@@ -10,12 +10,17 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import logging
+import os
+import signal
 import sys
+import warnings
+import zipfile
 from pathlib import Path as FilePath
 
 import numpy as np
 
-from .exceptions import ChainLoadError, TrackerError
+from .exceptions import ChainLoadError, InvalidParameterError, TrackerError
 
 PAPER_PATH_SPEC = "helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"
 
@@ -142,6 +147,8 @@ class _ProgressBar:
         self.label, self.bar = label, None
 
     def update(self, done: float, total: float) -> None:
+        if self.bar is None and not sys.stderr.isatty():  # a log or a pipe gets no bar, only the result
+            return
         if self.bar is None:
             try:
                 from tqdm import tqdm
@@ -304,17 +311,131 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+# -- argument checks before any work ------------------------------------------------------
+
+STEP_DEGREES_RANGE = (1e-4, 10.0)  # [deg] reproduce's λ sampling: 1.1 million to 11 samples per order
+_RUN_ARRAYS = ("q", "s", "ratios", "lambdas", "arc_length_rates")
+
+
+def _number(value, option: str, unit: str, low: float | None = 0.0, high: float | None = None,
+            open_low: bool = True) -> None:
+    if value is None:
+        return
+    low_ok = low is None or (value > low if open_low else value >= low)
+    if not (np.isfinite(value) and low_ok and (high is None or value <= high)):
+        bounds = f"{'>' if open_low else '>='} {low:g}" if low is not None else "finite"
+        if high is not None:
+            bounds += f" and <= {high:g}"
+        err = InvalidParameterError(f"{option} must be a finite number {bounds} [{unit}], got {value!r}")
+        err.value = value
+        raise err
+
+
+def _check_args(args) -> None:
+    """Every number and output path checked before a chain is loaded or a run computed, so a bad
+    argument costs nothing and a finished run is never lost to an unwritable file."""
+    from .checks import check_order
+    from .files import check_output_folder, check_output_path
+
+    if getattr(args, "order", None) is not None:
+        try:
+            check_order(args.order)
+        except TrackerError as e:
+            raise type(e)(f"--order: {e}") from None
+    for option in ("q0", "offset"):
+        values = getattr(args, option, None)
+        if values is not None and not np.all(np.isfinite(values)):
+            raise InvalidParameterError(f"--{option.replace('_', '-')} must be finite numbers, got {values}")
+    _number(getattr(args, "step", None), "--step", "rad or m")
+    _number(getattr(args, "error_limit", None), "--error-limit", "m")
+    _number(getattr(args, "length", None), "--length", "m")
+    if args.command == "reproduce":
+        _number(args.step_degrees, "--step-degrees", "deg", *STEP_DEGREES_RANGE, open_low=False)
+        check_output_folder(args.out, "--out folder")
+    if args.command == "track" and args.out is not None:
+        check_output_path(args.out, "--out file")
+    if args.command == "view":
+        if args.html is not None:
+            check_output_path(args.html, "--html page")
+        if args.run is not None:
+            _check_run_file(args.run)
+
+
+def _check_run_file(path: str) -> None:
+    """A saved run (.npz from `tracker track --out`): a readable zip holding the run's arrays."""
+    file = FilePath(path)
+    if not file.is_file():
+        raise InvalidParameterError(f"--run {path}: no such file (give a run saved by `tracker track --out`)")
     try:
-        return args.handler(args)
-    except TrackerError as e:
-        print(f"tracker: error: {e}", file=sys.stderr)
+        with zipfile.ZipFile(file) as archive:
+            names = {n.removesuffix(".npy") for n in archive.namelist()}
+    except (zipfile.BadZipFile, OSError) as e:
+        raise InvalidParameterError(f"--run {path} is not a run saved by `tracker track --out` ({e})") from e
+    missing = [a for a in _RUN_ARRAYS if a not in names]
+    if missing:
+        raise InvalidParameterError(f"--run {path} is not a tracked run: it lacks {missing}")
+
+
+def _one_line(error: BaseException) -> str:
+    text = " ".join(str(error).split())
+    return text if len(text) <= 2000 else text[:2000] + " ..."
+
+
+def _quiet_libraries() -> None:
+    """Only our own words on stderr: yourdfpy's log lines ("Using different parsing approach.")
+    are dropped; numpy's RuntimeWarnings are silenced by the caller (a NaN result is refused by
+    the library itself, in words)."""
+    logging.getLogger("yourdfpy").disabled = True
+
+
+def _stdout_gone() -> int:
+    """stdout closed by the reader (`tracker demo | head`): stop quietly, as Unix tools do."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+    return 141  # 128 + SIGPIPE
+
+
+def main(argv=None) -> int:
+    """Run the command line; returns the exit status: 0, 2 for bad input or any TrackerError (one
+    line on stderr), 130 on Ctrl-C, 141 when stdout is closed early."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # --help (0) or a usage error (2, already one line)
+        return e.code if isinstance(e.code, int) else 2
+    _quiet_libraries()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            _check_args(args)
+            code = args.handler(args)
+        sys.stdout.flush()
+        return code
+    except (TrackerError, ImportError) as e:
+        print(f"tracker: error: {_one_line(e)}", file=sys.stderr)
         return 2
-    except ImportError as e:
-        print(f"tracker: error: {e}", file=sys.stderr)
-        return 2
+    except BrokenPipeError:
+        return _stdout_gone()
+    except KeyboardInterrupt:
+        previous = _ignore_sigint()  # a second Ctrl-C while we finish is ignored
+        try:
+            print("tracker: interrupted", file=sys.stderr)
+        except (BrokenPipeError, OSError):
+            pass
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+        return 130
+
+
+def _ignore_sigint():
+    try:
+        return signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not in the main thread
+        return None
 
 
 if __name__ == "__main__":
