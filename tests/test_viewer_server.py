@@ -1,0 +1,95 @@
+"""The live viewer: its server listens on 127.0.0.1 only, and ends with the viewer on SIGINT,
+SIGTERM and even SIGKILL (it watches its parent). Read from /proc, no extra tools."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from problems import SPATIAL_3R
+
+pytest.importorskip("meshcat")
+
+VIEWER = textwrap.dedent(f"""
+    import time
+    import tracker as tk
+    from tracker import view
+    scene = view.open_scene(tk.load_chain({str(SPATIAL_3R)!r}))
+    print(scene.server.pid, flush=True)
+    time.sleep(120)
+""")
+
+
+def _socket_inodes(pid: int) -> set[str]:
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            link = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        if link.startswith("socket:["):
+            inodes.add(link[8:-1])
+    return inodes
+
+
+def _listening(pid: int) -> list[tuple[str, str, int]]:
+    """(table, local address hex, port) of the TCP sockets of ``pid`` in state LISTEN (0A)."""
+    inodes = _socket_inodes(pid)
+    out = []
+    for table in ("tcp", "tcp6"):
+        with open(f"/proc/net/{table}") as f:
+            for line in f.readlines()[1:]:
+                fields = line.split()
+                address, port = fields[1].split(":")
+                if fields[3] == "0A" and fields[9] in inodes:
+                    out.append((table, address, int(port, 16)))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def _start_viewer():
+    proc = subprocess.Popen([sys.executable, "-c", VIEWER], stdout=subprocess.PIPE, text=True)
+    server = int(proc.stdout.readline())
+    return proc, server
+
+
+def _wait_gone(pid: int, seconds: float = 5.0) -> bool:
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        if not _alive(pid):
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_server_listens_on_loopback_only():
+    """Both sockets (zmq and web) are IPv4 127.0.0.1 (0100007F in /proc/net/tcp); none on
+    0.0.0.0 or IPv6."""
+    proc, server = _start_viewer()
+    try:
+        sockets = _listening(server)
+        assert len(sockets) == 2, sockets
+        assert all(table == "tcp" and address == "0100007F" for table, address, _ in sockets), sockets
+    finally:
+        proc.kill()
+        proc.wait()
+    assert _wait_gone(server)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
+def test_server_ends_with_the_viewer(sig):
+    proc, server = _start_viewer()
+    os.kill(proc.pid, sig)
+    proc.wait(timeout=20)
+    assert _wait_gone(server), f"the meshcat server {server} outlived its viewer after {sig.name}"
