@@ -135,3 +135,226 @@ def test_every_error_is_a_tracker_error():
         obj = getattr(tk, name)
         if isinstance(obj, type) and issubclass(obj, Exception):
             assert issubclass(obj, tk.TrackerError)
+
+
+# -- hardening: chains ---------------------------------------------------------------------
+
+MIMIC_URDF = """<robot name="mimic">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/><link name="l4"/><link name="tip"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.4 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="m" type="revolute"><parent link="l3"/><child link="l4"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/><mimic joint="{leader}" multiplier="2" offset="0.1"/></joint>
+  <joint name="tip_joint" type="fixed"><parent link="l4"/><child link="tip"/><origin xyz="0.2 0 0"/></joint>
+</robot>"""
+
+
+def _mimic_chain_file(tmp_path, leader="j3"):
+    file = tmp_path / "mimic.urdf"
+    file.write_text(MIMIC_URDF.format(leader=leader))
+    return file
+
+
+def test_a_mimic_joint_is_never_free(tmp_path):
+    """The default selection skips it (as `tracker inspect` does); selecting it is refused by name."""
+    file = _mimic_chain_file(tmp_path)
+    with pytest.raises(tk.JointSelectionError, match="'m' is a mimic joint"):
+        tk.load_chain(file, joints=["j1", "j2", "m"])
+    with pytest.raises(tk.InvalidConfigurationError, match="mimic joint"):
+        tk.load_chain(file, joints=["j1", "j2"], locked={"m": 0.2}, frame="l3", offset=(0.1, 0, 0))
+
+
+def test_a_mimic_driven_by_a_chain_joint_and_carrying_p_is_refused(tmp_path):
+    """m follows j3 and carries the tip: tracking j3 as if m stood still would be silently wrong."""
+    with pytest.raises(tk.JointSelectionError, match=r"mimic joints \['m'\] follow chain joints \['j3'\]"):
+        tk.load_chain(_mimic_chain_file(tmp_path), joints=["j1", "j2", "j3"])
+
+
+def test_a_locked_mimic_follows_its_locked_leader(tmp_path):
+    """j3 locked at 0.5 rad: m sits at 2·0.5 + 0.1 = 1.1 rad; P equals the full model's forward
+    kinematics with that value (Pinocchio, the leader and the mimic set by hand)."""
+    import pinocchio as pin
+
+    file = _mimic_chain_file(tmp_path)
+    chain = tk.load_chain(file, joints=["j1", "j2"], locked={"j3": 0.5}, frame="tip")
+    full = pin.buildModelFromUrdf(str(file))
+    q = np.array([0.2, -0.4, 0.5, 1.1])
+    data = full.createData()
+    pin.framesForwardKinematics(full, data, q)
+    np.testing.assert_allclose(chain.position([0.2, -0.4]), data.oMf[full.getFrameId("tip")].translation,
+                               atol=1e-12)
+
+
+def test_z1_frames_sharing_a_name():
+    """z1's link and fixed joint both named gripperStator: the chain loads; the link's frame is P."""
+    chain = tk.load_chain("z1", joints=["joint1", "joint2", "joint3"], frame="gripperStator")
+    assert chain.frame_name == "gripperStator" and np.all(np.isfinite(chain.position(np.zeros(3))))
+    tk.load_chain("z1", joints=["joint4", "joint5", "joint6"], frame="gripperStator", offset=(0.1, 0.05, 0))
+
+
+def test_a_zero_joint_axis(tmp_path):
+    text = SPATIAL_3R.read_text()
+    import re
+
+    file = tmp_path / "zero_axis.urdf"
+    file.write_text(re.sub(r'<axis xyz="[^"]*"', '<axis xyz="0 0 0"', text, count=1))
+    with pytest.raises(tk.ChainLoadError, match="zero or non-finite axis"):
+        tk.load_chain(file)
+
+
+@pytest.mark.parametrize("kwargs, error, words", [
+    (dict(joints=[1, 2, 3]), tk.JointSelectionError, "joint names"),
+    (dict(joints="joint1"), tk.JointSelectionError, "list of joint names"),
+    (dict(frame=3), tk.FrameNotFoundError, "frame name"),
+    (dict(joints=["joint1", "joint2"], locked={"joint3": "abc"}, frame="tip"), tk.InvalidConfigurationError,
+     "finite number"),
+    (dict(locked={"joint1": 0.3}), tk.InvalidConfigurationError, "cannot be locked"),
+    (dict(locked=[("joint1", 0.3)]), tk.InvalidConfigurationError, "mapping"),
+    (dict(offset="abc"), tk.InvalidConfigurationError, "offset"),
+    (dict(offset=(1e200, 0, 0)), tk.InvalidConfigurationError, "at most"),
+    (dict(offset=(0, 0)), tk.InvalidConfigurationError, "offset"),
+])
+def test_wrong_argument_types_are_named(kwargs, error, words):
+    with pytest.raises(error, match=words):
+        tk.load_chain(SPATIAL_3R, **kwargs)
+
+
+@pytest.mark.parametrize("source", ["x" * 5000, "/tmp/" + "y" * 300 + ".urdf", 3, None, "bad\0name"])
+def test_unusable_source_names(source):
+    with pytest.raises(tk.ChainLoadError):
+        tk.load_chain(source)
+
+
+@pytest.mark.parametrize("length", ["1e200", "1e7"])
+def test_huge_link_lengths_are_refused(tmp_path, length):
+    """A joint 1e200 m away gave NaN ratios; lengths beyond 1e6 m are refused at loading."""
+    joint2 = '<origin xyz="0 0 0" rpy="1.5707963267948966 0 0"/>'
+    assert joint2 in SPATIAL_3R.read_text()
+    file = tmp_path / "huge.urdf"
+    file.write_text(SPATIAL_3R.read_text().replace(joint2, joint2.replace('xyz="0 0 0"', f'xyz="{length} 0 0"')))
+    with pytest.raises(tk.ChainLoadError, match="lengths up to"):
+        tk.load_chain(file)
+
+
+def test_q_outside_the_joint_limits():
+    """check_q(within_limits=True) names the joint, its value and its limits (as attributes too)."""
+    chain = paper_chain()
+    assert np.allclose(chain.check_q(PAPER_Q0, within_limits=True), PAPER_Q0)
+    with pytest.raises(tk.InvalidConfigurationError, match="joint2") as info:
+        chain.check_q([0.1, 4.0, 0.2], "q0", within_limits=True)
+    err = info.value
+    assert (err.joint, err.value, err.lower, err.upper) == ("joint2", 4.0, chain.joints[1].lower, chain.joints[1].upper)
+
+
+def test_hessian_layout_is_decided_by_finite_differences():
+    """The verdict exists after one call, and the returned Hessian matches a central difference of
+    the Jacobian whatever the verdict."""
+    from tracker import chain as chain_module
+
+    chain = paper_chain()
+    q, h = np.array([0.3, -0.7, 1.1]), 1e-6
+    hess = chain.hessian(q)
+    assert "transposed" in chain_module._HESSIAN_LAYOUT
+    for var in range(3):
+        e = np.zeros(3)
+        e[var] = h
+        np.testing.assert_allclose(hess[:, :, var], (chain.jacobian(q + e) - chain.jacobian(q - e)) / (2 * h),
+                                   atol=1e-7)
+
+
+def test_urdfdom_error_lines_stay_off_stderr(tmp_path, capfd):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'><parent link='a'/>"
+                   "<child link='ghost'/><axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/>"
+                   "</joint></robot>")
+    with pytest.raises(tk.ChainLoadError, match="ghost"):
+        tk.load_chain(bad)
+    assert capfd.readouterr().err == ""
+
+
+# -- hardening: orders, jets, timing, batch ----------------------------------------------------
+
+@pytest.mark.parametrize("order", [41, 64, 171, 10**6])
+def test_orders_above_the_largest_supported(order):
+    from tracker.checks import MAX_ORDER
+
+    chain = paper_chain()
+    with pytest.raises(tk.InvalidOrderError, match=f"<= {MAX_ORDER}"):
+        tk.speed_ratios(chain, PAPER_Q0, paper_helix(chain), order)
+
+
+def test_the_largest_supported_order_gives_finite_ratios():
+    """Order 40 on the paper's problem: every ratio finite, the coordination residual small
+    relative to the ratios' size."""
+    from tracker.checks import MAX_ORDER
+
+    chain = paper_chain()
+    result = tk.speed_ratios(chain, PAPER_Q0, paper_helix(chain), MAX_ORDER, leading="joint2")
+    assert np.all(np.isfinite(result.ratios)) and np.all(np.isfinite(result.arc_length_rates))
+    assert result.residual <= 1e-10 * np.abs(result.ratios).max()
+
+
+@pytest.mark.parametrize("function", [
+    lambda t: [__import__("math").sin(t), 0.0, t],
+    lambda t: [float(t), 0.0, t],
+    lambda t: [t if t > 0 else -t, 0.0, t],
+    lambda t: [abs(t), 0.0, t],
+    lambda t: [np.arcsin(t), 0.0, t],
+    lambda t: [t, 0.0, 1.0 if t == 0 else t],
+])
+def test_functions_that_drop_the_taylor_variable_are_refused(function):
+    """math.*, float(t), comparisons, branches and functions a Jet does not carry raise a
+    TrackerError that says to use numpy functions (they used to give a constant curve)."""
+    with pytest.raises(tk.TrackerError, match="numpy functions"):
+        tk.ParametricPath(function, (0.1, 0.5)).derivatives(0.2, 2)
+
+
+def test_parametric_path_with_numpy_functions_still_works():
+    path = tk.ParametricPath(lambda t: [0.5 * np.cos(t), 0.5 * np.sin(t), 0.1 * t], (0.0, 2 * np.pi))
+    assert path.s_range[1] == pytest.approx(2 * np.pi * np.hypot(0.5, 0.1), rel=1e-6)
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    chain = paper_chain()
+    return tk.track(chain, PAPER_Q0, paper_helix(chain), 3, 0.02, 1e-3, length=0.3)
+
+
+@pytest.mark.parametrize("law, times, words", [
+    ("constant", [0.0, 100.0], "outside the run"),
+    ("constant", [-1.0], "outside the run"),
+    ("constant", [np.nan], "finite"),
+    ("nan speed", [0.5], "finite number"),
+    ("nan law", [0.5], "finite"),
+    ("branching", [0.5], "numpy functions"),
+])
+def test_timing_never_returns_nan_or_extrapolates(short_run, law, times, words):
+    from tracker import timing
+
+    laws = {"constant": lambda: timing.constant_speed(0.1), "nan speed": lambda: timing.constant_speed(np.nan),
+            "nan law": lambda: (lambda t: np.sqrt(t - 10.0)), "branching": lambda: (lambda t: t if t > 0 else 0 * t)}
+    with pytest.raises(tk.TrackerError, match=words):
+        timing.timed_trajectory(short_run, laws[law](), times)
+
+
+def test_timing_at_the_end_of_the_run_is_finite(short_run):
+    from tracker import timing
+
+    end = (short_run.s[-1] - short_run.s[0]) / 0.1
+    traj = timing.timed_trajectory(short_run, timing.constant_speed(0.1, short_run.s[0]), [0.0, end], order=2)
+    assert np.all(np.isfinite(traj.derivatives))
+    np.testing.assert_allclose(traj.q[-1], short_run.q[-1], atol=1e-6)
+
+
+@pytest.mark.parametrize("tangent", [[0.0, 0.0, 0.0], [np.nan, 1.0, 0.0]])
+def test_batch_refuses_nan_or_zero_tangents(tangent):
+    from tracker.batch import speed_ratios_batch
+
+    derivs = np.zeros((3, 3))
+    derivs[1] = tangent
+    with pytest.raises(tk.InvalidPathError):
+        speed_ratios_batch(paper_chain(), [PAPER_Q0, PAPER_Q0], derivs, 2)

@@ -45,6 +45,7 @@ _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModel
 _PRISMATIC = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
 MAX_SOURCE_CHARS = 4096  # a URDF path or robot name
 MAX_OFFSET = 1e3  # [m] largest |offset| of the tracked point from its frame
+MAX_LENGTH = 1e6  # [m] largest distance of a joint or the tracked frame from its parent (squares stay finite)
 LIMIT_TOLERANCE = 1e-9  # [rad or m] slack of the joint-limit check
 
 
@@ -619,6 +620,12 @@ def _captured_stderr():
 def _check_every_joint_moves_p(chain: Chain) -> None:
     """A joint whose Jacobian column vanishes at every pose (P on its axis) cannot track; a chain
     whose P or Jacobian is not finite (lengths of 1e200 m) cannot be computed with."""
+    placements = [chain.model.jointPlacements[i] for i in range(1, chain.model.njoints)]
+    placements.append(chain.model.frames[chain.frame_id].placement)
+    sizes = [float(np.abs(m.translation).max()) for m in placements]
+    if not all(np.isfinite(size) and size <= MAX_LENGTH for size in sizes):
+        raise ChainLoadError(f"the chain of {chain.source} to frame {chain.frame_name!r} has a link of "
+                             f"{max(sizes):.3g} m; lengths up to {MAX_LENGTH:g} m are supported")
     rng = np.random.default_rng(0)
     qs = rng.uniform(-np.pi, np.pi, size=(4, chain.n_joints))
     with np.errstate(all="ignore"):
