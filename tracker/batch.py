@@ -102,8 +102,9 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
     rank = jacobian_rank(jac)
     a, sigma, residuals, condition, lead = solve_coefficients(chain, q0, taylor, lead, order, jac)
     fact = factorials(order + 1)
-    ratios = a[:, :, 1:] * fact[1:]
-    rates = sigma[:, 1:] * fact[1:]
+    with np.errstate(all="ignore"):  # an overflow is refused just below, in words
+        ratios = a[:, :, 1:] * fact[1:]
+        rates = sigma[:, 1:] * fact[1:]
     broken = np.flatnonzero(~(np.all(np.isfinite(ratios), axis=(1, 2)) & np.all(np.isfinite(rates), axis=1)))
     if broken.size:
         raise InvalidConfigurationError(f"the speed ratios are not finite at poses {broken[:10].tolist()} (order "

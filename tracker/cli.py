@@ -337,6 +337,8 @@ def _check_args(args) -> None:
     from .checks import check_order
     from .files import check_output_folder, check_output_path
 
+    if getattr(args, "source", None) is not None:
+        _check_source(args.source)
     if getattr(args, "order", None) is not None:
         try:
             check_order(args.order)
@@ -359,6 +361,21 @@ def _check_args(args) -> None:
             check_output_path(args.html, "--html page")
         if args.run is not None:
             _check_run_file(args.run)
+
+
+def _check_source(source: str) -> None:
+    """A SOURCE the file system can look up (not too long, no NUL), before any subcommand does."""
+    from .chain import MAX_SOURCE_CHARS
+
+    if len(source) > MAX_SOURCE_CHARS or "\0" in source:
+        raise ChainLoadError(f"SOURCE has {len(source)} characters (or a NUL); a URDF file name or robot name "
+                             f"has at most {MAX_SOURCE_CHARS}")
+    try:
+        os.stat(source)
+    except FileNotFoundError:
+        pass  # a robot name, or a missing file: the subcommand says which
+    except OSError as e:  # a name too long for the file system, a loop of links
+        raise ChainLoadError(f"SOURCE {source[:200]!r} cannot be looked up: {e.strerror or e}") from e
 
 
 def _check_run_file(path: str) -> None:

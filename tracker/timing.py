@@ -125,6 +125,13 @@ def timed_trajectory(result, s_of_t: Callable, times, order: int = 2) -> TimedTr
     direction = 1.0 if result.s[-1] >= result.s[0] else -1.0
     out = np.zeros((order + 1, len(times), len(result.joint_names)))
     s_out = np.zeros(len(times))
+    with np.errstate(all="ignore"):  # every sample is checked finite below; overflow is reported in words
+        _fill_samples(result, s_of_t, times, order, out, s_out, direction, fact, n_seg, s_first, s_last, slack)
+    return TimedTrajectory(times, s_out, out)
+
+
+def _fill_samples(result, s_of_t, times, order, out, s_out, direction, fact, n_seg, s_first, s_last, slack) -> None:
+    p = result.order
     for idx, t in enumerate(times):
         st = _series_in_time(s_of_t, t, order)
         s_now = st[0]
@@ -166,13 +173,11 @@ def timed_trajectory(result, s_of_t: Callable, times, order: int = 2) -> TimedTr
         m = min(size, q_shift.shape[1])
         qpad[:, :m] = q_shift[:, :m]
         q_series = jets.compose(qpad, dlam)  # (n, size) in δ
-        with np.errstate(all="ignore"):
-            out[:, idx, :] = (q_series * factorials(size)).T
+        out[:, idx, :] = (q_series * factorials(size)).T
         if not np.all(np.isfinite(out[:, idx, :])):
             raise InvalidParameterError(f"the joint motion at t = {t:g} s is not finite (order {order} of a speed "
                                         f"law with s-derivatives {st.tolist()}); lower the order or the speed")
         s_out[idx] = s_now
-    return TimedTrajectory(times, s_out, out)
 
 
 def ratios_from_time_derivatives(time_derivatives, leading: int) -> np.ndarray:
