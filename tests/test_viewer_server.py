@@ -93,3 +93,17 @@ def test_server_ends_with_the_viewer(sig):
     os.kill(proc.pid, sig)
     proc.wait(timeout=20)
     assert _wait_gone(server), f"the meshcat server {server} outlived its viewer after {sig.name}"
+
+
+def test_a_missing_mesh_is_a_viewer_error_and_stops_the_server(tmp_path):
+    import tracker as tk
+    from tracker import view
+
+    text = SPATIAL_3R.read_text()
+    cylinder = '<geometry><cylinder radius="0.12" length="0.3"/></geometry>'
+    assert cylinder in text
+    file = tmp_path / "missing_mesh.urdf"
+    file.write_text(text.replace(cylinder, '<geometry><mesh filename="package://nowhere/missing.stl"/></geometry>'))
+    with pytest.raises(tk.TrackerError, match="missing.stl"):
+        view.open_scene(tk.load_chain(file))
+    assert view._SERVERS == []

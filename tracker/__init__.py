@@ -7,12 +7,16 @@ from .exceptions import (
     InvalidConfigurationError,
     InvalidOrderError,
     InvalidPathError,
+    JetOperationError,
+    JointLimitError,
     JointSelectionError,
     LeadingJointDwellError,
     PathNotTrackableError,
     PointNotOnPathError,
     InvalidParameterError,
+    OutputFileError,
     TrackerError,
+    ViewerError,
 )
 from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path
 from .ratios import SpeedRatios, speed_ratios
@@ -24,7 +28,8 @@ __all__ = [
     "SpeedRatios", "speed_ratios",
     "TrackerError", "ChainLoadError", "FrameNotFoundError", "InvalidConfigurationError", "InvalidOrderError",
     "InvalidPathError", "JointSelectionError", "LeadingJointDwellError", "PathNotTrackableError",
-    "PointNotOnPathError", "InvalidParameterError",
+    "PointNotOnPathError", "InvalidParameterError", "JetOperationError", "JointLimitError", "OutputFileError",
+    "ViewerError",
     "TrackResult", "Correction", "track",
 ]
 __version__ = "0.1.0"
