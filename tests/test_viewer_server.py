@@ -104,6 +104,7 @@ def test_a_missing_mesh_is_a_viewer_error_and_stops_the_server(tmp_path):
     assert cylinder in text
     file = tmp_path / "missing_mesh.urdf"
     file.write_text(text.replace(cylinder, '<geometry><mesh filename="package://nowhere/missing.stl"/></geometry>'))
+    before = list(view._SERVERS)  # scenes other tests left open in this process
     with pytest.raises(tk.TrackerError, match="missing.stl"):
         view.open_scene(tk.load_chain(file))
-    assert view._SERVERS == []
+    assert view._SERVERS == before
