@@ -82,8 +82,7 @@ def test_compiled_expression_values_and_derivatives():
 
 def test_a_parametric_spec_builds_the_right_curve():
     """A helix written as text: its arc length over one turn is 2π·sqrt(r² + c²)."""
-    path = spec.build("parametric x=0.5*cos(t) y=0.5*sin(t) z=0.1*t t=0,2*pi".replace("2*pi", "6.283185307179586"),
-                      np.zeros(3))
+    path = spec.build("parametric x=0.5*cos(t) y=0.5*sin(t) z=0.1*t t=0,2*pi", np.zeros(3))
     lo, hi = path.s_range
     assert hi - lo == pytest.approx(2 * np.pi * np.hypot(0.5, 0.1), rel=1e-6)
 
@@ -117,6 +116,7 @@ def test_a_curve_that_is_not_finite_on_its_range(expr):
     ("x" * 30000, "characters"),
     ("parametric x=t y=0 z=0 t=1,0", "t_min < t_max"),
     ("parametric x=t y=0 z=0 t=0,1,2", "t_min < t_max"),
+    ("parametric x=t y=0 z=0 t=0,t", "constants"),
 ])
 def test_bad_specs_are_named(text, words):
     with pytest.raises(tk.InvalidPathError, match=words):

@@ -261,7 +261,8 @@ def _diagnose_urdf(path: str) -> str:
     import logging
 
     log = logging.getLogger("yourdfpy")
-    was_disabled, log.disabled = log.disabled, True  # it logs "Using different parsing approach." on stderr
+    was_level = log.level
+    log.setLevel(logging.CRITICAL + 1)  # its module loggers log "Using different parsing approach." on stderr
     try:
         import yourdfpy
 
@@ -269,7 +270,7 @@ def _diagnose_urdf(path: str) -> str:
     except Exception as e:  # yourdfpy raises many kinds; we only want its words
         return f"it is not a valid URDF ({type(e).__name__}: {e})"
     finally:
-        log.disabled = was_disabled
+        log.setLevel(was_level)
     return "Pinocchio rejected it"
 
 

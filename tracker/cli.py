@@ -402,7 +402,7 @@ def _quiet_libraries() -> None:
     """Only our own words on stderr: yourdfpy's log lines ("Using different parsing approach.")
     are dropped; numpy's RuntimeWarnings are silenced by the caller (a NaN result is refused by
     the library itself, in words)."""
-    logging.getLogger("yourdfpy").disabled = True
+    logging.getLogger("yourdfpy").setLevel(logging.CRITICAL + 1)  # and its module loggers (yourdfpy.urdf)
 
 
 def _stdout_gone() -> int:

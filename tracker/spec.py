@@ -11,6 +11,7 @@ helix       tangent, normal, curvature, torsion [, turns]                  Helix
 circle      tangent, normal, curvature                                     a circle through P
 line        direction [, length]                                           Line from P
 parametric  x, y, z (expressions in t, numpy functions by name), t=a,b    ParametricPath
+            (a, b numbers or constant expressions: ``t=0,2*pi``)
 =========== ============================================================== ====================
 
 Text form: ``"helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"``; each key once.
@@ -35,7 +36,7 @@ from pathlib import Path as FilePath
 import numpy as np
 
 from .exceptions import InvalidPathError
-from .expressions import compile_curve
+from .expressions import compile_curve, compile_expression
 from .paths import FrenetPath, Helix, Line, ParametricPath, Path
 
 KINDS = {
@@ -178,7 +179,7 @@ def build(spec: str | dict, point) -> Path:
     kind = data["kind"]
     point = np.asarray(point, dtype=float)
     for key, value in data.items():  # every value checked, none ignored
-        if key == "kind" or key in EXPRESSION_KEYS and kind == "parametric":
+        if key == "kind" or kind == "parametric" and key in EXPRESSION_KEYS | {"t"}:
             continue
         (_scalar if _is_scalar(kind, key) else _numbers)(value, key)
     if kind == "line":
@@ -202,8 +203,21 @@ def build(spec: str | dict, point) -> Path:
     return helix
 
 
+def _t_range(value) -> np.ndarray:
+    """t=a,b: two numbers, or constant expressions of the same language (``t=0,2*pi``)."""
+    if not isinstance(value, str):
+        return _numbers(value, "t")
+    out = []
+    for part in value.split(","):
+        fn = compile_expression(part)
+        if getattr(fn, "constant", None) is None:
+            raise InvalidPathError(f"parametric key 't' takes constants (numbers, pi), got {part!r:.80}")
+        out.append(float(fn.constant))
+    return np.array(out)
+
+
 def _parametric(data: dict) -> ParametricPath:
-    t_range = _numbers(data["t"], "t")
+    t_range = _t_range(data["t"])
     if t_range.shape != (2,) or not t_range[0] < t_range[1]:
         raise InvalidPathError(f"parametric key 't' must be two numbers t_min,t_max with t_min < t_max, "
                                f"got {data['t']!r:.80}")
