@@ -358,3 +358,19 @@ def test_batch_refuses_nan_or_zero_tangents(tangent):
     derivs[1] = tangent
     with pytest.raises(tk.InvalidPathError):
         speed_ratios_batch(paper_chain(), [PAPER_Q0, PAPER_Q0], derivs, 2)
+
+
+def test_integer_powers_of_a_jet_are_fast_and_exact():
+    """t**r for whole r by squaring equals exp(r log t), and t**1e9 returns at once (it looped
+    r times)."""
+    import time
+
+    from tracker import jets
+    from tracker.jets import Jet
+
+    t = Jet.variable(0.7, 6)
+    for r in (0, 1, 2, 5, 13):
+        np.testing.assert_allclose((t**r).c, jets.exp(r * jets.log(t.c)), rtol=1e-12, atol=1e-12)
+    start = time.perf_counter()
+    t**1e9
+    assert time.perf_counter() - start < 1.0

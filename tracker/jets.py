@@ -108,11 +108,17 @@ def power(a: np.ndarray, r: float) -> np.ndarray:
     .. math::  y_k = \\frac{1}{k a_0} \\sum_{j=1}^{k} \\big((r+1) j - k\\big) a_j y_{k-j}.
     """
     a = np.asarray(a, dtype=float)
-    if float(r).is_integer() and r >= 0:
+    if float(r).is_integer() and 0 <= r < 2.0**63:  # by squaring: O(log r) products, any a_0
         out = np.zeros(a.shape)
         out[..., 0] = 1.0
-        for _ in range(int(r)):
-            out = mul(out, a)
+        base, k = a, int(r)
+        with np.errstate(over="ignore", invalid="ignore"):  # a huge power overflows to inf, as floats do
+            while k:
+                if k & 1:
+                    out = mul(out, base)
+                k >>= 1
+                if k:
+                    base = mul(base, base)
         return out
     out = np.zeros(a.shape)
     out[..., 0] = a[..., 0] ** r
