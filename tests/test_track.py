@@ -223,6 +223,6 @@ def test_interrupted_save_leaves_no_file(tmp_path, helix_runs, monkeypatch):
         raise OSError("disk full")
 
     monkeypatch.setattr(np, "savez", broken)
-    with pytest.raises(OSError):
+    with pytest.raises(tk.OutputFileError, match="disk full"):
         run.save(tmp_path / "run.npz")
     assert list(tmp_path.iterdir()) == []

@@ -53,3 +53,28 @@ class PathNotTrackableError(TrackerError):
 
 class InvalidParameterError(TrackerError):
     """A tracking or timing parameter is out of its valid range (step, error limit, length...)."""
+
+
+class JetOperationError(TrackerError, TypeError):
+    """A Taylor jet was used where its derivatives would be silently dropped: a comparison, a
+    truth test, ``float(jet)`` (so also ``math.sin(jet)``), or a numpy function it does not carry."""
+
+
+class OutputFileError(TrackerError):
+    """An output file or folder cannot be written (missing folder, not a regular file, disk full)."""
+
+    def __init__(self, message: str, path: str = ""):
+        super().__init__(message)
+        self.path = path
+
+
+class ViewerError(TrackerError):
+    """The Meshcat viewer could not be started or fed (its server did not come up, a mesh is missing)."""
+
+
+class JointLimitError(InvalidConfigurationError):
+    """A joint coordinate lies outside the joint's limits [lower, upper]."""
+
+    def __init__(self, message: str, joint: str, value: float, lower: float, upper: float):
+        super().__init__(message)
+        self.joint, self.value, self.lower, self.upper = joint, value, lower, upper

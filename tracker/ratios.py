@@ -284,7 +284,7 @@ def speed_ratios(chain: Chain, q0, path: Path, order: int, leading: str | None =
     reach) and the input errors of :meth:`Chain.check_q`.
     """
     order = check_order(order)
-    q0 = chain.check_q(q0, "q0")
+    q0 = chain.check_q(q0, "q0", within_limits=True)
     try:
         tol = float(tol)
     except (TypeError, ValueError) as e:

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass, field
-from pathlib import Path as FilePath
 
 import numpy as np
 
-from .exceptions import InvalidParameterError
+from .files import atomic_write
 
 STOP_REASONS = ("end of path", "joint limit", "unreachable", "error limit", "max steps", "interrupted")
 _ARRAYS = ("q", "points", "s", "errors", "leading", "lambdas", "ratios", "arc_length_rates", "max_ratios")
@@ -76,25 +73,15 @@ class TrackResult:
                 + (f" ({self.message})" if self.message else ""))
 
     def save(self, path) -> None:
-        """Write to a .npz file atomically: a temporary file in the same folder, then a rename,
-        so an interrupted write never leaves a half-written file (nor replaces a non-regular file)."""
-        target = FilePath(path)
-        if target.exists() and not target.is_file():
-            raise InvalidParameterError(f"cannot save over {target}: it exists and is not a regular file")
+        """Write to a .npz file atomically (:func:`tracker.files.atomic_write`): a temporary file in
+        the same folder, then a rename, so an interrupted write never leaves a half-written file,
+        and never replaces a folder or a device."""
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         meta = {"joint_names": np.array(self.joint_names), "order": self.order,
                 "step": np.nan if self.step is None else self.step, "error_limit": self.error_limit,
                 "stop_reason": self.stop_reason, "message": self.message, "retries": self.retries,
                 "warnings": np.array(self.warnings, dtype=str)}
-        fd, tmp = tempfile.mkstemp(prefix=target.name + ".", suffix=".tmp", dir=target.parent or ".")
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                np.savez(handle, **arrays, **meta)
-            os.replace(tmp, target)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        atomic_write(path, lambda handle: np.savez(handle, **arrays, **meta), "run file")
 
     @classmethod
     def load(cls, path) -> TrackResult:

@@ -302,7 +302,7 @@ def track(chain: Chain, q_start, path: Path, order: int, step: float | None = No
                       correct_at=correct_at)
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
         raise InvalidParameterError(f"max_steps must be a whole number >= 1, got {max_steps!r}")
-    q = chain.check_q(q_start, "q_start")
+    q = chain.check_q(q_start, "q_start", within_limits=True)
     lo, hi = path.s_range
     if s_start is not None:
         try:
