@@ -1,0 +1,219 @@
+"""What every desired path shares: the nearest-point record, input checks, and the one
+closest-point polish (a safeguarded Newton on |R(s) - X|²) that the curves without a closed
+form use.
+
+A path gives ``derivatives(s, order)`` → array (order+1, 3) holding R, dR/ds, …, d^order R/ds^order
+at arc length s, and ``closest(point, s_guess=None)`` → :class:`ClosestPoint`. The public methods
+check their arguments (``s`` finite, ``order`` a whole number, ``point`` three finite numbers) and
+hand plain floats to the subclass's ``_derivatives`` / ``_closest``, which do the work.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..checks import check_order
+from ..exceptions import InvalidOrderError, InvalidParameterError, InvalidPathError
+
+_UNIT_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class ClosestPoint:
+    """Nearest point of a path: its arc length ``s``, position ``point`` and ``distance`` [m]."""
+
+    s: float
+    point: np.ndarray
+    distance: float
+
+
+def real(value, name: str, unit: str = "") -> float:
+    """A finite real number (not a string, not a bool); else :class:`InvalidPathError`."""
+    if isinstance(value, (bool, str, bytes)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InvalidPathError(f"{name} must be a finite real number{unit}, got {value!r} "
+                               f"of type {type(value).__name__}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise InvalidPathError(f"{name} must be a finite real number{unit}, got {value!r}")
+    return out
+
+
+def positive(value, name: str, unit: str = "") -> float:
+    """A finite real number > 0; else :class:`InvalidPathError`."""
+    out = real(value, name, unit)
+    if not out > 0:
+        raise InvalidPathError(f"{name} must be > 0{unit}, got {value!r}")
+    return out
+
+
+def vector(v, name: str) -> np.ndarray:
+    """Three finite numbers as a float array (3,)."""
+    if isinstance(v, (str, bytes)):
+        raise InvalidPathError(f"{name} must be 3 finite numbers, got the string {v!r}")
+    try:
+        arr = np.asarray(v, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as e:
+        raise InvalidPathError(f"{name} must be 3 finite numbers, got {v!r}") from e
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise InvalidPathError(f"{name} must be 3 finite numbers, got {v!r}")
+    return arr
+
+
+def unit(v, name: str) -> np.ndarray:
+    arr = vector(v, name)
+    norm = math.sqrt(float(arr @ arr))
+    if norm < 1e-12:
+        raise InvalidPathError(f"{name} must be a non-zero vector, got {v!r}")
+    return arr / norm
+
+
+def perpendicular(v: np.ndarray) -> np.ndarray:
+    """A unit vector perpendicular to the unit vector v."""
+    trial = np.eye(3)[np.argmin(np.abs(v))]
+    w = np.cross(v, trial)
+    return w / np.linalg.norm(w)
+
+
+def check_frame(tangent, normal) -> tuple[np.ndarray, np.ndarray]:
+    """A unit tangent T and unit normal N with T·N = 0 (to :data:`_UNIT_TOL`)."""
+    t = vector(tangent, "tangent")
+    n = vector(normal, "normal")
+    if abs(np.linalg.norm(t) - 1) > _UNIT_TOL or abs(np.linalg.norm(n) - 1) > _UNIT_TOL or abs(t @ n) > _UNIT_TOL:
+        raise InvalidPathError(
+            f"tangent and normal must be orthonormal (unit length, T·N = 0, tolerance {_UNIT_TOL}); got "
+            f"|T| = {np.linalg.norm(t):.6g}, |N| = {np.linalg.norm(n):.6g}, T·N = {t @ n:.3g}")
+    return t / np.linalg.norm(t), n / np.linalg.norm(n)
+
+
+def check_s(s, name: str = "s") -> float:
+    """An arc length: a finite real number [m]."""
+    if type(s) is float and math.isfinite(s):  # the usual case, without the general checks
+        return s
+    if isinstance(s, (bool, str, bytes)) or not isinstance(s, (int, float, np.integer, np.floating)):
+        raise InvalidParameterError(f"{name} must be a finite arc length [m], got {s!r} of type {type(s).__name__}")
+    out = float(s)
+    if not math.isfinite(out):
+        raise InvalidParameterError(f"{name} must be a finite arc length [m], got {s!r}")
+    return out
+
+
+def check_derivative_order(order) -> int:
+    """0 (the position alone) or a coordination order (:func:`tracker.checks.check_order`)."""
+    if type(order) is int and 0 <= order:
+        return order
+    if isinstance(order, (int, np.integer)) and not isinstance(order, bool) and order == 0:
+        return 0
+    return check_order(order)
+
+
+def check_point(point) -> np.ndarray:
+    if type(point) is np.ndarray and point.shape == (3,) and point.dtype == np.float64:
+        if math.isfinite(point[0] + point[1] + point[2]):
+            return point
+    return vector(point, "point")
+
+
+class Path:
+    """Base class: subclasses provide ``_derivatives(s, order)`` and ``_closest(x, s_guess)``;
+    ``s_range`` is the interval of valid arc lengths, (-inf, inf) unless bounded."""
+
+    s_range: tuple[float, float] = (-math.inf, math.inf)
+    #: the highest order of ``derivatives`` (None: any order)
+    max_order: int | None = None
+
+    def derivatives(self, s: float, order: int) -> np.ndarray:
+        """R, R', …, R^(order) at arc length ``s``, shape (order+1, 3)."""
+        s = check_s(s)
+        order = check_derivative_order(order)
+        if self.max_order is not None and order > self.max_order:
+            raise InvalidOrderError(self._order_message(order))
+        return self._derivatives(s, order)
+
+    def _order_message(self, order: int) -> str:
+        return f"this path has derivatives up to order {self.max_order}, asked for {order}"
+
+    def closest(self, point, s_guess: float | None = None) -> ClosestPoint:
+        """The point of the path nearest to ``point``; ``s_guess`` (an arc length near the answer,
+        e.g. the previous one while tracking) makes it a local search from there."""
+        x = check_point(point)
+        if s_guess is not None:
+            s_guess = check_s(s_guess, "s_guess")
+        return self._closest(x, s_guess)
+
+    def _derivatives(self, s: float, order: int) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _closest(self, x: np.ndarray, s_guess: float | None) -> ClosestPoint:  # pragma: no cover
+        raise NotImplementedError
+
+    def position(self, s: float) -> np.ndarray:
+        return self._derivatives(check_s(s), 0)[0]
+
+    def positions(self, s) -> np.ndarray:
+        """R at each arc length of an array, shape (len, 3)."""
+        return np.array([self._derivatives(check_s(float(v)), 0)[0] for v in np.ravel(s)]).reshape(-1, 3)
+
+    def frenet(self, s: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """Unit tangent T, principal normal N (zero where κ = 0) and curvature κ at s."""
+        d = self.derivatives(s, 2)
+        tangent = d[1] / np.linalg.norm(d[1])
+        kappa = float(np.linalg.norm(d[2]))
+        normal = d[2] / kappa if kappa > 1e-12 else np.zeros(3)
+        return tangent, normal, kappa
+
+    # -- the shared closest-point code -----------------------------------------------------
+
+    def _nearest(self, x: np.ndarray, s: float) -> ClosestPoint:
+        p = self._derivatives(s, 0)[0]
+        d = p - x
+        return ClosestPoint(s, p, math.sqrt(float(d @ d)))
+
+    def _newton_closest(self, x: np.ndarray, s: float, lo: float, hi: float, derivatives=None) -> float:
+        """A local minimum of f(s) = |R(s) - X|²/2 inside [lo, hi], from s: Newton's step
+        -f'/f'' with f' = R'·(R - X), f'' = R''·(R - X) + |R'|², a descent step where f'' ≤ 0,
+        steps halved until f decreases (so it never leaves the basin it starts in). ``derivatives``
+        (default ``_derivatives``) gives R, R', R'' at s."""
+        derivatives = derivatives or self._derivatives
+        s = min(max(s, lo), hi)
+        d = derivatives(s, 2)
+        diff = d[0] - x
+        f = 0.5 * float(diff @ diff)
+        for _ in range(60):
+            grad = float(d[1] @ diff)
+            curv = float(d[2] @ diff + d[1] @ d[1])
+            step = -grad / curv if curv > 1e-12 * (1.0 + abs(grad)) else -grad
+            s_new = min(max(s + step, lo), hi)
+            if abs(s_new - s) <= 1e-15 * (1.0 + abs(s)):
+                return s_new
+            for _ in range(40):
+                d_new = derivatives(s_new, 2)
+                diff_new = d_new[0] - x
+                f_new = 0.5 * float(diff_new @ diff_new)
+                if f_new <= f or abs(s_new - s) <= 1e-15 * (1.0 + abs(s)):
+                    break
+                s_new = s + 0.5 * (s_new - s)
+            s, d, diff, f = s_new, d_new, diff_new, f_new
+        return s
+
+    def _closest_among(self, x: np.ndarray, starts, lo: float, hi: float) -> ClosestPoint:
+        """The best of the local minima reached from each start."""
+        best = None
+        for start in starts:
+            near = self._nearest(x, self._newton_closest(x, float(start), lo, hi))
+            if best is None or near.distance < best.distance:
+                best = near
+        return best
+
+
+def sampled_starts(distances: np.ndarray, grid: np.ndarray, count: int = 4) -> np.ndarray:
+    """The grid points where the sampled distance has a local minimum (ends included), nearest first:
+    every one is a candidate, a coarse grid can rank them wrongly."""
+    n = len(distances)
+    if n < 3:
+        return grid[np.argsort(distances)][:count]
+    inner = np.flatnonzero((distances[1:-1] <= distances[:-2]) & (distances[1:-1] <= distances[2:])) + 1
+    candidates = np.concatenate([inner, [0, n - 1]])
+    return grid[candidates[np.argsort(distances[candidates])][:count]]

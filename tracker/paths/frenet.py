@@ -1,0 +1,319 @@
+"""Curves given by their curvature κ(s) and torsion τ(s): the Frenet-Serret description.
+
+.. math::  T' = κ N,\\qquad N' = -κ T + τ B,\\qquad B' = -τ N,\\qquad R' = T.
+
+The curve is integrated by a Taylor integrator on these equations: at each knot s_i the series
+of T, N, B (and R) follow coefficient by coefficient from the series of κ and τ,
+
+.. math::  (k+1) T_{k+1} = \\sum_j κ_j N_{k-j},\\quad (k+1) N_{k+1} = \\sum_j (τ_j B_{k-j} - κ_j T_{k-j}),
+           \\quad (k+1) B_{k+1} = -\\sum_j τ_j N_{k-j},\\quad (k+1) R_{k+1} = T_k,
+
+the step to the next knot is the one where the last kept terms fall below 1e-16, and knots are
+added on demand in either direction, so the curve has any length. The derivatives at any s come
+from the Frenet-Serret recursion (:func:`frenet_derivatives`) with the frame at s and the local
+derivatives of κ and τ.
+
+Special cases: the recursion matches R^{(k)} themselves, polynomials in κ, τ and their
+derivatives with no division by κ, so a straight line (κ ≡ 0, any normal gives the same
+derivatives) and an inflection point (κ = 0, κ' ≠ 0: the normal given is the limit normal) need
+no special case; the paper's equations (14)-(16) are what the general recursion reduces to.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from typing import Callable
+
+import numpy as np
+
+from .. import jets
+from ..exceptions import InvalidPathError
+from .base import ClosestPoint, Path, check_frame, perpendicular, sampled_starts, unit, vector
+from .userfunc import check_follows_jet, jet_values
+
+#: the largest |κ|, |τ| and their derivatives a FrenetPath takes [1/m]: beyond, the step of the
+#: integrator (about 1/κ) is below the rounding of the arc length
+MAX_CURVATURE = 1e6
+
+
+def _series_rows(kappa: list, tau: list, count: int) -> list:
+    """α, β, γ of R^{(k)} = α T + β N + γ B, k = 1..count, from the normalized series of κ, τ:
+    α ← α' − κβ, β ← β' + κα − τγ, γ ← γ' + τβ, from R' = T (α = 1). Plain floats."""
+    size = count
+    alpha, beta, gamma = [1.0] + [0.0] * (size - 1), [0.0] * size, [0.0] * size
+    out = [(1.0, 0.0, 0.0)]
+    for k in range(1, count):
+        m = size - k
+        na, nb, ng = [0.0] * m, [0.0] * m, [0.0] * m
+        for i in range(m):
+            ka = kb = tg = tb = 0.0
+            for j in range(i + 1):
+                kj, tj = kappa[j], tau[j]
+                ka += kj * alpha[i - j]
+                kb += kj * beta[i - j]
+                tg += tj * gamma[i - j]
+                tb += tj * beta[i - j]
+            na[i] = (i + 1) * alpha[i + 1] - kb
+            nb[i] = (i + 1) * beta[i + 1] + ka - tg
+            ng[i] = (i + 1) * gamma[i + 1] + tb
+        alpha, beta, gamma = na, nb, ng
+        out.append((alpha[0], beta[0], gamma[0]))
+    return out
+
+
+def _series(values, size: int) -> list:
+    """Derivatives [f, f', f'', …] → normalized Taylor coefficients, padded with zeros to ``size``."""
+    out = [0.0] * size
+    fact = 1.0
+    for j, v in enumerate(values[:size]):
+        out[j] = float(v) / fact
+        fact *= j + 1
+    return out
+
+
+def frenet_derivatives(tangent, normal, curvature, torsion, order: int) -> np.ndarray:
+    """R^{(k)}(0), k = 1..order, shape (order, 3), from the Frenet-Serret formulas (eq. 1).
+
+    Writing R^{(k)} = α T + β N + γ B with α, β, γ functions of s, differentiation gives
+    α ← α' − κβ, β ← β' + κα − τγ, γ ← γ' + τβ, starting from R' = T (α = 1). κ(s) and
+    τ(s) are the Taylor series of the given derivatives ``curvature = [κ, κ', …]``,
+    ``torsion = [τ, τ', …]``, so the recursion is exact at s = 0.
+    """
+    t, n = check_frame(tangent, normal)
+    kappa, tau = _derivative_list(curvature, "curvature"), _derivative_list(torsion, "torsion")
+    return _frame_derivatives(t, n, np.cross(t, n), _series(kappa, order), _series(tau, order), order)
+
+
+def _frame_derivatives(t, n, b, kappa: list, tau: list, order: int) -> np.ndarray:
+    coeffs = np.array(_series_rows(kappa, tau, order)) if order else np.zeros((0, 3))
+    return coeffs @ np.array([t, n, b]) if order else np.zeros((0, 3))
+
+
+def _derivative_list(values, name: str) -> list:
+    """The arc-length derivatives [f, f', …] at s = 0: one or more finite numbers of moderate size."""
+    if isinstance(values, (str, bytes)):
+        raise InvalidPathError(f"{name} must be numbers [f, f', f'', …] (a list), got the string {values!r}")
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise InvalidPathError(f"{name} must be numbers [f, f', f'', …], got {values!r}") from e
+    if arr.ndim > 1 or arr.size == 0:
+        raise InvalidPathError(f"{name} must be a flat list of one or more numbers [f, f', f'', …], got {values!r}")
+    arr = np.atleast_1d(arr)
+    if not np.all(np.isfinite(arr)) or np.max(np.abs(arr)) > MAX_CURVATURE:
+        raise InvalidPathError(f"{name} values must be finite with |value| <= {MAX_CURVATURE:g} (1/m units), "
+                               f"got {values!r}")
+    return arr.tolist()
+
+
+class _Polynomial:
+    """f(s) = Σ f^{(m)}(0) s^m / m!, from its derivatives at 0; ``series(s, size)`` is the
+    normalized Taylor series at s (a Taylor shift)."""
+
+    def __init__(self, derivatives: list):
+        self.coefficients = _series(derivatives, len(derivatives))
+        self.constant = len(derivatives) == 1
+
+    def series(self, s: float, size: int) -> list:
+        c = self.coefficients
+        if self.constant:
+            return [c[0]] + [0.0] * (size - 1)
+        out = [0.0] * size
+        for j in range(min(size, len(c))):
+            acc, power = 0.0, 1.0
+            for m in range(j, len(c)):  # c_m s^(m-j) C(m, j)
+                acc += c[m] * power * math.comb(m, j)
+                power *= s
+            out[j] = acc
+        return out
+
+
+class _Function:
+    """f(s) given as a function of s, written with numpy functions: its series from a jet."""
+
+    def __init__(self, function: Callable):
+        self.function = function
+        self.constant = False
+
+    def series(self, s: float, size: int) -> list:
+        return jet_values(self.function, s, size - 1, 1)[0].tolist()
+
+
+class FrenetPath(Path):
+    """A curve from its Frenet description: ``point``, unit ``tangent`` T and principal ``normal``
+    N at s = 0, ``curvature`` κ(s) and ``torsion`` τ(s), each either its arc-length derivatives at
+    s = 0, ``[κ, κ', κ'', …]`` (a polynomial; missing ones are zero), or a function of s written with
+    numpy functions (``lambda s: 0.5 + 0.1 * np.sin(s)``).
+
+    The curve is integrated by a Taylor integrator on the Frenet-Serret equations over any length
+    (knots added on demand); ``s_range`` bounds it (default unbounded). ``degree`` is the degree of
+    the integrator's local series (8 to 40). ``normal`` may be omitted for a straight line (all
+    curvature zero), where any normal gives the same derivatives.
+    """
+
+    def __init__(self, point, tangent, normal=None, curvature=(0.0,), torsion=(0.0,), degree: int = 24,
+                 s_range: tuple[float, float] | None = None):
+        self.point = vector(point, "point")
+        if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 8 <= degree <= 40:
+            raise InvalidPathError(f"degree (of the integrator's local series) must be a whole number from 8 to 40, "
+                                   f"got {degree!r}")
+        self.degree = int(degree)
+        self._kappa = self._law(curvature, "curvature")
+        self._tau = self._law(torsion, "torsion")
+        self.curvature = curvature if callable(curvature) else np.array(_derivative_list(curvature, "curvature"))
+        self.torsion = torsion if callable(torsion) else np.array(_derivative_list(torsion, "torsion"))
+        if normal is None:
+            if callable(curvature) or np.any(self.curvature != 0):
+                raise InvalidPathError("normal is required when the curvature is not identically zero "
+                                       "(at an inflection point give the limit normal)")
+            t = unit(tangent, "tangent")
+            normal = perpendicular(t)
+            tangent = t
+        self.tangent, self.normal = check_frame(tangent, normal)
+        if s_range is not None:
+            lo, hi = (float(v) for v in s_range) if len(s_range) == 2 else (math.nan, math.nan)
+            if not (lo <= 0.0 <= hi and lo < hi) or math.isnan(lo + hi):
+                raise InvalidPathError(f"s_range must be (lo, hi) with lo <= 0 <= hi, lo < hi, got {s_range!r}")
+            self.s_range = (lo, hi)
+        # knots: ascending arc lengths, each with a table (degree+1, 12) of the series of R, T, N, B
+        self._knots = [0.0]
+        self._tables = [self._table(0.0, self.point, self.tangent, self.normal, np.cross(self.tangent, self.normal))]
+        self._steps = [self._step(self._tables[0])]
+        self._fall = None
+        self._powers = np.arange(self.degree + 1)
+        self._samples_s = np.zeros(0)
+        self._samples_x = np.zeros((0, 3))
+        self._extend_to(max(self.s_range[0], -2.0), min(self.s_range[1], 2.0))
+
+    def _law(self, law, name: str):
+        if callable(law):
+            check_follows_jet(law, (0.0, 0.37, -0.61), 1, 1.0)
+            return _Function(law)
+        return _Polynomial(_derivative_list(law, name))
+
+    # -- the Taylor integrator -------------------------------------------------------------
+
+    def _table(self, s: float, r, t, n, b) -> np.ndarray:
+        size = self.degree + 1
+        kappa = np.array(self._kappa.series(s, size))
+        tau = np.array(self._tau.series(s, size))
+        if np.max(np.abs(kappa[:2])) > MAX_CURVATURE or np.max(np.abs(tau[:2])) > MAX_CURVATURE:
+            raise InvalidPathError(f"the curvature or torsion exceeds {MAX_CURVATURE:g} 1/m at s = {s:.6g} m")
+        rows = np.zeros((size, 4, 3))
+        rows[0] = (r, t, n, b)
+        for k in range(size - 1):
+            kr, tr = kappa[k::-1], tau[k::-1]
+            ts, ns, bs = rows[: k + 1, 1], rows[: k + 1, 2], rows[: k + 1, 3]
+            rows[k + 1, 0] = rows[k, 1] / (k + 1)
+            rows[k + 1, 1] = (kr @ ns) / (k + 1)
+            rows[k + 1, 2] = (tr @ bs - kr @ ts) / (k + 1)
+            rows[k + 1, 3] = -(tr @ ns) / (k + 1)
+        if not np.all(np.isfinite(rows)):
+            raise InvalidPathError(f"the Frenet-Serret series is not finite at s = {s:.6g} m")
+        return rows.reshape(size, 12)
+
+    def _step(self, table: np.ndarray) -> float:
+        """The step where the last two kept terms of the frame's series are below 1e-16."""
+        d = self.degree
+        out = 4.0
+        for k in (d - 1, d):
+            size = float(np.max(np.abs(table[k, 3:])))
+            if size > 0:
+                out = min(out, (1e-16 / size) ** (1.0 / k))
+        return out
+
+    def _extend_to(self, lo: float, hi: float) -> None:
+        """Add knots until [lo, hi] is covered."""
+        added = False
+        while self._knots[-1] + 0.5 * self._steps[-1] < hi:
+            self._push(-1)
+            added = True
+        while self._knots[0] - 0.5 * self._steps[0] > lo:
+            self._push(0)
+            added = True
+        if added:
+            grid = np.concatenate([np.linspace(a, b, 4, endpoint=False) for a, b in zip(self._knots[:-1],
+                                                                                      self._knots[1:])]
+                                  + [[self._knots[-1]]])
+            self._samples_s = grid
+            self._samples_x = np.array([self._local(s, 0)[0] for s in grid])
+
+    def _push(self, end: int) -> None:
+        s0, table, h = self._knots[end], self._tables[end], self._steps[end]
+        h = h if end == -1 else -h
+        powers = h ** self._powers
+        r, t, n, b = (powers @ table).reshape(4, 3)
+        # re-orthonormalize the frame against rounding (Gram-Schmidt)
+        t = t / np.linalg.norm(t)
+        n = n - (n @ t) * t
+        n /= np.linalg.norm(n)
+        b = np.cross(t, n)
+        s = s0 + h
+        new = self._table(s, r, t, n, b)
+        if end == -1:
+            self._knots.append(s)
+            self._tables.append(new)
+            self._steps.append(self._step(new))
+        else:
+            self._knots.insert(0, s)
+            self._tables.insert(0, new)
+            self._steps.insert(0, self._step(new))
+
+    def _knot(self, s: float) -> int:
+        if not self._knots[0] - 0.5 * self._steps[0] <= s <= self._knots[-1] + 0.5 * self._steps[-1]:
+            self._extend_to(min(s, self._knots[0]), max(s, self._knots[-1]))
+        i = bisect.bisect_left(self._knots, s)
+        if i == len(self._knots) or (i > 0 and s - self._knots[i - 1] < self._knots[i] - s):
+            i -= 1
+        return i
+
+    def _local(self, s: float, order: int, frame: bool = False) -> np.ndarray:
+        """R, …, R^(order) from the knot's series, shape (order+1, 3); with ``frame`` the rows
+        hold R, T, N, B and their derivatives, shape (order+1, 12)."""
+        i = self._knot(s)
+        delta = s - self._knots[i]
+        table = self._tables[i]
+        d = self.degree
+        powers = np.empty(d + 1)
+        powers[0] = 1.0
+        np.cumprod(np.full(d, delta), out=powers[1:])
+        out = np.empty((order + 1, 12))
+        out[0] = powers @ table
+        for m in range(1, order + 1):  # d^m/ds^m Σ c_j Δ^j = Σ_j j!/(j-m)! c_j Δ^(j-m)
+            fall = np.array([math.perm(j, m) for j in range(m, d + 1)])
+            out[m] = (fall * powers[: d + 1 - m]) @ table[m:]
+        return out if frame else out[:, :3]
+
+    def _derivatives(self, s: float, order: int) -> np.ndarray:
+        frame = self._local(s, 0, frame=True)[0]
+        r, t, n = frame[:3], frame[3:6], frame[6:9]
+        t = t / np.linalg.norm(t)
+        n = n - (n @ t) * t
+        n = n / np.linalg.norm(n)
+        out = np.empty((order + 1, 3))
+        out[0] = r
+        if order:
+            out[1:] = _frame_derivatives(t, n, np.cross(t, n), self._kappa.series(s, order),
+                                         self._tau.series(s, order), order)
+        return out
+
+    def _closest(self, x, s_guess) -> ClosestPoint:
+        lo, hi = self.s_range
+        if s_guess is None:
+            dist = np.linalg.norm(self._samples_x - x, axis=1)
+            starts = sampled_starts(dist, self._samples_s, 3)
+        else:
+            starts = [s_guess]
+        best = None
+        for start in starts:
+            s = self._newton(x, float(start), lo, hi)
+            near = self._nearest(x, s)
+            if best is None or near.distance < best.distance:
+                best = near
+        return best
+
+    def _newton(self, x, s, lo, hi) -> float:
+        """Newton on |R(s) - X|²/2 with R, R', R'' from the knot's series (the shared polish
+        :meth:`Path._newton_closest` on the series)."""
+        return self._newton_closest(x, s, lo, hi, self._local)

@@ -1,0 +1,95 @@
+"""A path through (or, smoothed, near) measured points: a parametric B-spline from
+:func:`scipy.interpolate.splprep`, re-parameterized by arc length.
+
+The spline x(u) is fitted in the chord-length parameter u ∈ [0, 1] (u_i ∝ Σ |p_i - p_{i-1}|),
+converted to its piecewise polynomial form (:meth:`scipy.interpolate.PPoly.from_spline`), so
+that the Taylor coefficients at any u are the local polynomial's, shifted:
+
+.. math::  x(u_i + Δ + τ) = \\sum_m b_m τ^m,\\qquad b_m = \\sum_{p \\ge m} \\binom{p}{m} a_p Δ^{p-m},
+
+and arc length comes by the table and series reversion of :class:`ReparameterizedPath`.
+
+Smoothness: a degree-k spline is C^(k-1) at its knots; its k-th derivative is piecewise
+constant, so R^(k)(s) exists everywhere (one-sided at knots) and nothing beyond it. ``derivatives``
+gives orders up to k; a tracking order p uses derivatives up to p + 1 (the rejoining correction
+differentiates once more), so the tracking order for which every derivative used is continuous is
+p ≤ k - 1 (:attr:`SplinePath.smoothness`). The default degree 5 (scipy's largest) tracks to order 4.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from ..exceptions import InvalidPathError
+from .arclength import ReparameterizedPath
+from .base import real
+
+
+class SplinePath(ReparameterizedPath):
+    """A parametric spline of ``degree`` k (1 to 5) through ``points`` (N, 3), N > k, consecutive
+    points distinct; ``smoothing`` ≥ 0 is scipy's bound on Σ |x(u_i) - p_i|² [m²] (0: through every
+    point; for points with noise σ about N σ²)."""
+
+    def __init__(self, points, degree: int = 5, smoothing: float = 0.0, panels: int | None = None):
+        from scipy.interpolate import PPoly, splprep
+
+        if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 1 <= degree <= 5:
+            raise InvalidPathError(f"degree must be a whole number from 1 to 5 (scipy's splines), got {degree!r}")
+        smoothing = real(smoothing, "smoothing", " [m²]")
+        if smoothing < 0:
+            raise InvalidPathError(f"smoothing must be >= 0 [m²], got {smoothing!r}")
+        try:
+            pts = np.asarray(points, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise InvalidPathError(f"points must be an (N, 3) array of numbers, got {points!r}") from e
+        if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] <= degree:
+            raise InvalidPathError(f"points must be an (N, 3) array with N > degree = {degree}, got shape {pts.shape}")
+        if not np.all(np.isfinite(pts)):
+            raise InvalidPathError("points must be finite")
+        chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        if np.min(chords) <= 1e-12 * max(1.0, float(np.max(chords))):
+            i = int(np.argmin(chords))
+            raise InvalidPathError(f"points {i} and {i + 1} coincide ({pts[i].tolist()}): consecutive points "
+                                   f"must be distinct")
+        u = np.concatenate([[0.0], np.cumsum(chords)]) / np.sum(chords)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            try:
+                (knots, coeffs, k), _ = splprep(pts.T, u=u, k=int(degree), s=smoothing)
+            except (ValueError, TypeError, RuntimeWarning, UserWarning) as e:
+                raise InvalidPathError(f"scipy could not fit a degree-{degree} spline with smoothing {smoothing:g} "
+                                       f"to these {len(pts)} points: {e}") from e
+        self.points, self.degree, self.smoothing = pts, int(degree), smoothing
+        self.smoothness = self.degree - 1
+        self.max_order = self.degree
+        pieces = [PPoly.from_spline((knots, np.asarray(c), k)) for c in coeffs]
+        self._breaks = pieces[0].x
+        # a_p of each piece, power p ascending: (pieces, k+1, 3)
+        self._coeffs = np.stack([pp.c[::-1].T for pp in pieces], axis=-1)
+        kk = np.arange(self.degree + 1)
+        self._binomial = np.array([[math.comb(p, m) for p in kk] for m in kk], dtype=float)
+        self._exponent = np.clip(kk[None, :] - kk[:, None], 0, None)
+        self._upper = kk[None, :] >= kk[:, None]
+        super().__init__((0.0, 1.0), panels or max(16, min(256, 4 * len(pts))))
+        self._build_map()
+
+    def _order_message(self, order: int) -> str:
+        return (f"a degree-{self.degree} spline has derivatives up to order {self.degree} (C^{self.smoothness} at its "
+                f"knots), asked for {order}; track with order <= {self.smoothness} or fit a higher degree (up to 5)")
+
+    def taylor(self, t: float, order: int) -> np.ndarray:
+        """Normalized Taylor coefficients of x at u = t, shape (3, order+1) (zero past the degree)."""
+        i = int(np.searchsorted(self._breaks, t, side="right")) - 1
+        i = min(max(i, 0), len(self._breaks) - 2)
+        while i > 0 and self._breaks[i + 1] == self._breaks[i]:
+            i -= 1
+        delta = t - self._breaks[i]
+        shift = np.where(self._upper, self._binomial * delta ** self._exponent, 0.0)
+        local = shift @ self._coeffs[i]  # (k+1, 3)
+        out = np.zeros((3, order + 1))
+        m = min(order, self.degree) + 1
+        out[:, :m] = local[:m].T
+        return out
