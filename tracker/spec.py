@@ -11,6 +11,7 @@ helix       tangent, normal, curvature, torsion [, turns]                  Helix
 circle      tangent, normal, curvature                                     a circle through P
 line        direction [, length]                                           Line from P
 parametric  x, y, z (expressions in t, numpy functions by name), t=a,b    ParametricPath
+spline      points=FILE.csv (N rows x,y,z) [, degree=1..5, smoothing=m²]   SplinePath (as given)
 =========== ============================================================== ====================
 
 Text form: ``"helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"``.
@@ -27,7 +28,7 @@ from pathlib import Path as FilePath
 import numpy as np
 
 from .exceptions import InvalidPathError
-from .paths import FrenetPath, Helix, Line, ParametricPath, Path
+from .paths import FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
 
 KINDS = {
     "frenet": ({"tangent", "normal"}, {"curvature", "torsion"}),
@@ -35,6 +36,7 @@ KINDS = {
     "circle": ({"tangent", "normal", "curvature"}, set()),
     "line": ({"direction"}, {"length"}),
     "parametric": ({"x", "y", "z", "t"}, set()),
+    "spline": ({"points"}, {"degree", "smoothing"}),
 }
 _EXPRESSION_NAMES = {name: getattr(np, name) for name in ("sin", "cos", "tan", "exp", "log", "sqrt")} | {"pi": np.pi}
 
@@ -97,6 +99,8 @@ def build(spec: str | dict, point) -> Path:
     data = parse(spec) if isinstance(spec, str) else dict(spec)
     kind = data["kind"]
     point = np.asarray(point, dtype=float)
+    if kind == "spline":
+        return _spline(data)
     if kind == "line":
         length = float(_numbers(data["length"], "length")[0]) if "length" in data else None
         return Line(point, _unit(data["direction"], "direction"), length=length)
@@ -129,3 +133,21 @@ def build(spec: str | dict, point) -> Path:
     if turns is not None:  # bounded from P onwards
         helix = Helix(helix.center, helix.radius, helix.rise, axis=helix.axis, start=helix.e1, turns=turns)
     return helix
+
+
+def _spline(data: dict) -> SplinePath:
+    """A SplinePath through the points of a CSV file (one point x,y,z a row; '#' comments)."""
+    source = FilePath(str(data["points"]))
+    if not source.is_file():
+        raise InvalidPathError(f"spline points file {str(source)!r} does not exist (a CSV of x,y,z rows)")
+    try:
+        points = np.loadtxt(source, delimiter=",", ndmin=2)
+    except (OSError, ValueError) as e:
+        raise InvalidPathError(f"spline points file {str(source)!r} is not a CSV of x,y,z numbers: {e}") from e
+    degree = _numbers(data.get("degree", 5), "degree")
+    if degree.shape != (1,) or degree[0] != int(degree[0]):
+        raise InvalidPathError(f"spline key 'degree' must be one whole number 1..5, got {data.get('degree')!r}")
+    smoothing = _numbers(data.get("smoothing", 0.0), "smoothing")
+    if smoothing.shape != (1,):
+        raise InvalidPathError(f"spline key 'smoothing' must be one number >= 0 [m²], got {data.get('smoothing')!r}")
+    return SplinePath(points, degree=int(degree[0]), smoothing=float(smoothing[0]))
