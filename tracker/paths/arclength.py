@@ -75,15 +75,19 @@ class ReparameterizedPath(Path):
                 c = self.taylor(float(t_nodes[i, j]), 1)
                 positions[i, j] = c[:, 0]
                 speeds[i, j] = math.sqrt(float(c[:, 1] @ c[:, 1]))
-        top = float(np.max(speeds))
-        if not top > 0 or float(np.min(speeds)) <= 1e-9 * top:
-            i, j = np.unravel_index(int(np.argmin(speeds)), speeds.shape)
-            raise InvalidPathError(
-                f"the curve is not regular: its speed |x'(t)| is {speeds[i, j]:.3g} at t = {t_nodes[i, j]:.6g} "
-                f"(largest {top:.3g}); a zero-speed point has no tangent. Give a curve with x'(t) != 0 on "
-                f"t_range, or split it there")
-        # s(t) on each panel: the speed's Chebyshev series, integrated (ds = |x'| dt = |x'| h du)
         self._speed_cheb = np.array([cheb.chebfit(u, speeds[i], nodes - 1) for i in range(panels)])
+        # a zero of the speed between nodes: the interpolated speed on a fine grid of each panel
+        fine = np.linspace(-1.0, 1.0, 65)
+        dense = np.array([cheb.chebval(fine, c) for c in self._speed_cheb])
+        top = float(np.max(speeds))
+        if not top > 0 or float(np.min(dense)) <= 1e-6 * top or float(np.min(speeds)) <= 1e-6 * top:
+            i, j = np.unravel_index(int(np.argmin(dense)), dense.shape)
+            where = self._edges[i] + self._half * (fine[j] + 1)
+            raise InvalidPathError(
+                f"the curve is not regular: its speed |x'(t)| falls to {max(dense[i, j], 0.0):.3g} near t = "
+                f"{where:.6g} (largest {top:.3g}); a zero-speed point has no tangent. Give a curve with "
+                f"x'(t) != 0 on t_range, or split it there")
+        # s(t) on each panel: the speed's Chebyshev series, integrated (ds = |x'| dt = |x'| h du)
         self._s_cheb = np.array([cheb.chebint(c, lbnd=-1) * self._half for c in self._speed_cheb])
         lengths = np.array([cheb.chebval(1.0, c) for c in self._s_cheb])
         self._cumulative = np.concatenate([[0.0], np.cumsum(lengths)])

@@ -23,7 +23,8 @@ def jet_values(function: Callable, t: float, order: int, count: int) -> np.ndarr
     number of values or non-numbers, is an :class:`InvalidPathError` naming it."""
     name = function_name(function)
     try:
-        value = function(jets.Jet.variable(float(t), order))
+        with np.errstate(all="ignore"):  # a NaN is reported below, by name
+            value = function(jets.Jet.variable(float(t), order))
     except (TrackerError, TypeError, ValueError, ArithmeticError, AttributeError) as e:
         raise InvalidPathError(
             f"the function {name} cannot be evaluated on a Taylor series at t = {t:.6g} ({type(e).__name__}: {e}); "
