@@ -11,7 +11,21 @@ of one call of
 then the growth of tracker's time with p, and the batch API at N = 10^3, 10^4, 10^5 poses.
 Every alternative is first checked against tracker's derivatives (`check_agreement`).
 
-    python scripts/benchmark.py            # the full table (a few minutes)
+Then the path geometry: one closest-point query (without and with a guess), one
+``derivatives(s, 3)`` and one ``tk.speed_ratios(chain, q0, path, 3)`` called as a user calls it
+(no ``s=``), for every path kind on the bundled 3R.
+
+Then tracker beside pink's differential IK (the `bench` extra: pin-pink, daqp) on the same paths
+— a 0.5 m-radius circle and a helix, 2.5 m each, on the 3R and the first three joints of UR5 —
+each at the step that gives the same largest path error (1e-4, 1e-6, 1e-8 m), the error of both
+measured the same way: the distance of the tracked point from its closest point on the path, at
+every step. pink's wiring: a position-only FrameTask on the tracked frame (gain 1, no orientation
+cost), its target moved along the path at 0.25 m/s and set at s(t + dt) before each step,
+``solve_ik(..., solver="daqp")``, ``integrate_inplace(v, dt)``; its dt is found from its measured
+error (∝ dt²). tracker's side: ``tk.track`` at order p, error_limit = the accuracy, with the
+largest fixed step (found by bisection) whose run stays within it.
+
+    python scripts/benchmark.py            # the full tables (several minutes)
     python scripts/benchmark.py --quick    # few repetitions, tight caps (CI)
 """
 
@@ -19,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import time
 import timeit
 import tracemalloc
@@ -251,7 +266,7 @@ def run(quick: bool = False, rtb_cap: float = 60.0, sympy_cap: float = 30.0) -> 
         for p in ORDERS:
             row = {"robot": name, "order": p}
             row["tracker"] = median_time(lambda: chain.position_derivatives(q0, series[:p], p), budget)
-            row["ratios"] = median_time(lambda: tk.speed_ratios(chain, q0, helix, p, s=0.0), budget)
+            row["ratios"] = median_time(lambda: tk.speed_ratios(chain, q0, helix, p), budget)
             row["pinocchio"] = (median_time(lambda: pinocchio_route(chain, q0, series, p), budget) if p <= 2 else None)
             stencil = fd_weights(p)
             row["fd"] = median_time(lambda: finite_differences(chain, q0, series, p, stencil), budget)
@@ -310,23 +325,254 @@ def batch_rows(quick: bool = False) -> list[dict]:
     return out
 
 
+def aligned(header: list[str], body: list[list[str]], left: int = 1) -> list[str]:
+    """Columns as wide as their widest entry, two spaces apart; the first ``left`` columns
+    left-aligned, the others right-aligned (whatever the entries: numbers or "not installed")."""
+    widths = [max(len(row[i]) for row in [header] + body) for i in range(len(header))]
+
+    def line(row):
+        cells = [c.ljust(w) if i < left else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))]
+        return "  ".join(cells).rstrip()
+
+    return [line(header)] + [line(row) for row in body]
+
+
 def table(rows) -> str:
-    head = (f"{'robot':<11}{'p':>3}  {'tracker':>9}{'ratios':>9}{'pin J+H':>9}{'FD':>9}{'RTB':>11}{'SymPy':>9}"
-            f"{'SymPy gen':>11}   {'FD/trk':>8}{'RTB/trk':>9}{'Sym/trk':>9}")
-    lines = ["d^p P/dλ^p and speed ratios of order p: median µs per call (e3: ms)", head]
+    header = ["robot", "p", "tracker", "ratios", "pin J+H", "FD", "RTB", "SymPy", "SymPy gen", "FD/trk", "RTB/trk",
+              "Sym/trk"]
+    body = []
     for r in rows:
         def ratio(key):
             v = r[key]
-            return f"{v / r['tracker']:9.0f}" if isinstance(v, float) else f"{'-':>9}"
-        lines.append(f"{r['robot']:<11}{r['order']:>3}  {fmt(r['tracker']):>9}{fmt(r['ratios']):>9}"
-                     f"{fmt(r['pinocchio']):>9}{fmt(r['fd']):>9}{fmt(r['rtb']):>11}{fmt(r['sympy']):>9}"
-                     f"{fmt(r['sympy_gen']):>11}   {ratio('fd'):>8}{ratio('rtb')}{ratio('sympy')}")
-    return "\n".join(lines)
+            return f"{v / r['tracker']:.0f}" if isinstance(v, float) else "-"
+        body.append([r["robot"], str(r["order"]), fmt(r["tracker"]), fmt(r["ratios"]), fmt(r["pinocchio"]),
+                     fmt(r["fd"]), fmt(r["rtb"]), fmt(r["sympy"]), fmt(r["sympy_gen"]), ratio("fd"), ratio("rtb"),
+                     ratio("sympy")])
+    title = "d^p P/dλ^p and speed ratios of order p (as a user calls them, no s=): median µs per call (e3: ms)"
+    return "\n".join([title] + aligned(header, body, left=1))
+
+
+# -- path geometry, as a user calls it ---------------------------------------------------
+
+def geometry_paths(chain, q0) -> dict:
+    """One path of each kind through P at the start pose (the paper's frame, κ = τ = 1/2 where
+    the kind has them)."""
+    from tracker.paths import SplinePath
+
+    point = chain.position(q0)
+    t, n = paper.TANGENT, paper.NORMAL
+    helix = tk.Helix.from_frenet(point, t, n, 0.5, 0.5)
+    flat = tk.Helix.from_frenet(point, t, n, 0.5, 0.0)
+    b = np.cross(t, n)
+
+    def curve(u):  # the helix in the parameter u = θ/2 (not arc length)
+        c, s = np.cos(2 * u), np.sin(2 * u)
+        return [point[i] + (1 - c) * helix.radius * n[i] + s * helix.radius * (t[i] - b[i]) / np.sqrt(2)
+                + 2 * u * helix.rise * (t[i] + b[i]) / np.sqrt(2) for i in range(3)]
+
+    return {
+        "Line": tk.Line(point, t),
+        "Circle": tk.Circle(flat.center, flat.radius, normal=flat.axis, start=flat.e1),
+        "Helix": helix,
+        "FrenetPath": tk.FrenetPath(point, t, n, [0.5], [0.5]),
+        "FrenetPath κ(s)": tk.FrenetPath(point, t, n, [0.5, 0.1, 0.02], [0.5, -0.1]),
+        "ParametricPath": tk.ParametricPath(curve, (-0.5, 1.5)),
+        "SplinePath": SplinePath(helix.positions(np.linspace(-1.0, 3.0, 41))),
+    }
+
+
+def geometry_rows(quick: bool = False) -> list[dict]:
+    """µs per call of closest (no guess / a guess 1 mm off), derivatives(s, 3) and speed_ratios
+    at order 3 without s=, for each path kind on the bundled 3R."""
+    budget = 0.02 if quick else 0.3
+    chain, q0 = paper.paper_chain(), paper.paper_q0()
+    point = chain.position(q0)
+    rows = []
+    for name, path in geometry_paths(chain, q0).items():
+        s = path.closest(point).s
+        row = {"path": name}
+        row["closest"] = median_time(lambda: path.closest(point), budget)
+        row["guess"] = median_time(lambda: path.closest(point, s_guess=s + 1e-3), budget)
+        row["derivatives"] = median_time(lambda: path.derivatives(s, 3), budget)
+        row["ratios"] = median_time(lambda: tk.speed_ratios(chain, q0, path, 3), budget)
+        rows.append(row)
+    return rows
+
+
+def geometry_table(rows) -> str:
+    header = ["path kind", "closest", "closest(s_guess)", "derivatives(s, 3)", "speed_ratios(order 3)"]
+    body = [[r["path"], fmt(r["closest"]), fmt(r["guess"]), fmt(r["derivatives"]), fmt(r["ratios"])] for r in rows]
+    return "\n".join(["path geometry on the bundled 3R, as a user calls it (no s=): median µs per call"]
+                     + aligned(header, body))
+
+
+# -- beside pink's differential IK -------------------------------------------------------
+
+PEER_SPEED = 0.25  # [m/s] of pink's target along the path
+PEER_LENGTH = 2.5  # [m] of path tracked
+ACCURACIES = (1e-4, 1e-6, 1e-8)  # [m] largest path error
+
+
+def peer_problems():
+    """(robot, chain, q0, {path name: path}): a 0.5 m-radius circle and a helix (radius 0.5 m,
+    pitch 0.31 m) through P, tangent to joint 1's motion, their normal tilted 30° from the inward
+    horizontal towards joint 1's axis: both chains track 2.5 m of each."""
+    import pinocchio as pin
+
+    out = []
+    for name, chain, q0 in (("spatial_3r", paper.paper_chain(), paper.paper_q0()),
+                            ("ur5[:3]", tk.load_chain("ur5", joints=UR5_JOINTS), np.array([0.3, -1.0, 1.4]))):
+        point = chain.position(q0)
+        pin.forwardKinematics(chain.model, chain.data, chain.to_pinocchio(q0))
+        placement = chain.data.oMi[1]
+        axis = placement.rotation @ chain.joints[0].axis
+        rel = point - placement.translation
+        radial = rel - (rel @ axis) * axis
+        radial /= np.linalg.norm(radial)
+        tangent = np.cross(axis, radial)
+        beta = math.radians(30.0)
+        normal = -math.cos(beta) * radial + math.sin(beta) * axis
+        out.append((name, chain, q0, {"circle": tk.Helix.from_frenet(point, tangent, normal, 2.0, 0.0),
+                                      "helix": tk.Helix.from_frenet(point, tangent, normal, 1.98, 0.2)}))
+    return out
+
+
+def path_errors(path, points, s_start: float) -> np.ndarray:
+    """Distance of each point from its closest point on the path, each searched from the last."""
+    out, s = np.empty(len(points)), s_start
+    for i, p in enumerate(points):
+        near = path.closest(p, s_guess=s)
+        out[i], s = near.distance, near.s
+    return out
+
+
+def pink_run(chain, q0, path, dt: float) -> dict:
+    """pink's differential IK along PEER_LENGTH of path at PEER_SPEED; the loop alone is timed."""
+    import pink
+    import pinocchio as pin
+    from pink.tasks import FrameTask
+
+    model = chain.model
+    frame = model.frames[chain.frame_id].name
+    s0 = path.closest(chain.position(q0)).s
+    steps = max(1, math.ceil(PEER_LENGTH / PEER_SPEED / dt))
+    dt = PEER_LENGTH / PEER_SPEED / steps
+    conf = pink.Configuration(model, model.createData(), chain.to_pinocchio(q0))
+    task = FrameTask(frame, position_cost=1.0, orientation_cost=0.0, gain=1.0)
+    rotation = np.eye(3)
+    qs = np.empty((steps, model.nq))
+    t0 = time.perf_counter()
+    for k in range(1, steps + 1):
+        task.set_target(pin.SE3(rotation, path.position(s0 + PEER_SPEED * dt * k)))
+        v = pink.solve_ik(conf, [task], dt, solver="daqp")
+        conf.integrate_inplace(v, dt)
+        qs[k - 1] = conf.q
+    elapsed = time.perf_counter() - t0
+    data = model.createData()
+    points = []
+    for q in qs:
+        pin.framesForwardKinematics(model, data, q)
+        points.append(data.oMf[chain.frame_id].translation.copy())
+    error = float(np.max(path_errors(path, np.array(points), s0)))
+    return {"dt": dt, "steps": steps, "seconds": elapsed, "error": error}
+
+
+def pink_at(chain, q0, path, accuracy: float, runs: int = 5) -> dict:
+    """The largest dt whose run stays within ``accuracy``: from the measured error ∝ dt², a few
+    corrected runs."""
+    dt, best = 0.02, None
+    for _ in range(runs):
+        run = pink_run(chain, q0, path, dt)
+        if run["error"] <= accuracy and (best is None or run["dt"] > best["dt"]):
+            best = run
+        ratio = math.sqrt(accuracy / max(run["error"], 1e-300))
+        if best is not None and 0.9 < ratio <= 1.0 / 0.97:
+            break
+        dt = run["dt"] * min(max(ratio * 0.97, 0.05), 4.0)
+    return best or run
+
+
+def tracker_run(chain, q0, path, order: int, accuracy: float, step: float) -> dict:
+    """One run of tk.track at a fixed step [rad of the leading joint]; its error measured as pink's."""
+    t0 = time.perf_counter()
+    run = tk.track(chain, q0, path, order, step=step, error_limit=accuracy, length=PEER_LENGTH)
+    elapsed = time.perf_counter() - t0
+    done = run.stop_reason == "end of path"
+    error = float(np.max(path_errors(path, run.points, run.s[0])))
+    return {"step": step, "steps": len(run.points) - 1, "seconds": elapsed, "error": error, "done": done}
+
+
+def tracker_at(chain, q0, path, order: int, accuracy: float, halvings: int = 7) -> dict:
+    """tracker's largest fixed step within ``accuracy`` (bisection on log step). With an
+    adaptive step this is one call: tracker_run(..., step=None)."""
+    def ok(run):
+        return run["done"] and run["error"] <= accuracy
+
+    step = 0.05
+    run = tracker_run(chain, q0, path, order, accuracy, step)
+    good, bad = (run, None) if ok(run) else (None, run)
+    while good is None and step > 1e-5:
+        step /= 4
+        run = tracker_run(chain, q0, path, order, accuracy, step)
+        good, bad = (run, bad) if ok(run) else (None, run)
+    while bad is None and step < 1.0:
+        step *= 2
+        run = tracker_run(chain, q0, path, order, accuracy, step)
+        good, bad = (run, None) if ok(run) else (good, run)
+    for _ in range(halvings if good is not None and bad is not None else 0):
+        step = math.sqrt(good["step"] * bad["step"])
+        run = tracker_run(chain, q0, path, order, accuracy, step)
+        good, bad = (run, bad) if ok(run) else (good, run)
+    if good is None:
+        return run
+    # the reported time: the best of three runs at the chosen step
+    runs = [good] + [tracker_run(chain, q0, path, order, accuracy, good["step"]) for _ in range(2)]
+    return min(runs, key=lambda r: r["seconds"])
+
+
+def pink_rows(quick: bool = False) -> list[dict] | str:
+    """One row per (robot, path, accuracy): tracker's best order and pink, side by side."""
+    try:
+        import daqp  # noqa: F401
+        import pink  # noqa: F401
+    except ImportError:
+        return "pink not installed (try `pip install tracker[bench]`): the comparison is left out"
+    accuracies = ACCURACIES[:2] if quick else ACCURACIES
+    orders = (6,) if quick else (4, 6, 8)
+    problems_ = peer_problems()[:1] if quick else peer_problems()
+    rows = []
+    for robot, chain, q0, paths in problems_:
+        for name, path in paths.items():
+            for accuracy in accuracies:
+                runs = [dict(tracker_at(chain, q0, path, p, accuracy, 4 if quick else 7), order=p) for p in orders]
+                fine = [r for r in runs if r["done"] and r["error"] <= accuracy] or runs
+                ours = min(fine, key=lambda r: r["seconds"])
+                rows.append({"robot": robot, "path": name, "accuracy": accuracy, "tracker": ours,
+                             "pink": pink_at(chain, q0, path, accuracy, 3 if quick else 5)})
+    return rows
+
+
+def pink_table(rows) -> str:
+    if isinstance(rows, str):
+        return rows
+    header = ["", "path", "accuracy", "trk p", "trk steps", "trk µs/step", "trk total", "trk error",
+              "pink dt", "pink steps", "pink µs/step", "pink total", "pink error", "pink/trk time"]
+    body = []
+    for r in rows:
+        a, b = r["tracker"], r["pink"]
+        body.append(["", f"{r['robot']} {r['path']}", f"{r['accuracy']:.0e}", str(a["order"]), str(a["steps"]),
+                     f"{a['seconds'] / max(a['steps'], 1) * 1e6:.0f}", f"{a['seconds']:.3f} s", f"{a['error']:.1e}",
+                     f"{b['dt']:.2e}", str(b["steps"]), f"{b['seconds'] / b['steps'] * 1e6:.0f}",
+                     f"{b['seconds']:.3f} s", f"{b['error']:.1e}", f"{b['seconds'] / a['seconds']:.1f}"])
+    title = (f"tracker (tk.track, fixed step by bisection) beside pink (FrameTask + daqp, target at "
+             f"{PEER_SPEED} m/s), {PEER_LENGTH} m of each path, at equal largest path error")
+    return "\n".join([title] + aligned(header, body, left=2))
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="few repetitions and tight caps (CI)")
+    parser.add_argument("--no-pink", action="store_true", help="leave out the comparison with pink")
     args = parser.parse_args(argv)
     for problem in problems():
         diffs = check_agreement(problem, orders=(1, 2, 3) if args.quick else (1, 2, 3, 5))
@@ -343,6 +589,11 @@ def main(argv=None) -> None:
     print("\nbatch speed ratios (order 3, bundled 3R, workspace_map):")
     for b in batch_rows(quick=args.quick):
         print(f"  N = {b['poses']:>6}: {b['us_per_pose']:.2f} µs per pose, peak memory {b['peak_mb']:.1f} MB")
+    print()
+    print(geometry_table(geometry_rows(quick=args.quick)))
+    if not args.no_pink:
+        print()
+        print(pink_table(pink_rows(quick=args.quick)))
 
 
 if __name__ == "__main__":
