@@ -154,3 +154,19 @@ def test_spline_spec_from_a_csv_file(tmp_path):
     assert path.closest(points[7]).distance < 1e-9
     with pytest.raises(tk.TrackerError, match="does not exist"):
         spec.build(f"spline points={tmp_path / 'missing.csv'}", np.zeros(3))
+
+
+@pytest.mark.parametrize("order", [1, 2, 3, 5, 8])
+def test_arc_length_derivatives_equal_series_reversion(order):
+    """R^(k)(s) by d/ds = (1/|x'|) d/dt equals the route by reverting σ(τ) = ∫|x'| dτ and
+    composing (tracker.jets), for random Taylor coefficients."""
+    from tracker import jets
+    from tracker.paths import arc_length_derivatives
+
+    x = np.random.default_rng(order).normal(size=(3, order + 2))
+    velocity = jets.derivative(x)
+    sigma = jets.integral(jets.power(np.sum(jets.mul(velocity, velocity), axis=0), 0.5))[: order + 1]
+    coeffs = jets.compose(x[:, : order + 1], jets.reverse(sigma))
+    coeffs[:, 0] = x[:, 0]
+    expected = (coeffs * jets.factorials(order + 1)).T
+    np.testing.assert_allclose(arc_length_derivatives(x, order), expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())

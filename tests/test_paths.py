@@ -100,3 +100,22 @@ def test_closest_point_beats_dense_sampling(kind):
         np.testing.assert_allclose(near.point, path.position(near.s), atol=1e-9)
         if lo + 1e-6 < near.s < hi - 1e-6:
             assert abs(path.derivatives(near.s, 1)[1] @ (x - near.point)) < 1e-8
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_helix_closest_point_without_guess_is_global(seed):
+    """Unbounded helices from tight to steep (rise/radius 0.01 … 10): the closest point found from
+    the angle/height rule is no farther than any sample of a dense grid over five turns about the
+    point's height, and its offset is perpendicular to the tangent."""
+    rng = np.random.default_rng(10 + seed)
+    t, n = random_frame(rng)
+    radius = rng.uniform(0.2, 1.0)
+    helix = tk.Helix(rng.normal(size=3), radius, radius * 10 ** rng.uniform(-2, 1) * rng.choice([-1, 1]), axis=t,
+                     start=n)
+    turn = 2 * np.pi / helix.omega
+    for _ in range(10):
+        x = helix.position(rng.uniform(-3, 3) * turn) + rng.normal(scale=radius, size=3)
+        near = helix.closest(x)
+        grid = near.s + np.linspace(-2.5 * turn, 2.5 * turn, 20001)
+        assert near.distance <= np.linalg.norm(helix.positions(grid) - x, axis=1).min() + 1e-12
+        assert abs(helix.derivatives(near.s, 1)[1] @ (x - near.point)) < 1e-9

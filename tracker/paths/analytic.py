@@ -209,13 +209,19 @@ class Helix(Path):
             theta, f = self._theta_newton(u, v, z, s_guess * w, lo, hi)
         else:
             phi = math.atan2(v, u)  # the angle of X about the axis
+            # F = r² + ρ² - 2rρ cos(θ - φ) + (hθ - z)²: shifting θ by a turn towards θ_h = z/h keeps the
+            # cosine and shrinks the square, so the nearest point has |θ - θ_h| < π: within that turn,
+            # from the angle of X (θ_c) and from the height (θ_h)
             if self.rise != 0.0:
-                centre = z / self.rise  # the angle at X's height
+                centre = z / self.rise
             else:
                 centre = 0.0 if math.isinf(lo) else (lo if math.isinf(hi) else 0.5 * (lo + hi))
             k = round((centre - phi) / _TWO_PI)
-            starts = [phi + _TWO_PI * k] if self.rise == 0.0 and math.isinf(lo) else \
-                [phi + _TWO_PI * (k + j) for j in (-1, 0, 1)] + [c for c in (lo, hi) if math.isfinite(c)]
+            starts = [phi + _TWO_PI * k]
+            if self.rise != 0.0:
+                starts.append(centre)
+            if math.isfinite(lo):  # bounded: the turns next to the window, and the ends
+                starts += [phi + _TWO_PI * (k - 1), phi + _TWO_PI * (k + 1), lo, hi]
             theta, f = None, math.inf
             for start in starts:
                 t, ft = self._theta_newton(u, v, z, start, lo, hi)

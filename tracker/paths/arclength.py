@@ -24,14 +24,49 @@ from .base import ClosestPoint, Path, sampled_starts
 
 
 def arc_length_derivatives(x: np.ndarray, order: int) -> np.ndarray:
-    """R, R', …, R^(order) in arc length from the Taylor coefficients x (3, order+2) of a curve
-    in a regular parameter τ: σ(τ) = ∫|x'| dτ is reversed to τ(σ) and composed, R(σ) = x(τ(σ))."""
-    velocity = jets.derivative(x)
-    speed = jets.power(np.sum(jets.mul(velocity, velocity), axis=0), 0.5)
-    sigma = jets.integral(speed)[: order + 1]  # σ(τ), σ_0 = 0
-    coeffs = jets.compose(x[:, : order + 1], jets.reverse(sigma))  # (3, order+1) in σ
-    coeffs[:, 0] = x[:, 0]
-    return (coeffs * jets.factorials(order + 1)).T
+    """R, R', …, R^(order) in arc length from the Taylor coefficients x (3, ≥ order+1) of a curve
+    in a regular parameter t.
+
+    With v = |x'(t)| and w = 1/v (both as Taylor series in t, v from v² = x'·x' by the square-root
+    recurrence), d/ds = w d/dt, so R^{(k+1)} = w · d/dt R^{(k)}: each order one series derivative
+    and one truncated product (a lower-triangular Toeplitz matrix of w); R^{(k)}(s) is the constant
+    term. Equivalent to reverting σ(τ) = ∫|x'| dτ and composing, at a fraction of the cost.
+    """
+    x = np.asarray(x, dtype=float)
+    out = np.empty((order + 1, 3))
+    out[0] = x[:, 0]
+    if order == 0:
+        return out
+    rows = x[:, : order + 1].tolist()
+    for row in rows:
+        row.extend([0.0] * (order + 1 - len(row)))
+    # x'(t) series (plain floats: for these few coefficients numpy's per-call cost dominates)
+    vel = [[(j + 1) * row[j + 1] for j in range(order)] for row in rows]
+    vx, vy, vz = vel
+    square = [sum(vx[j] * vx[m - j] + vy[j] * vy[m - j] + vz[j] * vz[m - j] for j in range(m + 1))
+              for m in range(order)]
+    v = [math.sqrt(square[0])] + [0.0] * (order - 1)
+    w = [1.0 / v[0]] + [0.0] * (order - 1)
+    for m in range(1, order):  # v² = a: 2 v_0 v_m = a_m - Σ_{j=1}^{m-1} v_j v_{m-j};  v w = 1
+        v[m] = (square[m] - sum(v[j] * v[m - j] for j in range(1, m))) / (2.0 * v[0])
+        w[m] = -sum(v[j] * w[m - j] for j in range(1, m + 1)) * w[0]
+    series = vel
+    for k in range(1, order + 1):
+        size = order - k + 1  # coefficients of R^(k) still needed
+        if k > 1:
+            series = [[(j + 1) * c[j + 1] for j in range(size)] for c in series]
+        series = [[sum(w[i - j] * c[j] for j in range(i + 1)) for i in range(size)] for c in series]
+        out[k] = (series[0][0], series[1][0], series[2][0])
+    return out
+
+
+def _clenshaw(u: float, c: list) -> float:
+    """Σ c_k T_k(u) (Clenshaw's recurrence, plain floats)."""
+    b1 = b2 = 0.0
+    u2 = 2.0 * u
+    for ck in reversed(c[1:]):
+        b1, b2 = u2 * b1 - b2 + ck, b1
+    return u * b1 - b2 + c[0]
 
 
 class ReparameterizedPath(Path):
@@ -102,6 +137,19 @@ class ReparameterizedPath(Path):
         self._lengths = lengths
         self._sample_t = t_nodes.ravel()
         self._sample_x = positions.reshape(-1, 3)
+        # x(t) on each panel (Chebyshev series of the three coordinates, and of x', x''): the
+        # closest-point search runs on these, the user's curve only polishes the result
+        table = np.array([[cheb.chebfit(u, positions[i, :, c], nodes - 1) for c in range(3)] for i in range(panels)])
+        first = np.array([[cheb.chebder(table[i, c]) / self._half for c in range(3)] for i in range(panels)])
+        second = np.array([[cheb.chebder(first[i, c]) / self._half for c in range(3)] for i in range(panels)])
+        pad = np.zeros((panels, 3, nodes))
+        pad[:, :, : nodes - 1] = first
+        self._x_cheb = np.concatenate([table, pad, np.zeros((panels, 3, nodes))], axis=1)
+        self._x_cheb[:, 6:, : nodes - 2] = second
+        self._x_cheb = self._x_cheb.transpose(0, 2, 1).copy()  # (panels, nodes, 9): T_k(u) weights
+        self._s_list = [c.tolist() for c in self._s_cheb]
+        self._speed_list = [c.tolist() for c in self._speed_cheb]
+        self._t_list = [c.tolist() for c in self._t_cheb]
 
     def _panel(self, t: float) -> int:
         i = int((t - self.t_range[0]) / (2 * self._half))
@@ -114,12 +162,26 @@ class ReparameterizedPath(Path):
     def arc_length(self, t: float) -> float:
         """s(t), measured from t_min."""
         i, u = self._panel_u(float(t))
+        if hasattr(self, "_s_list"):
+            return float(self._cumulative[i]) + _clenshaw(u, self._s_list[i])
         return float(self._cumulative[i] + cheb.chebval(u, self._s_cheb[i]))
 
     def speed(self, t: float) -> float:
         """|x'(t)| from the table."""
         i, u = self._panel_u(float(t))
+        if hasattr(self, "_speed_list"):
+            return _clenshaw(u, self._speed_list[i])
         return float(cheb.chebval(u, self._speed_cheb[i]))
+
+    def _table_local(self, t: float) -> np.ndarray:
+        """x(t), x'(t), x''(t) from the table, shape (3, 3)."""
+        i, u = self._panel_u(t)
+        nodes = self.NODES
+        basis = [1.0, u] + [0.0] * (nodes - 2)
+        u2 = 2.0 * u
+        for k in range(2, nodes):
+            basis[k] = u2 * basis[k - 1] - basis[k - 2]
+        return (np.array(basis) @ self._x_cheb[i]).reshape(3, 3)
 
     def _solve_parameter(self, s: float, i: int, t: float) -> float:
         for _ in range(50):
@@ -138,9 +200,9 @@ class ReparameterizedPath(Path):
         i = int(np.searchsorted(self._cumulative, s, side="right")) - 1
         i = min(max(i, 0), self._panels - 1)
         u = 2 * (s - self._cumulative[i]) / self._lengths[i] - 1.0
-        t = float(cheb.chebval(u, self._t_cheb[i]))
+        t = _clenshaw(u, self._t_list[i])
         j, v = self._panel_u(t)
-        t -= (self._cumulative[j] + cheb.chebval(v, self._s_cheb[j]) - s) / cheb.chebval(v, self._speed_cheb[j])
+        t -= (float(self._cumulative[j]) + _clenshaw(v, self._s_list[j]) - s) / _clenshaw(v, self._speed_list[j])
         return min(max(t, self.t_range[0]), self.t_range[1])
 
     # -- the path interface ----------------------------------------------------------------
@@ -149,22 +211,38 @@ class ReparameterizedPath(Path):
         return arc_length_derivatives(self.taylor(self.parameter(s), order + 1), order)
 
     def _local_in_t(self, t: float, order: int) -> np.ndarray:
-        c = self.taylor(t, 2)
-        return np.array([c[:, 0], c[:, 1], 2.0 * c[:, 2]])
+        return self._table_local(t)
 
     def _closest(self, x, s_guess) -> ClosestPoint:
+        """Newton on |x(t) - X|² over the table from each start, the best answer polished on the
+        curve itself (Newton steps on its exact series until the step is below 1e-14)."""
         t_min, t_max = self.t_range
         if s_guess is not None:
             starts = [self.parameter(min(max(s_guess, self.s_range[0]), self.s_range[1]))]
         else:
             dist = np.linalg.norm(self._sample_x - x, axis=1)
-            starts = sampled_starts(dist, self._sample_t, 3).tolist() + [t_min, t_max]
-        best = None
+            starts = sampled_starts(dist, self._sample_t, 3).tolist()
+        best_t, best_d = None, math.inf
         for start in starts:
             t = self._newton_closest(x, float(start), t_min, t_max, self._local_in_t)
+            p = self._table_local(t)[0]
+            d = math.sqrt(float((p - x) @ (p - x)))
+            if d < best_d:
+                best_t, best_d = t, d
+        t = best_t
+        for _ in range(8):
+            c = self.taylor(t, 2)
+            diff = c[:, 0] - x
+            grad = float(c[:, 1] @ diff)
+            curv = float(2.0 * c[:, 2] @ diff + c[:, 1] @ c[:, 1])
+            new = min(max(t - grad / curv, t_min), t_max) if curv > 0 else t
+            if abs(new - t) <= 1e-14 * (1.0 + abs(t)):
+                delta = new - t
+                p = c[:, 0] + delta * (c[:, 1] + delta * c[:, 2])
+                t = new
+                break
+            t = new
+        else:
             p = self.taylor(t, 0)[:, 0]
-            d = p - x
-            near = ClosestPoint(self.arc_length(t), p, math.sqrt(float(d @ d)))
-            if best is None or near.distance < best.distance:
-                best = near
-        return best
+        d = p - x
+        return ClosestPoint(self.arc_length(t), p, math.sqrt(float(d @ d)))

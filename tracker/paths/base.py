@@ -186,8 +186,8 @@ class Path:
             curv = float(d[2] @ diff + d[1] @ d[1])
             step = -grad / curv if curv > 1e-12 * (1.0 + abs(grad)) else -grad
             s_new = min(max(s + step, lo), hi)
-            if abs(s_new - s) <= 1e-15 * (1.0 + abs(s)):
-                return s_new
+            if abs(s_new - s) <= 1e-15 * (1.0 + abs(s)) or (abs(s_new - s) < 1e-9 and curv > 0.0):
+                return s_new  # in Newton's quadratic basin the step just taken leaves an error ~ step²
             for _ in range(40):
                 d_new = derivatives(s_new, 2)
                 diff_new = d_new[0] - x

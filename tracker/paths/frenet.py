@@ -180,7 +180,8 @@ class FrenetPath(Path):
         self._knots = [0.0]
         self._tables = [self._table(0.0, self.point, self.tangent, self.normal, np.cross(self.tangent, self.normal))]
         self._steps = [self._step(self._tables[0])]
-        self._fall = None
+        # j!/(j-m)! for the m-th derivative of Σ c_j Δ^j, m = 1, 2
+        self._fall = [None] + [np.array([float(math.perm(j, m)) for j in range(m, self.degree + 1)]) for m in (1, 2)]
         self._powers = np.arange(self.degree + 1)
         self._samples_s = np.zeros(0)
         self._samples_x = np.zeros((0, 3))
@@ -281,28 +282,33 @@ class FrenetPath(Path):
         out = np.empty((order + 1, 12))
         out[0] = powers @ table
         for m in range(1, order + 1):  # d^m/ds^m Σ c_j Δ^j = Σ_j j!/(j-m)! c_j Δ^(j-m)
-            fall = np.array([math.perm(j, m) for j in range(m, d + 1)])
+            fall = self._fall[m] if m < len(self._fall) else np.array([float(math.perm(j, m))
+                                                                       for j in range(m, d + 1)])
             out[m] = (fall * powers[: d + 1 - m]) @ table[m:]
         return out if frame else out[:, :3]
 
     def _derivatives(self, s: float, order: int) -> np.ndarray:
-        frame = self._local(s, 0, frame=True)[0]
-        r, t, n = frame[:3], frame[3:6], frame[6:9]
-        t = t / np.linalg.norm(t)
-        n = n - (n @ t) * t
-        n = n / np.linalg.norm(n)
-        out = np.empty((order + 1, 3))
-        out[0] = r
-        if order:
-            out[1:] = _frame_derivatives(t, n, np.cross(t, n), self._kappa.series(s, order),
-                                         self._tau.series(s, order), order)
-        return out
+        r0, r1, r2, t0, t1, t2, n0, n1, n2, _, _, _ = self._local(s, 0, frame=True)[0].tolist()
+        if not order:
+            return np.array([(r0, r1, r2)])
+        # the frame at s, re-orthonormalized (plain floats)
+        norm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        t0, t1, t2 = t0 / norm, t1 / norm, t2 / norm
+        dot = n0 * t0 + n1 * t1 + n2 * t2
+        n0, n1, n2 = n0 - dot * t0, n1 - dot * t1, n2 - dot * t2
+        norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
+        b0, b1, b2 = t1 * n2 - t2 * n1, t2 * n0 - t0 * n2, t0 * n1 - t1 * n0
+        rows = [(r0, r1, r2)]
+        for a, b, c in _series_rows(self._kappa.series(s, order), self._tau.series(s, order), order):
+            rows.append((a * t0 + b * n0 + c * b0, a * t1 + b * n1 + c * b1, a * t2 + b * n2 + c * b2))
+        return np.array(rows)
 
     def _closest(self, x, s_guess) -> ClosestPoint:
         lo, hi = self.s_range
         if s_guess is None:
             dist = np.linalg.norm(self._samples_x - x, axis=1)
-            starts = sampled_starts(dist, self._samples_s, 3)
+            starts = sampled_starts(dist, self._samples_s, 2)
         else:
             starts = [s_guess]
         best = None
