@@ -208,7 +208,7 @@ class ReparameterizedPath(Path):
     # -- the path interface ----------------------------------------------------------------
 
     def _derivatives(self, s: float, order: int) -> np.ndarray:
-        return arc_length_derivatives(self.taylor(self.parameter(s), order + 1), order)
+        return arc_length_derivatives(self.taylor(self.parameter(s), order), order)
 
     def _local_in_t(self, t: float, order: int) -> np.ndarray:
         return self._table_local(t)
