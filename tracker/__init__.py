@@ -14,13 +14,13 @@ from .exceptions import (
     InvalidParameterError,
     TrackerError,
 )
-from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path
+from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
 from .ratios import SpeedRatios, speed_ratios
 from .track import Correction, TrackResult, track
 
 __all__ = [
     "Chain", "Joint", "load_chain",
-    "Path", "ClosestPoint", "Line", "Circle", "Helix", "FrenetPath", "ParametricPath",
+    "Path", "ClosestPoint", "Line", "Circle", "Helix", "FrenetPath", "ParametricPath", "SplinePath",
     "SpeedRatios", "speed_ratios",
     "TrackerError", "ChainLoadError", "FrameNotFoundError", "InvalidConfigurationError", "InvalidOrderError",
     "InvalidPathError", "JointSelectionError", "LeadingJointDwellError", "PathNotTrackableError",

@@ -138,10 +138,23 @@ class Helix(Path):
                 rows.append((a * e10 + b * e20, a * e11 + b * e21, a * e12 + b * e22))
         return np.array(rows)
 
+    def _along(self, s: np.ndarray, order: int) -> list[np.ndarray]:
+        """R, R', …, R^(order) at many arc lengths at once, each (len(s), 3) (the formula above)."""
+        theta = self.omega * s[:, None]
+        c, si = np.cos(theta), np.sin(theta)
+        out, scale = [], self.radius
+        turns = ((c, si), (-si, c), (-c, -si), (si, -c))
+        for k in range(order + 1):
+            ck, sk = turns[k & 3]
+            out.append(scale * (ck * self.e1 + sk * self.e2))
+            scale *= self.omega
+        out[0] = out[0] + self.center + self.rise * theta * self.axis
+        if order >= 1:
+            out[1] = out[1] + self.rise * self.omega * self.axis
+        return out
+
     def positions(self, s) -> np.ndarray:
-        theta = self.omega * np.ravel(np.asarray(s, dtype=float))[:, None]
-        return (self.center + self.radius * (np.cos(theta) * self.e1 + np.sin(theta) * self.e2)
-                + self.rise * theta * self.axis)
+        return self._along(np.ravel(np.asarray(s, dtype=float)), 0)[0]
 
     def distances(self, points: np.ndarray, s_guess: np.ndarray, iterations: int = 30) -> tuple[np.ndarray, np.ndarray]:
         """Vectorized local closest points: Newton on |R(s) - X|² from each guess, for many
@@ -149,11 +162,8 @@ class Helix(Path):
         x = np.asarray(points, dtype=float)
         s = np.asarray(s_guess, dtype=float).copy()
         for _ in range(iterations):
-            theta = self.omega * s[:, None]
-            rel = self.center + self.radius * (np.cos(theta) * self.e1 + np.sin(theta) * self.e2) \
-                + self.rise * theta * self.axis - x
-            d1 = self.omega * (self.radius * (-np.sin(theta) * self.e1 + np.cos(theta) * self.e2) + self.rise * self.axis)
-            d2 = -self.omega**2 * self.radius * (np.cos(theta) * self.e1 + np.sin(theta) * self.e2)
+            r, d1, d2 = self._along(s, 2)
+            rel = r - x
             grad = np.sum(d1 * rel, axis=1)
             curv = np.sum(d2 * rel, axis=1) + np.sum(d1 * d1, axis=1)
             s = np.clip(s - grad / curv, *self.s_range)

@@ -20,7 +20,7 @@ from numpy.polynomial import chebyshev as cheb
 
 from .. import jets
 from ..exceptions import InvalidParameterError, InvalidPathError
-from .base import ClosestPoint, Path, sampled_starts
+from .base import ClosestPoint, Path, check_s, sampled_starts
 
 
 def arc_length_derivatives(x: np.ndarray, order: int) -> np.ndarray:
@@ -159,16 +159,29 @@ class ReparameterizedPath(Path):
         i = self._panel(t)
         return i, (t - self._edges[i]) / self._half - 1.0
 
+    def _check_t(self, t) -> float:
+        lo, hi = self.t_range
+        if isinstance(t, (bool, str, bytes)) or not isinstance(t, (int, float, np.integer, np.floating)) \
+                or not lo <= float(t) <= hi:
+            raise InvalidParameterError(f"t must be a number in t_range [{lo:.6g}, {hi:.6g}], got {t!r}")
+        return float(t)
+
     def arc_length(self, t: float) -> float:
         """s(t), measured from t_min."""
-        i, u = self._panel_u(float(t))
+        return self._arc_length(self._check_t(t))
+
+    def speed(self, t: float) -> float:
+        """|x'(t)| from the table."""
+        return self._speed(self._check_t(t))
+
+    def _arc_length(self, t: float) -> float:
+        i, u = self._panel_u(t)
         if hasattr(self, "_s_list"):
             return float(self._cumulative[i]) + _clenshaw(u, self._s_list[i])
         return float(self._cumulative[i] + cheb.chebval(u, self._s_cheb[i]))
 
-    def speed(self, t: float) -> float:
-        """|x'(t)| from the table."""
-        i, u = self._panel_u(float(t))
+    def _speed(self, t: float) -> float:
+        i, u = self._panel_u(t)
         if hasattr(self, "_speed_list"):
             return _clenshaw(u, self._speed_list[i])
         return float(cheb.chebval(u, self._speed_cheb[i]))
@@ -185,8 +198,8 @@ class ReparameterizedPath(Path):
 
     def _solve_parameter(self, s: float, i: int, t: float) -> float:
         for _ in range(50):
-            step = (self.arc_length(t) - s) / self.speed(t)
-            t -= step
+            step = (self._arc_length(t) - s) / self._speed(t)
+            t = min(max(t - step, self.t_range[0]), self.t_range[1])
             if abs(step) < 1e-15 * (1 + abs(t)):
                 break
         return t
@@ -194,7 +207,7 @@ class ReparameterizedPath(Path):
     def parameter(self, s: float) -> float:
         """t(s): the inverse table, then one Newton step on s(t) - s (ds/dt = |x'(t)|)."""
         lo, hi = self.s_range
-        s = float(s)
+        s = check_s(s)
         if not lo - 1e-9 * (1 + hi) <= s <= hi + 1e-9 * (1 + hi):
             raise InvalidParameterError(f"s = {s!r} is outside the path's arc length range [{lo:.6g}, {hi:.6g}] m")
         i = int(np.searchsorted(self._cumulative, s, side="right")) - 1
@@ -245,4 +258,4 @@ class ReparameterizedPath(Path):
         else:
             p = self.taylor(t, 0)[:, 0]
         d = p - x
-        return ClosestPoint(self.arc_length(t), p, math.sqrt(float(d @ d)))
+        return ClosestPoint(self._arc_length(t), p, math.sqrt(float(d @ d)))
