@@ -78,7 +78,7 @@ def test_parametric_path_is_unit_speed_in_arc_length():
         assert path.arc_length(t) == pytest.approx(s, abs=1e-12)
 
 
-@pytest.mark.parametrize("kind", ["line", "circle", "helix", "parametric"])
+@pytest.mark.parametrize("kind", ["line", "circle", "helix", "parametric", "spline", "frenet"])
 def test_closest_point_beats_dense_sampling(kind):
     """The closest point is a true nearest point: no sample of a dense grid is nearer, and the
     offset to it is perpendicular to the tangent."""
@@ -88,6 +88,8 @@ def test_closest_point_beats_dense_sampling(kind):
         "circle": tk.Circle([0, 0, 0], 0.8, normal=[0, 1, 1]),
         "helix": tk.Helix([0, 0, 0], 0.5, 0.1, turns=3),
         "parametric": tk.ParametricPath(lambda t: [np.cos(t), np.sin(2 * t), 0.2 * t], (0.0, 3.0)),
+        "spline": tk.SplinePath(np.array([[np.cos(t), np.sin(2 * t), 0.2 * t] for t in np.linspace(0, 3, 25)])),
+        "frenet": tk.FrenetPath([0, 0, 0], [1, 0, 0], [0, 1, 0], [0.8, 0.3], [0.5], s_range=(-4.0, 4.0)),
     }
     path = paths[kind]
     lo, hi = path.s_range if np.isfinite(path.s_range[1]) else (-10.0, 10.0)

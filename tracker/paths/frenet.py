@@ -35,6 +35,9 @@ from .userfunc import check_follows_jet, jet_values
 #: the largest |κ|, |τ| and their derivatives a FrenetPath takes [1/m]: beyond, the step of the
 #: integrator (about 1/κ) is below the rounding of the arc length
 MAX_CURVATURE = 1e6
+#: [m] of an unbounded FrenetPath integrated at once, each way from s = 0 (a closest-point search
+#: without a guess covers what is integrated: this, and any arc length asked for since)
+INITIAL_EXTENT = 5.0
 
 
 def _series_rows(kappa: list, tau: list, count: int) -> list:
@@ -172,8 +175,11 @@ class FrenetPath(Path):
             tangent = t
         self.tangent, self.normal = check_frame(tangent, normal)
         if s_range is not None:
-            lo, hi = (float(v) for v in s_range) if len(s_range) == 2 else (math.nan, math.nan)
-            if not (lo <= 0.0 <= hi and lo < hi) or math.isnan(lo + hi):
+            try:
+                lo, hi = (float(v) for v in s_range)
+            except (TypeError, ValueError):
+                lo = hi = math.nan
+            if not (lo <= 0.0 <= hi and lo < hi):
                 raise InvalidPathError(f"s_range must be (lo, hi) with lo <= 0 <= hi, lo < hi, got {s_range!r}")
             self.s_range = (lo, hi)
         # knots: ascending arc lengths, each with a table (degree+1, 12) of the series of R, T, N, B
@@ -185,7 +191,9 @@ class FrenetPath(Path):
         self._powers = np.arange(self.degree + 1)
         self._samples_s = np.zeros(0)
         self._samples_x = np.zeros((0, 3))
-        self._extend_to(max(self.s_range[0], -2.0), min(self.s_range[1], 2.0))
+        # a bounded curve is integrated whole; an unbounded one over ±INITIAL_EXTENT, then on demand
+        lo, hi = self.s_range
+        self._extend_to(lo if math.isfinite(lo) else -INITIAL_EXTENT, hi if math.isfinite(hi) else INITIAL_EXTENT)
 
     def _law(self, law, name: str):
         if callable(law):
