@@ -27,6 +27,7 @@ largest fixed step (found by bisection) whose run stays within it.
 
     python scripts/benchmark.py            # the full tables (several minutes)
     python scripts/benchmark.py --quick    # few repetitions, tight caps (CI)
+    python scripts/benchmark.py --sections geometry pink   # the path tables alone
 """
 
 from __future__ import annotations
@@ -569,30 +570,37 @@ def pink_table(rows) -> str:
     return "\n".join([title] + aligned(header, body, left=2))
 
 
+SECTIONS = ("engine", "geometry", "pink")
+
+
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="few repetitions and tight caps (CI)")
-    parser.add_argument("--no-pink", action="store_true", help="leave out the comparison with pink")
+    parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS),
+                        help="the parts to run: engine (derivatives, ratios, batch), geometry (path kinds), "
+                             "pink (tracking beside pink); default all")
     args = parser.parse_args(argv)
-    for problem in problems():
-        diffs = check_agreement(problem, orders=(1, 2, 3) if args.quick else (1, 2, 3, 5))
-        worst = max(diffs.values())
-        print(f"agreement on {problem[0]}: {len(diffs)} checks, largest relative difference {worst:.1e}")
-        if worst > 1e-5:
-            raise SystemExit(f"an alternative disagrees with tracker: {diffs}")
-    rows = run(quick=args.quick)
-    print()
-    print(table(rows))
-    for robot in ("spatial_3r", "ur5[:3]"):
-        print(f"growth of tracker's time with the order on {robot}: speed ratios ~ p^{growth(rows, robot):.2f}, "
-              f"derivatives ~ p^{growth(rows, robot, 'tracker'):.2f}")
-    print("\nbatch speed ratios (order 3, bundled 3R, workspace_map):")
-    for b in batch_rows(quick=args.quick):
-        print(f"  N = {b['poses']:>6}: {b['us_per_pose']:.2f} µs per pose, peak memory {b['peak_mb']:.1f} MB")
-    print()
-    print(geometry_table(geometry_rows(quick=args.quick)))
-    if not args.no_pink:
+    if "engine" in args.sections:
+        for problem in problems():
+            diffs = check_agreement(problem, orders=(1, 2, 3) if args.quick else (1, 2, 3, 5))
+            worst = max(diffs.values())
+            print(f"agreement on {problem[0]}: {len(diffs)} checks, largest relative difference {worst:.1e}")
+            if worst > 1e-5:
+                raise SystemExit(f"an alternative disagrees with tracker: {diffs}")
+        rows = run(quick=args.quick)
         print()
+        print(table(rows))
+        for robot in ("spatial_3r", "ur5[:3]"):
+            print(f"growth of tracker's time with the order on {robot}: speed ratios ~ p^{growth(rows, robot):.2f}, "
+                  f"derivatives ~ p^{growth(rows, robot, 'tracker'):.2f}")
+        print("\nbatch speed ratios (order 3, bundled 3R, workspace_map):")
+        for b in batch_rows(quick=args.quick):
+            print(f"  N = {b['poses']:>6}: {b['us_per_pose']:.2f} µs per pose, peak memory {b['peak_mb']:.1f} MB")
+        print()
+    if "geometry" in args.sections:
+        print(geometry_table(geometry_rows(quick=args.quick)))
+        print()
+    if "pink" in args.sections:
         print(pink_table(pink_rows(quick=args.quick)))
 
 
