@@ -196,6 +196,8 @@ class Helix(Path):
             ct, st = cos(theta), sin(theta)
             grad = r * (u * st - v * ct) + h * (h * theta - z)
             curv = r * (u * ct + v * st) + h * h
+            if grad == 0.0 and curv <= 0.0:  # X on the axis of a circle: every angle is as near
+                return theta, f
             step = -grad / curv if curv > 0.0 else -math.copysign(0.5, grad)
             step = max(-1.0, min(1.0, step))  # within a sixth of a turn: stay in the basin
             new = min(max(theta + step, lo), hi)
