@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..exceptions import InvalidPathError
+from ..exceptions import InvalidParameterError, InvalidPathError
 from .base import ClosestPoint, Path, check_frame, perpendicular, positive, real, unit, vector
 
 #: the largest radius and |rise| [m] a helix takes: beyond it its points lose more than 1e-10 m
@@ -161,6 +161,10 @@ class Helix(Path):
         points at once (used for error curves sampled finely). Returns (s, distance)."""
         x = np.asarray(points, dtype=float)
         s = np.asarray(s_guess, dtype=float).copy()
+        if x.ndim != 2 or x.shape[1] != 3 or s.shape != (len(x),) or not (np.all(np.isfinite(x))
+                                                                          and np.all(np.isfinite(s))):
+            raise InvalidParameterError(f"distances needs finite points (N, 3) and guesses (N,), got shapes "
+                                        f"{x.shape} and {s.shape}")
         for _ in range(iterations):
             r, d1, d2 = self._along(s, 2)
             rel = r - x

@@ -89,6 +89,9 @@ class ReparameterizedPath(Path):
         if len(values) != 2 or not (math.isfinite(values[0]) and math.isfinite(values[1]) and values[1] > values[0]):
             raise InvalidPathError(f"t_range must be two finite numbers with t_min < t_max, got {t_range!r}")
         self.t_range = (values[0], values[1])
+        if isinstance(panels, bool) or not isinstance(panels, (int, np.integer)) or not 1 <= panels <= 4096:
+            raise InvalidPathError(f"panels (of the arc-length table) must be a whole number from 1 to 4096, "
+                                   f"got {panels!r}")
         self._panels = int(panels)
 
     def taylor(self, t: float, order: int) -> np.ndarray:  # pragma: no cover - abstract
