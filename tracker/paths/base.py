@@ -208,12 +208,15 @@ class Path:
         return best
 
 
-def sampled_starts(distances: np.ndarray, grid: np.ndarray, count: int = 4) -> np.ndarray:
-    """The grid points where the sampled distance has a local minimum (ends included), nearest first:
-    every one is a candidate, a coarse grid can rank them wrongly."""
+def sampled_starts(distances: np.ndarray, grid: np.ndarray, count: int = 4, ends: bool = True) -> np.ndarray:
+    """The grid points where the sampled distance has a local minimum, nearest first (every one is
+    a candidate: a coarse grid can rank them wrongly); the two ends count too when ``ends`` (a
+    bounded path), and the nearest sample when there is no other."""
     n = len(distances)
     if n < 3:
         return grid[np.argsort(distances)][:count]
     inner = np.flatnonzero((distances[1:-1] <= distances[:-2]) & (distances[1:-1] <= distances[2:])) + 1
-    candidates = np.concatenate([inner, [0, n - 1]])
+    candidates = np.concatenate([inner, [0, n - 1]]) if ends else inner
+    if candidates.size == 0:
+        candidates = np.array([int(np.argmin(distances))])
     return grid[candidates[np.argsort(distances[candidates])][:count]]

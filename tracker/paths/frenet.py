@@ -316,7 +316,7 @@ class FrenetPath(Path):
         lo, hi = self.s_range
         if s_guess is None:
             dist = np.linalg.norm(self._samples_x - x, axis=1)
-            starts = sampled_starts(dist, self._samples_s, 2)
+            starts = sampled_starts(dist, self._samples_s, 2, ends=math.isfinite(lo) and math.isfinite(hi))
         else:
             starts = [s_guess]
         best = None
