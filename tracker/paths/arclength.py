@@ -231,7 +231,8 @@ class ReparameterizedPath(Path):
 
     def _closest(self, x, s_guess) -> ClosestPoint:
         """Newton on |x(t) - X|² over the table from each start, the best answer polished on the
-        curve itself (Newton steps on its exact series until the step is below 1e-14)."""
+        curve itself (Newton steps on its exact series until one is below 1e-7: the error it leaves
+        is of the order of its square)."""
         t_min, t_max = self.t_range
         if s_guess is not None:
             starts = [self.parameter(min(max(s_guess, self.s_range[0]), self.s_range[1]))]
@@ -252,7 +253,7 @@ class ReparameterizedPath(Path):
             grad = float(c[:, 1] @ diff)
             curv = float(2.0 * c[:, 2] @ diff + c[:, 1] @ c[:, 1])
             new = min(max(t - grad / curv, t_min), t_max) if curv > 0 else t
-            if abs(new - t) <= 1e-14 * (1.0 + abs(t)):
+            if abs(new - t) <= 1e-7 * (1.0 + abs(t)):  # Newton's next error ~ step²: below rounding
                 delta = new - t
                 p = c[:, 0] + delta * (c[:, 1] + delta * c[:, 2])
                 t = new

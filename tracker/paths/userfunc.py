@@ -46,7 +46,7 @@ def jet_values(function: Callable, t: float, order: int, count: int) -> np.ndarr
                                    f"{type(v).__name__} at index {i}")
         else:
             rows[i, 0] = float(v)
-    if not np.all(np.isfinite(rows)):
+    if not np.isfinite(rows).all():
         raise InvalidPathError(f"the function {name} is not finite at t = {t:.6g}: {rows[:, 0].tolist()}")
     return rows
 
