@@ -211,7 +211,6 @@ CURVES = {
 }
 
 
-@pytest.mark.xfail(strict=False, reason=OWNERS["paths"])
 @FUZZ_PENDING
 @given(name=st.sampled_from(sorted(CURVES)), lo=st.floats(-1, 1), width=st.floats(1e-3, 2), order=st.integers(1, 8))
 def test_parametric_paths(name, lo, width, order):

@@ -78,7 +78,7 @@ def test_parametric_path_is_unit_speed_in_arc_length():
         assert path.arc_length(t) == pytest.approx(s, abs=1e-12)
 
 
-@pytest.mark.parametrize("kind", ["line", "circle", "helix", "parametric"])
+@pytest.mark.parametrize("kind", ["line", "circle", "helix", "parametric", "spline", "frenet"])
 def test_closest_point_beats_dense_sampling(kind):
     """The closest point is a true nearest point: no sample of a dense grid is nearer, and the
     offset to it is perpendicular to the tangent."""
@@ -88,6 +88,8 @@ def test_closest_point_beats_dense_sampling(kind):
         "circle": tk.Circle([0, 0, 0], 0.8, normal=[0, 1, 1]),
         "helix": tk.Helix([0, 0, 0], 0.5, 0.1, turns=3),
         "parametric": tk.ParametricPath(lambda t: [np.cos(t), np.sin(2 * t), 0.2 * t], (0.0, 3.0)),
+        "spline": tk.SplinePath(np.array([[np.cos(t), np.sin(2 * t), 0.2 * t] for t in np.linspace(0, 3, 25)])),
+        "frenet": tk.FrenetPath([0, 0, 0], [1, 0, 0], [0, 1, 0], [0.8, 0.3], [0.5], s_range=(-4.0, 4.0)),
     }
     path = paths[kind]
     lo, hi = path.s_range if np.isfinite(path.s_range[1]) else (-10.0, 10.0)
@@ -100,3 +102,22 @@ def test_closest_point_beats_dense_sampling(kind):
         np.testing.assert_allclose(near.point, path.position(near.s), atol=1e-9)
         if lo + 1e-6 < near.s < hi - 1e-6:
             assert abs(path.derivatives(near.s, 1)[1] @ (x - near.point)) < 1e-8
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_helix_closest_point_without_guess_is_global(seed):
+    """Unbounded helices from tight to steep (rise/radius 0.01 … 10): the closest point found from
+    the angle/height rule is no farther than any sample of a dense grid over five turns about the
+    point's height, and its offset is perpendicular to the tangent."""
+    rng = np.random.default_rng(10 + seed)
+    t, n = random_frame(rng)
+    radius = rng.uniform(0.2, 1.0)
+    helix = tk.Helix(rng.normal(size=3), radius, radius * 10 ** rng.uniform(-2, 1) * rng.choice([-1, 1]), axis=t,
+                     start=n)
+    turn = 2 * np.pi / helix.omega
+    for _ in range(10):
+        x = helix.position(rng.uniform(-3, 3) * turn) + rng.normal(scale=radius, size=3)
+        near = helix.closest(x)
+        grid = near.s + np.linspace(-2.5 * turn, 2.5 * turn, 20001)
+        assert near.distance <= np.linalg.norm(helix.positions(grid) - x, axis=1).min() + 1e-12
+        assert abs(helix.derivatives(near.s, 1)[1] @ (x - near.point)) < 1e-9

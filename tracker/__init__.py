@@ -18,14 +18,14 @@ from .exceptions import (
     TrackerError,
     ViewerError,
 )
-from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path
+from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
 from .ratios import SpeedRatios, speed_ratios
 from .result import TrackResult
 from .track import Tracker, track
 
 __all__ = [
     "Chain", "Joint", "load_chain",
-    "Path", "ClosestPoint", "Line", "Circle", "Helix", "FrenetPath", "ParametricPath",
+    "Path", "ClosestPoint", "Line", "Circle", "Helix", "FrenetPath", "ParametricPath", "SplinePath",
     "SpeedRatios", "speed_ratios",
     "TrackerError", "ChainLoadError", "FrameNotFoundError", "InvalidConfigurationError", "InvalidOrderError",
     "InvalidPathError", "JointSelectionError", "LeadingJointDwellError", "PathNotTrackableError",

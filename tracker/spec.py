@@ -12,6 +12,7 @@ circle      tangent, normal, curvature                                     a cir
 line        direction [, length]                                           Line from P
 parametric  x, y, z (expressions in t, numpy functions by name), t=a,b    ParametricPath
             (a, b numbers or constant expressions: ``t=0,2*pi``)
+spline      points=FILE.csv (N rows x,y,z) [, degree=1..5, smoothing=m²]   SplinePath (as given)
 =========== ============================================================== ====================
 
 Text form: ``"helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"``; each key once.
@@ -37,7 +38,7 @@ import numpy as np
 
 from .exceptions import InvalidPathError
 from .expressions import compile_curve, compile_expression
-from .paths import FrenetPath, Helix, Line, ParametricPath, Path
+from .paths import FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
 
 KINDS = {
     "frenet": ({"tangent", "normal"}, {"curvature", "torsion"}),
@@ -45,6 +46,7 @@ KINDS = {
     "circle": ({"tangent", "normal", "curvature"}, set()),
     "line": ({"direction"}, {"length"}),
     "parametric": ({"x", "y", "z", "t"}, set()),
+    "spline": ({"points"}, {"degree", "smoothing"}),
 }
 SCALAR_KEYS = {"length", "turns"} | {("helix", "curvature"), ("helix", "torsion"), ("circle", "curvature")}
 EXPRESSION_KEYS = {"x", "y", "z"}
@@ -178,6 +180,8 @@ def build(spec: str | dict, point) -> Path:
     data = _check_keys(dict(spec)) if isinstance(spec, dict) else parse(spec)
     kind = data["kind"]
     point = np.asarray(point, dtype=float)
+    if kind == "spline":  # a file name and its options: checked by _spline
+        return _spline(data)
     for key, value in data.items():  # every value checked, none ignored
         if key == "kind" or kind == "parametric" and key in EXPRESSION_KEYS | {"t"}:
             continue
@@ -233,3 +237,21 @@ def _parametric(data: dict) -> ParametricPath:
             raise InvalidPathError(f"parametric curve is not finite at t = {t:.6g} in {bad} "
                                    f"(x, y, z = {values.tolist()}); choose t within its domain")
     return ParametricPath(curve, (float(t_range[0]), float(t_range[1])))
+
+
+def _spline(data: dict) -> SplinePath:
+    """A SplinePath through the points of a CSV file (one point x,y,z a row; '#' comments)."""
+    source = FilePath(str(data["points"]))
+    if not source.is_file():
+        raise InvalidPathError(f"spline points file {str(source)!r} does not exist (a CSV of x,y,z rows)")
+    try:
+        points = np.loadtxt(source, delimiter=",", ndmin=2)
+    except (OSError, ValueError) as e:
+        raise InvalidPathError(f"spline points file {str(source)!r} is not a CSV of x,y,z numbers: {e}") from e
+    degree = _numbers(data.get("degree", 5), "degree")
+    if degree.shape != (1,) or degree[0] != int(degree[0]):
+        raise InvalidPathError(f"spline key 'degree' must be one whole number 1..5, got {data.get('degree')!r}")
+    smoothing = _numbers(data.get("smoothing", 0.0), "smoothing")
+    if smoothing.shape != (1,):
+        raise InvalidPathError(f"spline key 'smoothing' must be one number >= 0 [m²], got {data.get('smoothing')!r}")
+    return SplinePath(points, degree=int(degree[0]), smoothing=float(smoothing[0]))

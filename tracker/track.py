@@ -36,7 +36,7 @@ import numpy as np
 from .chain import Chain
 from .checks import check_order
 from .correction import corrective_derivatives, travel_derivatives
-from .exceptions import InvalidParameterError, LeadingJointDwellError, PointNotOnPathError
+from .exceptions import InvalidOrderError, InvalidParameterError, LeadingJointDwellError, PointNotOnPathError
 from .jets import factorials
 from .leading import choose_leading, jacobian_rank, keep_or_switch, largest_ratio, lead_scores
 from .paths import ClosestPoint, Path
@@ -124,6 +124,10 @@ class Tracker:
                  direction: int = 1, rejoin_length: float | None = None, correct_at: float = 0.0):
         self.chain, self.path = chain, path
         self.order = check_order(order)
+        smoothness = getattr(path, "smoothness", None)  # a spline's: derivatives continuous up to this order
+        if smoothness is not None and self.order > smoothness:
+            raise InvalidOrderError(f"the path is C^{smoothness} (a degree-{smoothness + 1} spline): track it with "
+                                    f"order <= {smoothness} (each step also uses order + 1), or fit a higher degree")
         self.error_limit = _positive(error_limit, "error_limit", "m")
         self.step_size = None if step is None else _positive(step, "step", "rad or m of the leading joint")
         self.max_step = _positive(max_step, "max_step", "rad or length scales")
