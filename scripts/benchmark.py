@@ -22,8 +22,10 @@ measured the same way: the distance of the tracked point from its closest point 
 every step. pink's wiring: a position-only FrameTask on the tracked frame (gain 1, no orientation
 cost), its target moved along the path at 0.25 m/s and set at s(t + dt) before each step,
 ``solve_ik(..., solver="daqp")``, ``integrate_inplace(v, dt)``; its dt is found from its measured
-error (∝ dt²). tracker's side: ``tk.track`` at order p, error_limit = the accuracy, with the
-largest fixed step (found by bisection) whose run stays within it.
+error (∝ dt²). tracker's side: ``tk.track`` at order p, error_limit = the accuracy, each step
+chosen from the error law (``step=None``, the default), the fastest of orders 4, 6, 8.
+
+Last, steps chosen from the error law beside the best fixed step (``benchmark_steps.py``).
 
     python scripts/benchmark.py            # the full tables (several minutes)
     python scripts/benchmark.py --quick    # few repetitions, tight caps (CI)
@@ -493,8 +495,9 @@ def pink_at(chain, q0, path, accuracy: float, runs: int = 5) -> dict:
     return best or run
 
 
-def tracker_run(chain, q0, path, order: int, accuracy: float, step: float) -> dict:
-    """One run of tk.track at a fixed step [rad of the leading joint]; its error measured as pink's."""
+def tracker_run(chain, q0, path, order: int, accuracy: float, step: float | None = None) -> dict:
+    """One run of tk.track (steps from the error law unless ``step`` [rad of the leading joint]
+    is given), error_limit = the accuracy; its error measured as pink's."""
     t0 = time.perf_counter()
     run = tk.track(chain, q0, path, order, step=step, error_limit=accuracy, length=PEER_LENGTH)
     elapsed = time.perf_counter() - t0
@@ -503,31 +506,10 @@ def tracker_run(chain, q0, path, order: int, accuracy: float, step: float) -> di
     return {"step": step, "steps": len(run.points) - 1, "seconds": elapsed, "error": error, "done": done}
 
 
-def tracker_at(chain, q0, path, order: int, accuracy: float, halvings: int = 7) -> dict:
-    """tracker's largest fixed step within ``accuracy`` (bisection on log step). With an
-    adaptive step this is one call: tracker_run(..., step=None)."""
-    def ok(run):
-        return run["done"] and run["error"] <= accuracy
-
-    step = 0.05
-    run = tracker_run(chain, q0, path, order, accuracy, step)
-    good, bad = (run, None) if ok(run) else (None, run)
-    while good is None and step > 1e-5:
-        step /= 4
-        run = tracker_run(chain, q0, path, order, accuracy, step)
-        good, bad = (run, bad) if ok(run) else (None, run)
-    while bad is None and step < 1.0:
-        step *= 2
-        run = tracker_run(chain, q0, path, order, accuracy, step)
-        good, bad = (run, None) if ok(run) else (good, run)
-    for _ in range(halvings if good is not None and bad is not None else 0):
-        step = math.sqrt(good["step"] * bad["step"])
-        run = tracker_run(chain, q0, path, order, accuracy, step)
-        good, bad = (run, bad) if ok(run) else (good, run)
-    if good is None:
-        return run
-    # the reported time: the best of three runs at the chosen step
-    runs = [good] + [tracker_run(chain, q0, path, order, accuracy, good["step"]) for _ in range(2)]
+def tracker_at(chain, q0, path, order: int, accuracy: float, repeats: int = 3) -> dict:
+    """tracker within ``accuracy``: ``tk.track(..., error_limit=accuracy)`` as a user calls it,
+    each step chosen from the error law; the reported time is the best of ``repeats`` runs."""
+    runs = [tracker_run(chain, q0, path, order, accuracy) for _ in range(repeats)]
     return min(runs, key=lambda r: r["seconds"])
 
 
@@ -545,7 +527,7 @@ def pink_rows(quick: bool = False) -> list[dict] | str:
     for robot, chain, q0, paths in problems_:
         for name, path in paths.items():
             for accuracy in accuracies:
-                runs = [dict(tracker_at(chain, q0, path, p, accuracy, 4 if quick else 7), order=p) for p in orders]
+                runs = [dict(tracker_at(chain, q0, path, p, accuracy, 1 if quick else 3), order=p) for p in orders]
                 fine = [r for r in runs if r["done"] and r["error"] <= accuracy] or runs
                 ours = min(fine, key=lambda r: r["seconds"])
                 rows.append({"robot": robot, "path": name, "accuracy": accuracy, "tracker": ours,
@@ -565,12 +547,12 @@ def pink_table(rows) -> str:
                      f"{a['seconds'] / max(a['steps'], 1) * 1e6:.0f}", f"{a['seconds']:.3f} s", f"{a['error']:.1e}",
                      f"{b['dt']:.2e}", str(b["steps"]), f"{b['seconds'] / b['steps'] * 1e6:.0f}",
                      f"{b['seconds']:.3f} s", f"{b['error']:.1e}", f"{b['seconds'] / a['seconds']:.1f}"])
-    title = (f"tracker (tk.track, fixed step by bisection) beside pink (FrameTask + daqp, target at "
+    title = (f"tracker (tk.track, steps from the error law) beside pink (FrameTask + daqp, target at "
              f"{PEER_SPEED} m/s), {PEER_LENGTH} m of each path, at equal largest path error")
     return "\n".join([title] + aligned(header, body, left=2))
 
 
-SECTIONS = ("engine", "geometry", "pink")
+SECTIONS = ("engine", "geometry", "pink", "steps")
 
 
 def main(argv=None) -> None:
@@ -578,7 +560,7 @@ def main(argv=None) -> None:
     parser.add_argument("--quick", action="store_true", help="few repetitions and tight caps (CI)")
     parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS),
                         help="the parts to run: engine (derivatives, ratios, batch), geometry (path kinds), "
-                             "pink (tracking beside pink); default all")
+                             "pink (tracking beside pink), steps (adaptive against fixed steps); default all")
     args = parser.parse_args(argv)
     if "engine" in args.sections:
         for problem in problems():
@@ -602,6 +584,11 @@ def main(argv=None) -> None:
         print()
     if "pink" in args.sections:
         print(pink_table(pink_rows(quick=args.quick)))
+        print()
+    if "steps" in args.sections:
+        import benchmark_steps  # scripts/ is on the path when this file runs as a script
+
+        benchmark_steps.main(["--quick"] if args.quick else [])
 
 
 if __name__ == "__main__":

@@ -21,9 +21,6 @@ import numpy as np
 import tracker as tk
 from tracker import paper
 
-UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
-
-
 def _ik(chain, target, q):
     for _ in range(60):
         q = q + np.linalg.lstsq(chain.jacobian(q), target - chain.position(q), rcond=None)[0]
@@ -45,11 +42,11 @@ def cases(quick: bool):
         point = chain.position(q_paper)
         frenet = tk.FrenetPath(point, paper.TANGENT, paper.NORMAL, curvature=[0.8, 0.5], torsion=[0.3, -0.2])
         out.append(("spatial_3r", "frenet κ'≠0", chain, q_paper, frenet, 0.4))
-        ur5 = tk.load_chain("ur5", joints=UR5_JOINTS)
-        q_ur5 = np.array([0.3, -1.0, 1.4])
-        p = ur5.position(q_ur5)
-        out.append(("ur5[:3]", "helix r=0.15", ur5, q_ur5,
-                    tk.Helix.from_frenet(p, [0, 0.6, 0.8], [1, 0, 0], 1 / 0.15, 0.5), 0.6))
+        from benchmark import peer_problems  # the pink comparison's paths: 0.5 m circle and helix
+
+        for robot, peer, q_peer, paths in peer_problems():
+            if robot != "spatial_3r":
+                out += [(robot, f"{name} r=0.5", peer, q_peer, path, 2.5) for name, path in paths.items()]
     return out
 
 

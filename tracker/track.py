@@ -51,7 +51,7 @@ MIN_DECAY_OFFSETS = 20.0  # and at least this many offsets (tangent tilt |e|/ℓ
 GROWTH = 2.0  # a step at most this many times the previous one
 MAX_RETRIES = 30  # halvings of a step measured over the limit before giving up
 STALL_STEPS, STALL_SHARE = 5, 1e-4  # stalled: this many steps each below this share of the longest
-DEFAULT_MAX_STEP = 0.2  # [rad, or length scales for prismatic joints] largest motion of any joint per step
+DEFAULT_MAX_STEP = 0.5  # [rad, or length scales for prismatic joints] largest motion of any joint per step
 
 __all__ = ["Step", "Stop", "Tracker", "TrackResult", "track"]
 
@@ -112,7 +112,7 @@ class Tracker:
     ``error_limit`` [m] is the largest distance from the path any pose may have. ``step``
     [rad or m of the leading joint]: None (default) chooses every step from the error law;
     a number fixes it. ``max_step`` bounds the motion of every joint in one step (default
-    0.2 rad; prismatic joints in units of the chain's length scale). ``leading`` names the
+    0.5 rad; prismatic joints in units of the chain's length scale). ``leading`` names the
     first leading joint (default: the best), kept throughout if ``fixed_leading``.
     ``direction`` is +1 (s increasing) or -1. ``rejoin_length`` [m] fixes the corrective
     path's decay length ℓ (default: two steps, at least 20 offsets); ``correct_at`` is the
