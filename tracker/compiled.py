@@ -1,12 +1,15 @@
 """Compiled kernels (numba) for the hot path: the Taylor jet of P along a joint series and the
 order-by-order speed-ratio solve, for one pose or a batch.
 
-They compute exactly what :class:`tracker.kinematics.ChainJet` and
-:func:`tracker.ratios.solve_coefficients` compute with numpy — the same recurrences, in loops
-— without numpy's per-call overhead, which dominates for 3-joint chains (a few hundred
-numbers per order). The numpy engine stays the reference: the tests check the two against
-each other, and it is used when numba is not installed. Linear algebra (the Jacobian's and the
-coordination matrix's SVD) stays in numpy, batched, outside the kernels.
+They are the one implementation of these recurrences: loops, because numpy's per-call
+overhead dominates for 3-joint chains (a few hundred numbers per order). The tests compare
+them with independent routes — Pinocchio's forward kinematics, Jacobian and Hessian, finite
+differences, the Cauchy integral of the closed-form kinematics, the paper's closed forms — and
+with themselves run as plain Python (NUMBA_DISABLE_JIT=1). Linear algebra (the SVDs of
+singular poses) stays in numpy, batched, outside the kernels.
+
+The jet of P costs O(p) per coefficient for each of the 3^n partial products (a Cauchy
+product), so O(3^n p²) for a whole series of order p.
 
 Layout per pose: a (n, K+1) joint coefficients; cs (n, K+1, 2) cos/sin series; u (n, 3, K+1)
 basis series; w (n, 3**n, K+1) partial products, w[j] using its first 3**(j+1) rows; p (3, K+1).
@@ -16,30 +19,13 @@ from __future__ import annotations
 
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency; the numpy engine still works without it
-    numba = None
-
-AVAILABLE = numba is not None
-engine = "compiled" if AVAILABLE else "numpy"  # which engine the library uses; tests switch it
-
-
-def use(name: str) -> str:
-    """Select the engine ("compiled" or "numpy"); returns the previous one."""
-    global engine
-    if name not in ("compiled", "numpy") or (name == "compiled" and not AVAILABLE):
-        raise ValueError(f"engine must be 'numpy' or, with numba installed, 'compiled'; got {name!r}")
-    previous, engine = engine, name
-    return previous
-
-
-def active() -> bool:
-    return engine == "compiled"
+import numba
 
 
 def _njit(fn):
-    return numba.njit(cache=True, fastmath=False)(fn) if AVAILABLE else fn
+    """Compiled with numba (cached on disk); run as plain Python under NUMBA_DISABLE_JIT=1, for
+    debugging: the same code either way."""
+    return numba.njit(cache=True, fastmath=False)(fn)
 
 
 @_njit
@@ -65,7 +51,8 @@ def _products(tensor, u, w, p, m, n):
 
 @_njit
 def _coefficient(tensor, prismatic, a, cs, u, w, p, m, n):
-    """Coefficient m ≥ 1 of every series from a[:, :m+1] (kinematics.ChainJet.coefficient)."""
+    """Coefficient m ≥ 1 of every series from a[:, :m+1]: (cos, sin) by m c_m = -Σ k a_k s_{m-k},
+    m s_m = Σ k a_k c_{m-k}, then the partial products."""
     for j in range(n):
         acc_sin = 0.0
         acc_cos = 0.0
@@ -118,7 +105,8 @@ def position_series(tensor, prismatic, series):
 
 @_njit
 def solve_batch(tensor, prismatic, q0, taylor, lead, pinv, mat, order):
-    """The order-by-order solve (ratios.solve_coefficients) for B poses.
+    """The order-by-order solve (ratios.solve_coefficients) for B poses: at each order the known
+    part of P_m (with a_m = 0), the right-hand side R̃_m − P̃_m, x = M⁺ rhs, then coefficient m again.
 
     q0 (B, n); taylor (B, K+1, 3) path coefficients ρ_k = R^(k)/k!; lead (B,); pinv (B, n, 3)
     and mat (B, 3, n) the coordination matrix [J_others, -T] and its pseudo-inverse.
@@ -180,7 +168,7 @@ def solve_batch(tensor, prismatic, q0, taylor, lead, pinv, mat, order):
 @_njit
 def jacobian_batch(tensor, prismatic, q):
     """∂P/∂q (B, 3, n) at poses q (B, n): the multilinear form with joint j's basis replaced by
-    its derivative in column j (kinematics.MultilinearChain.jacobian)."""
+    its derivative in column j."""
     batch, n = q.shape
     out = np.zeros((batch, 3, n))
     u = np.zeros((n, 3))

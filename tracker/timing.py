@@ -24,7 +24,7 @@ from . import jets
 from .chain import Chain, check_order
 from .exceptions import InvalidConfigurationError, InvalidParameterError
 from .jets import factorials
-from .kinematics import ChainJet
+from .kinematics import position_series
 from .paths import Path
 
 
@@ -231,10 +231,11 @@ def time_derivatives(chain: Chain, q0, path: Path, s_rates, s: float | None = No
     taylor_s = path.derivatives(float(s), p) / fact[:, None]  # R in (s - s0)
     sigma_t = np.concatenate([[0.0], rates / fact[1:]])  # s(t) - s0
     r_t = jets.compose(taylor_s.T, sigma_t)  # (3, p+1): R(s(t))
-    jet = ChainJet(chain.kinematics, q0[None], p)
     jac = chain.kinematics.jacobian(q0)
     pinv = np.linalg.pinv(jac)
-    for m in range(1, p + 1):
-        known = jet.coefficient(m)[0]
-        jet.add_newest(m, (pinv @ (r_t[:, m] - known))[None], jac[None])
-    return (jet.a[0, :, 1:] * fact[1:]).T
+    a = np.zeros((chain.n_joints, p + 1))  # normalized joint coefficients in t
+    a[:, 0] = q0
+    for m in range(1, p + 1):  # J a_m = r_m − (P_m with a_m = 0): P_m is affine in a_m with slope J
+        known = position_series(chain.kinematics, a[:, : m + 1])[:, m]
+        a[:, m] = pinv @ (r_t[:, m] - known)
+    return (a[:, 1:] * fact[1:]).T
