@@ -289,12 +289,25 @@ class TestParameters:
         ("direction", np.nan), ("direction", 0), ("direction", 2), ("direction", True), ("direction", "up"),
         ("s_start", np.nan), ("s_start", "a"), ("s_start", np.inf),
         ("max_step", 0.0), ("max_step", np.nan), ("step", np.nan), ("step", -0.01), ("error_limit", np.nan),
-        ("length", -1.0), ("length", np.nan), ("leading", "joint9"),
+        ("length", -1.0), ("length", np.nan),
     ])
     def test_invalid_parameter(self, name, value):
+        """The error names the parameter and carries it (``.name``) with the value given."""
         kwargs = {"error_limit": 1e-3, "length": 0.1, name: value}
-        with pytest.raises(tk.InvalidParameterError, match=name):
+        with pytest.raises(tk.InvalidParameterError, match=name) as caught:
             tk.track(self.chain, PAPER_Q0, self.helix, 2, **kwargs)
+        assert caught.value.name == name
+        assert caught.value.value is value or (caught.value.value != caught.value.value and value != value)
+
+    def test_unknown_leading_joint_is_a_joint_selection_error_everywhere(self):
+        """One error class per kind of mistake: an unknown leading joint, in track and in
+        speed_ratios, is a JointSelectionError listing the valid joints."""
+        for call in (lambda: tk.track(self.chain, PAPER_Q0, self.helix, 2, error_limit=1e-3, length=0.1,
+                                      leading="joint9"),
+                     lambda: tk.speed_ratios(self.chain, PAPER_Q0, self.helix, 2, leading="joint9")):
+            with pytest.raises(tk.JointSelectionError, match="joint9") as caught:
+                call()
+            assert caught.value.valid == self.chain.joint_names
 
     @pytest.mark.parametrize("tol", [np.nan, -1.0, 0.0, "x"])
     def test_invalid_tolerance_of_speed_ratios(self, tol):

@@ -16,11 +16,20 @@ class ChainLoadError(TrackerError):
 
 
 class JointSelectionError(TrackerError):
-    """The joints asked for do not form a tracked chain (unknown, wrong count, off the chain)."""
+    """The joints asked for do not form a tracked chain (unknown, wrong count, off the chain);
+    ``valid`` lists the joints that could have been named."""
+
+    def __init__(self, message: str, valid=()):
+        super().__init__(message)
+        self.valid = list(valid)
 
 
 class FrameNotFoundError(TrackerError):
-    """The tracked frame is not a frame of the robot."""
+    """The tracked frame is not a frame of the robot; ``valid`` lists the robot's frames."""
+
+    def __init__(self, message: str, valid=()):
+        super().__init__(message)
+        self.valid = list(valid)
 
 
 class InvalidConfigurationError(TrackerError):
@@ -44,7 +53,12 @@ class PointNotOnPathError(TrackerError):
 
 
 class LeadingJointDwellError(TrackerError):
-    """The leading joint is at a dwell: its rate vanishes for the desired tangent."""
+    """The leading joint ``joint`` is at a dwell: its rate vanishes for the desired tangent;
+    ``valid`` lists the joints that could lead there."""
+
+    def __init__(self, message: str, joint: str = "", valid=()):
+        super().__init__(message)
+        self.joint, self.valid = joint, list(valid)
 
 
 class PathNotTrackableError(TrackerError):
@@ -52,7 +66,12 @@ class PathNotTrackableError(TrackerError):
 
 
 class InvalidParameterError(TrackerError):
-    """A tracking or timing parameter is out of its valid range (step, error limit, length...)."""
+    """A tracking or timing parameter is out of its valid range (step, error limit, length...):
+    ``name`` is the parameter, ``value`` what was given."""
+
+    def __init__(self, message: str, name: str = "", value=None):
+        super().__init__(message)
+        self.name, self.value = name, value
 
 
 class JetOperationError(TrackerError, TypeError):

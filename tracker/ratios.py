@@ -222,7 +222,8 @@ def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: in
         lead = int(leading)
     else:
         if leading not in chain.joint_names:
-            raise JointSelectionError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}")
+            raise JointSelectionError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}",
+                                      chain.joint_names)
         lead = chain.joint_names.index(leading)
     taylor = derivatives[: order + 1] / factorials(order + 1)[:, None]
     if arc_length:
@@ -236,7 +237,7 @@ def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: in
         free = [chain.joint_names[j] for j in range(n) if abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
         raise LeadingJointDwellError(
             f"leading joint {chain.joint_names[lead]!r} is at a dwell for this tangent (its rate is zero); "
-            f"lead with one of {free}, or pass leading=None to choose")
+            f"lead with one of {free}, or pass leading=None to choose", chain.joint_names[lead], free)
     fact = factorials(order + 1)
     result = SpeedRatios(
         joint_names=chain.joint_names,
@@ -288,9 +289,9 @@ def speed_ratios(chain: Chain, q0, path: Path, order: int, leading: str | None =
     try:
         tol = float(tol)
     except (TypeError, ValueError) as e:
-        raise InvalidParameterError(f"tol must be a distance > 0 [m], got {tol!r}") from e
+        raise InvalidParameterError(f"tol must be a distance > 0 [m], got {tol!r}", "tol", tol) from e
     if not (np.isfinite(tol) and tol > 0):
-        raise InvalidParameterError(f"tol must be a finite distance > 0 [m], got {tol!r}")
+        raise InvalidParameterError(f"tol must be a finite distance > 0 [m], got {tol!r}", "tol", tol)
     point = chain.kinematics.position(q0)
     if s is None:
         s = path.closest(point).s

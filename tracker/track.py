@@ -36,7 +36,13 @@ import numpy as np
 from .chain import Chain
 from .checks import check_order
 from .correction import corrective_derivatives, travel_derivatives
-from .exceptions import InvalidOrderError, InvalidParameterError, LeadingJointDwellError, PointNotOnPathError
+from .exceptions import (
+    InvalidOrderError,
+    InvalidParameterError,
+    JointSelectionError,
+    LeadingJointDwellError,
+    PointNotOnPathError,
+)
 from .jets import factorials
 from .leading import choose_leading, jacobian_rank, keep_or_switch, largest_ratio, lead_scores
 from .paths import ClosestPoint, Path
@@ -89,9 +95,9 @@ def _positive(value, name: str, unit: str) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError) as e:
-        raise InvalidParameterError(f"{name} must be a number > 0 [{unit}], got {value!r}") from e
+        raise InvalidParameterError(f"{name} must be a number > 0 [{unit}], got {value!r}", name, value) from e
     if not (np.isfinite(v) and v > 0):
-        raise InvalidParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}")
+        raise InvalidParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}", name, value)
     return v
 
 
@@ -99,10 +105,10 @@ def _fraction(value, name: str, lo_open: bool) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError) as e:
-        raise InvalidParameterError(f"{name} must be a number in [0, 1), got {value!r}") from e
+        raise InvalidParameterError(f"{name} must be a number in [0, 1), got {value!r}", name, value) from e
     if not (np.isfinite(v) and (v > 0 if lo_open else v >= 0) and v < 1):
         raise InvalidParameterError(f"{name} must be a finite number in [0, 1) (a share of error_limit), "
-                                    f"got {value!r}")
+                                    f"got {value!r}", name, value)
     return v
 
 
@@ -132,12 +138,14 @@ class Tracker:
         self.step_size = None if step is None else _positive(step, "step", "rad or m of the leading joint")
         self.max_step = _positive(max_step, "max_step", "rad or length scales")
         if isinstance(direction, bool) or direction not in (1, -1):
-            raise InvalidParameterError(f"direction must be 1 (s increasing) or -1 (s decreasing), got {direction!r}")
+            raise InvalidParameterError(f"direction must be 1 (s increasing) or -1 (s decreasing), got {direction!r}",
+                                        "direction", direction)
         self.direction = int(direction)
         self.rejoin_length = None if rejoin_length is None else _positive(rejoin_length, "rejoin_length", "m")
         self.correct_at = _fraction(correct_at, "correct_at", lo_open=False)
         if leading is not None and leading not in chain.joint_names:
-            raise InvalidParameterError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}")
+            raise JointSelectionError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}",
+                                      chain.joint_names)
         self.lead = None if leading is None else chain.joint_names.index(leading)
         self.fixed_leading = bool(fixed_leading)
         self._last_arc = None  # arc length of the last full step [m]
@@ -305,16 +313,18 @@ def track(chain: Chain, q_start, path: Path, order: int, step: float | None = No
                       fixed_leading=fixed_leading, direction=direction, rejoin_length=rejoin_length,
                       correct_at=correct_at)
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-        raise InvalidParameterError(f"max_steps must be a whole number >= 1, got {max_steps!r}")
+        raise InvalidParameterError(f"max_steps must be a whole number >= 1, got {max_steps!r}", "max_steps", max_steps)
     q = chain.check_q(q_start, "q_start", within_limits=True)
     lo, hi = path.s_range
     if s_start is not None:
         try:
             s_start = float(s_start)
         except (TypeError, ValueError) as e:
-            raise InvalidParameterError(f"s_start must be a number [m] in {path.s_range}, got {s_start!r}") from e
+            raise InvalidParameterError(f"s_start must be a number [m] in {path.s_range}, got {s_start!r}",
+                                        "s_start", s_start) from e
         if not (np.isfinite(s_start) and lo <= s_start <= hi):
-            raise InvalidParameterError(f"s_start must be a finite arc length [m] in {path.s_range}, got {s_start!r}")
+            raise InvalidParameterError(f"s_start must be a finite arc length [m] in {path.s_range}, got {s_start!r}",
+                                        "s_start", s_start)
     point = chain.kinematics.position(q)
     near = path.closest(point, s_guess=s_start)
     if near.distance > tracker.error_limit:
