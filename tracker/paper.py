@@ -1,5 +1,6 @@
 """The paper's illustrative example (Ambike, Schmiedeler, Stanisic): the spatial 3R of its
-Fig. 1 (bundled as ``robots/spatial_3r.urdf``) tracking a helix with κ = τ = 1/2."""
+Fig. 1 (bundled as ``robots/spatial_3r.urdf``, loaded by name: ``load_chain("spatial_3r")``)
+tracking a helix with κ = τ = 1/2."""
 
 from __future__ import annotations
 
@@ -7,12 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .bundled import bundled_names, bundled_urdf
 from .chain import Chain, load_chain
 from .exceptions import ChainLoadError
 from .paths import Helix
 from .ratios import SpeedRatios, speed_ratios
 
-ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
 
 Q0_DEGREES = (40.0, 10.0, 70.0)  # ν0 (joint1), λ0 (joint2), μ0 (joint3)
 TANGENT = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)
@@ -25,12 +26,11 @@ SYMBOLS = {"joint3": "n", "joint1": "k"}
 
 
 def bundled_robot(name: str) -> Path:
-    """Path of a URDF bundled in the checkout's ``robots/`` folder."""
-    path = ROBOTS_DIR / f"{name}.urdf"
-    if not path.is_file():
-        available = sorted(p.stem for p in ROBOTS_DIR.glob("*.urdf")) if ROBOTS_DIR.is_dir() else []
-        raise ChainLoadError(f"no bundled robot {name!r} in {ROBOTS_DIR} (available: {available}); "
-                             "the bundled robots ship with the source checkout (pip install -e .)")
+    """Path of a URDF bundled with tracker (the checkout's ``robots/``, shipped inside the package)."""
+    path = bundled_urdf(name)
+    if path is None:
+        raise ChainLoadError(f"no bundled robot {name!r} (bundled: {bundled_names()}); the package data "
+                             "tracker/robots/ is missing from this installation")
     return path
 
 
