@@ -17,6 +17,7 @@ q(λ) = q0 + Σ_i q^{(i)} λ^i / i!:
 
 from __future__ import annotations
 
+import difflib
 import os
 import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass
@@ -32,6 +33,7 @@ from .exceptions import (
     InvalidOrderError,
     JointSelectionError,
 )
+from .bundled import bundled_names, bundled_urdf
 from .checks import check_order  # re-exported: tracker.chain.check_order
 from .jets import factorials
 from .kinematics import MultilinearChain, position_series
@@ -221,11 +223,12 @@ def _example_robot_urdf(name: str) -> tuple[str, list[str]]:
 
 
 def _example_robot_names() -> list[str]:
+    """example-robot-data robots that have a URDF (the SDF-only ones cannot be loaded here)."""
     try:
         import example_robot_data as erd
     except ImportError:
         return []
-    return sorted(erd.ROBOTS)
+    return sorted(name for name, loader in erd.ROBOTS.items() if getattr(loader, "urdf_filename", ""))
 
 
 def _diagnose_urdf(path: str) -> str:
@@ -244,19 +247,29 @@ def _diagnose_urdf(path: str) -> str:
 
 
 def _resolve_source(source) -> tuple[str, str, list[str]]:
+    """(name, URDF file, package folders) of a URDF path, a bundled robot's name
+    (:mod:`tracker.bundled`, e.g. ``"spatial_3r"``) or an example-robot-data name."""
     text = os.fspath(source)
     path = Path(text)
     if path.suffix.lower() in {".urdf", ".xml"} or path.exists():
         if not path.is_file():
             raise ChainLoadError(f"URDF file not found: {text}")
         return text, str(path.resolve()), [str(path.resolve().parent)]
+    bundled = bundled_urdf(text)
+    if bundled is not None:
+        return text, str(bundled), [str(bundled.parent)]
     names = _example_robot_names()
     if text in names:
         urdf, dirs = _example_robot_urdf(text)
         return text, urdf, dirs
-    close = [n for n in names if text.lower() in n or n in text.lower()][:10]
-    hint = f"; did you mean one of {close}?" if close else f"; known names include {names[:12]}"
-    raise ChainLoadError(f"{text!r} is neither a URDF file nor an example-robot-data robot name{hint}")
+    known = bundled_names() + names
+    close = difflib.get_close_matches(text.lower(), known, n=8, cutoff=0.6)
+    close += [n for n in known if n not in close and (text.lower() in n or n in text.lower())][: 8 - len(close)]
+    hint = f"did you mean one of {close}?" if close else f"known robots: {known}"
+    error = ChainLoadError(f"{text!r} is neither a URDF file nor a bundled or example-robot-data robot "
+                           f"name; {hint}")
+    error.value, error.valid = text, known
+    raise error
 
 
 def _joint_kind(joint_model) -> str | None:
@@ -274,9 +287,27 @@ def _movable_joint_names(model: pin.Model) -> list[str]:
     return [model.names[i] for i in range(1, model.njoints) if _joint_kind(model.joints[i]) is not None]
 
 
+_NOT_A_TIP = ("visual", "collision", "finger", "optical", "camera", "rgb", "depth", "laser", "imu", "sonar")
+
+
 def _default_tip(model: pin.Model, last_joint: int) -> str:
-    names = [f.name for f in model.frames if f.parentJoint == last_joint and f.type != pin.FrameType.JOINT]
-    return names[-1] if names else model.names[last_joint]
+    """The end of the chain: the deepest frame carried by ``last_joint`` (most fixed joints below
+    the joint; the last declared among equals) that is not a visual, collision, finger or sensor
+    frame. The joint itself when it carries none."""
+
+    def depth(frame_id: int) -> int:
+        steps = 0
+        while model.frames[frame_id].type != pin.FrameType.JOINT and steps < len(model.frames):
+            frame_id = model.frames[frame_id].parentFrame
+            steps += 1
+        return steps
+
+    candidates = [i for i, f in enumerate(model.frames) if f.parentJoint == last_joint
+                  and f.type != pin.FrameType.JOINT and not any(w in f.name.lower() for w in _NOT_A_TIP)]
+    if not candidates:
+        return model.names[last_joint]
+    best = max(candidates, key=lambda i: (depth(i), i))
+    return model.frames[best].name
 
 
 def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Chain:
