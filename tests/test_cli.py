@@ -51,6 +51,57 @@ def test_inspect_lists_joints_and_chains(capsys):
     assert code == 0 and "tip_joint" in out and "fixed" in out and "joint1, joint2, joint3 -> tip" in out
 
 
+def test_inspect_by_bundled_name_from_any_folder(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, _ = run_cli(capsys, "inspect", "spatial_3r")
+    assert code == 0 and "joint1, joint2, joint3 -> tip" in out
+
+
+def test_inspect_chains_are_the_ones_load_chain_builds(capsys):
+    """Every chain `tracker inspect tiago --all` lists loads with load_chain, tracks the frame
+    inspect names by default, and has a full-rank Jacobian; the listing fits long joint names in
+    aligned columns, and without --all it is cut with a pointer to --all."""
+    code, out, _ = run_cli(capsys, "inspect", "tiago", "--all")
+    assert code == 0
+    rows = [line.strip() for line in out.split("regional chains")[1].splitlines()[1:] if " -> " in line]
+    assert len(rows) > 40
+    assert len({line.index(" -> ") for line in out.splitlines() if line.startswith("  ") and " -> " in line
+                and "," in line}) == 1  # one column for the frames
+    for row in rows[:: max(1, len(rows) // 8)]:
+        joints, frame = row.split(" -> ")
+        chain = tk.load_chain("tiago", joints=[j.strip() for j in joints.split(",")])
+        assert chain.frame_name == frame.strip()
+        q = np.random.default_rng(1).uniform(-1, 1, 3)
+        assert np.linalg.matrix_rank(chain.jacobian(q)) == 3
+    lines = out.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("joint "))
+    joint_rows = lines[start + 1 : lines.index("", start)]
+    column = lines[start].index("type")
+    assert all(row[column - 2 : column] == "  " and row[column] != " " for row in joint_rows)  # no name overflows
+    code, out, _ = run_cli(capsys, "inspect", "tiago")
+    assert code == 0 and "--all lists them" in out
+
+
+def test_default_frame_is_the_end_of_the_chain():
+    """The default tracked frame is the chain's end, not a visual, finger or sensor frame."""
+    assert tk.load_chain("ur10", joints=["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]).frame_name \
+        == "tool0"
+    assert tk.load_chain("panda", joints=["panda_joint1", "panda_joint2", "panda_joint4"]).frame_name \
+        == "panda_hand_tcp"
+    assert tk.load_chain("solo12", joints=["FL_HAA", "FL_HFE", "FL_KFE"]).frame_name == "FL_FOOT"
+    kinova = tk.load_chain("kinova", joints=["j2s6s200_joint_1", "j2s6s200_joint_2", "j2s6s200_joint_3"])
+    assert "finger" not in kinova.frame_name
+
+
+def test_unknown_robot_names_the_closest_matches():
+    with pytest.raises(tk.ChainLoadError) as e:
+        tk.load_chain("tiagoo")
+    assert "'tiago'" in str(e.value) and e.value.value == "tiagoo" and "spatial_3r" in e.value.valid
+    with pytest.raises(tk.ChainLoadError) as e:
+        tk.load_chain("zzqqxx")
+    assert all(name in str(e.value) for name in ("spatial_3r", "ur5", "tiago", "xarm7"))
+
+
 def test_track_saves_a_run(capsys, tmp_path):
     target = tmp_path / "run.npz"
     code, out, _ = run_cli(capsys, "track", SPATIAL_3R, *PAPER, "--order", 3, "--step", 0.02, "--length", 0.3,

@@ -287,7 +287,10 @@ def _movable_joint_names(model: pin.Model) -> list[str]:
     return [model.names[i] for i in range(1, model.njoints) if _joint_kind(model.joints[i]) is not None]
 
 
-_NOT_A_TIP = ("visual", "collision", "finger", "optical", "camera", "rgb", "depth", "laser", "imu", "sonar")
+# words in the names of frames that are not the end of a chain: meshes, fingers (and their
+# digits), sensors
+_NOT_A_TIP = ("visual", "collision", "finger", "thumb", "index", "middle", "ring", "little", "pinky", "mrl", "knuckle",
+              "optical", "camera", "rgb", "depth", "laser", "imu", "sonar")
 
 
 def _default_tip(model: pin.Model, last_joint: int) -> str:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import os
 import sys
 from pathlib import Path as FilePath
 
@@ -62,51 +63,118 @@ def _add_chain_args(p, path_required: bool = True) -> None:
 
 # -- subcommands -------------------------------------------------------------------------
 
+_LISTED = 40  # chains (and frames) shown without --all
+
+
+def _end_frame(model, joint: int) -> str:
+    """The frame ``load_chain`` tracks by default when ``joint`` is the chain's last joint:
+    :func:`tracker.chain._default_tip` on the model with the joints after it locked (the joints
+    before it do not change the frames below it)."""
+    import pinocchio as pin
+
+    from .chain import _default_tip
+
+    below, stack = [], [joint]
+    while stack:
+        j = stack.pop()
+        kids = [i for i in range(j + 1, model.njoints) if model.parents[i] == j]
+        below += kids
+        stack += kids
+    reduced = pin.buildReducedModel(model, below, pin.neutral(model)) if below else model
+    return _default_tip(reduced, reduced.getJointId(model.names[joint]))
+
+
+def _regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
+    """(joints, default tracked frame) of every ``size`` movable joints on one root-to-leaf path
+    of the kinematic tree (finger joints left out) whose Jacobian at the chain's end frame
+    (:func:`_end_frame`) has full rank at two random poses.
+
+    One Jacobian of the full model per end frame: a few ms per branch, not one model load per
+    combination of joints.
+    """
+    import pinocchio as pin
+
+    from .chain import _NOT_A_TIP, _joint_kind
+
+    children = {i: [] for i in range(model.njoints)}
+    for i in range(1, model.njoints):
+        children[model.parents[i]].append(i)
+    leaves = [i for i in range(1, model.njoints) if not children[i]]
+    data = model.createData()
+    np.random.seed(0)  # pin.randomConfiguration draws from numpy's global generator
+    poses = [pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq)) for _ in range(2)]
+    ends, jacobians, found, seen = {}, {}, [], set()
+    for leaf in leaves:
+        path, j = [], leaf
+        while j > 0:
+            if _joint_kind(model.joints[j]) is not None and not any(w in model.names[j].lower() for w in _NOT_A_TIP):
+                path.append(j)
+            j = model.parents[j]
+        path.reverse()
+        for combo in itertools.combinations(path, size):
+            names = tuple(model.names[j] for j in combo)
+            if names in seen:
+                continue
+            seen.add(names)
+            last = combo[-1]
+            if last not in ends:
+                ends[last] = _end_frame(model, last)
+                if not model.existFrame(ends[last]):
+                    continue
+                fid = model.getFrameId(ends[last])
+                jacobians[last] = [pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+                                   for q in poses]
+            if last not in jacobians:
+                continue
+            cols = [model.joints[j].idx_v for j in combo]
+            if max(np.linalg.matrix_rank(jac[:, cols], tol=1e-9) for jac in jacobians[last]) == size:
+                found.append((names, ends[last]))
+    return found
+
+
 def _cmd_inspect(args) -> int:
     """Joints and frames as the URDF states them (yourdfpy), then the joint triples (or pairs)
-    that make a full-rank chain for a frame origin (Pinocchio)."""
+    on one branch of the kinematic tree that make a full-rank chain for its end (Pinocchio)."""
+    import pinocchio as pin
     import yourdfpy
 
-    from .chain import _resolve_source, load_chain
+    from .chain import _resolve_source
 
     name, urdf, _ = _resolve_source(args.source)
     try:
         robot = yourdfpy.URDF.load(urdf, build_scene_graph=False, load_meshes=False)
-    except Exception as e:  # yourdfpy raises many kinds; report its words
+        model = pin.buildModelFromUrdf(urdf)
+    except Exception as e:  # yourdfpy and Pinocchio raise many kinds; report their words
         raise ChainLoadError(f"could not read URDF {urdf}: {e}") from e
     print(f"{name}: {urdf}")
-    print(f"{'joint':<28}{'type':<12}{'axis':<20}{'limits':<22}parent -> child")
-    movable = []
+    rows = []
     for joint in robot.robot.joints:
         axis = "" if joint.type == "fixed" else np.array2string(np.asarray(joint.axis, dtype=float), precision=3)
         lim = ""
         if joint.limit is not None and joint.type in ("revolute", "prismatic"):
             lo, hi = joint.limit.lower, joint.limit.upper
-            lim = f"[{lo:.4g}, {hi:.4g}]" + (" (none)" if lo is not None and hi is not None and lo >= hi else "")
-        print(f"{joint.name:<28}{joint.type:<12}{axis:<20}{lim:<22}{joint.parent} -> {joint.child}")
-        if joint.type in ("revolute", "continuous", "prismatic") and joint.mimic is None:
-            movable.append(joint.name)
-    print(f"\nlinks (frames): {', '.join(link.name for link in robot.robot.links)}")
-    chains = []
-    for size in (3, 2):
-        for combo in itertools.combinations(movable, size):
-            try:
-                chain = load_chain(args.source, joints=list(combo))
-            except TrackerError:
-                continue
-            q = np.random.default_rng(0).uniform(-1, 1, chain.n_joints)
-            if np.linalg.matrix_rank(chain.jacobian(q), tol=1e-9) == size:
-                chains.append((combo, chain.frame_name))
-        if chains:
-            break
+            if lo is not None and hi is not None:
+                lim = f"[{lo:.4g}, {hi:.4g}]" + (" (none)" if lo >= hi else "")
+        rows.append((joint.name, joint.type, axis, lim, f"{joint.parent} -> {joint.child}"))
+    header = ("joint", "type", "axis", "limits", "parent -> child")
+    widths = [max(len(r[c]) for r in rows + [header]) + 2 for c in range(4)]
+    for row in [header] + rows:
+        print("".join(f"{cell:<{w}}" for cell, w in zip(row[:4], widths)) + row[4])
+    links = [link.name for link in robot.robot.links]
+    shown = links if args.all or len(links) <= _LISTED else links[:_LISTED]
+    more = f", ... and {len(links) - len(shown)} more (--all lists them)" if len(shown) < len(links) else ""
+    print(f"\nlinks (frames): {', '.join(shown)}{more}")
+    chains = _regional_chains(model, 3) or _regional_chains(model, 2)
     print("\nnon-redundant regional chains (joints -> default tracked frame):")
-    for combo, frame in chains[:40]:
-        print(f"  {', '.join(combo)} -> {frame}")
+    listed = chains if args.all else chains[:_LISTED]
+    width = max((len(", ".join(c)) for c, _ in listed), default=0)
+    for combo, frame in listed:
+        print(f"  {', '.join(combo):<{width}} -> {frame}")
     if not chains:
-        print("  none: no 3 (or 2) movable joints on one chain move a frame origin with full rank "
+        print("  none: no 3 (or 2) movable joints on one branch move its end with full rank "
               "(try --frame/--offset with tracker ratios)")
-    elif len(chains) > 40:
-        print(f"  ... and {len(chains) - 40} more")
+    elif len(listed) < len(chains):
+        print(f"  ... and {len(chains) - len(listed)} more (tracker inspect {args.source} --all lists them)")
     return 0
 
 
@@ -188,17 +256,11 @@ def _cmd_track(args) -> int:
     return 0
 
 
-def _generated_paths(chain, q0, path, order, leading, span: float = 1.0) -> dict:
-    """P(q(λ)) for orders 1..order, λ covering about ``span`` [m] of arc length each way."""
-    from .ratios import speed_ratios
+def _generated_paths(chain, q0, path, order, leading) -> dict:
+    """The generated paths of orders 1..order over their meaningful λ range (tracker.generated)."""
+    from .generated import generated_paths
 
-    out = {}
-    for p in range(1, order + 1):
-        result = speed_ratios(chain, q0, path, p, leading=leading)
-        rate = max(abs(result.arc_length_rates[0]), 1e-3)
-        lam = np.linspace(-span / rate, span / rate, 241)
-        out[p] = chain.kinematics.position(result.joint_positions(lam))
-    return out
+    return generated_paths(chain, q0, path, range(1, order + 1), leading=leading)
 
 
 def _cmd_view(args) -> int:
@@ -224,6 +286,7 @@ def _cmd_view(args) -> int:
         print(f"wrote {args.html}")
         return 0
     print(f"Meshcat viewer: {scene.url}  (Ctrl-C to stop)")
+    print("legend: " + ", ".join(f"{label} #{color:06x}" for label, color in scene.legend))
     try:
         while True:
             import time
@@ -248,19 +311,39 @@ def _cmd_reproduce(args) -> int:
     return 0
 
 
+def _notice_compilation() -> None:
+    """One line on stderr when numba has not cached the compiled kernels yet (a fresh install:
+    the first call compiles them, 10-15 s on a 2-core machine; later runs load the cache)."""
+    try:
+        from . import compiled
+
+        if not compiled.active():
+            return
+        kernels = (compiled.position_series, compiled.prepare_batch)
+        cold = [k for k in kernels if not os.path.exists(k._cache._cache_file._index_path)]
+    except (ImportError, AttributeError):  # no numba, or a numba without this cache layout: say nothing
+        return
+    if cold:
+        print("tracker: compiling the numba kernels (once, about 15 s; cached afterwards)", file=sys.stderr,
+              flush=True)
+
+
 def _cmd_demo(args) -> int:
     from . import paper
     from .track import track
 
+    _notice_compilation()
     result = paper.paper_ratios(args.order)
-    print("The paper's example: spatial 3R (robots/spatial_3r.urdf), ν0 = 40°, λ0 = 10°, μ0 = 70°,")
+    print("The paper's example: the bundled spatial 3R (load_chain(\"spatial_3r\")), ν0 = 40°, λ0 = 10°, "
+          "μ0 = 70°,")
     print("helix κ = τ = 1/2, leading joint λ = joint2.\n")
     print(paper.comparison_table(result))
     print(f"\ncoordination residual {result.residual:.1e} m, condition number {result.condition:.2f}")
     chain = paper.paper_chain()
     print("\nTracking 0.5 m of the helix from there (step 0.01 rad, error limit 1 mm):")
     for order in (1, 2, 3):
-        run = track(chain, paper.paper_q0(), paper.paper_helix(chain), order, 0.01, 1e-3, length=0.5)
+        run = track(chain, paper.paper_q0(), paper.paper_helix(chain), order=order, step=0.01, error_limit=1e-3,
+                    length=0.5)
         print(f"  order {order}: {run.summary()}")
     return 0
 
@@ -270,7 +353,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("inspect", help="joints, frames and the joint triples that can track")
-    p.add_argument("source", help="URDF file or example-robot-data robot name")
+    p.add_argument("source", help="URDF file, bundled robot or example-robot-data robot name")
+    p.add_argument("--all", action="store_true", help="list every frame and chain (default: the first 40)")
     p.set_defaults(handler=_cmd_inspect)
 
     p = sub.add_parser("ratios", help="speed ratios of any order at a pose")
