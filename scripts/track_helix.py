@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """2. Track a helix turn with correction, then time the joint path at two speeds.
 
-    python scripts/track_helix.py robots/spatial_3r.urdf --order 3 --step 0.005
+    python scripts/track_helix.py spatial_3r --order 3 --step 0.005
 """
 
 import argparse
@@ -28,7 +28,7 @@ def main(argv=None) -> None:
     q_guess = np.radians([20.0, 10.0, 60.0])[: chain.n_joints]
     start = chain.position(q_guess)
     helix = tk.Helix(start - [0.3, 0.0, 0.0], 0.3, 0.05, axis=[0, 0, 1], start=[1, 0, 0])
-    run = tk.track(chain, q_guess, helix, args.order, args.step, args.error_limit,
+    run = tk.track(chain, q_guess, helix, order=args.order, step=args.step, error_limit=args.error_limit,
                    length=args.turns * 2 * np.pi / helix.omega)
     print(run.summary())
     for speed in (0.1, 0.5):  # [m/s]: the same joint path, two clocks

@@ -2,7 +2,7 @@
 """3. Replay a tracked helix in Meshcat: robot meshes, desired and generated paths, the Frenet
 trihedron at P, the motion animated. Prints the viewer URL, or writes a page with --html.
 
-    python scripts/view_in_meshcat.py robots/spatial_3r.urdf --html scene.html
+    python scripts/view_in_meshcat.py spatial_3r --html scene.html
 """
 
 import argparse
@@ -12,11 +12,12 @@ import numpy as np
 
 import tracker as tk
 from tracker import view
+from tracker.generated import generated_paths
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("urdf", help="URDF file or example-robot-data name")
+    parser.add_argument("urdf", help="URDF file, bundled robot (spatial_3r) or example-robot-data name")
     parser.add_argument("--joints", nargs="+")
     parser.add_argument("--q0", nargs="+", type=float, default=[40, 10, 70], help="start pose [deg]")
     parser.add_argument("--order", type=int, default=3)
@@ -28,10 +29,8 @@ def main(argv=None) -> None:
     point = chain.position(q0)
     tangent, normal = np.array([0, 1, 1]) / np.sqrt(2), np.array([-1.0, 0, 0])
     helix = tk.Helix.from_frenet(point, tangent, normal, curvature=0.5, torsion=0.5)
-    lam = np.radians(np.linspace(-60, 50, 221))
-    generated = {p: chain.kinematics.position(tk.speed_ratios(chain, q0, helix, p).joint_positions(lam))
-                 for p in range(1, args.order + 1)}
-    run = tk.track(chain, q0, helix, args.order, 0.01, 1e-3, length=0.4)
+    generated = generated_paths(chain, q0, helix, range(1, args.order + 1))  # each over its meaningful λ range
+    run = tk.track(chain, q0, helix, order=args.order, step=0.01, error_limit=1e-3, length=0.4)
     scene = view.replay(chain, helix, q0, generated, run=run, frenet=(point, tangent, normal))
     if args.html:
         scene.save_html(args.html)

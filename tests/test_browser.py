@@ -1,5 +1,6 @@
 """A real browser renders the Meshcat replay: headless Chromium screenshots of the static page,
-checked from pixels (SwiftShader renders deterministically)."""
+checked from pixels (SwiftShader renders deterministically), on the bundled 3R and on three
+example-robot-data robots the paper does not mention."""
 
 import os
 import shutil
@@ -9,8 +10,9 @@ import tempfile
 import numpy as np
 import pytest
 
-from problems import SPATIAL_3R
-from tracker import cli
+import tracker as tk
+from tracker import cli, spec, view
+from tracker.generated import generated_paths
 from tracker.view import ORDER_COLORS
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -19,10 +21,23 @@ if CHROMIUM is None:
         raise RuntimeError("CI must install chromium (.ci/run does): the browser test may not be skipped there")
     pytest.skip("chromium is not installed on this machine (CI installs it)", allow_module_level=True)
 
-UR5 = ["ur5", "--joints", "shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "--q0", "0", "-60", "90",
-       "--degrees"]
-PAPER = [str(SPATIAL_3R), "--q0", "40", "10", "70", "--degrees"]
-SPEC = ["--path", cli.PAPER_PATH_SPEC]
+WIDTH, HEIGHT = 1000, 750
+TOP = 30  # the "Open Controls" bar
+LEGEND = (160, 230)  # rows, columns the legend overlay covers (top left)
+
+# robot, joints, start pose [deg], a helix sized for the robot, arc length of the run [m], and the
+# share of the page the robot's own pixels must cover: 10 % for robots drawn with solid meshes; the
+# bundled 3R is three thin rods and the UR10's slender links sit inside a 1 m arc of paths, so
+# there the robot's pixels are fewer (measured 1.6 % and 3.1 %) and its outline is checked instead.
+ROBOTS = {
+    "spatial_3r": ("spatial_3r", None, (40, 10, 70), cli.PAPER_PATH_SPEC, 0.2, 0.012),
+    "panda": ("panda", ["panda_joint1", "panda_joint2", "panda_joint4"], (0, 30, -90),
+              "helix tangent=0,1,1 normal=-1,0,0 curvature=2 torsion=1", 0.1, 0.10),
+    "solo12_leg": ("solo12", ["FL_HAA", "FL_HFE", "FL_KFE"], (0, 40, -80),
+                   "helix tangent=0,1,1 normal=-1,0,0 curvature=5 torsion=2", 0.05, 0.08),
+    "ur10": ("ur10", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"], (0, -60, 90),
+             "helix tangent=0,1,1 normal=-1,0,0 curvature=1 torsion=0.5", 0.2, 0.025),
+}
 
 
 def screenshot(html, png) -> np.ndarray:
@@ -30,8 +45,8 @@ def screenshot(html, png) -> np.ndarray:
 
     command = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
                "--disable-dev-shm-usage", "--disable-quic", "--no-first-run", "--disable-background-networking",
-               "--disable-component-update", "--disable-sync", "--window-size=1000,750", "--virtual-time-budget=8000",
-               f"--screenshot={png}", f"file://{html}"]
+               "--disable-component-update", "--disable-sync", f"--window-size={WIDTH},{HEIGHT}",
+               "--virtual-time-budget=8000", f"--screenshot={png}", f"file://{html}"]
     for attempt in range(3):  # a headless start can hang now and then: retry with a fresh profile
         try:
             subprocess.run(command + [f"--user-data-dir={tempfile.mkdtemp()}"], check=True, capture_output=True,
@@ -40,29 +55,86 @@ def screenshot(html, png) -> np.ndarray:
         except subprocess.TimeoutExpired:
             if attempt == 2:
                 raise
-    image = (matplotlib.image.imread(png)[..., :3] * 255).astype(int)
-    return image[30:]  # below the "Open Controls" bar
+    return (matplotlib.image.imread(png)[..., :3] * 255).astype(int)
 
 
-def count(image, color: int, tol: int = 40) -> int:
+def mask(image, color: int, tol: int = 40) -> np.ndarray:
     rgb = np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255])
-    return int((np.abs(image - rgb).max(axis=-1) < tol).sum())
+    return np.abs(image - rgb).max(axis=-1) < tol
 
 
-@pytest.mark.parametrize("robot", ["spatial_3r", "ur5"])
-def test_replay_draws_the_robot_and_the_coloured_paths(robot, tmp_path):
-    """The page of a tracked run shows each generated path's colour (orders 1-3) and the desired
-    path; hiding the robot changes thousands of pixels and leaves the paths drawn."""
-    args = (PAPER if robot == "spatial_3r" else UR5) + SPEC + ["--order", "3", "--length", "0.2", "--step", "0.02",
-                                                               "--quiet"]
+def scene_pages(name, tmp_path):
+    """The replay of a short tracked run, written with the robot shown and hidden, and the scene."""
+    source, joints, q_deg, path_spec, length, _ = ROBOTS[name]
+    chain = tk.load_chain(source, joints=joints)
+    q0 = np.radians(q_deg)
+    path = spec.build(path_spec, chain.position(q0))
+    generated = generated_paths(chain, q0, path, (1, 2, 3))
+    run = tk.track(chain, q0, path, order=3, step=0.02, error_limit=1e-3, length=length)
+    t, n, _ = path.frenet(path.closest(chain.position(q0)).s)
+    scene = view.replay(chain, path, q0, generated, run=run, frenet=(chain.position(q0), t, n))
     shown, hidden = tmp_path / "shown.html", tmp_path / "hidden.html"
-    assert cli.main(["view", *args, "--html", str(shown)]) == 0
-    assert cli.main(["view", *args, "--html", str(hidden), "--no-robot"]) == 0
+    scene.save_html(shown)
+    scene.show_robot(False)
+    scene.save_html(hidden)
+    return scene, generated, shown, hidden
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_replay_frames_the_robot_and_keeps_every_path_inside(name, tmp_path):
+    """On each robot: every generated path's colour (orders 1-3) and the desired path are drawn;
+    the robot fills a fair part of the page (>= 10 % of the pixels change when it is hidden);
+    no path colour touches the page's border, and the camera's own projection of every drawn
+    path point falls inside the page."""
+    scene, generated, shown, hidden = scene_pages(name, tmp_path)
     with_robot = screenshot(shown, tmp_path / "shown.png")
     without = screenshot(hidden, tmp_path / "hidden.png")
+    assert with_robot.shape[:2] == (HEIGHT, WIDTH)
+    body = np.ones((HEIGHT, WIDTH), bool)
+    body[:TOP] = False
+    body[: LEGEND[0], : LEGEND[1]] = False  # the legend's own colour swatches
+
     for order in (1, 2, 3):
-        assert count(with_robot, ORDER_COLORS[order]) > 50, order
-        assert count(without, ORDER_COLORS[order]) > 50, order
-    assert count(without, 0x000000) > 200  # the desired path (black)
-    changed = int((np.abs(with_robot - without).max(axis=-1) > 30).sum())
-    assert changed > 2000, changed
+        drawn = mask(without, ORDER_COLORS[order]) & body
+        assert drawn.sum() > 50, (order, drawn.sum())
+        border = np.zeros_like(drawn)
+        border[TOP : TOP + 3], border[-3:], border[:, :3], border[:, -3:] = True, True, True, True
+        assert not (drawn & border).any(), f"order {order} touches the border"
+    assert (mask(without, 0x000000) & body).sum() > 200  # the desired path (black)
+
+    robot = (np.abs(with_robot - without).max(axis=-1) > 30)[TOP:]
+    assert robot.mean() >= ROBOTS[name][-1], f"the robot covers {robot.mean():.1%} of the page"
+    rows, cols = np.flatnonzero(robot.any(axis=1)), np.flatnonzero(robot.any(axis=0))
+    outline = (np.ptp(rows) + 1) * (np.ptp(cols) + 1) / robot.size
+    assert outline >= 0.10, f"the robot's outline covers {outline:.1%} of the page"
+
+    aspect = WIDTH / HEIGHT
+    for g in generated.values():
+        ndc = scene.project(g.points, aspect)
+        assert np.all(np.isfinite(ndc)) and np.abs(ndc).max() < 0.95, np.abs(ndc).max()
+
+
+def test_generated_paths_stay_near_the_desired_path_and_are_smooth():
+    """Each drawn order stays within 3 % of the chain's size of the desired path, and its polyline
+    turns by less than 10 degrees from one segment to the next (smooth, not a jagged tangle)."""
+    from tracker.generated import TOLERANCE, chain_size
+
+    for name, (source, joints, q_deg, path_spec, _, _) in ROBOTS.items():
+        chain = tk.load_chain(source, joints=joints)
+        q0 = np.radians(q_deg)
+        path = spec.build(path_spec, chain.position(q0))
+        for order, g in generated_paths(chain, q0, path, (1, 2, 3)).items():
+            assert g.error.max() <= TOLERANCE * chain_size(chain, q0) * 1.05, (name, order)
+            seg = np.diff(g.points, axis=0)
+            cos = np.sum(seg[1:] * seg[:-1], axis=1) / np.linalg.norm(seg[1:], axis=1) / np.linalg.norm(
+                seg[:-1], axis=1)
+            assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 10, (name, order)
+
+
+def test_legend_is_on_the_page(tmp_path):
+    """The static page carries the legend: desired path and each order with its colour."""
+    scene, _, shown, _ = scene_pages("spatial_3r", tmp_path)
+    page = shown.read_text()
+    assert 'id="tracker-legend"' in page and "desired path" in page
+    for order in (1, 2, 3):
+        assert f"order {order}" in page and f"#{ORDER_COLORS[order]:06x}" in page

@@ -11,6 +11,7 @@ import numpy as np
 from .bundled import bundled_names, bundled_urdf
 from .chain import Chain, load_chain
 from .exceptions import ChainLoadError
+from .generated import generated_paths as sample_generated_paths
 from .paths import Helix
 from .ratios import SpeedRatios, speed_ratios
 
@@ -69,20 +70,16 @@ def comparison_table(result: SpeedRatios) -> str:
 
 def generated_paths(orders=(1, 2, 3), lam_degrees=(-60.0, 50.0), step_degrees: float = 1e-3):
     """The paper's Figs. 2 and 3: for each order, λ sampled every ``step_degrees`` over
-    ``lam_degrees``, the generated points P(q(λ)) and their distance from the helix.
+    ``lam_degrees`` (the paper's range, not the meaningful range :mod:`tracker.generated` picks),
+    the generated points P(q(λ)) and their distance from the helix.
 
     Returns a dict: ``lam`` [rad], and per order ``points_p`` (N, 3), ``s_p`` (closest arc length
-    on the helix [m]) and ``error_p`` [m]. Forward kinematics and the closest points are
-    vectorized over λ (110 001 samples per order by default).
+    on the helix [m]) and ``error_p`` [m] (110 001 samples per order by default).
     """
     chain = paper_chain()
-    helix = paper_helix(chain)
     lo, hi = lam_degrees
     lam = np.radians(np.arange(lo, hi + step_degrees / 2, step_degrees))
     out = {"lam": lam}
-    for p in orders:
-        result = speed_ratios(chain, paper_q0(), helix, p, leading=LEADING)
-        points = chain.kinematics.position(result.joint_positions(lam))
-        s, err = helix.distances(points, result.arc_length(lam))
-        out[f"points_{p}"], out[f"s_{p}"], out[f"error_{p}"] = points, s, err
+    for p, g in sample_generated_paths(chain, paper_q0(), paper_helix(chain), orders, leading=LEADING, lam=lam).items():
+        out[f"points_{p}"], out[f"s_{p}"], out[f"error_{p}"] = g.points, g.s, g.error
     return out

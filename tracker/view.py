@@ -2,24 +2,36 @@
 at P and the tracked motion, in a viewer served on loopback or as a self-contained page.
 
 meshcat and Pinocchio's MeshcatVisualizer are imported here only (the ``view`` face).
-Paths are drawn as lines plus unlit points (about 2 cm wide), so they stay visible at any
-zoom and keep exact colours in a screenshot.
+Paths are drawn as lines plus unlit points, so they keep exact colours in a screenshot; the
+points, the trihedron and the marker at P are sized from the chain and the framed view.
+
+Framing: meshcat's orbit controls always look at the world origin, and its camera target
+cannot be set from Python. So the scene is moved instead: the nodes ``robot`` and ``paths``
+are translated by −c, c the centre of the robot and the drawn paths, and the camera is put
+on a fixed viewing direction at the least distance at which every framed point projects
+inside the central part of the view (:meth:`Scene.project` gives the same projection).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import html
+from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 
 import numpy as np
 
 from .chain import Chain
+from .generated import GeneratedPath, chain_size
 
 # colours (0xRRGGBB): desired path, generated paths of orders 1.., trihedron T, N, B, P marker
 DESIRED_COLOR = 0x000000
 ORDER_COLORS = {1: 0xFF0000, 2: 0x00C800, 3: 0x0000FF, 4: 0xFF8C00, 5: 0xC800C8, 6: 0x00C8C8}
 FRAME_COLORS = (0xFF00FF, 0x00FFFF, 0xFFFF00)
-POINT_SIZE = 0.02  # [m]
+POINT_SIZE = 0.02  # [m] default size of a path's points
+MARKER_COLOR = 0x303030  # the sphere at P
+CAMERA_FOV = 75.0  # [deg] meshcat's default camera: vertical field of view
+VIEW_DIRECTION = np.array([1.2, -1.05, 0.7])  # from the scene's centre towards the eye
+FILL = 0.85  # framed points project inside this fraction of the half-height (and half-width)
 
 
 def _meshcat():
@@ -41,6 +53,9 @@ class Scene:
     viewer: object
     robot: object
     chain: Chain
+    legend: list = field(default_factory=list)  # (label, colour 0xRRGGBB) shown on the page
+    shift: np.ndarray = field(default_factory=lambda: np.zeros(3))  # world -> scene translation
+    eye: np.ndarray | None = None  # camera position in scene coordinates (target: the origin)
 
     @property
     def url(self) -> str:
@@ -61,12 +76,24 @@ class Scene:
         node["points"].set_object(g.Points(g.PointsGeometry(pts, color=np.tile(_rgb(color), (pts.shape[1], 1)).T),
                                            g.PointsMaterial(size=size)))
 
-    def add_trihedron(self, point, tangent, normal, length: float = 0.3) -> None:
-        """The Frenet trihedron T, N, B at P, as three short segments."""
+    def add_trihedron(self, point, tangent, normal, length: float = 0.3, size: float = POINT_SIZE) -> None:
+        """The Frenet trihedron T, N, B at P: three segments of ``length`` [m], drawn with
+        points of ``size`` [m] (over the paths, so none hides under them)."""
         binormal = np.cross(tangent, normal)
         for name, vec, color in zip("TNB", (tangent, normal, binormal), FRAME_COLORS):
-            seg = np.linspace(0.0, length, 16)[:, None] * np.asarray(vec)[None, :] + np.asarray(point)
-            self.add_path(f"frenet_{name}", seg, color, size=POINT_SIZE * 0.75)
+            if np.linalg.norm(vec) < 1e-12:  # no normal on a straight line
+                continue
+            seg = np.linspace(0.0, length, 24)[:, None] * np.asarray(vec)[None, :] + np.asarray(point)
+            self.add_path(f"frenet_{name}", seg, color, size=size)
+
+    def add_marker(self, name: str, point, radius: float, color: int = MARKER_COLOR) -> None:
+        """A sphere of ``radius`` [m] at ``point`` (P at the start pose)."""
+        _, g, _, _ = _meshcat()
+        node = self.viewer["paths"][name]
+        node.set_object(g.Sphere(radius), g.MeshLambertMaterial(color=color))
+        transform = np.eye(4)
+        transform[:3, 3] = point
+        node.set_transform(transform)
 
     def animate(self, q_path: np.ndarray, fps: int = 30, max_frames: int = 300) -> None:
         """The tracked motion as a Meshcat animation (played in the page, also when exported)."""
@@ -83,21 +110,96 @@ class Scene:
         self.viewer.set_animation(anim, play=True, repetitions=0)
 
     def look_from(self, eye) -> None:
-        """Camera at ``eye`` (world coordinates, Z up), looking at the origin: meshcat's orbit
-        controls always target the origin of the scene (here the robot's base)."""
+        """Camera at ``eye`` (scene coordinates, Z up), looking at the scene's origin (meshcat's
+        orbit controls always target it)."""
         eye = np.asarray(eye, dtype=float)
+        self.eye = eye
         # meshcat's camera node is Y-up: (x, y, z)_world -> (x, z, -y)
         self.viewer["/Cameras/default/rotated/<object>"].set_property(
             "position", [float(eye[0]), float(eye[2]), float(-eye[1])])
 
+    def move_scene(self, shift) -> None:
+        """Translate the robot and the paths by ``shift`` [m] (world -> scene coordinates)."""
+        self.shift = np.asarray(shift, dtype=float)
+        transform = np.eye(4)
+        transform[:3, 3] = self.shift
+        for node in ("robot", "paths"):
+            self.viewer[node].set_transform(transform)
+
+    def project(self, points, aspect: float = 1.0) -> np.ndarray:
+        """Where world ``points`` (N, 3) appear in the view: (N, 2) normalized device
+        coordinates, x right and y up, each in [-1, 1] inside the picture; ``aspect`` is the
+        page's width / height. NaN for points behind the camera."""
+        if self.eye is None:
+            raise ValueError("the camera is not placed yet (look_from)")
+        return _project(np.asarray(points, dtype=float) + self.shift, self.eye, aspect)
+
     def static_html(self) -> str:
-        return self.viewer.static_html()
+        """The page, with the legend as an HTML overlay in its top-left corner."""
+        page = self.viewer.static_html()
+        if not self.legend:
+            return page
+        rows = "".join(
+            f'<div><span style="display:inline-block;width:28px;height:6px;margin:0 8px 3px 0;'
+            f'background:#{color:06x}"></span>{html.escape(label)}</div>' for label, color in self.legend)
+        overlay = (f'<div id="tracker-legend" style="position:absolute;top:8px;left:8px;padding:6px 10px;'
+                   f'background:rgba(255,255,255,0.85);font:14px sans-serif;color:#000;border-radius:4px;'
+                   f'z-index:10">{rows}</div>')
+        at = page.rfind("</body>")
+        return page[:at] + overlay + page[at:] if at >= 0 else page + overlay
 
     def save_html(self, file) -> FilePath:
         """Write the scene as one self-contained page (works offline, no server needed)."""
         target = FilePath(file)
         target.write_text(self.static_html())
         return target
+
+
+def _project(points: np.ndarray, eye: np.ndarray, aspect: float) -> np.ndarray:
+    """Normalized device coordinates of ``points`` for a perspective camera at ``eye`` looking
+    at the origin, Z up, vertical field of view CAMERA_FOV (three.js's PerspectiveCamera)."""
+    forward = -eye / np.linalg.norm(eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    rel = points - eye
+    depth = rel @ forward
+    half = np.tan(np.radians(CAMERA_FOV) / 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ndc = np.stack([(rel @ right) / (depth * half * aspect), (rel @ up) / (depth * half)], axis=-1)
+    ndc[depth <= 1e-9] = np.nan
+    return ndc
+
+
+def frame_camera(points: np.ndarray, direction=VIEW_DIRECTION, fill: float = FILL) -> np.ndarray:
+    """The eye (scene coordinates, looking at the origin along −``direction``) nearest to the
+    origin from which every point of ``points`` (N, 3) projects within ``fill`` of the
+    half-width and half-height of a square view (so of any landscape page). By bisection on
+    the distance: the projected extent shrinks as the eye backs away."""
+    unit = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    radius = max(float(np.linalg.norm(points, axis=1).max()), 1e-3)
+
+    def fits(distance: float) -> bool:
+        ndc = _project(points, distance * unit, 1.0)
+        return bool(np.all(np.isfinite(ndc)) and np.abs(ndc).max() <= fill)
+
+    lo, hi = 0.0, radius
+    while not fits(hi):
+        lo, hi = hi, 2 * hi
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if fits(mid) else (mid, hi)
+    return hi * unit
+
+
+def robot_points(chain: Chain, q) -> np.ndarray:
+    """The origins of every frame of the full robot at chain coordinates ``q`` (N, 3) [m]: the
+    robot's extent, for framing (its meshes reach a little beyond)."""
+    import pinocchio as pin
+
+    data = chain.full_model.createData()
+    pin.framesForwardKinematics(chain.full_model, data, chain.full_configuration(q))
+    return np.array([f.translation for f in data.oMf])
 
 
 def _rgb(color: int) -> np.ndarray:
@@ -123,30 +225,58 @@ def open_scene(chain: Chain, q=None, grid: bool = False) -> Scene:
 
 
 def replay(chain: Chain, path, q0, generated: dict, run=None, frenet=None) -> Scene:
-    """A scene with the desired path (sampled over the run, or near P), the generated paths
-    ``generated[order] = points (N, 3)``, the trihedron ``frenet = (P, T, N)``, and the run's
-    motion animated when ``run`` is given. The camera frames everything."""
+    """A scene with the desired path, the generated paths ``generated[order]`` (a
+    :class:`~tracker.generated.GeneratedPath`, or points (N, 3)), the trihedron
+    ``frenet = (P, T, N)``, a sphere at P, and the run's motion animated when ``run`` is given.
+
+    The desired path is drawn over the arc length the generated paths cover (a quarter more
+    each way, at least a quarter of the chain's size) and over the run. The camera frames the
+    robot and everything drawn; markers scale with the view, the trihedron with the chain.
+    """
     scene = open_scene(chain, q0)
     point = chain.position(q0)
-    # the desired path over the generated paths' extent each way from P, and over the run
-    span = max((np.ptp(p, axis=0).max() for p in generated.values()), default=1.0)
+    size = chain_size(chain, q0)
+    curves = {p: (g.points if isinstance(g, GeneratedPath) else np.asarray(g, dtype=float))
+              for p, g in sorted(generated.items())}
+
     near = path.closest(point).s
-    first, last = near - span, near + span
+    covered = [near - 0.25 * size, near + 0.25 * size]
+    for g in generated.values():
+        if isinstance(g, GeneratedPath):
+            covered += [float(g.s.min()), float(g.s.max())]
+        else:
+            covered += [near - np.ptp(g, axis=0).max(), near + np.ptp(g, axis=0).max()]
+    first, last = min(covered), max(covered)
+    margin = 0.25 * (last - first)
+    first, last = first - margin, last + margin
     if run is not None:
-        first, last = min(first, run.s.min()), max(last, run.s.max())
+        first, last = min(first, float(run.s.min())), max(last, float(run.s.max()))
     lo, hi = path.s_range
-    s = np.linspace(max(lo, first), min(hi, last), 600)
-    desired = path.positions(s)
-    scene.add_path("desired", desired, DESIRED_COLOR)
-    for order, pts in sorted(generated.items()):
-        scene.add_path(f"order_{order}", pts, ORDER_COLORS.get(order, 0x808080))
-    if frenet is not None:
-        scene.add_trihedron(*frenet)
+    desired = path.positions(np.linspace(max(lo, first), min(hi, last), 600))
+
+    framed = np.vstack([robot_points(chain, q0), desired, *curves.values(), point[None]]
+                       + ([run.points] if run is not None else []))
+    center = 0.5 * (framed.min(axis=0) + framed.max(axis=0))
+    scene.move_scene(-center)
+    eye = frame_camera(framed - center)
+    view_height = 2 * np.linalg.norm(eye) * np.tan(np.radians(CAMERA_FOV) / 2)  # at the centre [m]
+    dot = 0.006 * view_height  # ≈ 4 px on a 750 px page
+
+    scene.add_path("desired", desired, DESIRED_COLOR, size=dot)
+    scene.legend.append(("desired path", DESIRED_COLOR))
+    for order, pts in curves.items():
+        color = ORDER_COLORS.get(order, 0x808080)
+        scene.add_path(f"order_{order}", pts, color, size=dot)
+        scene.legend.append((f"generated path, order {order}", color))
     if run is not None:
-        scene.add_path("tracked", run.points, 0x808080, size=POINT_SIZE * 0.5)
+        scene.add_path("tracked", run.points, 0x808080, size=0.6 * dot)
+        scene.legend.append(("tracked run", 0x808080))
+    if frenet is not None:
+        scene.add_trihedron(*frenet, length=min(0.25 * size, 0.15 * view_height), size=0.8 * dot)
+        scene.legend += [("tangent T", FRAME_COLORS[0]), ("normal N", FRAME_COLORS[1]),
+                         ("binormal B", FRAME_COLORS[2])]
+    scene.add_marker("P", point, radius=1.2 * dot)
+    if run is not None:
         scene.animate(run.q)
-    everything = np.vstack([desired, *generated.values(), point[None], np.zeros((1, 3))])
-    center = 0.5 * (everything.min(axis=0) + everything.max(axis=0))
-    radius = max(float(np.ptp(everything, axis=0).max()), 0.5)
-    scene.look_from(center + radius * np.array([1.2, -1.05, 0.7]))  # the orbit target stays the origin
+    scene.look_from(eye)
     return scene
