@@ -62,7 +62,7 @@ def median_time(fn, budget: float) -> float:
 
 def pinocchio_route(chain, q0, series, order):
     """d P/dλ = J q', d²P/dλ² = J q'' + H(q', q') from Pinocchio (orders <= 2)."""
-    return chain.position_derivatives(q0, series[:order], order, method="pinocchio")
+    return chain.position_derivatives(q0, series[:order].T, order, method="pinocchio", layout="joint-major")
 
 
 def fd_weights(order: int):
@@ -207,7 +207,7 @@ def check_agreement(problem, orders=(1, 2, 3, 5), tools=("pinocchio", "fd", "sym
         except ImportError:
             pass
     for p in orders:
-        ours = chain.position_derivatives(q0, series[:p], p)[-1]
+        ours = chain.position_derivatives(q0, series[:p].T, p, layout="joint-major")[-1]
         scale = max(1.0, np.abs(ours).max())
         if "pinocchio" in tools and p <= 2:
             out[("pinocchio", p)] = np.abs(pinocchio_route(chain, q0, series, p)[-1] - ours).max() / scale
@@ -250,7 +250,7 @@ def run(quick: bool = False, rtb_cap: float = 60.0, sympy_cap: float = 30.0) -> 
         rtb_last, sympy_over = None, None
         for p in ORDERS:
             row = {"robot": name, "order": p}
-            row["tracker"] = median_time(lambda: chain.position_derivatives(q0, series[:p], p), budget)
+            row["tracker"] = median_time(lambda: chain.position_derivatives(q0, series[:p].T, p, layout="joint-major"), budget)
             row["ratios"] = median_time(lambda: tk.speed_ratios(chain, q0, helix, p, s=0.0), budget)
             row["pinocchio"] = (median_time(lambda: pinocchio_route(chain, q0, series, p), budget) if p <= 2 else None)
             stencil = fd_weights(p)

@@ -60,8 +60,8 @@ def test_orders_one_and_two_equal_pinocchio_jacobian_and_hessian_route(tmp_path,
         for _ in range(3):
             q0 = rng.uniform(-3, 3, chain.n_joints)
             series = rng.normal(size=(2, chain.n_joints))
-            jet = chain.position_derivatives(q0, series, 2)
-            pin_route = chain.position_derivatives(q0, series, 2, method="pinocchio")
+            jet = chain.position_derivatives(q0, series.T, 2, layout="joint-major")
+            pin_route = chain.position_derivatives(q0, series.T, 2, method="pinocchio", layout="joint-major")
             np.testing.assert_allclose(jet, pin_route, atol=1e-12)
 
 
@@ -94,7 +94,7 @@ def test_high_orders_equal_finite_differences_of_pinocchio(tmp_path, order):
             return q0 + (lam ** np.arange(1, order + 1) / fact) @ series
 
         fd = sum(w * chain.position(q_of(x)) for w, x in zip(weights, points))
-        jet = chain.position_derivatives(q0, series, order)[-1]
+        jet = chain.position_derivatives(q0, series, order, layout="order-major")[-1]
         np.testing.assert_allclose(jet, fd, rtol=0, atol=1e-6 * max(1.0, np.abs(jet).max()))
 
 
@@ -114,7 +114,7 @@ def test_very_high_orders_equal_cauchy_integral_of_the_analytic_kinematics(tmp_p
         values = chain.kinematics.position(q_circle)  # (samples, 3), complex
         cauchy = np.fft.fft(values, axis=0).real[: order + 1] / samples
         fact = np.array([factorial(i) for i in range(1, order + 1)], dtype=float)
-        jet = chain.position_derivatives(q0, coeffs * fact[:, None], order) / fact[:, None]
+        jet = chain.position_derivatives(q0, (coeffs * fact[:, None]).T, order, layout="joint-major") / fact[:, None]
         scale = np.abs(values).max()
         np.testing.assert_allclose(jet, cauchy[1:], atol=1e-11 * scale)
 
@@ -125,5 +125,32 @@ def test_missing_series_rows_are_zero():
     chain = paper_chain()
     q0 = np.array([0.3, 0.2, 0.9])
     qd = np.array([0.5, -1.0, 0.25])
-    d2 = chain.position_derivatives(q0, [qd], 2)[1]
+    d2 = chain.position_derivatives(q0, qd, 2)[1]
     np.testing.assert_allclose(d2, np.einsum("xij,i,j->x", chain.hessian(q0), qd, qd), atol=1e-12)
+
+
+def test_joint_series_are_joints_by_orders_and_ambiguous_shapes_are_refused():
+    """position_derivatives reads joint × order like SpeedRatios.ratios; a square series must
+    state its layout (both readings give different answers), an orders × joints one is refused
+    with a hint, and the two stated layouts of the same numbers agree."""
+    chain = tk.load_chain("spatial_3r")
+    q0 = np.radians([40.0, 10.0, 70.0])
+    rng = np.random.default_rng(5)
+    by_joint = rng.normal(size=(3, 5))  # (n, k)
+    ref = chain.position_derivatives(q0, by_joint, 5)
+    np.testing.assert_allclose(chain.position_derivatives(q0, by_joint.T, 5, layout="order-major"), ref)
+    square = by_joint[:, :3]
+    with pytest.raises(tk.InvalidConfigurationError, match="reads both ways") as e:
+        chain.position_derivatives(q0, square, 3)
+    assert e.value.valid == ["joint-major", "order-major"]
+    joint_major = chain.position_derivatives(q0, square, 3, layout="joint-major")
+    np.testing.assert_allclose(joint_major, chain.position_derivatives(q0, square.T, 3, layout="order-major"))
+    assert not np.allclose(joint_major, chain.position_derivatives(q0, square, 3, layout="order-major"))
+    with pytest.raises(tk.InvalidConfigurationError, match="looks orders × joints"):
+        chain.position_derivatives(q0, by_joint.T, 5)
+    with pytest.raises(tk.InvalidConfigurationError, match="layout must be"):
+        chain.position_derivatives(q0, by_joint, 5, layout="rows")
+    result = tk.speed_ratios(chain, q0, tk.Helix.from_frenet(chain.position(q0), np.array([0, 1, 1]) / np.sqrt(2), [-1, 0, 0],
+                                                           0.5, 0.5), 3)
+    np.testing.assert_allclose(chain.position_derivatives(q0, result, 3),
+                               chain.position_derivatives(q0, result.ratios, 3, layout="joint-major"))

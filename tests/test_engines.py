@@ -30,11 +30,11 @@ def test_compiled_and_numpy_engines_agree(tmp_path):
     rng = np.random.default_rng(5)
     for chain, q0, helix in _cases(tmp_path):
         series = rng.normal(size=(12, chain.n_joints)) * 0.5
-        fast = (chain.position_derivatives(q0, series, 12), chain.kinematics.jacobian(q0),
+        fast = (chain.position_derivatives(q0, series.T, 12), chain.kinematics.jacobian(q0),
                 [tk.speed_ratios(chain, q0, helix, 8, leading=j) for j in chain.joint_names])
         previous = compiled.use("numpy")
         try:
-            slow = (chain.position_derivatives(q0, series, 12), chain.kinematics.jacobian(q0),
+            slow = (chain.position_derivatives(q0, series.T, 12), chain.kinematics.jacobian(q0),
                     [tk.speed_ratios(chain, q0, helix, 8, leading=j) for j in chain.joint_names])
         finally:
             compiled.use(previous)

@@ -64,7 +64,7 @@ def test_third_order_solution_satisfies_the_papers_coordination_equations():
     r''' x T - κτ|r'|³ N + (κ_s |r'|³ + 3κ (r'·r'')) B = 0."""
     chain = paper_chain()
     result = tk.speed_ratios(chain, PAPER_Q0, paper_helix(chain), 3, leading="joint2")
-    r1, r2, r3 = chain.position_derivatives(PAPER_Q0, result.ratios.T, 3)
+    r1, r2, r3 = chain.position_derivatives(PAPER_Q0, result, 3)
     t, n = PAPER_T, PAPER_N
     b = np.cross(t, n)
     kappa = tau = 0.5

@@ -60,7 +60,7 @@ def test_tangent_in_the_range_is_matched_to_first_order():
     jac = chain.jacobian(STRAIGHT)
     t = jac[:, 0] / np.linalg.norm(jac[:, 0])
     result = tk.speed_ratios(chain, STRAIGHT, tk.Line(chain.position(STRAIGHT), t), 3)
-    d1 = chain.position_derivatives(STRAIGHT, result.ratios.T, 1)[0]
+    d1 = chain.position_derivatives(STRAIGHT, result, 1)[0]
     assert _angle(d1, t) < 1e-9
     assert result.matched_order == 1 and result.geometric_order == 1
 

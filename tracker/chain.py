@@ -174,22 +174,56 @@ class Chain:
         fixed = np.asarray(raw).ravel(order="C").reshape(raw.shape, order="F")
         return fixed[:3].copy()
 
-    def position_derivatives(self, q0, joint_series, order: int, method: str = "jet") -> np.ndarray:
+    def position_derivatives(self, q0, joint_series, order: int, method: str = "jet",
+                             layout: str | None = None) -> np.ndarray:
         """d^i P/dλ^i at λ = 0, i = 1..order, shape (order, 3), for
-        q(λ) = q0 + Σ_i joint_series[i-1] λ^i / i! (rows of joint_series: raw derivatives
-        q^{(i)}, one entry per joint; missing rows are zero)."""
+        q(λ) = q0 + Σ_i q^{(i)} λ^i / i!.
+
+        ``joint_series`` is joint × order like :attr:`SpeedRatios.ratios`: shape (n, k), column
+        i-1 = d^i q/dλ^i, one row per joint (missing columns are zero); a SpeedRatios result, or
+        n numbers (the first derivatives), are taken as they are. When k = n the shape reads
+        both ways, so it is refused unless ``layout`` says which: ``"joint-major"`` (n, k) or
+        ``"order-major"`` (k, n), rows = orders.
+        """
         order = check_order(order)
         q0 = self.check_q(q0, "q0")
-        series = np.zeros((order, self.n_joints))
-        given = np.asarray(joint_series, dtype=float)
-        if given.ndim != 2 or given.shape[1] != self.n_joints:
-            raise InvalidConfigurationError(
-                f"joint_series must have shape (k, {self.n_joints}) with row i-1 = d^i q/dλ^i for "
-                f"joints {self.joint_names}; got shape {given.shape}")
+        n = self.n_joints
+        if layout not in (None, "joint-major", "order-major"):
+            error = InvalidConfigurationError(f"layout must be 'joint-major' (n, k) or 'order-major' (k, n), "
+                                              f"got {layout!r}")
+            error.value, error.valid = layout, ["joint-major", "order-major"]
+            raise error
+        ratios = getattr(joint_series, "ratios", None)
+        if ratios is not None and getattr(joint_series, "joint_names", None) == self.joint_names:
+            joint_series, layout = ratios, "joint-major"
+        try:
+            given = np.asarray(joint_series, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise InvalidConfigurationError(f"joint_series must be numbers of shape ({n}, k), got "
+                                            f"{joint_series!r}") from e
+        if given.ndim == 1 and given.shape[0] == n:
+            given, layout = given[:, None], "joint-major"
+        if layout == "order-major" and given.ndim == 2:
+            given = given.T
+        elif layout is None and given.ndim == 2 and given.shape[0] == given.shape[1] == n:
+            error = InvalidConfigurationError(
+                f"joint_series of shape {given.shape} reads both ways (joints × orders or orders × joints); "
+                f"pass layout='joint-major' (rows = joints {self.joint_names}) or layout='order-major'")
+            error.value, error.valid = given.shape, ["joint-major", "order-major"]
+            raise error
+        if given.ndim != 2 or given.shape[0] != n:
+            hint = (f"; it looks orders × joints: pass its transpose or layout='order-major'"
+                    if given.ndim == 2 and given.shape[1] == n else "")
+            error = InvalidConfigurationError(
+                f"joint_series must have shape ({n}, k), joints × orders with column i-1 = d^i q/dλ^i for "
+                f"joints {self.joint_names}; got shape {given.shape}{hint}")
+            error.value, error.valid = given.shape, (n, "k")
+            raise error
         if not np.all(np.isfinite(given)):
             raise InvalidConfigurationError("joint_series must be finite")
-        rows = min(order, given.shape[0])
-        series[:rows] = given[:rows]
+        series = np.zeros((order, n))
+        cols = min(order, given.shape[1])
+        series[:cols] = given[:, :cols].T
         if method == "pinocchio":
             if order > 2:
                 raise InvalidOrderError(f"method='pinocchio' gives orders 1 and 2 only, got order {order}; "
