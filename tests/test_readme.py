@@ -1,12 +1,19 @@
-"""The README's example prints what the README says, and the main command prints the paper's table."""
+"""The README runs as written: every python snippet executes from an empty folder (not the
+checkout) and prints what the README says; every SPEC it shows builds a path the bundled 3R can
+follow; the main command prints the paper's table."""
 
 import contextlib
 import io
 import re
+import shlex
 
-from problems import PAPER_RATIOS, ROOT
+import pytest
+from problems import PAPER_Q0, PAPER_RATIOS, ROOT
 
-from tracker import cli
+import tracker as tk
+from tracker import cli, spec
+
+README = (ROOT / "README.md").read_text()
 
 
 def _blocks(text: str, lang: str) -> list[str]:
@@ -25,14 +32,63 @@ def _blocks(text: str, lang: str) -> list[str]:
     return blocks
 
 
-def test_readme_example_prints_its_expected_output(monkeypatch):
-    readme = (ROOT / "README.md").read_text()
-    code, expected = _blocks(readme, "python")[0], _blocks(readme, "")[0]
-    monkeypatch.chdir(ROOT)
+def _run(code: str) -> str:
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         exec(compile(code, "README.md", "exec"), {})
-    assert out.getvalue().strip() == expected.strip()
+    return out.getvalue()
+
+
+SNIPPETS = _blocks(README, "python")
+
+
+def test_readme_has_the_snippets_this_test_knows():
+    assert len(SNIPPETS) == 3
+
+
+def test_example_prints_its_expected_output(monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    assert _run(SNIPPETS[0]).strip() == _blocks(README, "")[0].strip()
+
+
+def test_whole_paths_and_timing_snippet(monkeypatch, tmp_path):
+    """It tracks within the error limit, saves the run where it says, and times it: q, q̇, q̈ of
+    shape (times, joints)."""
+    monkeypatch.chdir(tmp_path)
+    lines = _run(SNIPPETS[1]).strip().splitlines()
+    summary, shapes = lines[0], lines[-1]
+    error = float(re.search(r"max error ([0-9.e+-]+) m", summary).group(1))
+    assert error < 1e-3 and "arc length" in summary and "stopped" in summary
+    assert shapes == "(101, 3) (101, 3) (101, 3)"
+    assert tk.TrackResult.load(tmp_path / "run.npz").n_steps > 10
+    if "unreachable" in summary:  # the README explains this stop: check its number
+        arc = float(re.search(r"arc length ([0-9.]+) m", summary).group(1))
+        assert "about 0.53 m" in README and abs(arc - 0.53) < 0.01
+
+
+def test_workspace_snippet(monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)
+    out = _run(SNIPPETS[2]).strip()
+    total, good = map(int, re.match(r"(\d+) poses; well conditioned: (\d+)$", out).groups())
+    assert total == 13**3 and 0 < good < total
+
+
+SPECS = [shlex.split(m)[0] for m in re.findall(r"`(\"[a-z]+ [^`]*\"|'\{[^`]*\}')`", README)]
+
+
+def test_readme_lists_its_specs():
+    assert {spec.parse(s)["kind"] for s in SPECS} == {"helix", "frenet", "line", "parametric"}
+
+
+@pytest.mark.parametrize("text", SPECS)
+def test_every_spec_in_the_readme_is_placed_through_p_and_solves(text):
+    """Each SPEC builds a path through P at the paper's pose (distance < 1e-9 m) and order-3
+    speed ratios solve there with a tiny residual."""
+    chain = tk.load_chain("spatial_3r")
+    point = chain.position(PAPER_Q0)
+    path = spec.build(text, point)
+    assert path.closest(point).distance < 1e-9
+    assert tk.speed_ratios(chain, PAPER_Q0, path, 3).residual < 1e-9
 
 
 def test_demo_prints_the_papers_values_beside_ours(capsys):

@@ -285,7 +285,7 @@ def _resolve_source(source) -> tuple[str, str, list[str]]:
     (:mod:`tracker.bundled`, e.g. ``"spatial_3r"``) or an example-robot-data name."""
     text = os.fspath(source)
     path = Path(text)
-    if path.suffix.lower() in {".urdf", ".xml"} or path.exists():
+    if path.suffix.lower() in {".urdf", ".xml"} or path.is_file():
         if not path.is_file():
             raise ChainLoadError(f"URDF file not found: {text}")
         return text, str(path.resolve()), [str(path.resolve().parent)]

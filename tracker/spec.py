@@ -111,10 +111,15 @@ def build(spec: str | dict, point) -> Path:
             return [eval(e, {"__builtins__": {}}, names) for e in exprs]  # noqa: S307 - names only
 
         try:
-            curve(float(t_range[0]))
+            start = np.array([float(v) for v in curve(float(t_range[0]))])
         except Exception as e:  # a user's expression: report its own words
             raise InvalidPathError(f"parametric expressions {exprs} cannot be evaluated: {e}") from e
-        return ParametricPath(curve, (float(t_range[0]), float(t_range[1])))
+        shift = point - start  # placed through P like every other kind: x(t_min) = P
+
+        def placed(t):
+            return [v + d for v, d in zip(curve(t), shift)]
+
+        return ParametricPath(placed, (float(t_range[0]), float(t_range[1])))
     tangent = _unit(data["tangent"], "tangent")
     normal = _unit(data["normal"], "normal")
     if abs(tangent @ normal) > 1e-6:
