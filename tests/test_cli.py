@@ -153,3 +153,22 @@ def test_bad_input_prints_one_line_and_exits_non_zero(argv, words):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0] and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_first_run_says_that_numba_compiles(tmp_path):
+    """With an empty numba cache `tracker demo` says on stderr, in one line, that it compiles the
+    kernels; once they are cached it says nothing."""
+    import os
+
+    from tracker import compiled
+
+    if not compiled.AVAILABLE:
+        pytest.skip("numba is not installed")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
+    command = [sys.executable, "-m", "tracker.cli", "demo", "--order", "1"]
+    first = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600)
+    second = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600)
+    assert first.returncode == second.returncode == 0, first.stderr
+    notice = [line for line in first.stderr.splitlines() if "compiling" in line]
+    assert len(notice) == 1 and "numba" in notice[0]
+    assert "compiling" not in second.stderr

@@ -319,7 +319,8 @@ def _notice_compilation() -> None:
 
         if not compiled.active():
             return
-        kernels = (compiled.position_series, compiled.prepare_batch)
+        # the kernels speed_ratios calls (the first command of the demo)
+        kernels = (compiled.prepare_batch, compiled.solve_batch, compiled.jacobian_batch, compiled.volumes)
         cold = [k for k in kernels if not os.path.exists(k._cache._cache_file._index_path)]
     except (ImportError, AttributeError):  # no numba, or a numba without this cache layout: say nothing
         return
