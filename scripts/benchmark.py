@@ -250,7 +250,8 @@ def run(quick: bool = False, rtb_cap: float = 60.0, sympy_cap: float = 30.0) -> 
         rtb_last, sympy_over = None, None
         for p in ORDERS:
             row = {"robot": name, "order": p}
-            row["tracker"] = median_time(lambda: chain.position_derivatives(q0, series[:p].T, p, layout="joint-major"), budget)
+            row["tracker"] = median_time(lambda: chain.position_derivatives(q0, series[:p].T, p, layout="joint-major"),
+                                         budget)
             row["ratios"] = median_time(lambda: tk.speed_ratios(chain, q0, helix, p, s=0.0), budget)
             row["pinocchio"] = (median_time(lambda: pinocchio_route(chain, q0, series, p), budget) if p <= 2 else None)
             stencil = fd_weights(p)

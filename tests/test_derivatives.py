@@ -150,7 +150,7 @@ def test_joint_series_are_joints_by_orders_and_ambiguous_shapes_are_refused():
         chain.position_derivatives(q0, by_joint.T, 5)
     with pytest.raises(tk.InvalidConfigurationError, match="layout must be"):
         chain.position_derivatives(q0, by_joint, 5, layout="rows")
-    result = tk.speed_ratios(chain, q0, tk.Helix.from_frenet(chain.position(q0), np.array([0, 1, 1]) / np.sqrt(2), [-1, 0, 0],
-                                                           0.5, 0.5), 3)
+    helix = tk.Helix.from_frenet(chain.position(q0), np.array([0, 1, 1]) / np.sqrt(2), [-1, 0, 0], 0.5, 0.5)
+    result = tk.speed_ratios(chain, q0, helix, 3)
     np.testing.assert_allclose(chain.position_derivatives(q0, result, 3),
                                chain.position_derivatives(q0, result.ratios, 3, layout="joint-major"))
