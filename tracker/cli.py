@@ -101,8 +101,18 @@ def _regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
         children[model.parents[i]].append(i)
     leaves = [i for i in range(1, model.njoints) if not children[i]]
     data = model.createData()
-    np.random.seed(0)  # pin.randomConfiguration draws from numpy's global generator
-    poses = [pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq)) for _ in range(2)]
+    rng = np.random.default_rng(0)
+    poses = []
+    for _ in range(2):  # every 1-DOF joint at a random coordinate in [-1, 1] (continuous: cos, sin)
+        q = pin.neutral(model)
+        for i in range(1, model.njoints):
+            kind, idx = _joint_kind(model.joints[i]), model.joints[i].idx_q
+            value = rng.uniform(-1.0, 1.0)
+            if kind == "continuous":
+                q[idx : idx + 2] = np.cos(value), np.sin(value)
+            elif kind is not None:
+                q[idx] = value
+        poses.append(q)
     ends, jacobians, found, seen = {}, {}, [], set()
     for leaf in leaves:
         path, j = [], leaf
