@@ -26,17 +26,17 @@ TOP = 30  # the "Open Controls" bar
 LEGEND = (160, 230)  # rows, columns the legend overlay covers (top left)
 
 # robot, joints, start pose [deg], a helix sized for the robot, arc length of the run [m], and the
-# share of the page the robot's own pixels must cover: 10 % for robots drawn with solid meshes; the
-# bundled 3R is three thin rods and the UR10's slender links sit inside a 1 m arc of paths, so
-# there the robot's pixels are fewer (measured 1.6 % and 3.1 %) and its outline is checked instead.
+# share of the page the robot's own pixels must cover (measured: panda 16.9 %, solo12 leg 10.4 %).
+# The bundled 3R is three thin rods and the UR10's slender links sit inside a 1 m arc of paths:
+# their pixels are fewer (measured 2.0 % and 4.3 %), so their outline is checked as well.
 ROBOTS = {
-    "spatial_3r": ("spatial_3r", None, (40, 10, 70), cli.PAPER_PATH_SPEC, 0.2, 0.012),
+    "spatial_3r": ("spatial_3r", None, (40, 10, 70), cli.PAPER_PATH_SPEC, 0.2, 0.018),
     "panda": ("panda", ["panda_joint1", "panda_joint2", "panda_joint4"], (0, 30, -90),
               "helix tangent=0,1,1 normal=-1,0,0 curvature=2 torsion=1", 0.1, 0.10),
     "solo12_leg": ("solo12", ["FL_HAA", "FL_HFE", "FL_KFE"], (0, 40, -80),
-                   "helix tangent=0,1,1 normal=-1,0,0 curvature=5 torsion=2", 0.05, 0.08),
+                   "helix tangent=0,1,1 normal=-1,0,0 curvature=5 torsion=2", 0.05, 0.10),
     "ur10": ("ur10", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"], (0, -60, 90),
-             "helix tangent=0,1,1 normal=-1,0,0 curvature=1 torsion=0.5", 0.2, 0.025),
+             "helix tangent=0,1,1 normal=-1,0,0 curvature=1 torsion=0.5", 0.2, 0.04),
 }
 
 

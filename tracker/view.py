@@ -31,7 +31,7 @@ POINT_SIZE = 0.02  # [m] default size of a path's points
 MARKER_COLOR = 0x303030  # the sphere at P
 CAMERA_FOV = 75.0  # [deg] meshcat's default camera: vertical field of view
 VIEW_DIRECTION = np.array([1.2, -1.05, 0.7])  # from the scene's centre towards the eye
-FILL = 0.85  # framed points project inside this fraction of the half-height (and half-width)
+FILL = 0.9  # framed points project inside this fraction of the half-height (and half-width)
 
 
 def _meshcat():
