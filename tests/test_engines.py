@@ -25,7 +25,7 @@ for urdf, seed in {cases!r}:
     q0 = rng.uniform(-1.0, 1.0, chain.n_joints)
     t, n = random_frame(rng)
     helix = tk.Helix.from_frenet(chain.position(q0), t, n, 0.7, 0.3)
-    series = rng.normal(size=(12, chain.n_joints)) * 0.5
+    series = rng.normal(size=(chain.n_joints, 12)) * 0.5  # joints × orders
     ratios = tk.speed_ratios(chain, q0, helix, 8)
     out.append({{"derivatives": chain.position_derivatives(q0, series, 12).tolist(),
                 "jacobian": chain.kinematics.jacobian(q0).tolist(), "ratios": ratios.ratios.tolist(),

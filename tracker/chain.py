@@ -17,6 +17,7 @@ q(λ) = q0 + Σ_i q^{(i)} λ^i / i!:
 
 from __future__ import annotations
 
+import difflib
 import os
 import sys
 import xml.etree.ElementTree as ElementTree
@@ -37,6 +38,7 @@ from .exceptions import (
     JointLimitError,
     JointSelectionError,
 )
+from .bundled import bundled_names, bundled_urdf
 from .checks import check_order  # re-exported: tracker.chain.check_order
 from .jets import factorials
 from .kinematics import MultilinearChain, position_series
@@ -216,22 +218,56 @@ class Chain:
             raw = raw.ravel(order="C").reshape(raw.shape, order="F")
         return raw[:3].copy()
 
-    def position_derivatives(self, q0, joint_series, order: int, method: str = "jet") -> np.ndarray:
+    def position_derivatives(self, q0, joint_series, order: int, method: str = "jet",
+                             layout: str | None = None) -> np.ndarray:
         """d^i P/dλ^i at λ = 0, i = 1..order, shape (order, 3), for
-        q(λ) = q0 + Σ_i joint_series[i-1] λ^i / i! (rows of joint_series: raw derivatives
-        q^{(i)}, one entry per joint; missing rows are zero)."""
+        q(λ) = q0 + Σ_i q^{(i)} λ^i / i!.
+
+        ``joint_series`` is joint × order like :attr:`SpeedRatios.ratios`: shape (n, k), column
+        i-1 = d^i q/dλ^i, one row per joint (missing columns are zero); a SpeedRatios result, or
+        n numbers (the first derivatives), are taken as they are. When k = n the shape reads
+        both ways, so it is refused unless ``layout`` says which: ``"joint-major"`` (n, k) or
+        ``"order-major"`` (k, n), rows = orders.
+        """
         order = check_order(order)
         q0 = self.check_q(q0, "q0")
-        series = np.zeros((order, self.n_joints))
-        given = np.asarray(joint_series, dtype=float)
-        if given.ndim != 2 or given.shape[1] != self.n_joints:
-            raise InvalidConfigurationError(
-                f"joint_series must have shape (k, {self.n_joints}) with row i-1 = d^i q/dλ^i for "
-                f"joints {self.joint_names}; got shape {given.shape}")
+        n = self.n_joints
+        if layout not in (None, "joint-major", "order-major"):
+            error = InvalidConfigurationError(f"layout must be 'joint-major' (n, k) or 'order-major' (k, n), "
+                                              f"got {layout!r}")
+            error.value, error.valid = layout, ["joint-major", "order-major"]
+            raise error
+        ratios = getattr(joint_series, "ratios", None)
+        if ratios is not None and getattr(joint_series, "joint_names", None) == self.joint_names:
+            joint_series, layout = ratios, "joint-major"
+        try:
+            given = np.asarray(joint_series, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise InvalidConfigurationError(f"joint_series must be numbers of shape ({n}, k), got "
+                                            f"{joint_series!r}") from e
+        if given.ndim == 1 and given.shape[0] == n:
+            given, layout = given[:, None], "joint-major"
+        if layout == "order-major" and given.ndim == 2:
+            given = given.T
+        elif layout is None and given.ndim == 2 and given.shape[0] == given.shape[1] == n:
+            error = InvalidConfigurationError(
+                f"joint_series of shape {given.shape} reads both ways (joints × orders or orders × joints); "
+                f"pass layout='joint-major' (rows = joints {self.joint_names}) or layout='order-major'")
+            error.value, error.valid = given.shape, ["joint-major", "order-major"]
+            raise error
+        if given.ndim != 2 or given.shape[0] != n:
+            hint = (f"; it looks orders × joints: pass its transpose or layout='order-major'"
+                    if given.ndim == 2 and given.shape[1] == n else "")
+            error = InvalidConfigurationError(
+                f"joint_series must have shape ({n}, k), joints × orders with column i-1 = d^i q/dλ^i for "
+                f"joints {self.joint_names}; got shape {given.shape}{hint}")
+            error.value, error.valid = given.shape, (n, "k")
+            raise error
         if not np.all(np.isfinite(given)):
             raise InvalidConfigurationError("joint_series must be finite")
-        rows = min(order, given.shape[0])
-        series[:rows] = given[:rows]
+        series = np.zeros((order, n))
+        cols = min(order, given.shape[1])
+        series[:cols] = given[:, :cols].T
         if method == "pinocchio":
             if order > 2:
                 raise InvalidOrderError(f"method='pinocchio' gives orders 1 and 2 only, got order {order}; "
@@ -265,11 +301,12 @@ def _example_robot_urdf(name: str) -> tuple[str, list[str]]:
 
 
 def _example_robot_names() -> list[str]:
+    """example-robot-data robots that have a URDF (the SDF-only ones cannot be loaded here)."""
     try:
         import example_robot_data as erd
     except ImportError:
         return []
-    return sorted(erd.ROBOTS)
+    return sorted(name for name, loader in erd.ROBOTS.items() if getattr(loader, "urdf_filename", ""))
 
 
 def _diagnose_urdf(path: str) -> str:
@@ -295,19 +332,29 @@ def _diagnose_urdf(path: str) -> str:
 
 
 def _resolve_source(source) -> tuple[str, str, list[str]]:
+    """(name, URDF file, package folders) of a URDF path, a bundled robot's name
+    (:mod:`tracker.bundled`, e.g. ``"spatial_3r"``) or an example-robot-data name."""
     text = os.fspath(source)
     path = Path(text)
-    if path.suffix.lower() in {".urdf", ".xml"} or path.exists():
+    if path.suffix.lower() in {".urdf", ".xml"} or path.is_file():
         if not path.is_file():
             raise ChainLoadError(f"URDF file not found: {text}")
         return text, str(path.resolve()), [str(path.resolve().parent)]
+    bundled = bundled_urdf(text)
+    if bundled is not None:
+        return text, str(bundled), [str(bundled.parent)]
     names = _example_robot_names()
     if text in names:
         urdf, dirs = _example_robot_urdf(text)
         return text, urdf, dirs
-    close = [n for n in names if text.lower() in n or n in text.lower()][:10]
-    hint = f"; did you mean one of {close}?" if close else f"; known names include {names[:12]}"
-    raise ChainLoadError(f"{text!r} is neither a URDF file nor an example-robot-data robot name{hint}")
+    known = bundled_names() + names
+    close = difflib.get_close_matches(text.lower(), known, n=8, cutoff=0.6)
+    close += [n for n in known if n not in close and (text.lower() in n or n in text.lower())][: 8 - len(close)]
+    hint = f"did you mean one of {close}?" if close else f"known robots: {known}"
+    error = ChainLoadError(f"{text!r} is neither a URDF file nor a bundled or example-robot-data robot "
+                           f"name; {hint}")
+    error.value, error.valid = text, known
+    raise error
 
 
 _HESSIAN_LAYOUT: dict[str, bool] = {}  # "transposed" → the verdict, once decided
@@ -408,9 +455,30 @@ def _movable_joint_names(model: pin.Model) -> list[str]:
     return [model.names[i] for i in range(1, model.njoints) if _joint_kind(model.joints[i]) is not None]
 
 
+# words in the names of frames that are not the end of a chain: meshes, fingers (and their
+# digits), sensors
+_NOT_A_TIP = ("visual", "collision", "finger", "thumb", "index", "middle", "ring", "little", "pinky", "mrl", "knuckle",
+              "optical", "camera", "rgb", "depth", "laser", "imu", "sonar")
+
+
 def _default_tip(model: pin.Model, last_joint: int) -> str:
-    names = [f.name for f in model.frames if f.parentJoint == last_joint and f.type != pin.FrameType.JOINT]
-    return names[-1] if names else model.names[last_joint]
+    """The end of the chain: the deepest frame carried by ``last_joint`` (most fixed joints below
+    the joint; the last declared among equals) that is not a visual, collision, finger or sensor
+    frame. The joint itself when it carries none."""
+
+    def depth(frame_id: int) -> int:
+        steps = 0
+        while model.frames[frame_id].type != pin.FrameType.JOINT and steps < len(model.frames):
+            frame_id = model.frames[frame_id].parentFrame
+            steps += 1
+        return steps
+
+    candidates = [i for i, f in enumerate(model.frames) if f.parentJoint == last_joint
+                  and f.type != pin.FrameType.JOINT and not any(w in f.name.lower() for w in _NOT_A_TIP)]
+    if not candidates:
+        return model.names[last_joint]
+    best = max(candidates, key=lambda i: (depth(i), i))
+    return model.frames[best].name
 
 
 def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Chain:

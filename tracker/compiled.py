@@ -19,7 +19,19 @@ from __future__ import annotations
 
 import numpy as np
 
+import os
+
 import numba
+
+
+def cold_cache() -> bool:
+    """True when numba has not cached the kernels yet (a fresh install: the first call compiles
+    them, 10-15 s on a 2-core machine); False once cached, or when they run as plain Python."""
+    kernels = (prepare_batch, solve_batch, jacobian_batch, position_batch)  # what every command runs
+    try:
+        return any(not os.path.exists(k._cache._cache_file._index_path) for k in kernels)
+    except AttributeError:  # NUMBA_DISABLE_JIT, or a numba without this cache layout: nothing to say
+        return False
 
 
 def _njit(fn):

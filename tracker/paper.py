@@ -1,5 +1,6 @@
 """The paper's illustrative example (Ambike, Schmiedeler, Stanisic): the spatial 3R of its
-Fig. 1 (bundled as ``robots/spatial_3r.urdf``) tracking a helix with κ = τ = 1/2."""
+Fig. 1 (bundled as ``robots/spatial_3r.urdf``, loaded by name: ``load_chain("spatial_3r")``)
+tracking a helix with κ = τ = 1/2."""
 
 from __future__ import annotations
 
@@ -7,12 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .bundled import bundled_names, bundled_urdf
 from .chain import Chain, load_chain
 from .exceptions import ChainLoadError
+from .generated import generated_paths as sample_generated_paths
 from .paths import Helix
 from .ratios import SpeedRatios, speed_ratios
 
-ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
 
 Q0_DEGREES = (40.0, 10.0, 70.0)  # ν0 (joint1), λ0 (joint2), μ0 (joint3)
 TANGENT = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)
@@ -25,12 +27,11 @@ SYMBOLS = {"joint3": "n", "joint1": "k"}
 
 
 def bundled_robot(name: str) -> Path:
-    """Path of a URDF bundled in the checkout's ``robots/`` folder."""
-    path = ROBOTS_DIR / f"{name}.urdf"
-    if not path.is_file():
-        available = sorted(p.stem for p in ROBOTS_DIR.glob("*.urdf")) if ROBOTS_DIR.is_dir() else []
-        raise ChainLoadError(f"no bundled robot {name!r} in {ROBOTS_DIR} (available: {available}); "
-                             "the bundled robots ship with the source checkout (pip install -e .)")
+    """Path of a URDF bundled with tracker (the checkout's ``robots/``, shipped inside the package)."""
+    path = bundled_urdf(name)
+    if path is None:
+        raise ChainLoadError(f"no bundled robot {name!r} (bundled: {bundled_names()}); the package data "
+                             "tracker/robots/ is missing from this installation")
     return path
 
 
@@ -69,20 +70,16 @@ def comparison_table(result: SpeedRatios) -> str:
 
 def generated_paths(orders=(1, 2, 3), lam_degrees=(-60.0, 50.0), step_degrees: float = 1e-3):
     """The paper's Figs. 2 and 3: for each order, λ sampled every ``step_degrees`` over
-    ``lam_degrees``, the generated points P(q(λ)) and their distance from the helix.
+    ``lam_degrees`` (the paper's range, not the meaningful range :mod:`tracker.generated` picks),
+    the generated points P(q(λ)) and their distance from the helix.
 
     Returns a dict: ``lam`` [rad], and per order ``points_p`` (N, 3), ``s_p`` (closest arc length
-    on the helix [m]) and ``error_p`` [m]. Forward kinematics and the closest points are
-    vectorized over λ (110 001 samples per order by default).
+    on the helix [m]) and ``error_p`` [m] (110 001 samples per order by default).
     """
     chain = paper_chain()
-    helix = paper_helix(chain)
     lo, hi = lam_degrees
     lam = np.radians(np.arange(lo, hi + step_degrees / 2, step_degrees))
     out = {"lam": lam}
-    for p in orders:
-        result = speed_ratios(chain, paper_q0(), helix, p, leading=LEADING)
-        points = chain.kinematics.position(result.joint_positions(lam))
-        s, err = helix.distances(points, result.arc_length(lam))
-        out[f"points_{p}"], out[f"s_{p}"], out[f"error_{p}"] = points, s, err
+    for p, g in sample_generated_paths(chain, paper_q0(), paper_helix(chain), orders, leading=LEADING, lam=lam).items():
+        out[f"points_{p}"], out[f"s_{p}"], out[f"error_{p}"] = g.points, g.s, g.error
     return out

@@ -190,7 +190,7 @@ def build(spec: str | dict, point) -> Path:
         length = _scalar(data["length"], "length") if "length" in data else None
         return Line(point, _unit(data["direction"], "direction"), length=length)
     if kind == "parametric":
-        return _parametric(data)
+        return _parametric(data, point)
     tangent = _unit(data["tangent"], "tangent")
     normal = _unit(data["normal"], "normal")
     if abs(tangent @ normal) > 1e-6:
@@ -220,7 +220,8 @@ def _t_range(value) -> np.ndarray:
     return np.array(out)
 
 
-def _parametric(data: dict) -> ParametricPath:
+def _parametric(data: dict, point: np.ndarray) -> ParametricPath:
+    """The user's curve, placed through P like every other kind: translated so that x(t_min) = P."""
     t_range = _t_range(data["t"])
     if t_range.shape != (2,) or not t_range[0] < t_range[1]:
         raise InvalidPathError(f"parametric key 't' must be two numbers t_min,t_max with t_min < t_max, "
@@ -236,7 +237,12 @@ def _parametric(data: dict) -> ParametricPath:
         if bad:
             raise InvalidPathError(f"parametric curve is not finite at t = {t:.6g} in {bad} "
                                    f"(x, y, z = {values.tolist()}); choose t within its domain")
-    return ParametricPath(curve, (float(t_range[0]), float(t_range[1])))
+    shift = point - np.array([float(v) for v in curve(float(t_range[0]))])
+
+    def placed(t):
+        return [v + d for v, d in zip(curve(t), shift, strict=True)]
+
+    return ParametricPath(placed, (float(t_range[0]), float(t_range[1])))
 
 
 def _spline(data: dict) -> SplinePath:
