@@ -35,6 +35,7 @@ Last, steps chosen from the error law beside the best fixed step (``benchmark_st
 from __future__ import annotations
 
 import argparse
+import contextlib
 import itertools
 import math
 import time
@@ -55,12 +56,15 @@ UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
 
 # -- problems ----------------------------------------------------------------------------
 
+
 def problems():
     """(name, chain, q0, joint series (12, n), helix through P)."""
     rng = np.random.default_rng(0)
     out = []
-    for name, chain, q0 in (("spatial_3r", paper.paper_chain(), paper.paper_q0()),
-                            ("ur5[:3]", tk.load_chain("ur5", joints=UR5_JOINTS), np.array([0.3, -1.0, 1.4]))):
+    for name, chain, q0 in (
+        ("spatial_3r", paper.paper_chain(), paper.paper_q0()),
+        ("ur5[:3]", tk.load_chain("ur5", joints=UR5_JOINTS), np.array([0.3, -1.0, 1.4])),
+    ):
         series = rng.normal(size=(max(ORDERS), chain.n_joints)) * 0.5
         helix = tk.Helix.from_frenet(chain.position(q0), paper.TANGENT, paper.NORMAL, 0.5, 0.5)
         out.append((name, chain, q0, series, helix))
@@ -77,6 +81,7 @@ def median_time(fn, budget: float) -> float:
 
 
 # -- alternatives ------------------------------------------------------------------------
+
 
 def pinocchio_route(chain, q0, series, order):
     """d P/dλ = J q', d²P/dλ² = J q'' + H(q', q') from Pinocchio (orders <= 2)."""
@@ -101,7 +106,7 @@ def finite_differences(chain, q0, series, order, stencil):
     qs = q0 + powers @ series[:order]
     model, data, fid = chain.model, chain.data, chain.frame_id
     total = np.zeros(3)
-    for w, q in zip(weights, qs):
+    for w, q in zip(weights, qs, strict=False):
         pin.framesForwardKinematics(model, data, chain.to_pinocchio(q))
         total += w * data.oMf[fid].translation
     return total
@@ -114,7 +119,7 @@ def integer_partitions(p: int, largest: int | None = None):
         return
     for first in range(min(p, largest), 0, -1):
         for rest in integer_partitions(p - first, first):
-            yield (first,) + rest
+            yield (first, *rest)
 
 
 def faa_di_bruno(tensors, series, order):
@@ -166,7 +171,7 @@ class RoboticsToolbox:
             raw = np.moveaxis(raw, -2, 0)[:3]  # (3, n, ..., n)
             fixed = np.empty_like(raw)
             for idx in itertools.product(range(n), repeat=k):
-                fixed[(slice(None),) + idx] = raw[(slice(None),) + tuple(sorted(idx))]
+                fixed[(slice(None), *idx)] = raw[(slice(None), *tuple(sorted(idx)))]
             out[k] = fixed
         return out
 
@@ -215,15 +220,11 @@ def check_agreement(problem, orders=(1, 2, 3, 5), tools=("pinocchio", "fd", "sym
     out = {}
     alternatives = {}
     if "rtb" in tools:
-        try:
+        with contextlib.suppress(ImportError):
             alternatives["rtb"] = RoboticsToolbox(chain)
-        except ImportError:
-            pass
     if "sympy" in tools:
-        try:
+        with contextlib.suppress(ImportError):
             alternatives["sympy"] = SymbolicChain(chain)
-        except ImportError:
-            pass
     for p in orders:
         ours = chain.position_derivatives(q0, series[:p].T, p, layout="joint-major")[-1]
         scale = max(1.0, np.abs(ours).max())
@@ -240,6 +241,7 @@ def check_agreement(problem, orders=(1, 2, 3, 5), tools=("pinocchio", "fd", "sym
 
 
 # -- the run -----------------------------------------------------------------------------
+
 
 def fmt(seconds) -> str:
     if seconds is None:
@@ -268,10 +270,11 @@ def run(quick: bool = False, rtb_cap: float = 60.0, sympy_cap: float = 30.0) -> 
         rtb_last, sympy_over = None, None
         for p in ORDERS:
             row = {"robot": name, "order": p}
-            row["tracker"] = median_time(lambda: chain.position_derivatives(q0, series[:p].T, p, layout="joint-major"),
-                                         budget)
+            row["tracker"] = median_time(
+                lambda: chain.position_derivatives(q0, series[:p].T, p, layout="joint-major"), budget
+            )
             row["ratios"] = median_time(lambda: tk.speed_ratios(chain, q0, helix, p), budget)
-            row["pinocchio"] = (median_time(lambda: pinocchio_route(chain, q0, series, p), budget) if p <= 2 else None)
+            row["pinocchio"] = median_time(lambda: pinocchio_route(chain, q0, series, p), budget) if p <= 2 else None
             stencil = fd_weights(p)
             row["fd"] = median_time(lambda: finite_differences(chain, q0, series, p, stencil), budget)
             if isinstance(rtb_robot, str):
@@ -283,8 +286,7 @@ def run(quick: bool = False, rtb_cap: float = 60.0, sympy_cap: float = 30.0) -> 
                 t0 = time.perf_counter()
                 rtb_robot.derivative(q0, series, p)
                 once = time.perf_counter() - t0
-                row["rtb"] = once if once > budget else median_time(lambda: rtb_robot.derivative(q0, series, p),
-                                                                    budget)
+                row["rtb"] = once if once > budget else median_time(lambda: rtb_robot.derivative(q0, series, p), budget)
                 rtb_last = (p, row["rtb"])
             if isinstance(symbolic, str):
                 row["sympy"] = row["sympy_gen"] = symbolic
@@ -332,31 +334,59 @@ def batch_rows(quick: bool = False) -> list[dict]:
 def aligned(header: list[str], body: list[list[str]], left: int = 1) -> list[str]:
     """Columns as wide as their widest entry, two spaces apart; the first ``left`` columns
     left-aligned, the others right-aligned (whatever the entries: numbers or "not installed")."""
-    widths = [max(len(row[i]) for row in [header] + body) for i in range(len(header))]
+    widths = [max(len(row[i]) for row in [header, *body]) for i in range(len(header))]
 
     def line(row):
-        cells = [c.ljust(w) if i < left else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))]
+        cells = [c.ljust(w) if i < left else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths, strict=False))]
         return "  ".join(cells).rstrip()
 
     return [line(header)] + [line(row) for row in body]
 
 
 def table(rows) -> str:
-    header = ["robot", "p", "tracker", "ratios", "pin J+H", "FD", "RTB", "SymPy", "SymPy gen", "FD/trk", "RTB/trk",
-              "Sym/trk"]
+    header = [
+        "robot",
+        "p",
+        "tracker",
+        "ratios",
+        "pin J+H",
+        "FD",
+        "RTB",
+        "SymPy",
+        "SymPy gen",
+        "FD/trk",
+        "RTB/trk",
+        "Sym/trk",
+    ]
     body = []
     for r in rows:
+
         def ratio(key):
             v = r[key]
             return f"{v / r['tracker']:.0f}" if isinstance(v, float) else "-"
-        body.append([r["robot"], str(r["order"]), fmt(r["tracker"]), fmt(r["ratios"]), fmt(r["pinocchio"]),
-                     fmt(r["fd"]), fmt(r["rtb"]), fmt(r["sympy"]), fmt(r["sympy_gen"]), ratio("fd"), ratio("rtb"),
-                     ratio("sympy")])
+
+        body.append(
+            [
+                r["robot"],
+                str(r["order"]),
+                fmt(r["tracker"]),
+                fmt(r["ratios"]),
+                fmt(r["pinocchio"]),
+                fmt(r["fd"]),
+                fmt(r["rtb"]),
+                fmt(r["sympy"]),
+                fmt(r["sympy_gen"]),
+                ratio("fd"),
+                ratio("rtb"),
+                ratio("sympy"),
+            ]
+        )
     title = "d^p P/dλ^p and speed ratios of order p (as a user calls them, no s=): median µs per call (e3: ms)"
-    return "\n".join([title] + aligned(header, body, left=1))
+    return "\n".join([title, *aligned(header, body, left=1)])
 
 
 # -- path geometry, as a user calls it ---------------------------------------------------
+
 
 def geometry_paths(chain, q0) -> dict:
     """One path of each kind through P at the start pose (the paper's frame, κ = τ = 1/2 where
@@ -371,8 +401,13 @@ def geometry_paths(chain, q0) -> dict:
 
     def curve(u):  # the helix in the parameter u = θ/2 (not arc length)
         c, s = np.cos(2 * u), np.sin(2 * u)
-        return [point[i] + (1 - c) * helix.radius * n[i] + s * helix.radius * (t[i] - b[i]) / np.sqrt(2)
-                + 2 * u * helix.rise * (t[i] + b[i]) / np.sqrt(2) for i in range(3)]
+        return [
+            point[i]
+            + (1 - c) * helix.radius * n[i]
+            + s * helix.radius * (t[i] - b[i]) / np.sqrt(2)
+            + 2 * u * helix.rise * (t[i] + b[i]) / np.sqrt(2)
+            for i in range(3)
+        ]
 
     return {
         "Line": tk.Line(point, t),
@@ -406,8 +441,9 @@ def geometry_rows(quick: bool = False) -> list[dict]:
 def geometry_table(rows) -> str:
     header = ["path kind", "closest", "closest(s_guess)", "derivatives(s, 3)", "speed_ratios(order 3)"]
     body = [[r["path"], fmt(r["closest"]), fmt(r["guess"]), fmt(r["derivatives"]), fmt(r["ratios"])] for r in rows]
-    return "\n".join(["path geometry on the bundled 3R, as a user calls it (no s=): median µs per call"]
-                     + aligned(header, body))
+    return "\n".join(
+        ["path geometry on the bundled 3R, as a user calls it (no s=): median µs per call", *aligned(header, body)]
+    )
 
 
 # -- beside pink's differential IK -------------------------------------------------------
@@ -424,8 +460,10 @@ def peer_problems():
     import pinocchio as pin
 
     out = []
-    for name, chain, q0 in (("spatial_3r", paper.paper_chain(), paper.paper_q0()),
-                            ("ur5[:3]", tk.load_chain("ur5", joints=UR5_JOINTS), np.array([0.3, -1.0, 1.4]))):
+    for name, chain, q0 in (
+        ("spatial_3r", paper.paper_chain(), paper.paper_q0()),
+        ("ur5[:3]", tk.load_chain("ur5", joints=UR5_JOINTS), np.array([0.3, -1.0, 1.4])),
+    ):
         point = chain.position(q0)
         pin.forwardKinematics(chain.model, chain.data, chain.to_pinocchio(q0))
         placement = chain.data.oMi[1]
@@ -436,8 +474,17 @@ def peer_problems():
         tangent = np.cross(axis, radial)
         beta = math.radians(30.0)
         normal = -math.cos(beta) * radial + math.sin(beta) * axis
-        out.append((name, chain, q0, {"circle": tk.Helix.from_frenet(point, tangent, normal, 2.0, 0.0),
-                                      "helix": tk.Helix.from_frenet(point, tangent, normal, 1.98, 0.2)}))
+        out.append(
+            (
+                name,
+                chain,
+                q0,
+                {
+                    "circle": tk.Helix.from_frenet(point, tangent, normal, 2.0, 0.0),
+                    "helix": tk.Helix.from_frenet(point, tangent, normal, 1.98, 0.2),
+                },
+            )
+        )
     return out
 
 
@@ -531,26 +578,63 @@ def pink_rows(quick: bool = False) -> list[dict] | str:
                 runs = [dict(tracker_at(chain, q0, path, p, accuracy, 1 if quick else 3), order=p) for p in orders]
                 fine = [r for r in runs if r["done"] and r["error"] <= accuracy] or runs
                 ours = min(fine, key=lambda r: r["seconds"])
-                rows.append({"robot": robot, "path": name, "accuracy": accuracy, "tracker": ours,
-                             "pink": pink_at(chain, q0, path, accuracy, 3 if quick else 5)})
+                rows.append(
+                    {
+                        "robot": robot,
+                        "path": name,
+                        "accuracy": accuracy,
+                        "tracker": ours,
+                        "pink": pink_at(chain, q0, path, accuracy, 3 if quick else 5),
+                    }
+                )
     return rows
 
 
 def pink_table(rows) -> str:
     if isinstance(rows, str):
         return rows
-    header = ["", "path", "accuracy", "trk p", "trk steps", "trk µs/step", "trk total", "trk error",
-              "pink dt", "pink steps", "pink µs/step", "pink total", "pink error", "pink/trk time"]
+    header = [
+        "",
+        "path",
+        "accuracy",
+        "trk p",
+        "trk steps",
+        "trk µs/step",
+        "trk total",
+        "trk error",
+        "pink dt",
+        "pink steps",
+        "pink µs/step",
+        "pink total",
+        "pink error",
+        "pink/trk time",
+    ]
     body = []
     for r in rows:
         a, b = r["tracker"], r["pink"]
-        body.append(["", f"{r['robot']} {r['path']}", f"{r['accuracy']:.0e}", str(a["order"]), str(a["steps"]),
-                     f"{a['seconds'] / max(a['steps'], 1) * 1e6:.0f}", f"{a['seconds']:.3f} s", f"{a['error']:.1e}",
-                     f"{b['dt']:.2e}", str(b["steps"]), f"{b['seconds'] / b['steps'] * 1e6:.0f}",
-                     f"{b['seconds']:.3f} s", f"{b['error']:.1e}", f"{b['seconds'] / a['seconds']:.1f}"])
-    title = (f"tracker (tk.track, steps from the error law) beside pink (FrameTask + daqp, target at "
-             f"{PEER_SPEED} m/s), {PEER_LENGTH} m of each path, at equal largest path error")
-    return "\n".join([title] + aligned(header, body, left=2))
+        body.append(
+            [
+                "",
+                f"{r['robot']} {r['path']}",
+                f"{r['accuracy']:.0e}",
+                str(a["order"]),
+                str(a["steps"]),
+                f"{a['seconds'] / max(a['steps'], 1) * 1e6:.0f}",
+                f"{a['seconds']:.3f} s",
+                f"{a['error']:.1e}",
+                f"{b['dt']:.2e}",
+                str(b["steps"]),
+                f"{b['seconds'] / b['steps'] * 1e6:.0f}",
+                f"{b['seconds']:.3f} s",
+                f"{b['error']:.1e}",
+                f"{b['seconds'] / a['seconds']:.1f}",
+            ]
+        )
+    title = (
+        f"tracker (tk.track, steps from the error law) beside pink (FrameTask + daqp, target at "
+        f"{PEER_SPEED} m/s), {PEER_LENGTH} m of each path, at equal largest path error"
+    )
+    return "\n".join([title, *aligned(header, body, left=2)])
 
 
 SECTIONS = ("engine", "geometry", "pink", "steps")
@@ -559,9 +643,14 @@ SECTIONS = ("engine", "geometry", "pink", "steps")
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="few repetitions and tight caps (CI)")
-    parser.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS),
-                        help="the parts to run: engine (derivatives, ratios, batch), geometry (path kinds), "
-                             "pink (tracking beside pink), steps (adaptive against fixed steps); default all")
+    parser.add_argument(
+        "--sections",
+        nargs="+",
+        choices=SECTIONS,
+        default=list(SECTIONS),
+        help="the parts to run: engine (derivatives, ratios, batch), geometry (path kinds), "
+        "pink (tracking beside pink), steps (adaptive against fixed steps); default all",
+    )
     args = parser.parse_args(argv)
     if "engine" in args.sections:
         for problem in problems():
@@ -574,8 +663,10 @@ def main(argv=None) -> None:
         print()
         print(table(rows))
         for robot in ("spatial_3r", "ur5[:3]"):
-            print(f"growth of tracker's time with the order on {robot}: speed ratios ~ p^{growth(rows, robot):.2f}, "
-                  f"derivatives ~ p^{growth(rows, robot, 'tracker'):.2f}")
+            print(
+                f"growth of tracker's time with the order on {robot}: speed ratios ~ p^{growth(rows, robot):.2f}, "
+                f"derivatives ~ p^{growth(rows, robot, 'tracker'):.2f}"
+            )
         print("\nbatch speed ratios (order 3, bundled 3R, workspace_map):")
         for b in batch_rows(quick=args.quick):
             print(f"  N = {b['poses']:>6}: {b['us_per_pose']:.2f} µs per pose, peak memory {b['peak_mb']:.1f} MB")

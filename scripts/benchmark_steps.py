@@ -21,6 +21,7 @@ import numpy as np
 import tracker as tk
 from tracker import paper
 
+
 def _ik(chain, target, q):
     for _ in range(60):
         q = q + np.linalg.lstsq(chain.jacobian(q), target - chain.position(q), rcond=None)[0]
@@ -77,8 +78,10 @@ def main(argv=None) -> None:
     orders = (1, 3, 6) if not args.quick else (3,)
     limits = (1e-3, 1e-5, 1e-7) if not args.quick else (1e-3, 1e-5)
     print("steps to cover a path: steps from the error law (adaptive) beside the best fixed step")
-    print(f"  {'robot':<11}{'path':<14}{'p':>2}{'limit':>8}  {'adaptive':>9}{'ms':>9}{'max err':>10}"
-          f"  {'best step':>10}{'steps':>8}{'ms':>9}  {'steps ratio':>11}")
+    print(
+        f"  {'robot':<11}{'path':<14}{'p':>2}{'limit':>8}  {'adaptive':>9}{'ms':>9}{'max err':>10}"
+        f"  {'best step':>10}{'steps':>8}{'ms':>9}  {'steps ratio':>11}"
+    )
     worst = 0.0
     for robot, name, chain, q0, path, length in cases(args.quick):
         for order in orders:
@@ -94,8 +97,10 @@ def main(argv=None) -> None:
                     fixed_text = f"{step:>10.3g}{result.n_steps:>8}{1e3 * fixed_seconds:>9.1f}"
                     ratio = f"{adaptive.n_steps / result.n_steps:.2f}"
                 end = "" if adaptive.stop_reason == "end of path" else f"  ({adaptive.stop_reason})"
-                print(f"  {robot:<11}{name:<14}{order:>2}{limit:>8.0e}  {adaptive.n_steps:>9}{1e3 * seconds:>9.1f}"
-                      f"{adaptive.max_error:>10.2e}  {fixed_text}  {ratio:>11}{end}")
+                print(
+                    f"  {robot:<11}{name:<14}{order:>2}{limit:>8.0e}  {adaptive.n_steps:>9}{1e3 * seconds:>9.1f}"
+                    f"{adaptive.max_error:>10.2e}  {fixed_text}  {ratio:>11}{end}"
+                )
     print(f"largest error over every run, as a share of its limit: {worst:.3f}")
 
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """1. Speed ratios of any order for a chain loaded from a URDF, on a helix through its tip.
 
-    python scripts/speed_ratios.py spatial_3r --q0 40 10 70 --order 6 --leading joint2
+python scripts/speed_ratios.py spatial_3r --q0 40 10 70 --order 6 --leading joint2
 """
 
 import argparse

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """2. Track a helix turn with correction, then time the joint path at two speeds.
 
-    python scripts/track_helix.py spatial_3r --order 3 --step 0.005
+python scripts/track_helix.py spatial_3r --order 3 --step 0.005
 """
 
 import argparse
@@ -17,8 +17,12 @@ def main(argv=None) -> None:
     parser.add_argument("urdf", help="URDF file or example-robot-data name")
     parser.add_argument("--joints", nargs="+")
     parser.add_argument("--order", type=int, default=3)
-    parser.add_argument("--step", type=float, default=None,
-                        help="fixed step [rad] of the leading joint (default: chosen from the error law)")
+    parser.add_argument(
+        "--step",
+        type=float,
+        default=None,
+        help="fixed step [rad] of the leading joint (default: chosen from the error law)",
+    )
     parser.add_argument("--error-limit", type=float, default=1e-3, help="[m]")
     parser.add_argument("--turns", type=float, default=1.0)
     parser.add_argument("--out", help="save the run (.npz)")
@@ -29,13 +33,21 @@ def main(argv=None) -> None:
     q_guess = np.radians([20.0, 10.0, 60.0])[: chain.n_joints]
     start = chain.position(q_guess)
     helix = tk.Helix(start - [0.3, 0.0, 0.0], 0.3, 0.05, axis=[0, 0, 1], start=[1, 0, 0])
-    run = tk.track(chain, q_guess, helix, order=args.order, step=args.step, error_limit=args.error_limit,
-                   length=args.turns * 2 * np.pi / helix.omega)
+    run = tk.track(
+        chain,
+        q_guess,
+        helix,
+        order=args.order,
+        step=args.step,
+        error_limit=args.error_limit,
+        length=args.turns * 2 * np.pi / helix.omega,
+    )
     print(run.summary())
     for speed in (0.1, 0.5):  # [m/s]: the same joint path, two clocks
         times = np.linspace(0, run.arc_length / speed, 5)
         traj = timing.timed_trajectory(run, timing.constant_speed(speed, run.s[0]), times, order=2)
-        print(f"at {speed} m/s: max |q̇| = {np.abs(traj.qd).max():.3f} rad/s, max |q̈| = {np.abs(traj.qdd).max():.3f} rad/s²")
+        qd, qdd = np.abs(traj.qd).max(), np.abs(traj.qdd).max()
+        print(f"at {speed} m/s: max |q̇| = {qd:.3f} rad/s, max |q̈| = {qdd:.3f} rad/s²")
     if args.out:
         run.save(args.out)
         print(f"saved {args.out}")

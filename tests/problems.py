@@ -46,8 +46,9 @@ def random_chain_urdf(rng: np.random.Generator, kinds=None, base=None) -> str:
     parent = "base"
     if base is not None:
         links.append("<link name='world'/>")
-        joints.append(f"<joint name='world_fixed' type='fixed'><parent link='world'/><child link='base'/>"
-                      f"{_origin(*base)}</joint>")
+        joints.append(
+            f"<joint name='world_fixed' type='fixed'><parent link='world'/><child link='base'/>{_origin(*base)}</joint>"
+        )
     for i, kind in enumerate(kinds):
         child = f"link{i + 1}"
         links.append(f"<link name='{child}'/>")
@@ -56,12 +57,16 @@ def random_chain_urdf(rng: np.random.Generator, kinds=None, base=None) -> str:
         xyz = rng.uniform(-0.6, 0.6, size=3) if i else rng.uniform(-0.2, 0.2, size=3)
         rpy = rng.uniform(-np.pi, np.pi, size=3)
         limit = "" if kind == "continuous" else "<limit lower='-10' upper='10' effort='1' velocity='1'/>"
-        joints.append(f"<joint name='j{i + 1}' type='{kind}'><parent link='{parent}'/><child link='{child}'/>"
-                      f"{_origin(xyz, rpy)}<axis xyz='{axis[0]:.12g} {axis[1]:.12g} {axis[2]:.12g}'/>{limit}</joint>")
+        joints.append(
+            f"<joint name='j{i + 1}' type='{kind}'><parent link='{parent}'/><child link='{child}'/>"
+            f"{_origin(xyz, rpy)}<axis xyz='{axis[0]:.12g} {axis[1]:.12g} {axis[2]:.12g}'/>{limit}</joint>"
+        )
         parent = child
     links.append("<link name='tip'/>")
-    joints.append(f"<joint name='tip_fixed' type='fixed'><parent link='{parent}'/><child link='tip'/>"
-                  f"{_origin(rng.uniform(-0.6, 0.6, size=3), (0, 0, 0))}</joint>")
+    joints.append(
+        f"<joint name='tip_fixed' type='fixed'><parent link='{parent}'/><child link='tip'/>"
+        f"{_origin(rng.uniform(-0.6, 0.6, size=3), (0, 0, 0))}</joint>"
+    )
     return "<robot name='random_chain'>" + "".join(links) + "".join(joints) + "</robot>"
 
 
@@ -90,7 +95,10 @@ def well_conditioned_pose(chain: tk.Chain, rng: np.random.Generator, tangent_fn,
         jac = chain.jacobian(q0)
         tangent = tangent_fn(point, jac)
         lead = int(choose_leading(jac, tangent))
-        if np.linalg.cond(coordination_matrix(jac, tangent, lead)) < max_condition and np.linalg.cond(jac) < max_condition:
+        if (
+            np.linalg.cond(coordination_matrix(jac, tangent, lead)) < max_condition
+            and np.linalg.cond(jac) < max_condition
+        ):
             return q0
     raise RuntimeError("no well-conditioned pose found")
 
@@ -100,12 +108,17 @@ def curve_through(kind: str, point: np.ndarray, tangent: np.ndarray, normal: np.
     if kind == "helix":
         return tk.Helix.from_frenet(point, tangent, normal, rng.uniform(0.3, 1.5), rng.uniform(-1.0, 1.0))
     if kind == "varying":  # κ' and τ' (and κ'') non-zero
-        return tk.FrenetPath(point, tangent, normal, curvature=[rng.uniform(0.3, 1.0), rng.uniform(-1, 1),
-                                                                 rng.uniform(-1, 1)],
-                             torsion=[rng.uniform(-1, 1), rng.uniform(-1, 1)])
+        return tk.FrenetPath(
+            point,
+            tangent,
+            normal,
+            curvature=[rng.uniform(0.3, 1.0), rng.uniform(-1, 1), rng.uniform(-1, 1)],
+            torsion=[rng.uniform(-1, 1), rng.uniform(-1, 1)],
+        )
     if kind == "inflection":  # κ = 0, κ' ≠ 0, at P
-        return tk.FrenetPath(point, tangent, normal, curvature=[0.0, rng.uniform(0.5, 1.5)],
-                             torsion=[rng.uniform(-0.5, 0.5)])
+        return tk.FrenetPath(
+            point, tangent, normal, curvature=[0.0, rng.uniform(0.5, 1.5)], torsion=[rng.uniform(-0.5, 0.5)]
+        )
     if kind == "line":
         return tk.Line(point, tangent)
     if kind == "parametric":  # a cubic-ish curve in a non-arc-length parameter, P at t = 0
@@ -113,8 +126,14 @@ def curve_through(kind: str, point: np.ndarray, tangent: np.ndarray, normal: np.
         c1, c2, c3 = rng.uniform(0.5, 1.5), rng.uniform(-0.6, 0.6), rng.uniform(-0.4, 0.4)
 
         def curve(t):
-            return [point[i] + c1 * tangent[i] * (t + 0.3 * t * t) + c2 * normal[i] * t * t
-                    + c3 * b[i] * t * t * t + 0.1 * normal[i] * np.sin(2 * t) * t for i in range(3)]
+            return [
+                point[i]
+                + c1 * tangent[i] * (t + 0.3 * t * t)
+                + c2 * normal[i] * t * t
+                + c3 * b[i] * t * t * t
+                + 0.1 * normal[i] * np.sin(2 * t) * t
+                for i in range(3)
+            ]
 
         return tk.ParametricPath(curve, (-0.5, 0.5))
     raise ValueError(kind)

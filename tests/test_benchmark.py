@@ -5,7 +5,6 @@ import subprocess
 import sys
 
 import pytest
-
 from problems import ROOT
 
 spec = importlib.util.spec_from_file_location("benchmark", ROOT / "scripts" / "benchmark.py")
@@ -33,8 +32,9 @@ def test_rtb_agrees_where_installed():
 
 
 def test_quick_benchmark_prints_every_row():
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "benchmark.py"), "--quick"], capture_output=True,
-                          text=True, timeout=900)
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "benchmark.py"), "--quick"], capture_output=True, text=True, timeout=900
+    )
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     for robot in ("spatial_3r", "ur5[:3]"):

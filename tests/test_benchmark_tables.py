@@ -4,9 +4,9 @@ distance both peers are measured by."""
 import importlib.util
 
 import numpy as np
+from problems import ROOT
 
 import tracker as tk
-from problems import ROOT
 
 spec = importlib.util.spec_from_file_location("benchmark", ROOT / "scripts" / "benchmark.py")
 benchmark = importlib.util.module_from_spec(spec)
@@ -16,9 +16,10 @@ spec.loader.exec_module(benchmark)
 def test_columns_align_with_long_entries():
     """'not installed' no longer runs into its neighbours: every column starts at the same place
     on every line, entries separated by at least two spaces."""
-    lines = benchmark.aligned(["robot", "p", "FD", "RTB", "SymPy"],
-                              [["spatial_3r", "1", "69.1", "not installed", "not installed"],
-                               ["ur5[:3]", "12", "132.2", "1.5", "> 1 s"]])
+    lines = benchmark.aligned(
+        ["robot", "p", "FD", "RTB", "SymPy"],
+        [["spatial_3r", "1", "69.1", "not installed", "not installed"], ["ur5[:3]", "12", "132.2", "1.5", "> 1 s"]],
+    )
     assert "69.1  not installed  not installed" in lines[1]
     ends = {len(line) for line in lines}
     assert len(ends) == 1  # right-aligned last column: every line ends at the same place

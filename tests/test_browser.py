@@ -31,26 +31,58 @@ LEGEND = (160, 230)  # rows, columns the legend overlay covers (top left)
 # their pixels are fewer (measured 2.0 % and 4.3 %), so their outline is checked as well.
 ROBOTS = {
     "spatial_3r": ("spatial_3r", None, (40, 10, 70), cli.PAPER_PATH_SPEC, 0.2, 0.018),
-    "panda": ("panda", ["panda_joint1", "panda_joint2", "panda_joint4"], (0, 30, -90),
-              "helix tangent=0,1,1 normal=-1,0,0 curvature=2 torsion=1", 0.1, 0.10),
-    "solo12_leg": ("solo12", ["FL_HAA", "FL_HFE", "FL_KFE"], (0, 40, -80),
-                   "helix tangent=0,1,1 normal=-1,0,0 curvature=5 torsion=2", 0.05, 0.10),
-    "ur10": ("ur10", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"], (0, -60, 90),
-             "helix tangent=0,1,1 normal=-1,0,0 curvature=1 torsion=0.5", 0.2, 0.04),
+    "panda": (
+        "panda",
+        ["panda_joint1", "panda_joint2", "panda_joint4"],
+        (0, 30, -90),
+        "helix tangent=0,1,1 normal=-1,0,0 curvature=2 torsion=1",
+        0.1,
+        0.10,
+    ),
+    "solo12_leg": (
+        "solo12",
+        ["FL_HAA", "FL_HFE", "FL_KFE"],
+        (0, 40, -80),
+        "helix tangent=0,1,1 normal=-1,0,0 curvature=5 torsion=2",
+        0.05,
+        0.10,
+    ),
+    "ur10": (
+        "ur10",
+        ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"],
+        (0, -60, 90),
+        "helix tangent=0,1,1 normal=-1,0,0 curvature=1 torsion=0.5",
+        0.2,
+        0.04,
+    ),
 }
 
 
 def screenshot(html, png) -> np.ndarray:
     import matplotlib.image
 
-    command = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-               "--disable-dev-shm-usage", "--disable-quic", "--no-first-run", "--disable-background-networking",
-               "--disable-component-update", "--disable-sync", f"--window-size={WIDTH},{HEIGHT}",
-               "--virtual-time-budget=8000", f"--screenshot={png}", f"file://{html}"]
+    command = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--enable-unsafe-swiftshader",
+        "--disable-dev-shm-usage",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--window-size={WIDTH},{HEIGHT}",
+        "--virtual-time-budget=8000",
+        f"--screenshot={png}",
+        f"file://{html}",
+    ]
     for attempt in range(3):  # a headless start can hang now and then: retry with a fresh profile
         try:
-            subprocess.run(command + [f"--user-data-dir={tempfile.mkdtemp()}"], check=True, capture_output=True,
-                           timeout=60)
+            subprocess.run(
+                [*command, f"--user-data-dir={tempfile.mkdtemp()}"], check=True, capture_output=True, timeout=60
+            )
             break
         except subprocess.TimeoutExpired:
             if attempt == 2:
@@ -126,14 +158,15 @@ def test_generated_paths_stay_near_the_desired_path_and_are_smooth():
         for order, g in generated_paths(chain, q0, path, (1, 2, 3)).items():
             assert g.error.max() <= TOLERANCE * chain_size(chain, q0) * 1.05, (name, order)
             seg = np.diff(g.points, axis=0)
-            cos = np.sum(seg[1:] * seg[:-1], axis=1) / np.linalg.norm(seg[1:], axis=1) / np.linalg.norm(
-                seg[:-1], axis=1)
+            cos = (
+                np.sum(seg[1:] * seg[:-1], axis=1) / np.linalg.norm(seg[1:], axis=1) / np.linalg.norm(seg[:-1], axis=1)
+            )
             assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 10, (name, order)
 
 
 def test_legend_is_on_the_page(tmp_path):
     """The static page carries the legend: desired path and each order with its colour."""
-    scene, _, shown, _ = scene_pages("spatial_3r", tmp_path)
+    _scene, _, shown, _ = scene_pages("spatial_3r", tmp_path)
     page = shown.read_text()
     assert 'id="tracker-legend"' in page and "desired path" in page
     for order in (1, 2, 3):

@@ -6,9 +6,9 @@ import sys
 
 import numpy as np
 import pytest
+from problems import PAPER_Q0, ROOT, SPATIAL_3R, paper_chain, paper_helix
 
 import tracker as tk
-from problems import PAPER_Q0, ROOT, SPATIAL_3R, paper_chain, paper_helix
 from tracker import cli
 
 PAPER = ["--q0", "40", "10", "70", "--degrees", "--path", cli.PAPER_PATH_SPEC, "--leading", "joint2"]
@@ -28,7 +28,7 @@ def test_ratios_json_equals_the_library(capsys):
     chain = paper_chain()
     lib = tk.speed_ratios(chain, PAPER_Q0, paper_helix(chain), 6, leading="joint2")
     assert data["joint_names"] == lib.joint_names and data["leading"] == "joint2"
-    for name, row in zip(lib.joint_names, lib.ratios):
+    for name, row in zip(lib.joint_names, lib.ratios, strict=False):
         np.testing.assert_allclose(data["ratios"][name], row, atol=1e-12)
     np.testing.assert_allclose(data["arc_length_rates"], lib.arc_length_rates, atol=1e-12)
 
@@ -39,10 +39,12 @@ def test_ratios_table(capsys):
 
 
 def test_ratios_with_a_frenet_spec_in_json(capsys):
-    spec = json.dumps({"kind": "frenet", "tangent": [0, 1, 1], "normal": [-1, 0, 0], "curvature": [0.5],
-                       "torsion": [0.5]})
-    code, out, _ = run_cli(capsys, "ratios", SPATIAL_3R, "--q0", 40, 10, 70, "--degrees", "--path", spec,
-                           "--leading", "joint2", "--json")
+    spec = json.dumps(
+        {"kind": "frenet", "tangent": [0, 1, 1], "normal": [-1, 0, 0], "curvature": [0.5], "torsion": [0.5]}
+    )
+    code, out, _ = run_cli(
+        capsys, "ratios", SPATIAL_3R, "--q0", 40, 10, 70, "--degrees", "--path", spec, "--leading", "joint2", "--json"
+    )
     assert code == 0 and json.loads(out)["ratios"]["joint3"][2] == pytest.approx(0.3481, abs=5e-5)
 
 
@@ -65,8 +67,16 @@ def test_inspect_chains_are_the_ones_load_chain_builds(capsys):
     assert code == 0
     rows = [line.strip() for line in out.split("regional chains")[1].splitlines()[1:] if " -> " in line]
     assert len(rows) > 40
-    assert len({line.index(" -> ") for line in out.splitlines() if line.startswith("  ") and " -> " in line
-                and "," in line}) == 1  # one column for the frames
+    assert (
+        len(
+            {
+                line.index(" -> ")
+                for line in out.splitlines()
+                if line.startswith("  ") and " -> " in line and "," in line
+            }
+        )
+        == 1
+    )  # one column for the frames
     for row in rows[:: max(1, len(rows) // 8)]:
         joints, frame = row.split(" -> ")
         chain = tk.load_chain("tiago", joints=[j.strip() for j in joints.split(",")])
@@ -84,10 +94,12 @@ def test_inspect_chains_are_the_ones_load_chain_builds(capsys):
 
 def test_default_frame_is_the_end_of_the_chain():
     """The default tracked frame is the chain's end, not a visual, finger or sensor frame."""
-    assert tk.load_chain("ur10", joints=["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]).frame_name \
-        == "tool0"
-    assert tk.load_chain("panda", joints=["panda_joint1", "panda_joint2", "panda_joint4"]).frame_name \
-        == "panda_hand_tcp"
+    assert (
+        tk.load_chain("ur10", joints=["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]).frame_name == "tool0"
+    )
+    assert (
+        tk.load_chain("panda", joints=["panda_joint1", "panda_joint2", "panda_joint4"]).frame_name == "panda_hand_tcp"
+    )
     assert tk.load_chain("solo12", joints=["FL_HAA", "FL_HFE", "FL_KFE"]).frame_name == "FL_FOOT"
     kinova = tk.load_chain("kinova", joints=["j2s6s200_joint_1", "j2s6s200_joint_2", "j2s6s200_joint_3"])
     assert "finger" not in kinova.frame_name
@@ -104,8 +116,9 @@ def test_unknown_robot_names_the_closest_matches():
 
 def test_track_saves_a_run(capsys, tmp_path):
     target = tmp_path / "run.npz"
-    code, out, _ = run_cli(capsys, "track", SPATIAL_3R, *PAPER, "--order", 3, "--step", 0.02, "--length", 0.3,
-                           "--out", target, "--quiet")
+    code, out, _ = run_cli(
+        capsys, "track", SPATIAL_3R, *PAPER, "--order", 3, "--step", 0.02, "--length", 0.3, "--out", target, "--quiet"
+    )
     assert code == 0 and "end of path" in out
     run = tk.TrackResult.load(target)
     assert run.arc_length == pytest.approx(0.3, abs=1e-9) and run.max_error < 1e-3
@@ -113,8 +126,9 @@ def test_track_saves_a_run(capsys, tmp_path):
 
 def test_view_writes_a_page(capsys, tmp_path):
     target = tmp_path / "scene.html"
-    code, out, _ = run_cli(capsys, "view", SPATIAL_3R, *PAPER, "--order", 2, "--length", 0.2, "--step", 0.02,
-                           "--html", target, "--quiet")
+    code, _out, _ = run_cli(
+        capsys, "view", SPATIAL_3R, *PAPER, "--order", 2, "--length", 0.2, "--step", 0.02, "--html", target, "--quiet"
+    )
     assert code == 0 and target.stat().st_size > 10_000 and "<html" in target.read_text()[:2000].lower()
 
 
@@ -135,18 +149,23 @@ def test_demo(capsys):
     assert code == 0 and out.count("end of path") == 3
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["ratios", "ur55", "--path", "line direction=0,0,1"], "neither a URDF file"),
-    (["ratios", "missing.urdf", "--path", "line direction=0,0,1"], "not found"),
-    (["ratios", str(SPATIAL_3R), "--path", "blob x=1"], "unknown path kind"),
-    (["ratios", str(SPATIAL_3R), "--path", "helix tangent=0,1,1"], "needs keys"),
-    (["ratios", str(SPATIAL_3R), "--path", "helix tangent=0,1,1 normal=0,1,0 curvature=1 torsion=0"],
-     "perpendicular"),
-    (["ratios", str(SPATIAL_3R), "--q0", "1", "2", "--path", "line direction=0,0,1"], "3 entries"),
-    (["ratios", str(SPATIAL_3R), "--q0", "a", "--path", "line direction=0,0,1"], "invalid float"),
-    (["ratios", str(SPATIAL_3R), "--order", "0", "--path", "line direction=0,0,1"], ">= 1"),
-    (["track", str(SPATIAL_3R), "--step", "-1", "--path", "line direction=0,0,1 length=1"], "step"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["ratios", "ur55", "--path", "line direction=0,0,1"], "neither a URDF file"),
+        (["ratios", "missing.urdf", "--path", "line direction=0,0,1"], "not found"),
+        (["ratios", str(SPATIAL_3R), "--path", "blob x=1"], "unknown path kind"),
+        (["ratios", str(SPATIAL_3R), "--path", "helix tangent=0,1,1"], "needs keys"),
+        (
+            ["ratios", str(SPATIAL_3R), "--path", "helix tangent=0,1,1 normal=0,1,0 curvature=1 torsion=0"],
+            "perpendicular",
+        ),
+        (["ratios", str(SPATIAL_3R), "--q0", "1", "2", "--path", "line direction=0,0,1"], "3 entries"),
+        (["ratios", str(SPATIAL_3R), "--q0", "a", "--path", "line direction=0,0,1"], "invalid float"),
+        (["ratios", str(SPATIAL_3R), "--order", "0", "--path", "line direction=0,0,1"], ">= 1"),
+        (["track", str(SPATIAL_3R), "--step", "-1", "--path", "line direction=0,0,1 length=1"], "step"),
+    ],
+)
 def test_bad_input_prints_one_line_and_exits_non_zero(argv, words):
     """Run as a user would (a subprocess): exit code 2, one line on stderr, no traceback."""
     proc = subprocess.run([sys.executable, "-m", "tracker.cli", *argv], capture_output=True, text=True, cwd=ROOT)

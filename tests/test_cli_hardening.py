@@ -5,10 +5,10 @@ import subprocess
 import sys
 
 import pytest
+from problems import SPATIAL_3R
 
 import tracker as tk
 from tracker import cli
-from problems import SPATIAL_3R
 
 LINE = ["--path", "line direction=0,1,1"]
 
@@ -19,23 +19,26 @@ def run_cli(capsys, *argv):
     return code, out, err
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["reproduce", "--step-degrees", "0"], "--step-degrees"),
-    (["reproduce", "--step-degrees", "nan"], "--step-degrees"),
-    (["reproduce", "--order", "0"], "--order"),
-    (["demo", "--order", "100"], "<= 40"),
-    (["ratios", SPATIAL_3R, *LINE, "--q0", "nan", "0", "0"], "--q0"),
-    (["ratios", SPATIAL_3R, *LINE, "--offset", "0", "0", "inf"], "--offset"),
-    (["track", SPATIAL_3R, *LINE, "--step", "0"], "--step"),
-    (["track", SPATIAL_3R, *LINE, "--error-limit", "-1"], "--error-limit"),
-    (["track", SPATIAL_3R, *LINE, "--length", "inf"], "--length"),
-    (["track", SPATIAL_3R, *LINE, "--out", ""], "empty"),
-    (["view", SPATIAL_3R, *LINE, "--run", "/nonexistent.npz"], "no such file"),
-    (["view", SPATIAL_3R, *LINE, "--run", SPATIAL_3R], "not a run"),
-    (["ratios", "x" * 5000, *LINE], "at most"),
-    (["inspect", "y" * 300], "cannot be looked up"),
-    (["ratios", SPATIAL_3R, "--path", "nope.json"], "file not found"),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["reproduce", "--step-degrees", "0"], "--step-degrees"),
+        (["reproduce", "--step-degrees", "nan"], "--step-degrees"),
+        (["reproduce", "--order", "0"], "--order"),
+        (["demo", "--order", "100"], "<= 40"),
+        (["ratios", SPATIAL_3R, *LINE, "--q0", "nan", "0", "0"], "--q0"),
+        (["ratios", SPATIAL_3R, *LINE, "--offset", "0", "0", "inf"], "--offset"),
+        (["track", SPATIAL_3R, *LINE, "--step", "0"], "--step"),
+        (["track", SPATIAL_3R, *LINE, "--error-limit", "-1"], "--error-limit"),
+        (["track", SPATIAL_3R, *LINE, "--length", "inf"], "--length"),
+        (["track", SPATIAL_3R, *LINE, "--out", ""], "empty"),
+        (["view", SPATIAL_3R, *LINE, "--run", "/nonexistent.npz"], "no such file"),
+        (["view", SPATIAL_3R, *LINE, "--run", SPATIAL_3R], "not a run"),
+        (["ratios", "x" * 5000, *LINE], "at most"),
+        (["inspect", "y" * 300], "cannot be looked up"),
+        (["ratios", SPATIAL_3R, "--path", "nope.json"], "file not found"),
+    ],
+)
 def test_bad_arguments_are_one_line(capsys, argv, words):
     code, out, err = run_cli(capsys, *argv)
     assert code == 2 and out == ""
@@ -67,6 +70,7 @@ def _with_handler(parser, command, handler):
 def test_ctrl_c_is_one_line_and_130(capsys, monkeypatch):
     """Ctrl-C anywhere in a subcommand (also a second one while a partial result is assembled,
     which reaches main as the same KeyboardInterrupt) gives one line and status 130."""
+
     def interrupted(args):
         try:
             raise KeyboardInterrupt
@@ -87,7 +91,8 @@ def test_malformed_urdf_prints_only_our_line(tmp_path):
     stderr (in a real process, where C++ writes to file descriptor 2)."""
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot name='x'><link name='a'></robot>")
-    done = subprocess.run([sys.executable, "-m", "tracker.cli", "ratios", str(bad), *LINE], capture_output=True,
-                          text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "tracker.cli", "ratios", str(bad), *LINE], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 2
     assert len(done.stderr.splitlines()) == 1 and "not well-formed XML" in done.stderr, done.stderr

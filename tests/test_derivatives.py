@@ -4,9 +4,9 @@ from math import factorial
 
 import numpy as np
 import pytest
+from problems import paper_chain, write_random_chain
 
 import tracker as tk
-from problems import paper_chain, write_random_chain
 
 NAMED = [
     ("ur5", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]),
@@ -25,7 +25,7 @@ def _chains(tmp_path, count=6):
 @pytest.fixture(scope="module")
 def named_chains():
     chains = [tk.load_chain(name, joints=joints) for name, joints in NAMED if name != "double_pendulum"]
-    return chains + [tk.load_chain("double_pendulum", frame="link2", offset=(0.0, 0.0, 0.2))]
+    return [*chains, tk.load_chain("double_pendulum", frame="link2", offset=(0.0, 0.0, 0.2))]
 
 
 def test_multilinear_form_equals_pinocchio_forward_kinematics(tmp_path, named_chains):
@@ -93,7 +93,7 @@ def test_high_orders_equal_finite_differences_of_pinocchio(tmp_path, order):
         def q_of(lam):
             return q0 + (lam ** np.arange(1, order + 1) / fact) @ series
 
-        fd = sum(w * chain.position(q_of(x)) for w, x in zip(weights, points))
+        fd = sum(w * chain.position(q_of(x)) for w, x in zip(weights, points, strict=False))
         jet = chain.position_derivatives(q0, series, order, layout="order-major")[-1]
         np.testing.assert_allclose(jet, fd, rtol=0, atol=1e-6 * max(1.0, np.abs(jet).max()))
 
@@ -152,5 +152,7 @@ def test_joint_series_are_joints_by_orders_and_ambiguous_shapes_are_refused():
         chain.position_derivatives(q0, by_joint, 5, layout="rows")
     helix = tk.Helix.from_frenet(chain.position(q0), np.array([0, 1, 1]) / np.sqrt(2), [-1, 0, 0], 0.5, 0.5)
     result = tk.speed_ratios(chain, q0, helix, 3)
-    np.testing.assert_allclose(chain.position_derivatives(q0, result, 3),
-                               chain.position_derivatives(q0, result.ratios, 3, layout="joint-major"))
+    np.testing.assert_allclose(
+        chain.position_derivatives(q0, result, 3),
+        chain.position_derivatives(q0, result.ratios, 3, layout="joint-major"),
+    )

@@ -7,9 +7,9 @@ import subprocess
 import sys
 
 import numpy as np
+from problems import ROOT, SPATIAL_3R, random_frame, write_random_chain
 
 import tracker as tk
-from problems import ROOT, SPATIAL_3R, random_frame, write_random_chain
 from tracker import batch
 
 _PROBE = """
@@ -54,7 +54,7 @@ def test_kernels_as_plain_python_equal_the_compiled_ones(tmp_path):
         assert proc.returncode == 0, proc.stderr[-2000:]
         results.append(json.loads(proc.stdout.strip().splitlines()[-1]))
     assert results[0]["interpreted"] and not results[1]["interpreted"]
-    for plain, fast in zip(results[0]["cases"], results[1]["cases"]):
+    for plain, fast in zip(results[0]["cases"], results[1]["cases"], strict=False):
         for key in ("derivatives", "jacobian", "ratios", "rates"):
             a, b = np.array(plain[key]), np.array(fast[key])
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(b).max()))

@@ -4,8 +4,6 @@ by the jets the solver used), the distance by the path's own closest-point searc
 
 import numpy as np
 import pytest
-
-import tracker as tk
 from problems import (
     curve_through,
     error_slope,
@@ -15,6 +13,8 @@ from problems import (
     well_conditioned_pose,
     write_random_chain,
 )
+
+import tracker as tk
 
 ORDERS = range(1, 7)
 CURVES = ["helix", "varying", "inflection", "line"]

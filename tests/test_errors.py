@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from problems import PAPER_N, PAPER_Q0, PAPER_T, SPATIAL_3R, paper_chain, paper_helix
 
 import tracker as tk
-from problems import PAPER_N, PAPER_Q0, PAPER_T, SPATIAL_3R, paper_chain, paper_helix
 
 
 def test_missing_urdf(tmp_path):
@@ -21,9 +21,11 @@ def test_malformed_urdf(tmp_path):
 
 def test_urdf_with_a_joint_to_a_missing_link(tmp_path):
     bad = tmp_path / "bad.urdf"
-    bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'><parent link='a'/>"
-                   "<child link='ghost'/><axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/>"
-                   "</joint></robot>")
+    bad.write_text(
+        "<robot name='x'><link name='a'/><joint name='j' type='revolute'><parent link='a'/>"
+        "<child link='ghost'/><axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/>"
+        "</joint></robot>"
+    )
     with pytest.raises(tk.ChainLoadError, match="could not load URDF"):
         tk.load_chain(bad)
 
@@ -82,7 +84,7 @@ def test_point_not_on_path_reports_the_distance():
     chain = paper_chain()
     binormal = np.cross(PAPER_T, PAPER_N)  # the helix is 0.01 m away along its binormal
     shifted = tk.Helix.from_frenet(chain.position(PAPER_Q0) + 0.01 * binormal, PAPER_T, PAPER_N, 0.5, 0.5)
-    with pytest.raises(tk.PointNotOnPathError, match="0.01 m from the path") as info:
+    with pytest.raises(tk.PointNotOnPathError, match=r"0\.01 m from the path") as info:
         tk.speed_ratios(chain, PAPER_Q0, shifted, 2)
     assert info.value.distance == pytest.approx(0.01, rel=1e-3)
 
@@ -185,8 +187,7 @@ def test_a_locked_mimic_follows_its_locked_leader(tmp_path):
     q = np.array([0.2, -0.4, 0.5, 1.1])
     data = full.createData()
     pin.framesForwardKinematics(full, data, q)
-    np.testing.assert_allclose(chain.position([0.2, -0.4]), data.oMf[full.getFrameId("tip")].translation,
-                               atol=1e-12)
+    np.testing.assert_allclose(chain.position([0.2, -0.4]), data.oMf[full.getFrameId("tip")].translation, atol=1e-12)
 
 
 def test_z1_frames_sharing_a_name():
@@ -206,18 +207,24 @@ def test_a_zero_joint_axis(tmp_path):
         tk.load_chain(file)
 
 
-@pytest.mark.parametrize("kwargs, error, words", [
-    (dict(joints=[1, 2, 3]), tk.JointSelectionError, "joint names"),
-    (dict(joints="joint1"), tk.JointSelectionError, "list of joint names"),
-    (dict(frame=3), tk.FrameNotFoundError, "frame name"),
-    (dict(joints=["joint1", "joint2"], locked={"joint3": "abc"}, frame="tip"), tk.InvalidConfigurationError,
-     "finite number"),
-    (dict(locked={"joint1": 0.3}), tk.InvalidConfigurationError, "cannot be locked"),
-    (dict(locked=[("joint1", 0.3)]), tk.InvalidConfigurationError, "mapping"),
-    (dict(offset="abc"), tk.InvalidConfigurationError, "offset"),
-    (dict(offset=(1e200, 0, 0)), tk.InvalidConfigurationError, "at most"),
-    (dict(offset=(0, 0)), tk.InvalidConfigurationError, "offset"),
-])
+@pytest.mark.parametrize(
+    "kwargs, error, words",
+    [
+        (dict(joints=[1, 2, 3]), tk.JointSelectionError, "joint names"),
+        (dict(joints="joint1"), tk.JointSelectionError, "list of joint names"),
+        (dict(frame=3), tk.FrameNotFoundError, "frame name"),
+        (
+            dict(joints=["joint1", "joint2"], locked={"joint3": "abc"}, frame="tip"),
+            tk.InvalidConfigurationError,
+            "finite number",
+        ),
+        (dict(locked={"joint1": 0.3}), tk.InvalidConfigurationError, "cannot be locked"),
+        (dict(locked=[("joint1", 0.3)]), tk.InvalidConfigurationError, "mapping"),
+        (dict(offset="abc"), tk.InvalidConfigurationError, "offset"),
+        (dict(offset=(1e200, 0, 0)), tk.InvalidConfigurationError, "at most"),
+        (dict(offset=(0, 0)), tk.InvalidConfigurationError, "offset"),
+    ],
+)
 def test_wrong_argument_types_are_named(kwargs, error, words):
     with pytest.raises(error, match=words):
         tk.load_chain(SPATIAL_3R, **kwargs)
@@ -262,21 +269,25 @@ def test_hessian_layout_is_decided_by_finite_differences():
     for var in range(3):
         e = np.zeros(3)
         e[var] = h
-        np.testing.assert_allclose(hess[:, :, var], (chain.jacobian(q + e) - chain.jacobian(q - e)) / (2 * h),
-                                   atol=1e-7)
+        np.testing.assert_allclose(
+            hess[:, :, var], (chain.jacobian(q + e) - chain.jacobian(q - e)) / (2 * h), atol=1e-7
+        )
 
 
 def test_urdfdom_error_lines_stay_off_stderr(tmp_path, capfd):
     bad = tmp_path / "bad.urdf"
-    bad.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'><parent link='a'/>"
-                   "<child link='ghost'/><axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/>"
-                   "</joint></robot>")
+    bad.write_text(
+        "<robot name='x'><link name='a'/><joint name='j' type='revolute'><parent link='a'/>"
+        "<child link='ghost'/><axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/>"
+        "</joint></robot>"
+    )
     with pytest.raises(tk.ChainLoadError, match="ghost"):
         tk.load_chain(bad)
     assert capfd.readouterr().err == ""
 
 
 # -- hardening: orders, jets, timing, batch ----------------------------------------------------
+
 
 @pytest.mark.parametrize("order", [41, 64, 171, 10**6])
 def test_orders_above_the_largest_supported(order):
@@ -298,14 +309,17 @@ def test_the_largest_supported_order_gives_finite_ratios():
     assert result.residual <= 1e-10 * np.abs(result.ratios).max()
 
 
-@pytest.mark.parametrize("function", [
-    lambda t: [__import__("math").sin(t), 0.0, t],
-    lambda t: [float(t), 0.0, t],
-    lambda t: [t if t > 0 else -t, 0.0, t],
-    lambda t: [abs(t), 0.0, t],
-    lambda t: [np.arcsin(t), 0.0, t],
-    lambda t: [t, 0.0, 1.0 if t == 0 else t],
-])
+@pytest.mark.parametrize(
+    "function",
+    [
+        lambda t: [__import__("math").sin(t), 0.0, t],
+        lambda t: [float(t), 0.0, t],
+        lambda t: [t if t > 0 else -t, 0.0, t],
+        lambda t: [abs(t), 0.0, t],
+        lambda t: [np.arcsin(t), 0.0, t],
+        lambda t: [t, 0.0, 1.0 if t == 0 else t],
+    ],
+)
 def test_functions_that_drop_the_taylor_variable_are_refused(function):
     """math.*, float(t), comparisons, branches and functions a Jet does not carry raise a
     TrackerError that says to use numpy functions (they used to give a constant curve)."""
@@ -324,19 +338,26 @@ def short_run():
     return tk.track(chain, PAPER_Q0, paper_helix(chain), 3, 0.02, 1e-3, length=0.3)
 
 
-@pytest.mark.parametrize("law, times, words", [
-    ("constant", [0.0, 100.0], "outside the run"),
-    ("constant", [-1.0], "outside the run"),
-    ("constant", [np.nan], "finite"),
-    ("nan speed", [0.5], "finite number"),
-    ("nan law", [0.5], "finite"),
-    ("branching", [0.5], "numpy functions"),
-])
+@pytest.mark.parametrize(
+    "law, times, words",
+    [
+        ("constant", [0.0, 100.0], "outside the run"),
+        ("constant", [-1.0], "outside the run"),
+        ("constant", [np.nan], "finite"),
+        ("nan speed", [0.5], "finite number"),
+        ("nan law", [0.5], "finite"),
+        ("branching", [0.5], "numpy functions"),
+    ],
+)
 def test_timing_never_returns_nan_or_extrapolates(short_run, law, times, words):
     from tracker import timing
 
-    laws = {"constant": lambda: timing.constant_speed(0.1), "nan speed": lambda: timing.constant_speed(np.nan),
-            "nan law": lambda: (lambda t: np.sqrt(t - 10.0)), "branching": lambda: (lambda t: t if t > 0 else 0 * t)}
+    laws = {
+        "constant": lambda: timing.constant_speed(0.1),
+        "nan speed": lambda: timing.constant_speed(np.nan),
+        "nan law": lambda: lambda t: np.sqrt(t - 10.0),
+        "branching": lambda: lambda t: t if t > 0 else 0 * t,
+    }
     with pytest.raises(tk.TrackerError, match=words):
         timing.timed_trajectory(short_run, laws[law](), times)
 

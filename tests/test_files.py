@@ -14,12 +14,12 @@ import uuid
 
 import numpy as np
 import pytest
+from problems import SPATIAL_3R
 
 import tracker as tk
 from tracker import cli
 from tracker.exceptions import OutputFileError
 from tracker.files import atomic_write, atomic_write_text, check_output_folder, check_output_path
-from problems import SPATIAL_3R
 
 LINE = ["--path", "line direction=0,1,1", "--quiet"]
 

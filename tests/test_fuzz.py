@@ -23,26 +23,30 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
+from problems import PAPER_Q0, ROOT, SPATIAL_3R, paper_chain, paper_helix
 
 import tracker as tk
-from problems import PAPER_Q0, ROOT, SPATIAL_3R, paper_chain, paper_helix
 from tracker import cli, spec, timing
 from tracker.batch import speed_ratios_batch
 
 PLANAR_2R = ROOT / "robots" / "planar_2r.urdf"
 # TRACKER_FUZZ_EXAMPLES=500 TRACKER_FUZZ_RANDOM=1 for a longer, fresh hunt; CI runs the fixed short one
-FUZZ = settings(max_examples=int(os.environ.get("TRACKER_FUZZ_EXAMPLES", 100)), deadline=4000,
-                derandomize=not os.environ.get("TRACKER_FUZZ_RANDOM"), suppress_health_check=[HealthCheck.too_slow])
+FUZZ = settings(
+    max_examples=int(os.environ.get("TRACKER_FUZZ_EXAMPLES", 100)),
+    deadline=4000,
+    derandomize=not os.environ.get("TRACKER_FUZZ_RANDOM"),
+    suppress_health_check=[HealthCheck.too_slow],
+)
 # for cases expected to fail until other work lands: few examples and no shrinking (it is slow
 # when a case fails in several ways), so they cost seconds, not minutes
-FUZZ_PENDING = settings(FUZZ, max_examples=min(FUZZ.max_examples, 25), phases=[Phase.explicit, Phase.generate],
-                        report_multiple_bugs=True)
+FUZZ_PENDING = settings(
+    FUZZ, max_examples=min(FUZZ.max_examples, 25), phases=[Phase.explicit, Phase.generate], report_multiple_bugs=True
+)
 
 OWNERS = {
     "tracking": "tracking parameters and speed_ratios' own checks (ratios.py, track.py) belong to the tracking "
-                "work in progress",
-    "paths": "path constructors (Line, Circle, Helix, FrenetPath, ParametricPath) belong to the path work in "
-             "progress",
+    "work in progress",
+    "paths": "path constructors (Line, Circle, Helix, FrenetPath, ParametricPath) belong to the path work in progress",
 }
 
 # -- strategies ------------------------------------------------------------------------------
@@ -52,8 +56,15 @@ weird_floats = st.one_of(
     st.sampled_from([0.0, -0.0, 1e-300, -1e-300, 1e300, -1e300, 1e-12, 0.5, -2.0, 3.0]),
 )
 small_floats = st.floats(min_value=-3.0, max_value=3.0, allow_nan=False)
-junk = st.one_of(st.none(), st.text(max_size=12), st.integers(-5, 5), weird_floats, st.booleans(),
-                 st.lists(st.integers(-2, 2), max_size=4), st.dictionaries(st.text(max_size=4), st.integers(), max_size=2))
+junk = st.one_of(
+    st.none(),
+    st.text(max_size=12),
+    st.integers(-5, 5),
+    weird_floats,
+    st.booleans(),
+    st.lists(st.integers(-2, 2), max_size=4),
+    st.dictionaries(st.text(max_size=4), st.integers(), max_size=2),
+)
 joint_names = st.sampled_from(["joint1", "joint2", "joint3", "tip_joint", "nope", ""])
 
 
@@ -73,14 +84,26 @@ def run(chain):
 
 # -- load_chain --------------------------------------------------------------------------------
 
+
 @FUZZ
-@given(source=st.one_of(st.sampled_from([str(SPATIAL_3R), str(PLANAR_2R), "double_pendulum", "ur55", "",
-                                         "x" * 5000, "/dev/null", str(ROOT)]), junk),
-       joints=st.one_of(st.none(), st.lists(st.one_of(joint_names, junk), max_size=4), junk),
-       frame=st.one_of(st.none(), st.sampled_from(["tip", "link2", "base_link", "nope"]), junk),
-       locked=st.one_of(st.none(), st.dictionaries(st.one_of(joint_names, st.text(max_size=6), st.integers()), st.one_of(weird_floats, junk),
-                                                   max_size=2), junk),
-       offset=st.one_of(st.none(), st.lists(weird_floats, min_size=0, max_size=4), junk))
+@given(
+    source=st.one_of(
+        st.sampled_from(
+            [str(SPATIAL_3R), str(PLANAR_2R), "double_pendulum", "ur55", "", "x" * 5000, "/dev/null", str(ROOT)]
+        ),
+        junk,
+    ),
+    joints=st.one_of(st.none(), st.lists(st.one_of(joint_names, junk), max_size=4), junk),
+    frame=st.one_of(st.none(), st.sampled_from(["tip", "link2", "base_link", "nope"]), junk),
+    locked=st.one_of(
+        st.none(),
+        st.dictionaries(
+            st.one_of(joint_names, st.text(max_size=6), st.integers()), st.one_of(weird_floats, junk), max_size=2
+        ),
+        junk,
+    ),
+    offset=st.one_of(st.none(), st.lists(weird_floats, min_size=0, max_size=4), junk),
+)
 def test_load_chain(source, joints, frame, locked, offset):
     try:
         chain = tk.load_chain(source, joints=joints, frame=frame, locked=locked, offset=offset)
@@ -92,14 +115,50 @@ def test_load_chain(source, joints, frame, locked, offset):
 
 # -- SPEC strings --------------------------------------------------------------------------------
 
-keys = st.sampled_from(["tangent", "normal", "curvature", "torsion", "turns", "direction", "length", "x", "y", "z",
-                        "t", "kind", "colour"])
-numbers_text = st.lists(st.one_of(st.sampled_from(["0", "1", "-1", "0.5", "nan", "inf", "1e300", "1e-300", "abc",
-                                                   ""]), st.floats(-2, 2).map(repr)), min_size=0, max_size=4).map(
-    ",".join)
-tokens = st.sampled_from(["t", "pi", "1", "2.5", "0", "+", "-", "*", "/", "**", "(", ")", "sin(", "cos(", "exp(",
-                          "log(", "sqrt(", "tan(", "abs(", "__class__", ".", "[", "]", "9**9**9", "lambda:", ",",
-                          "t if t else 0", "'a'", "1e400", "__import__('os')"])
+keys = st.sampled_from(
+    ["tangent", "normal", "curvature", "torsion", "turns", "direction", "length", "x", "y", "z", "t", "kind", "colour"]
+)
+numbers_text = st.lists(
+    st.one_of(
+        st.sampled_from(["0", "1", "-1", "0.5", "nan", "inf", "1e300", "1e-300", "abc", ""]), st.floats(-2, 2).map(repr)
+    ),
+    min_size=0,
+    max_size=4,
+).map(",".join)
+tokens = st.sampled_from(
+    [
+        "t",
+        "pi",
+        "1",
+        "2.5",
+        "0",
+        "+",
+        "-",
+        "*",
+        "/",
+        "**",
+        "(",
+        ")",
+        "sin(",
+        "cos(",
+        "exp(",
+        "log(",
+        "sqrt(",
+        "tan(",
+        "abs(",
+        "__class__",
+        ".",
+        "[",
+        "]",
+        "9**9**9",
+        "lambda:",
+        ",",
+        "t if t else 0",
+        "'a'",
+        "1e400",
+        "__import__('os')",
+    ]
+)
 expressions = st.lists(tokens, min_size=1, max_size=12).map("".join)
 
 
@@ -130,10 +189,8 @@ def _parse_only(text: str) -> None:
 @given(text=st.one_of(spec_texts(), st.text(max_size=60)))
 def test_spec_parsing(text):
     """Parsing and expression compilation alone: a dict, or an InvalidPathError."""
-    try:
+    with contextlib.suppress(tk.InvalidPathError):
         _parse_only(text)
-    except tk.InvalidPathError:
-        pass
 
 
 @FUZZ
@@ -158,17 +215,21 @@ def test_spec_build(text):
         path = spec.build(text, np.zeros(3))
     except tk.TrackerError:
         return
-    lo, hi = path.s_range
+    lo, _hi = path.s_range
     s = lo if math.isfinite(lo) else 0.0
     assert _finite(path.derivatives(s, 12))
 
 
 # -- speed_ratios (through the lead's checks) -------------------------------------------------------
 
+
 @FUZZ
-@given(q0=st.one_of(st.lists(st.one_of(small_floats, weird_floats), min_size=0, max_size=4), junk),
-       order=st.one_of(st.integers(-2, 70), junk), leading=st.one_of(st.none(), joint_names, junk),
-       s=st.one_of(st.none(), weird_floats))
+@given(
+    q0=st.one_of(st.lists(st.one_of(small_floats, weird_floats), min_size=0, max_size=4), junk),
+    order=st.one_of(st.integers(-2, 70), junk),
+    leading=st.one_of(st.none(), joint_names, junk),
+    s=st.one_of(st.none(), weird_floats),
+)
 def test_speed_ratios(chain, q0, order, leading, s):
     try:
         result = tk.speed_ratios(chain, q0, paper_helix(chain), order, leading=leading, s=s)
@@ -178,19 +239,32 @@ def test_speed_ratios(chain, q0, order, leading, s):
 
 
 @FUZZ_PENDING
-@given(direction=st.one_of(st.sampled_from([1, -1, 0, 2, -1.0, 0.5]), weird_floats, junk),
-       max_steps=st.one_of(st.integers(-5, 50), weird_floats, junk),
-       rejoin_length=st.one_of(st.none(), weird_floats, junk),
-       step=st.one_of(st.sampled_from([0.02, 0.05]), weird_floats), error_limit=st.one_of(st.just(1e-3), weird_floats),
-       length=st.one_of(st.sampled_from([0.02, 0.1]), weird_floats))
+@given(
+    direction=st.one_of(st.sampled_from([1, -1, 0, 2, -1.0, 0.5]), weird_floats, junk),
+    max_steps=st.one_of(st.integers(-5, 50), weird_floats, junk),
+    rejoin_length=st.one_of(st.none(), weird_floats, junk),
+    step=st.one_of(st.sampled_from([0.02, 0.05]), weird_floats),
+    error_limit=st.one_of(st.just(1e-3), weird_floats),
+    length=st.one_of(st.sampled_from([0.02, 0.1]), weird_floats),
+)
 def test_track_parameters(chain, direction, max_steps, rejoin_length, step, error_limit, length):
     """Tracking parameters: a finite run moving the way it was asked, or a TrackerError
     (direction=nan used to run backwards, max_steps=-5 was accepted)."""
     if isinstance(step, float) and isinstance(length, float) and 0 < step < 1e-3 and length > 0.2:
         step = 0.02  # keep every example short: a tiny step over a long path is a legitimately long run
     try:
-        result = tk.track(chain, PAPER_Q0, paper_helix(chain), 2, step, error_limit, length=length,
-                          direction=direction, max_steps=max_steps, rejoin_length=rejoin_length)
+        result = tk.track(
+            chain,
+            PAPER_Q0,
+            paper_helix(chain),
+            2,
+            step,
+            error_limit,
+            length=length,
+            direction=direction,
+            max_steps=max_steps,
+            rejoin_length=rejoin_length,
+        )
     except tk.TrackerError:
         return
     assert direction in (1, -1), f"direction={direction!r} was accepted"
@@ -227,10 +301,14 @@ def test_parametric_paths(name, lo, width, order):
 
 # -- timing -----------------------------------------------------------------------------------------
 
+
 @FUZZ
-@given(speed=weird_floats, s0=st.one_of(st.just(None), weird_floats),
-       times=st.one_of(st.lists(st.one_of(st.floats(-1, 5), weird_floats), max_size=4), junk),
-       order=st.one_of(st.integers(0, 45), junk))
+@given(
+    speed=weird_floats,
+    s0=st.one_of(st.just(None), weird_floats),
+    times=st.one_of(st.lists(st.one_of(st.floats(-1, 5), weird_floats), max_size=4), junk),
+    order=st.one_of(st.integers(0, 45), junk),
+)
 def test_timed_trajectory(run, speed, s0, times, order):
     try:
         law = timing.constant_speed(speed, run.s[0] if s0 is None else s0)
@@ -242,12 +320,16 @@ def test_timed_trajectory(run, speed, s0, times, order):
 
 # -- batch ------------------------------------------------------------------------------------------
 
+
 @FUZZ
-@given(n=st.integers(0, 3), order=st.one_of(st.integers(0, 45), junk),
-       tangent=st.lists(st.one_of(small_floats, weird_floats), min_size=3, max_size=3),
-       curvature=st.lists(st.one_of(small_floats, weird_floats), min_size=3, max_size=3),
-       leading=st.one_of(st.none(), joint_names, st.lists(st.integers(-1, 3), max_size=3), junk),
-       q_noise=st.one_of(small_floats, weird_floats))
+@given(
+    n=st.integers(0, 3),
+    order=st.one_of(st.integers(0, 45), junk),
+    tangent=st.lists(st.one_of(small_floats, weird_floats), min_size=3, max_size=3),
+    curvature=st.lists(st.one_of(small_floats, weird_floats), min_size=3, max_size=3),
+    leading=st.one_of(st.none(), joint_names, st.lists(st.integers(-1, 3), max_size=3), junk),
+    q_noise=st.one_of(small_floats, weird_floats),
+)
 def test_speed_ratios_batch(chain, n, order, tangent, curvature, leading, q_noise):
     q0 = np.tile(PAPER_Q0, (n, 1)) + q_noise
     order_rows = order + 1 if isinstance(order, int) and not isinstance(order, bool) and 2 <= order < 45 else 3
@@ -266,8 +348,9 @@ def test_speed_ratios_batch(chain, n, order, tangent, curvature, leading, q_nois
 
 option_values = {
     "--order": st.one_of(st.integers(-2, 60).map(str), st.sampled_from(["x", "2.5", "nan", ""])),
-    "--q0": st.lists(st.one_of(st.floats(-1, 1).map(repr), st.sampled_from(["nan", "inf", "a"])), min_size=0,
-                     max_size=4).map(" ".join),
+    "--q0": st.lists(
+        st.one_of(st.floats(-1, 1).map(repr), st.sampled_from(["nan", "inf", "a"])), min_size=0, max_size=4
+    ).map(" ".join),
     "--path": st.one_of(spec_texts(), st.just(cli.PAPER_PATH_SPEC), st.just("line direction=0,1,1")),
     "--leading": joint_names,
     "--joints": st.lists(joint_names, min_size=0, max_size=4).map(" ".join),
@@ -296,8 +379,9 @@ def argv_lists(draw):
     argv = [command]
     if command != "reproduce":
         argv.append(draw(st.sampled_from([str(SPATIAL_3R), str(PLANAR_2R), "nope", "x" * 300, "x" * 5000])))
-    chosen = draw(st.lists(st.sampled_from(subcommands[command]), unique=True, max_size=4)) if subcommands[command] \
-        else []
+    chosen = (
+        draw(st.lists(st.sampled_from(subcommands[command]), unique=True, max_size=4)) if subcommands[command] else []
+    )
     for option in chosen:
         value = draw(option_values[option])
         argv.append(option)
@@ -336,13 +420,17 @@ def test_cli_in_process(argv):
 
 # -- the command line, as a process ----------------------------------------------------------------
 
-@pytest.mark.parametrize("argv", [
-    ["ratios", str(SPATIAL_3R), "--path", "parametric x=9**9**9 y=0 z=0 t=0,1"],
-    ["ratios", str(SPATIAL_3R), "--path", "line direction=0,1,1", "--order", "500"],
-    ["track", str(SPATIAL_3R), "--path", "line direction=0,1,1", "--out", "/dev/full"],
-    ["ratios", "/nonexistent.urdf", "--path", "line direction=0,1,1"],
-    ["reproduce", "--step-degrees", "0"],
-])
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["ratios", str(SPATIAL_3R), "--path", "parametric x=9**9**9 y=0 z=0 t=0,1"],
+        ["ratios", str(SPATIAL_3R), "--path", "line direction=0,1,1", "--order", "500"],
+        ["track", str(SPATIAL_3R), "--path", "line direction=0,1,1", "--out", "/dev/full"],
+        ["ratios", "/nonexistent.urdf", "--path", "line direction=0,1,1"],
+        ["reproduce", "--step-degrees", "0"],
+    ],
+)
 def test_cli_as_a_process(argv):
     """The real process: exit 2, one stderr line, no traceback, whatever C++ or logging print."""
     done = subprocess.run([sys.executable, "-m", "tracker.cli", *argv], capture_output=True, text=True, timeout=120)
@@ -352,7 +440,12 @@ def test_cli_as_a_process(argv):
 
 def test_demo_into_a_closed_pipe():
     """`tracker demo | head -1`: no BrokenPipeError traceback."""
-    done = subprocess.run(f"{sys.executable} -m tracker.cli demo --order 2 | head -1", shell=True,
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        f"{sys.executable} -m tracker.cli demo --order 2 | head -1",
+        shell=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.stdout.startswith("The paper's example") and "Traceback" not in done.stderr, done.stderr
     assert "BrokenPipe" not in done.stderr

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pinocchio as pin
+from problems import PAPER_N, PAPER_Q0, PAPER_T, paper_chain, paper_helix, random_frame, write_random_chain
 
 import tracker as tk
-from problems import PAPER_N, PAPER_Q0, PAPER_T, paper_chain, paper_helix, random_frame, write_random_chain
 
 
 def test_moving_and_rotating_the_base_leaves_the_ratios_unchanged(tmp_path):

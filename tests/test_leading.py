@@ -3,9 +3,9 @@ and solve as independent routes."""
 
 import numpy as np
 import pytest
+from problems import write_random_chain
 
 import tracker as tk
-from problems import write_random_chain
 from tracker.leading import (
     SINGULAR_RTOL,
     SWITCH_SHARE,

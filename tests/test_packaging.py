@@ -9,19 +9,41 @@ from problems import ROOT
 
 
 def test_wheel_ships_the_robots_and_loads_them_by_name_from_any_folder(tmp_path):
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--wheel-dir", str(tmp_path / "dist"),
-                    str(ROOT)], check=True, capture_output=True, timeout=600)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--quiet",
+            "--no-deps",
+            "--wheel-dir",
+            str(tmp_path / "dist"),
+            str(ROOT),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
     (wheel,) = (tmp_path / "dist").glob("tracker-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     assert {"tracker/robots/spatial_3r.urdf", "tracker/robots/planar_2r.urdf", "tracker/py.typed"} <= set(names)
     zipfile.ZipFile(wheel).extractall(tmp_path / "site")
     empty = tmp_path / "empty"
     empty.mkdir()
-    code = ("import tracker as tk, tracker.bundled as b; from tracker import paper; "
-            "print(tk.__file__); print(b.robots_dir()); "
-            "print(tk.load_chain('spatial_3r').joint_names); print(paper.paper_ratios(3).ratio('joint3', 1))")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=empty, timeout=300,
-                          env={"PYTHONPATH": str(tmp_path / "site"), "PATH": "/usr/bin:/bin"})
+    code = (
+        "import tracker as tk, tracker.bundled as b; from tracker import paper; "
+        "print(tk.__file__); print(b.robots_dir()); "
+        "print(tk.load_chain('spatial_3r').joint_names); print(paper.paper_ratios(3).ratio('joint3', 1))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        cwd=empty,
+        timeout=300,
+        env={"PYTHONPATH": str(tmp_path / "site"), "PATH": "/usr/bin:/bin"},
+    )
     assert proc.returncode == 0, proc.stderr
     module, robots, joints, ratio = proc.stdout.strip().splitlines()
     assert module.startswith(str(tmp_path / "site")) and robots == str(tmp_path / "site" / "tracker" / "robots")

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from problems import PAPER_N, PAPER_Q0, PAPER_RATIOS, PAPER_T, paper_chain, paper_helix
 
 import tracker as tk
-from problems import PAPER_N, PAPER_Q0, PAPER_RATIOS, PAPER_T, paper_chain, paper_helix
 
 
 def test_bundled_urdf_is_the_papers_mechanism():

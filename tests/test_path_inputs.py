@@ -27,13 +27,14 @@ BAD = {
     "frenet degree 0": (lambda: tk.FrenetPath([0, 0, 0], T, N, [0.5], degree=0), "degree"),
     "parametric math.sin": (lambda: tk.ParametricPath(lambda t: [math.sin(t), t, 0 * t], (0, 2)), "numpy"),
     "parametric float(t)": (lambda: tk.ParametricPath(lambda t: [float(t) ** 2, t, 0 * t], (0, 2)), "numpy"),
-    "parametric zero speed": (lambda: tk.ParametricPath(lambda t: [(t - 1) ** 3, (t - 1) ** 3, 0 * t], (0, 2)),
-                              "speed"),
+    "parametric zero speed": (
+        lambda: tk.ParametricPath(lambda t: [(t - 1) ** 3, (t - 1) ** 3, 0 * t], (0, 2)),
+        "speed",
+    ),
     "parametric nan": (lambda: tk.ParametricPath(lambda t: [np.sqrt(t - 1), t, 0 * t], (0, 2)), "finite"),
     "parametric t_range of three": (lambda: tk.ParametricPath(lambda t: [t, t, t], (0, 1, 2)), "t_range"),
     "parametric returns a string": (lambda: tk.ParametricPath(lambda t: "abc", (0, 1)), "3 numbers"),
-    "parametric branches on t": (lambda: tk.ParametricPath(lambda t: [t if t > 0 else -t, t, t], (0, 1)),
-                                 "<lambda>"),
+    "parametric branches on t": (lambda: tk.ParametricPath(lambda t: [t if t > 0 else -t, t, t], (0, 1)), "<lambda>"),
     "parametric not callable": (lambda: tk.ParametricPath([1, 2, 3], (0, 1)), "callable"),
 }
 
@@ -45,8 +46,15 @@ def test_bad_path_input_is_an_invalid_path_error(case):
         make()
 
 
-@pytest.mark.parametrize("path", [tk.Helix([0, 0, 0], 0.5, 0.1), tk.Circle([0, 0, 0], 0.5),
-                                  tk.Line([0, 0, 0], [1, 0, 0]), tk.FrenetPath([0, 0, 0], T, N, [0.5])])
+@pytest.mark.parametrize(
+    "path",
+    [
+        tk.Helix([0, 0, 0], 0.5, 0.1),
+        tk.Circle([0, 0, 0], 0.5),
+        tk.Line([0, 0, 0], [1, 0, 0]),
+        tk.FrenetPath([0, 0, 0], T, N, [0.5]),
+    ],
+)
 def test_every_path_method_checks_s_and_order(path):
     for s in (math.nan, math.inf, "1", None):
         with pytest.raises(InvalidParameterError, match="arc length"):

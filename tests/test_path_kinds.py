@@ -5,13 +5,13 @@ import math
 
 import numpy as np
 import pytest
+from problems import PAPER_Q0, paper_chain, paper_helix, random_frame
 from scipy.integrate import quad
 
 import tracker as tk
 from tracker import spec
 from tracker.exceptions import InvalidOrderError
 from tracker.paths import SplinePath
-from problems import PAPER_Q0, paper_chain, paper_helix, random_frame
 
 
 def _fd(path, s, k, h=1e-4):
@@ -82,8 +82,14 @@ def test_parametric_arc_length_table_matches_quadrature():
     inverts it."""
     path = tk.ParametricPath(lambda t: [np.cos(t), np.sin(2 * t), 0.2 * t * t], (0.0, 3.0))
     for t in (0.1, 1.234, 2.9):
-        exact = quad(lambda u: math.sqrt(math.sin(u) ** 2 + 4 * math.cos(2 * u) ** 2 + 0.16 * u * u), 0.0, t, limit=200,
-                     epsabs=1e-13, epsrel=1e-13)[0]
+        exact = quad(
+            lambda u: math.sqrt(math.sin(u) ** 2 + 4 * math.cos(2 * u) ** 2 + 0.16 * u * u),
+            0.0,
+            t,
+            limit=200,
+            epsabs=1e-13,
+            epsrel=1e-13,
+        )[0]
         assert path.arc_length(t) == pytest.approx(exact, abs=1e-11)
         assert path.parameter(exact) == pytest.approx(t, abs=1e-11)
 
@@ -105,7 +111,7 @@ def _noisy_helix_points(rng, sigma, count=60, length=1.2):
 def test_spline_through_exact_points_is_the_curve():
     """A quintic spline through 60 exact points of a helix lies within 1e-7 m of it, and its
     derivatives in arc length equal the finite differences of the ones below."""
-    chain, helix, points = _noisy_helix_points(np.random.default_rng(0), 0.0)
+    _chain, helix, points = _noisy_helix_points(np.random.default_rng(0), 0.0)
     path = SplinePath(points)
     s = np.linspace(0, path.s_range[1], 301)
     samples = path.positions(s)
@@ -123,7 +129,7 @@ def test_spline_orders_past_its_degree_are_refused():
     _, _, points = _noisy_helix_points(np.random.default_rng(0), 0.0)
     path = SplinePath(points, degree=3)
     path.derivatives(0.5, 3)
-    with pytest.raises(InvalidOrderError, match="degree-3 spline .* track with order <= 2"):
+    with pytest.raises(InvalidOrderError, match=r"degree-3 spline .* track with order <= 2"):
         path.derivatives(0.5, 4)
 
 
@@ -169,4 +175,6 @@ def test_arc_length_derivatives_equal_series_reversion(order):
     coeffs = jets.compose(x[:, : order + 1], jets.reverse(sigma))
     coeffs[:, 0] = x[:, 0]
     expected = (coeffs * jets.factorials(order + 1)).T
-    np.testing.assert_allclose(arc_length_derivatives(x, order), expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+    np.testing.assert_allclose(
+        arc_length_derivatives(x, order), expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max()
+    )

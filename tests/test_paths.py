@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from problems import random_frame
 
 import tracker as tk
 from tracker.paths import frenet_derivatives
-from problems import random_frame
 
 
 def _fd_derivative(path, s, k, h=1e-3):
@@ -28,7 +28,7 @@ def test_helix_derivatives_and_invariants(seed):
     np.testing.assert_allclose(d[2], kappa * n, atol=1e-12)
     assert helix.curvature == pytest.approx(kappa) and helix.torsion == pytest.approx(tau)
     b = np.cross(t, n)
-    np.testing.assert_allclose(d[3], -kappa**2 * t + kappa * tau * b, atol=1e-12)  # Frenet-Serret
+    np.testing.assert_allclose(d[3], -(kappa**2) * t + kappa * tau * b, atol=1e-12)  # Frenet-Serret
     for s in rng.uniform(-3, 3, 4):
         for k in (1, 2, 3, 4):
             np.testing.assert_allclose(helix.derivatives(s, k)[k], _fd_derivative(helix, s, k), atol=1e-5)
@@ -112,8 +112,9 @@ def test_helix_closest_point_without_guess_is_global(seed):
     rng = np.random.default_rng(10 + seed)
     t, n = random_frame(rng)
     radius = rng.uniform(0.2, 1.0)
-    helix = tk.Helix(rng.normal(size=3), radius, radius * 10 ** rng.uniform(-2, 1) * rng.choice([-1, 1]), axis=t,
-                     start=n)
+    helix = tk.Helix(
+        rng.normal(size=3), radius, radius * 10 ** rng.uniform(-2, 1) * rng.choice([-1, 1]), axis=t, start=n
+    )
     turn = 2 * np.pi / helix.omega
     for _ in range(10):
         x = helix.position(rng.uniform(-3, 3) * turn) + rng.normal(scale=radius, size=3)

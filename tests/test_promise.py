@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from problems import PAPER_Q0, paper_chain, paper_helix, random_frame, workspace_helix_start, write_random_chain
 
 import tracker as tk
-from problems import PAPER_Q0, paper_chain, paper_helix, random_frame, workspace_helix_start, write_random_chain
 from tracker import cli
 from tracker.leading import joint_rates
 from tracker.ratios import solve_local
@@ -68,8 +68,13 @@ def _random_path(kind: str, point, t, n, rng, reach: float) -> tk.Path:
     if kind == "line":
         return tk.Line(point, t)
     if kind == "frenet":
-        return tk.FrenetPath(point, t, n, curvature=[rng.uniform(0.3, 1.5) / reach, rng.uniform(-1, 1) / reach**2],
-                             torsion=[rng.uniform(-1, 1) / reach])
+        return tk.FrenetPath(
+            point,
+            t,
+            n,
+            curvature=[rng.uniform(0.3, 1.5) / reach, rng.uniform(-1, 1) / reach**2],
+            torsion=[rng.uniform(-1, 1) / reach],
+        )
     b = np.cross(t, n)
     c2, c3 = rng.uniform(-0.5, 0.5) / reach, rng.uniform(-0.3, 0.3) / reach**2
 
@@ -80,8 +85,13 @@ def _random_path(kind: str, point, t, n, rng, reach: float) -> tk.Path:
 
 
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(seed=st.integers(0, 2**31 - 1), kind=st.sampled_from(["helix", "circle", "line", "frenet", "parametric"]),
-       order=st.integers(1, 6), limit_exponent=st.integers(2, 4), fixed=st.booleans())
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    kind=st.sampled_from(["helix", "circle", "line", "frenet", "parametric"]),
+    order=st.integers(1, 6),
+    limit_exponent=st.integers(2, 4),
+    fixed=st.booleans(),
+)
 def test_every_pose_is_within_the_limit(tmp_path_factory, seed, kind, order, limit_exponent, fixed):
     """Random chains (revolute, prismatic, continuous joints), random paths through P, orders
     1-6, error limits 1e-2 .. 1e-4 of the chain's size, adaptive or fixed steps: every returned
@@ -96,8 +106,9 @@ def test_every_pose_is_within_the_limit(tmp_path_factory, seed, kind, order, lim
     limit = reach * 10.0**-limit_exponent
     step = 0.02 if fixed else None
     try:
-        run = tk.track(chain, q0, path, order, step, limit, length=0.5 * reach if kind != "parametric" else None,
-                       max_steps=3000)
+        run = tk.track(
+            chain, q0, path, order, step, limit, length=0.5 * reach if kind != "parametric" else None, max_steps=3000
+        )
     except tk.LeadingJointDwellError:
         return
     assert_promise(chain, path, run)
@@ -143,6 +154,7 @@ def test_largest_step_meets_the_budget(seed):
 
 # -- regression cases: each broke the contract (or chattered) before ------------------------
 
+
 def _arm_plane_circle(chain, radius=0.3):
     point = chain.position(PAPER_Q0)
     radial = np.array([np.cos(PAPER_Q0[0]), np.sin(PAPER_Q0[0]), 0.0])
@@ -170,11 +182,25 @@ def test_a_fixed_step_over_the_limit_stops_before_the_breach(capsys):
     assert run.warnings and "fixed step" in run.warnings[-1]
     assert_promise(chain, circle, run)
     spec = "circle tangent=0,0,1 normal=-0.766044443,-0.642787610,0 curvature=3.3333333333"
-    args = ["track", str(chain.urdf_path), "--q0", "40", "10", "70", "--degrees", "--path", spec, "--order", "1",
-            "--length", "1.8", "--quiet"]
-    assert cli.main(args + ["--step", "0.01"]) == 1
+    args = [
+        "track",
+        str(chain.urdf_path),
+        "--q0",
+        "40",
+        "10",
+        "70",
+        "--degrees",
+        "--path",
+        spec,
+        "--order",
+        "1",
+        "--length",
+        "1.8",
+        "--quiet",
+    ]
+    assert cli.main([*args, "--step", "0.01"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "error limit" in err[0] or "fixed step" in err[0]
+    assert (len(err) == 1 and "error limit" in err[0]) or "fixed step" in err[0]
     assert cli.main(args) == 0  # steps from the error law keep it
     assert "end of path" in capsys.readouterr().out
 
@@ -282,15 +308,37 @@ class TestParameters:
         self.chain = paper_chain()
         self.helix = paper_helix(self.chain)
 
-    @pytest.mark.parametrize("name,value", [
-        ("rejoin_length", -1.0), ("rejoin_length", np.nan), ("rejoin_length", "x"), ("rejoin_length", 0.0),
-        ("correct_at", -0.1), ("correct_at", 1.0), ("correct_at", np.nan),
-        ("max_steps", -5), ("max_steps", 0), ("max_steps", 2.5), ("max_steps", True),
-        ("direction", np.nan), ("direction", 0), ("direction", 2), ("direction", True), ("direction", "up"),
-        ("s_start", np.nan), ("s_start", "a"), ("s_start", np.inf),
-        ("max_step", 0.0), ("max_step", np.nan), ("step", np.nan), ("step", -0.01), ("error_limit", np.nan),
-        ("length", -1.0), ("length", np.nan),
-    ])
+    @pytest.mark.parametrize(
+        "name,value",
+        [
+            ("rejoin_length", -1.0),
+            ("rejoin_length", np.nan),
+            ("rejoin_length", "x"),
+            ("rejoin_length", 0.0),
+            ("correct_at", -0.1),
+            ("correct_at", 1.0),
+            ("correct_at", np.nan),
+            ("max_steps", -5),
+            ("max_steps", 0),
+            ("max_steps", 2.5),
+            ("max_steps", True),
+            ("direction", np.nan),
+            ("direction", 0),
+            ("direction", 2),
+            ("direction", True),
+            ("direction", "up"),
+            ("s_start", np.nan),
+            ("s_start", "a"),
+            ("s_start", np.inf),
+            ("max_step", 0.0),
+            ("max_step", np.nan),
+            ("step", np.nan),
+            ("step", -0.01),
+            ("error_limit", np.nan),
+            ("length", -1.0),
+            ("length", np.nan),
+        ],
+    )
     def test_invalid_parameter(self, name, value):
         """The error names the parameter and carries it (``.name``) with the value given."""
         kwargs = {"error_limit": 1e-3, "length": 0.1, name: value}
@@ -302,9 +350,10 @@ class TestParameters:
     def test_unknown_leading_joint_is_a_joint_selection_error_everywhere(self):
         """One error class per kind of mistake: an unknown leading joint, in track and in
         speed_ratios, is a JointSelectionError listing the valid joints."""
-        for call in (lambda: tk.track(self.chain, PAPER_Q0, self.helix, 2, error_limit=1e-3, length=0.1,
-                                      leading="joint9"),
-                     lambda: tk.speed_ratios(self.chain, PAPER_Q0, self.helix, 2, leading="joint9")):
+        for call in (
+            lambda: tk.track(self.chain, PAPER_Q0, self.helix, 2, error_limit=1e-3, length=0.1, leading="joint9"),
+            lambda: tk.speed_ratios(self.chain, PAPER_Q0, self.helix, 2, leading="joint9"),
+        ):
             with pytest.raises(tk.JointSelectionError, match="joint9") as caught:
                 call()
             assert caught.value.valid == self.chain.joint_names

@@ -60,7 +60,8 @@ def test_whole_paths_and_timing_snippet(monkeypatch, tmp_path):
     error = float(re.search(r"max error ([0-9.e+-]+) m", summary).group(1))
     assert error < 1e-3 and "arc length" in summary and "stopped" in summary
     assert shapes == "(101, 3) (101, 3) (101, 3)"
-    assert tk.TrackResult.load(tmp_path / "run.npz").n_steps > 10
+    steps = int(re.match(r"(\d+) steps", summary).group(1))
+    assert tk.TrackResult.load(tmp_path / "run.npz").n_steps == steps > 3  # the run it printed, saved
     if "unreachable" in summary:  # the README explains this stop: check its number
         arc = float(re.search(r"arc length ([0-9.]+) m", summary).group(1))
         assert "about 0.53 m" in README and abs(arc - 0.53) < 0.01

@@ -7,8 +7,13 @@ from problems import ROOT, SPATIAL_3R
 
 
 def run(script, *args, cwd=None):
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / script), *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd or ROOT, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / script), *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd or ROOT,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     return proc.stdout
 

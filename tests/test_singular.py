@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from problems import error_slope, paper_chain
 
 import tracker as tk
-from problems import error_slope, paper_chain
 from tracker.baseline import resolved_rate
 
 STRAIGHT = np.radians([40.0, 10.0, 0.0])  # the 3R's elbow straight: Jacobian rank 2

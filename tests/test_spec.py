@@ -12,8 +12,10 @@ from tracker import spec
 from tracker.expressions import MAX_CHARS, compile_expression
 from tracker.jets import Jet
 
-ESCAPE = ('[c for c in ().__class__.__base__.__subclasses__() if c.__name__ == "_wrap_close"][0]'
-          '.__init__.__globals__["system"]("touch {file}")')
+ESCAPE = (
+    '[c for c in ().__class__.__base__.__subclasses__() if c.__name__ == "_wrap_close"][0]'
+    '.__init__.__globals__["system"]("touch {file}")'
+)
 
 
 def parametric(x, y="0", z="0", t=(0, 1)) -> str:
@@ -28,38 +30,49 @@ def test_the_subclasses_escape_runs_nothing(tmp_path):
     assert not marker.exists()
 
 
-@pytest.mark.parametrize("expr, words", [
-    ("9**9**9", "exponent"),
-    ("2**1000", "exponent"),
-    ("t**100", "exponent"),
-    ("t.__class__", "Attribute"),
-    ("(lambda: 1)()", "only the listed functions"),
-    ("[t for t in (1, 2)][0]", "Subscript"),
-    ("{t: 1}", "Dict"),
-    ("__import__('os')", "only the listed functions"),
-    ("u + t", "unknown name 'u'"),
-    ("e", "unknown name 'e'"),
-    ("abs(t)", "only the listed functions"),
-    ("sin(t, 2)", "exactly one argument"),
-    ("sin(x=t)", "exactly one argument"),
-    ("'a'", "not a real number"),
-    ("1j * t", "not a real number"),
-    ("True", "not a real number"),
-    ("t if t > 0 else -t", "IfExp"),
-    ("t > 0", "Compare"),
-    ("t // 2", "FloorDiv"),
-    ("t % 2", "Mod"),
-    ("x := 1", "not an expression"),
-    ("1e400 * t", "too large"),
-    ("", "empty"),
-])
+@pytest.mark.parametrize(
+    "expr, words",
+    [
+        ("9**9**9", "exponent"),
+        ("2**1000", "exponent"),
+        ("t**100", "exponent"),
+        ("t.__class__", "Attribute"),
+        ("(lambda: 1)()", "only the listed functions"),
+        ("[t for t in (1, 2)][0]", "Subscript"),
+        ("{t: 1}", "Dict"),
+        ("__import__('os')", "only the listed functions"),
+        ("u + t", "unknown name 'u'"),
+        ("e", "unknown name 'e'"),
+        ("abs(t)", "only the listed functions"),
+        ("sin(t, 2)", "exactly one argument"),
+        ("sin(x=t)", "exactly one argument"),
+        ("'a'", "not a real number"),
+        ("1j * t", "not a real number"),
+        ("True", "not a real number"),
+        ("t if t > 0 else -t", "IfExp"),
+        ("t > 0", "Compare"),
+        ("t // 2", "FloorDiv"),
+        ("t % 2", "Mod"),
+        ("x := 1", "not an expression"),
+        ("1e400 * t", "too large"),
+        ("", "empty"),
+    ],
+)
 def test_outside_the_grammar(expr, words):
     with pytest.raises(tk.InvalidPathError, match=words.replace("(", r"\(")):
         compile_expression(expr)
 
 
-@pytest.mark.parametrize("expr", ["x" * (MAX_CHARS + 1), "(" * 300 + "t" + ")" * 300, "-" * 1500 + "t",
-                                  "+".join(["t"] * 500), "sin(" * 150 + "t" + ")" * 150])
+@pytest.mark.parametrize(
+    "expr",
+    [
+        "x" * (MAX_CHARS + 1),
+        "(" * 300 + "t" + ")" * 300,
+        "-" * 1500 + "t",
+        "+".join(["t"] * 500),
+        "sin(" * 150 + "t" + ")" * 150,
+    ],
+)
 def test_size_and_depth_are_bounded(expr):
     """Huge strings, deep nesting and many nodes are refused quickly (no recursion error)."""
     start = time.perf_counter()
@@ -93,31 +106,34 @@ def test_a_curve_that_is_not_finite_on_its_range(expr):
         spec.build(parametric(expr), np.zeros(3))
 
 
-@pytest.mark.parametrize("text, words", [
-    ("helix tangent=0,1,1 normal=-1,0,0 curvature=0.5,0.1 torsion=0.5", "takes one number"),
-    ("line direction=0,1,1 length=1,2", "takes one number"),
-    ("line direction=0,1,1 direction=1,0,0", "given twice"),
-    ("line direction=0,1,1 colour=red", "unknown"),
-    ("line direction=0,1", "3-vector"),
-    ("line direction=0,0,0", "3-vector"),
-    ("line direction=a,b,c", "numbers"),
-    ("line direction=0,1,1 length=nan", "finite"),
-    ('{"kind": ["line"]}', "unknown path kind"),
-    ('{"kind": "line", "direction": [0, 1, 1], "length": []}', "empty"),
-    ('{"kind": "line", "direction": [[0, 1, 1]]}', "flat list"),
-    ('{"kind": "line", "direction": [0, 1, true]}', "flat list"),
-    ('{"kind": "line", "direction": [0, 1, NaN]}', "finite"),
-    ('{"kind": "line", "direction": {"x": 1}}', "flat list"),
-    ('{"kind": "line", "direction": [0, 1, 1], "length": null}', "numbers"),
-    ('{"kind": "line", "direction": ' + "[" * 50 + "1" + "]" * 50 + "}", "nested"),
-    ("{" + '"a": {' * 2500 + "}" * 2501, "JSON"),
-    ("[1, 2]", "key=value"),
-    ("missing-file.json", "file not found"),
-    ("x" * 30000, "characters"),
-    ("parametric x=t y=0 z=0 t=1,0", "t_min < t_max"),
-    ("parametric x=t y=0 z=0 t=0,1,2", "t_min < t_max"),
-    ("parametric x=t y=0 z=0 t=0,t", "constants"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("helix tangent=0,1,1 normal=-1,0,0 curvature=0.5,0.1 torsion=0.5", "takes one number"),
+        ("line direction=0,1,1 length=1,2", "takes one number"),
+        ("line direction=0,1,1 direction=1,0,0", "given twice"),
+        ("line direction=0,1,1 colour=red", "unknown"),
+        ("line direction=0,1", "3-vector"),
+        ("line direction=0,0,0", "3-vector"),
+        ("line direction=a,b,c", "numbers"),
+        ("line direction=0,1,1 length=nan", "finite"),
+        ('{"kind": ["line"]}', "unknown path kind"),
+        ('{"kind": "line", "direction": [0, 1, 1], "length": []}', "empty"),
+        ('{"kind": "line", "direction": [[0, 1, 1]]}', "flat list"),
+        ('{"kind": "line", "direction": [0, 1, true]}', "flat list"),
+        ('{"kind": "line", "direction": [0, 1, NaN]}', "finite"),
+        ('{"kind": "line", "direction": {"x": 1}}', "flat list"),
+        ('{"kind": "line", "direction": [0, 1, 1], "length": null}', "numbers"),
+        ('{"kind": "line", "direction": ' + "[" * 50 + "1" + "]" * 50 + "}", "nested"),
+        ("{" + '"a": {' * 2500 + "}" * 2501, "JSON"),
+        ("[1, 2]", "key=value"),
+        ("missing-file.json", "file not found"),
+        ("x" * 30000, "characters"),
+        ("parametric x=t y=0 z=0 t=1,0", "t_min < t_max"),
+        ("parametric x=t y=0 z=0 t=0,1,2", "t_min < t_max"),
+        ("parametric x=t y=0 z=0 t=0,t", "constants"),
+    ],
+)
 def test_bad_specs_are_named(text, words):
     with pytest.raises(tk.InvalidPathError, match=words):
         spec.build(text, np.zeros(3))

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from problems import paper_chain, random_frame, well_conditioned_pose, workspace_helix_start, write_random_chain
 
 import tracker as tk
-from problems import paper_chain, random_frame, well_conditioned_pose, workspace_helix_start, write_random_chain
 from tracker import timing
 
 
@@ -59,7 +59,7 @@ def test_timed_points_move_along_the_path_at_the_commanded_speed(run):
     fast, _ = _laws()
     times = np.linspace(0.1, 3.9, 20)
     traj = timing.timed_trajectory(run, fast, times, order=1)
-    for q, qd in zip(traj.q, traj.qd):
+    for q, qd in zip(traj.q, traj.qd, strict=False):
         assert np.linalg.norm(chain.jacobian(q) @ qd) == pytest.approx(0.25, rel=1e-3)
 
 

@@ -1,10 +1,12 @@
 """Tracking whole paths: error under the limit, adaptive steps, leading-joint switching, stops."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+from problems import PAPER_Q0, error_slope, inverse_kinematics, paper_chain, paper_helix, workspace_helix_start
 
 import tracker as tk
-from problems import PAPER_Q0, error_slope, inverse_kinematics, paper_chain, paper_helix, workspace_helix_start
 from tracker.baseline import resolved_rate
 from tracker.leading import joint_rates
 
@@ -61,6 +63,7 @@ def test_drift_does_not_build_up_over_a_long_path():
 
 def _varying_curve():
     """Half a turn of a conical spiral: curvature and torsion both vary along it."""
+
     def curve(t):
         r = 0.25 + 0.04 * t
         return [1.2 + r * np.cos(t), 0.3 + r * np.sin(t), 0.3 + 0.06 * t + 0.02 * t * t]
@@ -103,8 +106,9 @@ def test_leading_joint_switch_keeps_the_joint_path_continuous(helix_runs):
     assert abs(steps[k] - steps[k - 1]) < 2 * STEP
     # error law across the switch: from the switch pose, led by the new joint, on the helix
     # through P there (the run is within the error limit of the desired one)
-    helix_here = tk.Helix.from_frenet(chain.position(run.q[k]), tangent, helix.frenet(run.s[k])[1],
-                                      helix.curvature, helix.torsion)
+    helix_here = tk.Helix.from_frenet(
+        chain.position(run.q[k]), tangent, helix.frenet(run.s[k])[1], helix.curvature, helix.torsion
+    )
     for p in (1, 2, 3):
         ratios = tk.speed_ratios(chain, run.q[k], helix_here, p, leading=chain.joint_names[new])
         assert error_slope(chain, ratios, helix_here) == pytest.approx(p + 1, abs=0.3)
@@ -134,8 +138,10 @@ def test_paper_helix_stops_at_the_edge_of_the_workspace():
 
 def test_planar_chains_track_circles_in_their_plane():
     """The bundled planar 2R and example-robot-data's double pendulum (P at 0.2 m on link2)."""
-    for chain in (tk.load_chain(paper_chain().urdf_path.replace("spatial_3r", "planar_2r")),
-                  tk.load_chain("double_pendulum", frame="link2", offset=(0, 0, 0.2))):
+    for chain in (
+        tk.load_chain(paper_chain().urdf_path.replace("spatial_3r", "planar_2r")),
+        tk.load_chain("double_pendulum", frame="link2", offset=(0, 0, 0.2)),
+    ):
         q0 = np.array([0.4, 1.1])
         jac = chain.jacobian(q0)
         normal = np.cross(jac[:, 0], jac[:, 1])
@@ -179,9 +185,12 @@ class TestBadInput:
         assert run.s[-1] == pytest.approx(0.001, abs=1e-9)
 
     def test_joint_limit_stops_the_run_and_keeps_it(self, tmp_path):
-        urdf = open(self.chain.urdf_path).read().replace(
-            '<limit lower="-3.14159" upper="3.14159" effort="10" velocity="2"/>\n  </joint>\n  <joint name="joint3"',
-            '<limit lower="-3.14159" upper="0.3" effort="10" velocity="2"/>\n  </joint>\n  <joint name="joint3"')
+        joint2_limit = (
+            '<limit lower="-3.14159" upper="{}" effort="10" velocity="2"/>\n  </joint>\n  <joint name="joint3"'
+        )
+        urdf = (
+            Path(self.chain.urdf_path).read_text().replace(joint2_limit.format("3.14159"), joint2_limit.format("0.3"))
+        )
         assert 'upper="0.3"' in urdf
         path = tmp_path / "limited.urdf"
         path.write_text(urdf)

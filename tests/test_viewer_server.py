@@ -9,7 +9,6 @@ import textwrap
 import time
 
 import pytest
-
 from problems import SPATIAL_3R
 
 pytest.importorskip("meshcat")
@@ -105,6 +104,6 @@ def test_a_missing_mesh_is_a_viewer_error_and_stops_the_server(tmp_path):
     file = tmp_path / "missing_mesh.urdf"
     file.write_text(text.replace(cylinder, '<geometry><mesh filename="package://nowhere/missing.stl"/></geometry>'))
     before = list(view._SERVERS)  # scenes other tests left open in this process
-    with pytest.raises(tk.TrackerError, match="missing.stl"):
+    with pytest.raises(tk.TrackerError, match=r"missing\.stl"):
         view.open_scene(tk.load_chain(file))
-    assert view._SERVERS == before
+    assert before == view._SERVERS

@@ -12,6 +12,7 @@ meshcat's own server does.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 
@@ -44,10 +45,8 @@ def main() -> None:
             tornado.ioloop.IOLoop.current().stop()
 
     tornado.ioloop.PeriodicCallback(stop_when_orphaned, 500).start()
-    try:
+    with contextlib.suppress(KeyboardInterrupt):
         bridge.run()
-    except KeyboardInterrupt:
-        pass
 
 
 if __name__ == "__main__":

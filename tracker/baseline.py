@@ -31,8 +31,9 @@ class BaselineResult:
         return float(np.max(self.errors))
 
 
-def resolved_rate(chain: Chain, q_start, path: Path, n_steps: int, length: float, feedback: float = 1.0,
-                  direction: int = 1) -> BaselineResult:
+def resolved_rate(
+    chain: Chain, q_start, path: Path, n_steps: int, length: float, feedback: float = 1.0, direction: int = 1
+) -> BaselineResult:
     """Resolved-rate tracking of ``length`` [m] of ``path`` in ``n_steps`` equal arc-length steps."""
     q = chain.check_q(q_start, "q_start")
     s0 = path.closest(chain.position(q)).s

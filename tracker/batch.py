@@ -24,7 +24,8 @@ from .ratios import jacobian_rank, solve_coefficients
 class BatchRatios:
     """Speed ratios of N poses: ``ratios`` (N, n, order) with ratios[k, j, i-1] = d^i q_j/dλ^i at
     pose k, ``arc_length_rates`` (N, order), ``leading`` (N,) joint indices, ``condition`` (N,)
-    the Frobenius condition number of the coordination matrix (inf where singular), ``rank`` (N,) of the Jacobian, ``residuals`` (N, order) [m]."""
+    the Frobenius condition number of the coordination matrix (inf where singular), ``rank``
+    (N,) of the Jacobian, ``residuals`` (N, order) [m]."""
 
     joint_names: list[str]
     q0: np.ndarray
@@ -59,8 +60,9 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
     except (TypeError, ValueError) as e:
         raise InvalidConfigurationError(f"q0 must be a finite (N, {n}) array for joints {chain.joint_names}") from e
     if q0.ndim != 2 or q0.shape[1] != n or q0.shape[0] == 0 or not np.all(np.isfinite(q0)):
-        raise InvalidConfigurationError(f"q0 must be a finite (N, {n}) array (N >= 1) for joints {chain.joint_names}, "
-                                        f"got shape {q0.shape}")
+        raise InvalidConfigurationError(
+            f"q0 must be a finite (N, {n}) array (N >= 1) for joints {chain.joint_names}, got shape {q0.shape}"
+        )
     try:
         derivs = np.asarray(derivatives, dtype=float)
     except (TypeError, ValueError) as e:
@@ -68,10 +70,12 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
     if derivs.ndim not in (2, 3):
         raise InvalidPathError(f"derivatives must have shape (N, order+1, 3) or (order+1, 3); got {derivs.shape}")
     if derivs.ndim == 2:
-        derivs = np.broadcast_to(derivs, (q0.shape[0],) + derivs.shape)
+        derivs = np.broadcast_to(derivs, (q0.shape[0], *derivs.shape))
     if derivs.shape[0] != q0.shape[0] or derivs.shape[1] < order + 1 or derivs.shape[2] != 3:
-        raise InvalidPathError(f"derivatives must have shape (N, order+1, 3) = ({q0.shape[0]}, {order + 1}, 3) "
-                               f"or ({order + 1}, 3); got {np.shape(derivatives)}")
+        raise InvalidPathError(
+            f"derivatives must have shape (N, order+1, 3) = ({q0.shape[0]}, {order + 1}, 3) "
+            f"or ({order + 1}, 3); got {np.shape(derivatives)}"
+        )
     if not np.all(np.isfinite(derivs[:, 1 : order + 1])):
         bad = np.flatnonzero(~np.all(np.isfinite(derivs[:, 1 : order + 1]), axis=(1, 2)))
         raise InvalidPathError(f"derivatives must be finite; poses {bad[:10].tolist()} have NaN or inf")
@@ -80,8 +84,9 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
         norm = np.linalg.norm(taylor[:, 1], axis=-1, keepdims=True)
     flat = np.flatnonzero(~(norm[:, 0] > 1e-12) | ~np.isfinite(norm[:, 0]))
     if flat.size:
-        raise InvalidPathError(f"the tangent R' must be a non-zero vector at every pose; zero at poses "
-                               f"{flat[:10].tolist()}")
+        raise InvalidPathError(
+            f"the tangent R' must be a non-zero vector at every pose; zero at poses {flat[:10].tolist()}"
+        )
     taylor[:, 1] /= norm  # unit tangent
     jac = chain.kinematics.jacobian(q0)
     if leading is None:
@@ -95,9 +100,11 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
             lead = np.asarray(leading)
         except (TypeError, ValueError):
             lead = np.array([None])
-        if (lead.dtype.kind not in "iu" or lead.shape != (q0.shape[0],) or np.any(lead < 0) or np.any(lead >= n)):
-            raise JointSelectionError(f"leading must be None, a joint name of {chain.joint_names}, or {q0.shape[0]} "
-                                      f"joint indices in 0..{n - 1}; got {leading!r:.80}")
+        if lead.dtype.kind not in "iu" or lead.shape != (q0.shape[0],) or np.any(lead < 0) or np.any(lead >= n):
+            raise JointSelectionError(
+                f"leading must be None, a joint name of {chain.joint_names}, or {q0.shape[0]} "
+                f"joint indices in 0..{n - 1}; got {leading!r:.80}"
+            )
         lead = lead.astype(int)
     rank = jacobian_rank(jac)
     a, sigma, residuals, condition, lead = solve_coefficients(chain, q0, taylor, lead, order, jac)
@@ -107,13 +114,16 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
         rates = sigma[:, 1:] * fact[1:]
     broken = np.flatnonzero(~(np.all(np.isfinite(ratios), axis=(1, 2)) & np.all(np.isfinite(rates), axis=1)))
     if broken.size:
-        raise InvalidConfigurationError(f"the speed ratios are not finite at poses {broken[:10].tolist()} (order "
-                                        f"{order} overflows there); lower the order")
+        raise InvalidConfigurationError(
+            f"the speed ratios are not finite at poses {broken[:10].tolist()} (order "
+            f"{order} overflows there); lower the order"
+        )
     return BatchRatios(chain.joint_names, q0, ratios, rates, lead, condition, rank, residuals * fact[1:])
 
 
-def workspace_map(chain: Chain, q0, tangent, normal=None, curvature=0.0, torsion=0.0, order: int = 2,
-                  leading=None) -> BatchRatios:
+def workspace_map(
+    chain: Chain, q0, tangent, normal=None, curvature=0.0, torsion=0.0, order: int = 2, leading=None
+) -> BatchRatios:
     """How well the chain tracks the direction ``tangent`` (with optional ``normal``, κ and τ: the
     same local path geometry at every pose) over the poses ``q0`` (N, n), e.g. a grid."""
     try:

@@ -30,6 +30,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .bundled import bundled_names, bundled_urdf
+from .checks import check_order  # re-exported: tracker.chain.check_order
 from .exceptions import (
     ChainLoadError,
     FrameNotFoundError,
@@ -38,8 +40,6 @@ from .exceptions import (
     JointLimitError,
     JointSelectionError,
 )
-from .bundled import bundled_names, bundled_urdf
-from .checks import check_order  # re-exported: tracker.chain.check_order
 from .jets import factorials
 from .kinematics import MultilinearChain, position_series
 
@@ -66,9 +66,18 @@ class Joint:
 class Chain:
     """A non-redundant regional chain: n = 2 or 3 joints moving the origin P of one frame."""
 
-    def __init__(self, model: pin.Model, frame_name: str, joints: list[Joint], source: str,
-                 urdf_path: str | None, full_model: pin.Model, reference_q: np.ndarray,
-                 package_dirs: list[str], frame_id: int | None = None):
+    def __init__(
+        self,
+        model: pin.Model,
+        frame_name: str,
+        joints: list[Joint],
+        source: str,
+        urdf_path: str | None,
+        full_model: pin.Model,
+        reference_q: np.ndarray,
+        package_dirs: list[str],
+        frame_id: int | None = None,
+    ):
         self.model = model
         self.data = model.createData()
         self.frame_name = frame_name
@@ -135,22 +144,27 @@ class Chain:
         try:
             arr = np.asarray(q, dtype=float)
         except (TypeError, ValueError, OverflowError) as e:
-            raise InvalidConfigurationError(f"{name} must be {self.n_joints} numbers for joints "
-                                            f"{self.joint_names}, got {q!r}") from e
+            raise InvalidConfigurationError(
+                f"{name} must be {self.n_joints} numbers for joints {self.joint_names}, got {q!r}"
+            ) from e
         if arr.shape != (self.n_joints,):
             raise InvalidConfigurationError(
-                f"{name} must have {self.n_joints} entries, one per joint {self.joint_names}; "
-                f"got shape {arr.shape}")
+                f"{name} must have {self.n_joints} entries, one per joint {self.joint_names}; got shape {arr.shape}"
+            )
         if not np.all(np.isfinite(arr)):
             raise InvalidConfigurationError(f"{name} must be finite, got {arr.tolist()}")
         if within_limits:
-            for joint, value in zip(self.joints, arr):
+            for joint, value in zip(self.joints, arr, strict=False):
                 if not joint.lower - LIMIT_TOLERANCE <= value <= joint.upper + LIMIT_TOLERANCE:
                     unit = "m" if joint.kind == "prismatic" else "rad"
                     raise JointLimitError(
                         f"{name}: joint {joint.name!r} at {value:.6g} {unit} is outside its limits "
-                        f"[{joint.lower:.6g}, {joint.upper:.6g}] {unit}", joint.name, float(value), joint.lower,
-                        joint.upper)
+                        f"[{joint.lower:.6g}, {joint.upper:.6g}] {unit}",
+                        joint.name,
+                        float(value),
+                        joint.lower,
+                        joint.upper,
+                    )
         return arr
 
     def to_pinocchio(self, q) -> np.ndarray:
@@ -194,8 +208,9 @@ class Chain:
 
     def jacobian(self, q) -> np.ndarray:
         """∂P/∂q (3, n), world-aligned (Pinocchio's frame Jacobian)."""
-        jac = pin.computeFrameJacobian(self.model, self.data, self.to_pinocchio(q), self.frame_id,
-                                       pin.LOCAL_WORLD_ALIGNED)
+        jac = pin.computeFrameJacobian(
+            self.model, self.data, self.to_pinocchio(q), self.frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
         return jac[:3].copy()
 
     def _raw_hessian(self, q) -> np.ndarray:
@@ -218,8 +233,9 @@ class Chain:
             raw = raw.ravel(order="C").reshape(raw.shape, order="F")
         return raw[:3].copy()
 
-    def position_derivatives(self, q0, joint_series, order: int, method: str = "jet",
-                             layout: str | None = None) -> np.ndarray:
+    def position_derivatives(
+        self, q0, joint_series, order: int, method: str = "jet", layout: str | None = None
+    ) -> np.ndarray:
         """d^i P/dλ^i at λ = 0, i = 1..order, shape (order, 3), for
         q(λ) = q0 + Σ_i q^{(i)} λ^i / i!.
 
@@ -233,8 +249,9 @@ class Chain:
         q0 = self.check_q(q0, "q0")
         n = self.n_joints
         if layout not in (None, "joint-major", "order-major"):
-            error = InvalidConfigurationError(f"layout must be 'joint-major' (n, k) or 'order-major' (k, n), "
-                                              f"got {layout!r}")
+            error = InvalidConfigurationError(
+                f"layout must be 'joint-major' (n, k) or 'order-major' (k, n), got {layout!r}"
+            )
             error.value, error.valid = layout, ["joint-major", "order-major"]
             raise error
         ratios = getattr(joint_series, "ratios", None)
@@ -243,8 +260,9 @@ class Chain:
         try:
             given = np.asarray(joint_series, dtype=float)
         except (TypeError, ValueError) as e:
-            raise InvalidConfigurationError(f"joint_series must be numbers of shape ({n}, k), got "
-                                            f"{joint_series!r}") from e
+            raise InvalidConfigurationError(
+                f"joint_series must be numbers of shape ({n}, k), got {joint_series!r}"
+            ) from e
         if given.ndim == 1 and given.shape[0] == n:
             given, layout = given[:, None], "joint-major"
         if layout == "order-major" and given.ndim == 2:
@@ -252,15 +270,20 @@ class Chain:
         elif layout is None and given.ndim == 2 and given.shape[0] == given.shape[1] == n:
             error = InvalidConfigurationError(
                 f"joint_series of shape {given.shape} reads both ways (joints × orders or orders × joints); "
-                f"pass layout='joint-major' (rows = joints {self.joint_names}) or layout='order-major'")
+                f"pass layout='joint-major' (rows = joints {self.joint_names}) or layout='order-major'"
+            )
             error.value, error.valid = given.shape, ["joint-major", "order-major"]
             raise error
         if given.ndim != 2 or given.shape[0] != n:
-            hint = (f"; it looks orders × joints: pass its transpose or layout='order-major'"
-                    if given.ndim == 2 and given.shape[1] == n else "")
+            hint = (
+                "; it looks orders × joints: pass its transpose or layout='order-major'"
+                if given.ndim == 2 and given.shape[1] == n
+                else ""
+            )
             error = InvalidConfigurationError(
                 f"joint_series must have shape ({n}, k), joints × orders with column i-1 = d^i q/dλ^i for "
-                f"joints {self.joint_names}; got shape {given.shape}{hint}")
+                f"joints {self.joint_names}; got shape {given.shape}{hint}"
+            )
             error.value, error.valid = given.shape, (n, "k")
             raise error
         if not np.all(np.isfinite(given)):
@@ -270,8 +293,9 @@ class Chain:
         series[:cols] = given[:, :cols].T
         if method == "pinocchio":
             if order > 2:
-                raise InvalidOrderError(f"method='pinocchio' gives orders 1 and 2 only, got order {order}; "
-                                        "use method='jet' for any order")
+                raise InvalidOrderError(
+                    f"method='pinocchio' gives orders 1 and 2 only, got order {order}; use method='jet' for any order"
+                )
             jac = self.jacobian(q0)
             out = [jac @ series[0]]
             if order == 2:
@@ -287,6 +311,7 @@ class Chain:
 
 
 # -- loading -----------------------------------------------------------------------------
+
 
 def _example_robot_urdf(name: str) -> tuple[str, list[str]]:
     import example_robot_data as erd
@@ -351,8 +376,7 @@ def _resolve_source(source) -> tuple[str, str, list[str]]:
     close = difflib.get_close_matches(text.lower(), known, n=8, cutoff=0.6)
     close += [n for n in known if n not in close and (text.lower() in n or n in text.lower())][: 8 - len(close)]
     hint = f"did you mean one of {close}?" if close else f"known robots: {known}"
-    error = ChainLoadError(f"{text!r} is neither a URDF file nor a bundled or example-robot-data robot "
-                           f"name; {hint}")
+    error = ChainLoadError(f"{text!r} is neither a URDF file nor a bundled or example-robot-data robot name; {hint}")
     error.value, error.valid = text, known
     raise error
 
@@ -390,9 +414,11 @@ def _hessian_layout_is_transposed(chain: Chain) -> bool:
         elif err_as_is <= scale:
             _HESSIAN_LAYOUT["transposed"] = False
         else:
-            raise ChainLoadError(f"Pinocchio {pin.__version__}'s kinematic Hessian matches neither known layout "
-                                 f"(errors {err_as_is:.3g}, {err_reread:.3g} against finite differences); "
-                                 "use method='jet'")
+            raise ChainLoadError(
+                f"Pinocchio {pin.__version__}'s kinematic Hessian matches neither known layout "
+                f"(errors {err_as_is:.3g}, {err_reread:.3g} against finite differences); "
+                "use method='jet'"
+            )
         return _HESSIAN_LAYOUT["transposed"]
     return False  # the readings agree at every pose tried: either is right for this chain
 
@@ -412,14 +438,18 @@ def _find_frame(model: pin.Model, name, source: str) -> int:
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     first = data.oMf[ids[0]]
-    same = all(np.allclose(data.oMf[i].homogeneous, first.homogeneous, atol=1e-12)
-               and model.frames[i].parentJoint == model.frames[ids[0]].parentJoint for i in ids)
+    same = all(
+        np.allclose(data.oMf[i].homogeneous, first.homogeneous, atol=1e-12)
+        and model.frames[i].parentJoint == model.frames[ids[0]].parentJoint
+        for i in ids
+    )
     bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
     if same:
         return bodies[0] if bodies else ids[0]
     kinds = [str(model.frames[i].type).rsplit(".", 1)[-1] for i in ids]
-    raise FrameNotFoundError(f"{len(ids)} frames of {source} are named {name!r} ({kinds}) at different places; "
-                             "rename one in the URDF")
+    raise FrameNotFoundError(
+        f"{len(ids)} frames of {source} are named {name!r} ({kinds}) at different places; rename one in the URDF"
+    )
 
 
 def _urdf_mimics(urdf: str) -> dict[str, tuple[str, float, float]]:
@@ -433,8 +463,11 @@ def _urdf_mimics(urdf: str) -> dict[str, tuple[str, float, float]]:
         mimic = joint.find("mimic")
         if mimic is not None and joint.get("name") and mimic.get("joint"):
             try:
-                out[joint.get("name")] = (mimic.get("joint"), float(mimic.get("multiplier", 1.0)),
-                                          float(mimic.get("offset", 0.0)))
+                out[joint.get("name")] = (
+                    mimic.get("joint"),
+                    float(mimic.get("multiplier", 1.0)),
+                    float(mimic.get("offset", 0.0)),
+                )
             except ValueError as e:
                 raise ChainLoadError(f"URDF {urdf}: joint {joint.get('name')!r} has a malformed <mimic>: {e}") from e
     return out
@@ -457,8 +490,26 @@ def _movable_joint_names(model: pin.Model) -> list[str]:
 
 # words in the names of frames that are not the end of a chain: meshes, fingers (and their
 # digits), sensors
-_NOT_A_TIP = ("visual", "collision", "finger", "thumb", "index", "middle", "ring", "little", "pinky", "mrl", "knuckle",
-              "optical", "camera", "rgb", "depth", "laser", "imu", "sonar")
+_NOT_A_TIP = (
+    "visual",
+    "collision",
+    "finger",
+    "thumb",
+    "index",
+    "middle",
+    "ring",
+    "little",
+    "pinky",
+    "mrl",
+    "knuckle",
+    "optical",
+    "camera",
+    "rgb",
+    "depth",
+    "laser",
+    "imu",
+    "sonar",
+)
 
 
 def _default_tip(model: pin.Model, last_joint: int) -> str:
@@ -473,8 +524,13 @@ def _default_tip(model: pin.Model, last_joint: int) -> str:
             steps += 1
         return steps
 
-    candidates = [i for i, f in enumerate(model.frames) if f.parentJoint == last_joint
-                  and f.type != pin.FrameType.JOINT and not any(w in f.name.lower() for w in _NOT_A_TIP)]
+    candidates = [
+        i
+        for i, f in enumerate(model.frames)
+        if f.parentJoint == last_joint
+        and f.type != pin.FrameType.JOINT
+        and not any(w in f.name.lower() for w in _NOT_A_TIP)
+    ]
     if not candidates:
         return model.names[last_joint]
     best = max(candidates, key=lambda i: (depth(i), i))
@@ -503,11 +559,15 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
         ``"<frame>_offset"``.
     """
     if not isinstance(source, (str, os.PathLike)):
-        raise ChainLoadError(f"source must be a URDF file name or an example-robot-data robot name (text), "
-                             f"got {type(source).__name__} {source!r:.80}")
+        raise ChainLoadError(
+            f"source must be a URDF file name or an example-robot-data robot name (text), "
+            f"got {type(source).__name__} {source!r:.80}"
+        )
     if len(os.fspath(source)) > MAX_SOURCE_CHARS or "\0" in os.fspath(source):
-        raise ChainLoadError(f"source name has {len(os.fspath(source))} characters (or a NUL); a URDF file name or "
-                             f"robot name has at most {MAX_SOURCE_CHARS}")
+        raise ChainLoadError(
+            f"source name has {len(os.fspath(source))} characters (or a NUL); a URDF file name or "
+            f"robot name has at most {MAX_SOURCE_CHARS}"
+        )
     try:
         name, urdf, package_dirs = _resolve_source(source)
     except OSError as e:  # a file name too long for the file system, a loop of links
@@ -521,8 +581,9 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
             failure = None
     if failure is not None:
         said = " ".join(line.strip() for line in noise.text().splitlines() if line.strip())[:300]
-        raise ChainLoadError(f"could not load URDF {urdf}: {_diagnose_urdf(urdf)}"
-                             + (f" (parser: {said})" if said else "")) from failure
+        raise ChainLoadError(
+            f"could not load URDF {urdf}: {_diagnose_urdf(urdf)}" + (f" (parser: {said})" if said else "")
+        ) from failure
 
     mimics = _urdf_mimics(urdf)
     movable = [j for j in _movable_joint_names(full) if j not in mimics]
@@ -530,18 +591,21 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
         if len(movable) not in (2, 3):
             raise JointSelectionError(
                 f"{name} has {len(movable)} movable joints; pass joints=[...] with 3 of them (spatial) "
-                f"or 2 (planar): {movable}")
+                f"or 2 (planar): {movable}"
+            )
         joints = movable
     if isinstance(joints, (str, bytes)) or not hasattr(joints, "__iter__"):
-        raise JointSelectionError(f"joints must be a list of joint names, got {joints!r:.80}; movable joints: "
-                                  f"{movable}")
+        raise JointSelectionError(
+            f"joints must be a list of joint names, got {joints!r:.80}; movable joints: {movable}"
+        )
     joints = list(joints)
     bad = [j for j in joints if not isinstance(j, str)]
     if bad:
         raise JointSelectionError(f"joints must be joint names (text), got {bad!r:.80}; movable joints: {movable}")
     if len(joints) not in (2, 3):
-        raise JointSelectionError(f"a non-redundant regional chain has 3 joints (spatial) or 2 (planar); "
-                                  f"got {len(joints)}: {joints!r:.200}")
+        raise JointSelectionError(
+            f"a non-redundant regional chain has 3 joints (spatial) or 2 (planar); got {len(joints)}: {joints!r:.200}"
+        )
     if len(set(joints)) != len(joints):
         raise JointSelectionError(f"joints must be distinct, got {joints}")
     for j in joints:
@@ -549,12 +613,15 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
             raise JointSelectionError(f"{j[:200]!r} is not a joint of {name}; movable joints: {movable}")
         if j in mimics:
             leader, mult, off = mimics[j]
-            raise JointSelectionError(f"joint {j!r} is a mimic joint (q = {mult:g}·q[{leader!r}] + {off:g}): it "
-                                      f"is not free; movable joints: {movable}")
+            raise JointSelectionError(
+                f"joint {j!r} is a mimic joint (q = {mult:g}·q[{leader!r}] + {off:g}): it "
+                f"is not free; movable joints: {movable}"
+            )
         if j not in movable:
             raise JointSelectionError(
                 f"joint {j!r} ({full.joints[full.getJointId(j)].shortname()}) is not a 1-DOF revolute, "
-                f"continuous or prismatic joint; movable joints: {movable}")
+                f"continuous or prismatic joint; movable joints: {movable}"
+            )
 
     reference = pin.neutral(full)
     if locked is None:
@@ -564,23 +631,29 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
     values = {}
     for jname, value in locked.items():
         if not isinstance(jname, str) or not full.existJointName(jname):
-            raise JointSelectionError(f"locked joint {jname!r:.200} is not a joint of {name}; joints: "
-                                      f"{_movable_joint_names(full)}")
+            raise JointSelectionError(
+                f"locked joint {jname!r:.200} is not a joint of {name}; joints: {_movable_joint_names(full)}"
+            )
         if jname in joints:
-            raise InvalidConfigurationError(f"joint {jname!r} is one of the chain's joints {joints}: it moves, so "
-                                            "it cannot be locked; give its start value in q0 instead")
+            raise InvalidConfigurationError(
+                f"joint {jname!r} is one of the chain's joints {joints}: it moves, so "
+                "it cannot be locked; give its start value in q0 instead"
+            )
         if jname in mimics:
             leader, mult, off = mimics[jname]
-            raise InvalidConfigurationError(f"joint {jname!r} is a mimic joint: it follows {leader!r} "
-                                            f"(q = {mult:g}·q_leader + {off:g}); lock {leader!r} instead")
+            raise InvalidConfigurationError(
+                f"joint {jname!r} is a mimic joint: it follows {leader!r} "
+                f"(q = {mult:g}·q_leader + {off:g}); lock {leader!r} instead"
+            )
         kind = _joint_kind(full.joints[full.getJointId(jname)])
         try:
             number = float(value)
         except (TypeError, ValueError, OverflowError):
             number = np.nan
         if kind is None or isinstance(value, bool) or not np.isfinite(number):
-            raise InvalidConfigurationError(f"locked value for {jname!r} must be a finite number for a "
-                                            f"1-DOF joint, got {value!r:.80}")
+            raise InvalidConfigurationError(
+                f"locked value for {jname!r} must be a finite number for a 1-DOF joint, got {value!r:.80}"
+            )
         values[jname] = number
     for jname, (leader, mult, off) in mimics.items():  # mimic joints follow their leaders
         if full.existJointName(jname) and jname not in joints:
@@ -611,8 +684,9 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
         except (TypeError, ValueError, OverflowError):
             shift = np.full(1, np.nan)
         if shift.shape != (3,) or not np.all(np.isfinite(shift)) or np.abs(shift).max() > MAX_OFFSET:
-            raise InvalidConfigurationError(f"offset must be 3 finite numbers [m] of size at most {MAX_OFFSET:g} m, "
-                                            f"got {offset!r:.80}")
+            raise InvalidConfigurationError(
+                f"offset must be 3 finite numbers [m] of size at most {MAX_OFFSET:g} m, got {offset!r:.80}"
+            )
         parent = model.frames[frame_id]
         placement = parent.placement * pin.SE3(np.eye(3), shift)
         frame = f"{frame}_offset"
@@ -625,14 +699,16 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
         j = model.parents[j]
     off_chain = [jn for jn in joints if jn not in ancestors]
     if off_chain:
-        raise JointSelectionError(f"joints {off_chain} do not move frame {frame!r}; the joints on its chain "
-                                  f"are {list(reversed(ancestors))}")
+        raise JointSelectionError(
+            f"joints {off_chain} do not move frame {frame!r}; the joints on its chain are {list(reversed(ancestors))}"
+        )
     carriers = _full_ancestors(full, full.frames[_find_frame(full, base_frame, name)])
     driven = [(m, leader) for m, (leader, _, _) in mimics.items() if leader in joints and m in carriers]
     if driven:
         raise JointSelectionError(
             f"mimic joints {[m for m, _ in driven]} follow chain joints {[lead for _, lead in driven]} and move frame "
-            f"{frame!r}: tracker does not follow mimic joints; choose joints whose mimics do not carry the frame")
+            f"{frame!r}: tracker does not follow mimic joints; choose joints whose mimics do not carry the frame"
+        )
 
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
@@ -643,8 +719,10 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
         motion = np.asarray(data.joints[i].S).reshape(6)
         axis = motion[:3] if kind == "prismatic" else motion[3:]
         if not np.isfinite(np.linalg.norm(axis)) or np.linalg.norm(axis) < 1e-12:
-            raise ChainLoadError(f"joint {model.names[i]!r} of {name} has a zero or non-finite axis ({axis.tolist()}); "
-                                 "the URDF must give <axis xyz=...> a non-zero vector")
+            raise ChainLoadError(
+                f"joint {model.names[i]!r} of {name} has a zero or non-finite axis ({axis.tolist()}); "
+                "the URDF must give <axis xyz=...> a non-zero vector"
+            )
         lo, hi = -np.inf, np.inf
         if kind != "continuous":
             lo, hi = float(model.lowerPositionLimit[jm.idx_q]), float(model.upperPositionLimit[jm.idx_q])
@@ -713,19 +791,24 @@ def _check_every_joint_moves_p(chain: Chain) -> None:
     placements.append(chain.model.frames[chain.frame_id].placement)
     sizes = [float(np.abs(m.translation).max()) for m in placements]
     if not all(np.isfinite(size) and size <= MAX_LENGTH for size in sizes):
-        raise ChainLoadError(f"the chain of {chain.source} to frame {chain.frame_name!r} has a link of "
-                             f"{max(sizes):.3g} m; lengths up to {MAX_LENGTH:g} m are supported")
+        raise ChainLoadError(
+            f"the chain of {chain.source} to frame {chain.frame_name!r} has a link of "
+            f"{max(sizes):.3g} m; lengths up to {MAX_LENGTH:g} m are supported"
+        )
     rng = np.random.default_rng(0)
     qs = rng.uniform(-np.pi, np.pi, size=(4, chain.n_joints))
     with np.errstate(all="ignore"):
         jac = chain.kinematics.jacobian(qs)
         point = chain.kinematics.position(qs)
     if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(point))):
-        raise ChainLoadError(f"the kinematics of {chain.source} to frame {chain.frame_name!r} are not finite (a "
-                             "length or offset too large for float64?)")
+        raise ChainLoadError(
+            f"the kinematics of {chain.source} to frame {chain.frame_name!r} are not finite (a "
+            "length or offset too large for float64?)"
+        )
     norms = np.linalg.norm(jac, axis=-2).max(axis=0)  # (n,)
     dead = [chain.joint_names[j] for j in range(chain.n_joints) if norms[j] < 1e-12]
     if dead:
         raise JointSelectionError(
             f"joints {dead} never move the origin of frame {chain.frame_name!r} (it lies on their axis); "
-            f"track another frame, or a point of it with offset=(x, y, z)")
+            f"track another frame, or a point of it with offset=(x, y, z)"
+        )

@@ -8,7 +8,6 @@ import numpy as np
 
 from .exceptions import InvalidOrderError
 
-
 MAX_ORDER = 40
 """The largest supported derivative or coordination order. Measured on the bundled 3R and the
 paper's helix: the ratios stay finite to order 60 (size ~1e73) with relative coordination residuals
@@ -19,8 +18,9 @@ result; 40 keeps a margin below that and far below 171, where p! overflows float
 def check_order(order) -> int:
     """A derivative or coordination order: a whole number in 1..:data:`MAX_ORDER`."""
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= MAX_ORDER:
-        err = InvalidOrderError(f"order must be a whole number >= 1 and <= {MAX_ORDER} (the largest supported "
-                                f"order), got {order!r:.80}")
+        err = InvalidOrderError(
+            f"order must be a whole number >= 1 and <= {MAX_ORDER} (the largest supported order), got {order!r:.80}"
+        )
         err.value, err.valid = order, (1, MAX_ORDER)
         raise err
     return int(order)

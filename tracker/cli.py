@@ -32,6 +32,7 @@ class _Parser(argparse.ArgumentParser):
 
 # -- shared helpers ----------------------------------------------------------------------
 
+
 def _chain(args):
     from .chain import load_chain
 
@@ -136,8 +137,9 @@ def _regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
                 if not model.existFrame(ends[last]):
                     continue
                 fid = model.getFrameId(ends[last])
-                jacobians[last] = [pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-                                   for q in poses]
+                jacobians[last] = [
+                    pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3] for q in poses
+                ]
             if last not in jacobians:
                 continue
             cols = [model.joints[j].idx_v for j in combo]
@@ -171,9 +173,9 @@ def _cmd_inspect(args) -> int:
                 lim = f"[{lo:.4g}, {hi:.4g}]" + (" (none)" if lo >= hi else "")
         rows.append((joint.name, joint.type, axis, lim, f"{joint.parent} -> {joint.child}"))
     header = ("joint", "type", "axis", "limits", "parent -> child")
-    widths = [max(len(r[c]) for r in rows + [header]) + 2 for c in range(4)]
-    for row in [header] + rows:
-        print("".join(f"{cell:<{w}}" for cell, w in zip(row[:4], widths)) + row[4])
+    widths = [max(len(r[c]) for r in [*rows, header]) + 2 for c in range(4)]
+    for row in [header, *rows]:
+        print("".join(f"{cell:<{w}}" for cell, w in zip(row[:4], widths, strict=False)) + row[4])
     links = [link.name for link in robot.robot.links]
     shown = links if args.all or len(links) <= _LISTED else links[:_LISTED]
     more = f", ... and {len(links) - len(shown)} more (--all lists them)" if len(shown) < len(links) else ""
@@ -185,8 +187,10 @@ def _cmd_inspect(args) -> int:
     for combo, frame in listed:
         print(f"  {', '.join(combo):<{width}} -> {frame}")
     if not chains:
-        print("  none: no 3 (or 2) movable joints on one branch move its end with full rank "
-              "(try --frame/--offset with tracker ratios)")
+        print(
+            "  none: no 3 (or 2) movable joints on one branch move its end with full rank "
+            "(try --frame/--offset with tracker ratios)"
+        )
     elif len(listed) < len(chains):
         print(f"  ... and {len(chains) - len(listed)} more (tracker inspect {args.source} --all lists them)")
     return 0
@@ -194,10 +198,17 @@ def _cmd_inspect(args) -> int:
 
 def _ratios_json(result) -> dict:
     return {
-        "joint_names": result.joint_names, "leading": result.leading, "q0": result.q0.tolist(), "s": result.s,
-        "order": result.order, "ratios": {n: row.tolist() for n, row in zip(result.joint_names, result.ratios)},
-        "arc_length_rates": result.arc_length_rates.tolist(), "residual": result.residual,
-        "condition": result.condition, "rank": result.rank, "warning": result.warning,
+        "joint_names": result.joint_names,
+        "leading": result.leading,
+        "q0": result.q0.tolist(),
+        "s": result.s,
+        "order": result.order,
+        "ratios": {n: row.tolist() for n, row in zip(result.joint_names, result.ratios, strict=False)},
+        "arc_length_rates": result.arc_length_rates.tolist(),
+        "residual": result.residual,
+        "condition": result.condition,
+        "rank": result.rank,
+        "warning": result.warning,
     }
 
 
@@ -245,16 +256,29 @@ def _track(args, chain, q0, path):
 
     bar = None if getattr(args, "quiet", False) else _ProgressBar("tracking")
     try:
-        return track(chain, q0, path, args.order, args.step, args.error_limit, length=args.length,
-                     leading=args.leading, progress=bar.update if bar else None)
+        return track(
+            chain,
+            q0,
+            path,
+            args.order,
+            args.step,
+            args.error_limit,
+            length=args.length,
+            leading=args.leading,
+            progress=bar.update if bar else None,
+        )
     finally:
         if bar is not None:
             bar.close()
 
 
 def _add_track_args(p) -> None:
-    p.add_argument("--step", type=float, default=None,
-                   help="fixed step of the leading joint [rad or m] (default: each step chosen from the error law)")
+    p.add_argument(
+        "--step",
+        type=float,
+        default=None,
+        help="fixed step of the leading joint [rad or m] (default: each step chosen from the error law)",
+    )
     p.add_argument("--error-limit", type=float, default=1e-3, help="largest distance from the path [m]")
     p.add_argument("--length", type=float, help="arc length to track [m] (default: to the path's end)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -336,8 +360,7 @@ def _notice_compilation() -> None:
     from . import compiled
 
     if compiled.cold_cache():
-        print("tracker: compiling the numba kernels (once, about 15 s; cached afterwards)", file=sys.stderr,
-              flush=True)
+        print("tracker: compiling the numba kernels (once, about 15 s; cached afterwards)", file=sys.stderr, flush=True)
 
 
 def _cmd_demo(args) -> int:
@@ -345,8 +368,7 @@ def _cmd_demo(args) -> int:
     from .track import track
 
     result = paper.paper_ratios(args.order)
-    print("The paper's example: the bundled spatial 3R (load_chain(\"spatial_3r\")), ν0 = 40°, λ0 = 10°, "
-          "μ0 = 70°,")
+    print('The paper\'s example: the bundled spatial 3R (load_chain("spatial_3r")), ν0 = 40°, λ0 = 10°, μ0 = 70°,')
     print("helix κ = τ = 1/2, leading joint λ = joint2.\n")
     print(paper.comparison_table(result))
     print(f"\ncoordination residual {result.residual:.1e} m, condition number {result.condition:.2f}")
@@ -404,8 +426,9 @@ STEP_DEGREES_RANGE = (1e-4, 10.0)  # [deg] reproduce's λ sampling: 1.1 million 
 _RUN_ARRAYS = ("q", "s", "ratios", "lambdas", "arc_length_rates")
 
 
-def _number(value, option: str, unit: str, low: float | None = 0.0, high: float | None = None,
-            open_low: bool = True) -> None:
+def _number(
+    value, option: str, unit: str, low: float | None = 0.0, high: float | None = None, open_low: bool = True
+) -> None:
     if value is None:
         return
     low_ok = low is None or (value > low if open_low else value >= low)
@@ -455,8 +478,10 @@ def _check_source(source: str) -> None:
     from .chain import MAX_SOURCE_CHARS
 
     if len(source) > MAX_SOURCE_CHARS or "\0" in source:
-        raise ChainLoadError(f"SOURCE has {len(source)} characters (or a NUL); a URDF file name or robot name "
-                             f"has at most {MAX_SOURCE_CHARS}")
+        raise ChainLoadError(
+            f"SOURCE has {len(source)} characters (or a NUL); a URDF file name or robot name "
+            f"has at most {MAX_SOURCE_CHARS}"
+        )
     try:
         os.stat(source)
     except FileNotFoundError:

@@ -17,11 +17,10 @@ basis series; w (n, 3**n, K+1) partial products, w[j] using its first 3**(j+1) r
 
 from __future__ import annotations
 
-import numpy as np
-
 import os
 
 import numba
+import numpy as np
 
 
 def cold_cache() -> bool:

@@ -37,8 +37,9 @@ def travel_derivatives(desired: Path, s: float, order: int, direction: int = 1) 
     return derivs
 
 
-def corrective_derivatives(desired: Path, s: float, offset, decay_length: float, order: int,
-                           direction: int = 1) -> np.ndarray:
+def corrective_derivatives(
+    desired: Path, s: float, offset, decay_length: float, order: int, direction: int = 1
+) -> np.ndarray:
     """Derivatives (order+1, 3) in σ at σ = 0 of C(σ) = R(s + dσ) + exp(−σ/ℓ)·offset:
     C^{(j)}(0) = d^j R^{(j)}(s) + offset (−1/ℓ)^j.
 

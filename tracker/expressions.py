@@ -22,7 +22,7 @@ names other than ``t`` and ``pi``, strings — is an :class:`InvalidPathError` n
 from __future__ import annotations
 
 import ast
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -37,8 +37,7 @@ FUNCTIONS = {name: getattr(np, name) for name in ("sin", "cos", "tan", "exp", "l
 CONSTANTS = {"pi": np.float64(np.pi)}
 VARIABLE = "t"
 
-_BINARY = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: np.true_divide,
-           ast.Pow: np.power}
+_BINARY = {ast.Add: np.add, ast.Sub: np.subtract, ast.Mult: np.multiply, ast.Div: np.true_divide, ast.Pow: np.power}
 _BINARY_SYMBOL = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
 
 
@@ -47,7 +46,8 @@ def _fail(text: str, node: ast.AST | None, what: str) -> InvalidPathError:
     where = f" in {part!r}" if part and part != text else ""
     err = InvalidPathError(
         f"expression {text[:80]!r}{'...' if len(text) > 80 else ''}: {what}{where}; allowed: numbers, "
-        f"{VARIABLE!r}, 'pi', + - * / **, unary -, and {sorted(FUNCTIONS)} of one argument")
+        f"{VARIABLE!r}, 'pi', + - * / **, unary -, and {sorted(FUNCTIONS)} of one argument"
+    )
     err.value = text
     return err
 

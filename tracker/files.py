@@ -10,12 +10,14 @@ Ctrl-C) removes the temporary file. The result gets the usual permissions of a n
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import stat
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import BinaryIO, Callable
+from typing import BinaryIO
 
 from .exceptions import OutputFileError
 
@@ -50,8 +52,10 @@ def check_output_path(path, what: str = "output file") -> Path:
             if stat.S_ISDIR(mode):
                 raise OutputFileError(f"{what} {text} is a folder; give a file name", text)
             if not stat.S_ISREG(mode):
-                raise OutputFileError(f"{what} {text} is not a regular file (a device, pipe or socket); "
-                                      "give the name of a regular file", text)
+                raise OutputFileError(
+                    f"{what} {text} is not a regular file (a device, pipe or socket); give the name of a regular file",
+                    text,
+                )
         if not folder.is_dir():
             raise OutputFileError(f"folder {folder} of {what} {text} does not exist", text)
         if not os.access(folder, os.W_OK | os.X_OK):
@@ -93,8 +97,9 @@ def atomic_write(path, write: Callable[[BinaryIO], None], what: str = "output fi
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     except OSError as e:
-        raise OutputFileError(f"cannot create a file in {folder} for {what} {target}: {e.strerror or e}",
-                              str(target)) from e
+        raise OutputFileError(
+            f"cannot create a file in {folder} for {what} {target}: {e.strerror or e}", str(target)
+        ) from e
     try:
         with os.fdopen(fd, "wb") as handle:
             write(handle)
@@ -104,10 +109,8 @@ def atomic_write(path, write: Callable[[BinaryIO], None], what: str = "output fi
         check_output_path(target, what)  # still absent or regular (not replaced by a device meanwhile)
         os.replace(tmp, target)
     except BaseException as e:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
         if isinstance(e, OSError) and not isinstance(e, OutputFileError):
             reason = "the disk is full" if e.errno in (errno.ENOSPC, errno.EDQUOT) else (e.strerror or str(e))
             raise OutputFileError(f"could not write {what} {target}: {reason}", str(target)) from e

@@ -22,6 +22,7 @@ paper's Figs. 2 and 3 do) and reports each point's distance from the desired pat
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,7 +62,7 @@ def chain_size(chain: Chain, q=None) -> float:
     pin.framesForwardKinematics(chain.model, data, chain.to_pinocchio(q))
     points = [data.oMi[i].translation for i in range(1, chain.model.njoints)]
     points.append(data.oMf[chain.frame_id].translation)
-    size = float(sum(np.linalg.norm(b - a) for a, b in zip(points[:-1], points[1:])))
+    size = float(sum(np.linalg.norm(b - a) for a, b in itertools.pairwise(points)))
     return size if size > 1e-9 else 1.0
 
 
@@ -108,8 +109,16 @@ def _reach(chain, path, result, lam_max: float, tol: float, samples: int) -> flo
     return float(lam[-1]) if out.size == 0 else float(lam[max(out[0] - 1, 1)])
 
 
-def generated_paths(chain: Chain, q0, path: Path, orders=(1, 2, 3), leading: str | None = None, lam=None,
-                    tolerance: float | None = None, samples: int = 400) -> dict[int, GeneratedPath]:
+def generated_paths(
+    chain: Chain,
+    q0,
+    path: Path,
+    orders=(1, 2, 3),
+    leading: str | None = None,
+    lam=None,
+    tolerance: float | None = None,
+    samples: int = 400,
+) -> dict[int, GeneratedPath]:
     """The generated path of each order in ``orders``, as :class:`GeneratedPath` by order.
 
     With ``lam`` (an array of λ [rad or m]) every order is sampled there. Without it, each

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from math import factorial
+from typing import ClassVar
 
 import numpy as np
 
@@ -154,7 +155,7 @@ def compose(f: np.ndarray, g: np.ndarray) -> np.ndarray:
     f = np.asarray(f, dtype=float)
     g = np.asarray(g, dtype=float)
     size = min(f.shape[-1], g.shape[-1])
-    out = np.zeros(np.broadcast_shapes(f.shape[:-1], g.shape[:-1]) + (size,))
+    out = np.zeros((*np.broadcast_shapes(f.shape[:-1], g.shape[:-1]), size))
     for k in range(size - 1, -1, -1):
         out = mul(out, g[..., :size]) if k < size - 1 else out
         out[..., 0] += f[..., k]
@@ -197,14 +198,14 @@ class Jet:
         self.c = np.asarray(coefficients, dtype=float)
 
     @classmethod
-    def variable(cls, t0: float, order: int) -> "Jet":
+    def variable(cls, t0: float, order: int) -> Jet:
         c = np.zeros(order + 1)
         c[0] = t0
         if order >= 1:
             c[1] = 1.0
         return cls(c)
 
-    def _lift(self, other) -> "Jet":
+    def _lift(self, other) -> Jet:
         if isinstance(other, Jet):
             return other
         c = np.zeros(self.c.shape)
@@ -255,7 +256,8 @@ class Jet:
         raise JetOperationError(
             f"{what} on a Taylor jet would keep its value and drop its derivatives; write the function with "
             f"+ - * / ** and numpy functions ({', '.join(f'np.{n}' for n in self.SUPPORTED)}) instead of math.* "
-            "functions, float(), comparisons or branches")
+            "functions, float(), comparisons or branches"
+        )
 
     def __float__(self):
         self._refuse("float() (also called by math.sin, math.exp, ...)")
@@ -298,7 +300,7 @@ class Jet:
     def __abs__(self):
         self._refuse("abs()")
 
-    _UFUNCS = {
+    _UFUNCS: ClassVar[dict] = {
         "sin": lambda c: sincos(c)[0],
         "cos": lambda c: sincos(c)[1],
         "tan": lambda c: div(*sincos(c)),
@@ -313,12 +315,21 @@ class Jet:
 
     def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
         if method != "__call__" or kwargs:
-            self._refuse(f"np.{ufunc.__name__}.{method}" if method != "__call__" else f"np.{ufunc.__name__} with "
-                         f"keyword arguments {sorted(kwargs)}")
+            self._refuse(
+                f"np.{ufunc.__name__}.{method}"
+                if method != "__call__"
+                else f"np.{ufunc.__name__} with keyword arguments {sorted(kwargs)}"
+            )
         if ufunc.nin == 1 and ufunc.__name__ in self._UFUNCS:
             return Jet(self._UFUNCS[ufunc.__name__](inputs[0].c))
-        binary = {"add": "__add__", "subtract": "__sub__", "multiply": "__mul__",
-                  "true_divide": "__truediv__", "divide": "__truediv__", "power": "__pow__"}
+        binary = {
+            "add": "__add__",
+            "subtract": "__sub__",
+            "multiply": "__mul__",
+            "true_divide": "__truediv__",
+            "divide": "__truediv__",
+            "power": "__pow__",
+        }
         if ufunc.nin == 2 and ufunc.__name__ in binary:
             x, y = inputs
             if isinstance(x, Jet):

@@ -55,7 +55,7 @@ class MultilinearChain:
     prismatic: np.ndarray  # (n,) bool
 
     @classmethod
-    def from_placements(cls, placements, axes, prismatic, tip) -> "MultilinearChain":
+    def from_placements(cls, placements, axes, prismatic, tip) -> MultilinearChain:
         """Build C from the joint placements M_j (4×4, parent joint to joint j), the joint
         axes (in joint frames), the joint kinds, and the tip M_f (4×4, last joint to frame)."""
         n = len(placements)
@@ -66,7 +66,7 @@ class MultilinearChain:
             h = np.eye(4)
             for j, b in enumerate(combo):
                 h = h @ placements[j] @ gs[j][b]
-            tensor[(slice(None),) + combo] = (h @ tip @ origin)[:3]
+            tensor[(slice(None), *combo)] = (h @ tip @ origin)[:3]
         return cls(tensor.reshape(3, -1), np.asarray(prismatic, dtype=bool))
 
     @property
@@ -76,7 +76,7 @@ class MultilinearChain:
     def basis(self, q: np.ndarray) -> np.ndarray:
         """u(q) of every joint, shape (..., n, 3) (q may be complex: an analytic extension)."""
         q = np.asarray(q)
-        u = np.empty(q.shape + (3,), dtype=np.result_type(q, float))
+        u = np.empty((*q.shape, 3), dtype=np.result_type(q, float))
         u[..., 0] = 1.0
         u[..., 1] = np.cos(q)
         u[..., 2] = np.sin(q)
@@ -89,7 +89,7 @@ class MultilinearChain:
         """C contracted with one basis vector per joint, u of shape (..., n, 3) → (..., 3)."""
         w = u[..., 0, :]
         for j in range(1, self.n_joints):
-            w = (w[..., :, None] * u[..., j, None, :]).reshape(u.shape[:-2] + (-1,))
+            w = (w[..., :, None] * u[..., j, None, :]).reshape((*u.shape[:-2], -1))
         return w @ self.tensor.T
 
     def position(self, q: np.ndarray) -> np.ndarray:
@@ -100,7 +100,7 @@ class MultilinearChain:
         if q.dtype.kind == "c":
             return self._contract(self.basis(q))
         flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]), dtype=float)
-        return compiled.position_batch(self.tensor, self.prismatic, flat).reshape(q.shape[:-1] + (3,))
+        return compiled.position_batch(self.tensor, self.prismatic, flat).reshape((*q.shape[:-1], 3))
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """∂P/∂q, shape (..., 3, n): all n columns in one pass, column j with joint j's basis
@@ -108,12 +108,12 @@ class MultilinearChain:
         q = np.asarray(q, dtype=float)
         flat = np.ascontiguousarray(q.reshape(-1, q.shape[-1]))
         out = compiled.jacobian_batch(self.tensor, self.prismatic, flat)
-        return out.reshape(q.shape[:-1] + (3, q.shape[-1]))
+        return out.reshape((*q.shape[:-1], 3, q.shape[-1]))
 
 
 def position_series(chain: MultilinearChain, joint_series: np.ndarray) -> np.ndarray:
     """Normalized jet of P along a whole joint series a (..., n, K+1); returns (..., 3, K+1)."""
     a = np.asarray(joint_series, dtype=float)
-    flat = np.ascontiguousarray(a.reshape((-1,) + a.shape[-2:]))
+    flat = np.ascontiguousarray(a.reshape((-1, *a.shape[-2:])))
     out = compiled.position_series(chain.tensor, chain.prismatic, flat)
     return out.reshape(a.shape[:-2] + out.shape[-2:])

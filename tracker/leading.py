@@ -49,10 +49,7 @@ def certified_ratio(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndar
     n = js.shape[-1]
     frob = np.sqrt(np.sum(js * js, axis=(-2, -1)))
     area = _cross(js[..., :, 0], js[..., :, 1])
-    if n == 3:
-        vol = np.abs(np.sum(area * js[..., :, 2], axis=-1))
-    else:
-        vol = np.sqrt(np.sum(area * area, axis=-1))
+    vol = np.abs(np.sum(area * js[..., :, 2], axis=-1)) if n == 3 else np.sqrt(np.sum(area * area, axis=-1))
     return vol / np.maximum(frob**n, 1e-300)
 
 
@@ -76,8 +73,9 @@ def jacobian_rank(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarra
     return out if js.ndim > 2 else int(out)
 
 
-def joint_rates(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None,
-                rank: np.ndarray | int | None = None) -> np.ndarray:
+def joint_rates(
+    jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None, rank: np.ndarray | int | None = None
+) -> np.ndarray:
     """The scaled joint rates q̇ = (J D)⁺ T that move P along T, (..., n): exact where the
     Jacobian has full rank, least squares (minimum norm, truncated at SINGULAR_RTOL) where not."""
     js = scaled(np.asarray(jac, dtype=float), scale)
@@ -96,9 +94,14 @@ def joint_rates(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None =
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b over the last axis (3,), without np.cross's axis bookkeeping (a hot path)."""
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
 
 
 def lead_scores(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
@@ -109,8 +112,9 @@ def lead_scores(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None =
     n = js.shape[-1]
     cols = [js[..., :, j] for j in range(n)]
     if n == 3:
-        scores = np.stack([np.abs(np.sum(t * _cross(cols[(j + 1) % 3], cols[(j + 2) % 3]), axis=-1))
-                           for j in range(3)], axis=-1)
+        scores = np.stack(
+            [np.abs(np.sum(t * _cross(cols[(j + 1) % 3], cols[(j + 2) % 3]), axis=-1)) for j in range(3)], axis=-1
+        )
     else:
         scores = np.stack([np.sqrt(np.sum(_cross(cols[1 - j], t) ** 2, axis=-1)) for j in range(2)], axis=-1)
     norms = np.sqrt(np.sum(js * js, axis=-2))
@@ -118,8 +122,9 @@ def lead_scores(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None =
     return np.where(norms > DEAD_COLUMN_RTOL * frob, scores, 0.0)
 
 
-def choose_leading(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None,
-                   rank=None, scores: np.ndarray | None = None) -> np.ndarray:
+def choose_leading(
+    jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None, rank=None, scores: np.ndarray | None = None
+) -> np.ndarray:
     """Index of the best leading joint (..., ): the largest score (``scores``, if already
     computed by :func:`lead_scores`), or, where no coordination matrix is regular, the largest
     least-squares rate (never a dead column)."""

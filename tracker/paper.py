@@ -15,7 +15,6 @@ from .generated import generated_paths as sample_generated_paths
 from .paths import Helix
 from .ratios import SpeedRatios, speed_ratios
 
-
 Q0_DEGREES = (40.0, 10.0, 70.0)  # ν0 (joint1), λ0 (joint2), μ0 (joint3)
 TANGENT = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)
 NORMAL = np.array([-1.0, 0.0, 0.0])
@@ -30,8 +29,10 @@ def bundled_robot(name: str) -> Path:
     """Path of a URDF bundled with tracker (the checkout's ``robots/``, shipped inside the package)."""
     path = bundled_urdf(name)
     if path is None:
-        raise ChainLoadError(f"no bundled robot {name!r} (bundled: {bundled_names()}); the package data "
-                             "tracker/robots/ is missing from this installation")
+        raise ChainLoadError(
+            f"no bundled robot {name!r} (bundled: {bundled_names()}); the package data "
+            "tracker/robots/ is missing from this installation"
+        )
     return path
 
 

@@ -32,6 +32,7 @@ from functools import cached_property
 
 import numpy as np
 
+from . import compiled
 from .chain import Chain, check_order
 from .exceptions import (
     InvalidParameterError,
@@ -41,7 +42,6 @@ from .exceptions import (
     PointNotOnPathError,
 )
 from .jets import factorials
-from . import compiled
 from .leading import (
     NEAR_SINGULAR_RTOL,
     SINGULAR_RTOL,
@@ -141,9 +141,9 @@ class SpeedRatios:
 
     def table(self) -> str:
         """A text table: one row per joint, one column per order."""
-        head = f"{'joint':>14} " + " ".join(f"{'d^%d/dλ^%d' % (i, i):>11}" for i in range(1, self.order + 1))
+        head = f"{'joint':>14} " + " ".join(f"{f'd^{i}/dλ^{i}':>11}" for i in range(1, self.order + 1))
         rows = [head]
-        for name, row in zip(self.joint_names, self.ratios):
+        for name, row in zip(self.joint_names, self.ratios, strict=False):
             mark = " (lead)" if name == self.leading else ""
             rows.append(f"{name + mark:>14} " + " ".join(f"{v:11.4f}" for v in row))
         rows.append(f"{'s':>14} " + " ".join(f"{v:11.4f}" for v in self.arc_length_rates))
@@ -167,8 +167,15 @@ def _least_squares_inverse(mat: np.ndarray, column_scale: np.ndarray) -> np.ndar
     return column_scale[..., :, None] * pinv
 
 
-def solve_coefficients(chain: Chain, q0: np.ndarray, path_taylor: np.ndarray, lead: np.ndarray, order: int,
-                       jac: np.ndarray | None = None, rank: np.ndarray | None = None):
+def solve_coefficients(
+    chain: Chain,
+    q0: np.ndarray,
+    path_taylor: np.ndarray,
+    lead: np.ndarray,
+    order: int,
+    jac: np.ndarray | None = None,
+    rank: np.ndarray | None = None,
+):
     """The order-by-order solve for a batch of poses (shape (N, n) q0, (N, order+1, 3) path
     coefficients ρ_k = R^{(k)}(s0)/k!, (N,) leading-joint indices, -1 for "the best one"; the
     Jacobian (N, 3, n) and its rank (N,) if already known).
@@ -193,14 +200,24 @@ def solve_coefficients(chain: Chain, q0: np.ndarray, path_taylor: np.ndarray, le
     if not np.all(regular):  # singular poses: least squares, minimum norm, by SVD
         others = np.array([np.append(np.delete(scale, j), 1.0) for j in lead[~regular]])
         pinv[~regular] = _least_squares_inverse(mat[~regular], others)
-    a, sigma, residuals = compiled.solve_batch(chain.kinematics.tensor, chain.kinematics.prismatic, q0,
-                                               path_taylor, lead, pinv, mat, order)
+    a, sigma, residuals = compiled.solve_batch(
+        chain.kinematics.tensor, chain.kinematics.prismatic, q0, path_taylor, lead, pinv, mat, order
+    )
     return a, sigma, residuals, condition, lead
 
 
-def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: int, leading=None,
-                s: float = 0.0, *, jac: np.ndarray | None = None, rank: int | None = None,
-                arc_length: bool = True) -> SpeedRatios:
+def solve_local(
+    chain: Chain,
+    q0: np.ndarray,
+    derivatives: np.ndarray,
+    order: int,
+    leading=None,
+    s: float = 0.0,
+    *,
+    jac: np.ndarray | None = None,
+    rank: int | None = None,
+    arc_length: bool = True,
+) -> SpeedRatios:
     """Speed ratios at pose q0 for a path whose derivatives at P are ``derivatives`` (rows
     1..order: R', R'', …; row 0 is not used). ``leading`` is a joint name, an index, or None
     (the best joint, :mod:`tracker.leading`). No distance check: the tracker uses this to
@@ -222,14 +239,16 @@ def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: in
         lead = int(leading)
     else:
         if leading not in chain.joint_names:
-            raise JointSelectionError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}",
-                                      chain.joint_names)
+            raise JointSelectionError(
+                f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}", chain.joint_names
+            )
         lead = chain.joint_names.index(leading)
     taylor = derivatives[: order + 1] / factorials(order + 1)[:, None]
     if arc_length:
         taylor[1] /= np.linalg.norm(taylor[1])  # the unit tangent
-    a, sigma, residuals, condition, leads = solve_coefficients(chain, q0[None], taylor[None], np.array([lead]), order,
-                                                               jac[None], np.array([rank]))
+    a, sigma, residuals, condition, leads = solve_coefficients(
+        chain, q0[None], taylor[None], np.array([lead]), order, jac[None], np.array([rank])
+    )
     lead = int(leads[0])
     tangent = taylor[1] / np.linalg.norm(taylor[1])
     if rank == n and not np.isfinite(condition[0]):
@@ -237,7 +256,10 @@ def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: in
         free = [chain.joint_names[j] for j in range(n) if abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
         raise LeadingJointDwellError(
             f"leading joint {chain.joint_names[lead]!r} is at a dwell for this tangent (its rate is zero); "
-            f"lead with one of {free}, or pass leading=None to choose", chain.joint_names[lead], free)
+            f"lead with one of {free}, or pass leading=None to choose",
+            chain.joint_names[lead],
+            free,
+        )
     fact = factorials(order + 1)
     result = SpeedRatios(
         joint_names=chain.joint_names,
@@ -253,27 +275,37 @@ def solve_local(chain: Chain, q0: np.ndarray, derivatives: np.ndarray, order: in
     if rank == n and certified_ratio(jac, chain.joint_scale) < NEAR_SINGULAR_RTOL:
         ratio = float(singular_value_ratio(jac, chain.joint_scale))
         if ratio < NEAR_SINGULAR_RTOL:
-            result = replace(result, warning=(
-                f"near a singular pose: σ_min/σ_max of the Jacobian is {ratio:.2g}; the ratios solve the "
-                f"equations exactly but are large (up to {np.abs(result.ratios).max():.3g})"))
+            result = replace(
+                result,
+                warning=(
+                    f"near a singular pose: σ_min/σ_max of the Jacobian is {ratio:.2g}; the ratios solve the "
+                    f"equations exactly but are large (up to {np.abs(result.ratios).max():.3g})"
+                ),
+            )
     if rank == n == 3:  # three regular equations in three unknowns: nothing to check
         return result
     if rank < n:
-        dwell = ("the path variable dwells (ds/dλ = 0), so " if abs(result.arc_length_rates[0]) <= 1e-9 else "")
-        return replace(result, warning=(
-            f"singular pose: the Jacobian has rank {rank} < {n}; the coordination equations were solved in the "
-            f"least-squares, minimum-norm sense. They hold to order {result.matched_order}; {dwell}the geometry of "
-            f"the path is matched to order {result.geometric_order} (0: position only, 1: tangent, 2: curvature, …)"))
+        dwell = "the path variable dwells (ds/dλ = 0), so " if abs(result.arc_length_rates[0]) <= 1e-9 else ""
+        return replace(
+            result,
+            warning=(
+                f"singular pose: the Jacobian has rank {rank} < {n}; the coordination equations were solved in the "
+                f"least-squares, minimum-norm sense. They hold to order {result.matched_order}; {dwell}the geometry of "
+                f"the path is matched to order {result.geometric_order} (0: position only, 1: tangent, 2: curvature, …)"
+            ),
+        )
     if result.matched_order < order:
         first = result.matched_order + 1
         raise PathNotTrackableError(
             f"a {n}-joint chain moves P on a surface; the path leaves it at order {first} (residual "
-            f"{result.residuals[first - 1]:.3g} m). Give a path on the chain's surface (a planar chain: in its plane)")
+            f"{result.residuals[first - 1]:.3g} m). Give a path on the chain's surface (a planar chain: in its plane)"
+        )
     return result
 
 
-def speed_ratios(chain: Chain, q0, path: Path, order: int, leading: str | None = None,
-                 s: float | None = None, tol: float = 1e-6) -> SpeedRatios:
+def speed_ratios(
+    chain: Chain, q0, path: Path, order: int, leading: str | None = None, s: float | None = None, tol: float = 1e-6
+) -> SpeedRatios:
     """Speed ratios of orders 1..order at pose ``q0`` for the desired ``path``.
 
     ``leading`` names the leading joint (default: the one farthest from a dwell). ``s`` is
@@ -300,5 +332,7 @@ def speed_ratios(chain: Chain, q0, path: Path, order: int, leading: str | None =
     if distance > tol:
         raise PointNotOnPathError(
             f"the tracked point {np.round(point, 6).tolist()} is {distance:.3g} m from the path at s = {s:.6g} "
-            f"(tolerance {tol:g} m); start from a pose on the path", distance)
+            f"(tolerance {tol:g} m); start from a pose on the path",
+            distance,
+        )
     return solve_local(chain, q0, derivatives, order, leading, float(s))

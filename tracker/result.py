@@ -46,7 +46,7 @@ class TrackResult:
 
     @property
     def n_steps(self) -> int:
-        return int(len(self.lambdas))
+        return len(self.lambdas)
 
     @property
     def arc_length(self) -> float:
@@ -68,27 +68,41 @@ class TrackResult:
 
     def summary(self) -> str:
         mode = "adaptive steps" if self.step is None else f"fixed step {self.step:g}"
-        return (f"{self.n_steps} steps ({mode}), arc length {self.arc_length:.4g} m, max error "
-                f"{self.max_error:.3g} m (limit {self.error_limit:g} m), stopped: {self.stop_reason}"
-                + (f" ({self.message})" if self.message else ""))
+        return (
+            f"{self.n_steps} steps ({mode}), arc length {self.arc_length:.4g} m, max error "
+            f"{self.max_error:.3g} m (limit {self.error_limit:g} m), stopped: {self.stop_reason}"
+            + (f" ({self.message})" if self.message else "")
+        )
 
     def save(self, path) -> None:
         """Write to a .npz file atomically (:func:`tracker.files.atomic_write`): a temporary file in
         the same folder, then a rename, so an interrupted write never leaves a half-written file,
         and never replaces a folder or a device."""
         arrays = {k: getattr(self, k) for k in _ARRAYS}
-        meta = {"joint_names": np.array(self.joint_names), "order": self.order,
-                "step": np.nan if self.step is None else self.step, "error_limit": self.error_limit,
-                "stop_reason": self.stop_reason, "message": self.message, "retries": self.retries,
-                "warnings": np.array(self.warnings, dtype=str)}
+        meta = {
+            "joint_names": np.array(self.joint_names),
+            "order": self.order,
+            "step": np.nan if self.step is None else self.step,
+            "error_limit": self.error_limit,
+            "stop_reason": self.stop_reason,
+            "message": self.message,
+            "retries": self.retries,
+            "warnings": np.array(self.warnings, dtype=str),
+        }
         atomic_write(path, lambda handle: np.savez(handle, **arrays, **meta), "run file")
 
     @classmethod
     def load(cls, path) -> TrackResult:
         with np.load(path, allow_pickle=False) as data:
             step = float(data["step"])
-            return cls(joint_names=[str(n) for n in data["joint_names"]], order=int(data["order"]),
-                       step=None if np.isnan(step) else step, error_limit=float(data["error_limit"]),
-                       **{k: data[k] for k in _ARRAYS}, stop_reason=str(data["stop_reason"]),
-                       message=str(data["message"]), warnings=[str(w) for w in data["warnings"]],
-                       retries=int(data["retries"]))
+            return cls(
+                joint_names=[str(n) for n in data["joint_names"]],
+                order=int(data["order"]),
+                step=None if np.isnan(step) else step,
+                error_limit=float(data["error_limit"]),
+                **{k: data[k] for k in _ARRAYS},
+                stop_reason=str(data["stop_reason"]),
+                message=str(data["message"]),
+                warnings=[str(w) for w in data["warnings"]],
+                retries=int(data["retries"]),
+            )

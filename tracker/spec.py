@@ -116,17 +116,19 @@ def _read_text(spec) -> str:
     if text.lower().endswith(".json") and not text.startswith("{"):
         file = FilePath(text)
         if not file.is_file():
-            raise InvalidPathError(f"path SPEC file not found: {text[:200]} (a .json SPEC names a file holding "
-                                   "one JSON object)")
+            raise InvalidPathError(
+                f"path SPEC file not found: {text[:200]} (a .json SPEC names a file holding one JSON object)"
+            )
         if file.stat().st_size > MAX_SPEC_CHARS:
-            raise InvalidPathError(f"path SPEC file {text[:200]} has {file.stat().st_size} bytes; at most "
-                                   f"{MAX_SPEC_CHARS}")
+            raise InvalidPathError(
+                f"path SPEC file {text[:200]} has {file.stat().st_size} bytes; at most {MAX_SPEC_CHARS}"
+            )
         try:
             text = file.read_text(encoding="utf-8").strip()
         except (OSError, UnicodeDecodeError) as e:
             raise InvalidPathError(f"path SPEC file {text[:200]} cannot be read: {e}") from e
         if not text.startswith("{"):
-            raise InvalidPathError(f"path SPEC file {file} must hold one JSON object {{\"kind\": ...}}")
+            raise InvalidPathError(f'path SPEC file {file} must hold one JSON object {{"kind": ...}}')
     return text
 
 
@@ -141,8 +143,10 @@ def parse(spec: str) -> dict:
         if not isinstance(data, dict):
             raise InvalidPathError("a JSON path SPEC must be an object with a 'kind'")
         if _depth(data) > MAX_JSON_DEPTH:
-            raise InvalidPathError(f"a JSON path SPEC is nested at most {MAX_JSON_DEPTH} levels deep "
-                                   "(an object of numbers, strings and flat lists)")
+            raise InvalidPathError(
+                f"a JSON path SPEC is nested at most {MAX_JSON_DEPTH} levels deep "
+                "(an object of numbers, strings and flat lists)"
+            )
     else:
         words = text.split()
         if not words:
@@ -166,8 +170,10 @@ def _check_keys(data: dict) -> dict:
     missing = required - set(data)
     unknown = set(data) - required - optional - {"kind"}
     if missing or unknown:
-        raise InvalidPathError(f"path kind {kind!r} needs keys {sorted(required)} (optional {sorted(optional)}); "
-                               f"missing {sorted(missing)}, unknown {sorted(k[:40] for k in unknown)}")
+        raise InvalidPathError(
+            f"path kind {kind!r} needs keys {sorted(required)} (optional {sorted(optional)}); "
+            f"missing {sorted(missing)}, unknown {sorted(k[:40] for k in unknown)}"
+        )
     return data
 
 
@@ -183,7 +189,7 @@ def build(spec: str | dict, point) -> Path:
     if kind == "spline":  # a file name and its options: checked by _spline
         return _spline(data)
     for key, value in data.items():  # every value checked, none ignored
-        if key == "kind" or kind == "parametric" and key in EXPRESSION_KEYS | {"t"}:
+        if key == "kind" or (kind == "parametric" and key in EXPRESSION_KEYS | {"t"}):
             continue
         (_scalar if _is_scalar(kind, key) else _numbers)(value, key)
     if kind == "line":
@@ -196,8 +202,13 @@ def build(spec: str | dict, point) -> Path:
     if abs(tangent @ normal) > 1e-6:
         raise InvalidPathError(f"normal must be perpendicular to the tangent (T·N = {tangent @ normal:.3g})")
     if kind == "frenet":
-        return FrenetPath(point, tangent, normal, _numbers(data.get("curvature", 0.0), "curvature"),
-                          _numbers(data.get("torsion", 0.0), "torsion"))
+        return FrenetPath(
+            point,
+            tangent,
+            normal,
+            _numbers(data.get("curvature", 0.0), "curvature"),
+            _numbers(data.get("torsion", 0.0), "torsion"),
+        )
     curvature = _scalar(data["curvature"], "curvature")
     torsion = _scalar(data["torsion"], "torsion") if kind == "helix" else 0.0
     turns = _scalar(data["turns"], "turns") if "turns" in data else None
@@ -224,19 +235,22 @@ def _parametric(data: dict, point: np.ndarray) -> ParametricPath:
     """The user's curve, placed through P like every other kind: translated so that x(t_min) = P."""
     t_range = _t_range(data["t"])
     if t_range.shape != (2,) or not t_range[0] < t_range[1]:
-        raise InvalidPathError(f"parametric key 't' must be two numbers t_min,t_max with t_min < t_max, "
-                               f"got {data['t']!r:.80}")
+        raise InvalidPathError(
+            f"parametric key 't' must be two numbers t_min,t_max with t_min < t_max, got {data['t']!r:.80}"
+        )
     exprs = [data[axis] for axis in "xyz"]
-    for axis, expr in zip("xyz", exprs):
+    for axis, expr in zip("xyz", exprs, strict=False):
         if not isinstance(expr, (str, int, float)) or isinstance(expr, bool):
             raise InvalidPathError(f"parametric key {axis!r} must be an expression in t, got {expr!r:.80}")
     curve = compile_curve(exprs)
     for t in np.linspace(t_range[0], t_range[1], SAMPLES):
         values = np.array([float(v) for v in curve(float(t))])
-        bad = [axis for axis, v in zip("xyz", values) if not np.isfinite(v)]
+        bad = [axis for axis, v in zip("xyz", values, strict=False) if not np.isfinite(v)]
         if bad:
-            raise InvalidPathError(f"parametric curve is not finite at t = {t:.6g} in {bad} "
-                                   f"(x, y, z = {values.tolist()}); choose t within its domain")
+            raise InvalidPathError(
+                f"parametric curve is not finite at t = {t:.6g} in {bad} "
+                f"(x, y, z = {values.tolist()}); choose t within its domain"
+            )
     shift = point - np.array([float(v) for v in curve(float(t_range[0]))])
 
     def placed(t):

@@ -21,8 +21,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def error_coefficients(jac: np.ndarray, tangent: np.ndarray, next_joint_coefficient: np.ndarray,
-                       residuals: np.ndarray) -> np.ndarray:
+def error_coefficients(
+    jac: np.ndarray, tangent: np.ndarray, next_joint_coefficient: np.ndarray, residuals: np.ndarray
+) -> np.ndarray:
     """c_1..c_{p+1} [m per unit λ^m] of ε(λ) = Σ c_m |λ|^m (module docstring).
 
     ``next_joint_coefficient`` is a_{p+1} (n,), the normalized order-(p+1) joint coefficient

@@ -14,9 +14,9 @@ time-based inverse kinematics, eq. (11) (:func:`time_derivatives`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from math import comb
-from typing import Callable
 
 import numpy as np
 
@@ -77,11 +77,14 @@ def _series_in_time(s_of_t: Callable, t: float, order: int) -> np.ndarray:
         try:
             out[0] = float(value)
         except (TypeError, ValueError) as e:
-            raise InvalidParameterError(f"the speed law s(t) must return a number [m], got {value!r:.80} at t = {t:g}"
-                                        ) from e
+            raise InvalidParameterError(
+                f"the speed law s(t) must return a number [m], got {value!r:.80} at t = {t:g}"
+            ) from e
     if out.shape != (order + 1,) or not np.all(np.isfinite(out)):
-        raise InvalidParameterError(f"the speed law s(t) and its first {order} time derivatives must be finite at "
-                                    f"t = {t:g} s, got {np.asarray(out).tolist()}")
+        raise InvalidParameterError(
+            f"the speed law s(t) and its first {order} time derivatives must be finite at "
+            f"t = {t:g} s, got {np.asarray(out).tolist()}"
+        )
     return out
 
 
@@ -140,7 +143,8 @@ def _fill_samples(result, s_of_t, times, order, out, s_out, direction, fact, n_s
             raise InvalidParameterError(
                 f"at t = {t:g} s the speed law gives s = {s_now:.6g} m, outside the run's arc length "
                 f"[{min(s_first, s_last):.6g}, {max(s_first, s_last):.6g}] m; the motion is only known along the "
-                "run (no extrapolation): choose times within it")
+                "run (no extrapolation): choose times within it"
+            )
         ends = direction * (result.s[1:] - result.s[0])
         k = int(np.clip(np.searchsorted(ends, progress), 0, n_seg - 1))
         lam_k = result.lambdas[k]
@@ -175,8 +179,10 @@ def _fill_samples(result, s_of_t, times, order, out, s_out, direction, fact, n_s
         q_series = jets.compose(qpad, dlam)  # (n, size) in δ
         out[:, idx, :] = (q_series * factorials(size)).T
         if not np.all(np.isfinite(out[:, idx, :])):
-            raise InvalidParameterError(f"the joint motion at t = {t:g} s is not finite (order {order} of a speed "
-                                        f"law with s-derivatives {st.tolist()}); lower the order or the speed")
+            raise InvalidParameterError(
+                f"the joint motion at t = {t:g} s is not finite (order {order} of a speed "
+                f"law with s-derivatives {st.tolist()}); lower the order or the speed"
+            )
         s_out[idx] = s_now
 
 

@@ -59,7 +59,7 @@ MAX_RETRIES = 30  # halvings of a step measured over the limit before giving up
 STALL_STEPS, STALL_SHARE = 5, 1e-4  # stalled: this many steps each below this share of the longest
 DEFAULT_MAX_STEP = 0.5  # [rad, or length scales for prismatic joints] largest motion of any joint per step
 
-__all__ = ["Step", "Stop", "Tracker", "TrackResult", "track"]
+__all__ = ["Step", "Stop", "TrackResult", "Tracker", "track"]
 
 
 @dataclass(frozen=True)
@@ -107,8 +107,9 @@ def _fraction(value, name: str, lo_open: bool) -> float:
     except (TypeError, ValueError) as e:
         raise InvalidParameterError(f"{name} must be a number in [0, 1), got {value!r}", name, value) from e
     if not (np.isfinite(v) and (v > 0 if lo_open else v >= 0) and v < 1):
-        raise InvalidParameterError(f"{name} must be a finite number in [0, 1) (a share of error_limit), "
-                                    f"got {value!r}", name, value)
+        raise InvalidParameterError(
+            f"{name} must be a finite number in [0, 1) (a share of error_limit), got {value!r}", name, value
+        )
     return v
 
 
@@ -125,27 +126,43 @@ class Tracker:
     share of error_limit above which the corrective path is followed (default 0: always).
     """
 
-    def __init__(self, chain: Chain, path: Path, order: int, error_limit: float, *, step: float | None = None,
-                 max_step: float = DEFAULT_MAX_STEP, leading: str | None = None, fixed_leading: bool = False,
-                 direction: int = 1, rejoin_length: float | None = None, correct_at: float = 0.0):
+    def __init__(
+        self,
+        chain: Chain,
+        path: Path,
+        order: int,
+        error_limit: float,
+        *,
+        step: float | None = None,
+        max_step: float = DEFAULT_MAX_STEP,
+        leading: str | None = None,
+        fixed_leading: bool = False,
+        direction: int = 1,
+        rejoin_length: float | None = None,
+        correct_at: float = 0.0,
+    ):
         self.chain, self.path = chain, path
         self.order = check_order(order)
         smoothness = getattr(path, "smoothness", None)  # a spline's: derivatives continuous up to this order
         if smoothness is not None and self.order > smoothness:
-            raise InvalidOrderError(f"the path is C^{smoothness} (a degree-{smoothness + 1} spline): track it with "
-                                    f"order <= {smoothness} (each step also uses order + 1), or fit a higher degree")
+            raise InvalidOrderError(
+                f"the path is C^{smoothness} (a degree-{smoothness + 1} spline): track it with "
+                f"order <= {smoothness} (each step also uses order + 1), or fit a higher degree"
+            )
         self.error_limit = _positive(error_limit, "error_limit", "m")
         self.step_size = None if step is None else _positive(step, "step", "rad or m of the leading joint")
         self.max_step = _positive(max_step, "max_step", "rad or length scales")
         if isinstance(direction, bool) or direction not in (1, -1):
-            raise InvalidParameterError(f"direction must be 1 (s increasing) or -1 (s decreasing), got {direction!r}",
-                                        "direction", direction)
+            raise InvalidParameterError(
+                f"direction must be 1 (s increasing) or -1 (s decreasing), got {direction!r}", "direction", direction
+            )
         self.direction = int(direction)
         self.rejoin_length = None if rejoin_length is None else _positive(rejoin_length, "rejoin_length", "m")
         self.correct_at = _fraction(correct_at, "correct_at", lo_open=False)
         if leading is not None and leading not in chain.joint_names:
-            raise JointSelectionError(f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}",
-                                      chain.joint_names)
+            raise JointSelectionError(
+                f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}", chain.joint_names
+            )
         self.lead = None if leading is None else chain.joint_names.index(leading)
         self.fixed_leading = bool(fixed_leading)
         self._last_arc = None  # arc length of the last full step [m]
@@ -166,8 +183,9 @@ class Tracker:
         distance = float(np.linalg.norm(offset))
         if distance <= max(self.correct_at * self.error_limit, 1e-12 * self.error_limit):
             return travel_derivatives(self.path, near.s, self.order + 1, self.direction)
-        return corrective_derivatives(self.path, near.s, offset, self._decay_length(distance), self.order + 1,
-                                      self.direction)
+        return corrective_derivatives(
+            self.path, near.s, offset, self._decay_length(distance), self.order + 1, self.direction
+        )
 
     def choose_lead(self, jac: np.ndarray, tangent: np.ndarray, rank: int) -> int:
         """The leading joint for this step (:func:`tracker.leading.keep_or_switch`)."""
@@ -184,8 +202,7 @@ class Tracker:
         rho = 1.0
         if self._last_arc and distance > 0:
             rho = float(np.exp(-self._last_arc / self._decay_length(distance)))
-        return max(min(SAFETY * self.error_limit, TARGET * self.error_limit - rho * distance),
-                   0.02 * self.error_limit)
+        return max(min(SAFETY * self.error_limit, TARGET * self.error_limit - rho * distance), 0.02 * self.error_limit)
 
     # -- one step --------------------------------------------------------------------------
     def step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float) -> Step | Stop:
@@ -201,8 +218,9 @@ class Tracker:
         except LeadingJointDwellError as e:
             return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
         fact = factorials(p + 2)
-        ratios = replace(full, ratios=full.ratios[:, :p], arc_length_rates=full.arc_length_rates[:p],
-                         residuals=full.residuals[:p])
+        ratios = replace(
+            full, ratios=full.ratios[:, :p], arc_length_rates=full.arc_length_rates[:p], residuals=full.residuals[:p]
+        )
         coefficients = error_coefficients(jac, tangent, full.ratios[:, p] / fact[p + 1], full.residuals / fact[1:])
         rates = ratios.arc_length_rates
         if abs(rates[0]) > 1e-9:
@@ -210,8 +228,11 @@ class Tracker:
         elif p >= 2 and rates[1] > 1e-9:
             sign = 1.0  # the path variable dwells (s' = 0); P still moves forward at second order
         else:
-            return Stop("unreachable", f"P cannot move forward along the path at s = {near.s:.6g} m (a dwell of "
-                                       f"every joint, or the edge of the workspace; Jacobian rank {rank})")
+            return Stop(
+                "unreachable",
+                f"P cannot move forward along the path at s = {near.s:.6g} m (a dwell of "
+                f"every joint, or the edge of the workspace; Jacobian rank {rank})",
+            )
         first = ratios.ratios[:, 0]
         scale = chain.joint_scale
         cap = self.max_step * float(np.min(scale / np.maximum(np.abs(first), 1e-300)))
@@ -263,23 +284,45 @@ class Tracker:
             self._last_arc, self._last_lam = abs(progress_of(lam)), abs(lam)
         if not self.fixed_leading or self.lead is None:
             self.lead = lead
-        return Step(q_new, point_new, near_new, float(lam), lead, ratios,
-                    largest_ratio(first, lead, scale), predicted_error(coefficients, lam), retries, finishing)
+        return Step(
+            q_new,
+            point_new,
+            near_new,
+            float(lam),
+            lead,
+            ratios,
+            largest_ratio(first, lead, scale),
+            predicted_error(coefficients, lam),
+            retries,
+            finishing,
+        )
 
     def _refusal(self, near: ClosestPoint, near_new: ClosestPoint, advanced: bool, rank: int, retries: int) -> Stop:
         where = f"at s = {near.s:.6g} m"
         if not advanced:
-            return Stop("unreachable", f"P cannot advance along the path {where} (the edge of the workspace or a "
-                                       f"singular pose; Jacobian rank {rank})")
+            return Stop(
+                "unreachable",
+                f"P cannot advance along the path {where} (the edge of the workspace or a "
+                f"singular pose; Jacobian rank {rank})",
+            )
         if self.step_size is not None:
-            return Stop("error limit", f"the fixed step {self.step_size:g} would put P {near_new.distance:.3g} m from "
-                                       f"the path {where}, over the limit {self.error_limit:g} m; use step=None "
-                                       "(steps from the error law) or a smaller step")
+            return Stop(
+                "error limit",
+                f"the fixed step {self.step_size:g} would put P {near_new.distance:.3g} m from "
+                f"the path {where}, over the limit {self.error_limit:g} m; use step=None "
+                "(steps from the error law) or a smaller step",
+            )
         if rank < self.chain.n_joints:
-            return Stop("unreachable", f"no step keeps P within {self.error_limit:g} m of the path {where} at a "
-                                       f"singular pose (Jacobian rank {rank}): the path leaves the workspace")
-        return Stop("error limit", f"no step keeps P within {self.error_limit:g} m of the path {where} "
-                                   f"({retries} retries; distance {near.distance:.3g} m)")
+            return Stop(
+                "unreachable",
+                f"no step keeps P within {self.error_limit:g} m of the path {where} at a "
+                f"singular pose (Jacobian rank {rank}): the path leaves the workspace",
+            )
+        return Stop(
+            "error limit",
+            f"no step keeps P within {self.error_limit:g} m of the path {where} "
+            f"({retries} retries; distance {near.distance:.3g} m)",
+        )
 
 
 def _stalled(advances: deque) -> bool:
@@ -291,10 +334,25 @@ def _stalled(advances: deque) -> bool:
     return all(a < STALL_SHARE * longest for a in recent)
 
 
-def track(chain: Chain, q_start, path: Path, order: int, step: float | None = None, error_limit: float = 1e-3, *,
-          length: float | None = None, max_step: float = DEFAULT_MAX_STEP, leading: str | None = None,
-          fixed_leading: bool = False, direction: int = 1, s_start: float | None = None, max_steps: int = 100_000,
-          rejoin_length: float | None = None, correct_at: float = 0.0, progress=None) -> TrackResult:
+def track(
+    chain: Chain,
+    q_start,
+    path: Path,
+    order: int,
+    step: float | None = None,
+    error_limit: float = 1e-3,
+    *,
+    length: float | None = None,
+    max_step: float = DEFAULT_MAX_STEP,
+    leading: str | None = None,
+    fixed_leading: bool = False,
+    direction: int = 1,
+    s_start: float | None = None,
+    max_steps: int = 100_000,
+    rejoin_length: float | None = None,
+    correct_at: float = 0.0,
+    progress=None,
+) -> TrackResult:
     """Track ``path`` from pose ``q_start`` with order-``order`` speed ratios, every pose within
     ``error_limit`` [m] of the path.
 
@@ -309,9 +367,19 @@ def track(chain: Chain, q_start, path: Path, order: int, step: float | None = No
     limit, or after ``max_steps``; Ctrl-C stops it too. In every case what was computed is
     returned, with the reason in ``stop_reason``.
     """
-    tracker = Tracker(chain, path, order, error_limit, step=step, max_step=max_step, leading=leading,
-                      fixed_leading=fixed_leading, direction=direction, rejoin_length=rejoin_length,
-                      correct_at=correct_at)
+    tracker = Tracker(
+        chain,
+        path,
+        order,
+        error_limit,
+        step=step,
+        max_step=max_step,
+        leading=leading,
+        fixed_leading=fixed_leading,
+        direction=direction,
+        rejoin_length=rejoin_length,
+        correct_at=correct_at,
+    )
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
         raise InvalidParameterError(f"max_steps must be a whole number >= 1, got {max_steps!r}", "max_steps", max_steps)
     q = chain.check_q(q_start, "q_start", within_limits=True)
@@ -320,17 +388,21 @@ def track(chain: Chain, q_start, path: Path, order: int, step: float | None = No
         try:
             s_start = float(s_start)
         except (TypeError, ValueError) as e:
-            raise InvalidParameterError(f"s_start must be a number [m] in {path.s_range}, got {s_start!r}",
-                                        "s_start", s_start) from e
+            raise InvalidParameterError(
+                f"s_start must be a number [m] in {path.s_range}, got {s_start!r}", "s_start", s_start
+            ) from e
         if not (np.isfinite(s_start) and lo <= s_start <= hi):
-            raise InvalidParameterError(f"s_start must be a finite arc length [m] in {path.s_range}, got {s_start!r}",
-                                        "s_start", s_start)
+            raise InvalidParameterError(
+                f"s_start must be a finite arc length [m] in {path.s_range}, got {s_start!r}", "s_start", s_start
+            )
     point = chain.kinematics.position(q)
     near = path.closest(point, s_guess=s_start)
     if near.distance > tracker.error_limit:
         raise PointNotOnPathError(
             f"the start pose puts P {near.distance:.3g} m from the path (error_limit {tracker.error_limit:g} m); start "
-            f"on the path", near.distance)
+            f"on the path",
+            near.distance,
+        )
     s0 = near.s
     if length is None:
         end = hi if tracker.direction > 0 else lo
@@ -355,9 +427,11 @@ def track(chain: Chain, q_start, path: Path, order: int, step: float | None = No
                 stop, message = made.reason, made.message
                 break
             if made.ratios.singular:
-                note = (f"singular pose (Jacobian rank {made.ratios.rank}): equations solved in the least-squares "
-                        f"sense, matched to order {made.ratios.matched_order}, geometry to order "
-                        f"{made.ratios.geometric_order}")
+                note = (
+                    f"singular pose (Jacobian rank {made.ratios.rank}): equations solved in the least-squares "
+                    f"sense, matched to order {made.ratios.matched_order}, geometry to order "
+                    f"{made.ratios.geometric_order}"
+                )
                 if not warnings or not warnings[-1].endswith(note):
                     warnings.append(f"s = {near.s:.6g} m: {note}")
             advances.append(abs(made.near.s - near.s))
@@ -378,8 +452,10 @@ def track(chain: Chain, q_start, path: Path, order: int, step: float | None = No
                 stop, message = "end of path", ""
                 break
             if _stalled(advances):
-                stop, message = "unreachable", (f"P stopped advancing at s = {near.s:.6g} m (the edge of the "
-                                                f"workspace or a singular pose)")
+                stop, message = (
+                    "unreachable",
+                    (f"P stopped advancing at s = {near.s:.6g} m (the edge of the workspace or a singular pose)"),
+                )
                 break
     except KeyboardInterrupt:
         stop, message = "interrupted", "stopped by the user"
@@ -387,9 +463,21 @@ def track(chain: Chain, q_start, path: Path, order: int, step: float | None = No
         warnings.append(message)
     n = chain.n_joints
     return TrackResult(
-        joint_names=chain.joint_names, order=tracker.order, step=tracker.step_size, error_limit=tracker.error_limit,
-        q=np.array(qs), points=np.array(points), s=np.array(ss), errors=np.array(errors),
-        leading=np.array(leads, dtype=int), lambdas=np.array(lambdas),
+        joint_names=chain.joint_names,
+        order=tracker.order,
+        step=tracker.step_size,
+        error_limit=tracker.error_limit,
+        q=np.array(qs),
+        points=np.array(points),
+        s=np.array(ss),
+        errors=np.array(errors),
+        leading=np.array(leads, dtype=int),
+        lambdas=np.array(lambdas),
         ratios=np.array(ratio_rows).reshape(-1, n, tracker.order),
-        arc_length_rates=np.array(rate_rows).reshape(-1, tracker.order), max_ratios=np.array(max_ratios),
-        stop_reason=stop, message=message, warnings=warnings, retries=retries)
+        arc_length_rates=np.array(rate_rows).reshape(-1, tracker.order),
+        max_ratios=np.array(max_ratios),
+        stop_reason=stop,
+        message=message,
+        warnings=warnings,
+        retries=retries,
+    )

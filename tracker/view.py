@@ -84,14 +84,17 @@ class Scene:
         pts = np.asarray(points, dtype=np.float32).T
         node = self.viewer["paths"][name]
         node["line"].set_object(g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=color, linewidth=3)))
-        node["points"].set_object(g.Points(g.PointsGeometry(pts, color=np.tile(_rgb(color), (pts.shape[1], 1)).T),
-                                           g.PointsMaterial(size=size)))
+        node["points"].set_object(
+            g.Points(
+                g.PointsGeometry(pts, color=np.tile(_rgb(color), (pts.shape[1], 1)).T), g.PointsMaterial(size=size)
+            )
+        )
 
     def add_trihedron(self, point, tangent, normal, length: float = 0.3, size: float = POINT_SIZE) -> None:
         """The Frenet trihedron T, N, B at P: three segments of ``length`` [m], drawn with
         points of ``size`` [m] (over the paths, so none hides under them)."""
         binormal = np.cross(tangent, normal)
-        for name, vec, color in zip("TNB", (tangent, normal, binormal), FRAME_COLORS):
+        for name, vec, color in zip("TNB", (tangent, normal, binormal), FRAME_COLORS, strict=False):
             if np.linalg.norm(vec) < 1e-12:  # no normal on a straight line
                 continue
             seg = np.linspace(0.0, length, 24)[:, None] * np.asarray(vec)[None, :] + np.asarray(point)
@@ -127,7 +130,8 @@ class Scene:
         self.eye = eye
         # meshcat's camera node is Y-up: (x, y, z)_world -> (x, z, -y)
         self.viewer["/Cameras/default/rotated/<object>"].set_property(
-            "position", [float(eye[0]), float(eye[2]), float(-eye[1])])
+            "position", [float(eye[0]), float(eye[2]), float(-eye[1])]
+        )
 
     def move_scene(self, shift) -> None:
         """Translate the robot and the paths by ``shift`` [m] (world -> scene coordinates)."""
@@ -152,10 +156,14 @@ class Scene:
             return page
         rows = "".join(
             f'<div><span style="display:inline-block;width:28px;height:6px;margin:0 8px 3px 0;'
-            f'background:#{color:06x}"></span>{html.escape(label)}</div>' for label, color in self.legend)
-        overlay = (f'<div id="tracker-legend" style="position:absolute;top:8px;left:8px;padding:6px 10px;'
-                   f'background:rgba(255,255,255,0.85);font:14px sans-serif;color:#000;border-radius:4px;'
-                   f'z-index:10">{rows}</div>')
+            f'background:#{color:06x}"></span>{html.escape(label)}</div>'
+            for label, color in self.legend
+        )
+        overlay = (
+            f'<div id="tracker-legend" style="position:absolute;top:8px;left:8px;padding:6px 10px;'
+            f"background:rgba(255,255,255,0.85);font:14px sans-serif;color:#000;border-radius:4px;"
+            f'z-index:10">{rows}</div>'
+        )
         at = page.rfind("</body>")
         return page[:at] + overlay + page[at:] if at >= 0 else page + overlay
 
@@ -255,16 +263,22 @@ def _on_sigterm(signum, frame):
 def _install_cleanup() -> None:
     atexit.register(_stop_all_servers)  # normal exit, sys.exit, KeyboardInterrupt (SIGINT)
     if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) in (
-            signal.SIG_DFL, None):
+        signal.SIG_DFL,
+        None,
+    ):
         signal.signal(signal.SIGTERM, _on_sigterm)
 
 
 def start_server() -> tuple[subprocess.Popen, str, str]:
     """Start meshcat's server on 127.0.0.1 (web and zmq) as a child process; returns it with its
     zmq and web URLs. It is ended at exit, on SIGTERM, and by itself if this process dies."""
-    proc = subprocess.Popen([sys.executable, "-u", str(_SERVER_SCRIPT), str(os.getpid())],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL,
-                            start_new_session=True)  # a Ctrl-C reaches us, and we end it
+    proc = subprocess.Popen(
+        [sys.executable, "-u", str(_SERVER_SCRIPT), str(os.getpid())],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        stdin=subprocess.DEVNULL,
+        start_new_session=True,
+    )  # a Ctrl-C reaches us, and we end it
     _SERVERS.append(proc)
     _install_cleanup()
     urls: dict[str, str] = {}
@@ -282,8 +296,10 @@ def start_server() -> tuple[subprocess.Popen, str, str]:
     reader.join(SERVER_START_TIMEOUT)
     if len(urls) != 2:
         _stop_server(proc)
-        raise ViewerError(f"the Meshcat server did not start within {SERVER_START_TIMEOUT:g} s "
-                          f"(exit code {proc.poll()}); try `python -m meshcat.servers.zmqserver` to see why")
+        raise ViewerError(
+            f"the Meshcat server did not start within {SERVER_START_TIMEOUT:g} s "
+            f"(exit code {proc.poll()}); try `python -m meshcat.servers.zmqserver` to see why"
+        )
     return proc, urls["zmq_url"], urls["web_url"]
 
 
@@ -296,15 +312,18 @@ def open_scene(chain: Chain, q=None, grid: bool = False) -> Scene:
     with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL; the CLI prints its own line
         viewer = meshcat.Visualizer(zmq_url=zmq_url)
     try:
-        visual = pin.buildGeomFromUrdf(chain.full_model, chain.urdf_path, pin.GeometryType.VISUAL,
-                                       package_dirs=chain.package_dirs)
+        visual = pin.buildGeomFromUrdf(
+            chain.full_model, chain.urdf_path, pin.GeometryType.VISUAL, package_dirs=chain.package_dirs
+        )
         robot = MeshcatVisualizer(chain.full_model, visual, visual)
         robot.initViewer(viewer=viewer)
         robot.loadViewerModel(rootNodeName="robot")
     except (RuntimeError, ValueError, OSError) as e:  # a missing mesh, an unresolvable package:// URI
         _stop_server(server)
-        raise ViewerError(f"could not load the visual meshes of {chain.urdf_path} (package folders "
-                          f"{chain.package_dirs}): {str(e).strip()[:300]}") from e
+        raise ViewerError(
+            f"could not load the visual meshes of {chain.urdf_path} (package folders "
+            f"{chain.package_dirs}): {str(e).strip()[:300]}"
+        ) from e
     viewer["/Grid"].set_property("visible", grid)
     viewer["/Axes"].set_property("visible", grid)
     scene = Scene(viewer, robot, chain, server)
@@ -324,8 +343,10 @@ def replay(chain: Chain, path, q0, generated: dict, run=None, frenet=None) -> Sc
     scene = open_scene(chain, q0)
     point = chain.position(q0)
     size = chain_size(chain, q0)
-    curves = {p: (g.points if isinstance(g, GeneratedPath) else np.asarray(g, dtype=float))
-              for p, g in sorted(generated.items())}
+    curves = {
+        p: (g.points if isinstance(g, GeneratedPath) else np.asarray(g, dtype=float))
+        for p, g in sorted(generated.items())
+    }
 
     near = path.closest(point).s
     covered = [near - 0.25 * size, near + 0.25 * size]
@@ -342,8 +363,9 @@ def replay(chain: Chain, path, q0, generated: dict, run=None, frenet=None) -> Sc
     lo, hi = path.s_range
     desired = path.positions(np.linspace(max(lo, first), min(hi, last), 600))
 
-    framed = np.vstack([robot_points(chain, q0), desired, *curves.values(), point[None]]
-                       + ([run.points] if run is not None else []))
+    framed = np.vstack(
+        [robot_points(chain, q0), desired, *curves.values(), point[None]] + ([run.points] if run is not None else [])
+    )
     center = 0.5 * (framed.min(axis=0) + framed.max(axis=0))
     scene.move_scene(-center)
     eye = frame_camera(framed - center)
@@ -361,8 +383,7 @@ def replay(chain: Chain, path, q0, generated: dict, run=None, frenet=None) -> Sc
         scene.legend.append(("tracked run", 0x808080))
     if frenet is not None:
         scene.add_trihedron(*frenet, length=min(0.25 * size, 0.15 * view_height), size=0.8 * dot)
-        scene.legend += [("tangent T", FRAME_COLORS[0]), ("normal N", FRAME_COLORS[1]),
-                         ("binormal B", FRAME_COLORS[2])]
+        scene.legend += [("tangent T", FRAME_COLORS[0]), ("normal N", FRAME_COLORS[1]), ("binormal B", FRAME_COLORS[2])]
     scene.add_marker("P", point, radius=1.2 * dot)
     if run is not None:
         scene.animate(run.q)

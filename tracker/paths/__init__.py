@@ -18,5 +18,16 @@ from .frenet import FrenetPath, frenet_derivatives
 from .parametric import ParametricPath
 from .spline import SplinePath
 
-__all__ = ["Circle", "ClosestPoint", "FrenetPath", "Helix", "Line", "ParametricPath", "Path",
-           "ReparameterizedPath", "SplinePath", "arc_length_derivatives", "frenet_derivatives"]
+__all__ = [
+    "Circle",
+    "ClosestPoint",
+    "FrenetPath",
+    "Helix",
+    "Line",
+    "ParametricPath",
+    "Path",
+    "ReparameterizedPath",
+    "SplinePath",
+    "arc_length_derivatives",
+    "frenet_derivatives",
+]

@@ -64,14 +64,17 @@ class Helix(Path):
     Derivatives: R^{(k)} = r ω^k (cos(θ + kπ/2) e_1 + sin(θ + kπ/2) e_2) (+ h ω a for k = 1).
     """
 
-    def __init__(self, center, radius: float, rise: float = 0.0, axis=(0.0, 0.0, 1.0), start=None,
-                 turns: float | None = None):
+    def __init__(
+        self, center, radius: float, rise: float = 0.0, axis=(0.0, 0.0, 1.0), start=None, turns: float | None = None
+    ):
         radius = positive(radius, "radius", " [m]")
         rise = real(rise, "rise", " [m per radian]")
         if not MIN_RADIUS <= radius <= MAX_SIZE or abs(rise) > MAX_SIZE:
-            raise InvalidPathError(f"a helix needs {MIN_RADIUS:g} <= radius <= {MAX_SIZE:g} m and |rise| <= "
-                                   f"{MAX_SIZE:g} m (beyond, rounding moves its points; use a Line), got radius "
-                                   f"{radius!r}, rise {rise!r}")
+            raise InvalidPathError(
+                f"a helix needs {MIN_RADIUS:g} <= radius <= {MAX_SIZE:g} m and |rise| <= "
+                f"{MAX_SIZE:g} m (beyond, rounding moves its points; use a Line), got radius "
+                f"{radius!r}, rise {rise!r}"
+            )
         self.center = vector(center, "center")
         self.axis = unit(axis, "axis")
         e1 = perpendicular(self.axis) if start is None else vector(start, "start")
@@ -84,19 +87,24 @@ class Helix(Path):
         self.rise = rise
         self.omega = 1.0 / math.hypot(radius, rise)
         # r ω^k stays finite up to this order (a tiny circle overflows at high orders)
-        self.max_order = (None if self.omega <= 1.0
-                          else int((math.log(np.finfo(float).max) - math.log(radius)) / math.log(self.omega)))
+        self.max_order = (
+            None
+            if self.omega <= 1.0
+            else int((math.log(np.finfo(float).max) - math.log(radius)) / math.log(self.omega))
+        )
         self._c, self._a = self.center.tolist(), self.axis.tolist()
         self._e1, self._e2 = self.e1.tolist(), self.e2.tolist()
         if turns is not None:
             self.s_range = (0.0, positive(turns, "turns", " (a number of turns > 0)") * _TWO_PI / self.omega)
 
     def _order_message(self, order: int) -> str:
-        return (f"derivatives of a helix of radius {self.radius:g} m overflow past order {self.max_order} "
-                f"(r ω^k > 1.8e308), asked for {order}")
+        return (
+            f"derivatives of a helix of radius {self.radius:g} m overflow past order {self.max_order} "
+            f"(r ω^k > 1.8e308), asked for {order}"
+        )
 
     @classmethod
-    def from_frenet(cls, point, tangent, normal, curvature: float, torsion: float, **kwargs) -> "Helix":
+    def from_frenet(cls, point, tangent, normal, curvature: float, torsion: float, **kwargs) -> Helix:
         """The helix through ``point`` with the given Frenet frame, κ > 0 and τ, at s = 0."""
         t, n = check_frame(tangent, normal)
         curvature = positive(curvature, "curvature", " [1/m] (a helix has κ > 0)")
@@ -161,10 +169,15 @@ class Helix(Path):
         points at once (used for error curves sampled finely). Returns (s, distance)."""
         x = np.asarray(points, dtype=float)
         s = np.asarray(s_guess, dtype=float).copy()
-        if x.ndim != 2 or x.shape[1] != 3 or s.shape != (len(x),) or not (np.all(np.isfinite(x))
-                                                                          and np.all(np.isfinite(s))):
-            raise InvalidParameterError(f"distances needs finite points (N, 3) and guesses (N,), got shapes "
-                                        f"{x.shape} and {s.shape}")
+        if (
+            x.ndim != 2
+            or x.shape[1] != 3
+            or s.shape != (len(x),)
+            or not (np.all(np.isfinite(x)) and np.all(np.isfinite(s)))
+        ):
+            raise InvalidParameterError(
+                f"distances needs finite points (N, 3) and guesses (N,), got shapes {x.shape} and {s.shape}"
+            )
         for _ in range(iterations):
             r, d1, d2 = self._along(s, 2)
             rel = r - x
@@ -252,5 +265,3 @@ class Circle(Helix):
 
     def __init__(self, center, radius: float, normal=(0.0, 0.0, 1.0), start=None):
         super().__init__(center, radius, 0.0, axis=normal, start=start)
-
-

@@ -18,7 +18,6 @@ import math
 import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
-from .. import jets
 from ..exceptions import InvalidParameterError, InvalidPathError
 from .base import ClosestPoint, Path, check_s, sampled_starts
 
@@ -43,8 +42,9 @@ def arc_length_derivatives(x: np.ndarray, order: int) -> np.ndarray:
     # x'(t) series (plain floats: for these few coefficients numpy's per-call cost dominates)
     vel = [[(j + 1) * row[j + 1] for j in range(order)] for row in rows]
     vx, vy, vz = vel
-    square = [sum(vx[j] * vx[m - j] + vy[j] * vy[m - j] + vz[j] * vz[m - j] for j in range(m + 1))
-              for m in range(order)]
+    square = [
+        sum(vx[j] * vx[m - j] + vy[j] * vy[m - j] + vz[j] * vz[m - j] for j in range(m + 1)) for m in range(order)
+    ]
     v = [math.sqrt(square[0])] + [0.0] * (order - 1)
     w = [1.0 / v[0]] + [0.0] * (order - 1)
     for m in range(1, order):  # v² = a: 2 v_0 v_m = a_m - Σ_{j=1}^{m-1} v_j v_{m-j};  v w = 1
@@ -90,8 +90,9 @@ class ReparameterizedPath(Path):
             raise InvalidPathError(f"t_range must be two finite numbers with t_min < t_max, got {t_range!r}")
         self.t_range = (values[0], values[1])
         if isinstance(panels, bool) or not isinstance(panels, (int, np.integer)) or not 1 <= panels <= 4096:
-            raise InvalidPathError(f"panels (of the arc-length table) must be a whole number from 1 to 4096, "
-                                   f"got {panels!r}")
+            raise InvalidPathError(
+                f"panels (of the arc-length table) must be a whole number from 1 to 4096, got {panels!r}"
+            )
         self._panels = int(panels)
 
     def taylor(self, t: float, order: int) -> np.ndarray:  # pragma: no cover - abstract
@@ -124,7 +125,8 @@ class ReparameterizedPath(Path):
             raise InvalidPathError(
                 f"the curve is not regular: its speed |x'(t)| falls to {max(dense[i, j], 0.0):.3g} near t = "
                 f"{where:.6g} (largest {top:.3g}); a zero-speed point has no tangent. Give a curve with "
-                f"x'(t) != 0 on t_range, or split it there")
+                f"x'(t) != 0 on t_range, or split it there"
+            )
         # s(t) on each panel: the speed's Chebyshev series, integrated (ds = |x'| dt = |x'| h du)
         self._s_cheb = np.array([cheb.chebint(c, lbnd=-1) * self._half for c in self._speed_cheb])
         lengths = np.array([cheb.chebval(1.0, c) for c in self._s_cheb])
@@ -164,8 +166,11 @@ class ReparameterizedPath(Path):
 
     def _check_t(self, t) -> float:
         lo, hi = self.t_range
-        if isinstance(t, (bool, str, bytes)) or not isinstance(t, (int, float, np.integer, np.floating)) \
-                or not lo <= float(t) <= hi:
+        if (
+            isinstance(t, (bool, str, bytes))
+            or not isinstance(t, (int, float, np.integer, np.floating))
+            or not lo <= float(t) <= hi
+        ):
             raise InvalidParameterError(f"t must be a number in t_range [{lo:.6g}, {hi:.6g}], got {t!r}")
         return float(t)
 

@@ -33,8 +33,9 @@ class ClosestPoint:
 def real(value, name: str, unit: str = "") -> float:
     """A finite real number (not a string, not a bool); else :class:`InvalidPathError`."""
     if isinstance(value, (bool, str, bytes)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InvalidPathError(f"{name} must be a finite real number{unit}, got {value!r} "
-                               f"of type {type(value).__name__}")
+        raise InvalidPathError(
+            f"{name} must be a finite real number{unit}, got {value!r} of type {type(value).__name__}"
+        )
     out = float(value)
     if not math.isfinite(out):
         raise InvalidPathError(f"{name} must be a finite real number{unit}, got {value!r}")
@@ -84,7 +85,8 @@ def check_frame(tangent, normal) -> tuple[np.ndarray, np.ndarray]:
     if abs(np.linalg.norm(t) - 1) > _UNIT_TOL or abs(np.linalg.norm(n) - 1) > _UNIT_TOL or abs(t @ n) > _UNIT_TOL:
         raise InvalidPathError(
             f"tangent and normal must be orthonormal (unit length, T·N = 0, tolerance {_UNIT_TOL}); got "
-            f"|T| = {np.linalg.norm(t):.6g}, |N| = {np.linalg.norm(n):.6g}, T·N = {t @ n:.3g}")
+            f"|T| = {np.linalg.norm(t):.6g}, |N| = {np.linalg.norm(n):.6g}, T·N = {t @ n:.3g}"
+        )
     return t / np.linalg.norm(t), n / np.linalg.norm(n)
 
 
@@ -102,7 +104,7 @@ def check_s(s, name: str = "s") -> float:
 
 def check_derivative_order(order) -> int:
     """0 (the position alone) or a coordination order (:func:`tracker.checks.check_order`)."""
-    if type(order) is int and 0 <= order:
+    if type(order) is int and order >= 0:
         return order
     if isinstance(order, (int, np.integer)) and not isinstance(order, bool) and order == 0:
         return 0
@@ -110,9 +112,9 @@ def check_derivative_order(order) -> int:
 
 
 def check_point(point) -> np.ndarray:
-    if type(point) is np.ndarray and point.shape == (3,) and point.dtype == np.float64:
-        if math.isfinite(point[0] + point[1] + point[2]):
-            return point
+    fast = type(point) is np.ndarray and point.shape == (3,) and point.dtype == np.float64
+    if fast and math.isfinite(point[0] + point[1] + point[2]):
+        return point
     return vector(point, "point")
 
 

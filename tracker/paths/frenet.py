@@ -23,11 +23,10 @@ from __future__ import annotations
 
 import bisect
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
-from .. import jets
 from ..exceptions import InvalidPathError
 from .base import ClosestPoint, Path, check_frame, perpendicular, sampled_starts, unit, vector
 from .userfunc import check_follows_jet, jet_values
@@ -105,8 +104,9 @@ def _derivative_list(values, name: str) -> list:
         raise InvalidPathError(f"{name} must be a flat list of one or more numbers [f, f', f'', …], got {values!r}")
     arr = np.atleast_1d(arr)
     if not np.all(np.isfinite(arr)) or np.max(np.abs(arr)) > MAX_CURVATURE:
-        raise InvalidPathError(f"{name} values must be finite with |value| <= {MAX_CURVATURE:g} (1/m units), "
-                               f"got {values!r}")
+        raise InvalidPathError(
+            f"{name} values must be finite with |value| <= {MAX_CURVATURE:g} (1/m units), got {values!r}"
+        )
     return arr.tolist()
 
 
@@ -155,12 +155,21 @@ class FrenetPath(Path):
     curvature zero), where any normal gives the same derivatives.
     """
 
-    def __init__(self, point, tangent, normal=None, curvature=(0.0,), torsion=(0.0,), degree: int = 24,
-                 s_range: tuple[float, float] | None = None):
+    def __init__(
+        self,
+        point,
+        tangent,
+        normal=None,
+        curvature=(0.0,),
+        torsion=(0.0,),
+        degree: int = 24,
+        s_range: tuple[float, float] | None = None,
+    ):
         self.point = vector(point, "point")
         if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 8 <= degree <= 40:
-            raise InvalidPathError(f"degree (of the integrator's local series) must be a whole number from 8 to 40, "
-                                   f"got {degree!r}")
+            raise InvalidPathError(
+                f"degree (of the integrator's local series) must be a whole number from 8 to 40, got {degree!r}"
+            )
         self.degree = int(degree)
         self._kappa = self._law(curvature, "curvature")
         self._tau = self._law(torsion, "torsion")
@@ -168,8 +177,10 @@ class FrenetPath(Path):
         self.torsion = torsion if callable(torsion) else np.array(_derivative_list(torsion, "torsion"))
         if normal is None:
             if callable(curvature) or np.any(self.curvature != 0):
-                raise InvalidPathError("normal is required when the curvature is not identically zero "
-                                       "(at an inflection point give the limit normal)")
+                raise InvalidPathError(
+                    "normal is required when the curvature is not identically zero "
+                    "(at an inflection point give the limit normal)"
+                )
             t = unit(tangent, "tangent")
             normal = perpendicular(t)
             tangent = t
@@ -242,16 +253,17 @@ class FrenetPath(Path):
             self._push(0)
             added = True
         if added:
-            grid = np.concatenate([np.linspace(a, b, 4, endpoint=False) for a, b in zip(self._knots[:-1],
-                                                                                      self._knots[1:])]
-                                  + [[self._knots[-1]]])
+            grid = np.concatenate(
+                [np.linspace(a, b, 4, endpoint=False) for a, b in zip(self._knots[:-1], self._knots[1:], strict=False)]
+                + [[self._knots[-1]]]
+            )
             self._samples_s = grid
             self._samples_x = np.array([self._local(s, 0)[0] for s in grid])
 
     def _push(self, end: int) -> None:
         s0, table, h = self._knots[end], self._tables[end], self._steps[end]
         h = h if end == -1 else -h
-        powers = h ** self._powers
+        powers = h**self._powers
         r, t, n, b = (powers @ table).reshape(4, 3)
         # re-orthonormalize the frame against rounding (Gram-Schmidt)
         t = t / np.linalg.norm(t)
@@ -290,8 +302,7 @@ class FrenetPath(Path):
         out = np.empty((order + 1, 12))
         out[0] = powers @ table
         for m in range(1, order + 1):  # d^m/ds^m Σ c_j Δ^j = Σ_j j!/(j-m)! c_j Δ^(j-m)
-            fall = self._fall[m] if m < len(self._fall) else np.array([float(math.perm(j, m))
-                                                                       for j in range(m, d + 1)])
+            fall = self._fall[m] if m < len(self._fall) else np.array([float(math.perm(j, m)) for j in range(m, d + 1)])
             out[m] = (fall * powers[: d + 1 - m]) @ table[m:]
         return out if frame else out[:, :3]
 

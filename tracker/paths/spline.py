@@ -52,16 +52,19 @@ class SplinePath(ReparameterizedPath):
         chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         if np.min(chords) <= 1e-12 * max(1.0, float(np.max(chords))):
             i = int(np.argmin(chords))
-            raise InvalidPathError(f"points {i} and {i + 1} coincide ({pts[i].tolist()}): consecutive points "
-                                   f"must be distinct")
+            raise InvalidPathError(
+                f"points {i} and {i + 1} coincide ({pts[i].tolist()}): consecutive points must be distinct"
+            )
         u = np.concatenate([[0.0], np.cumsum(chords)]) / np.sum(chords)
         with warnings.catch_warnings():
             warnings.simplefilter("error")
             try:
                 (knots, coeffs, k), _ = splprep(pts.T, u=u, k=int(degree), s=smoothing)
             except (ValueError, TypeError, RuntimeWarning, UserWarning) as e:
-                raise InvalidPathError(f"scipy could not fit a degree-{degree} spline with smoothing {smoothing:g} "
-                                       f"to these {len(pts)} points: {e}") from e
+                raise InvalidPathError(
+                    f"scipy could not fit a degree-{degree} spline with smoothing {smoothing:g} "
+                    f"to these {len(pts)} points: {e}"
+                ) from e
         self.points, self.degree, self.smoothing = pts, int(degree), smoothing
         self.smoothness = self.degree - 1
         self.max_order = self.degree
@@ -77,8 +80,10 @@ class SplinePath(ReparameterizedPath):
         self._build_map()
 
     def _order_message(self, order: int) -> str:
-        return (f"a degree-{self.degree} spline has derivatives up to order {self.degree} (C^{self.smoothness} at its "
-                f"knots), asked for {order}; track with order <= {self.smoothness} or fit a higher degree (up to 5)")
+        return (
+            f"a degree-{self.degree} spline has derivatives up to order {self.degree} (C^{self.smoothness} at its "
+            f"knots), asked for {order}; track with order <= {self.smoothness} or fit a higher degree (up to 5)"
+        )
 
     def taylor(self, t: float, order: int) -> np.ndarray:
         """Normalized Taylor coefficients of x at u = t, shape (3, order+1) (zero past the degree)."""
@@ -87,7 +92,7 @@ class SplinePath(ReparameterizedPath):
         while i > 0 and self._breaks[i + 1] == self._breaks[i]:
             i -= 1
         delta = t - self._breaks[i]
-        shift = np.where(self._upper, self._binomial * delta ** self._exponent, 0.0)
+        shift = np.where(self._upper, self._binomial * delta**self._exponent, 0.0)
         local = shift @ self._coeffs[i]  # (k+1, 3)
         out = np.zeros((3, order + 1))
         m = min(order, self.degree) + 1

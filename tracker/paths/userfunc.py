@@ -5,7 +5,7 @@ jet's value and returns a constant: its Taylor coefficients would silently be ze
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -29,7 +29,8 @@ def jet_values(function: Callable, t: float, order: int, count: int) -> np.ndarr
         raise InvalidPathError(
             f"the function {name} cannot be evaluated on a Taylor series at t = {t:.6g} ({type(e).__name__}: {e}); "
             f"write it with arithmetic and numpy functions (np.sin, np.exp, np.sqrt, ...), without comparisons or "
-            f"branches on t") from e
+            f"branches on t"
+        ) from e
     if count == 1 and not isinstance(value, (list, tuple, np.ndarray)):
         value = [value]
     if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
@@ -42,8 +43,9 @@ def jet_values(function: Callable, t: float, order: int, count: int) -> np.ndarr
             c = v.c
             rows[i, : len(c)] = c[: order + 1]
         elif isinstance(v, (bool, str, bytes)) or not isinstance(v, (int, float, np.integer, np.floating)):
-            raise InvalidPathError(f"the function {name} must return numbers, got {v!r} of type "
-                                   f"{type(v).__name__} at index {i}")
+            raise InvalidPathError(
+                f"the function {name} must return numbers, got {v!r} of type {type(v).__name__} at index {i}"
+            )
         else:
             rows[i, 0] = float(v)
     if not np.isfinite(rows).all():
@@ -70,6 +72,7 @@ def check_follows_jet(function: Callable, samples, count: int, scale: float) -> 
                 f"the function {name} does not follow its Taylor variable in value {i} at t = {t:.6g}: its "
                 f"derivative there is {rows[i, 1]:.6g} by the series, {quotient[i]:.6g} by a difference quotient. "
                 f"It reads only a plain number (math.sin, math.exp, float(t), ...): write it with numpy functions "
-                f"(np.sin, np.exp, ...) and arithmetic on t")
+                f"(np.sin, np.exp, ...) and arithmetic on t"
+            )
         if not math.isfinite(float(np.sum(quotient))):
             raise InvalidPathError(f"the function {name} is not finite near t = {t:.6g}")
