@@ -226,6 +226,60 @@ def _certified_volume(m, k, scale):
 
 
 @_njit
+def certified_ratios(jac, scale):
+    """|det(J D)| / ‖J D‖_F^n (n = 3; |c_1 × c_2| / ‖·‖_F² for n = 2) of B Jacobians (B, 3, n)
+    with columns scaled by ``scale`` (n,): a lower bound of σ_min/σ_max (tracker.leading)."""
+    batch, _, n = jac.shape
+    out = np.zeros(batch)
+    for b in range(batch):
+        out[b] = _certified_volume(jac[b], n, scale)
+    return out
+
+
+@_njit
+def lead_scores(jac, tangent, scale, dead_rtol, regular_rtol):
+    """For B Jacobians (B, 3, n) and unit tangents (B, 3): the score |det [J̃_others, -T]| of each
+    leading joint (B, n), 0 for a scaled column shorter than dead_rtol·‖J̃‖_F; the best joint (B,);
+    and whether any score counts (above regular_rtol·‖J̃‖_F^(n-1)) (B,) (tracker.leading)."""
+    batch, _, n = jac.shape
+    scores = np.zeros((batch, n))
+    best = np.zeros(batch, dtype=np.int64)
+    decided = np.zeros(batch, dtype=np.bool_)
+    c = np.empty((3, n))
+    for b in range(batch):
+        frob = 0.0
+        for j in range(n):
+            for r in range(3):
+                c[r, j] = jac[b, r, j] * scale[j]
+                frob += c[r, j] ** 2
+        frob = np.sqrt(frob)
+        t0, t1, t2 = tangent[b, 0], tangent[b, 1], tangent[b, 2]
+        for j in range(n):
+            norm = np.sqrt(c[0, j] ** 2 + c[1, j] ** 2 + c[2, j] ** 2)
+            if norm <= dead_rtol * frob:
+                continue
+            if n == 3:
+                i, k = (j + 1) % 3, (j + 2) % 3
+                x = c[1, i] * c[2, k] - c[2, i] * c[1, k]
+                y = c[2, i] * c[0, k] - c[0, i] * c[2, k]
+                z = c[0, i] * c[1, k] - c[1, i] * c[0, k]
+                scores[b, j] = abs(x * t0 + y * t1 + z * t2)
+            else:
+                o = 1 - j
+                x = c[1, o] * t2 - c[2, o] * t1
+                y = c[2, o] * t0 - c[0, o] * t2
+                z = c[0, o] * t1 - c[1, o] * t0
+                scores[b, j] = np.sqrt(x * x + y * y + z * z)
+        top = 0
+        for j in range(1, n):
+            if scores[b, j] > scores[b, top]:
+                top = j
+        best[b] = top
+        decided[b] = scores[b, top] > regular_rtol * frob ** (n - 1)
+    return scores, best, decided
+
+
+@_njit
 def _fill_coordination(jac, tangent, lead, out):
     n = jac.shape[1]
     col = 0

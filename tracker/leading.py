@@ -30,6 +30,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import compiled
+
 SINGULAR_RTOL = 1e-8  # σ_min/σ_max of the scaled Jacobian below this is a singular pose
 NEAR_SINGULAR_RTOL = 1e-5  # ... below this (certified) a regular pose is reported as near-singular
 DEAD_COLUMN_RTOL = 1e-6  # a scaled column shorter than this share of ‖J̃‖_F never leads
@@ -42,15 +44,20 @@ def scaled(jac: np.ndarray, scale: np.ndarray | None) -> np.ndarray:
     return jac if scale is None else jac * scale
 
 
+def _batch(jac: np.ndarray, scale: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """(B, 3, n) contiguous Jacobians and the (n,) scale, for the kernels."""
+    jac = np.asarray(jac, dtype=float)
+    n = jac.shape[-1]
+    flat = np.ascontiguousarray(jac.reshape(-1, 3, n))
+    return flat, np.ones(n) if scale is None else np.ascontiguousarray(scale, dtype=float)
+
+
 def certified_ratio(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
     """|det(J D)| / ‖J D‖_F^n (n = 3; |c_1 × c_2| / ‖·‖_F² for n = 2), (...,): a lower bound of
     σ_min/σ_max (module docstring), zero exactly when the scaled Jacobian is singular."""
-    js = scaled(np.asarray(jac, dtype=float), scale)
-    n = js.shape[-1]
-    frob = np.sqrt(np.sum(js * js, axis=(-2, -1)))
-    area = _cross(js[..., :, 0], js[..., :, 1])
-    vol = np.abs(np.sum(area * js[..., :, 2], axis=-1)) if n == 3 else np.sqrt(np.sum(area * area, axis=-1))
-    return vol / np.maximum(frob**n, 1e-300)
+    flat, d = _batch(jac, scale)
+    out = compiled.certified_ratios(flat, d)
+    return out.reshape(np.shape(jac)[:-2]) if np.ndim(jac) > 2 else float(out[0])
 
 
 def singular_value_ratio(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
@@ -62,11 +69,12 @@ def singular_value_ratio(jac: np.ndarray, scale: np.ndarray | None = None) -> np
 def jacobian_rank(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
     """Rank of (..., 3, n) Jacobians (n = 2 or 3) in scaled units: singular values above
     SINGULAR_RTOL·σ_max (see the module docstring for the certificate that skips the SVD)."""
-    js = scaled(np.asarray(jac, dtype=float), scale)
-    n = js.shape[-1]
-    certain = certified_ratio(js) > SINGULAR_RTOL
+    jac = np.asarray(jac, dtype=float)
+    n = jac.shape[-1]
+    certain = certified_ratio(jac, scale) > SINGULAR_RTOL
     if np.all(certain):
-        return np.full(js.shape[:-2], n) if js.ndim > 2 else n
+        return np.full(jac.shape[:-2], n) if jac.ndim > 2 else n
+    js = scaled(jac, scale)
     sv = np.linalg.svd(js, compute_uv=False)
     rank = np.sum(sv > sv[..., :1] * SINGULAR_RTOL, axis=-1)
     out = np.where(certain, n, rank)
@@ -92,53 +100,32 @@ def joint_rates(
     return np.einsum("...ij,...i->...j", vt, coeff)
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b over the last axis (3,), without np.cross's axis bookkeeping (a hot path)."""
-    return np.stack(
-        [
-            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
-        ],
-        axis=-1,
-    )
-
-
 def lead_scores(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
     """|det [J̃_others, -T]| for each choice of leading joint (..., n), 0 for a joint whose scaled
     column is below DEAD_COLUMN_RTOL of ‖J̃‖_F (module docstring)."""
+    return _scores(jac, tangent, scale)[0]
+
+
+def _scores(jac, tangent, scale):
+    flat, d = _batch(jac, scale)
+    t = np.ascontiguousarray(np.broadcast_to(np.asarray(tangent, dtype=float), np.shape(jac)[:-2] + (3,)))
+    scores, best, decided = compiled.lead_scores(flat, t.reshape(-1, 3), d, DEAD_COLUMN_RTOL, REGULAR_RTOL)
+    shape = np.shape(jac)[:-2]
+    return scores.reshape((*shape, -1)), best.reshape(shape), decided.reshape(shape)
+
+
+def choose_leading(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None, rank=None) -> np.ndarray:
+    """Index of the best leading joint (...,): the largest score, or, where no coordination
+    matrix is regular, the largest least-squares rate (never a dead column)."""
+    scores, best, decided = _scores(jac, tangent, scale)
+    if np.all(decided):
+        return best if best.ndim else int(best)
     js = scaled(np.asarray(jac, dtype=float), scale)
-    t = np.asarray(tangent, dtype=float)
-    n = js.shape[-1]
-    cols = [js[..., :, j] for j in range(n)]
-    if n == 3:
-        scores = np.stack(
-            [np.abs(np.sum(t * _cross(cols[(j + 1) % 3], cols[(j + 2) % 3]), axis=-1)) for j in range(3)], axis=-1
-        )
-    else:
-        scores = np.stack([np.sqrt(np.sum(_cross(cols[1 - j], t) ** 2, axis=-1)) for j in range(2)], axis=-1)
-    norms = np.sqrt(np.sum(js * js, axis=-2))
+    norms = np.linalg.norm(js, axis=-2)
     frob = np.sqrt(np.sum(norms**2, axis=-1, keepdims=True))
-    return np.where(norms > DEAD_COLUMN_RTOL * frob, scores, 0.0)
-
-
-def choose_leading(
-    jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None, rank=None, scores: np.ndarray | None = None
-) -> np.ndarray:
-    """Index of the best leading joint (..., ): the largest score (``scores``, if already
-    computed by :func:`lead_scores`), or, where no coordination matrix is regular, the largest
-    least-squares rate (never a dead column)."""
-    js = scaled(np.asarray(jac, dtype=float), scale)
-    if scores is None:
-        scores = lead_scores(js, tangent)
-    frob = np.sqrt(np.sum(js * js, axis=(-2, -1)))
-    undecided = scores.max(axis=-1) <= REGULAR_RTOL * frob ** (js.shape[-1] - 1)
-    if np.any(undecided):
-        norms = np.linalg.norm(js, axis=-2)
-        alive = norms > DEAD_COLUMN_RTOL * frob[..., None]
-        rates = np.abs(joint_rates(js, tangent, None, rank)) * alive
-        scores = np.where(undecided[..., None], rates, scores)
-    return np.argmax(scores, axis=-1)
+    rates = np.abs(joint_rates(js, tangent, None, rank)) * (norms > DEAD_COLUMN_RTOL * frob)
+    out = np.where(decided, best, np.argmax(rates, axis=-1))
+    return out if out.ndim else int(out)
 
 
 def keep_or_switch(scores: np.ndarray, current: int | None, best: int) -> int:

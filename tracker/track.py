@@ -192,9 +192,8 @@ class Tracker:
         if self.fixed_leading and self.lead is not None:
             return self.lead
         scale = self.chain.joint_scale
-        scores = lead_scores(jac, tangent, scale)
-        best = int(choose_leading(jac, tangent, scale, rank, scores))
-        return keep_or_switch(scores, self.lead, best)
+        best = int(choose_leading(jac, tangent, scale, rank))
+        return keep_or_switch(lead_scores(jac, tangent, scale), self.lead, best)
 
     def budget(self, distance: float) -> float:
         """The error a step may add [m]: SAFETY·limit, less where P is already off the path,
