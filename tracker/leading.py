@@ -108,7 +108,7 @@ def lead_scores(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None =
 
 def _scores(jac, tangent, scale):
     flat, d = _batch(jac, scale)
-    t = np.ascontiguousarray(np.broadcast_to(np.asarray(tangent, dtype=float), np.shape(jac)[:-2] + (3,)))
+    t = np.ascontiguousarray(np.broadcast_to(np.asarray(tangent, dtype=float), (*np.shape(jac)[:-2], 3)))
     scores, best, decided = compiled.lead_scores(flat, t.reshape(-1, 3), d, DEAD_COLUMN_RTOL, REGULAR_RTOL)
     shape = np.shape(jac)[:-2]
     return scores.reshape((*shape, -1)), best.reshape(shape), decided.reshape(shape)
@@ -117,7 +117,7 @@ def _scores(jac, tangent, scale):
 def choose_leading(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None, rank=None) -> np.ndarray:
     """Index of the best leading joint (...,): the largest score, or, where no coordination
     matrix is regular, the largest least-squares rate (never a dead column)."""
-    scores, best, decided = _scores(jac, tangent, scale)
+    _, best, decided = _scores(jac, tangent, scale)
     if np.all(decided):
         return best if best.ndim else int(best)
     js = scaled(np.asarray(jac, dtype=float), scale)
