@@ -19,13 +19,19 @@ def test_malformed_urdf(tmp_path):
         tk.load_chain(bad)
 
 
-def test_urdf_with_a_joint_to_a_missing_link(tmp_path):
+def _missing_link_urdf(tmp_path):
+    """A URDF whose joint points at a child link that does not exist ("ghost")."""
     bad = tmp_path / "bad.urdf"
     bad.write_text(
         "<robot name='x'><link name='a'/><joint name='j' type='revolute'><parent link='a'/>"
         "<child link='ghost'/><axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/>"
         "</joint></robot>"
     )
+    return bad
+
+
+def test_urdf_with_a_joint_to_a_missing_link(tmp_path):
+    bad = _missing_link_urdf(tmp_path)
     with pytest.raises(tk.ChainLoadError, match="could not load URDF"):
         tk.load_chain(bad)
 
@@ -275,12 +281,7 @@ def test_hessian_layout_is_decided_by_finite_differences():
 
 
 def test_urdfdom_error_lines_stay_off_stderr(tmp_path, capfd):
-    bad = tmp_path / "bad.urdf"
-    bad.write_text(
-        "<robot name='x'><link name='a'/><joint name='j' type='revolute'><parent link='a'/>"
-        "<child link='ghost'/><axis xyz='0 0 1'/><limit lower='-1' upper='1' effort='1' velocity='1'/>"
-        "</joint></robot>"
-    )
+    bad = _missing_link_urdf(tmp_path)
     with pytest.raises(tk.ChainLoadError, match="ghost"):
         tk.load_chain(bad)
     assert capfd.readouterr().err == ""

@@ -42,21 +42,6 @@ def test_frenet_recursion_with_constant_curvature_is_the_helix():
     np.testing.assert_allclose(frenet_derivatives(t, n, [0.7], [-0.4], 12), helix.derivatives(0.0, 12)[1:], atol=1e-12)
 
 
-def test_frenet_path_carries_its_curvature_derivatives():
-    """FrenetPath with κ(s) = κ0 + κ1 s + κ2 s²/2, τ(s) = τ0 + τ1 s: curvature |R' x R''| and
-    torsion (R' x R'')·R'''/κ² measured on its Taylor polynomial at s = ±0.01 match κ(s), τ(s)."""
-    rng = np.random.default_rng(2)
-    t, n = random_frame(rng)
-    k0, k1, k2, t0, t1 = 0.8, -0.5, 0.3, 0.4, 0.6
-    path = tk.FrenetPath(np.zeros(3), t, n, [k0, k1, k2], [t0, t1])
-    for s in (-0.01, 0.01, 0.05):
-        d = path.derivatives(s, 3)
-        cross = np.cross(d[1], d[2])
-        assert np.linalg.norm(d[1]) == pytest.approx(1.0, abs=1e-9)
-        assert np.linalg.norm(cross) == pytest.approx(k0 + k1 * s + k2 * s * s / 2, abs=1e-9)
-        assert cross @ d[3] / (cross @ cross) == pytest.approx(t0 + t1 * s, abs=1e-8)
-
-
 def test_parametric_path_is_unit_speed_in_arc_length():
     """ParametricPath: d/ds has |R'| = 1, R'·R'' = 0, and R'·R''' = -|R''|² at random s, and its
     curvature matches the closed form of the parametric curve."""

@@ -112,12 +112,7 @@ def timed_trajectory(result, s_of_t: Callable, times, order: int = 2) -> TimedTr
     order = check_order(order)
     if not callable(s_of_t):
         raise InvalidParameterError(f"s_of_t must be a function of time t [s] giving s [m], got {s_of_t!r:.80}")
-    try:
-        times = np.atleast_1d(np.asarray(times, dtype=float))
-    except (TypeError, ValueError) as e:
-        raise InvalidParameterError(f"times must be numbers [s], got {times!r:.80}") from e
-    if times.ndim != 1 or not np.all(np.isfinite(times)):
-        raise InvalidParameterError(f"times must be a flat list of finite numbers [s], got shape {times.shape}")
+    times = _finite_list(times, "times", "[s]")
     n_seg = result.n_steps
     if n_seg == 0:
         raise InvalidParameterError("the run has no steps to time")
@@ -219,17 +214,25 @@ def ratios_from_time_derivatives(time_derivatives, leading: int) -> np.ndarray:
     return ratio_coeffs[:, 1:] * fact[1:]
 
 
+def _finite_list(values, name: str, unit: str) -> np.ndarray:
+    """A flat array of finite numbers, or an InvalidParameterError naming ``name``."""
+    try:
+        out = np.atleast_1d(np.asarray(values, dtype=float))
+    except (TypeError, ValueError) as e:
+        raise InvalidParameterError(f"{name} must be numbers {unit}, got {values!r:.80}", name, values) from e
+    if out.ndim != 1 or not np.all(np.isfinite(out)):
+        raise InvalidParameterError(
+            f"{name} must be a flat list of finite numbers {unit}, got shape {out.shape}", name, values
+        )
+    return out
+
+
 def time_derivatives(chain: Chain, q0, path: Path, s_rates, s: float | None = None) -> np.ndarray:
     """Joint time derivatives d^i q/dt^i, i = 1..p, that move P along ``path`` with the arc-length
     time derivatives ``s_rates`` = (ṡ, s̈, …): the time-based inverse kinematics of eq. (11),
     J q^{(p)} = r^{(p)} − [known terms], solved order by order (non-singular poses)."""
     q0 = chain.check_q(q0, "q0")
-    try:
-        rates = np.atleast_1d(np.asarray(s_rates, dtype=float))
-    except (TypeError, ValueError) as e:
-        raise InvalidParameterError(f"s_rates must be numbers (ṡ, s̈, ...), got {s_rates!r:.80}") from e
-    if rates.ndim != 1 or not np.all(np.isfinite(rates)):
-        raise InvalidParameterError(f"s_rates must be a flat list of finite numbers (ṡ, s̈, ...), got {s_rates!r:.80}")
+    rates = _finite_list(s_rates, "s_rates", "(ṡ, s̈, ...)")
     p = check_order(len(rates))
     fact = factorials(p + 1)
     if s is None:
