@@ -356,7 +356,7 @@ def _diagnose_urdf(path: str) -> str:
     return "Pinocchio rejected it"
 
 
-def _resolve_source(source) -> tuple[str, str, list[str]]:
+def resolve_source(source) -> tuple[str, str, list[str]]:
     """(name, URDF file, package folders) of a URDF path, a bundled robot's name
     (:mod:`tracker.bundled`, e.g. ``"spatial_3r"``) or an example-robot-data name."""
     text = os.fspath(source)
@@ -473,7 +473,7 @@ def _urdf_mimics(urdf: str) -> dict[str, tuple[str, float, float]]:
     return out
 
 
-def _joint_kind(joint_model) -> str | None:
+def joint_kind(joint_model) -> str | None:
     short = joint_model.shortname()
     if short in _REVOLUTE:
         return "revolute"
@@ -485,12 +485,12 @@ def _joint_kind(joint_model) -> str | None:
 
 
 def _movable_joint_names(model: pin.Model) -> list[str]:
-    return [model.names[i] for i in range(1, model.njoints) if _joint_kind(model.joints[i]) is not None]
+    return [model.names[i] for i in range(1, model.njoints) if joint_kind(model.joints[i]) is not None]
 
 
 # words in the names of frames that are not the end of a chain: meshes, fingers (and their
 # digits), sensors
-_NOT_A_TIP = (
+NOT_A_TIP = (
     "visual",
     "collision",
     "finger",
@@ -512,7 +512,7 @@ _NOT_A_TIP = (
 )
 
 
-def _default_tip(model: pin.Model, last_joint: int) -> str:
+def default_tip(model: pin.Model, last_joint: int) -> str:
     """The end of the chain: the deepest frame carried by ``last_joint`` (most fixed joints below
     the joint; the last declared among equals) that is not a visual, collision, finger or sensor
     frame. The joint itself when it carries none."""
@@ -529,7 +529,7 @@ def _default_tip(model: pin.Model, last_joint: int) -> str:
         for i, f in enumerate(model.frames)
         if f.parentJoint == last_joint
         and f.type != pin.FrameType.JOINT
-        and not any(w in f.name.lower() for w in _NOT_A_TIP)
+        and not any(w in f.name.lower() for w in NOT_A_TIP)
     ]
     if not candidates:
         return model.names[last_joint]
@@ -569,7 +569,7 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
             f"robot name has at most {MAX_SOURCE_CHARS}"
         )
     try:
-        name, urdf, package_dirs = _resolve_source(source)
+        name, urdf, package_dirs = resolve_source(source)
     except OSError as e:  # a file name too long for the file system, a loop of links
         raise ChainLoadError(f"source {os.fspath(source)[:200]!r} cannot be read: {e.strerror or e}") from e
     with _captured_stderr() as noise:  # urdfdom prints "Error: ..." lines itself; we say it in one line
@@ -645,7 +645,7 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
                 f"joint {jname!r} is a mimic joint: it follows {leader!r} "
                 f"(q = {mult:g}·q_leader + {off:g}); lock {leader!r} instead"
             )
-        kind = _joint_kind(full.joints[full.getJointId(jname)])
+        kind = joint_kind(full.joints[full.getJointId(jname)])
         try:
             number = float(value)
         except (TypeError, ValueError, OverflowError):
@@ -661,9 +661,9 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
             values.setdefault(jname, mult * lead_value + off)
     for jname, number in values.items():
         jm = full.joints[full.getJointId(jname)]
-        if _joint_kind(jm) == "continuous":
+        if joint_kind(jm) == "continuous":
             reference[jm.idx_q : jm.idx_q + 2] = np.cos(number), np.sin(number)
-        elif _joint_kind(jm) is not None:
+        elif joint_kind(jm) is not None:
             reference[jm.idx_q] = number
 
     _rename_shadowed_joint_frames(full)
@@ -675,7 +675,7 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
 
     if frame is None:
         ordered = [model.names[i] for i in range(1, model.njoints)]
-        frame = _default_tip(model, model.getJointId(ordered[-1]))
+        frame = default_tip(model, model.getJointId(ordered[-1]))
     frame_id = _find_frame(model, frame, name)
     base_frame = frame
     if offset is not None:
@@ -715,7 +715,7 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
     chain_joints = []
     for i in range(1, model.njoints):
         jm = model.joints[i]
-        kind = _joint_kind(jm)
+        kind = joint_kind(jm)
         motion = np.asarray(data.joints[i].S).reshape(6)
         axis = motion[:3] if kind == "prismatic" else motion[3:]
         if not np.isfinite(np.linalg.norm(axis)) or np.linalg.norm(axis) < 1e-12:

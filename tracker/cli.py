@@ -73,11 +73,11 @@ _LISTED = 40  # chains (and frames) shown without --all
 
 def _end_frame(model, joint: int) -> str:
     """The frame ``load_chain`` tracks by default when ``joint`` is the chain's last joint:
-    :func:`tracker.chain._default_tip` on the model with the joints after it locked (the joints
+    :func:`tracker.chain.default_tip` on the model with the joints after it locked (the joints
     before it do not change the frames below it)."""
     import pinocchio as pin
 
-    from .chain import _default_tip
+    from .chain import default_tip
 
     below, stack = [], [joint]
     while stack:
@@ -86,7 +86,7 @@ def _end_frame(model, joint: int) -> str:
         below += kids
         stack += kids
     reduced = pin.buildReducedModel(model, below, pin.neutral(model)) if below else model
-    return _default_tip(reduced, reduced.getJointId(model.names[joint]))
+    return default_tip(reduced, reduced.getJointId(model.names[joint]))
 
 
 def _regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
@@ -99,7 +99,7 @@ def _regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
     """
     import pinocchio as pin
 
-    from .chain import _NOT_A_TIP, _joint_kind
+    from .chain import NOT_A_TIP, joint_kind
 
     children = {i: [] for i in range(model.njoints)}
     for i in range(1, model.njoints):
@@ -111,7 +111,7 @@ def _regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
     for _ in range(2):  # every 1-DOF joint at a random coordinate in [-1, 1] (continuous: cos, sin)
         q = pin.neutral(model)
         for i in range(1, model.njoints):
-            kind, idx = _joint_kind(model.joints[i]), model.joints[i].idx_q
+            kind, idx = joint_kind(model.joints[i]), model.joints[i].idx_q
             value = rng.uniform(-1.0, 1.0)
             if kind == "continuous":
                 q[idx : idx + 2] = np.cos(value), np.sin(value)
@@ -122,7 +122,7 @@ def _regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
     for leaf in leaves:
         path, j = [], leaf
         while j > 0:
-            if _joint_kind(model.joints[j]) is not None and not any(w in model.names[j].lower() for w in _NOT_A_TIP):
+            if joint_kind(model.joints[j]) is not None and not any(w in model.names[j].lower() for w in NOT_A_TIP):
                 path.append(j)
             j = model.parents[j]
         path.reverse()
@@ -154,9 +154,9 @@ def _cmd_inspect(args) -> int:
     import pinocchio as pin
     import yourdfpy
 
-    from .chain import _resolve_source
+    from .chain import resolve_source
 
-    name, urdf, _ = _resolve_source(args.source)
+    name, urdf, _ = resolve_source(args.source)
     try:
         robot = yourdfpy.URDF.load(urdf, build_scene_graph=False, load_meshes=False)
         model = pin.buildModelFromUrdf(urdf)
