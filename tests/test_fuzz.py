@@ -4,9 +4,6 @@ Every case must end in one of: a result with no NaN in it, a :class:`TrackerErro
 or exit 2 with exactly one line on stderr — never another exception, a traceback, or a hang
 (each example has a deadline). Examples are few and bounded so the file runs in well under a
 minute on two cores; hypothesis shrinks any failure to a small case.
-
-Cases that reach code owned elsewhere and still fail there are marked ``xfail(strict=False)``
-with the owner named: see ``OWNERS``.
 """
 
 from __future__ import annotations
@@ -37,17 +34,10 @@ FUZZ = settings(
     derandomize=not os.environ.get("TRACKER_FUZZ_RANDOM"),
     suppress_health_check=[HealthCheck.too_slow],
 )
-# for cases expected to fail until other work lands: few examples and no shrinking (it is slow
-# when a case fails in several ways), so they cost seconds, not minutes
-FUZZ_PENDING = settings(
+# for the cases that run a tracker or build a path per example: fewer examples, no shrinking
+FUZZ_SLOW = settings(
     FUZZ, max_examples=min(FUZZ.max_examples, 25), phases=[Phase.explicit, Phase.generate], report_multiple_bugs=True
 )
-
-OWNERS = {
-    "tracking": "tracking parameters and speed_ratios' own checks (ratios.py, track.py) belong to the tracking "
-    "work in progress",
-    "paths": "path constructors (Line, Circle, Helix, FrenetPath, ParametricPath) belong to the path work in progress",
-}
 
 # -- strategies ------------------------------------------------------------------------------
 
@@ -238,7 +228,7 @@ def test_speed_ratios(chain, q0, order, leading, s):
     assert _finite(result.ratios) and _finite(result.arc_length_rates)
 
 
-@FUZZ_PENDING
+@FUZZ_SLOW
 @given(
     direction=st.one_of(st.sampled_from([1, -1, 0, 2, -1.0, 0.5]), weird_floats, junk),
     max_steps=st.one_of(st.integers(-5, 50), weird_floats, junk),
@@ -285,7 +275,7 @@ CURVES = {
 }
 
 
-@FUZZ_PENDING
+@FUZZ_SLOW
 @given(name=st.sampled_from(sorted(CURVES)), lo=st.floats(-1, 1), width=st.floats(1e-3, 2), order=st.integers(1, 8))
 def test_parametric_paths(name, lo, width, order):
     """A user's curve: finite derivatives, or a TrackerError (math.*, zero speed, NaN, branches)."""

@@ -13,8 +13,8 @@ from problems import PAPER_Q0, paper_chain, paper_helix, random_frame, workspace
 
 import tracker as tk
 from tracker import cli
+from tracker.coordination import solve_local
 from tracker.leading import joint_rates
-from tracker.ratios import solve_local
 from tracker.stepping import error_coefficients, largest_step, predicted_error
 
 STOPS = {"end of path", "joint limit", "unreachable", "error limit", "max steps"}

@@ -1,6 +1,7 @@
 """tracker: geometric path tracking with non-redundant manipulators by speed-ratio control."""
 
 from .chain import Chain, Joint, load_chain
+from .coordination import SpeedRatios, speed_ratios
 from .exceptions import (
     ChainLoadError,
     FrameNotFoundError,
@@ -19,7 +20,6 @@ from .exceptions import (
     ViewerError,
 )
 from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
-from .ratios import SpeedRatios, speed_ratios
 from .result import TrackResult
 from .track import Tracker, track
 

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chain import Chain, check_order
+from .coordination import jacobian_rank, solve_coefficients
 from .exceptions import InvalidConfigurationError, InvalidPathError, JointSelectionError
 from .jets import factorials
 from .paths import frenet_derivatives
-from .ratios import jacobian_rank, solve_coefficients
 
 
 @dataclass(frozen=True)

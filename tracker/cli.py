@@ -213,7 +213,7 @@ def _ratios_json(result) -> dict:
 
 
 def _cmd_ratios(args) -> int:
-    from .ratios import speed_ratios
+    from .coordination import speed_ratios
 
     chain = _chain(args)
     q0 = _q0(args, chain)

@@ -30,9 +30,9 @@ import pinocchio as pin
 
 from .chain import Chain
 from .checks import check_order
+from .coordination import SpeedRatios, speed_ratios
 from .exceptions import InvalidParameterError
 from .paths import Helix, Path
-from .ratios import SpeedRatios, speed_ratios
 
 TOLERANCE = 0.03  # [fraction of the chain's size] distance at which a generated path stops
 SPAN = 2.0  # [chain sizes] of arc length each way, at most (a path that never leaves stops there)

@@ -10,10 +10,10 @@ import numpy as np
 
 from .bundled import bundled_names, bundled_urdf
 from .chain import Chain, load_chain
+from .coordination import SpeedRatios, speed_ratios
 from .exceptions import ChainLoadError
 from .generated import generated_paths as sample_generated_paths
 from .paths import Helix
-from .ratios import SpeedRatios, speed_ratios
 
 Q0_DEGREES = (40.0, 10.0, 70.0)  # ν0 (joint1), λ0 (joint2), μ0 (joint3)
 TANGENT = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)

@@ -8,7 +8,7 @@ desired path R (closest point s_k):
    builds up (at d_k = 0 it is R itself);
 2. **leading joint** — kept while its rate is at least half the best joint's, else the best
    (:mod:`tracker.leading`), so the first-order ratios stay ≤ 2 in length-scaled units;
-3. **speed ratios** of order p + 1 at q_k (:func:`tracker.ratios.solve_local`): the motion uses
+3. **speed ratios** of order p + 1 at q_k (:func:`tracker.coordination.solve_local`): the motion uses
    orders 1..p; order p + 1 predicts the step's error (:mod:`tracker.stepping`);
 4. **step size** — the largest |λ| whose predicted error keeps the distance under the limit's
    budget, bounded by ``max_step`` (on every joint's motion, in scaled units), twice the last
@@ -35,6 +35,7 @@ import numpy as np
 
 from .chain import Chain
 from .checks import check_order
+from .coordination import SpeedRatios, solve_local
 from .correction import corrective_derivatives, travel_derivatives
 from .exceptions import (
     InvalidOrderError,
@@ -46,7 +47,6 @@ from .exceptions import (
 from .jets import factorials
 from .leading import choose_leading, jacobian_rank, keep_or_switch, largest_ratio, lead_scores
 from .paths import ClosestPoint, Path
-from .ratios import SpeedRatios, solve_local
 from .result import TrackResult
 from .stepping import error_coefficients, lambda_to_reach, lambda_within, largest_step, predicted_error
 
