@@ -4,6 +4,8 @@
      joint2 is lambda and joint3 is mu (parallel horizontal axes); frame "tip" is the point P.
      P = [(a2 cos(l) + a3 cos(l+m)) cos(n), (a2 cos(l) + a3 cos(l+m)) sin(n), a2 sin(l) + a3 sin(l+m)]. -->
 <robot name="spatial_3r">
+  <!-- MuJoCo reads this URDF too (tracker.simulation): keep the fixed-joint tip as its own body. -->
+  <mujoco><compiler fusestatic="false" discardvisual="false"/></mujoco>
   <material name="base_grey"><color rgba="0.45 0.45 0.5 1"/></material>
   <material name="link_blue"><color rgba="0.2 0.4 0.8 1"/></material>
   <material name="link_orange"><color rgba="0.9 0.55 0.15 1"/></material>
@@ -14,17 +16,21 @@
       <material name="base_grey"/></visual>
   </link>
   <link name="link1">
+    <inertial><mass value="1.0"/><origin xyz="0 0 0"/><inertia ixx="0.004" iyy="0.004" izz="0.004" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><geometry><sphere radius="0.1"/></geometry><material name="base_grey"/></visual>
   </link>
   <link name="link2">
+    <inertial><mass value="1.0"/><origin xyz="0.5 0 0"/><inertia ixx="0.00125" iyy="0.0839583" izz="0.0839583" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0.5 0 0" rpy="0 1.5707963267948966 0"/>
       <geometry><cylinder radius="0.05" length="1.0"/></geometry><material name="link_blue"/></visual>
   </link>
   <link name="link3">
+    <inertial><mass value="1.0"/><origin xyz="0.75 0 0"/><inertia ixx="0.0008" iyy="0.1879" izz="0.1879" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0.75 0 0" rpy="0 1.5707963267948966 0"/>
       <geometry><cylinder radius="0.04" length="1.5"/></geometry><material name="link_orange"/></visual>
   </link>
   <link name="tip">
+    <inertial><mass value="0.2"/><origin xyz="0 0 0"/><inertia ixx="0.000288" iyy="0.000288" izz="0.000288" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><geometry><sphere radius="0.06"/></geometry><material name="tip_red"/></visual>
   </link>
 
