@@ -1,0 +1,153 @@
+"""The online step: commands re-solved from the measured pose, checked against the path, finite
+differences, the time-based inverse kinematics and Pinocchio's Jacobian."""
+
+import numpy as np
+import pytest
+
+import tracker as tk
+from problems import paper_chain
+from tracker import timing
+from tracker.controller import Controller, RampedSpeed, as_speed_law
+
+Q0 = np.radians([40.0, 10.0, 70.0])
+STRAIGHT = np.radians([40.0, 10.0, 0.0])
+DT = 1e-3
+
+
+def _circle(chain):
+    return tk.Circle(chain.position(Q0) + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
+
+
+def _kinematic_loop(controller, q, steps, t0=0.0, disturb=None):
+    """Feed every command back as the next measurement (a perfect robot), optionally disturbed."""
+    commands = []
+    for k in range(steps):
+        cmd = controller.command(q, t0 + k * DT, DT)
+        commands.append(cmd)
+        q = cmd.q if disturb is None else cmd.q + disturb(k)
+    return commands
+
+
+@pytest.mark.parametrize("order", [2, 3, 4])
+def test_commanded_poses_stay_on_the_path_at_the_speed_law(order):
+    """A perfect robot fed its own commands: every commanded P lies on the circle (≤ 1e-9 m)
+    at the arc length of the speed law, s(t + dt)."""
+    chain = paper_chain()
+    circle = _circle(chain)
+    law = RampedSpeed(0.25, 0.2)
+    commands = _kinematic_loop(Controller(chain, circle, order, 1e-3, law), Q0.copy(), 400)
+    for k, cmd in enumerate(commands[::20]):
+        near = circle.closest(chain.position(cmd.q), s_guess=cmd.s)
+        assert near.distance < 1e-9
+        assert near.s == pytest.approx(law((20 * k + 1) * DT), abs=1e-9)
+
+
+def test_velocity_and_acceleration_are_the_derivatives_of_the_commanded_poses():
+    """q̇ and q̈ of the commands equal central finite differences of the commanded q (O(dt²)),
+    away from the ramp's kinks in s⃛."""
+    chain = paper_chain()
+    commands = _kinematic_loop(Controller(chain, _circle(chain), 3, 1e-3, RampedSpeed(0.25, 1.0)), Q0.copy(), 600)
+    q = np.array([c.q for c in commands])
+    qd = np.array([c.qd for c in commands])
+    qdd = np.array([c.qdd for c in commands])
+    fd1 = (q[2:] - q[:-2]) / (2 * DT)
+    fd2 = (q[2:] - 2 * q[1:-1] + q[:-2]) / DT**2
+    sel = slice(100, None)
+    assert np.abs(fd1 - qd[1:-1])[sel].max() < 1e-6 * max(1.0, np.abs(qd).max())
+    assert np.abs(fd2 - qdd[1:-1])[sel].max() < 1e-5
+    assert np.abs(qd).max() > 0.05 and np.abs(qdd).max() > 0.05  # the check is not vacuous
+
+
+def test_rates_match_the_time_based_inverse_kinematics():
+    """At a commanded pose, q̇ and q̈ equal eq. (11)'s time derivatives for the same (ṡ, s̈)
+    (tracker.timing.time_derivatives, a separate solve), and q̇ = J⁻¹ R' ṡ with Pinocchio's J."""
+    chain = paper_chain()
+    circle = _circle(chain)
+    law = RampedSpeed(0.25, 1.0)
+    cmd = _kinematic_loop(Controller(chain, circle, 3, 1e-3, law), Q0.copy(), 500)[-1]
+    _, sd, sdd = law.rates(500 * DT)
+    expected = timing.time_derivatives(chain, cmd.q, circle, [sd, sdd], s=cmd.s)
+    assert np.allclose(cmd.qd, expected[0], atol=1e-9)
+    assert np.allclose(cmd.qdd, expected[1], atol=1e-8)
+    tangent = circle.derivatives(cmd.s, 1)[1]
+    assert np.allclose(cmd.qd, np.linalg.solve(chain.jacobian(cmd.q), tangent * sd), atol=1e-9)
+
+
+def test_measurement_errors_are_corrected_in_one_step_not_integrated():
+    """Measured poses with a random error of 1e-4 rad: the command still puts P on the path
+    (≤ 1e-8 m, the step's second-order remainder), and the commands do not drift over the run."""
+    chain = paper_chain()
+    circle = _circle(chain)
+    rng = np.random.default_rng(0)
+    controller = Controller(chain, circle, 3, 1e-2, RampedSpeed(0.25, 0.2))
+    commands = _kinematic_loop(controller, Q0.copy(), 500, disturb=lambda k: rng.normal(0.0, 1e-4, 3))
+    offsets = [c.near.distance for c in commands[1:]]
+    assert min(offsets) > 1e-6  # the measured P really is off the path
+    errors = [circle.closest(chain.position(c.q), s_guess=c.s).distance for c in commands]
+    assert max(errors) < 1e-8
+    assert max(errors[-100:]) < 1e-8  # no build-up
+
+
+def test_a_lagging_robot_is_commanded_to_where_it_should_be():
+    """The measured pose lags the speed law by 1 cm along the path: the command is at s(t + dt)
+    anyway, on the path."""
+    chain = paper_chain()
+    circle = _circle(chain)
+    law = RampedSpeed(0.25, 0.5)
+    controller = Controller(chain, circle, 4, 1e-2, law)
+    run = tk.track(chain, Q0, circle, 4, None, 1e-9, length=law(1.0) - 0.01)
+    cmd = controller.command(run.q[-1], 1.0, DT)
+    near = circle.closest(chain.position(cmd.q), s_guess=cmd.s)
+    assert cmd.near.s == pytest.approx(law(1.0) - 0.01, abs=1e-8)
+    assert near.s == pytest.approx(law(1.0 + DT), abs=1e-9) and near.distance < 1e-9
+
+
+def test_from_the_singular_pose_the_tangent_is_followed():
+    """Starting at the straight elbow (Jacobian rank 2) along a tangent half outside the
+    Jacobian's range: the commands stay on the line (≤ 1e-9 m) and leave the singular pose."""
+    chain = paper_chain()
+    point, jac = chain.position(STRAIGHT), chain.jacobian(STRAIGHT)
+    tangent = -point / np.linalg.norm(point) + jac[:, 0] / np.linalg.norm(jac[:, 0])
+    line = tk.Line(point, tangent / np.linalg.norm(tangent), length=0.3)
+    commands = _kinematic_loop(Controller(chain, line, 3, 1e-3, RampedSpeed(0.25, 0.5)), STRAIGHT.copy(), 800)
+    assert commands[0].ratios.singular
+    assert max(line.closest(chain.position(c.q)).distance for c in commands) < 1e-9
+    assert abs(commands[-1].q[2]) > np.radians(5) and commands[-1].s > 0.1
+
+
+def test_speed_laws():
+    """RampedSpeed: ṡ and s̈ are the derivatives of s (finite differences), from rest to the
+    speed; a jet-evaluable function gives its own derivatives."""
+    law = RampedSpeed(0.3, 0.8, s0=0.1)
+    h = 1e-6
+    for t in (0.05, 0.4, 0.79, 1.5):
+        s, sd, sdd = law.rates(t)
+        assert sd == pytest.approx((law(t + h) - law(t - h)) / (2 * h), abs=1e-7)
+        assert sdd == pytest.approx((law.rates(t + h)[1] - law.rates(t - h)[1]) / (2 * h), abs=1e-5)
+    assert tuple(law.rates(-1.0)) == (0.1, 0.0, 0.0) and law.rates(2.0)[1] == 0.3
+    rates = as_speed_law(timing.constant_speed(0.2, 1.0)).rates(2.0)
+    assert np.allclose(rates, [1.4, 0.2, 0.0])
+    assert np.allclose(as_speed_law(lambda t: 0.5 * t**2).rates(3.0), [4.5, 3.0, 1.0])
+
+
+def test_bad_input_is_a_tracker_error():
+    """Lost path, a bad speed law, bad parameters and bad joint vectors raise TrackerError
+    subclasses that say what is valid."""
+    chain = paper_chain()
+    circle = _circle(chain)
+    controller = Controller(chain, circle, 3, 1e-3, RampedSpeed(0.25))
+    with pytest.raises(tk.PointNotOnPathError, match="lost the path") as err:
+        controller.command(Q0 + 0.1, 0.0, DT)
+    assert err.value.distance > 1e-3
+    with pytest.raises(tk.InvalidConfigurationError, match="3 entries"):
+        controller.command([0.1, 0.2], 0.0, DT)
+    with pytest.raises(tk.InvalidParameterError, match="speed_law"):
+        Controller(chain, circle, 3, 1e-3, "fast")
+    with pytest.raises(tk.InvalidParameterError, match="ramp_time"):
+        RampedSpeed(0.25, 0.0)
+    with pytest.raises(tk.InvalidParameterError, match="error_limit"):
+        Controller(chain, circle, 3, -1.0, RampedSpeed(0.25))
+    with pytest.raises(tk.InvalidOrderError):
+        Controller(chain, circle, 0, 1e-3, RampedSpeed(0.25))
+    with pytest.raises(tk.InvalidParameterError, match="s_start"):
+        Controller(chain, circle, 3, 1e-3, RampedSpeed(0.25), s_start="here")
