@@ -151,3 +151,29 @@ def test_bad_input_is_a_tracker_error():
         Controller(chain, circle, 0, 1e-3, RampedSpeed(0.25))
     with pytest.raises(tk.InvalidParameterError, match="s_start"):
         Controller(chain, circle, 3, 1e-3, RampedSpeed(0.25), s_start="here")
+
+
+def test_with_the_measured_rates_the_straight_elbow_is_passed_through():
+    """A circle inside the workspace sphere touching it at the straight elbow: fed back with its
+    own rates as the measured velocity, the controller takes the elbow through (joint3 changes
+    sign, smoothly: |q̇3| stays near its path value) and every commanded P stays on the circle;
+    without the rates the same loop turns the elbow back (joint3 keeps its sign)."""
+    chain = paper_chain()
+    p_s = chain.position(STRAIGHT)
+    normal = np.array([-np.sin(STRAIGHT[0]), np.cos(STRAIGHT[0]), 0.0])
+    circle = tk.Circle(0.6 * p_s, 1.0, normal=normal, start=p_s / np.linalg.norm(p_s))
+    back = tk.track(chain, STRAIGHT, circle, 3, None, 1e-9, length=0.05, direction=-1)
+    law = RampedSpeed(0.25, 0.2, s0=back.s[-1])  # reaches the straight elbow at t = 0.3 s
+    for rates, crosses in ((True, True), (False, False)):
+        controller = Controller(chain, circle, 3, 1e-2, law)
+        q, qd, q3, errors = back.q[-1].copy(), np.zeros(3), [], []
+        for k in range(500):
+            cmd = controller.command(q, k * DT, DT, qd_measured=qd if rates else None)
+            q, qd = cmd.q, cmd.qd
+            q3.append(q[2])
+            errors.append(circle.closest(chain.position(q), s_guess=cmd.s).distance)
+        assert max(errors) < 1e-6
+        assert (np.sign(q3[0]) != np.sign(q3[-1])) == crosses
+        if crosses:
+            steps = np.abs(np.diff(q3))
+            assert steps.max() < 1.5 * np.median(steps[-100:])  # no jump where the elbow is straight
