@@ -1,0 +1,118 @@
+"""The controller in MuJoCo: simulated path errors under stated bounds, reproducible runs, the
+simulated point checked against Pinocchio's, and tracker beside pink under sensor noise."""
+
+import numpy as np
+import pytest
+
+import tracker as tk
+from problems import paper_chain
+from tracker.controller import Controller, RampedSpeed
+
+pytest.importorskip("mujoco")
+from tracker.simulation import Simulation, SimulationError, mujoco_urdf  # noqa: E402
+
+Q0 = np.radians([40.0, 10.0, 70.0])
+
+
+@pytest.fixture(scope="module")
+def setup():
+    chain = paper_chain()
+    circle = tk.Circle(chain.position(Q0) + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
+    return chain, circle, Simulation(chain, 1e-3)
+
+
+def _controller(chain, circle):
+    return Controller(chain, circle, 3, 0.05, RampedSpeed(0.25, 0.5))
+
+
+def test_simulated_point_is_pinocchios(setup):
+    """MuJoCo's tip body, read from the same URDF, is tracker's P at random poses (≤ 1e-12 m)."""
+    chain, _, sim = setup
+    rng = np.random.default_rng(1)
+    for q in rng.uniform(-2, 2, size=(5, 3)):
+        sim.data.qpos[:] = q
+        sim.mujoco.mj_forward(sim.model, sim.data)
+        assert np.allclose(sim.simulated_point(), chain.position(q), atol=1e-12)
+
+
+def test_controller_keeps_the_simulated_point_on_the_path(setup):
+    """1 s on the circle (ramp to 0.25 m/s in 0.5 s), PD 400/40 plus RNEA: the simulated P stays
+    within 2e-5 m of the path without noise and within 1e-4 m with σ = 1e-4 rad of noise
+    (measured: 1.0e-5 and 3.1e-5; the PD's stiffness, not the command, sets the first: the exact
+    commanded trajectory fed open loop gives the same figure)."""
+    chain, circle, sim = setup
+    clean = sim.run(_controller(chain, circle), circle, Q0, 1.0)
+    noisy = sim.run(_controller(chain, circle), circle, Q0, 1.0, noise=1e-4, seed=3)
+    assert clean.message == "" and noisy.message == ""
+    assert clean.s[-1] == pytest.approx(RampedSpeed(0.25, 0.5)(1.0), abs=1e-3)  # it did move along the path
+    assert clean.max_error < 2e-5
+    assert noisy.max_error < 1e-4
+    assert noisy.max_torque < 2 * clean.max_torque  # the noise is not amplified into the torques
+
+
+def test_runs_are_reproducible(setup):
+    """The same seed gives the same numbers, bit for bit; another seed gives other noise."""
+    chain, circle, sim = setup
+    a = sim.run(_controller(chain, circle), circle, Q0, 0.3, noise=1e-4, seed=5)
+    b = sim.run(_controller(chain, circle), circle, Q0, 0.3, noise=1e-4, seed=5)
+    c = sim.run(_controller(chain, circle), circle, Q0, 0.3, noise=1e-4, seed=6)
+    assert np.array_equal(a.errors, b.errors) and np.array_equal(a.torques, b.torques)
+    assert not np.array_equal(a.errors, c.errors)
+
+
+def test_tracker_beats_pink_under_sensor_noise(setup):
+    """With σ = 1e-4 rad on the measured joints, pink's differential IK (its velocity command and
+    differenced acceleration feed the noise through) leaves the path at least 3× farther than
+    tracker's controller in the same loop (measured: 23×)."""
+    pytest.importorskip("pink")
+    from tracker.simulation import PinkPolicy
+
+    chain, circle, sim = setup
+    law = RampedSpeed(0.25, 0.5)
+    pink = sim.run(PinkPolicy(chain, circle, law), circle, Q0, 0.6, noise=1e-4, seed=3)
+    ours = sim.run(Controller(chain, circle, 3, 0.05, law), circle, Q0, 0.6, noise=1e-4, seed=3, velocity=True)
+    assert 3 * ours.max_error < pink.max_error
+
+
+def test_a_lost_path_stops_the_run_with_its_reason(setup):
+    """A robot started 1 cm off the path with a 1 mm error limit: the controller refuses, the run
+    stops at once and says why."""
+    chain, circle, sim = setup
+    controller = Controller(chain, circle, 3, 1e-3, RampedSpeed(0.25, 0.5))
+    result = sim.run(controller, circle, Q0 + 0.01, 0.1)
+    assert "lost the path" in result.message and len(result.times) == 1
+
+
+def test_bad_input(setup, tmp_path):
+    """Bad parameters and robots MuJoCo cannot build raise TrackerError subclasses."""
+    chain, circle, sim = setup
+    with pytest.raises(tk.InvalidParameterError, match="kp"):
+        Simulation(chain, 1e-3, kp=-1.0)
+    with pytest.raises(tk.InvalidParameterError, match="duration"):
+        sim.run(_controller(chain, circle), circle, Q0, -1.0)
+    with pytest.raises(tk.InvalidParameterError, match="noise"):
+        sim.run(_controller(chain, circle), circle, Q0, 0.1, noise=-1.0)
+    bare = tmp_path / "bare.urdf"  # the 3R without its inertias
+    bare.write_text(mujoco_urdf(chain.urdf_path).replace("<inertial>", "<!--").replace("</inertial>", "-->"))
+    with pytest.raises(SimulationError, match="inertial"):
+        Simulation(tk.load_chain(bare), 1e-3)
+
+
+def test_simulate_script_prints_both_peers_and_writes_the_replay(tmp_path):
+    """scripts/simulate.py --quick: the benchmark line, tracker and pink side by side with and
+    without noise, the wiring of each, and the simulated motion as a Meshcat page."""
+    pytest.importorskip("pink")
+    import subprocess
+    import sys
+
+    from problems import ROOT
+
+    page = tmp_path / "sim.html"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "simulate.py"), "--quick", "--html", str(page)],
+                          capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "µs per call" in out and "wiring" in out
+    rows = [line for line in out.splitlines() if line.startswith("3R regular")]
+    assert len(rows) == 6 and sum("pink" in r for r in rows) == 2 and sum("tracker " in r for r in rows) == 2
+    assert page.stat().st_size > 10_000
