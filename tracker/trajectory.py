@@ -60,6 +60,20 @@ class SmoothTrajectory:
         self._poly = BPoly.from_derivatives(knots, conditions)
 
     @property
+    def s0(self) -> float:
+        """The arc length of the first pose [m]; the curve runs from there in ``direction`` (±1)."""
+        return self._s0
+
+    @property
+    def n_joints(self) -> int:
+        return int(self._poly.c.shape[-1])
+
+    @property
+    def length(self) -> float:
+        """The arc length covered [m]."""
+        return float(self.knots[-1])
+
+    @property
     def s_range(self) -> tuple[float, float]:
         lo, hi = self._s(self.knots[0]), self._s(self.knots[-1])
         return (min(lo, hi), max(lo, hi))

@@ -1,0 +1,201 @@
+"""Time-optimal timing of a smooth joint path under joint limits, by toppra.
+
+Along a joint path q(s) (:class:`tracker.trajectory.SmoothTrajectory`) the joint rates are
+q̇ = q'(s) ṡ and q̈ = q''(s) ṡ² + q'(s) s̈, linear in x = ṡ² and u = s̈ (ẋ = 2u ṡ, i.e. dx/ds = 2u).
+Velocity limits |q̇_i| ≤ v_i bound x pointwise, acceleration limits |q̈_i| ≤ a_i and torque
+limits |τ_i| ≤ τ̄_i, with
+
+.. math::  \\tau = M(q)\\, q'' x + M(q)\\, q' u + C(q, q')\\, x + g(q)
+           = \\mathrm{RNEA}(q, q'\\sqrt x, q'' x + q' u)
+
+(Pinocchio's inverse dynamics, from the URDF's inertias), are linear in (u, x): the fastest
+x(s) is a sequence of small linear programs along a grid of s — TOPP-RA (Pham and Pham, 2018),
+computed by the ``toppra`` library. Between grid points the acceleration s̈ is constant, so
+s(t) is piecewise quadratic (:class:`OptimalSpeed`, a speed law the :mod:`tracker.controller`
+and :func:`tracker.trajectory.SmoothTrajectory.timed` accept).
+
+``toppra`` is optional: install ``tracker[sim]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .chain import Chain
+from .controller import SpeedLaw
+from .exceptions import InvalidParameterError, TrackerError
+from .trajectory import SmoothTrajectory
+
+DEFAULT_GRID = 400  # grid points along the path
+
+__all__ = ["OptimalSpeed", "OptimalTiming", "TimingInfeasibleError", "optimal_timing"]
+
+
+def _toppra():
+    try:
+        import toppra
+        import toppra.algorithm
+        import toppra.constraint
+    except ImportError as e:  # pragma: no cover - depends on the installation
+        raise ImportError("toppra not found, try `pip install tracker[sim]`") from e
+    return toppra
+
+
+class TimingInfeasibleError(TrackerError):
+    """No speed law moves along the path within the limits (e.g. a torque limit below gravity's)."""
+
+
+class OptimalSpeed(SpeedLaw):
+    """s(t) with constant s̈ between grid points: from (s_i, ṡ_i), s̈_i = (ṡ_{i+1}² − ṡ_i²)/(2Δs_i),
+    t_{i+1} = t_i + 2Δs_i/(ṡ_i + ṡ_{i+1}). At rest before 0 and after the end."""
+
+    def __init__(self, s: np.ndarray, sd: np.ndarray, s0: float = 0.0, direction: float = 1.0):
+        self.grid, self.sd = np.asarray(s, dtype=float), np.maximum(np.asarray(sd, dtype=float), 0.0)
+        ds = np.diff(self.grid)
+        self.sdd = (self.sd[1:] ** 2 - self.sd[:-1] ** 2) / (2.0 * ds)
+        self.t = np.concatenate([[0.0], np.cumsum(2.0 * ds / np.maximum(self.sd[:-1] + self.sd[1:], 1e-300))])
+        self.s0, self.direction = float(s0), float(direction)
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1])
+
+    def rates(self, t: float) -> np.ndarray:
+        """[s, ṡ, s̈] at time t [m, m/s, m/s²] (s is the path's own arc length)."""
+        if t <= 0.0:
+            u, v, a = self.grid[0], self.sd[0], 0.0
+        elif t >= self.t[-1]:
+            u, v, a = self.grid[-1], self.sd[-1], 0.0
+        else:
+            i = int(np.searchsorted(self.t, t, side="right") - 1)
+            tau = t - self.t[i]
+            a = self.sdd[i]
+            u, v = self.grid[i] + self.sd[i] * tau + 0.5 * a * tau**2, self.sd[i] + a * tau
+        d = self.direction
+        return np.array([self.s0 + d * u, d * v, d * a])
+
+
+@dataclass(frozen=True)
+class OptimalTiming:
+    """The fastest timing: ``speed`` (an :class:`OptimalSpeed`), its ``duration`` [s], the limits
+    used (``velocity_limits``, ``acceleration_limits``, ``torque_limits`` or None, each (n,)) and
+    the ``trajectory`` timed."""
+
+    speed: OptimalSpeed
+    trajectory: SmoothTrajectory
+    velocity_limits: np.ndarray
+    acceleration_limits: np.ndarray
+    torque_limits: np.ndarray | None
+
+    @property
+    def duration(self) -> float:
+        return self.speed.duration
+
+    def sample(self, times):
+        """q, q̇, q̈ at ``times`` (:meth:`SmoothTrajectory.timed` with the optimal speed law)."""
+        return self.trajectory.timed(self.speed, times)
+
+
+def _limits(value, name: str, n: int, unit: str) -> np.ndarray:
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    except (TypeError, ValueError) as e:
+        raise InvalidParameterError(f"{name} must be one number or {n} numbers [{unit}], got {value!r}") from e
+    if not np.all(np.isfinite(arr) & (arr > 0)):
+        raise InvalidParameterError(f"{name} must be finite and > 0 [{unit}], got {value!r}")
+    return arr
+
+
+class _ToppraPath:
+    """The smooth path in its progress u = d (s − s0) ∈ [0, L], as toppra's geometric path."""
+
+    def __init__(self, trajectory: SmoothTrajectory):
+        self.trajectory = trajectory
+        self.length = trajectory.length
+
+    def __call__(self, u, order: int = 0):
+        tr = self.trajectory
+        scalar = np.isscalar(u)
+        s = tr.s0 + tr.direction * np.atleast_1d(np.asarray(u, dtype=float))
+        out = tr.derivatives(s, order)[order] * tr.direction**order
+        return out[0] if scalar else out
+
+    @property
+    def dof(self) -> int:
+        return self.trajectory.n_joints
+
+    @property
+    def path_interval(self):
+        return np.array([0.0, self.length])
+
+    @property
+    def waypoints(self):
+        return None
+
+    def eval(self, u):
+        return self(u, 0)
+
+    def evald(self, u):
+        return self(u, 1)
+
+    def evaldd(self, u):
+        return self(u, 2)
+
+
+def optimal_timing(chain: Chain, trajectory: SmoothTrajectory, acceleration_limits, *, velocity_limits=None,
+                   torque_limits=None, grid: int = DEFAULT_GRID, start_speed: float = 0.0,
+                   end_speed: float = 0.0) -> OptimalTiming:
+    """The fastest speed law along ``trajectory`` (module docstring).
+
+    ``acceleration_limits`` [rad/s²] (one number or one per joint); ``velocity_limits`` [rad/s]
+    default to the URDF's; ``torque_limits`` [N m]: None (no torque limit), "urdf" (the URDF's
+    effort limits) or numbers — they need the URDF's inertias (Pinocchio's RNEA, gravity
+    included, locked joints at their reference). ``start_speed``/``end_speed`` [m/s] the path
+    speed ṡ at the ends (default: from rest to rest); ``grid`` the number of grid points."""
+    ta = _toppra()
+    n = chain.n_joints
+    model = chain.model
+    idx_v = [model.joints[i + 1].idx_v for i in range(n)]
+    if velocity_limits is None:
+        velocity_limits = np.asarray(model.velocityLimit)[idx_v]
+    vel = _limits(velocity_limits, "velocity_limits", n, "rad/s")
+    acc = _limits(acceleration_limits, "acceleration_limits", n, "rad/s²")
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 3:
+        raise InvalidParameterError(f"grid must be a whole number >= 3 (grid points along the path), got {grid!r}")
+    for name, v in (("start_speed", start_speed), ("end_speed", end_speed)):
+        if not (np.isfinite(v) and v >= 0):
+            raise InvalidParameterError(f"{name} must be a path speed >= 0 [m/s], got {v!r}")
+    path = _ToppraPath(trajectory)
+    constraints = [ta.constraint.JointVelocityConstraint(np.stack([-vel, vel], axis=1)),
+                   ta.constraint.JointAccelerationConstraint(np.stack([-acc, acc], axis=1))]
+    torque = None
+    if torque_limits is not None:
+        if isinstance(torque_limits, str):
+            if torque_limits != "urdf":
+                raise InvalidParameterError(f"torque_limits must be None, 'urdf' or numbers [N m], got {torque_limits!r}")
+            torque_limits = np.asarray(model.effortLimit)[idx_v]
+        torque = _limits(torque_limits, "torque_limits", n, "N m")
+        if sum(model.inertias[i].mass for i in range(1, model.njoints)) <= 0:
+            raise InvalidParameterError("torque_limits need the URDF's inertias; this chain has no mass")
+        data = model.createData()
+
+        def inverse_dynamics(q, qd, qdd):
+            return pin.rnea(model, data, chain.to_pinocchio(q), qd, qdd).copy()
+
+        constraints.append(ta.constraint.JointTorqueConstraint(inverse_dynamics, np.stack([-torque, torque], axis=1),
+                                                               np.zeros(n)))
+    gridpoints = np.linspace(0.0, path.length, int(grid))
+    instance = ta.algorithm.TOPPRA(constraints, path, gridpoints=gridpoints)
+    instance.compute_parameterization(float(start_speed), float(end_speed))
+    data_ = instance.problem_data
+    if data_.sd_vec is None or not np.all(np.isfinite(data_.sd_vec)):
+        raise TimingInfeasibleError(
+            f"no speed law keeps the limits along this path (toppra: {data_.return_code}); velocity {vel.tolist()} "
+            f"rad/s, acceleration {acc.tolist()} rad/s², torque {None if torque is None else torque.tolist()} N m"
+            + (" — the torque limits may be below what holding the robot against gravity needs" if torque is not None
+               else ""))
+    speed = OptimalSpeed(gridpoints, data_.sd_vec, trajectory.s0, trajectory.direction)
+    return OptimalTiming(speed, trajectory, vel, acc, torque)
