@@ -31,11 +31,18 @@ never integrates its own past commands:
    the path, ∝ e_0 ṡ²/ℓ², that the PD cannot outweigh: measured in MuJoCo on the 3R's circle
    (0.25 m/s, K_p = 400, K_d = 40, ℓ = ṡ · 5 ms) that loop left the path by 1 cm within 0.42 s.
    At a regular pose the order-2 ratios in arc length are written out (q' = J⁻¹R',
-   q'' = J⁻¹(R'' − H(q', q'))); at a singular one they come from the least-squares solve.
+   q'' = J⁻¹(R'' − H(q', q'))); near a singular pose (certified σ_min/σ_max < RATE_RTOL) they
+   come from the speed-ratio solve wherever its matrix [J_others, −T] is well conditioned — the
+   paper's case, a tangent the Jacobian cannot produce: the matrix is regular although J is
+   not — and otherwise (a reachable tangent, e.g. an elbow passing straight) q'' uses a
+   truncated inverse (:meth:`Controller.regular_rates`).
 
 At a singular pose both solves are the least-squares ones of :mod:`tracker.ratios`: where the
 tangent has a component the Jacobian cannot produce, the path variable dwells (τ' = 0,
-τ ≈ τ''λ²/2) and λ* is found on the square-root branch.
+τ ≈ τ''λ²/2) and λ* is found on the square-root branch. A step is measured where it lands
+and made in halves when it misses (the series' radius of convergence shrinks near a singular
+pose). Given the measured joint rates, the step starts from q_m + q̇_m dt, which keeps the
+branch the robot moves on through a singular pose.
 """
 
 from __future__ import annotations
@@ -55,7 +62,8 @@ from .paths import ClosestPoint, Path
 from .ratios import SpeedRatios, solve_coefficients
 from .track import Tracker
 
-RATE_RTOL = 1e-4  # σ_min/σ_max of J̃ at the commanded pose below this: the rates use a truncated inverse
+RATE_RTOL = 1e-3  # certified σ_min/σ_max of J̃ at the commanded pose below this: near a singular pose (rates)
+COORDINATION_CONDITION_MAX = 1e2  # ... where the speed-ratio matrix is better conditioned than this, it gives them
 STEP_TOLERANCE = 1e-9  # [m] a step landing farther than this from R(s(t + dt)) is made in halves
 MAX_SPLITS = 8
 NEWTON_STEPS = 8  # closest point and λ* iterations (both converge quadratically from a good guess)
@@ -326,35 +334,38 @@ class Controller:
         # the rates: R's own order-2 speed ratios at q_d, in arc length along the direction of travel
         jac = chain.kinematics.jacobian(q_cmd)
         rank = self.rank(jac)
-        if rank == chain.n_joints == 3:
-            rates = None
+        rates = None
+        if rank == chain.n_joints == 3 and self.certificate(jac) > RATE_RTOL:
             qd, qdd = self.regular_rates(q_cmd, jac, travel, d * sd, d * sdd)
-        else:
+        else:  # at or near a singular pose: the speed-ratio solve, where its matrix is regular
             rates, _ = self.solve(q_cmd, travel, 2, jac, rank)
-            qd, qdd = _chain_rule(rates, sd * d, sdd * d)
+            if rank < chain.n_joints or rates.condition < COORDINATION_CONDITION_MAX:
+                qd, qdd = _chain_rule(rates, sd * d, sdd * d)
+            else:
+                qd, qdd = self.regular_rates(q_cmd, jac, travel, d * sd, d * sdd, truncate=True)
         return Command(q_cmd, qd, qdd, s, near, float(lam), ratios, rates)
 
-    def regular_rates(self, q: np.ndarray, jac: np.ndarray, travel: np.ndarray, sd: float, sdd: float) -> tuple:
+    def regular_rates(self, q: np.ndarray, jac: np.ndarray, travel: np.ndarray, sd: float, sdd: float,
+                      truncate: bool = False) -> tuple:
         """q̇, q̈ at a regular pose from the order-2 speed ratios written out in arc length:
         q' = J⁻¹R' and q'' = J⁻¹(R'' − H(q', q')) (H(v, v) = 2 × the λ² coefficient of P(q + vλ)),
         then q̇ = q' ṡ and q̈ = q'' ṡ² + q' s̈.
 
-        Close to a singular pose (σ_min/σ_max of J̃ below RATE_RTOL) J⁻¹ amplifies the commanded
-        pose's own tiny error along the vanishing direction (a 0/0 limit: a 3R's elbow passing
-        straight asked for q̈ ~ 1e6 rad/s² a cycle from the straight pose), so there the inverse
-        is the pseudo-inverse truncated at RATE_RTOL: the rate along that direction is dropped for
-        the few cycles where it is ill-conditioned; the position command is not affected."""
-        scale = self.chain.joint_scale
-        if self.certificate(jac) > RATE_RTOL:  # certainly σ_min/σ_max > RATE_RTOL
-            inverse = np.linalg.inv(jac)
-        else:
-            u, sv, vt = np.linalg.svd(jac * scale)
-            inv_sv = np.where(sv > RATE_RTOL * sv[0], 1.0 / sv, 0.0)
-            inverse = scale[:, None] * (vt.T @ (inv_sv[:, None] * u.T))
+        ``truncate``: close to a singular pose where the tangent is one the Jacobian can produce
+        (a 3R's elbow passing straight), q'' = J⁻¹(…) is a 0/0 limit that J⁻¹ turns into noise
+        (q̈ ~ 1e6 rad/s² a cycle from the straight pose, measured); there q'' uses the pseudo-inverse
+        truncated at RATE_RTOL, dropping the vanishing direction for the few cycles where it is
+        ill-conditioned. The position command is not affected."""
+        inverse = np.linalg.inv(jac)
         first = inverse @ travel[1]
         series = np.zeros((1, self.chain.n_joints, 3))
         series[0, :, 0], series[0, :, 1] = q, first
         hessian_term = 2.0 * compiled_position_series(self.chain.kinematics, series)[0, :, 2]
+        if truncate:
+            scale = self.chain.joint_scale
+            u, sv, vt = np.linalg.svd(jac * scale)
+            inv_sv = np.where(sv > RATE_RTOL * sv[0], 1.0 / sv, 0.0)
+            inverse = scale[:, None] * (vt.T @ (inv_sv[:, None] * u.T))
         second = inverse @ (travel[2] - hessian_term)
         return first * sd, second * sd**2 + first * sdd
 
