@@ -5,7 +5,7 @@ Every control cycle (period dt, the simulator's own step):
 1. the joints are measured, q_m = q + n with n ~ N(0, σ²) per joint (``noise`` σ [rad]; the
    velocity q̇ is read without noise, as from a filtered velocity sensor);
 2. the policy — :class:`tracker.controller.Controller` or the time-based peer :class:`PinkPolicy` —
-   returns the command (q_d, q̇_d, q̈_d) for t + dt from q_m;
+   returns the command (q_d, q̇_d, q̈_d) for t + dt from q_m (and from q̇ too, with ``velocity=True``);
 3. the joint torques, held over the cycle, are
 
    .. math::  \\tau = \\mathrm{RNEA}(q_d, \\dot q_d, \\ddot q_d) + K_p (q_d - q_m) + K_d (\\dot q_d - \\dot q),
@@ -315,7 +315,8 @@ class Simulation:
                                 arr["q"], arr["qc"], arr["p"], arr["s"], arr["e"], arr["tau"], arr["us"], message)
 
 
-def simulate(chain: Chain, path: Path, policy, q_start, duration: float, *, dt: float = 1e-3, kp: float = DEFAULT_KP,
-             kd: float = DEFAULT_KD, noise: float = 0.0, seed: int = 0, name: str = "") -> SimulationResult:
+def simulate(chain: Chain, path: Path, policy, q_start, duration: float, *, dt: float = 1e-3, kp=DEFAULT_KP,
+             kd=DEFAULT_KD, noise: float = 0.0, seed: int = 0, name: str = "", velocity: bool = False) -> SimulationResult:
     """One simulated run (see :class:`Simulation` and the module docstring)."""
-    return Simulation(chain, dt, kp, kd).run(policy, path, q_start, duration, noise=noise, seed=seed, name=name)
+    return Simulation(chain, dt, kp, kd).run(policy, path, q_start, duration, noise=noise, seed=seed, name=name,
+                                             velocity=velocity)
