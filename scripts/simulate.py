@@ -32,7 +32,9 @@ import numpy as np
 
 import tracker as tk
 from tracker.controller import Controller, RampedSpeed
+from tracker.optimal import optimal_timing
 from tracker.simulation import PinkPolicy, Simulation, StepVelocity, inertia_scaled_gains
+from tracker.trajectory import smooth
 
 ROBOT = "robots/spatial_3r.urdf"
 UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
@@ -45,7 +47,7 @@ class Scenario:
     chain: tk.Chain
     path: tk.Path
     q_start: np.ndarray
-    law: RampedSpeed
+    law: object  # a speed law: RampedSpeed or toppra's OptimalSpeed
     duration: float
     gains: tuple
     note: str
@@ -78,6 +80,12 @@ def scenarios(quick: bool) -> list[Scenario]:
     out.append(Scenario("3R through singular", chain, touching, back.q[-1], RampedSpeed(0.25, RAMP, s0=back.s[-1]),
                         2.0, (400.0, 40.0), "circle r = 1 m touching the workspace sphere at the straight elbow, "
                         "reached at t = 1.5 s"))
+    # the same circle at the fastest speed law within 2 rad/s (the URDF's) and 2 rad/s² (toppra)
+    run = tk.track(chain, q0, circle, 3, None, 1e-4, length=1.0)
+    optimal = optimal_timing(chain, smooth(run, chain, circle), 2.0)
+    out.append(Scenario("3R regular, optimal", chain, circle, q0, optimal.speed, optimal.duration + 0.1, (400.0, 40.0),
+                        f"the same circle, 1 m in {optimal.duration:.3f} s: toppra's fastest law within the URDF's "
+                        "2 rad/s and 2 rad/s²"))
     ur5 = tk.load_chain("ur5", joints=UR5_JOINTS)
     q_u = np.array([0.3, -1.0, 1.2])
     p_u = ur5.position(q_u)
