@@ -43,9 +43,9 @@ def test_time_derivatives_equal_finite_differences(run, law):
     mids = 0.5 * (run.s[1:] + run.s[:-1])[5:-5:8]
     times = mids / 0.25 if law == 0 else np.sqrt(mids / 0.1)
     dt = 3e-5  # [s]: the truncation of the q⃛ difference scales as dt² (checked: 1e-3 → 1e-3, 1e-4 → 1e-5)
-    traj = timing.timed_trajectory(run, s_of_t, times, order=3)
-    plus = timing.timed_trajectory(run, s_of_t, times + dt, order=2)
-    minus = timing.timed_trajectory(run, s_of_t, times - dt, order=2)
+    traj = timing.timed_trajectory(run, s_of_t, times, order=3)  # order 3: the steps' own series
+    plus = timing.timed_trajectory(run, s_of_t, times + dt, order=2, smooth=False)
+    minus = timing.timed_trajectory(run, s_of_t, times - dt, order=2, smooth=False)
     np.testing.assert_allclose(traj.qd, (plus.q - minus.q) / (2 * dt), atol=1e-7)
     np.testing.assert_allclose(traj.qdd, (plus.q - 2 * traj.q + minus.q) / dt**2, atol=1e-4)
     np.testing.assert_allclose(traj.derivatives[3], (plus.qdd - minus.qdd) / (2 * dt), atol=1e-5)

@@ -42,9 +42,11 @@ def test_smooth_timing_has_no_jumps_where_the_segments_had(case):
     _chain, _circle, run = case
     law = timing.constant_speed(SPEED, run.s[0])
     at = (run.s[1:-2] - run.s[0]) / SPEED
-    a, b = timing.timed_trajectory(run, law, at - 1e-7), timing.timed_trajectory(run, law, at + 1e-7)
+    a = timing.timed_trajectory(run, law, at - 1e-7, smooth=False)  # the steps' own series
+    b = timing.timed_trajectory(run, law, at + 1e-7, smooth=False)
     trajectory = smooth(run)
     c, d = trajectory.timed(law, at - 1e-7), trajectory.timed(law, at + 1e-7)
+    np.testing.assert_array_equal(timing.timed_trajectory(run, law, at - 1e-7).qdd, c.qdd)  # the default
     segment_jump = np.abs(a.qdd - b.qdd).max()
     smooth_jump = np.abs(c.qdd - d.qdd).max()
     assert smooth_jump < 1e-2 * segment_jump and np.abs(c.qd - d.qd).max() < 1e-2 * np.abs(a.qd - b.qd).max()

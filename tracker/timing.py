@@ -100,16 +100,35 @@ def _poly_shift(coeffs: np.ndarray, x0: float) -> np.ndarray:
     return out
 
 
-def timed_trajectory(result, s_of_t: Callable, times, order: int = 2) -> TimedTrajectory:
+def timed_trajectory(result, s_of_t: Callable, times, order: int = 2, smooth: bool = True) -> TimedTrajectory:
     """q(t) and its time derivatives up to ``order`` for a tracked run and a speed law.
 
     ``s_of_t(t)`` [m] must increase along the run (for ``direction=-1`` runs: decrease) and be
     written with Python arithmetic and numpy functions, so that it can be evaluated on a
     :class:`tracker.jets.Jet` (e.g. :func:`constant_speed`, or ``lambda t: 0.5 * t**2``).
-    Each segment's own arc-length series is rescaled to end where the next segment starts,
-    so s is continuous along the run.
+
+    With ``smooth`` (the default) and ``order`` ≤ 2 the run is sampled along its C² joint path
+    q(s) through the poses (:func:`tracker.trajectory.smooth`), so q̇ and q̈ are continuous
+    across the steps (each step's own series leaves them jumping, a torque step at every
+    segment). Otherwise each segment's own arc-length series is used, rescaled to end where the
+    next segment starts, so s is continuous along the run (any order).
     """
     order = check_order(order)
+    if smooth and order <= 2:
+        from .trajectory import smooth as smooth_path  # trajectory builds on this module's TimedTrajectory
+
+        if not callable(s_of_t):
+            raise InvalidParameterError(f"s_of_t must be a function of time t [s] giving s [m], got {s_of_t!r:.80}")
+        times = _finite_list(times, "times", "[s]")
+        if times.size == 0:
+            return TimedTrajectory(times, np.zeros(0), np.zeros((order + 1, 0, len(result.joint_names))))
+        if result.n_steps == 0:
+            raise InvalidParameterError("the run has no steps to time")
+        with np.errstate(all="ignore"):  # every sample is checked finite below
+            timed = smooth_path(result).timed(s_of_t, times)
+        if not np.all(np.isfinite(timed.derivatives)):
+            raise InvalidParameterError("the speed law gives a non-finite s, ṡ or s̈ at some of the times")
+        return TimedTrajectory(timed.times, timed.s, timed.derivatives[: order + 1])
     if not callable(s_of_t):
         raise InvalidParameterError(f"s_of_t must be a function of time t [s] giving s [m], got {s_of_t!r:.80}")
     times = _finite_list(times, "times", "[s]")
