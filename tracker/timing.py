@@ -124,6 +124,8 @@ def timed_trajectory(result, s_of_t: Callable, times, order: int = 2, smooth: bo
             return TimedTrajectory(times, np.zeros(0), np.zeros((order + 1, 0, len(result.joint_names))))
         if result.n_steps == 0:
             raise InvalidParameterError("the run has no steps to time")
+        for t in times:  # the same refusal as the series route, before any sampling
+            _check_on_run(result, float(t), _series_in_time(s_of_t, float(t), 0)[0])
         with np.errstate(all="ignore"):  # every sample is checked finite below
             timed = smooth_path(result).timed(s_of_t, times)
         if not np.all(np.isfinite(timed.derivatives)):
@@ -147,18 +149,28 @@ def timed_trajectory(result, s_of_t: Callable, times, order: int = 2, smooth: bo
     return TimedTrajectory(times, s_out, out)
 
 
+def _check_on_run(result, t: float, s_now: float) -> float:
+    """The progress along the run of the speed law's s(t), or an error if s(t) is off the run
+    (the motion is known along the run only: no extrapolation)."""
+    s_first, s_last = float(result.s[0]), float(result.s[-1])
+    slack = 1e-9 * max(1.0, abs(s_last - s_first))  # [m] rounding at the ends of the run
+    direction = 1.0 if s_last >= s_first else -1.0
+    progress = direction * (s_now - s_first)
+    if not -slack <= progress <= abs(s_last - s_first) + slack:
+        raise InvalidParameterError(
+            f"at t = {t:g} s the speed law gives s = {s_now:.6g} m, outside the run's arc length "
+            f"[{min(s_first, s_last):.6g}, {max(s_first, s_last):.6g}] m; the motion is only known along the "
+            "run (no extrapolation): choose times within it"
+        )
+    return progress
+
+
 def _fill_samples(result, s_of_t, times, order, out, s_out, direction, fact, n_seg, s_first, s_last, slack) -> None:
     p = result.order
     for idx, t in enumerate(times):
         st = _series_in_time(s_of_t, t, order)
         s_now = st[0]
-        progress = direction * (s_now - result.s[0])
-        if not -slack <= progress <= abs(s_last - s_first) + slack:
-            raise InvalidParameterError(
-                f"at t = {t:g} s the speed law gives s = {s_now:.6g} m, outside the run's arc length "
-                f"[{min(s_first, s_last):.6g}, {max(s_first, s_last):.6g}] m; the motion is only known along the "
-                "run (no extrapolation): choose times within it"
-            )
+        progress = _check_on_run(result, t, s_now)
         ends = direction * (result.s[1:] - result.s[0])
         k = int(np.clip(np.searchsorted(ends, progress), 0, n_seg - 1))
         lam_k = result.lambdas[k]
