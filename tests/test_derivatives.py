@@ -34,7 +34,7 @@ def test_multilinear_form_equals_pinocchio_forward_kinematics(tmp_path, named_ch
     for chain in _chains(tmp_path) + named_chains:
         for _ in range(5):
             q = rng.uniform(-3, 3, chain.n_joints)
-            np.testing.assert_allclose(chain.kinematics.position(q), chain.position(q), atol=1e-13)
+            np.testing.assert_allclose(chain.kinematics.positions(q), chain.position(q), atol=1e-13)
             np.testing.assert_allclose(chain.kinematics.jacobian(q), chain.jacobian(q), atol=1e-13)
 
 
@@ -111,7 +111,7 @@ def test_very_high_orders_equal_cauchy_integral_of_the_analytic_kinematics(tmp_p
         q0 = rng.uniform(-3, 3, chain.n_joints)
         coeffs = rng.normal(size=(order, chain.n_joints)) / np.arange(1, order + 1)[:, None] ** 2
         q_circle = q0 + (z[:, None] ** np.arange(1, order + 1)) @ coeffs  # (samples, n)
-        values = chain.kinematics.position(q_circle)  # (samples, 3), complex
+        values = chain.kinematics.positions(q_circle)  # (samples, 3), complex
         cauchy = np.fft.fft(values, axis=0).real[: order + 1] / samples
         fact = np.array([factorial(i) for i in range(1, order + 1)], dtype=float)
         jet = chain.position_derivatives(q0, (coeffs * fact[:, None]).T, order, layout="joint-major") / fact[:, None]

@@ -799,7 +799,7 @@ def _check_every_joint_moves_p(chain: Chain) -> None:
     qs = rng.uniform(-np.pi, np.pi, size=(4, chain.n_joints))
     with np.errstate(all="ignore"):
         jac = chain.kinematics.jacobian(qs)
-        point = chain.kinematics.position(qs)
+        point = chain.kinematics.positions(qs)
     if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(point))):
         raise ChainLoadError(
             f"the kinematics of {chain.source} to frame {chain.frame_name!r} are not finite (a "

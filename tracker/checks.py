@@ -1,12 +1,12 @@
-"""Validation of the plain values every layer takes (orders, numbers): the lowest module of the
-house, importing nothing of tracker's but the errors, so that paths, chains, ratios and tracking
-validate the same way."""
+"""Validation of the plain values every layer takes (orders, positive numbers, shares, finite
+lists): the lowest module of the house, importing nothing of tracker's but the errors, so that
+paths, chains, the solve, tracking and timing validate the same way, in the same words."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .exceptions import InvalidOrderError
+from .exceptions import InvalidOrderError, InvalidParameterError
 
 MAX_ORDER = 40
 """The largest supported derivative or coordination order. Measured on the bundled 3R and the
@@ -24,3 +24,49 @@ def check_order(order) -> int:
         err.value, err.valid = order, (1, MAX_ORDER)
         raise err
     return int(order)
+
+
+def check_positive(value, name: str, unit: str) -> float:
+    """A finite number > 0 [unit], or an InvalidParameterError naming ``name``."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as e:
+        raise InvalidParameterError(f"{name} must be a number > 0 [{unit}], got {value!r}", name, value) from e
+    if isinstance(value, bool) or not (np.isfinite(v) and v > 0):
+        raise InvalidParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}", name, value)
+    return v
+
+
+def check_fraction(value, name: str) -> float:
+    """A finite number in [0, 1), or an InvalidParameterError naming ``name``."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as e:
+        raise InvalidParameterError(f"{name} must be a number in [0, 1), got {value!r}", name, value) from e
+    if isinstance(value, bool) or not (np.isfinite(v) and 0 <= v < 1):
+        raise InvalidParameterError(f"{name} must be a finite number in [0, 1), got {value!r}", name, value)
+    return v
+
+
+def check_finite(value, name: str, unit: str) -> float:
+    """A finite number [unit] (not a bool), or an InvalidParameterError naming ``name``."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError, OverflowError):
+        v = np.nan
+    if isinstance(value, bool) or not np.isfinite(v):
+        raise InvalidParameterError(f"{name} must be a finite number [{unit}], got {value!r:.80}", name, value)
+    return v
+
+
+def check_finite_list(values, name: str, unit: str) -> np.ndarray:
+    """A flat array of finite numbers [unit], or an InvalidParameterError naming ``name``."""
+    try:
+        out = np.atleast_1d(np.asarray(values, dtype=float))
+    except (TypeError, ValueError) as e:
+        raise InvalidParameterError(f"{name} must be numbers {unit}, got {values!r:.80}", name, values) from e
+    if out.ndim != 1 or not np.all(np.isfinite(out)):
+        raise InvalidParameterError(
+            f"{name} must be a flat list of finite numbers {unit}, got shape {out.shape}", name, values
+        )
+    return out

@@ -327,12 +327,12 @@ class Controller:
             tau = [0.0] + [float(v) for v in ratios.arc_length_rates / fact / scale]
             lam = _invert(tau, 1.0)
             q_new = q + ratios.ratios @ (lam ** np.arange(1, p + 1) / fact)
-            landed = self.chain.kinematics.position(q_new)
+            landed = self.chain.kinematics.positions(q_new)
             if float(np.linalg.norm(landed - target)) <= STEP_TOLERANCE:
                 return q_new, ratios, lam
             half = _invert(tau, 0.5)
             q = q + ratios.ratios @ (half ** np.arange(1, p + 1) / fact)
-            point = self.chain.kinematics.position(q)
+            point = self.chain.kinematics.positions(q)
             near = self.closest(point)
         return q_new, ratios, lam
 
@@ -346,7 +346,7 @@ class Controller:
         moving on — a 3R's elbow passing straight goes through instead of being turned back."""
         chain, path, _p = self.chain, self.path, self.order
         q = chain.check_q(q_measured, "q_measured")
-        point = chain.kinematics.position(q)
+        point = chain.kinematics.positions(q)
         near = self.closest(point)
         if near.distance > self.error_limit:
             raise PointNotOnPathError(
@@ -357,7 +357,7 @@ class Controller:
         self._s = near.s
         if qd_measured is not None:
             q = q + chain.check_q(qd_measured, "qd_measured") * float(dt)
-            point = chain.kinematics.position(q)
+            point = chain.kinematics.positions(q)
             near = self.closest(point)
         s, sd, sdd = (float(v) for v in self.speed_law.rates(float(t) + float(dt)))
         lo, hi = path.s_range

@@ -324,7 +324,7 @@ def speed_ratios(
         raise InvalidParameterError(f"tol must be a distance > 0 [m], got {tol!r}", "tol", tol) from e
     if not (np.isfinite(tol) and tol > 0):
         raise InvalidParameterError(f"tol must be a finite distance > 0 [m], got {tol!r}", "tol", tol)
-    point = chain.kinematics.position(q0)
+    point = chain.kinematics.positions(q0)
     if s is None:
         s = path.closest(point).s
     derivatives = path.derivatives(float(s), order)

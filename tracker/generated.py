@@ -96,7 +96,7 @@ def distances(path: Path, points: np.ndarray, s_guess: np.ndarray) -> tuple[np.n
 
 
 def _sample(chain, path, result, lam) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    points = chain.kinematics.position(result.joint_positions(lam))
+    points = chain.kinematics.positions(result.joint_positions(lam))
     s, err = distances(path, points, result.arc_length(lam))
     return points, s, err
 

@@ -92,8 +92,10 @@ class MultilinearChain:
             w = (w[..., :, None] * u[..., j, None, :]).reshape((*u.shape[:-2], -1))
         return w @ self.tensor.T
 
-    def position(self, q: np.ndarray) -> np.ndarray:
-        """P(q), shape (..., 3). A complex q gives the analytic extension (cos and sin of complex
+    def positions(self, q: np.ndarray) -> np.ndarray:
+        """P(q) by the compiled multilinear form, shape (..., 3), for any batch of poses (the
+        engine's forward kinematics; :meth:`tracker.chain.Chain.position` is Pinocchio's, the
+        reference the tests hold it to). A complex q gives the analytic extension (cos and sin of complex
         angles, contracted with C by numpy): the closed form the tests integrate on a circle of
         the complex plane (Cauchy) to check the jets with no series arithmetic."""
         q = np.asarray(q)

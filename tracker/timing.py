@@ -21,7 +21,8 @@ from math import comb
 import numpy as np
 
 from . import jets
-from .chain import Chain, check_order
+from .chain import Chain
+from .checks import check_finite, check_finite_list, check_order
 from .exceptions import InvalidConfigurationError, InvalidParameterError
 from .jets import factorials
 from .kinematics import position_series
@@ -50,19 +51,9 @@ class TimedTrajectory:
         return self.derivatives[2]
 
 
-def _finite(value, name: str, unit: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError, OverflowError):
-        v = np.nan
-    if isinstance(value, bool) or not np.isfinite(v):
-        raise InvalidParameterError(f"{name} must be a finite number [{unit}], got {value!r:.80}")
-    return v
-
-
 def constant_speed(speed: float, s0: float = 0.0) -> Callable:
     """The speed law s(t) = s0 + speed·t [m/s]."""
-    speed, s0 = _finite(speed, "speed", "m/s"), _finite(s0, "s0", "m")
+    speed, s0 = check_finite(speed, "speed", "m/s"), check_finite(s0, "s0", "m")
     return lambda t: s0 + speed * t
 
 
@@ -119,7 +110,7 @@ def timed_trajectory(result, s_of_t: Callable, times, order: int = 2, smooth: bo
 
         if not callable(s_of_t):
             raise InvalidParameterError(f"s_of_t must be a function of time t [s] giving s [m], got {s_of_t!r:.80}")
-        times = _finite_list(times, "times", "[s]")
+        times = check_finite_list(times, "times", "[s]")
         if times.size == 0:
             return TimedTrajectory(times, np.zeros(0), np.zeros((order + 1, 0, len(result.joint_names))))
         if result.n_steps == 0:
@@ -133,7 +124,7 @@ def timed_trajectory(result, s_of_t: Callable, times, order: int = 2, smooth: bo
         return TimedTrajectory(timed.times, timed.s, timed.derivatives[: order + 1])
     if not callable(s_of_t):
         raise InvalidParameterError(f"s_of_t must be a function of time t [s] giving s [m], got {s_of_t!r:.80}")
-    times = _finite_list(times, "times", "[s]")
+    times = check_finite_list(times, "times", "[s]")
     n_seg = result.n_steps
     if n_seg == 0:
         raise InvalidParameterError("the run has no steps to time")
@@ -245,25 +236,12 @@ def ratios_from_time_derivatives(time_derivatives, leading: int) -> np.ndarray:
     return ratio_coeffs[:, 1:] * fact[1:]
 
 
-def _finite_list(values, name: str, unit: str) -> np.ndarray:
-    """A flat array of finite numbers, or an InvalidParameterError naming ``name``."""
-    try:
-        out = np.atleast_1d(np.asarray(values, dtype=float))
-    except (TypeError, ValueError) as e:
-        raise InvalidParameterError(f"{name} must be numbers {unit}, got {values!r:.80}", name, values) from e
-    if out.ndim != 1 or not np.all(np.isfinite(out)):
-        raise InvalidParameterError(
-            f"{name} must be a flat list of finite numbers {unit}, got shape {out.shape}", name, values
-        )
-    return out
-
-
 def time_derivatives(chain: Chain, q0, path: Path, s_rates, s: float | None = None) -> np.ndarray:
     """Joint time derivatives d^i q/dt^i, i = 1..p, that move P along ``path`` with the arc-length
     time derivatives ``s_rates`` = (ṡ, s̈, …): the time-based inverse kinematics of eq. (11),
     J q^{(p)} = r^{(p)} − [known terms], solved order by order (non-singular poses)."""
     q0 = chain.check_q(q0, "q0")
-    rates = _finite_list(s_rates, "s_rates", "(ṡ, s̈, ...)")
+    rates = check_finite_list(s_rates, "s_rates", "(ṡ, s̈, ...)")
     p = check_order(len(rates))
     fact = factorials(p + 1)
     if s is None:

@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .chain import Chain
-from .checks import check_order
+from .checks import check_fraction, check_order, check_positive
 from .coordination import SpeedRatios, solve_local
 from .correction import corrective_derivatives, travel_derivatives
 from .exceptions import (
@@ -91,28 +91,6 @@ class Stop:
     message: str
 
 
-def _positive(value, name: str, unit: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as e:
-        raise InvalidParameterError(f"{name} must be a number > 0 [{unit}], got {value!r}", name, value) from e
-    if not (np.isfinite(v) and v > 0):
-        raise InvalidParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}", name, value)
-    return v
-
-
-def _fraction(value, name: str, lo_open: bool) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as e:
-        raise InvalidParameterError(f"{name} must be a number in [0, 1), got {value!r}", name, value) from e
-    if not (np.isfinite(v) and (v > 0 if lo_open else v >= 0) and v < 1):
-        raise InvalidParameterError(
-            f"{name} must be a finite number in [0, 1) (a share of error_limit), got {value!r}", name, value
-        )
-    return v
-
-
 class Tracker:
     """Step-by-step tracking of ``path`` with order-``order`` speed ratios (module docstring).
 
@@ -149,16 +127,16 @@ class Tracker:
                 f"the path is C^{smoothness} (a degree-{smoothness + 1} spline): track it with "
                 f"order <= {smoothness} (each step also uses order + 1), or fit a higher degree"
             )
-        self.error_limit = _positive(error_limit, "error_limit", "m")
-        self.step_size = None if step is None else _positive(step, "step", "rad or m of the leading joint")
-        self.max_step = _positive(max_step, "max_step", "rad or length scales")
+        self.error_limit = check_positive(error_limit, "error_limit", "m")
+        self.step_size = None if step is None else check_positive(step, "step", "rad or m of the leading joint")
+        self.max_step = check_positive(max_step, "max_step", "rad or length scales")
         if isinstance(direction, bool) or direction not in (1, -1):
             raise InvalidParameterError(
                 f"direction must be 1 (s increasing) or -1 (s decreasing), got {direction!r}", "direction", direction
             )
         self.direction = int(direction)
-        self.rejoin_length = None if rejoin_length is None else _positive(rejoin_length, "rejoin_length", "m")
-        self.correct_at = _fraction(correct_at, "correct_at", lo_open=False)
+        self.rejoin_length = None if rejoin_length is None else check_positive(rejoin_length, "rejoin_length", "m")
+        self.correct_at = check_fraction(correct_at, "correct_at")
         if leading is not None and leading not in chain.joint_names:
             raise JointSelectionError(
                 f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}", chain.joint_names
@@ -268,7 +246,7 @@ class Tracker:
         retries = 0
         while True:
             q_new = ratios.joint_positions(lam)
-            point_new = chain.kinematics.position(q_new)
+            point_new = chain.kinematics.positions(q_new)
             s_guess = near.s + self.direction * progress_of(lam)
             near_new = self.path.closest(point_new, s_guess=float(np.clip(s_guess, *self.path.s_range)))
             advanced = self.direction * (near_new.s - near.s) > 0
@@ -394,7 +372,7 @@ def track(
             raise InvalidParameterError(
                 f"s_start must be a finite arc length [m] in {path.s_range}, got {s_start!r}", "s_start", s_start
             )
-    point = chain.kinematics.position(q)
+    point = chain.kinematics.positions(q)
     near = path.closest(point, s_guess=s_start)
     if near.distance > tracker.error_limit:
         raise PointNotOnPathError(
@@ -408,7 +386,7 @@ def track(
         if not np.isfinite(end):
             raise InvalidParameterError("the path is unbounded: give length= (the arc length to track, in m)")
     else:
-        end = float(np.clip(s0 + tracker.direction * _positive(length, "length", "m"), lo, hi))
+        end = float(np.clip(s0 + tracker.direction * check_positive(length, "length", "m"), lo, hi))
     total = abs(end - s0)
     if total <= 0:
         raise InvalidParameterError(f"nothing to track: the start is at the end of the path (s = {s0:.6g} m)")

@@ -115,7 +115,7 @@ class SmoothTrajectory:
         u = (self.knots[:-1, None] + np.diff(self.knots)[:, None] * fractions[None, :]).ravel()
         u = np.append(u, self.knots[-1])
         s = self._s(u)
-        points = chain.kinematics.position(self._poly(u))
+        points = chain.kinematics.positions(self._poly(u))
         distances = np.array([path.closest(p, s_guess=float(si)).distance for p, si in zip(points, s, strict=False)])
         return s, distances
 
