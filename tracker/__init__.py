@@ -1,6 +1,6 @@
 """tracker: geometric path tracking with non-redundant manipulators by speed-ratio control."""
 
-from .chain import Chain, Joint, load_chain
+from .chain import Chain, Joint
 from .coordination import SpeedRatios, speed_ratios
 from .exceptions import (
     ChainLoadError,
@@ -19,6 +19,7 @@ from .exceptions import (
     TrackerError,
     ViewerError,
 )
+from .loading import load_chain
 from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
 from .result import TrackResult
 from .track import Tracker, track

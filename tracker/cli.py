@@ -33,7 +33,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _chain(args):
-    from .chain import load_chain
+    from .loading import load_chain
 
     return load_chain(args.source, joints=args.joints, frame=args.frame, offset=args.offset)
 
@@ -76,7 +76,7 @@ def _cmd_inspect(args) -> int:
     import pinocchio as pin
     import yourdfpy
 
-    from .chain import resolve_source
+    from .loading import resolve_source
 
     name, urdf, _ = resolve_source(args.source)
     try:
@@ -399,7 +399,7 @@ def _check_args(args) -> None:
 
 def _check_source(source: str) -> None:
     """A SOURCE the file system can look up (not too long, no NUL), before any subcommand does."""
-    from .chain import MAX_SOURCE_CHARS
+    from .loading import MAX_SOURCE_CHARS
 
     if len(source) > MAX_SOURCE_CHARS or "\0" in source:
         raise ChainLoadError(

@@ -9,12 +9,12 @@ import itertools
 import numpy as np
 import pinocchio as pin
 
-from .chain import NOT_A_TIP, default_tip, joint_kind
+from .loading import NOT_A_TIP, default_tip, joint_kind
 
 
 def end_frame(model, joint: int) -> str:
     """The frame ``load_chain`` tracks by default when ``joint`` is the chain's last joint:
-    :func:`tracker.chain.default_tip` on the model with the joints after it locked (the joints
+    :func:`tracker.loading.default_tip` on the model with the joints after it locked (the joints
     before it do not change the frames below it)."""
 
     below, stack = [], [joint]

@@ -9,10 +9,11 @@ from pathlib import Path
 import numpy as np
 
 from .bundled import bundled_names, bundled_urdf
-from .chain import Chain, load_chain
+from .chain import Chain
 from .coordination import SpeedRatios, speed_ratios
 from .exceptions import ChainLoadError
 from .generated import generated_paths as sample_generated_paths
+from .loading import load_chain
 from .paths import Helix
 
 Q0_DEGREES = (40.0, 10.0, 70.0)  # ν0 (joint1), λ0 (joint2), μ0 (joint3)
