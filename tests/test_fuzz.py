@@ -163,7 +163,7 @@ def spec_texts(draw):
     return " ".join(words)
 
 
-def _parse_only(text: str) -> None:
+def _parse_only(text: str) -> dict:
     """The SPEC's own checks (parsing, values, expressions), without building a path."""
     data = spec.parse(text)
     for key, value in data.items():
@@ -173,14 +173,19 @@ def _parse_only(text: str) -> None:
             compile_expression(value)
         elif key != "kind":
             spec._numbers(value, key)
+    return data
 
 
 @FUZZ
 @given(text=st.one_of(spec_texts(), st.text(max_size=60)))
 def test_spec_parsing(text):
-    """Parsing and expression compilation alone: a dict, or an InvalidPathError."""
-    with contextlib.suppress(tk.InvalidPathError):
-        _parse_only(text)
+    """Parsing and expression compilation alone: a dict of a known kind, or an InvalidPathError
+    (any other exception fails the test)."""
+    try:
+        data = _parse_only(text)
+    except tk.InvalidPathError:
+        return
+    assert isinstance(data, dict) and data["kind"] in spec.KINDS
 
 
 @FUZZ
