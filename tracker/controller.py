@@ -66,7 +66,7 @@ RATE_RTOL = 1e-3  # certified σ_min/σ_max of J̃ at the commanded pose below t
 COORDINATION_CONDITION_MAX = 1e2  # ... where the speed-ratio matrix is better conditioned than this, it gives them
 STEP_TOLERANCE = 1e-9  # [m] a step landing farther than this from R(s(t + dt)) is made in halves
 MAX_SPLITS = 8
-NEWTON_STEPS = 8  # closest point and λ* iterations (both converge quadratically from a good guess)
+NEWTON_STEPS = 8  # λ* iterations (quadratic convergence from a good guess)
 
 __all__ = ["Command", "Controller", "RampedSpeed", "SpeedLaw", "as_speed_law"]
 
@@ -218,23 +218,9 @@ class Controller:
 
     # -- pieces --------------------------------------------------------------------------
     def closest(self, point: np.ndarray) -> ClosestPoint:
-        """The closest point of the path to ``point``, by Newton on |R(s) − P|² from the last
-        one (the first time: the path's own search)."""
-        path = self.path
-        if self._s is None:
-            return path.closest(point)
-        lo, hi = path.s_range
-        s = self._s
-        for _ in range(NEWTON_STEPS):
-            d = path.derivatives(s, 2)
-            diff = d[0] - point
-            curvature = d[2] @ diff + d[1] @ d[1]
-            step = -(d[1] @ diff) / (curvature if curvature > 1e-12 else 1.0)
-            s = min(max(s + step, lo), hi)
-            if abs(step) <= 1e-14 * (1.0 + abs(s)):
-                break
-        foot = path.derivatives(s, 0)[0]
-        return ClosestPoint(s, foot, float(np.linalg.norm(foot - point)))
+        """The closest point of the path to ``point``, warm-started from the last one (the path's
+        own Newton from a guess; the first time, its search)."""
+        return self.path.closest(point, s_guess=self._s)
 
     def step_derivatives(self, near: ClosestPoint, point: np.ndarray, advance: float) -> np.ndarray:
         """C^{(k)}(0), k = 0..p (rows), of the step's path C(τ) = R(s_c + τΔ) + (1 − τ) e_0."""
