@@ -177,3 +177,28 @@ def test_with_the_measured_rates_the_straight_elbow_is_passed_through():
     assert q3[0] * q3[-1] < 0 and min(abs(q3[0]), abs(q3[-1])) > 0.04  # bent one way, then the other
     steps = np.abs(np.diff(q3))
     assert steps.max() < 1.5 * np.median(steps[-100:])  # no jump where the elbow is straight
+
+
+@pytest.mark.parametrize(
+    "name,value",
+    [
+        ("t", "x"),
+        ("t", None),
+        ("t", np.nan),
+        ("t", True),
+        ("dt", [1, 2]),
+        ("dt", 0.0),
+        ("dt", -1e-3),
+        ("dt", np.inf),
+        ("dt", True),
+    ],
+)
+def test_bad_times_of_a_command(name, value):
+    """t must be a finite time [s] and dt a finite time step > 0 [s]: anything else is an
+    InvalidParameterError naming it."""
+    chain = paper_chain()
+    controller = Controller(chain, _circle(chain), 3, 1e-3, RampedSpeed(0.25))
+    times = {"t": 0.0, "dt": DT, name: value}
+    with pytest.raises(tk.InvalidParameterError, match=name) as caught:
+        controller.command(Q0, times["t"], times["dt"])
+    assert caught.value.name == name

@@ -331,6 +331,8 @@ class TestParameters:
             ("s_start", "a"),
             ("s_start", np.inf),
             ("max_step", 0.0),
+            ("max_step", 1e300),
+            ("step", 1e300),
             ("max_step", np.nan),
             ("step", np.nan),
             ("step", -0.01),

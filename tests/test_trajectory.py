@@ -85,3 +85,11 @@ def test_outside_the_trajectory_is_an_error(case):
         trajectory.timed(timing.constant_speed(SPEED, run.s[0]), [0.0, 100.0])
     with pytest.raises(tk.InvalidParameterError, match="outside the trajectory"):
         trajectory.q(run.s[0] - 0.1)
+
+
+@pytest.mark.parametrize("s", ["x", None, np.nan, [0.1, np.inf]])
+def test_bad_arc_lengths_are_refused(case, s):
+    """q(s) of a non-number or a non-finite arc length is an InvalidParameterError, never NaN."""
+    _chain, _circle, run = case
+    with pytest.raises(tk.InvalidParameterError, match="arc lengths"):
+        smooth(run).q(s)

@@ -53,7 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .chain import Chain
-from .checks import check_order
+from .checks import check_finite, check_order, check_positive
 from .coordination import SpeedRatios, solve_coefficients
 from .exceptions import InvalidParameterError, PointNotOnPathError
 from .jets import Jet, factorials
@@ -332,6 +332,7 @@ class Controller:
         moving on — a 3R's elbow passing straight goes through instead of being turned back."""
         chain, path, _p = self.chain, self.path, self.order
         q = chain.check_q(q_measured, "q_measured")
+        t, dt = check_finite(t, "t", "s"), check_positive(dt, "dt", "s")
         point = chain.kinematics.positions(q)
         near = self.closest(point)
         if near.distance > self.error_limit:

@@ -57,6 +57,7 @@ MIN_DECAY_OFFSETS = 20.0  # and at least this many offsets (tangent tilt |e|/ℓ
 GROWTH = 2.0  # a step at most this many times the previous one
 MAX_RETRIES = 30  # halvings of a step measured over the limit before giving up
 STALL_STEPS, STALL_SHARE = 5, 1e-4  # stalled: this many steps each below this share of the longest
+LARGEST_STEP = 10.0  # [rad, or length scales] the largest step or max_step accepted
 DEFAULT_MAX_STEP = 0.5  # [rad, or length scales for prismatic joints] largest motion of any joint per step
 
 __all__ = ["Step", "Stop", "TrackResult", "Tracker", "track"]
@@ -130,6 +131,14 @@ class Tracker:
         self.error_limit = check_positive(error_limit, "error_limit", "m")
         self.step_size = None if step is None else check_positive(step, "step", "rad or m of the leading joint")
         self.max_step = check_positive(max_step, "max_step", "rad or length scales")
+        for name, value in (("step", self.step_size), ("max_step", self.max_step)):
+            if value is not None and value > LARGEST_STEP:
+                raise InvalidParameterError(
+                    f"{name} must be at most {LARGEST_STEP:g} [rad or length scales] (a joint series is far "
+                    f"outside its convergence beyond), got {value!r}",
+                    name,
+                    value,
+                )
         if isinstance(direction, bool) or direction not in (1, -1):
             raise InvalidParameterError(
                 f"direction must be 1 (s increasing) or -1 (s decreasing), got {direction!r}", "direction", direction

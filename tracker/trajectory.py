@@ -89,7 +89,13 @@ class SmoothTrajectory:
         return self._s0 + self.direction * u
 
     def _u(self, s) -> np.ndarray:
-        u = self.direction * (np.asarray(s, dtype=float) - self._s0)
+        try:
+            s = np.asarray(s, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise InvalidParameterError(f"arc lengths must be numbers [m], got {s!r:.80}", "s", s) from e
+        if not np.all(np.isfinite(s)):
+            raise InvalidParameterError(f"arc lengths must be finite [m], got {s!r:.80}", "s", s)
+        u = self.direction * (s - self._s0)
         tol = 1e-12 * max(1.0, abs(self.knots[-1]))
         if np.any(u < self.knots[0] - tol) or np.any(u > self.knots[-1] + tol):
             lo, hi = self.s_range
