@@ -47,6 +47,12 @@ class Joint:
     upper: float
 
 
+def _read_only(values) -> np.ndarray:
+    arr = np.array(values, dtype=float)
+    arr.flags.writeable = False
+    return arr
+
+
 class Chain:
     """A non-redundant regional chain: n = 2 or 3 joints moving the origin P of one frame."""
 
@@ -105,16 +111,18 @@ class Chain:
 
     @cached_property
     def joint_scale(self) -> np.ndarray:
-        """D (n,): 1 for revolute and continuous joints, :attr:`length_scale` for prismatic ones."""
-        return np.array([self.length_scale if j.kind == "prismatic" else 1.0 for j in self.joints])
+        """D (n,): 1 for revolute and continuous joints, :attr:`length_scale` for prismatic ones (read-only)."""
+        return _read_only([self.length_scale if j.kind == "prismatic" else 1.0 for j in self.joints])
 
-    @property
+    @cached_property
     def lower_limits(self) -> np.ndarray:
-        return np.array([j.lower for j in self.joints])
+        """The joints' lower limits (n,), read-only."""
+        return _read_only([j.lower for j in self.joints])
 
-    @property
+    @cached_property
     def upper_limits(self) -> np.ndarray:
-        return np.array([j.upper for j in self.joints])
+        """The joints' upper limits (n,), read-only."""
+        return _read_only([j.upper for j in self.joints])
 
     def __repr__(self) -> str:
         kinds = ", ".join(f"{j.name} ({j.kind})" for j in self.joints)

@@ -25,21 +25,22 @@ import numpy as np
 
 def cold_cache() -> bool:
     """True when numba has not cached the kernels yet (a fresh install: the first call compiles
-    them, 10-15 s on a 2-core machine); False once cached, or when they run as plain Python."""
-    kernels = (prepare_batch, solve_batch, jacobian_batch, position_batch)  # what every command runs
+    them, 10-15 s on a 2-core machine, with those of tracker.stepping); False once cached, or
+    when they run as plain Python."""
+    kernels = (solve_pose, jacobian_batch, position_batch)  # what every command runs
     try:
         return any(not os.path.exists(k._cache._cache_file._index_path) for k in kernels)
     except AttributeError:  # NUMBA_DISABLE_JIT, or a numba without this cache layout: nothing to say
         return False
 
 
-def _njit(fn):
+def njit(fn):
     """Compiled with numba (cached on disk); run as plain Python under NUMBA_DISABLE_JIT=1, for
     debugging: the same code either way."""
     return numba.njit(cache=True, fastmath=False)(fn)
 
 
-@_njit
+@njit
 def _products(tensor, u, w, p, m, n):
     """w[j][m] = Σ_i w[j-1][i] ⊗ u_j[m-i], then P_m = C · w[n-1][m]."""
     for b in range(3):
@@ -60,7 +61,7 @@ def _products(tensor, u, w, p, m, n):
         p[r, m] = acc
 
 
-@_njit
+@njit
 def _coefficient(tensor, prismatic, a, cs, u, w, p, m, n):
     """Coefficient m ≥ 1 of every series from a[:, :m+1]: (cos, sin) by m c_m = -Σ k a_k s_{m-k},
     m s_m = Σ k a_k c_{m-k}, then the partial products."""
@@ -83,7 +84,7 @@ def _coefficient(tensor, prismatic, a, cs, u, w, p, m, n):
     _products(tensor, u, w, p, m, n)
 
 
-@_njit
+@njit
 def _start(tensor, prismatic, q0, a, cs, u, w, p, n):
     a[:, :] = 0.0
     cs[:, :, :] = 0.0
@@ -98,7 +99,7 @@ def _start(tensor, prismatic, q0, a, cs, u, w, p, n):
     _products(tensor, u, w, p, 0, n)
 
 
-@_njit
+@njit
 def position_series(tensor, prismatic, series):
     """Normalized jets of P, (B, 3, K+1), along joint series (B, n, K+1)."""
     batch, n, size = series.shape
@@ -114,10 +115,68 @@ def position_series(tensor, prismatic, series):
     return out
 
 
-@_njit
+@njit
+def _solve(tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, u, w, p, powers, rhs, x):
+    """The order-by-order solve of one pose into a (n, K+1), σ (K+1,) and residuals (K,):
+    at each order the known part of P_m (with a_m = 0), the right-hand side R̃_m − P̃_m,
+    x = M⁺ rhs, then coefficient m again with the true a_m."""
+    n = q0.shape[0]
+    size = order + 1
+    _start(tensor, prismatic, q0, a, cs, u, w, p, n)
+    powers[:, :] = 0.0
+    sigma[:] = 0.0
+    a[lead, 1] = 1.0
+    for m in range(1, size):
+        _coefficient(tensor, prismatic, a, cs, u, w, p, m, n)
+        for j in range(2, m + 1):  # [σ^j]_m = Σ_k σ_k [σ^(j-1)]_(m-k)
+            acc = 0.0
+            for k in range(1, m - j + 2):
+                acc += sigma[k] * powers[j - 1, m - k]
+            powers[j, m] = acc
+        for r in range(3):
+            acc = 0.0
+            for j in range(2, m + 1):
+                acc += taylor[j, r] * powers[j, m]
+            rhs[r] = acc - p[r, m]
+        for i in range(n):
+            acc = 0.0
+            for r in range(3):
+                acc += pinv[i, r] * rhs[r]
+            x[i] = acc
+        res = 0.0
+        for r in range(3):
+            acc = -rhs[r]
+            for i in range(n):
+                acc += mat[r, i] * x[i]
+            res += acc * acc
+        residuals[m - 1] = np.sqrt(res)
+        col = 0
+        for j in range(n):
+            if j != lead:
+                a[j, m] = x[col]
+                col += 1
+        sigma[m] = x[n - 1]
+        powers[1, m] = x[n - 1]
+        _coefficient(tensor, prismatic, a, cs, u, w, p, m, n)
+
+
+@njit
+def _workspace(n, size):
+    """Scratch arrays of one solve: cs, u, w, p, powers, rhs, x (module docstring's layout)."""
+    return (
+        np.zeros((n, size, 2)),
+        np.zeros((n, 3, size)),
+        np.zeros((n, 3**n, size)),
+        np.zeros((3, size)),
+        np.zeros((size, size)),
+        np.zeros(3),
+        np.zeros(n),
+    )
+
+
+@njit
 def solve_batch(tensor, prismatic, q0, taylor, lead, pinv, mat, order):
-    """The order-by-order solve (ratios.solve_coefficients) for B poses: at each order the known
-    part of P_m (with a_m = 0), the right-hand side R̃_m − P̃_m, x = M⁺ rhs, then coefficient m again.
+    """The order-by-order solve (coordination.solve_coefficients) for B poses.
 
     q0 (B, n); taylor (B, K+1, 3) path coefficients ρ_k = R^(k)/k!; lead (B,); pinv (B, n, 3)
     and mat (B, 3, n) the coordination matrix [J_others, -T] and its pseudo-inverse.
@@ -128,84 +187,54 @@ def solve_batch(tensor, prismatic, q0, taylor, lead, pinv, mat, order):
     a_out = np.zeros((batch, n, size))
     sigma_out = np.zeros((batch, size))
     residuals = np.zeros((batch, order))
-    cs = np.zeros((n, size, 2))
-    u = np.zeros((n, 3, size))
-    w = np.zeros((n, 3**n, size))
-    p = np.zeros((3, size))
-    powers = np.zeros((size, size))
-    rhs = np.zeros(3)
-    x = np.zeros(n)
+    cs, u, w, p, powers, rhs, x = _workspace(n, size)
     for b in range(batch):
-        a = a_out[b]
-        sigma = sigma_out[b]
-        _start(tensor, prismatic, q0[b], a, cs, u, w, p, n)
-        powers[:, :] = 0.0
-        a[lead[b], 1] = 1.0
-        for m in range(1, size):
-            _coefficient(tensor, prismatic, a, cs, u, w, p, m, n)
-            for j in range(2, m + 1):  # [σ^j]_m = Σ_k σ_k [σ^(j-1)]_(m-k)
-                acc = 0.0
-                for k in range(1, m - j + 2):
-                    acc += sigma[k] * powers[j - 1, m - k]
-                powers[j, m] = acc
-            for r in range(3):
-                acc = 0.0
-                for j in range(2, m + 1):
-                    acc += taylor[b, j, r] * powers[j, m]
-                rhs[r] = acc - p[r, m]
-            for i in range(n):
-                acc = 0.0
-                for r in range(3):
-                    acc += pinv[b, i, r] * rhs[r]
-                x[i] = acc
-            res = 0.0
-            for r in range(3):
-                acc = -rhs[r]
-                for i in range(n):
-                    acc += mat[b, r, i] * x[i]
-                res += acc * acc
-            residuals[b, m - 1] = np.sqrt(res)
-            col = 0
-            for j in range(n):
-                if j != lead[b]:
-                    a[j, m] = x[col]
-                    col += 1
-            sigma[m] = x[n - 1]
-            powers[1, m] = x[n - 1]
-            _coefficient(tensor, prismatic, a, cs, u, w, p, m, n)  # again, with the true a_m
+        _solve(
+            tensor, prismatic, q0[b], taylor[b], lead[b], pinv[b], mat[b], order,
+            a_out[b], sigma_out[b], residuals[b], cs, u, w, p, powers, rhs, x,
+        )  # fmt: skip
     return a_out, sigma_out, residuals
 
 
-@_njit
+@njit
+def _jacobian(tensor, prismatic, q, out, u, du):
+    """∂P/∂q (3, n) at pose q (n,) into ``out``: the multilinear form with joint j's basis
+    replaced by its derivative in column j."""
+    n = q.shape[0]
+    out[:, :] = 0.0
+    for j in range(n):
+        c, s = np.cos(q[j]), np.sin(q[j])
+        u[j, 0] = 1.0
+        du[j, 0] = 0.0
+        if prismatic[j]:
+            u[j, 1], u[j, 2], du[j, 1], du[j, 2] = q[j], 0.0, 1.0, 0.0
+        else:
+            u[j, 1], u[j, 2], du[j, 1], du[j, 2] = c, s, -s, c
+    for col in range(n):
+        for x in range(3**n):
+            prod = 1.0
+            rem = x
+            for j in range(n - 1, -1, -1):  # digits of x, joint 0 most significant
+                digit = rem % 3
+                rem //= 3
+                prod *= du[j, digit] if j == col else u[j, digit]
+            for r in range(3):
+                out[r, col] += tensor[r, x] * prod
+
+
+@njit
 def jacobian_batch(tensor, prismatic, q):
-    """∂P/∂q (B, 3, n) at poses q (B, n): the multilinear form with joint j's basis replaced by
-    its derivative in column j."""
+    """∂P/∂q (B, 3, n) at poses q (B, n)."""
     batch, n = q.shape
     out = np.zeros((batch, 3, n))
     u = np.zeros((n, 3))
     du = np.zeros((n, 3))
     for b in range(batch):
-        for j in range(n):
-            c, s = np.cos(q[b, j]), np.sin(q[b, j])
-            u[j, 0] = 1.0
-            if prismatic[j]:
-                u[j, 1], u[j, 2], du[j, 1], du[j, 2] = q[b, j], 0.0, 1.0, 0.0
-            else:
-                u[j, 1], u[j, 2], du[j, 1], du[j, 2] = c, s, -s, c
-        for col in range(n):
-            for x in range(3**n):
-                prod = 1.0
-                rem = x
-                for j in range(n - 1, -1, -1):  # digits of x, joint 0 most significant
-                    digit = rem % 3
-                    rem //= 3
-                    prod *= du[j, digit] if j == col else u[j, digit]
-                for r in range(3):
-                    out[b, r, col] += tensor[r, x] * prod
+        _jacobian(tensor, prismatic, q[b], out[b], u, du)
     return out
 
 
-@_njit
+@njit
 def _certified_volume(m, k, scale):
     """|det| (k = 3) or |c_1 × c_2| (k = 2) of the 3×k matrix m with its columns scaled by
     ``scale``, over ‖·‖_F^k: a lower bound of σ_min/σ_max up to a constant (σ_min ≥ |det|/σ_1^(k-1),
@@ -225,7 +254,7 @@ def _certified_volume(m, k, scale):
     return abs(x * c[0, 2] + y * c[1, 2] + z * c[2, 2]) / max(frob * frob * frob, 1e-300)
 
 
-@_njit
+@njit
 def certified_ratios(jac, scale):
     """|det(J D)| / ‖J D‖_F^n (n = 3; |c_1 × c_2| / ‖·‖_F² for n = 2) of B Jacobians (B, 3, n)
     with columns scaled by ``scale`` (n,): a lower bound of σ_min/σ_max (tracker.leading)."""
@@ -236,68 +265,110 @@ def certified_ratios(jac, scale):
     return out
 
 
-@_njit
+@njit
+def _lead_scores(jac, tangent, scale, dead_rtol, regular_rtol, scores, c):
+    """One pose's scores |det [J̃_others, -T]| (n,) into ``scores`` (0 for a scaled column shorter
+    than dead_rtol·‖J̃‖_F); returns the best joint and whether its score counts (above
+    regular_rtol·‖J̃‖_F^(n-1))."""
+    n = jac.shape[1]
+    frob = 0.0
+    for j in range(n):
+        for r in range(3):
+            c[r, j] = jac[r, j] * scale[j]
+            frob += c[r, j] ** 2
+    frob = np.sqrt(frob)
+    t0, t1, t2 = tangent[0], tangent[1], tangent[2]
+    for j in range(n):
+        scores[j] = 0.0
+        norm = np.sqrt(c[0, j] ** 2 + c[1, j] ** 2 + c[2, j] ** 2)
+        if norm <= dead_rtol * frob:
+            continue
+        if n == 3:
+            i, k = (j + 1) % 3, (j + 2) % 3
+            x = c[1, i] * c[2, k] - c[2, i] * c[1, k]
+            y = c[2, i] * c[0, k] - c[0, i] * c[2, k]
+            z = c[0, i] * c[1, k] - c[1, i] * c[0, k]
+            scores[j] = abs(x * t0 + y * t1 + z * t2)
+        else:
+            o = 1 - j
+            x = c[1, o] * t2 - c[2, o] * t1
+            y = c[2, o] * t0 - c[0, o] * t2
+            z = c[0, o] * t1 - c[1, o] * t0
+            scores[j] = np.sqrt(x * x + y * y + z * z)
+    top = 0
+    for j in range(1, n):
+        if scores[j] > scores[top]:
+            top = j
+    return top, scores[top] > regular_rtol * frob ** (n - 1)
+
+
+@njit
 def lead_scores(jac, tangent, scale, dead_rtol, regular_rtol):
-    """For B Jacobians (B, 3, n) and unit tangents (B, 3): the score |det [J̃_others, -T]| of each
-    leading joint (B, n), 0 for a scaled column shorter than dead_rtol·‖J̃‖_F; the best joint (B,);
-    and whether any score counts (above regular_rtol·‖J̃‖_F^(n-1)) (B,) (tracker.leading)."""
+    """For B Jacobians (B, 3, n) and unit tangents (B, 3): the score of each leading joint (B, n),
+    the best joint (B,) and whether any score counts (B,) (tracker.leading)."""
     batch, _, n = jac.shape
     scores = np.zeros((batch, n))
     best = np.zeros(batch, dtype=np.int64)
     decided = np.zeros(batch, dtype=np.bool_)
     c = np.empty((3, n))
     for b in range(batch):
-        frob = 0.0
-        for j in range(n):
-            for r in range(3):
-                c[r, j] = jac[b, r, j] * scale[j]
-                frob += c[r, j] ** 2
-        frob = np.sqrt(frob)
-        t0, t1, t2 = tangent[b, 0], tangent[b, 1], tangent[b, 2]
-        for j in range(n):
-            norm = np.sqrt(c[0, j] ** 2 + c[1, j] ** 2 + c[2, j] ** 2)
-            if norm <= dead_rtol * frob:
-                continue
-            if n == 3:
-                i, k = (j + 1) % 3, (j + 2) % 3
-                x = c[1, i] * c[2, k] - c[2, i] * c[1, k]
-                y = c[2, i] * c[0, k] - c[0, i] * c[2, k]
-                z = c[0, i] * c[1, k] - c[1, i] * c[0, k]
-                scores[b, j] = abs(x * t0 + y * t1 + z * t2)
-            else:
-                o = 1 - j
-                x = c[1, o] * t2 - c[2, o] * t1
-                y = c[2, o] * t0 - c[0, o] * t2
-                z = c[0, o] * t1 - c[1, o] * t0
-                scores[b, j] = np.sqrt(x * x + y * y + z * z)
-        top = 0
-        for j in range(1, n):
-            if scores[b, j] > scores[b, top]:
-                top = j
-        best[b] = top
-        decided[b] = scores[b, top] > regular_rtol * frob ** (n - 1)
+        best[b], decided[b] = _lead_scores(jac[b], tangent[b], scale, dead_rtol, regular_rtol, scores[b], c)
     return scores, best, decided
 
 
-@_njit
-def _fill_coordination(jac, tangent, lead, out):
+@njit
+def _prepare(jac, tangent, lead, scale, dwell_rtol, mat, pinv, column_scale):
+    """The coordination matrix [J_others, -T] (3, n) of one pose for leading joint ``lead`` into
+    ``mat`` and, where it is regular, its inverse (n, 3) into ``pinv`` (adjugate for n = 3,
+    normal equations for n = 2). Returns (regular, Frobenius condition number): not regular
+    (pinv zero, condition inf) where the certified volume in scaled units (``scale`` (n,) per
+    joint) is at most ``dwell_rtol``."""
     n = jac.shape[1]
     col = 0
     for j in range(n):
         if j != lead:
             for r in range(3):
-                out[r, col] = jac[r, j]
+                mat[r, col] = jac[r, j]
+            column_scale[col] = scale[j]
             col += 1
     for r in range(3):
-        out[r, n - 1] = -tangent[r]
+        mat[r, n - 1] = -tangent[r]
+    column_scale[n - 1] = 1.0
+    pinv[:, :] = 0.0
+    if _certified_volume(mat, n, column_scale) <= dwell_rtol:
+        return False, np.inf
+    if n == 3:
+        # rows of the inverse: (c2 × c3, c3 × c1, c1 × c2) / det
+        for row, (i1, i2) in enumerate(((1, 2), (2, 0), (0, 1))):
+            pinv[row, 0] = mat[1, i1] * mat[2, i2] - mat[2, i1] * mat[1, i2]
+            pinv[row, 1] = mat[2, i1] * mat[0, i2] - mat[0, i1] * mat[2, i2]
+            pinv[row, 2] = mat[0, i1] * mat[1, i2] - mat[1, i1] * mat[0, i2]
+        det = mat[0, 0] * pinv[0, 0] + mat[1, 0] * pinv[0, 1] + mat[2, 0] * pinv[0, 2]
+        for i in range(3):
+            for r in range(3):
+                pinv[i, r] /= det
+    else:
+        g00 = mat[0, 0] ** 2 + mat[1, 0] ** 2 + mat[2, 0] ** 2
+        g11 = mat[0, 1] ** 2 + mat[1, 1] ** 2 + mat[2, 1] ** 2
+        g01 = mat[0, 0] * mat[0, 1] + mat[1, 0] * mat[1, 1] + mat[2, 0] * mat[2, 1]
+        det = g00 * g11 - g01 * g01
+        for r in range(3):
+            pinv[0, r] = (g11 * mat[r, 0] - g01 * mat[r, 1]) / det
+            pinv[1, r] = (g00 * mat[r, 1] - g01 * mat[r, 0]) / det
+    norm_m = 0.0
+    norm_p = 0.0
+    for i in range(n):
+        for r in range(3):
+            norm_m += mat[r, i] ** 2
+            norm_p += pinv[i, r] ** 2
+    return True, np.sqrt(norm_m * norm_p)
 
 
-@_njit
+@njit
 def prepare_batch(jac, tangent, lead, scale, dwell_rtol):
-    """Coordination matrices [J_others, -T] (B, 3, n) for the leading joints ``lead`` (B,), their
-    inverses (B, n, 3) where regular (adjugate for n = 3, normal equations for n = 2; zeros and
-    regular = False where the certified volume in scaled units, ``scale`` (n,) per joint, is at
-    most ``dwell_rtol``: the caller finishes those by SVD) and the Frobenius condition numbers."""
+    """Coordination matrices (B, 3, n) for the leading joints ``lead`` (B,), their inverses
+    (B, n, 3) where regular (zeros and regular = False elsewhere: the caller finishes those by
+    SVD) and the Frobenius condition numbers (B,) (:func:`_prepare`)."""
     batch, _, n = jac.shape
     mats = np.zeros((batch, 3, n))
     pinv = np.zeros((batch, n, 3))
@@ -305,46 +376,64 @@ def prepare_batch(jac, tangent, lead, scale, dwell_rtol):
     condition = np.full(batch, np.inf)
     column_scale = np.ones(n)
     for b in range(batch):
-        _fill_coordination(jac[b], tangent[b], lead[b], mats[b])
-        col = 0
-        for j in range(n):
-            if j != lead[b]:
-                column_scale[col] = scale[j]
-                col += 1
-        column_scale[n - 1] = 1.0
-        mb = mats[b]
-        if _certified_volume(mb, n, column_scale) <= dwell_rtol:
-            continue
-        regular[b] = True
-        if n == 3:
-            # rows of the inverse: (c2 × c3, c3 × c1, c1 × c2) / det
-            for row, (i1, i2) in enumerate(((1, 2), (2, 0), (0, 1))):
-                pinv[b, row, 0] = mb[1, i1] * mb[2, i2] - mb[2, i1] * mb[1, i2]
-                pinv[b, row, 1] = mb[2, i1] * mb[0, i2] - mb[0, i1] * mb[2, i2]
-                pinv[b, row, 2] = mb[0, i1] * mb[1, i2] - mb[1, i1] * mb[0, i2]
-            det = mb[0, 0] * pinv[b, 0, 0] + mb[1, 0] * pinv[b, 0, 1] + mb[2, 0] * pinv[b, 0, 2]
-            for i in range(3):
-                for r in range(3):
-                    pinv[b, i, r] /= det
-        else:
-            g00 = mb[0, 0] ** 2 + mb[1, 0] ** 2 + mb[2, 0] ** 2
-            g11 = mb[0, 1] ** 2 + mb[1, 1] ** 2 + mb[2, 1] ** 2
-            g01 = mb[0, 0] * mb[0, 1] + mb[1, 0] * mb[1, 1] + mb[2, 0] * mb[2, 1]
-            det = g00 * g11 - g01 * g01
-            for r in range(3):
-                pinv[b, 0, r] = (g11 * mb[r, 0] - g01 * mb[r, 1]) / det
-                pinv[b, 1, r] = (g00 * mb[r, 1] - g01 * mb[r, 0]) / det
-        norm_m = 0.0
-        norm_p = 0.0
-        for i in range(n):
-            for r in range(3):
-                norm_m += mb[r, i] ** 2
-                norm_p += pinv[b, i, r] ** 2
-        condition[b] = np.sqrt(norm_m * norm_p)
+        regular[b], condition[b] = _prepare(
+            jac[b], tangent[b], lead[b], scale, dwell_rtol, mats[b], pinv[b], column_scale
+        )
     return mats, pinv, regular, condition
 
 
-@_njit
+SOLVED, RANK_UNCERTAIN, LEAD_UNDECIDED, DWELL = 0, 1, 2, 3  # solve_pose's status
+
+
+@njit
+def solve_pose(tensor, prismatic, scale, q0, taylor, fixed, current, switch_share, order, rtols):
+    """The whole solve of one pose in one call, for the regular case: the Jacobian, its rank
+    certificate, the leading joint, the coordination matrix and the order-by-order solve.
+
+    ``taylor`` (K+1, 3) are the path coefficients (row 1 the tangent, of any length);
+    ``fixed`` ≥ 0 is the leading joint to use, else it is chosen from the scores: the
+    ``current`` one (≥ 0) while its score is at least ``switch_share`` of the best's, else the
+    best (tracker.leading.keep_or_switch). ``rtols`` = (singular, dead column, regular score,
+    dwell) tolerances of tracker.leading / tracker.coordination.
+
+    Returns (status, jac (3, n), certified ratio, unit tangent (3,), lead,
+    a (n, K+1), σ (K+1,), residuals (K,), condition). status is SOLVED, or the first test that failed and leaves the
+    rest to the general route: RANK_UNCERTAIN (the certificate does not prove full rank),
+    LEAD_UNDECIDED (no score counts), DWELL (the leading joint's matrix is not regular).
+    """
+    n = q0.shape[0]
+    size = order + 1
+    jac = np.zeros((3, n))
+    scores = np.zeros(n)
+    a = np.zeros((n, size))
+    sigma = np.zeros(size)
+    residuals = np.zeros(order)
+    u = np.zeros((n, 3))
+    _jacobian(tensor, prismatic, q0, jac, u, np.zeros((n, 3)))
+    certified = _certified_volume(jac, n, scale)
+    norm = np.sqrt(taylor[1, 0] ** 2 + taylor[1, 1] ** 2 + taylor[1, 2] ** 2)
+    tangent = taylor[1] / norm
+    lead = fixed
+    if certified <= rtols[0]:
+        return RANK_UNCERTAIN, jac, certified, tangent, lead, a, sigma, residuals, np.inf
+    best, decided = _lead_scores(jac, tangent, scale, rtols[1], rtols[2], scores, np.empty((3, n)))
+    if lead < 0:
+        if not decided:
+            return LEAD_UNDECIDED, jac, certified, tangent, lead, a, sigma, residuals, np.inf
+        lead = best
+        if current >= 0 and current != best and scores[current] >= switch_share * scores[best]:
+            lead = current
+    mat = np.zeros((3, n))
+    pinv = np.zeros((n, 3))
+    regular, condition = _prepare(jac, taylor[1], lead, scale, rtols[3], mat, pinv, np.ones(n))
+    if not regular:
+        return DWELL, jac, certified, tangent, lead, a, sigma, residuals, np.inf
+    cs, u, w, p, powers, rhs, x = _workspace(n, size)
+    _solve(tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, u, w, p, powers, rhs, x)
+    return SOLVED, jac, certified, tangent, lead, a, sigma, residuals, condition
+
+
+@njit
 def position_batch(tensor, prismatic, q):
     """P (B, 3) at poses q (B, n): the multilinear form contracted with each joint's basis."""
     batch, n = q.shape

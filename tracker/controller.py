@@ -2,7 +2,7 @@
 
 A control loop measures the joints q_m at time t and must command the pose, velocity and
 acceleration for t + dt. :class:`Controller` does it with the pieces of the tracker
-(:func:`tracker.coordination.solve_coefficients`, the leading joint of :mod:`tracker.leading`), and
+(:func:`tracker.coordination.solve`, the leading joint of :mod:`tracker.leading`), and
 never integrates its own past commands:
 
 1. **where P is** — P_m = P(q_m), its closest point s_c on the desired path R (a few Newton
@@ -47,6 +47,7 @@ branch the robot moves on through a singular pose.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -54,11 +55,11 @@ import numpy as np
 
 from .chain import Chain
 from .checks import check_finite, check_order, check_positive
-from .coordination import SpeedRatios, solve_coefficients
+from .coordination import SpeedRatios, solve, speed_ratios_of
 from .exceptions import InvalidParameterError, PointNotOnPathError
 from .jets import Jet, factorials
 from .kinematics import position_series as compiled_position_series
-from .leading import SINGULAR_RTOL, jacobian_rank, keep_or_switch
+from .leading import certified_ratio
 from .paths import ClosestPoint, Path
 from .track import Tracker
 
@@ -230,72 +231,21 @@ class Controller:
         derivs[1] -= point - near.point
         return derivs
 
-    def rank(self, jac: np.ndarray) -> int:
-        """The Jacobian's rank in scaled units (:func:`tracker.leading.jacobian_rank`), with its
-        certificate |det J̃| > rtol ‖J̃‖_F³ written out for the usual 3-joint, regular case."""
-        if jac.shape[1] == 3 and self.certificate(jac) > SINGULAR_RTOL:
-            return 3
-        return int(jacobian_rank(jac, self.chain.joint_scale))
-
-    def certificate(self, jac: np.ndarray) -> float:
-        """|det J̃| / ‖J̃‖_F³ (3 joints): a lower bound of σ_min/σ_max (:func:`tracker.leading.certified_ratio`)."""
-        js = jac * self.chain.joint_scale
-        a, b, c = js[:, 0], js[:, 1], js[:, 2]
-        det = (
-            a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) + a[2] * (b[0] * c[1] - b[1] * c[0])
-        )
-        return abs(det) / max(float(np.sum(js * js)) ** 1.5, 1e-300)
-
-    def choose_lead(self, jac: np.ndarray, tangent: np.ndarray, rank: int) -> int:
-        """The Tracker's choice (:func:`tracker.leading.keep_or_switch`), by its shortcut where J
-        is regular: |det [J̃_others, −T]| = |q̇_j| |det J̃| with q̇ = J̃⁻¹T (Cramer), so the scores
-        are the scaled joint rates, one 3×3 solve instead of n determinants."""
-        tracker = self.tracker
-        if tracker.fixed_leading and tracker.lead is not None:
-            return tracker.lead
-        n = self.chain.n_joints
-        if rank < n or n != 3:
-            return tracker.choose_lead(jac, tangent, rank)
-        scores = np.abs(np.linalg.solve(jac * self.chain.joint_scale, tangent))
-        return keep_or_switch(scores, tracker.lead, int(np.argmax(scores)))
-
-    def solve(
-        self, q: np.ndarray, derivs: np.ndarray, order: int, jac: np.ndarray | None = None, rank: int | None = None
-    ) -> tuple[SpeedRatios, float]:
+    def solve(self, q: np.ndarray, derivs: np.ndarray, order: int) -> tuple[SpeedRatios, float]:
         """Speed ratios of ``order`` at q for a curve with derivatives ``derivs`` (rows 0..order)
-        in any regular parameter τ (:func:`tracker.coordination.solve_coefficients`, the solve of
-        :func:`tracker.coordination.solve_local`). That solve takes a unit first derivative, i.e. the
+        in any regular parameter τ (:func:`tracker.coordination.solve`, with the Tracker's
+        leading joint kept or switched). The solve is given a unit first derivative, i.e. the
         parameter u = |C'(0)| τ: returns (ratios, scale) with τ(λ) = u(λ) / scale."""
-        chain = self.chain
+        chain, tracker = self.chain, self.tracker
         scale = float(np.sqrt(derivs[1] @ derivs[1]))
         taylor = derivs[: order + 1] / (scale ** np.arange(order + 1) * self._fact[: order + 1])[:, None]
-        if jac is None:
-            jac = chain.kinematics.jacobian(q)
-            rank = self.rank(jac)
-        lead = self.choose_lead(jac, taylor[1], rank)
-        a, sigma, residuals, condition, leads = solve_coefficients(
-            chain, q[None], taylor[None], np.array([lead]), order, jac[None], np.array([rank])
-        )
-        if rank == chain.n_joints and not np.isfinite(condition[0]):  # the lead dwells: take the best joint
-            a, sigma, residuals, condition, leads = solve_coefficients(
-                chain, q[None], taylor[None], np.array([-1]), order, jac[None], np.array([rank])
-            )
-        lead = int(leads[0])
-        if not self.tracker.fixed_leading or self.tracker.lead is None:
-            self.tracker.lead = lead
-        fact = self._fact[1 : order + 1]
-        ratios = SpeedRatios(
-            chain.joint_names,
-            chain.joint_names[lead],
-            q,
-            0.0,
-            a[0, :, 1:] * fact,
-            sigma[0, 1:] * fact,
-            residuals[0] * fact,
-            float(condition[0]),
-            rank,
-        )
-        return ratios, scale
+        fixed = tracker.lead if tracker.fixed_leading and tracker.lead is not None else -1
+        solution = solve(chain, q, taylor, order, fixed, -1 if tracker.lead is None else tracker.lead)
+        if solution.rank == chain.n_joints and not math.isfinite(solution.condition):  # the lead dwells
+            solution = solve(chain, q, taylor, order)  # take the best joint
+        if not tracker.fixed_leading or tracker.lead is None:
+            tracker.lead = solution.lead
+        return speed_ratios_of(chain, q, solution), scale
 
     def step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, s: float, target: np.ndarray) -> tuple:
         """The pose whose P is ``target`` = R(s), by the step along C from q (module docstring, step 2), and
@@ -355,13 +305,12 @@ class Controller:
         q_cmd, ratios, lam = self.step(q, point, near, s, travel[0])
         # the rates: R's own order-2 speed ratios at q_d, in arc length along the direction of travel
         jac = chain.kinematics.jacobian(q_cmd)
-        rank = self.rank(jac)
         rates = None
-        if rank == chain.n_joints == 3 and self.certificate(jac) > RATE_RTOL:
+        if chain.n_joints == 3 and certified_ratio(jac, chain.joint_scale) > RATE_RTOL:
             qd, qdd = self.regular_rates(q_cmd, jac, travel, d * sd, d * sdd)
         else:  # at or near a singular pose: the speed-ratio solve, where its matrix is regular
-            rates, _ = self.solve(q_cmd, travel, 2, jac, rank)
-            if rank < chain.n_joints or rates.condition < COORDINATION_CONDITION_MAX:
+            rates, _ = self.solve(q_cmd, travel, 2)
+            if rates.singular or rates.condition < COORDINATION_CONDITION_MAX:
                 qd, qdd = _chain_rule(rates, sd * d, sdd * d)
             else:
                 qd, qdd = self.regular_rates(q_cmd, jac, travel, d * sd, d * sdd, truncate=True)

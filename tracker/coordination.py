@@ -27,6 +27,7 @@ residual is checked.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 
@@ -43,12 +44,16 @@ from .exceptions import (
 )
 from .jets import factorials
 from .leading import (
+    DEAD_COLUMN_RTOL,
     NEAR_SINGULAR_RTOL,
+    REGULAR_RTOL,
     SINGULAR_RTOL,
-    certified_ratio,
+    SWITCH_SHARE,
     choose_leading,
     jacobian_rank,
     joint_rates,
+    keep_or_switch,
+    lead_scores,
     singular_value_ratio,
 )
 from .paths import Path
@@ -206,6 +211,53 @@ def solve_coefficients(
     return a, sigma, residuals, condition, lead
 
 
+@dataclass(frozen=True)
+class Solution:
+    """The raw solve of one pose (:func:`solve`): the Jacobian ``jac`` (3, n) and its ``rank``,
+    the leading joint ``lead``, normalized joint coefficients ``a`` (n, K+1), arc-length (or
+    path-parameter) coefficients ``sigma`` (K+1,), normalized ``residuals`` (K,) and the
+    ``condition`` number of the coordination matrix (inf where it is singular)."""
+
+    jac: np.ndarray
+    rank: int
+    tangent: np.ndarray  # the unit tangent T
+    lead: int
+    a: np.ndarray
+    sigma: np.ndarray
+    residuals: np.ndarray
+    condition: float
+    certified: float  # the rank certificate of jac (tracker.leading.certified_ratio)
+
+
+_RTOLS = (SINGULAR_RTOL, DEAD_COLUMN_RTOL, REGULAR_RTOL, DWELL_RTOL)
+
+
+def solve(chain: Chain, q0: np.ndarray, taylor: np.ndarray, order: int, fixed: int = -1, current: int = -1) -> Solution:
+    """Speed-ratio coefficients of orders 1..order at pose q0 for path coefficients ``taylor``
+    (order+1, 3; ρ_k = C^{(k)}/k! in any regular parameter of the curve).
+
+    The leading joint is ``fixed`` if ≥ 0; else the best one (:mod:`tracker.leading`), or the
+    ``current`` one while it scores at least SWITCH_SHARE of the best. The regular case — full
+    rank certified, a decided leading joint, a regular coordination matrix — is one compiled
+    call (:func:`tracker.compiled.solve_pose`); any other pose takes the general route: rank
+    by SVD, the least-squares leading joint, the minimum-norm solve (:func:`solve_coefficients`)."""
+    status, jac, certified, tangent, lead, a, sigma, residuals, condition = compiled.solve_pose(
+        chain.kinematics.tensor, chain.kinematics.prismatic, chain.joint_scale, q0, taylor, fixed, current,
+        SWITCH_SHARE, order, _RTOLS,
+    )  # fmt: skip
+    if status == compiled.SOLVED:
+        return Solution(jac, chain.n_joints, tangent, int(lead), a, sigma, residuals, condition, certified)
+    scale = chain.joint_scale
+    rank = chain.n_joints if status != compiled.RANK_UNCERTAIN else int(jacobian_rank(jac, scale))
+    if fixed < 0:
+        best = int(choose_leading(jac, tangent, scale, rank))
+        fixed = keep_or_switch(lead_scores(jac, tangent, scale), None if current < 0 else current, best)
+    a, sigma, residuals, condition, leads = solve_coefficients(
+        chain, q0[None], taylor[None], np.array([fixed]), order, jac[None], np.array([rank])
+    )
+    return Solution(jac, rank, tangent, int(leads[0]), a[0], sigma[0], residuals[0], float(condition[0]), certified)
+
+
 def solve_local(
     chain: Chain,
     q0: np.ndarray,
@@ -214,8 +266,6 @@ def solve_local(
     leading=None,
     s: float = 0.0,
     *,
-    jac: np.ndarray | None = None,
-    rank: int | None = None,
     arc_length: bool = True,
 ) -> SpeedRatios:
     """Speed ratios at pose q0 for a path whose derivatives at P are ``derivatives`` (rows
@@ -229,10 +279,6 @@ def solve_local(
     any parameter, the unknown σ(λ) absorbs it (the tracker's corrective paths use R's own arc
     length this way, with no series reversion)."""
     n = chain.n_joints
-    if jac is None:
-        jac = chain.kinematics.jacobian(q0)
-    if rank is None:
-        rank = int(jacobian_rank(jac, chain.joint_scale))
     if leading is None:
         lead = -1
     elif isinstance(leading, (int, np.integer)) and not isinstance(leading, bool) and 0 <= leading < n:
@@ -245,14 +291,22 @@ def solve_local(
         lead = chain.joint_names.index(leading)
     taylor = derivatives[: order + 1] / factorials(order + 1)[:, None]
     if arc_length:
-        taylor[1] /= np.linalg.norm(taylor[1])  # the unit tangent
-    a, sigma, residuals, condition, leads = solve_coefficients(
-        chain, q0[None], taylor[None], np.array([lead]), order, jac[None], np.array([rank])
-    )
-    lead = int(leads[0])
-    tangent = taylor[1] / np.linalg.norm(taylor[1])
-    if rank == n and not np.isfinite(condition[0]):
-        rates = joint_rates(jac, tangent, chain.joint_scale, rank)
+        taylor[1] /= math.sqrt(taylor[1] @ taylor[1])  # the unit tangent
+    return speed_ratios_of(chain, q0, solve(chain, q0, taylor, order, lead), s)
+
+
+def speed_ratios_of(
+    chain: Chain, q0: np.ndarray, solution: Solution, s: float = 0.0, order: int | None = None
+) -> SpeedRatios:
+    """The :class:`SpeedRatios` of orders 1..``order`` (default: all) of a :class:`Solution`, with
+    what it says about the pose: a LeadingJointDwellError where the leading joint cannot move P
+    along the tangent at a regular pose, a warning near or at a singular pose, a
+    PathNotTrackableError where a 2-joint chain's path leaves the surface it can reach."""
+    n, rank, jac, lead = chain.n_joints, solution.rank, solution.jac, solution.lead
+    if order is None:
+        order = solution.residuals.shape[0]
+    if rank == n and not math.isfinite(solution.condition):
+        rates = joint_rates(jac, solution.tangent, chain.joint_scale, rank)
         free = [chain.joint_names[j] for j in range(n) if abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
         raise LeadingJointDwellError(
             f"leading joint {chain.joint_names[lead]!r} is at a dwell for this tangent (its rate is zero); "
@@ -260,19 +314,20 @@ def solve_local(
             chain.joint_names[lead],
             free,
         )
-    fact = factorials(order + 1)
+    fact = factorials(order + 1)[1:]
+    names = chain.joint_names
     result = SpeedRatios(
-        joint_names=chain.joint_names,
-        leading=chain.joint_names[lead],
+        joint_names=names,
+        leading=names[lead],
         q0=q0,
         s=float(s),
-        ratios=a[0, :, 1:] * fact[1:],
-        arc_length_rates=sigma[0, 1:] * fact[1:],
-        residuals=residuals[0] * fact[1:],
-        condition=float(condition[0]),
+        ratios=solution.a[:, 1 : order + 1] * fact,
+        arc_length_rates=solution.sigma[1 : order + 1] * fact,
+        residuals=solution.residuals[:order] * fact,
+        condition=solution.condition,
         rank=rank,
     )
-    if rank == n and certified_ratio(jac, chain.joint_scale) < NEAR_SINGULAR_RTOL:
+    if rank == n and solution.certified < NEAR_SINGULAR_RTOL:
         ratio = float(singular_value_ratio(jac, chain.joint_scale))
         if ratio < NEAR_SINGULAR_RTOL:
             result = replace(
