@@ -20,64 +20,147 @@ from __future__ import annotations
 
 import numpy as np
 
+from .compiled import njit
 
-def error_coefficients(
-    jac: np.ndarray, tangent: np.ndarray, next_joint_coefficient: np.ndarray, residuals: np.ndarray
-) -> np.ndarray:
+GROWTH = 2.0  # a step at most this many times the previous one
+PLANNED, NO_FORWARD, AT_LIMIT = 0, 1, 2  # plan's status
+
+
+@njit
+def error_coefficients(jac, tangent, next_joint_coefficient, residuals):
     """c_1..c_{p+1} [m per unit λ^m] of ε(λ) = Σ c_m |λ|^m (module docstring).
 
     ``next_joint_coefficient`` is a_{p+1} (n,), the normalized order-(p+1) joint coefficient
     (the leading joint's is 0); ``residuals`` (p+1,) the normalized residuals of orders 1..p+1."""
-    c = np.array(residuals, dtype=float)
-    mismatch = jac @ next_joint_coefficient
-    normal = mismatch - (mismatch @ tangent) * tangent
-    c[-1] += float(np.linalg.norm(normal))
+    c = residuals.astype(np.float64).copy()
+    mismatch = np.zeros(3)  # J a_{p+1}
+    for r in range(3):
+        for j in range(jac.shape[1]):
+            mismatch[r] += jac[r, j] * next_joint_coefficient[j]
+    along = mismatch[0] * tangent[0] + mismatch[1] * tangent[1] + mismatch[2] * tangent[2]
+    normal = 0.0
+    for r in range(3):
+        normal += (mismatch[r] - along * tangent[r]) ** 2
+    c[-1] += np.sqrt(normal)
     return c
 
 
-def predicted_error(coefficients: np.ndarray, lam: float) -> float:
+@njit
+def predicted_error(coefficients, lam):
     """ε(λ) = Σ_m c_m |λ|^m [m]."""
     x = abs(lam)
-    return float(sum(c * x ** (m + 1) for m, c in enumerate(coefficients)))
+    out = 0.0
+    for m in range(coefficients.shape[0] - 1, -1, -1):  # Horner in |λ|
+        out = (out + coefficients[m]) * x
+    return out
 
 
-def largest_step(coefficients: np.ndarray, budget: float, cap: float) -> float:
+@njit
+def largest_step(coefficients, budget, cap):
     """The largest |λ| ≤ ``cap`` with ε(λ) ≤ ``budget`` (ε is increasing in |λ|: Newton from the
     right, where each term alone reaches the budget, converges from above)."""
-    terms = [(m + 1, c) for m, c in enumerate(coefficients) if c > 0]
-    if not terms or predicted_error(coefficients, cap) <= budget:
+    if predicted_error(coefficients, cap) <= budget:
         return cap
-    x = min(min((budget / c) ** (1.0 / m) for m, c in terms), cap)
+    x = cap
+    for m in range(coefficients.shape[0]):
+        if coefficients[m] > 0:
+            x = min(x, (budget / coefficients[m]) ** (1.0 / (m + 1)))
     for _ in range(30):
-        value = sum(c * x**m for m, c in terms) - budget
-        slope = sum(m * c * x ** (m - 1) for m, c in terms)
+        value = -budget
+        slope = 0.0
+        for m in range(coefficients.shape[0]):
+            c = coefficients[m]
+            if c > 0:
+                value += c * x ** (m + 1)
+                slope += (m + 1) * c * x**m
         step = value / slope
         x -= step
         if abs(step) <= 1e-9 * x:
             break
-    return max(float(x), 0.0)
+    return max(x, 0.0)
 
 
-def lambda_within(fits, lam: float, iterations: int = 50) -> float:
-    """The largest λ' between 0 and ``lam`` (same sign) with ``fits(λ')`` true, by bisection,
-    given fits(0) is true and fits(lam) is false."""
-    lo, hi = 0.0, lam
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        if fits(mid):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+@njit
+def series_at(coefficients, lam):
+    """Σ_m c_m λ^m of a normalized series c (K+1,), by Horner."""
+    out = 0.0
+    for m in range(coefficients.shape[0] - 1, -1, -1):
+        out = out * lam + coefficients[m]
+    return out
 
 
-def lambda_to_reach(progress_of, target: float, lam: float, iterations: int = 60) -> float:
-    """The λ between 0 and ``lam`` where the increasing function progress_of(λ) reaches ``target``."""
-    lo, hi = 0.0, lam
-    for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        if progress_of(mid) < target:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+@njit
+def joints_at(a, lam):
+    """q(λ) = Σ_m a[:, m] λ^m (n,) of normalized joint series a (n, K+1)."""
+    q = np.empty(a.shape[0])
+    for j in range(a.shape[0]):
+        q[j] = series_at(a[j], lam)
+    return q
+
+
+@njit
+def _inside(a, lower, upper, lam):
+    for j in range(a.shape[0]):  # noqa: SIM110 (numba compiles no all() of a generator)
+        if not lower[j] <= series_at(a[j], lam) <= upper[j]:
+            return False
+    return True
+
+
+@njit
+def plan(a, sigma, coefficients, lead, scale, max_step, last_lam, budget, fixed_step, to_end, lower, upper):
+    """The signed step λ of the leading joint ``lead`` for the order-p series a (n, p+1), σ (p+1,)
+    (normalized, from the zero position) and the error coefficients c (p+1,).
+
+    λ moves forward along the path (the sign of s', or of s'' where s' dwells; NO_FORWARD
+    where neither moves P forward); its size is ``fixed_step`` if > 0, else the largest within
+    ``budget`` (:func:`largest_step`) under the cap: ``max_step`` on every joint's motion at
+    first order (scaled units), and GROWTH × ``last_lam`` (if > 0). Then, if s(λ) ≥ ``to_end``,
+    λ is shortened to end there (finishing); if q(λ) leaves [``lower``, ``upper``], to the
+    largest λ inside (bisection), AT_LIMIT where that is under 1 % of the step.
+
+    Returns (status, λ, finishing, the largest first-order ratio |dq_i/dλ| in scaled units)."""
+    p = sigma.shape[0] - 1
+    n = a.shape[0]
+    ratio = 0.0  # with q̃ = q / D: dq̃_i/dq̃_lead = (dq_i/dq_lead) D_lead / D_i
+    for j in range(n):
+        ratio = max(ratio, abs(a[j, 1]) * scale[lead] / scale[j])
+    if abs(sigma[1]) > 1e-9:
+        sign = 1.0 if sigma[1] > 0 else -1.0
+    elif p >= 2 and sigma[2] > 1e-9:
+        sign = 1.0  # the path variable dwells (s' = 0); P still moves forward at second order
+    else:
+        return NO_FORWARD, 0.0, False, ratio
+    cap = np.inf
+    for j in range(n):
+        cap = min(cap, scale[j] / max(abs(a[j, 1]), 1e-300))
+    cap *= max_step
+    if fixed_step > 0:
+        magnitude = fixed_step
+    else:
+        if last_lam > 0:
+            cap = min(cap, GROWTH * last_lam)
+        magnitude = largest_step(coefficients, budget, cap)
+    lam = sign * magnitude
+    finishing = False
+    if series_at(sigma, lam) >= to_end:  # do not run past the end: bisect s(λ) = to_end
+        lo, hi = 0.0, lam
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if series_at(sigma, mid) < to_end:
+                lo = mid
+            else:
+                hi = mid
+        lam = 0.5 * (lo + hi)
+        finishing = True
+    if not _inside(a, lower, upper, lam):  # the largest λ inside the limits, by bisection
+        lo, hi = 0.0, lam
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            if _inside(a, lower, upper, mid):
+                lo = mid
+            else:
+                hi = mid
+        if abs(lo) < 1e-2 * abs(lam):
+            return AT_LIMIT, lam, False, ratio
+        lam, finishing = lo, False
+    return PLANNED, lam, finishing, ratio

@@ -8,7 +8,7 @@ desired path R (closest point s_k):
    builds up (at d_k = 0 it is R itself);
 2. **leading joint** — kept while its rate is at least half the best joint's, else the best
    (:mod:`tracker.leading`), so the first-order ratios stay ≤ 2 in length-scaled units;
-3. **speed ratios** of order p + 1 at q_k (:func:`tracker.coordination.solve_local`): the motion uses
+3. **speed ratios** of order p + 1 at q_k (:func:`tracker.coordination.solve`): the motion uses
    orders 1..p; order p + 1 predicts the step's error (:mod:`tracker.stepping`);
 4. **step size** — the largest |λ| whose predicted error keeps the distance under the limit's
    budget, bounded by ``max_step`` (on every joint's motion, in scaled units), twice the last
@@ -28,14 +28,15 @@ Timing is not part of this: the result is a joint *path*; see :mod:`tracker.timi
 
 from __future__ import annotations
 
+import math
 from collections import deque
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from .chain import Chain
 from .checks import check_fraction, check_order, check_positive
-from .coordination import SpeedRatios, solve_local
+from .coordination import SpeedRatios, solve, speed_ratios_of
 from .correction import corrective_derivatives, travel_derivatives
 from .exceptions import (
     InvalidOrderError,
@@ -45,16 +46,14 @@ from .exceptions import (
     PointNotOnPathError,
 )
 from .jets import factorials
-from .leading import choose_leading, jacobian_rank, keep_or_switch, largest_ratio, lead_scores
 from .paths import ClosestPoint, Path
 from .result import TrackResult
-from .stepping import error_coefficients, lambda_to_reach, lambda_within, largest_step, predicted_error
+from .stepping import AT_LIMIT, NO_FORWARD, error_coefficients, joints_at, plan, predicted_error, series_at
 
 SAFETY = 0.25  # a step may add at most this share of error_limit to the distance (predicted)
 TARGET = 0.75  # ... and the predicted distance after it stays under this share
 DECAY_STEPS = 2.0  # the corrective path's decay length ℓ is this many steps' arc length,
 MIN_DECAY_OFFSETS = 20.0  # and at least this many offsets (tangent tilt |e|/ℓ ≤ 0.05)
-GROWTH = 2.0  # a step at most this many times the previous one
 MAX_RETRIES = 30  # halvings of a step measured over the limit before giving up
 STALL_STEPS, STALL_SHARE = 5, 1e-4  # stalled: this many steps each below this share of the longest
 LARGEST_STEP = 10.0  # [rad, or length scales] the largest step or max_step accepted
@@ -174,20 +173,12 @@ class Tracker:
             self.path, near.s, offset, self._decay_length(distance), self.order + 1, self.direction
         )
 
-    def choose_lead(self, jac: np.ndarray, tangent: np.ndarray, rank: int) -> int:
-        """The leading joint for this step (:func:`tracker.leading.keep_or_switch`)."""
-        if self.fixed_leading and self.lead is not None:
-            return self.lead
-        scale = self.chain.joint_scale
-        best = int(choose_leading(jac, tangent, scale, rank))
-        return keep_or_switch(lead_scores(jac, tangent, scale), self.lead, best)
-
     def budget(self, distance: float) -> float:
         """The error a step may add [m]: SAFETY·limit, less where P is already off the path,
         so that the predicted distance after the step, ρ d + ε, stays under TARGET·limit."""
         rho = 1.0
         if self._last_arc and distance > 0:
-            rho = float(np.exp(-self._last_arc / self._decay_length(distance)))
+            rho = math.exp(-self._last_arc / self._decay_length(distance))
         return max(min(SAFETY * self.error_limit, TARGET * self.error_limit - rho * distance), 0.02 * self.error_limit)
 
     # -- one step --------------------------------------------------------------------------
@@ -195,69 +186,40 @@ class Tracker:
         """One step from pose q (P = ``point``, closest point ``near``) towards arc length ``end``."""
         chain, p = self.chain, self.order
         derivs = self.followed_derivatives(point, near)
-        tangent = derivs[1] / np.linalg.norm(derivs[1])
-        jac = chain.kinematics.jacobian(q)
-        rank = int(jacobian_rank(jac, chain.joint_scale))
-        lead = self.choose_lead(jac, tangent, rank)
-        try:  # in σ, the arc length of R from s_k (the corrective path is not unit-speed)
-            full = solve_local(chain, q, derivs, p + 1, lead, 0.0, jac=jac, rank=rank, arc_length=False)
+        fixed = self.lead if self.fixed_leading and self.lead is not None else -1
+        current = -1 if self.lead is None else self.lead
+        # in σ, the arc length of R from s_k (the corrective path is not unit-speed)
+        solution = solve(chain, q, derivs / factorials(p + 2)[:, None], p + 1, fixed, current)
+        rank, lead = solution.rank, solution.lead
+        try:
+            ratios = speed_ratios_of(chain, q, solution, 0.0, order=p)
         except LeadingJointDwellError as e:
             return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
-        fact = factorials(p + 2)
-        ratios = replace(
-            full, ratios=full.ratios[:, :p], arc_length_rates=full.arc_length_rates[:p], residuals=full.residuals[:p]
-        )
-        coefficients = error_coefficients(jac, tangent, full.ratios[:, p] / fact[p + 1], full.residuals / fact[1:])
-        rates = ratios.arc_length_rates
-        if abs(rates[0]) > 1e-9:
-            sign = float(np.sign(rates[0]))
-        elif p >= 2 and rates[1] > 1e-9:
-            sign = 1.0  # the path variable dwells (s' = 0); P still moves forward at second order
-        else:
+        coefficients = error_coefficients(solution.jac, solution.tangent, solution.a[:, p + 1], solution.residuals)
+        a, sigma = solution.a[:, : p + 1], solution.sigma[: p + 1]  # the order-p series, normalized
+        status, lam, finishing, max_ratio = plan(
+            a, sigma, coefficients, lead, chain.joint_scale, self.max_step, self._last_lam or 0.0,
+            self.budget(near.distance), self.step_size or 0.0, abs(end - near.s), chain.lower_limits,
+            chain.upper_limits,
+        )  # fmt: skip
+        if status == NO_FORWARD:
             return Stop(
                 "unreachable",
                 f"P cannot move forward along the path at s = {near.s:.6g} m (a dwell of "
                 f"every joint, or the edge of the workspace; Jacobian rank {rank})",
             )
-        first = ratios.ratios[:, 0]
-        scale = chain.joint_scale
-        cap = self.max_step * float(np.min(scale / np.maximum(np.abs(first), 1e-300)))
-        distance = near.distance
-        if self.step_size is None:
-            if self._last_lam:
-                cap = min(cap, GROWTH * self._last_lam)
-            magnitude = largest_step(coefficients, self.budget(distance), cap)
-        else:
-            magnitude = self.step_size
-        lam = sign * magnitude
-
-        def progress_of(lam_):
-            return float(ratios.arc_length(lam_))  # arc length along the followed path, s(0) = 0
-
-        to_end = abs(end - near.s)
-        finishing = False
-        if progress_of(lam) >= to_end:  # do not run past the end
-            lam = lambda_to_reach(progress_of, to_end, lam)
-            finishing = True
-        lower, upper = chain.lower_limits, chain.upper_limits
-
-        def inside(lam_):
-            q_ = ratios.joint_positions(lam_)
-            return bool(np.all((q_ >= lower) & (q_ <= upper)))
-
-        if not inside(lam):
-            fitted = lambda_within(inside, lam)
-            if abs(fitted) < 1e-2 * abs(lam):
-                q_try = ratios.joint_positions(lam)
-                names = [chain.joint_names[j] for j in np.flatnonzero((q_try < lower) | (q_try > upper))]
-                return Stop("joint limit", f"{names} at their limits at s = {near.s:.6g} m")
-            lam, finishing = fitted, False
+        if status == AT_LIMIT:
+            q_try = joints_at(a, lam)
+            beyond = (q_try < chain.lower_limits) | (q_try > chain.upper_limits)
+            names = [chain.joint_names[j] for j in np.flatnonzero(beyond)]
+            return Stop("joint limit", f"{names} at their limits at s = {near.s:.6g} m")
         retries = 0
+        lo, hi = self.path.s_range
         while True:
-            q_new = ratios.joint_positions(lam)
+            q_new = joints_at(a, lam)
             point_new = chain.kinematics.positions(q_new)
-            s_guess = near.s + self.direction * progress_of(lam)
-            near_new = self.path.closest(point_new, s_guess=float(np.clip(s_guess, *self.path.s_range)))
+            s_guess = near.s + self.direction * series_at(sigma, lam)
+            near_new = self.path.closest(point_new, s_guess=min(max(s_guess, lo), hi))
             advanced = self.direction * (near_new.s - near.s) > 0
             if near_new.distance <= self.error_limit and advanced:
                 break
@@ -267,7 +229,7 @@ class Tracker:
             finishing = False
             retries += 1
         if not finishing:
-            self._last_arc, self._last_lam = abs(progress_of(lam)), abs(lam)
+            self._last_arc, self._last_lam = abs(series_at(sigma, lam)), abs(lam)
         if not self.fixed_leading or self.lead is None:
             self.lead = lead
         return Step(
@@ -277,7 +239,7 @@ class Tracker:
             float(lam),
             lead,
             ratios,
-            largest_ratio(first, lead, scale),
+            max_ratio,
             predicted_error(coefficients, lam),
             retries,
             finishing,
