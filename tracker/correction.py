@@ -6,7 +6,7 @@ At every step the tracker follows, from the point P actually reached, the correc
 
 where s_c is the closest point of the desired path R to P, e_0 = P − R(s_c) the offset
 (e_0 ⊥ R'(s_c)), d = ±1 the direction of travel and ℓ the decay length. C(0) = P exactly, so
-the speed ratios are solved on C's own geometry at P (:func:`corrective_derivatives`, in R's
+the speed ratios are solved on C's own geometry at P (:func:`corrective_coefficients`, in R's
 arc length σ), and C
 approaches R exponentially: its tangent differs from R's by at most |e_0|/ℓ and its curvature
 by about |e_0|/ℓ², both small when ℓ is many offsets long (the tracker takes ℓ ≥ 20 |e_0|).
@@ -24,28 +24,27 @@ tracker measures the distance after every step anyway.
 
 from __future__ import annotations
 
-import numpy as np
-
-from .paths import Path
+from .compiled import njit
 
 
-def travel_derivatives(desired: Path, s: float, order: int, direction: int = 1) -> np.ndarray:
-    """Arc-length derivatives (order+1, 3) of σ ↦ R(s + dσ) at σ = 0 (d = ±1: the direction of travel)."""
-    derivs = desired.derivatives(s, order)
-    if direction < 0:
-        derivs = derivs * (-1.0) ** np.arange(order + 1)[:, None]
-    return derivs
-
-
-def corrective_derivatives(
-    desired: Path, s: float, offset, decay_length: float, order: int, direction: int = 1
-) -> np.ndarray:
-    """Derivatives (order+1, 3) in σ at σ = 0 of C(σ) = R(s + dσ) + exp(−σ/ℓ)·offset:
-    C^{(j)}(0) = d^j R^{(j)}(s) + offset (−1/ℓ)^j.
+@njit
+def corrective_coefficients(derivatives, offset, decay_length, direction):
+    """Normalized coefficients ρ_j = C^{(j)}(0)/j! (order+1, 3) in σ at σ = 0 of
+    C(σ) = R(s + dσ) + exp(−σ/ℓ)·offset, from R's arc-length derivatives at s (rows 0..order):
+    C^{(j)}(0) = d^j R^{(j)}(s) + offset (−1/ℓ)^j. A zero offset gives R itself, in the
+    direction of travel d = ±1.
 
     σ is R's arc length, not C's (|C'| = √(1 + |e|²/ℓ²) off the path): the speed ratios are
-    solved in this parameter (``solve_local(..., arc_length=False)``), so their arc-length rates
-    are rates of R's own arc length and no series reversion is needed."""
-    derivs = travel_derivatives(desired, s, order, direction)
-    decay = (-1.0 / decay_length) ** np.arange(order + 1)
-    return derivs + np.asarray(offset, dtype=float)[None, :] * decay[:, None]
+    solved in this parameter (:func:`tracker.coordination.solve` takes any regular parameter),
+    so their arc-length rates are rates of R's own arc length and no series reversion is needed."""
+    rows = derivatives.shape[0]
+    out = derivatives.copy()
+    sign, decay, factorial = 1.0, 1.0, 1.0
+    for j in range(rows):
+        if j > 0:
+            sign *= direction
+            decay *= -1.0 / decay_length
+            factorial *= j
+        for r in range(3):
+            out[j, r] = (sign * derivatives[j, r] + offset[r] * decay) / factorial
+    return out

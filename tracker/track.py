@@ -37,7 +37,7 @@ import numpy as np
 from .chain import Chain
 from .checks import check_fraction, check_order, check_positive
 from .coordination import SpeedRatios, solve, speed_ratios_of
-from .correction import corrective_derivatives, travel_derivatives
+from .correction import corrective_coefficients
 from .exceptions import (
     InvalidOrderError,
     InvalidParameterError,
@@ -45,7 +45,6 @@ from .exceptions import (
     LeadingJointDwellError,
     PointNotOnPathError,
 )
-from .jets import factorials
 from .paths import ClosestPoint, Path
 from .result import TrackResult
 from .stepping import AT_LIMIT, NO_FORWARD, error_coefficients, joints_at, plan, predicted_error, series_at
@@ -161,17 +160,16 @@ class Tracker:
         arc = self._last_arc if self._last_arc else self.error_limit * 10.0
         return max(DECAY_STEPS * arc, MIN_DECAY_OFFSETS * distance)
 
-    def followed_derivatives(self, point: np.ndarray, near: ClosestPoint) -> np.ndarray:
-        """Derivatives (order+2, 3) at P, in R's arc length σ from s_k, of the path followed
-        from P: R in the direction of travel, or the corrective path once P is off R
+    def followed_coefficients(self, point: np.ndarray, near: ClosestPoint) -> np.ndarray:
+        """Normalized coefficients (order+2, 3) at P, in R's arc length σ from s_k, of the path
+        followed from P: R in the direction of travel, or the corrective path once P is off R
         (:mod:`tracker.correction`)."""
         offset = point - near.point
-        distance = float(np.linalg.norm(offset))
+        distance = near.distance
         if distance <= max(self.correct_at * self.error_limit, 1e-12 * self.error_limit):
-            return travel_derivatives(self.path, near.s, self.order + 1, self.direction)
-        return corrective_derivatives(
-            self.path, near.s, offset, self._decay_length(distance), self.order + 1, self.direction
-        )
+            offset = offset * 0.0
+        derivatives = self.path.derivatives(near.s, self.order + 1)
+        return corrective_coefficients(derivatives, offset, self._decay_length(distance), float(self.direction))
 
     def budget(self, distance: float) -> float:
         """The error a step may add [m]: SAFETY·limit, less where P is already off the path,
@@ -185,11 +183,10 @@ class Tracker:
     def step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float) -> Step | Stop:
         """One step from pose q (P = ``point``, closest point ``near``) towards arc length ``end``."""
         chain, p = self.chain, self.order
-        derivs = self.followed_derivatives(point, near)
+        taylor = self.followed_coefficients(point, near)  # in σ, the arc length of R from s_k
         fixed = self.lead if self.fixed_leading and self.lead is not None else -1
         current = -1 if self.lead is None else self.lead
-        # in σ, the arc length of R from s_k (the corrective path is not unit-speed)
-        solution = solve(chain, q, derivs / factorials(p + 2)[:, None], p + 1, fixed, current)
+        solution = solve(chain, q, taylor, p + 1, fixed, current)
         rank, lead = solution.rank, solution.lead
         try:
             ratios = speed_ratios_of(chain, q, solution, 0.0, order=p)
