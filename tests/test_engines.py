@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from problems import ROOT, SPATIAL_3R, random_frame, write_random_chain
 
 import tracker as tk
@@ -27,7 +28,8 @@ for urdf, seed in {cases!r}:
     helix = tk.Helix.from_frenet(chain.position(q0), t, n, 0.7, 0.3)
     series = rng.normal(size=(chain.n_joints, 12)) * 0.5  # joints × orders
     ratios = tk.speed_ratios(chain, q0, helix, 8)
-    out.append({{"derivatives": chain.position_derivatives(q0, series, 12).tolist(),
+    run = tk.track(chain, q0, helix, 3, error_limit=1e-9, length=0.05)
+    out.append({{"track": run.q.tolist(), "derivatives": chain.position_derivatives(q0, series, 12).tolist(),
                 "jacobian": chain.kinematics.jacobian(q0).tolist(), "ratios": ratios.ratios.tolist(),
                 "rates": ratios.arc_length_rates.tolist(), "leading": ratios.leading}})
 import types
@@ -37,9 +39,10 @@ print(json.dumps({{"interpreted": isinstance(compiled.solve_batch, types.Functio
 
 
 def test_kernels_as_plain_python_equal_the_compiled_ones(tmp_path):
-    """Derivatives (order 12), Jacobians and speed ratios (order 8) on random chains with
-    prismatic and continuous joints: the kernels interpreted by Python (NUMBA_DISABLE_JIT=1, for
-    debugging) equal the compiled ones to 1e-12 relative — one code, two ways of running it."""
+    """Derivatives (order 12), Jacobians, speed ratios (order 8) and a tracked run (the step
+    control's kernels) on random chains with prismatic and continuous joints: the kernels
+    interpreted by Python (NUMBA_DISABLE_JIT=1, for debugging) equal the compiled ones to 1e-12
+    relative (the run to 1e-9) — one code, two ways of running it."""
     rng = np.random.default_rng(5)
     cases = []
     for kinds in (None, ["prismatic", "revolute", "continuous"], ["revolute", "prismatic", "prismatic"]):
@@ -55,6 +58,9 @@ def test_kernels_as_plain_python_equal_the_compiled_ones(tmp_path):
         results.append(json.loads(proc.stdout.strip().splitlines()[-1]))
     assert results[0]["interpreted"] and not results[1]["interpreted"]
     for plain, fast in zip(results[0]["cases"], results[1]["cases"], strict=False):
+        assert len(plain["track"]) == len(fast["track"]) > 3
+        # a run of ~100 steps carries last-bit differences of libm (numba's pow, cos) forward: 1e-9
+        np.testing.assert_allclose(np.array(plain["track"]), np.array(fast["track"]), rtol=1e-9, atol=1e-9)
         for key in ("derivatives", "jacobian", "ratios", "rates"):
             a, b = np.array(plain[key]), np.array(fast[key])
             np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(b).max()))
@@ -97,3 +103,43 @@ def test_workspace_map_flags_dwells_and_singular_poses():
     assert result.rank[straight] == 2 and np.all(np.delete(result.rank, straight) == 3)
     assert result.condition[straight - 10] > result.condition[straight - 40]
     assert result.condition[straight + 10] > result.condition[straight + 40]
+
+
+def test_the_one_call_solve_equals_the_general_route(tmp_path):
+    """coordination.solve's compiled regular case (Jacobian, certificate, leading joint, matrix and
+    solve in one call) gives what the general route gives — the batch solve with the leading joint
+    chosen by tracker.leading (kept or switched from a current one) — on random chains, poses,
+    paths and current leaders, including prismatic joints and 2-joint planar chains."""
+    from tracker.coordination import solve, solve_coefficients
+    from tracker.jets import factorials
+    from tracker.leading import choose_leading, keep_or_switch, lead_scores
+
+    rng = np.random.default_rng(11)
+    kinds = (None, ["prismatic", "revolute", "continuous"], ["revolute", "prismatic"], ["revolute", "revolute"])
+    chains = [write_random_chain(tmp_path, rng, kinds=k) for k in kinds for _ in range(3)]
+    compared = 0
+    for i in range(60):
+        chain = chains[i % len(chains)]
+        n = chain.n_joints
+        q0 = rng.uniform(-1.5, 1.5, n)
+        order = int(rng.integers(1, 8))
+        derivs = rng.normal(size=(order + 1, 3))
+        derivs[1] *= rng.uniform(0.3, 3.0) / np.linalg.norm(derivs[1])  # any regular parameter
+        taylor = derivs / factorials(order + 1)[:, None]
+        current = int(rng.integers(-1, n))
+        got = solve(chain, q0, taylor, order, -1, current)
+        jac = chain.kinematics.jacobian(q0)
+        tangent = taylor[1] / np.linalg.norm(taylor[1])
+        best = int(choose_leading(jac, tangent, chain.joint_scale))
+        lead = keep_or_switch(lead_scores(jac, tangent, chain.joint_scale), None if current < 0 else current, best)
+        assert got.lead == lead
+        a, sigma, residuals, condition, _ = solve_coefficients(
+            chain, q0[None], taylor[None], np.array([lead]), order, jac[None]
+        )
+        scale = max(1.0, np.abs(a).max())
+        np.testing.assert_allclose(got.a, a[0], rtol=1e-12, atol=1e-12 * scale)
+        np.testing.assert_allclose(got.sigma, sigma[0], rtol=1e-12, atol=1e-12 * scale)
+        np.testing.assert_allclose(got.residuals, residuals[0], atol=1e-12 * scale)
+        assert got.condition == pytest.approx(condition[0], rel=1e-12)
+        compared += 1
+    assert compared == 60
