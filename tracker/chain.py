@@ -16,6 +16,7 @@ q(λ) = q0 + Σ_i q^{(i)} λ^i / i!:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -87,8 +88,9 @@ class Chain:
         )
 
     # -- description ---------------------------------------------------------------------
-    @property
+    @cached_property
     def joint_names(self) -> list[str]:
+        """The chain's joints, root to tip (one list, shared by every result: do not modify it)."""
         return [j.name for j in self.joints]
 
     @property
@@ -133,6 +135,9 @@ class Chain:
         """A joint vector of this chain: n finite numbers, root to tip; with ``within_limits``, each
         inside its joint's [lower, upper] (to :data:`LIMIT_TOLERANCE`), else :class:`JointLimitError`
         naming the joint, its value and its limits."""
+        usual = type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self.n_joints,)
+        if usual and math.isfinite(q.sum()) and (not within_limits or self._inside(q.tolist())):
+            return q  # the usual case, checked at once
         try:
             arr = np.asarray(q, dtype=float)
         except (TypeError, ValueError, OverflowError) as e:
@@ -158,6 +163,13 @@ class Chain:
                         joint.upper,
                     )
         return arr
+
+    @cached_property
+    def _bounds(self) -> list[tuple[float, float]]:
+        return [(j.lower - LIMIT_TOLERANCE, j.upper + LIMIT_TOLERANCE) for j in self.joints]
+
+    def _inside(self, values: list[float]) -> bool:
+        return all(lo <= v <= hi for v, (lo, hi) in zip(values, self._bounds, strict=True))
 
     def to_pinocchio(self, q) -> np.ndarray:
         """Pinocchio's configuration vector of the reduced model for joint coordinates q."""

@@ -383,7 +383,8 @@ def speed_ratios(
     if s is None:
         s = path.closest(point).s
     derivatives = path.derivatives(float(s), order)
-    distance = float(np.linalg.norm(derivatives[0] - point))
+    gap = derivatives[0] - point
+    distance = math.sqrt(gap @ gap)
     if distance > tol:
         raise PointNotOnPathError(
             f"the tracked point {np.round(point, 6).tolist()} is {distance:.3g} m from the path at s = {s:.6g} "
