@@ -107,9 +107,27 @@ def _inside(a, lower, upper, lam):
 
 
 @njit
-def plan(a, sigma, coefficients, lead, scale, max_step, last_lam, budget, fixed_step, to_end, lower, upper):
-    """The signed step λ of the leading joint ``lead`` for the order-p series a (n, p+1), σ (p+1,)
-    (normalized, from the zero position) and the error coefficients c (p+1,).
+def plan(
+    a_next,
+    sigma_next,
+    residuals,
+    jac,
+    tangent,
+    lead,
+    scale,
+    max_step,
+    last_lam,
+    budget,
+    fixed_step,
+    to_end,
+    lower,
+    upper,
+):
+    """The signed step λ of the leading joint ``lead`` from the order-(p+1) solve at the zero
+    position: normalized joint coefficients ``a_next`` (n, p+2), path-parameter coefficients
+    ``sigma_next`` (p+2,) and residuals (p+1,), with the Jacobian and unit tangent there. The
+    motion uses the order-p series a = a_next[:, :p+1], σ = sigma_next[:p+1]; order p+1 gives
+    the error coefficients c (:func:`error_coefficients`).
 
     λ moves forward along the path (the sign of s', or of s'' where s' dwells; NO_FORWARD
     where neither moves P forward); its size is ``fixed_step`` if > 0, else the largest within
@@ -118,8 +136,11 @@ def plan(a, sigma, coefficients, lead, scale, max_step, last_lam, budget, fixed_
     λ is shortened to end there (finishing); if q(λ) leaves [``lower``, ``upper``], to the
     largest λ inside (bisection), AT_LIMIT where that is under 1 % of the step.
 
-    Returns (status, λ, finishing, the largest first-order ratio |dq_i/dλ| in scaled units)."""
-    p = sigma.shape[0] - 1
+    Returns (status, λ, finishing, the largest first-order ratio |dq_i/dλ| in scaled units, c,
+    q(λ) and s(λ))."""
+    p = sigma_next.shape[0] - 2
+    a, sigma = a_next[:, : p + 1], sigma_next[: p + 1]
+    coefficients = error_coefficients(jac, tangent, a_next[:, p + 1], residuals)
     n = a.shape[0]
     ratio = 0.0  # with q̃ = q / D: dq̃_i/dq̃_lead = (dq_i/dq_lead) D_lead / D_i
     for j in range(n):
@@ -129,7 +150,7 @@ def plan(a, sigma, coefficients, lead, scale, max_step, last_lam, budget, fixed_
     elif p >= 2 and sigma[2] > 1e-9:
         sign = 1.0  # the path variable dwells (s' = 0); P still moves forward at second order
     else:
-        return NO_FORWARD, 0.0, False, ratio
+        return NO_FORWARD, 0.0, False, ratio, coefficients, a[:, 0].copy(), 0.0
     cap = np.inf
     for j in range(n):
         cap = min(cap, scale[j] / max(abs(a[j, 1]), 1e-300))
@@ -161,6 +182,6 @@ def plan(a, sigma, coefficients, lead, scale, max_step, last_lam, budget, fixed_
             else:
                 hi = mid
         if abs(lo) < 1e-2 * abs(lam):
-            return AT_LIMIT, lam, False, ratio
+            return AT_LIMIT, lam, False, ratio, coefficients, joints_at(a, lam), series_at(sigma, lam)
         lam, finishing = lo, False
-    return PLANNED, lam, finishing, ratio
+    return PLANNED, lam, finishing, ratio, coefficients, joints_at(a, lam), series_at(sigma, lam)

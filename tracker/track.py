@@ -47,7 +47,7 @@ from .exceptions import (
 )
 from .paths import ClosestPoint, Path
 from .result import TrackResult
-from .stepping import AT_LIMIT, NO_FORWARD, error_coefficients, joints_at, plan, predicted_error, series_at
+from .stepping import AT_LIMIT, NO_FORWARD, joints_at, plan, predicted_error, series_at
 
 SAFETY = 0.25  # a step may add at most this share of error_limit to the distance (predicted)
 TARGET = 0.75  # ... and the predicted distance after it stays under this share
@@ -192,12 +192,11 @@ class Tracker:
             ratios = speed_ratios_of(chain, q, solution, 0.0, order=p)
         except LeadingJointDwellError as e:
             return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
-        coefficients = error_coefficients(solution.jac, solution.tangent, solution.a[:, p + 1], solution.residuals)
         a, sigma = solution.a[:, : p + 1], solution.sigma[: p + 1]  # the order-p series, normalized
-        status, lam, finishing, max_ratio = plan(
-            a, sigma, coefficients, lead, chain.joint_scale, self.max_step, self._last_lam or 0.0,
-            self.budget(near.distance), self.step_size or 0.0, abs(end - near.s), chain.lower_limits,
-            chain.upper_limits,
+        status, lam, finishing, max_ratio, coefficients, q_new, progress = plan(
+            solution.a, solution.sigma, solution.residuals, solution.jac, solution.tangent, lead, chain.joint_scale,
+            self.max_step, self._last_lam or 0.0, self.budget(near.distance), self.step_size or 0.0,
+            abs(end - near.s), chain.lower_limits, chain.upper_limits,
         )  # fmt: skip
         if status == NO_FORWARD:
             return Stop(
@@ -206,16 +205,14 @@ class Tracker:
                 f"every joint, or the edge of the workspace; Jacobian rank {rank})",
             )
         if status == AT_LIMIT:
-            q_try = joints_at(a, lam)
-            beyond = (q_try < chain.lower_limits) | (q_try > chain.upper_limits)
+            beyond = (q_new < chain.lower_limits) | (q_new > chain.upper_limits)
             names = [chain.joint_names[j] for j in np.flatnonzero(beyond)]
             return Stop("joint limit", f"{names} at their limits at s = {near.s:.6g} m")
         retries = 0
         lo, hi = self.path.s_range
         while True:
-            q_new = joints_at(a, lam)
             point_new = chain.kinematics.positions(q_new)
-            s_guess = near.s + self.direction * series_at(sigma, lam)
+            s_guess = near.s + self.direction * progress
             near_new = self.path.closest(point_new, s_guess=min(max(s_guess, lo), hi))
             advanced = self.direction * (near_new.s - near.s) > 0
             if near_new.distance <= self.error_limit and advanced:
@@ -225,8 +222,9 @@ class Tracker:
             lam *= 0.5
             finishing = False
             retries += 1
+            q_new, progress = joints_at(a, lam), series_at(sigma, lam)
         if not finishing:
-            self._last_arc, self._last_lam = abs(series_at(sigma, lam)), abs(lam)
+            self._last_arc, self._last_lam = abs(progress), abs(lam)
         if not self.fixed_leading or self.lead is None:
             self.lead = lead
         return Step(
