@@ -235,17 +235,23 @@ def jacobian_batch(tensor, prismatic, q):
 
 
 @njit
-def _certified_volume(m, k, scale):
-    """|det| (k = 3) or |c_1 × c_2| (k = 2) of the 3×k matrix m with its columns scaled by
-    ``scale``, over ‖·‖_F^k: a lower bound of σ_min/σ_max up to a constant (σ_min ≥ |det|/σ_1^(k-1),
-    σ_1 ≤ ‖·‖_F), so a vanishing column counts as singular (see tracker.leading)."""
-    c = np.empty((3, k))
+def _scaled(m, k, scale, c):
+    """c = the first k columns of the 3×k matrix m times ``scale``; returns ‖c‖_F."""
     frob = 0.0
     for i in range(k):
         for r in range(3):
             c[r, i] = m[r, i] * scale[i]
             frob += c[r, i] ** 2
-    frob = np.sqrt(frob)
+    return np.sqrt(frob)
+
+
+@njit
+def _certified_volume(m, k, scale):
+    """|det| (k = 3) or |c_1 × c_2| (k = 2) of the 3×k matrix m with its columns scaled by
+    ``scale``, over ‖·‖_F^k: a lower bound of σ_min/σ_max up to a constant (σ_min ≥ |det|/σ_1^(k-1),
+    σ_1 ≤ ‖·‖_F), so a vanishing column counts as singular (see tracker.leading)."""
+    c = np.empty((3, k))
+    frob = _scaled(m, k, scale, c)
     x = c[1, 0] * c[2, 1] - c[2, 0] * c[1, 1]
     y = c[2, 0] * c[0, 1] - c[0, 0] * c[2, 1]
     z = c[0, 0] * c[1, 1] - c[1, 0] * c[0, 1]
@@ -271,12 +277,7 @@ def _lead_scores(jac, tangent, scale, dead_rtol, regular_rtol, scores, c):
     than dead_rtol·‖J̃‖_F); returns the best joint and whether its score counts (above
     regular_rtol·‖J̃‖_F^(n-1))."""
     n = jac.shape[1]
-    frob = 0.0
-    for j in range(n):
-        for r in range(3):
-            c[r, j] = jac[r, j] * scale[j]
-            frob += c[r, j] ** 2
-    frob = np.sqrt(frob)
+    frob = _scaled(jac, n, scale, c)
     t0, t1, t2 = tangent[0], tangent[1], tangent[2]
     for j in range(n):
         scores[j] = 0.0
