@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 
@@ -211,8 +212,7 @@ def solve_coefficients(
     return a, sigma, residuals, condition, lead
 
 
-@dataclass(frozen=True)
-class Solution:
+class Solution(NamedTuple):
     """The raw solve of one pose (:func:`solve`): the Jacobian ``jac`` (3, n) and its ``rank``,
     the leading joint ``lead``, normalized joint coefficients ``a`` (n, K+1), arc-length (or
     path-parameter) coefficients ``sigma`` (K+1,), normalized ``residuals`` (K,) and the
