@@ -235,3 +235,30 @@ def test_interrupted_save_leaves_no_file(tmp_path, helix_runs, monkeypatch):
     with pytest.raises(tk.OutputFileError, match="disk full"):
         run.save(tmp_path / "run.npz")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("order", [1, 3, 6])
+def test_the_stored_series_reproduce_every_step(order):
+    """Each step's stored speed ratios (joint × order, as d^i q/dλ^i) and its λ give the next pose:
+    q_{k+1} = q_k + Σ_i ratios[k][:, i-1] λ_k^i / i!, with the leading joint's row [1, 0, …];
+    and the step's own SpeedRatios (Tracker.step) are the stored ones."""
+    from math import factorial
+
+    chain = paper_chain()
+    path, q0 = workspace_helix_start(chain)
+    run = tk.track(chain, q0, path, order, error_limit=1e-6, length=0.3)
+    assert run.n_steps > 3 and run.stop_reason == "end of path"
+    fact = np.array([factorial(i) for i in range(1, order + 1)])
+    for k in range(run.n_steps):
+        lam = run.lambdas[k]
+        moved = run.q[k] + run.ratios[k] @ (lam ** np.arange(1, order + 1) / fact)
+        np.testing.assert_allclose(moved, run.q[k + 1], rtol=0, atol=1e-12)
+        lead = run.leading[k]
+        np.testing.assert_array_equal(run.ratios[k][lead], np.eye(order)[0])
+    tracker = tk.Tracker(chain, path, order, 1e-6)
+    point = chain.kinematics.positions(q0)
+    near = path.closest(point)
+    made = tracker.step(q0, point, near, near.s + 0.3)
+    np.testing.assert_allclose(made.ratios.ratios, run.ratios[0], rtol=1e-12)
+    np.testing.assert_allclose(made.ratios.arc_length_rates, run.arc_length_rates[0], rtol=1e-12)
+    assert made.ratios.leading == chain.joint_names[run.leading[0]]

@@ -435,22 +435,31 @@ def solve_pose(tensor, prismatic, scale, q0, taylor, fixed, current, switch_shar
 
 
 @njit
+def position(tensor, prismatic, q, u, out):
+    """P (3,) at pose q (n,) into ``out``: the multilinear form contracted with each joint's
+    basis u (n, 3, scratch)."""
+    n = q.shape[0]
+    for j in range(n):
+        u[j, 0] = 1.0
+        u[j, 1] = q[j] if prismatic[j] else np.cos(q[j])
+        u[j, 2] = 0.0 if prismatic[j] else np.sin(q[j])
+    out[:] = 0.0
+    for x in range(3**n):
+        prod = 1.0
+        rem = x
+        for j in range(n - 1, -1, -1):
+            prod *= u[j, rem % 3]
+            rem //= 3
+        for r in range(3):
+            out[r] += tensor[r, x] * prod
+
+
+@njit
 def position_batch(tensor, prismatic, q):
-    """P (B, 3) at poses q (B, n): the multilinear form contracted with each joint's basis."""
+    """P (B, 3) at poses q (B, n)."""
     batch, n = q.shape
     out = np.zeros((batch, 3))
     u = np.zeros((n, 3))
     for b in range(batch):
-        for j in range(n):
-            u[j, 0] = 1.0
-            u[j, 1] = q[b, j] if prismatic[j] else np.cos(q[b, j])
-            u[j, 2] = 0.0 if prismatic[j] else np.sin(q[b, j])
-        for x in range(3**n):
-            prod = 1.0
-            rem = x
-            for j in range(n - 1, -1, -1):
-                prod *= u[j, rem % 3]
-                rem //= 3
-            for r in range(3):
-                out[b, r] += tensor[r, x] * prod
+        position(tensor, prismatic, q[b], u, out[b])
     return out

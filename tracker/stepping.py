@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .compiled import njit
+from .compiled import njit, position
 
 GROWTH = 2.0  # a step at most this many times the previous one
 PLANNED, NO_FORWARD, AT_LIMIT = 0, 1, 2  # plan's status
@@ -122,6 +122,8 @@ def plan(
     to_end,
     lower,
     upper,
+    tensor,
+    prismatic,
 ):
     """The signed step λ of the leading joint ``lead`` from the order-(p+1) solve at the zero
     position: normalized joint coefficients ``a_next`` (n, p+2), path-parameter coefficients
@@ -137,7 +139,7 @@ def plan(
     largest λ inside (bisection), AT_LIMIT where that is under 1 % of the step.
 
     Returns (status, λ, finishing, the largest first-order ratio |dq_i/dλ| in scaled units, c,
-    q(λ) and s(λ))."""
+    q(λ), s(λ) and P(q(λ)), the chain's point there (its multilinear form ``tensor``, ``prismatic``)."""
     p = sigma_next.shape[0] - 2
     a, sigma = a_next[:, : p + 1], sigma_next[: p + 1]
     coefficients = error_coefficients(jac, tangent, a_next[:, p + 1], residuals)
@@ -150,7 +152,7 @@ def plan(
     elif p >= 2 and sigma[2] > 1e-9:
         sign = 1.0  # the path variable dwells (s' = 0); P still moves forward at second order
     else:
-        return NO_FORWARD, 0.0, False, ratio, coefficients, a[:, 0].copy(), 0.0
+        return NO_FORWARD, 0.0, False, ratio, coefficients, a[:, 0].copy(), 0.0, np.zeros(3)
     cap = np.inf
     for j in range(n):
         cap = min(cap, scale[j] / max(abs(a[j, 1]), 1e-300))
@@ -182,6 +184,9 @@ def plan(
             else:
                 hi = mid
         if abs(lo) < 1e-2 * abs(lam):
-            return AT_LIMIT, lam, False, ratio, coefficients, joints_at(a, lam), series_at(sigma, lam)
+            return AT_LIMIT, lam, False, ratio, coefficients, joints_at(a, lam), series_at(sigma, lam), np.zeros(3)
         lam, finishing = lo, False
-    return PLANNED, lam, finishing, ratio, coefficients, joints_at(a, lam), series_at(sigma, lam)
+    q = joints_at(a, lam)
+    point = np.zeros(3)
+    position(tensor, prismatic, q, np.zeros((n, 3)), point)
+    return PLANNED, lam, finishing, ratio, coefficients, q, series_at(sigma, lam), point

@@ -30,13 +30,14 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
 from .chain import Chain
 from .checks import check_fraction, check_order, check_positive
-from .coordination import SpeedRatios, solve, speed_ratios_of
+from .coordination import Solution, SpeedRatios, solve, speed_ratios_of
 from .correction import corrective_coefficients
 from .exceptions import (
     InvalidOrderError,
@@ -45,6 +46,7 @@ from .exceptions import (
     LeadingJointDwellError,
     PointNotOnPathError,
 )
+from .jets import factorials
 from .paths import ClosestPoint, Path
 from .result import TrackResult
 from .stepping import AT_LIMIT, NO_FORWARD, joints_at, plan, predicted_error, series_at
@@ -64,21 +66,31 @@ __all__ = ["Step", "Stop", "TrackResult", "Tracker", "track"]
 @dataclass(frozen=True)
 class Step:
     """One step made by :meth:`Tracker.step`: the new pose ``q``, its ``point`` P and closest
-    point ``near``; ``lam`` the signed step of the leading joint ``lead``, ``ratios`` the order-p
-    series used, ``max_ratio`` its largest first-order ratio (scaled), ``predicted`` the
-    predicted error of the step [m], ``retries`` how often it was shrunk, ``finishing`` whether
-    it reached the end of the path."""
+    point ``near``; ``lam`` the signed step of the leading joint ``lead``, ``max_ratio`` the
+    largest first-order ratio of the series used (scaled), ``predicted`` the predicted error
+    of the step [m], ``retries`` how often it was shrunk, ``finishing`` whether it reached the
+    end of the path. ``solution`` is the order-(p+1) solve at the ``start`` pose (normalized
+    coefficients, :class:`tracker.coordination.Solution`); :attr:`ratios` the order-p series
+    used, as :class:`SpeedRatios`."""
 
     q: np.ndarray
     point: np.ndarray
     near: ClosestPoint
     lam: float
     lead: int
-    ratios: SpeedRatios
     max_ratio: float
     predicted: float
     retries: int
     finishing: bool
+    solution: Solution = field(repr=False)
+    start: np.ndarray = field(repr=False)
+    order: int = field(repr=False)
+    chain: Chain = field(repr=False)
+
+    @cached_property
+    def ratios(self) -> SpeedRatios:
+        """The speed ratios of orders 1..p used by the step, at its start pose."""
+        return speed_ratios_of(self.chain, self.start, self.solution, 0.0, order=self.order)
 
 
 @dataclass(frozen=True)
@@ -188,15 +200,17 @@ class Tracker:
         current = -1 if self.lead is None else self.lead
         solution = solve(chain, q, taylor, p + 1, fixed, current)
         rank, lead = solution.rank, solution.lead
-        try:
-            ratios = speed_ratios_of(chain, q, solution, 0.0, order=p)
-        except LeadingJointDwellError as e:
-            return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
+        if not rank == chain.n_joints == 3:  # what a regular 3-joint pose needs no word on
+            try:  # a dwell, a singular pose's warning, a 2-joint chain's path off its surface
+                speed_ratios_of(chain, q, solution, 0.0, order=p)
+            except LeadingJointDwellError as e:
+                return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
         a, sigma = solution.a[:, : p + 1], solution.sigma[: p + 1]  # the order-p series, normalized
-        status, lam, finishing, max_ratio, coefficients, q_new, progress = plan(
+        kin = chain.kinematics
+        status, lam, finishing, max_ratio, coefficients, q_new, progress, point_new = plan(
             solution.a, solution.sigma, solution.residuals, solution.jac, solution.tangent, lead, chain.joint_scale,
             self.max_step, self._last_lam or 0.0, self.budget(near.distance), self.step_size or 0.0,
-            abs(end - near.s), chain.lower_limits, chain.upper_limits,
+            abs(end - near.s), chain.lower_limits, chain.upper_limits, kin.tensor, kin.prismatic,
         )  # fmt: skip
         if status == NO_FORWARD:
             return Stop(
@@ -211,7 +225,6 @@ class Tracker:
         retries = 0
         lo, hi = self.path.s_range
         while True:
-            point_new = chain.kinematics.positions(q_new)
             s_guess = near.s + self.direction * progress
             near_new = self.path.closest(point_new, s_guess=min(max(s_guess, lo), hi))
             advanced = self.direction * (near_new.s - near.s) > 0
@@ -223,6 +236,7 @@ class Tracker:
             finishing = False
             retries += 1
             q_new, progress = joints_at(a, lam), series_at(sigma, lam)
+            point_new = kin.positions(q_new)
         if not finishing:
             self._last_arc, self._last_lam = abs(progress), abs(lam)
         if not self.fixed_leading or self.lead is None:
@@ -233,11 +247,14 @@ class Tracker:
             near_new,
             float(lam),
             lead,
-            ratios,
             max_ratio,
             predicted_error(coefficients, lam),
             retries,
             finishing,
+            solution,
+            q,
+            p,
+            chain,
         )
 
     def _refusal(self, near: ClosestPoint, near_new: ClosestPoint, advanced: bool, rank: int, retries: int) -> Stop:
@@ -361,6 +378,7 @@ def track(
     leads, lambdas, ratio_rows, rate_rows, max_ratios = [], [], [], [], []
     warnings: list[str] = []
     advances: deque = deque(maxlen=64)
+    longest = 0.0  # no step is stalled unless it is below STALL_SHARE of this
     retries = 0
     stop, message = "max steps", f"{max_steps} steps made"
     try:
@@ -369,7 +387,7 @@ def track(
             if isinstance(made, Stop):
                 stop, message = made.reason, made.message
                 break
-            if made.ratios.singular:
+            if made.solution.rank < chain.n_joints:
                 note = (
                     f"singular pose (Jacobian rank {made.ratios.rank}): equations solved in the least-squares "
                     f"sense, matched to order {made.ratios.matched_order}, geometry to order "
@@ -377,7 +395,9 @@ def track(
                 )
                 if not warnings or not warnings[-1].endswith(note):
                     warnings.append(f"s = {near.s:.6g} m: {note}")
-            advances.append(abs(made.near.s - near.s))
+            advance = abs(made.near.s - near.s)
+            advances.append(advance)
+            longest = max(longest, advance)
             q, point, near = made.q, made.point, made.near
             qs.append(q)
             points.append(point)
@@ -385,8 +405,8 @@ def track(
             errors.append(near.distance)
             leads.append(made.lead)
             lambdas.append(made.lam)
-            ratio_rows.append(made.ratios.ratios)
-            rate_rows.append(made.ratios.arc_length_rates)
+            ratio_rows.append(made.solution.a[:, 1 : tracker.order + 1])  # normalized: × i! below
+            rate_rows.append(made.solution.sigma[1 : tracker.order + 1])
             max_ratios.append(made.max_ratio)
             retries += made.retries
             if progress is not None:
@@ -394,7 +414,7 @@ def track(
             if made.finishing or (near.s - end) * tracker.direction >= -1e-12:
                 stop, message = "end of path", ""
                 break
-            if _stalled(advances):
+            if advance < STALL_SHARE * longest and _stalled(advances):
                 stop, message = (
                     "unreachable",
                     (f"P stopped advancing at s = {near.s:.6g} m (the edge of the workspace or a singular pose)"),
@@ -405,6 +425,7 @@ def track(
     if stop == "error limit":
         warnings.append(message)
     n = chain.n_joints
+    fact = factorials(tracker.order + 1)[1:]
     return TrackResult(
         joint_names=chain.joint_names,
         order=tracker.order,
@@ -416,8 +437,8 @@ def track(
         errors=np.array(errors),
         leading=np.array(leads, dtype=int),
         lambdas=np.array(lambdas),
-        ratios=np.array(ratio_rows).reshape(-1, n, tracker.order),
-        arc_length_rates=np.array(rate_rows).reshape(-1, tracker.order),
+        ratios=np.array(ratio_rows).reshape(-1, n, tracker.order) * fact,
+        arc_length_rates=np.array(rate_rows).reshape(-1, tracker.order) * fact,
         max_ratios=np.array(max_ratios),
         stop_reason=stop,
         message=message,
