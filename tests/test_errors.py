@@ -136,6 +136,9 @@ def test_planar_chain_with_a_path_out_of_its_plane():
     helix = tk.Helix.from_frenet(point, t, out_of_plane, 1.0, 0.0)
     with pytest.raises(tk.PathNotTrackableError, match="leaves it at order 2"):
         tk.speed_ratios(chain, q0, helix, 3)
+    for order in (1, 3):  # tracking checks the order it predicts the error with, p + 1
+        with pytest.raises(tk.PathNotTrackableError, match="leaves it at order 2"):
+            tk.track(chain, q0, helix, order, error_limit=1e-4, length=0.1)
 
 
 def test_every_error_is_a_tracker_error():

@@ -201,8 +201,8 @@ class Tracker:
         solution = solve(chain, q, taylor, p + 1, fixed, current)
         rank, lead = solution.rank, solution.lead
         if not rank == chain.n_joints == 3:  # what a regular 3-joint pose needs no word on
-            try:  # a dwell, a singular pose's warning, a 2-joint chain's path off its surface
-                speed_ratios_of(chain, q, solution, 0.0, order=p)
+            try:  # a dwell, a singular pose, a 2-joint chain's path leaving its surface (to order p + 1)
+                speed_ratios_of(chain, q, solution, 0.0)
             except LeadingJointDwellError as e:
                 return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
         a, sigma = solution.a[:, : p + 1], solution.sigma[: p + 1]  # the order-p series, normalized
