@@ -21,13 +21,14 @@ no special case; the paper's equations (14)-(16) are what the general recursion 
 
 from __future__ import annotations
 
-import bisect
+import itertools
 import math
 from collections.abc import Callable
 
 import numpy as np
 
 from ..exceptions import InvalidPathError
+from . import _kernels
 from .base import ClosestPoint, Path, check_frame, perpendicular, sampled_starts, unit, vector
 from .userfunc import check_follows_jet, jet_values
 
@@ -37,6 +38,8 @@ MAX_CURVATURE = 1e6
 #: [m] of an unbounded FrenetPath integrated at once, each way from s = 0 (a closest-point search
 #: without a guess covers what is integrated: this, and any arc length asked for since)
 INITIAL_EXTENT = 5.0
+#: samples of the curve per knot, for the closest-point search and for checking a warm start
+SAMPLES_PER_KNOT = 8
 
 
 def _series_rows(kappa: list, tau: list, count: int) -> list:
@@ -115,20 +118,15 @@ class _Polynomial:
     normalized Taylor series at s (a Taylor shift)."""
 
     def __init__(self, derivatives: list):
-        self.coefficients = _series(derivatives, len(derivatives))
+        self.coefficients = np.array(_series(derivatives, len(derivatives)))
         self.constant = len(derivatives) == 1
 
-    def series(self, s: float, size: int) -> list:
-        c = self.coefficients
+    def series(self, s: float, size: int) -> np.ndarray:
+        out = np.zeros(max(size, 1))
         if self.constant:
-            return [c[0]] + [0.0] * (size - 1)
-        out = [0.0] * size
-        for j in range(min(size, len(c))):
-            acc, power = 0.0, 1.0
-            for m in range(j, len(c)):  # c_m s^(m-j) C(m, j)
-                acc += c[m] * power * math.comb(m, j)
-                power *= s
-            out[j] = acc
+            out[0] = self.coefficients[0]
+        else:  # c_m s^(m-j) C(m, j) summed over m >= j: a Taylor shift
+            _kernels.taylor_shift(self.coefficients, s, size, out)
         return out
 
 
@@ -139,8 +137,8 @@ class _Function:
         self.function = function
         self.constant = False
 
-    def series(self, s: float, size: int) -> list:
-        return jet_values(self.function, s, size - 1, 1)[0].tolist()
+    def series(self, s: float, size: int) -> np.ndarray:
+        return jet_values(self.function, s, max(size, 1) - 1, 1)[0]
 
 
 class FrenetPath(Path):
@@ -198,7 +196,6 @@ class FrenetPath(Path):
         self._tables = [self._table(0.0, self.point, self.tangent, self.normal, np.cross(self.tangent, self.normal))]
         self._steps = [self._step(self._tables[0])]
         # j!/(j-m)! for the m-th derivative of Σ c_j Δ^j, m = 1, 2
-        self._fall = [None] + [np.array([float(math.perm(j, m)) for j in range(m, self.degree + 1)]) for m in (1, 2)]
         self._powers = np.arange(self.degree + 1)
         self._samples_s = np.zeros(0)
         self._samples_x = np.zeros((0, 3))
@@ -252,13 +249,30 @@ class FrenetPath(Path):
         while self._knots[0] - 0.5 * self._steps[0] > lo:
             self._push(0)
             added = True
-        if added:
-            grid = np.concatenate(
-                [np.linspace(a, b, 4, endpoint=False) for a, b in zip(self._knots[:-1], self._knots[1:], strict=False)]
-                + [[self._knots[-1]]]
-            )
-            self._samples_s = grid
-            self._samples_x = np.array([self._local(s, 0)[0] for s in grid])
+        if added or not len(self._samples_s):
+            self._rebuild()
+
+    def _rebuild(self) -> None:
+        """The knots as one piecewise power series for the compiled kernels (each knot's series
+        serves half way to its neighbours), and samples of R every 1/SAMPLES_PER_KNOT of a step,
+        inside ``s_range``."""
+        knots, steps = np.array(self._knots), np.array(self._steps)
+        self._origins = knots
+        self._breaks = np.concatenate(
+            [[knots[0] - 0.5 * steps[0]], 0.5 * (knots[:-1] + knots[1:]), [knots[-1] + 0.5 * steps[-1]]]
+        )
+        self._pieces = np.ascontiguousarray(np.array(self._tables))
+        lo, hi = max(self.s_range[0], self._breaks[0]), min(self.s_range[1], self._breaks[-1])
+        edges = np.concatenate([[lo], self._breaks[1:-1][(self._breaks[1:-1] > lo) & (self._breaks[1:-1] < hi)], [hi]])
+        grid = np.concatenate(
+            [np.linspace(a, b, SAMPLES_PER_KNOT, endpoint=False) for a, b in itertools.pairwise(edges)] + [[hi]]
+        )
+        self._samples_s = grid
+        self._samples_x = np.empty((len(grid), 3))
+        local = np.empty((1, 3))
+        for k, s in enumerate(grid):
+            _kernels.curve_derivatives(self._breaks, self._origins, self._pieces, float(s), 0, local)
+            self._samples_x[k] = local[0]
 
     def _push(self, end: int) -> None:
         s0, table, h = self._knots[end], self._tables[end], self._steps[end]
@@ -282,63 +296,55 @@ class FrenetPath(Path):
             self._steps.insert(0, self._step(new))
 
     def _knot(self, s: float) -> int:
-        if not self._knots[0] - 0.5 * self._steps[0] <= s <= self._knots[-1] + 0.5 * self._steps[-1]:
+        if not self._breaks[0] <= s <= self._breaks[-1]:
             self._extend_to(min(s, self._knots[0]), max(s, self._knots[-1]))
-        i = bisect.bisect_left(self._knots, s)
-        if i == len(self._knots) or (i > 0 and s - self._knots[i - 1] < self._knots[i] - s):
-            i -= 1
-        return i
-
-    def _local(self, s: float, order: int, frame: bool = False) -> np.ndarray:
-        """R, …, R^(order) from the knot's series, shape (order+1, 3); with ``frame`` the rows
-        hold R, T, N, B and their derivatives, shape (order+1, 12)."""
-        i = self._knot(s)
-        delta = s - self._knots[i]
-        table = self._tables[i]
-        d = self.degree
-        powers = np.empty(d + 1)
-        powers[0] = 1.0
-        np.cumprod(np.full(d, delta), out=powers[1:])
-        out = np.empty((order + 1, 12))
-        out[0] = powers @ table
-        for m in range(1, order + 1):  # d^m/ds^m Σ c_j Δ^j = Σ_j j!/(j-m)! c_j Δ^(j-m)
-            fall = self._fall[m] if m < len(self._fall) else np.array([float(math.perm(j, m)) for j in range(m, d + 1)])
-            out[m] = (fall * powers[: d + 1 - m]) @ table[m:]
-        return out if frame else out[:, :3]
+        return _kernels.locate(self._breaks, s)
 
     def _derivatives(self, s: float, order: int) -> np.ndarray:
-        r0, r1, r2, t0, t1, t2, n0, n1, n2, _, _, _ = self._local(s, 0, frame=True)[0].tolist()
-        if not order:
-            return np.array([(r0, r1, r2)])
-        # the frame at s, re-orthonormalized (plain floats)
-        norm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-        t0, t1, t2 = t0 / norm, t1 / norm, t2 / norm
-        dot = n0 * t0 + n1 * t1 + n2 * t2
-        n0, n1, n2 = n0 - dot * t0, n1 - dot * t1, n2 - dot * t2
-        norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-        n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
-        b0, b1, b2 = t1 * n2 - t2 * n1, t2 * n0 - t0 * n2, t0 * n1 - t1 * n0
-        rows = [(r0, r1, r2)]
-        for a, b, c in _series_rows(self._kappa.series(s, order), self._tau.series(s, order), order):
-            rows.append((a * t0 + b * n0 + c * b0, a * t1 + b * n1 + c * b1, a * t2 + b * n2 + c * b2))
-        return np.array(rows)
+        i = self._knot(s)
+        out = np.empty((order + 1, 3))
+        size = max(order, 1)
+        _kernels.frenet_rows(
+            self._tables[i], s - self._knots[i], self._kappa.series(s, size), self._tau.series(s, size), order, out
+        )
+        return out
 
     def _closest(self, x, s_guess) -> ClosestPoint:
+        """Newton from ``s_guess`` (:func:`._kernels.newton_closest` on the knots' series), kept
+        unless a sample of the curve lies nearer to X than the point it reached (then the guess was
+        in another basin: the search below, with the point reached among its starts). Without a
+        guess: Newton from the sampled distance's local minima, the nearest answer."""
         lo, hi = self.s_range
-        if s_guess is None:
-            dist = np.linalg.norm(self._samples_x - x, axis=1)
-            starts = sampled_starts(dist, self._samples_s, 2, ends=math.isfinite(lo) and math.isfinite(hi))
-        else:
-            starts = [s_guess]
+        starts = []
+        if s_guess is not None:
+            near = self._newton(x, s_guess, lo, hi)
+            _, nearest = _kernels.nearest_sample(self._samples_x, x)
+            if not math.sqrt(nearest) < near.distance * (1.0 - 1e-9) - 1e-12:
+                return near
+            starts.append(near.s)
+        dist = np.empty(len(self._samples_s))
+        _kernels.sample_distances(self._samples_x, x, dist)
+        ends = math.isfinite(lo) and math.isfinite(hi)
+        starts.extend(sampled_starts(dist, self._samples_s, 2, ends=ends).tolist())
         best = None
         for start in starts:
-            s = self._newton(x, float(start), lo, hi)
-            near = self._nearest(x, s)
+            near = self._newton(x, float(start), lo, hi)
             if best is None or near.distance < best.distance:
                 best = near
         return best
 
-    def _newton(self, x, s, lo, hi) -> float:
-        """Newton on |R(s) - X|²/2 with R, R', R'' from the knot's series (the shared polish
-        :meth:`Path._newton_closest` on the series)."""
-        return self._newton_closest(x, s, lo, hi, self._local)
+    def _newton(self, x, s, lo, hi) -> ClosestPoint:
+        """The local minimum of |R(s) - X|² reached by Newton from s, on the integrated knots;
+        a minimum at the end of what is integrated (inside ``s_range``) integrates further on."""
+        point = np.empty(3)
+        for _ in range(1000):
+            a, b = max(lo, self._breaks[0]), min(hi, self._breaks[-1])
+            s = _kernels.newton_closest(self._breaks, self._origins, self._pieces, x, s, a, b, point)
+            if s <= a and a > lo:  # stopped where the integration stops, not where the path does
+                self._extend_to(s - INITIAL_EXTENT, self._knots[-1])
+            elif s >= b and b < hi:
+                self._extend_to(self._knots[0], s + INITIAL_EXTENT)
+            else:
+                break
+        d = point - x
+        return ClosestPoint(s, point, math.sqrt(float(d @ d)))

@@ -1,0 +1,325 @@
+"""Compiled kernels (numba) for path geometry: the per-call work of closest points and
+derivatives, which in numpy costs more in call overhead than in arithmetic (a few dozen numbers).
+
+Every curve without a closed form is held, for these kernels, as a **piecewise power series**:
+pieces i = 0..P-1 covering ``breaks[i] <= t <= breaks[i+1]``, each a polynomial in the offset
+from its own ``origins[i]``,
+
+.. math::  x(t) = \\sum_{j=0}^{K} c_{i,j}\\, (t - o_i)^j,
+
+``coeffs`` of shape (P, K+1, D) with the curve's coordinates in columns 0..2 (a FrenetPath keeps
+its frame T, N, B in columns 3..11). A FrenetPath's knots (origin = knot, the piece reaching half
+way to each neighbour), a spline's piecewise polynomial (origin = left break) and the Chebyshev
+table of a parametric curve (origin = panel centre) are all of this form, so the one safeguarded
+Newton below serves them all.
+
+The kernels run as plain Python under ``NUMBA_DISABLE_JIT=1`` (the same code either way); the
+tests compare them with the closed forms of the helix and with finite differences.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+
+def _njit(fn):
+    """Compiled with numba (cached on disk)."""
+    return numba.njit(cache=True, fastmath=False)(fn)
+
+
+# -- piecewise power series ------------------------------------------------------------------
+
+
+@_njit
+def locate(breaks, t):
+    """The piece i with breaks[i] <= t < breaks[i+1] (clamped to the first and last piece)."""
+    lo, hi = 0, breaks.shape[0] - 2
+    if t <= breaks[1]:
+        return 0
+    if t >= breaks[hi]:
+        return hi
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if breaks[mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@_njit
+def local_derivatives(coeffs, i, delta, order, column, out):
+    """out[m, c] = d^m/dt^m of column ``column + c`` (c = 0, 1, 2) of piece i at offset delta,
+    m = 0..order (Horner on Σ j!/(j-m)! c_j Δ^(j-m))."""
+    degree = coeffs.shape[1] - 1
+    for m in range(order + 1):
+        for c in range(3):
+            acc = 0.0
+            for j in range(degree, m - 1, -1):
+                fall = 1.0
+                for q in range(m):
+                    fall *= j - q
+                acc = acc * delta + fall * coeffs[i, j, column + c]
+            out[m, c] = acc
+
+
+@_njit
+def _squared_distance(coeffs, origins, breaks, x, t, local):
+    i = locate(breaks, t)
+    local_derivatives(coeffs, i, t - origins[i], 2, 0, local)
+    d0, d1, d2 = local[0, 0] - x[0], local[0, 1] - x[1], local[0, 2] - x[2]
+    return 0.5 * (d0 * d0 + d1 * d1 + d2 * d2)
+
+
+@_njit
+def newton_closest(breaks, origins, coeffs, x, t, lo, hi, point):
+    """A local minimum of f(t) = |x(t) - X|²/2 inside [lo, hi], from t.
+
+    Newton's step -f'/f'' with f' = x'·(x - X), f'' = x''·(x - X) + |x'|², a descent step
+    (-f') where f'' <= 0, steps halved until f decreases, so it never leaves the basin it starts
+    in; it stops when a step below 1e-9 is taken with f'' > 0 (in Newton's quadratic basin the
+    error left is ~ step²). Writes x(t) into ``point`` and returns t."""
+    local = np.empty((3, 3))
+    t = min(max(t, lo), hi)
+    f = _squared_distance(coeffs, origins, breaks, x, t, local)
+    for _ in range(60):
+        d0, d1, d2 = local[0, 0] - x[0], local[0, 1] - x[1], local[0, 2] - x[2]
+        grad = local[1, 0] * d0 + local[1, 1] * d1 + local[1, 2] * d2
+        curv = (
+            local[2, 0] * d0
+            + local[2, 1] * d1
+            + local[2, 2] * d2
+            + local[1, 0] * local[1, 0]
+            + local[1, 1] * local[1, 1]
+            + local[1, 2] * local[1, 2]
+        )
+        step = -grad / curv if curv > 1e-12 * (1.0 + abs(grad)) else -grad
+        new = min(max(t + step, lo), hi)
+        if abs(new - t) <= 1e-15 * (1.0 + abs(t)) or (abs(new - t) < 1e-9 and curv > 0.0):
+            t = new
+            break
+        f_new = _squared_distance(coeffs, origins, breaks, x, new, local)
+        for _ in range(40):
+            if f_new <= f or abs(new - t) <= 1e-15 * (1.0 + abs(t)):
+                break
+            new = t + 0.5 * (new - t)
+            f_new = _squared_distance(coeffs, origins, breaks, x, new, local)
+        t, f = new, f_new
+    i = locate(breaks, t)
+    local_derivatives(coeffs, i, t - origins[i], 0, 0, local)
+    point[0], point[1], point[2] = local[0, 0], local[0, 1], local[0, 2]
+    return t
+
+
+@_njit
+def curve_derivatives(breaks, origins, coeffs, t, order, out):
+    """x(t), x'(t), …, x^(order)(t) of columns 0..2, into out (order+1, 3)."""
+    i = locate(breaks, t)
+    local_derivatives(coeffs, i, t - origins[i], order, 0, out)
+
+
+@_njit
+def nearest_sample(samples, x):
+    """(index, squared distance) of the sample (N, 3) nearest to x."""
+    best, where = math.inf, 0
+    for k in range(samples.shape[0]):
+        d0, d1, d2 = samples[k, 0] - x[0], samples[k, 1] - x[1], samples[k, 2] - x[2]
+        d = d0 * d0 + d1 * d1 + d2 * d2
+        if d < best:
+            best, where = d, k
+    return where, best
+
+
+@_njit
+def sample_distances(samples, x, out):
+    """out[k] = |samples[k] - x|."""
+    for k in range(samples.shape[0]):
+        d0, d1, d2 = samples[k, 0] - x[0], samples[k, 1] - x[1], samples[k, 2] - x[2]
+        out[k] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+
+
+@_njit
+def taylor_shift(coefficients, s, size, out):
+    """Normalized Taylor coefficients at s of the polynomial Σ c_m s^m, the first ``size`` of them
+    (zero past its degree): repeated synthetic division, b_j = Σ_{m>=j} C(m, j) c_m s^(m-j)."""
+    n = coefficients.shape[0]
+    b = coefficients.copy()
+    for i in range(n):
+        for k in range(n - 2, i - 1, -1):
+            b[k] += s * b[k + 1]
+    for j in range(size):
+        out[j] = b[j] if j < n else 0.0
+
+
+@_njit
+def shifted_series(coeffs, i, delta, size, out):
+    """Normalized Taylor coefficients (3, size) of piece i at offset delta (zero past its
+    degree): b_m = Σ_{p>=m} C(p, m) a_p Δ^(p-m), one synthetic division per coordinate."""
+    n = coeffs.shape[1]
+    b = np.empty(n)
+    for c in range(3):
+        for j in range(n):
+            b[j] = coeffs[i, j, c]
+        for q in range(n):
+            for k in range(n - 2, q - 1, -1):
+                b[k] += delta * b[k + 1]
+        for j in range(size):
+            out[c, j] = b[j] if j < n else 0.0
+
+
+# -- the Frenet-Serret recursion -------------------------------------------------------------
+
+
+@_njit
+def frenet_rows(table, delta, kappa, tau, order, out):
+    """R, R', …, R^(order) at offset delta from a knot, into out (order+1, 3).
+
+    R and the frame T, N, B come from the knot's series (``table`` (K+1, 12): R, T, N, B), the
+    frame re-orthonormalized (Gram-Schmidt); R^{(k)} = α T + β N + γ B with α ← α' − κβ,
+    β ← β' + κα − τγ, γ ← γ' + τβ from R' = T (α = 1), on the normalized Taylor series
+    ``kappa``, ``tau`` (length >= order) of κ and τ at the point."""
+    degree = table.shape[0] - 1
+    v = np.empty(12)
+    for c in range(12):
+        acc = 0.0
+        for j in range(degree, -1, -1):
+            acc = acc * delta + table[j, c]
+        v[c] = acc
+    out[0, 0], out[0, 1], out[0, 2] = v[0], v[1], v[2]
+    if order == 0:
+        return
+    t0, t1, t2 = v[3], v[4], v[5]
+    norm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    t0, t1, t2 = t0 / norm, t1 / norm, t2 / norm
+    n0, n1, n2 = v[6], v[7], v[8]
+    dot = n0 * t0 + n1 * t1 + n2 * t2
+    n0, n1, n2 = n0 - dot * t0, n1 - dot * t1, n2 - dot * t2
+    norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    n0, n1, n2 = n0 / norm, n1 / norm, n2 / norm
+    b0, b1, b2 = t1 * n2 - t2 * n1, t2 * n0 - t0 * n2, t0 * n1 - t1 * n0
+    size = order
+    alpha, beta, gamma = np.zeros(size), np.zeros(size), np.zeros(size)
+    na, nb, ng = np.zeros(size), np.zeros(size), np.zeros(size)
+    alpha[0] = 1.0
+    for k in range(1, order + 1):
+        if k > 1:
+            m = size - k + 1
+            for i in range(m):
+                ka = kb = tg = tb = 0.0
+                for j in range(i + 1):
+                    kj, tj = kappa[j], tau[j]
+                    ka += kj * alpha[i - j]
+                    kb += kj * beta[i - j]
+                    tg += tj * gamma[i - j]
+                    tb += tj * beta[i - j]
+                na[i] = (i + 1) * alpha[i + 1] - kb
+                nb[i] = (i + 1) * beta[i + 1] + ka - tg
+                ng[i] = (i + 1) * gamma[i + 1] + tb
+            for i in range(m):
+                alpha[i], beta[i], gamma[i] = na[i], nb[i], ng[i]
+        a, b, g = alpha[0], beta[0], gamma[0]
+        out[k, 0] = a * t0 + b * n0 + g * b0
+        out[k, 1] = a * t1 + b * n1 + g * b1
+        out[k, 2] = a * t2 + b * n2 + g * b2
+
+
+# -- arc length of a curve in another parameter ----------------------------------------------
+
+
+@_njit
+def clenshaw(u, c):
+    """Σ c_k T_k(u) (Clenshaw's recurrence)."""
+    b1 = b2 = 0.0
+    u2 = 2.0 * u
+    for k in range(c.shape[0] - 1, 0, -1):
+        b1, b2 = u2 * b1 - b2 + c[k], b1
+    return u * b1 - b2 + c[0]
+
+
+@_njit
+def _panel_u(t, t_min, half, panels):
+    i = int((t - t_min) / (2.0 * half))
+    i = min(max(i, 0), panels - 1)
+    return i, (t - (t_min + 2.0 * half * i)) / half - 1.0
+
+
+@_njit
+def arc_length(t, t_min, half, cumulative, s_cheb):
+    """s(t): the panel's Chebyshev series of ∫|x'| dt, plus the lengths of the panels before."""
+    i, u = _panel_u(t, t_min, half, s_cheb.shape[0])
+    return cumulative[i] + clenshaw(u, s_cheb[i])
+
+
+@_njit
+def parameter(s, t_min, t_max, half, cumulative, lengths, t_cheb, s_cheb, speed_cheb):
+    """t(s): the inverse table on the panel of s, then one Newton step on s(t) - s (ds/dt = |x'|)."""
+    panels = lengths.shape[0]
+    lo, hi = 0, panels  # the panel i with cumulative[i] <= s < cumulative[i+1]
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if cumulative[mid] <= s:
+            lo = mid
+        else:
+            hi = mid
+    i = lo
+    u = 2.0 * (s - cumulative[i]) / lengths[i] - 1.0
+    t = clenshaw(u, t_cheb[i])
+    j, v = _panel_u(t, t_min, half, panels)
+    t -= (cumulative[j] + clenshaw(v, s_cheb[j]) - s) / clenshaw(v, speed_cheb[j])
+    return min(max(t, t_min), t_max)
+
+
+@_njit
+def arc_length_rows(x, order, out):
+    """R, R', …, R^(order) in arc length, into out (order+1, 3), from the normalized Taylor
+    coefficients x (3, >= order+1) of a curve in a regular parameter t.
+
+    With v = |x'(t)| and w = 1/v as Taylor series in t (v from v² = x'·x' by the square-root
+    recurrence 2 v_0 v_m = a_m - Σ_{j=1}^{m-1} v_j v_{m-j}, and v w = 1), d/ds = w d/dt, so
+    R^{(k+1)} = w · d/dt R^{(k)}: one series derivative and one truncated product per order;
+    R^{(k)}(s) is the constant term."""
+    for c in range(3):
+        out[0, c] = x[c, 0]
+    if order == 0:
+        return
+    series = np.zeros((3, order))
+    for c in range(3):
+        for j in range(order):
+            series[c, j] = (j + 1) * x[c, j + 1]
+    square = np.zeros(order)
+    for m in range(order):
+        acc = 0.0
+        for j in range(m + 1):
+            acc += series[0, j] * series[0, m - j] + series[1, j] * series[1, m - j] + series[2, j] * series[2, m - j]
+        square[m] = acc
+    v = np.zeros(order)
+    w = np.zeros(order)
+    v[0] = math.sqrt(square[0])
+    w[0] = 1.0 / v[0]
+    for m in range(1, order):
+        acc = square[m]
+        for j in range(1, m):
+            acc -= v[j] * v[m - j]
+        v[m] = acc / (2.0 * v[0])
+        acc = 0.0
+        for j in range(1, m + 1):
+            acc += v[j] * w[m - j]
+        w[m] = -acc * w[0]
+    work = np.zeros(order)
+    for k in range(1, order + 1):
+        size = order - k + 1
+        for c in range(3):
+            if k > 1:
+                for j in range(size):
+                    series[c, j] = (j + 1) * series[c, j + 1]
+            for i in range(size):
+                acc = 0.0
+                for j in range(i + 1):
+                    acc += w[i - j] * series[c, j]
+                work[i] = acc
+            for i in range(size):
+                series[c, i] = work[i]
+            out[k, c] = series[c, 0]
