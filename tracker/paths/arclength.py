@@ -19,7 +19,11 @@ import numpy as np
 from numpy.polynomial import chebyshev as cheb
 
 from ..exceptions import InvalidParameterError, InvalidPathError
+from . import _kernels
 from .base import ClosestPoint, Path, check_s, sampled_starts
+
+#: at most this many samples check a warm-started closest point (a subset of the table's nodes)
+CHECK_SAMPLES = 512
 
 
 def arc_length_derivatives(x: np.ndarray, order: int) -> np.ndarray:
@@ -31,42 +35,12 @@ def arc_length_derivatives(x: np.ndarray, order: int) -> np.ndarray:
     and one truncated product (a lower-triangular Toeplitz matrix of w); R^{(k)}(s) is the constant
     term. Equivalent to reverting σ(τ) = ∫|x'| dτ and composing, at a fraction of the cost.
     """
-    x = np.asarray(x, dtype=float)
+    x = np.ascontiguousarray(x, dtype=float)
+    if x.shape[1] < order + 1:
+        x = np.concatenate([x, np.zeros((3, order + 1 - x.shape[1]))], axis=1)
     out = np.empty((order + 1, 3))
-    out[0] = x[:, 0]
-    if order == 0:
-        return out
-    rows = x[:, : order + 1].tolist()
-    for row in rows:
-        row.extend([0.0] * (order + 1 - len(row)))
-    # x'(t) series (plain floats: for these few coefficients numpy's per-call cost dominates)
-    vel = [[(j + 1) * row[j + 1] for j in range(order)] for row in rows]
-    vx, vy, vz = vel
-    square = [
-        sum(vx[j] * vx[m - j] + vy[j] * vy[m - j] + vz[j] * vz[m - j] for j in range(m + 1)) for m in range(order)
-    ]
-    v = [math.sqrt(square[0])] + [0.0] * (order - 1)
-    w = [1.0 / v[0]] + [0.0] * (order - 1)
-    for m in range(1, order):  # v² = a: 2 v_0 v_m = a_m - Σ_{j=1}^{m-1} v_j v_{m-j};  v w = 1
-        v[m] = (square[m] - sum(v[j] * v[m - j] for j in range(1, m))) / (2.0 * v[0])
-        w[m] = -sum(v[j] * w[m - j] for j in range(1, m + 1)) * w[0]
-    series = vel
-    for k in range(1, order + 1):
-        size = order - k + 1  # coefficients of R^(k) still needed
-        if k > 1:
-            series = [[(j + 1) * c[j + 1] for j in range(size)] for c in series]
-        series = [[sum(w[i - j] * c[j] for j in range(i + 1)) for i in range(size)] for c in series]
-        out[k] = (series[0][0], series[1][0], series[2][0])
+    _kernels.arc_length_rows(x, order, out)
     return out
-
-
-def _clenshaw(u: float, c: list) -> float:
-    """Σ c_k T_k(u) (Clenshaw's recurrence, plain floats)."""
-    b1 = b2 = 0.0
-    u2 = 2.0 * u
-    for ck in reversed(c[1:]):
-        b1, b2 = u2 * b1 - b2 + ck, b1
-    return u * b1 - b2 + c[0]
 
 
 class ReparameterizedPath(Path):
@@ -141,20 +115,20 @@ class ReparameterizedPath(Path):
         self._t_cheb = np.array([cheb.chebfit(u, inverse[i], nodes - 1) for i in range(panels)])
         self._lengths = lengths
         self._sample_t = t_nodes.ravel()
-        self._sample_x = positions.reshape(-1, 3)
-        # x(t) on each panel (Chebyshev series of the three coordinates, and of x', x''): the
-        # closest-point search runs on these, the user's curve only polishes the result
-        table = np.array([[cheb.chebfit(u, positions[i, :, c], nodes - 1) for c in range(3)] for i in range(panels)])
-        first = np.array([[cheb.chebder(table[i, c]) / self._half for c in range(3)] for i in range(panels)])
-        second = np.array([[cheb.chebder(first[i, c]) / self._half for c in range(3)] for i in range(panels)])
-        pad = np.zeros((panels, 3, nodes))
-        pad[:, :, : nodes - 1] = first
-        self._x_cheb = np.concatenate([table, pad, np.zeros((panels, 3, nodes))], axis=1)
-        self._x_cheb[:, 6:, : nodes - 2] = second
-        self._x_cheb = self._x_cheb.transpose(0, 2, 1).copy()  # (panels, nodes, 9): T_k(u) weights
-        self._s_list = [c.tolist() for c in self._s_cheb]
-        self._speed_list = [c.tolist() for c in self._speed_cheb]
-        self._t_list = [c.tolist() for c in self._t_cheb]
+        self._sample_x = np.ascontiguousarray(positions.reshape(-1, 3))
+        stride = max(1, -(-len(self._sample_t) // CHECK_SAMPLES))
+        self._check_x = np.ascontiguousarray(self._sample_x[::stride])
+        if getattr(self, "_curve", None) is None:
+            # x(t) on each panel as a power series in t - (panel centre), from the Chebyshev
+            # interpolant of the positions (u = (t - centre)/h: the coefficient of u^k over h^k):
+            # the closest-point Newton runs on these, the curve itself only polishes the result
+            scale = self._half ** -np.arange(nodes)
+            pieces = np.empty((panels, nodes, 3))
+            for i in range(panels):
+                for c in range(3):
+                    pieces[i, :, c] = cheb.cheb2poly(cheb.chebfit(u, positions[i, :, c], nodes - 1)) * scale
+            self._curve = (self._edges.copy(), 0.5 * (self._edges[:-1] + self._edges[1:]), pieces)
+            self._curve_exact = False
 
     def _panel(self, t: float) -> int:
         i = int((t - self.t_range[0]) / (2 * self._half))
@@ -183,26 +157,11 @@ class ReparameterizedPath(Path):
         return self._speed(self._check_t(t))
 
     def _arc_length(self, t: float) -> float:
-        i, u = self._panel_u(t)
-        if hasattr(self, "_s_list"):
-            return float(self._cumulative[i]) + _clenshaw(u, self._s_list[i])
-        return float(self._cumulative[i] + cheb.chebval(u, self._s_cheb[i]))
+        return _kernels.arc_length(t, self.t_range[0], self._half, self._cumulative, self._s_cheb)
 
     def _speed(self, t: float) -> float:
         i, u = self._panel_u(t)
-        if hasattr(self, "_speed_list"):
-            return _clenshaw(u, self._speed_list[i])
-        return float(cheb.chebval(u, self._speed_cheb[i]))
-
-    def _table_local(self, t: float) -> np.ndarray:
-        """x(t), x'(t), x''(t) from the table, shape (3, 3)."""
-        i, u = self._panel_u(t)
-        nodes = self.NODES
-        basis = [1.0, u] + [0.0] * (nodes - 2)
-        u2 = 2.0 * u
-        for k in range(2, nodes):
-            basis[k] = u2 * basis[k - 1] - basis[k - 2]
-        return (np.array(basis) @ self._x_cheb[i]).reshape(3, 3)
+        return _kernels.clenshaw(u, self._speed_cheb[i])
 
     def _solve_parameter(self, s: float, i: int, t: float) -> float:
         for _ in range(50):
@@ -218,53 +177,81 @@ class ReparameterizedPath(Path):
         s = check_s(s)
         if not lo - 1e-9 * (1 + hi) <= s <= hi + 1e-9 * (1 + hi):
             raise InvalidParameterError(f"s = {s!r} is outside the path's arc length range [{lo:.6g}, {hi:.6g}] m")
-        i = int(np.searchsorted(self._cumulative, s, side="right")) - 1
-        i = min(max(i, 0), self._panels - 1)
-        u = 2 * (s - self._cumulative[i]) / self._lengths[i] - 1.0
-        t = _clenshaw(u, self._t_list[i])
-        j, v = self._panel_u(t)
-        t -= (float(self._cumulative[j]) + _clenshaw(v, self._s_list[j]) - s) / _clenshaw(v, self._speed_list[j])
-        return min(max(t, self.t_range[0]), self.t_range[1])
+        return self._parameter(s)
+
+    def _parameter(self, s: float) -> float:
+        t_min, t_max = self.t_range
+        return _kernels.parameter(
+            s, t_min, t_max, self._half, self._cumulative, self._lengths, self._t_cheb, self._s_cheb, self._speed_cheb
+        )
 
     # -- the path interface ----------------------------------------------------------------
 
     def _derivatives(self, s: float, order: int) -> np.ndarray:
         return arc_length_derivatives(self.taylor(self.parameter(s), order), order)
 
-    def _local_in_t(self, t: float, order: int) -> np.ndarray:
-        return self._table_local(t)
+    def _exact_position(self, t: float) -> np.ndarray:
+        """x(t) on the curve itself (not the table)."""
+        return self.taylor(t, 0)[:, 0]
 
     def _closest(self, x, s_guess) -> ClosestPoint:
-        """Newton on |x(t) - X|² over the table from each start, the best answer polished on the
-        curve itself (Newton steps on its exact series until one is below 1e-7: the error it leaves
-        is of the order of its square)."""
+        """Newton on |x(t) - X|² over the piecewise series of x(t) (:func:`._kernels.newton_closest`):
+        from the guess, kept unless a sample of the curve lies nearer to X than the point reached
+        (the guess was in another basin); else, and without a guess, from the sampled distance's
+        local minima, the nearest answer. Unless that series is the curve itself, the answer is then
+        polished on the curve: Newton steps with x(t) exact and x', x'' from the series until one is
+        below 1e-7 (the error left is of the order of its square times the series' error)."""
         t_min, t_max = self.t_range
-        if s_guess is not None:
-            starts = [self.parameter(min(max(s_guess, self.s_range[0]), self.s_range[1]))]
-        else:
-            dist = np.linalg.norm(self._sample_x - x, axis=1)
-            starts = sampled_starts(dist, self._sample_t, 3).tolist()
+        breaks, origins, pieces = self._curve
+        point = np.empty(3)
+        starts = []
         best_t, best_d = None, math.inf
+        if s_guess is not None:
+            start = self._parameter(min(max(s_guess, self.s_range[0]), self.s_range[1]))
+            best_t = _kernels.newton_closest(breaks, origins, pieces, x, start, t_min, t_max, point)
+            best_d = math.sqrt(float((point - x) @ (point - x)))
+            _, nearest = _kernels.nearest_sample(self._check_x, x)
+            if math.sqrt(nearest) < best_d * (1.0 - 1e-9) - 1e-12:
+                dist = np.empty(len(self._sample_t))
+                _kernels.sample_distances(self._sample_x, x, dist)
+                starts = sampled_starts(dist, self._sample_t, 3).tolist()
+        else:
+            dist = np.empty(len(self._sample_t))
+            _kernels.sample_distances(self._sample_x, x, dist)
+            starts = sampled_starts(dist, self._sample_t, 3).tolist()
         for start in starts:
-            t = self._newton_closest(x, float(start), t_min, t_max, self._local_in_t)
-            p = self._table_local(t)[0]
-            d = math.sqrt(float((p - x) @ (p - x)))
+            t = _kernels.newton_closest(breaks, origins, pieces, x, float(start), t_min, t_max, point)
+            d = math.sqrt(float((point - x) @ (point - x)))
             if d < best_d:
                 best_t, best_d = t, d
         t = best_t
+        if self._curve_exact:
+            _kernels.curve_derivatives(breaks, origins, pieces, t, 0, point.reshape(1, 3))
+            p = point
+        else:
+            t, p = self._polish(x, t)
+        d = p - x
+        return ClosestPoint(self._arc_length(t), p, math.sqrt(float(d @ d)))
+
+    def _polish(self, x: np.ndarray, t: float) -> tuple[float, np.ndarray]:
+        t_min, t_max = self.t_range
+        breaks, origins, pieces = self._curve
+        local = np.empty((3, 3))
         for _ in range(8):
-            c = self.taylor(t, 2)
-            diff = c[:, 0] - x
-            grad = float(c[:, 1] @ diff)
-            curv = float(2.0 * c[:, 2] @ diff + c[:, 1] @ c[:, 1])
-            new = min(max(t - grad / curv, t_min), t_max) if curv > 0 else t
-            if abs(new - t) <= 1e-7 * (1.0 + abs(t)):  # Newton's next error ~ step²: below rounding
-                delta = new - t
-                p = c[:, 0] + delta * (c[:, 1] + delta * c[:, 2])
+            p = self._exact_position(t)
+            _kernels.curve_derivatives(breaks, origins, pieces, t, 2, local)
+            diff = p - x
+            grad = float(local[1] @ diff)
+            curv = float(local[2] @ diff + local[1] @ local[1])
+            if not curv > 0:
+                break
+            new = min(max(t - grad / curv, t_min), t_max)
+            delta = new - t
+            if abs(delta) <= 1e-7 * (1.0 + abs(t)):  # the next Newton step would be below rounding
+                p = p + delta * (local[1] + 0.5 * delta * local[2])
                 t = new
                 break
             t = new
         else:
-            p = self.taylor(t, 0)[:, 0]
-        d = p - x
-        return ClosestPoint(self._arc_length(t), p, math.sqrt(float(d @ d)))
+            p = self._exact_position(t)
+        return t, p

@@ -39,5 +39,17 @@ class ParametricPath(ReparameterizedPath):
         """Normalized Taylor coefficients of x at t, shape (3, order+1)."""
         return jet_values(self.function, t, order, 3)
 
+    def _exact_position(self, t: float) -> np.ndarray:
+        """x(t) from the function called on the number t (a fraction of the cost of a jet; the
+        function was checked on jets when the path was built); on a jet where that fails."""
+        try:
+            with np.errstate(all="ignore"):
+                value = np.array(self.function(t), dtype=float)
+        except (TypeError, ValueError, ArithmeticError, AttributeError):
+            value = None
+        if value is None or value.shape != (3,) or not np.all(np.isfinite(value)):
+            return jet_values(self.function, t, 0, 3)[:, 0]
+        return value
+
     def __repr__(self):
         return f"ParametricPath({function_name(self.function)}, t_range={self.t_range})"

@@ -18,12 +18,12 @@ p ≤ k - 1 (:attr:`SplinePath.smoothness`). The default degree 5 (scipy's large
 
 from __future__ import annotations
 
-import math
 import warnings
 
 import numpy as np
 
 from ..exceptions import InvalidPathError
+from . import _kernels
 from .arclength import ReparameterizedPath
 from .base import real
 
@@ -69,13 +69,14 @@ class SplinePath(ReparameterizedPath):
         self.smoothness = self.degree - 1
         self.max_order = self.degree
         pieces = [PPoly.from_spline((knots, np.asarray(c), k)) for c in coeffs]
-        self._breaks = pieces[0].x
-        # a_p of each piece, power p ascending: (pieces, k+1, 3)
-        self._coeffs = np.stack([pp.c[::-1].T for pp in pieces], axis=-1)
-        kk = np.arange(self.degree + 1)
-        self._binomial = np.array([[math.comb(p, m) for p in kk] for m in kk], dtype=float)
-        self._exponent = np.clip(kk[None, :] - kk[:, None], 0, None)
-        self._upper = kk[None, :] >= kk[:, None]
+        # the intervals of non-zero length (the end knots repeat), a_p of each, power p ascending:
+        # x(u) = Σ_p a_p (u - u_i)^p on [u_i, u_{i+1}], shape (pieces, k+1, 3)
+        keep = np.flatnonzero(np.diff(pieces[0].x) > 0)
+        origins = pieces[0].x[keep]
+        breaks = np.concatenate([origins, [pieces[0].x[keep[-1] + 1]]])
+        local = np.ascontiguousarray(np.stack([pp.c[::-1, keep].T for pp in pieces], axis=-1))
+        self._curve = (breaks, origins, local)  # the spline itself: closest points need no polish
+        self._curve_exact = True
         super().__init__((0.0, 1.0), panels or max(16, min(256, 4 * len(pts))))
         self._build_map()
 
@@ -86,15 +87,10 @@ class SplinePath(ReparameterizedPath):
         )
 
     def taylor(self, t: float, order: int) -> np.ndarray:
-        """Normalized Taylor coefficients of x at u = t, shape (3, order+1) (zero past the degree)."""
-        i = int(np.searchsorted(self._breaks, t, side="right")) - 1
-        i = min(max(i, 0), len(self._breaks) - 2)
-        while i > 0 and self._breaks[i + 1] == self._breaks[i]:
-            i -= 1
-        delta = t - self._breaks[i]
-        shift = np.where(self._upper, self._binomial * delta**self._exponent, 0.0)
-        local = shift @ self._coeffs[i]  # (k+1, 3)
-        out = np.zeros((3, order + 1))
-        m = min(order, self.degree) + 1
-        out[:, :m] = local[:m].T
+        """Normalized Taylor coefficients of x at u = t, shape (3, order+1) (zero past the degree):
+        the local polynomial of t's interval, shifted (:func:`._kernels.shifted_series`)."""
+        breaks, origins, local = self._curve
+        i = _kernels.locate(breaks, t)
+        out = np.empty((3, order + 1))
+        _kernels.shifted_series(local, i, t - origins[i], order + 1, out)
         return out
