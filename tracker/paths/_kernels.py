@@ -81,7 +81,7 @@ def newton_closest(breaks, origins, coeffs, x, t, lo, hi, point):
     Newton's step -f'/f'' with f' = x'·(x - X), f'' = x''·(x - X) + |x'|², a descent step
     (-f') where f'' <= 0, steps halved until f decreases, so it never leaves the basin it starts
     in; it stops when a step below 1e-9 is taken with f'' > 0 (in Newton's quadratic basin the
-    error left is ~ step²). Writes x(t) into ``point`` and returns t."""
+    error left is ~ step²). Writes x(t) into ``point`` and returns (t, |x(t) - X|)."""
     local = np.empty((3, 3))
     t = min(max(t, lo), hi)
     f = _squared_distance(coeffs, origins, breaks, x, t, local)
@@ -111,7 +111,34 @@ def newton_closest(breaks, origins, coeffs, x, t, lo, hi, point):
     i = locate(breaks, t)
     local_derivatives(coeffs, i, t - origins[i], 0, 0, local)
     point[0], point[1], point[2] = local[0, 0], local[0, 1], local[0, 2]
-    return t
+    d0, d1, d2 = point[0] - x[0], point[1] - x[1], point[2] - x[2]
+    return t, math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+
+
+@_njit
+def polish_step(breaks, origins, coeffs, x, t, p, lo, hi, point):
+    """One Newton step on |x(t) - X|²/2 with x(t) = p exact and x', x'' from the series; returns
+    (t_new, done). ``done`` when the step is below 1e-7 (1 + |t|): then ``point`` holds
+    p + δ x' + δ²/2 x'' (an error ~ δ times the series' error in x', and δ³), t_new = t + δ.
+    A curvature f'' <= 0 (not near a minimum) is done with no step (point = p)."""
+    local = np.empty((3, 3))
+    i = locate(breaks, t)
+    local_derivatives(coeffs, i, t - origins[i], 2, 0, local)
+    d0, d1, d2 = p[0] - x[0], p[1] - x[1], p[2] - x[2]
+    grad = local[1, 0] * d0 + local[1, 1] * d1 + local[1, 2] * d2
+    curv = local[2, 0] * d0 + local[2, 1] * d1 + local[2, 2] * d2
+    curv += local[1, 0] * local[1, 0] + local[1, 1] * local[1, 1] + local[1, 2] * local[1, 2]
+    if not curv > 0.0:
+        for c in range(3):
+            point[c] = p[c]
+        return t, True
+    new = min(max(t - grad / curv, lo), hi)
+    delta = new - t
+    if abs(delta) <= 1e-7 * (1.0 + abs(t)):
+        for c in range(3):
+            point[c] = p[c] + delta * (local[1, c] + 0.5 * delta * local[2, c])
+        return new, True
+    return new, False
 
 
 @_njit
@@ -123,14 +150,14 @@ def curve_derivatives(breaks, origins, coeffs, t, order, out):
 
 @_njit
 def nearest_sample(samples, x):
-    """(index, squared distance) of the sample (N, 3) nearest to x."""
+    """(index, distance) of the sample (N, 3) nearest to x."""
     best, where = math.inf, 0
     for k in range(samples.shape[0]):
         d0, d1, d2 = samples[k, 0] - x[0], samples[k, 1] - x[1], samples[k, 2] - x[2]
         d = d0 * d0 + d1 * d1 + d2 * d2
         if d < best:
             best, where = d, k
-    return where, best
+    return where, math.sqrt(best)
 
 
 @_njit

@@ -205,53 +205,38 @@ class ReparameterizedPath(Path):
         breaks, origins, pieces = self._curve
         point = np.empty(3)
         starts = []
-        best_t, best_d = None, math.inf
+        best_t, best_d, best_p = None, math.inf, None
         if s_guess is not None:
             start = self._parameter(min(max(s_guess, self.s_range[0]), self.s_range[1]))
-            best_t = _kernels.newton_closest(breaks, origins, pieces, x, start, t_min, t_max, point)
-            best_d = math.sqrt(float((point - x) @ (point - x)))
+            best_t, best_d = _kernels.newton_closest(breaks, origins, pieces, x, start, t_min, t_max, point)
+            best_p = point.copy()
             _, nearest = _kernels.nearest_sample(self._check_x, x)
-            if math.sqrt(nearest) < best_d * (1.0 - 1e-9) - 1e-12:
-                dist = np.empty(len(self._sample_t))
-                _kernels.sample_distances(self._sample_x, x, dist)
-                starts = sampled_starts(dist, self._sample_t, 3).tolist()
+            if nearest < best_d * (1.0 - 1e-9) - 1e-12:
+                starts = self._search_starts(x)
         else:
-            dist = np.empty(len(self._sample_t))
-            _kernels.sample_distances(self._sample_x, x, dist)
-            starts = sampled_starts(dist, self._sample_t, 3).tolist()
+            starts = self._search_starts(x)
         for start in starts:
-            t = _kernels.newton_closest(breaks, origins, pieces, x, float(start), t_min, t_max, point)
-            d = math.sqrt(float((point - x) @ (point - x)))
+            t, d = _kernels.newton_closest(breaks, origins, pieces, x, float(start), t_min, t_max, point)
             if d < best_d:
-                best_t, best_d = t, d
+                best_t, best_d, best_p = t, d, point.copy()
         t = best_t
-        if self._curve_exact:
-            _kernels.curve_derivatives(breaks, origins, pieces, t, 0, point.reshape(1, 3))
-            p = point
-        else:
-            t, p = self._polish(x, t)
-        d = p - x
-        return ClosestPoint(self._arc_length(t), p, math.sqrt(float(d @ d)))
+        if not self._curve_exact:
+            t, best_p = self._polish(x, t)
+            d = best_p - x
+            best_d = math.sqrt(float(d @ d))
+        return ClosestPoint(self._arc_length(t), best_p, best_d)
+
+    def _search_starts(self, x: np.ndarray) -> list:
+        dist = np.empty(len(self._sample_t))
+        _kernels.sample_distances(self._sample_x, x, dist)
+        return sampled_starts(dist, self._sample_t, 3).tolist()
 
     def _polish(self, x: np.ndarray, t: float) -> tuple[float, np.ndarray]:
         t_min, t_max = self.t_range
         breaks, origins, pieces = self._curve
-        local = np.empty((3, 3))
+        point = np.empty(3)
         for _ in range(8):
-            p = self._exact_position(t)
-            _kernels.curve_derivatives(breaks, origins, pieces, t, 2, local)
-            diff = p - x
-            grad = float(local[1] @ diff)
-            curv = float(local[2] @ diff + local[1] @ local[1])
-            if not curv > 0:
-                break
-            new = min(max(t - grad / curv, t_min), t_max)
-            delta = new - t
-            if abs(delta) <= 1e-7 * (1.0 + abs(t)):  # the next Newton step would be below rounding
-                p = p + delta * (local[1] + 0.5 * delta * local[2])
-                t = new
-                break
-            t = new
-        else:
-            p = self._exact_position(t)
-        return t, p
+            t, done = _kernels.polish_step(breaks, origins, pieces, x, t, self._exact_position(t), t_min, t_max, point)
+            if done:
+                return t, point
+        return t, self._exact_position(t)

@@ -319,7 +319,7 @@ class FrenetPath(Path):
         if s_guess is not None:
             near = self._newton(x, s_guess, lo, hi)
             _, nearest = _kernels.nearest_sample(self._samples_x, x)
-            if not math.sqrt(nearest) < near.distance * (1.0 - 1e-9) - 1e-12:
+            if not nearest < near.distance * (1.0 - 1e-9) - 1e-12:
                 return near
             starts.append(near.s)
         dist = np.empty(len(self._samples_s))
@@ -337,14 +337,16 @@ class FrenetPath(Path):
         """The local minimum of |R(s) - X|² reached by Newton from s, on the integrated knots;
         a minimum at the end of what is integrated (inside ``s_range``) integrates further on."""
         point = np.empty(3)
+        s = min(max(s, lo), hi)
+        if not self._breaks[0] <= s <= self._breaks[-1]:
+            self._extend_to(min(s, self._knots[0]), max(s, self._knots[-1]))
         for _ in range(1000):
             a, b = max(lo, self._breaks[0]), min(hi, self._breaks[-1])
-            s = _kernels.newton_closest(self._breaks, self._origins, self._pieces, x, s, a, b, point)
+            s, distance = _kernels.newton_closest(self._breaks, self._origins, self._pieces, x, s, a, b, point)
             if s <= a and a > lo:  # stopped where the integration stops, not where the path does
                 self._extend_to(s - INITIAL_EXTENT, self._knots[-1])
             elif s >= b and b < hi:
                 self._extend_to(self._knots[0], s + INITIAL_EXTENT)
             else:
                 break
-        d = point - x
-        return ClosestPoint(s, point, math.sqrt(float(d @ d)))
+        return ClosestPoint(s, point, distance)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -43,12 +44,12 @@ class ParametricPath(ReparameterizedPath):
         """x(t) from the function called on the number t (a fraction of the cost of a jet; the
         function was checked on jets when the path was built); on a jet where that fails."""
         try:
-            with np.errstate(all="ignore"):
+            with np.errstate(all="ignore"):  # a NaN goes to the checked route below
                 value = np.array(self.function(t), dtype=float)
         except (TypeError, ValueError, ArithmeticError, AttributeError):
             value = None
-        if value is None or value.shape != (3,) or not np.all(np.isfinite(value)):
-            return jet_values(self.function, t, 0, 3)[:, 0]
+        if value is None or value.shape != (3,) or not math.isfinite(value[0] + value[1] + value[2]):
+            return jet_values(self.function, t, 0, 3)[:, 0]  # the checked route names what is wrong
         return value
 
     def __repr__(self):

@@ -37,6 +37,11 @@ def jet_values(function: Callable, t: float, order: int, count: int) -> np.ndarr
         raise InvalidPathError(f"the function {name} must return {count} numbers, got {value!r}")
     if len(value) != count:
         raise InvalidPathError(f"the function {name} must return {count} numbers, got {len(value)}: {value!r}")
+    if all(type(v) is jets.Jet and v.c.shape == (order + 1,) for v in value):  # the usual case
+        rows = np.array([v.c for v in value])
+        if math.isfinite(float(rows.sum())):
+            return rows
+        raise InvalidPathError(f"the function {name} is not finite at t = {t:.6g}: {rows[:, 0].tolist()}")
     rows = np.zeros((count, order + 1))
     for i, v in enumerate(value):
         if isinstance(v, jets.Jet):
