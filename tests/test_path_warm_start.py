@@ -44,7 +44,7 @@ def test_frenet_guess_a_whole_turn_off_falls_back_to_the_search(turns_off):
         x = helix.position(s_true) + 1e-3 * rng.normal(size=3)
         expected = helix.closest(x, s_guess=s_true)
         assert expected.distance < 3e-3 and abs(expected.s - s_true) < 3e-3
-        wrong = helix.closest(x, s_guess=s_true + turns_off * TURN)  # the helix's local Newton
+        wrong = frenet._newton(x, s_true + turns_off * TURN, -np.inf, np.inf)  # the warm Newton alone
         assert wrong.distance > 0.5 * PITCH  # the guess is in another basin
         near = frenet.closest(x, s_guess=s_true + turns_off * TURN)
         assert near.s == pytest.approx(expected.s, abs=1e-9)
@@ -52,6 +52,8 @@ def test_frenet_guess_a_whole_turn_off_falls_back_to_the_search(turns_off):
         np.testing.assert_allclose(near.point, expected.point, atol=1e-10)
         unguessed = frenet.closest(x)
         assert unguessed.s == pytest.approx(expected.s, abs=1e-9)
+        from_helix = helix.closest(x, s_guess=s_true + turns_off * TURN)  # the helix falls back too
+        assert from_helix.s == pytest.approx(expected.s, abs=1e-9)
 
 
 def test_frenet_near_guess_is_the_closed_form_helix():

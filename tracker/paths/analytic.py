@@ -234,30 +234,44 @@ class Helix(Path):
         u, v, z = self._local_coordinates(x)
         w = self.omega
         lo, hi = self.s_range[0] * w, self.s_range[1] * w
-        if s_guess is not None:  # tracking, error measurement: Newton from the guess
+        if s_guess is None:
+            theta, f = self._global_theta(u, v, z, lo, hi)
+        else:  # tracking, error measurement: Newton from the guess
             theta, f = self._theta_newton(u, v, z, s_guess * w, lo, hi)
-        else:
-            phi = math.atan2(v, u)  # the angle of X about the axis
-            # F = r² + ρ² - 2rρ cos(θ - φ) + (hθ - z)²: shifting θ by a turn towards θ_h = z/h keeps the
-            # cosine and shrinks the square, so the nearest point has |θ - θ_h| < π: within that turn,
-            # from the angle of X (θ_c) and from the height (θ_h)
             if self.rise != 0.0:
+                # a turn nearer the height θ_h = z/h is nearer (the window argument below): then the
+                # guess was in another basin, and the search decides
                 centre = z / self.rise
-            else:
-                centre = 0.0 if math.isinf(lo) else (lo if math.isinf(hi) else 0.5 * (lo + hi))
-            k = round((centre - phi) / _TWO_PI)
-            starts = [phi + _TWO_PI * k]
-            if self.rise != 0.0:
-                starts.append(centre)
-            if math.isfinite(lo):  # bounded: the turns next to the window, and the ends
-                starts += [phi + _TWO_PI * (k - 1), phi + _TWO_PI * (k + 1), lo, hi]
-            theta, f = None, math.inf
-            for start in starts:
-                t, ft = self._theta_newton(u, v, z, start, lo, hi)
-                if ft < f:
-                    theta, f = t, ft
+                if abs(theta - centre) > math.pi and lo <= theta - math.copysign(_TWO_PI, theta - centre) <= hi:
+                    other, f_other = self._global_theta(u, v, z, lo, hi)
+                    if f_other < f:
+                        theta, f = other, f_other
         s = theta / w
         return ClosestPoint(s, self._derivatives(s, 0)[0], math.sqrt(max(f, 0.0)))
+
+    def _global_theta(self, u: float, v: float, z: float, lo: float, hi: float) -> tuple[float, float]:
+        """The nearest point's angle and F, without a guess.
+
+        F = r² + ρ² - 2rρ cos(θ - φ) + (hθ - z)²: shifting θ by a turn towards θ_h = z/h keeps the
+        cosine and shrinks the square, so the nearest point has |θ - θ_h| < π: within that turn,
+        from the angle φ of X (θ_c) and from the height (θ_h)."""
+        phi = math.atan2(v, u)
+        if self.rise != 0.0:
+            centre = z / self.rise
+        else:
+            centre = 0.0 if math.isinf(lo) else (lo if math.isinf(hi) else 0.5 * (lo + hi))
+        k = round((centre - phi) / _TWO_PI)
+        starts = [phi + _TWO_PI * k]
+        if self.rise != 0.0:
+            starts.append(centre)
+        if math.isfinite(lo):  # bounded: the turns next to the window, and the ends
+            starts += [phi + _TWO_PI * (k - 1), phi + _TWO_PI * (k + 1), lo, hi]
+        theta, f = None, math.inf
+        for start in starts:
+            t, ft = self._theta_newton(u, v, z, start, lo, hi)
+            if ft < f:
+                theta, f = t, ft
+        return theta, f
 
 
 class Circle(Helix):

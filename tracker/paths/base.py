@@ -1,6 +1,6 @@
-"""What every desired path shares: the nearest-point record, input checks, and the one
-closest-point polish (a safeguarded Newton on |R(s) - X|²) that the curves without a closed
-form use.
+"""What every desired path shares: the nearest-point record, the input checks, and the choice of
+starting points for a closest-point search (the safeguarded Newton on |R(s) - X|² that the curves
+without a closed form share is compiled, in :mod:`._kernels`).
 
 A path gives ``derivatives(s, order)`` → array (order+1, 3) holding R, dR/ds, …, d^order R/ds^order
 at arc length s, and ``closest(point, s_guess=None)`` → :class:`ClosestPoint`. The public methods
@@ -139,7 +139,9 @@ class Path:
 
     def closest(self, point, s_guess: float | None = None) -> ClosestPoint:
         """The point of the path nearest to ``point``; ``s_guess`` (an arc length near the answer,
-        e.g. the previous one while tracking) makes it a local search from there."""
+        e.g. the previous one while tracking) starts a local Newton there, kept unless the path is
+        known to come nearer elsewhere (a sample of it nearer than the answer; for a helix, a turn
+        nearer the point's height): then the search without a guess decides."""
         x = check_point(point)
         if s_guess is not None:
             s_guess = check_s(s_guess, "s_guess")
@@ -165,49 +167,6 @@ class Path:
         kappa = float(np.linalg.norm(d[2]))
         normal = d[2] / kappa if kappa > 1e-12 else np.zeros(3)
         return tangent, normal, kappa
-
-    # -- the shared closest-point code -----------------------------------------------------
-
-    def _nearest(self, x: np.ndarray, s: float) -> ClosestPoint:
-        p = self._derivatives(s, 0)[0]
-        d = p - x
-        return ClosestPoint(s, p, math.sqrt(float(d @ d)))
-
-    def _newton_closest(self, x: np.ndarray, s: float, lo: float, hi: float, derivatives=None) -> float:
-        """A local minimum of f(s) = |R(s) - X|²/2 inside [lo, hi], from s: Newton's step
-        -f'/f'' with f' = R'·(R - X), f'' = R''·(R - X) + |R'|², a descent step where f'' ≤ 0,
-        steps halved until f decreases (so it never leaves the basin it starts in). ``derivatives``
-        (default ``_derivatives``) gives R, R', R'' at s."""
-        derivatives = derivatives or self._derivatives
-        s = min(max(s, lo), hi)
-        d = derivatives(s, 2)
-        diff = d[0] - x
-        f = 0.5 * float(diff @ diff)
-        for _ in range(60):
-            grad = float(d[1] @ diff)
-            curv = float(d[2] @ diff + d[1] @ d[1])
-            step = -grad / curv if curv > 1e-12 * (1.0 + abs(grad)) else -grad
-            s_new = min(max(s + step, lo), hi)
-            if abs(s_new - s) <= 1e-15 * (1.0 + abs(s)) or (abs(s_new - s) < 1e-9 and curv > 0.0):
-                return s_new  # in Newton's quadratic basin the step just taken leaves an error ~ step²
-            for _ in range(40):
-                d_new = derivatives(s_new, 2)
-                diff_new = d_new[0] - x
-                f_new = 0.5 * float(diff_new @ diff_new)
-                if f_new <= f or abs(s_new - s) <= 1e-15 * (1.0 + abs(s)):
-                    break
-                s_new = s + 0.5 * (s_new - s)
-            s, d, diff, f = s_new, d_new, diff_new, f_new
-        return s
-
-    def _closest_among(self, x: np.ndarray, starts, lo: float, hi: float) -> ClosestPoint:
-        """The best of the local minima reached from each start."""
-        best = None
-        for start in starts:
-            near = self._nearest(x, self._newton_closest(x, float(start), lo, hi))
-            if best is None or near.distance < best.distance:
-                best = near
-        return best
 
 
 def sampled_starts(distances: np.ndarray, grid: np.ndarray, count: int = 4, ends: bool = True) -> np.ndarray:
