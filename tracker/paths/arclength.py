@@ -47,11 +47,18 @@ class ReparameterizedPath(Path):
     """A curve x(t) in a regular parameter t ∈ [t_min, t_max], re-parameterized by arc length.
 
     Subclasses give ``taylor(t, order)``: the normalized Taylor coefficients of x at t, shape
-    (3, order+1), and call ``_build_map()`` once x is ready.
+    (3, order+1); ``_curve``: x(t) as a piecewise power series (breaks, origins, coefficients
+    (pieces, degree+1, 3), see :mod:`._kernels`) for the closest-point Newton, or None for one
+    interpolated from the arc-length table's nodes, with ``_curve_exact`` telling whether it is the
+    curve itself (else the answer is polished on ``_exact_position``); then they call
+    ``_build_map()``.
     """
 
     #: Chebyshev nodes per panel (the speed is interpolated by a degree-15 polynomial)
     NODES = 16
+    #: x(t) as a piecewise power series for closest points (None: from the table's nodes)
+    _curve = None
+    _curve_exact = False
 
     def __init__(self, t_range, panels: int = 64):
         if isinstance(t_range, (str, bytes)):
@@ -118,17 +125,15 @@ class ReparameterizedPath(Path):
         self._sample_x = np.ascontiguousarray(positions.reshape(-1, 3))
         stride = max(1, -(-len(self._sample_t) // CHECK_SAMPLES))
         self._check_x = np.ascontiguousarray(self._sample_x[::stride])
-        if getattr(self, "_curve", None) is None:
+        if self._curve is None:
             # x(t) on each panel as a power series in t - (panel centre), from the Chebyshev
-            # interpolant of the positions (u = (t - centre)/h: the coefficient of u^k over h^k):
-            # the closest-point Newton runs on these, the curve itself only polishes the result
+            # interpolant of the positions (u = (t - centre)/h: the coefficient of u^k over h^k)
             scale = self._half ** -np.arange(nodes)
             pieces = np.empty((panels, nodes, 3))
             for i in range(panels):
                 for c in range(3):
                     pieces[i, :, c] = cheb.cheb2poly(cheb.chebfit(u, positions[i, :, c], nodes - 1)) * scale
             self._curve = (self._edges.copy(), 0.5 * (self._edges[:-1] + self._edges[1:]), pieces)
-            self._curve_exact = False
 
     def _panel(self, t: float) -> int:
         i = int((t - self.t_range[0]) / (2 * self._half))

@@ -1,4 +1,17 @@
-"""A user's curve x(t) in any regular parameter, written with numpy functions."""
+"""A user's curve x(t) in any regular parameter, written with numpy functions.
+
+The function is evaluated on jets (:class:`tracker.jets.Jet`) once, when the path is built: at
+knots t_i it gives the Taylor series of x to degree :data:`TABLE_DEGREE`, and between knots
+
+.. math::  x(t_i + Δ + τ) = \\sum_m b_m τ^m,\\qquad b_m = \\sum_{j \\ge m} \\binom{j}{m} c_{i,j} Δ^{j-m}
+
+(the nearest knot's series, shifted) gives the coefficients up to order :data:`TABLE_ORDER` with
+no jet per call. Knots are spaced so that the terms dropped are below rounding where they are
+used (as in :mod:`.frenet`), and the table is checked: half way between knots, where the shift is
+longest, both neighbours' series must agree with a jet evaluated there, order by order, to
+:data:`TABLE_TOLERANCE`; a knot is added where they do not. Orders above TABLE_ORDER, and a curve
+too rough for the table, take a jet at t.
+"""
 
 from __future__ import annotations
 
@@ -8,8 +21,18 @@ from collections.abc import Callable
 import numpy as np
 
 from ..exceptions import InvalidPathError
+from . import _kernels
 from .arclength import ReparameterizedPath
 from .userfunc import check_follows_jet, function_name, jet_values
+
+#: degree of the exact Taylor series kept at each knot
+TABLE_DEGREE = 24
+#: the highest order of Taylor coefficients taken from the knots' series
+TABLE_ORDER = 8
+#: relative agreement (per order, as vectors) of the table with a jet half way between knots
+TABLE_TOLERANCE = 1e-13
+#: most knots a table may take; a rougher curve takes a jet at every call instead
+MAX_KNOTS = 2048
 
 
 class ParametricPath(ReparameterizedPath):
@@ -34,11 +57,76 @@ class ParametricPath(ReparameterizedPath):
         t_min, t_max = self.t_range
         span = t_max - t_min
         check_follows_jet(function, t_min + span * np.array([0.013, 0.31, 0.5, 0.77, 0.987]), 3, span)
+        self._tabled = self._build_table()
+        self._curve_exact = False  # closest points are polished on the function itself
         self._build_map()
 
+    # -- the knots' series, built once -------------------------------------------------------
+
+    def _step(self, series: np.ndarray, scale: float) -> float:
+        """Half the step at which the last two kept terms fall below 1e-16 of the curve's size
+        (the half keeps the shifted coefficients up to TABLE_ORDER at rounding level too)."""
+        t_min, t_max = self.t_range
+        out = t_max - t_min
+        for k in (TABLE_DEGREE - 1, TABLE_DEGREE):
+            size = float(np.max(np.abs(series[:, k])))
+            if size > 0:
+                out = min(out, 0.5 * (1e-16 * scale / size) ** (1.0 / k))
+        return out
+
+    def _mismatch(self, coeffs: np.ndarray, knots: list, i: int) -> bool:
+        """Whether knots i and i+1 disagree with a jet half way between them."""
+        middle = 0.5 * (knots[i] + knots[i + 1])
+        exact = jet_values(self.function, middle, TABLE_ORDER, 3)
+        half = 0.5 * (knots[i + 1] - knots[i])
+        size = np.linalg.norm(exact, axis=0)
+        floor = 1e-15 * float(np.max(size * half ** np.arange(TABLE_ORDER + 1))) / half ** np.arange(TABLE_ORDER + 1)
+        shifted = np.empty((3, TABLE_ORDER + 1))
+        for j in (i, i + 1):
+            _kernels.shifted_series(coeffs, j, middle - knots[j], TABLE_ORDER + 1, shifted)
+            if np.any(np.linalg.norm(shifted - exact, axis=0) > TABLE_TOLERANCE * size + floor):
+                return True
+        return False
+
+    def _build_table(self) -> bool:
+        """Knots from t_min to t_max, each with the series of x to TABLE_DEGREE; False when the
+        curve needs more than MAX_KNOTS (then every call takes a jet)."""
+        t_min, t_max = self.t_range
+        first = jet_values(self.function, t_min, TABLE_DEGREE, 3)
+        scale = max(float(np.max(np.abs(first[:, 1]))) * (t_max - t_min), float(np.max(np.abs(first[:, 0]))), 1e-300)
+        knots, series = [t_min], [first]
+        while knots[-1] < t_max and len(knots) <= MAX_KNOTS:
+            t = min(knots[-1] + self._step(series[-1], scale), t_max)
+            knots.append(t)
+            series.append(jet_values(self.function, t, TABLE_DEGREE, 3))
+        checked = 0  # knots[:checked + 1] agree pairwise
+        while checked < len(knots) - 1 and len(knots) <= MAX_KNOTS:
+            coeffs = np.ascontiguousarray(np.array(series).transpose(0, 2, 1))
+            for i in range(checked, len(knots) - 1):
+                if self._mismatch(coeffs, knots, i):
+                    middle = 0.5 * (knots[i] + knots[i + 1])
+                    knots.insert(i + 1, middle)
+                    series.insert(i + 1, jet_values(self.function, middle, TABLE_DEGREE, 3))
+                    break
+                checked = i + 1
+        coeffs = np.ascontiguousarray(np.array(series).transpose(0, 2, 1))  # (knots, degree+1, 3)
+        origins = np.array(knots)
+        breaks = np.concatenate([[t_min], 0.5 * (origins[:-1] + origins[1:]), [t_max]])
+        tabled = len(knots) <= MAX_KNOTS
+        # a curve too rough for the table: the closest-point Newton on the arc-length table's nodes
+        self._curve = (breaks, origins, coeffs) if tabled else None
+        return tabled
+
     def taylor(self, t: float, order: int) -> np.ndarray:
-        """Normalized Taylor coefficients of x at t, shape (3, order+1)."""
-        return jet_values(self.function, t, order, 3)
+        """Normalized Taylor coefficients of x at t, shape (3, order+1): from the knots' series up to
+        TABLE_ORDER, else from a jet at t."""
+        if order > TABLE_ORDER or not self._tabled:
+            return jet_values(self.function, t, order, 3)
+        breaks, origins, coeffs = self._curve
+        i = _kernels.locate(breaks, t)
+        out = np.empty((3, order + 1))
+        _kernels.shifted_series(coeffs, i, t - origins[i], order + 1, out)
+        return out
 
     def _exact_position(self, t: float) -> np.ndarray:
         """x(t) from the function called on the number t (a fraction of the cost of a jet; the

@@ -1,0 +1,65 @@
+"""ParametricPath's table of Taylor series at knots, against jets evaluated at each t (the exact
+route it replaces per call)."""
+
+import numpy as np
+import pytest
+
+import tracker as tk
+from tracker.paths import parametric
+from tracker.paths.arclength import arc_length_derivatives
+from tracker.paths.userfunc import jet_values
+
+CURVES = {
+    "trig": (lambda t: [np.cos(2 * t), np.sin(2 * t), 0.4 * t], (-0.5, 1.5)),
+    "fast trig": (lambda t: [np.cos(40 * t), np.sin(40 * t), t], (0.0, 3.0)),
+    # a pole at t = ±0.2i: the series' radius of convergence is 0.2 at t = 0
+    "runge": (lambda t: [t, 1 / (1 + 25 * t * t), 0.1 * t], (-1.0, 1.0)),
+    # a branch point 0.02 from the end of the range
+    "log": (lambda t: [t, np.log(t + 1.02), 0.2 * t * t], (-1.0, 1.0)),
+}
+
+
+@pytest.mark.parametrize("name", CURVES)
+def test_tabled_taylor_coefficients_equal_a_jet_at_t(name):
+    """At random t, the shifted series of the nearest knot equal the jet's coefficients, order by
+    order up to TABLE_ORDER (as vectors, to 1e-12 of their size plus 1e-14 of the curve's scale);
+    above TABLE_ORDER the jet itself is used."""
+    function, t_range = CURVES[name]
+    path = tk.ParametricPath(function, t_range)
+    assert path._tabled
+    rng = np.random.default_rng(1)
+    order = parametric.TABLE_ORDER
+    for t in rng.uniform(*t_range, 40):
+        table = path.taylor(float(t), order)
+        exact = jet_values(function, float(t), order, 3)
+        size = np.linalg.norm(exact, axis=0)
+        scale = np.max(np.abs(exact[:, 0])) + 1.0
+        assert np.all(np.linalg.norm(table - exact, axis=0) <= 1e-12 * size + 1e-14 * scale)
+    np.testing.assert_array_equal(path.taylor(0.3, order + 2), jet_values(function, 0.3, order + 2, 3))
+
+
+@pytest.mark.parametrize("name", ["trig", "runge"])
+def test_arc_length_derivatives_from_the_table_equal_the_jet_route(name):
+    """derivatives(s, 8) from the table equal the series reversion of a jet at t(s), each order's
+    vector to 1e-12 of its size (the reversion itself moves by ~5e-14 when t moves by 1e-15)."""
+    function, t_range = CURVES[name]
+    path = tk.ParametricPath(function, t_range)
+    for s in np.linspace(0.05, path.s_range[1] - 0.05, 7):
+        exact = arc_length_derivatives(jet_values(function, path.parameter(s), 8, 3), 8)
+        error = np.linalg.norm(path.derivatives(s, 8) - exact, axis=1)
+        assert np.all(error <= 1e-12 * np.linalg.norm(exact, axis=1))
+
+
+def test_a_curve_too_rough_for_the_table_takes_jets(monkeypatch):
+    """With fewer knots allowed than the curve needs, the path takes a jet at every t: its
+    coefficients equal the jet's exactly, and closest points still lie on the curve."""
+    monkeypatch.setattr(parametric, "MAX_KNOTS", 8)
+    function, t_range = CURVES["runge"]
+    path = tk.ParametricPath(function, t_range)
+    assert not path._tabled
+    np.testing.assert_array_equal(path.taylor(0.1, 3), jet_values(function, 0.1, 3, 3))
+    x = np.array([0.1, 0.9, 0.05])
+    near = path.closest(x)
+    np.testing.assert_allclose(near.point, function(path.parameter(near.s)), atol=1e-12)
+    d = path.derivatives(near.s, 1)
+    assert abs(d[1] @ (d[0] - x)) < 1e-10
