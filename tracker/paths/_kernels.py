@@ -169,6 +169,33 @@ def sample_distances(samples, x, out):
 
 
 @_njit
+def sampled_minima(samples, x, count, ends):
+    """Indices of the samples (N, 3) where the distance to x has a local minimum, nearest first, at
+    most ``count`` (a coarse sampling can rank them wrongly: each is a start); the two ends count
+    too when ``ends`` (a bounded path), and the nearest sample when there is no other."""
+    n = samples.shape[0]
+    dist = np.empty(n)
+    sample_distances(samples, x, dist)
+    if n < 3:
+        return np.argsort(dist)[:count]
+    candidates = np.empty(n, dtype=np.int64)
+    size = 0
+    for i in range(1, n - 1):
+        if dist[i] <= dist[i - 1] and dist[i] <= dist[i + 1]:
+            candidates[size] = i
+            size += 1
+    if ends:
+        candidates[size] = 0
+        candidates[size + 1] = n - 1
+        size += 2
+    if size == 0:
+        candidates[0] = np.argmin(dist)
+        size = 1
+    chosen = candidates[:size]
+    return chosen[np.argsort(dist[chosen])][:count]
+
+
+@_njit
 def taylor_shift(coefficients, s, size, out):
     """Normalized Taylor coefficients at s of the polynomial Σ c_m s^m, the first ``size`` of them
     (zero past its degree): repeated synthetic division, b_j = Σ_{m>=j} C(m, j) c_m s^(m-j)."""

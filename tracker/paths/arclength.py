@@ -232,9 +232,7 @@ class ReparameterizedPath(Path):
         return ClosestPoint(self._arc_length(t), best_p, best_d)
 
     def _search_starts(self, x: np.ndarray) -> list:
-        dist = np.empty(len(self._sample_t))
-        _kernels.sample_distances(self._sample_x, x, dist)
-        return sampled_starts(dist, self._sample_t, 3).tolist()
+        return sampled_starts(self._sample_x, self._sample_t, x, 3, True)
 
     def _polish(self, x: np.ndarray, t: float) -> tuple[float, np.ndarray]:
         t_min, t_max = self.t_range

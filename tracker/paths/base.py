@@ -17,6 +17,7 @@ import numpy as np
 
 from ..checks import check_order
 from ..exceptions import InvalidOrderError, InvalidParameterError, InvalidPathError
+from . import _kernels
 
 _UNIT_TOL = 1e-6
 
@@ -169,15 +170,9 @@ class Path:
         return tangent, normal, kappa
 
 
-def sampled_starts(distances: np.ndarray, grid: np.ndarray, count: int = 4, ends: bool = True) -> np.ndarray:
-    """The grid points where the sampled distance has a local minimum, nearest first (every one is
-    a candidate: a coarse grid can rank them wrongly); the two ends count too when ``ends`` (a
-    bounded path), and the nearest sample when there is no other."""
-    n = len(distances)
-    if n < 3:
-        return grid[np.argsort(distances)][:count]
-    inner = np.flatnonzero((distances[1:-1] <= distances[:-2]) & (distances[1:-1] <= distances[2:])) + 1
-    candidates = np.concatenate([inner, [0, n - 1]]) if ends else inner
-    if candidates.size == 0:
-        candidates = np.array([int(np.argmin(distances))])
-    return grid[candidates[np.argsort(distances[candidates])][:count]]
+def sampled_starts(samples_x: np.ndarray, samples_s: np.ndarray, x: np.ndarray, count: int, ends: bool) -> list:
+    """The parameters of the samples where the distance to x has a local minimum, nearest first
+    (every one is a candidate: a coarse sampling can rank them wrongly); the two ends count too
+    when ``ends`` (a bounded path), and the nearest sample when there is no other
+    (:func:`._kernels.sampled_minima`)."""
+    return samples_s[_kernels.sampled_minima(samples_x, x, count, ends)].tolist()

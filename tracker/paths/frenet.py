@@ -322,10 +322,8 @@ class FrenetPath(Path):
             if not nearest < near.distance * (1.0 - 1e-9) - 1e-12:
                 return near
             starts.append(near.s)
-        dist = np.empty(len(self._samples_s))
-        _kernels.sample_distances(self._samples_x, x, dist)
         ends = math.isfinite(lo) and math.isfinite(hi)
-        starts.extend(sampled_starts(dist, self._samples_s, 2, ends=ends).tolist())
+        starts.extend(sampled_starts(self._samples_x, self._samples_s, x, 2, ends))
         best = None
         for start in starts:
             near = self._newton(x, float(start), lo, hi)
