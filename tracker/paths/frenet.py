@@ -195,7 +195,6 @@ class FrenetPath(Path):
         self._knots = [0.0]
         self._tables = [self._table(0.0, self.point, self.tangent, self.normal, np.cross(self.tangent, self.normal))]
         self._steps = [self._step(self._tables[0])]
-        # j!/(j-m)! for the m-th derivative of Σ c_j Δ^j, m = 1, 2
         self._powers = np.arange(self.degree + 1)
         self._samples_s = np.zeros(0)
         self._samples_x = np.zeros((0, 3))
