@@ -1,11 +1,12 @@
-"""ParametricPath's table of Taylor series at knots, against jets evaluated at each t (the exact
-route it replaces per call)."""
+"""Series tabled at knots (a ParametricPath's x(t), a FrenetPath's κ(s) and τ(s) given as
+functions) against jets evaluated at each point (the exact route they replace per call)."""
 
 import numpy as np
 import pytest
+from problems import random_frame
 
 import tracker as tk
-from tracker.paths import parametric
+from tracker.paths import frenet, parametric
 from tracker.paths.arclength import arc_length_derivatives
 from tracker.paths.userfunc import jet_values
 
@@ -63,3 +64,31 @@ def test_a_curve_too_rough_for_the_table_takes_jets(monkeypatch):
     np.testing.assert_allclose(near.point, function(path.parameter(near.s)), atol=1e-12)
     d = path.derivatives(near.s, 1)
     assert abs(d[1] @ (d[0] - x)) < 1e-10
+
+
+def test_frenet_laws_as_functions_from_the_knots_equal_the_closed_form_helix():
+    """κ(s), τ(s) given as (constant) functions: derivatives to order 5, from the knots' series of
+    the laws, equal the closed-form helix's over several turns; order 8 (a jet at s) too."""
+    rng = np.random.default_rng(6)
+    t, n = random_frame(rng)
+    path = tk.FrenetPath(np.zeros(3), t, n, lambda s: 0.7 + 0 * s, lambda s: -0.4 + 0 * s)
+    helix = tk.Helix.from_frenet(np.zeros(3), t, n, 0.7, -0.4)
+    assert path._law_ok.all()
+    for s in rng.uniform(-15.0, 15.0, 12):
+        for order in (3, 5, 8):
+            np.testing.assert_allclose(path.derivatives(s, order), helix.derivatives(s, order), atol=1e-9)
+
+
+def test_frenet_laws_as_functions_from_the_knots_equal_jets_at_s():
+    """Varying κ(s), τ(s) as functions: the derivatives from the knots' series of the laws equal
+    those from jets of the laws at s (every knot's verdict set False forces the jets), to 1e-13 of
+    each order's size."""
+    laws = (lambda s: 0.6 + 0.2 * np.sin(1.3 * s), lambda s: 0.1 * np.cos(s) + 0.05 * s)
+    t, n = np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
+    tabled = tk.FrenetPath(np.zeros(3), t, n, *laws)
+    jetted = tk.FrenetPath(np.zeros(3), t, n, *laws)
+    assert tabled._law_ok.all() and frenet.LAW_SIZE >= 5
+    jetted._law_ok[:] = False
+    for s in np.linspace(-4.8, 4.8, 25):
+        a, b = tabled.derivatives(s, 5), jetted.derivatives(s, 5)
+        assert np.all(np.linalg.norm(a - b, axis=1) <= 1e-13 * (1 + np.linalg.norm(b, axis=1)))

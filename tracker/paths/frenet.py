@@ -40,6 +40,9 @@ MAX_CURVATURE = 1e6
 INITIAL_EXTENT = 5.0
 #: samples of the curve per knot, for the closest-point search and for checking a warm start
 SAMPLES_PER_KNOT = 8
+#: κ(s), τ(s) given as functions: their Taylor coefficients up to this many come from the knots'
+#: series (shifted), checked against jets at the ends of each knot's piece; more take a jet at s
+LAW_SIZE = 5
 
 
 def _series_rows(kappa: list, tau: list, count: int) -> list:
@@ -193,8 +196,10 @@ class FrenetPath(Path):
             self.s_range = (lo, hi)
         # knots: ascending arc lengths, each with a table (degree+1, 12) of the series of R, T, N, B
         self._knots = [0.0]
-        self._tables = [self._table(0.0, self.point, self.tangent, self.normal, np.cross(self.tangent, self.normal))]
-        self._steps = [self._step(self._tables[0])]
+        first, laws = self._table(0.0, self.point, self.tangent, self.normal, np.cross(self.tangent, self.normal))
+        self._tables, self._laws = [first], [laws]
+        self._law_verdicts = {}  # knot → its laws' series agree with jets at its piece's ends
+        self._steps = [self._step(first)]
         self._powers = np.arange(self.degree + 1)
         self._samples_s = np.zeros(0)
         self._samples_x = np.zeros((0, 3))
@@ -210,7 +215,9 @@ class FrenetPath(Path):
 
     # -- the Taylor integrator -------------------------------------------------------------
 
-    def _table(self, s: float, r, t, n, b) -> np.ndarray:
+    def _table(self, s: float, r, t, n, b) -> tuple[np.ndarray, np.ndarray]:
+        """The series (degree+1, 12) of R, T, N, B at s from the frame there, and those of κ, τ
+        (2, degree+1)."""
         size = self.degree + 1
         kappa = np.array(self._kappa.series(s, size))
         tau = np.array(self._tau.series(s, size))
@@ -227,7 +234,7 @@ class FrenetPath(Path):
             rows[k + 1, 3] = -(tr @ ns) / (k + 1)
         if not np.all(np.isfinite(rows)):
             raise InvalidPathError(f"the Frenet-Serret series is not finite at s = {s:.6g} m")
-        return rows.reshape(size, 12)
+        return rows.reshape(size, 12), np.array([kappa, tau])
 
     def _step(self, table: np.ndarray) -> float:
         """The step where the last two kept terms of the frame's series are below 1e-16."""
@@ -261,6 +268,9 @@ class FrenetPath(Path):
             [[knots[0] - 0.5 * steps[0]], 0.5 * (knots[:-1] + knots[1:]), [knots[-1] + 0.5 * steps[-1]]]
         )
         self._pieces = np.ascontiguousarray(np.array(self._tables))
+        self._law_series = np.ascontiguousarray(np.array(self._laws))  # (knots, 2, degree+1)
+        functions = isinstance(self._kappa, _Function) or isinstance(self._tau, _Function)
+        self._law_ok = np.array([functions and self._law_verdict(i) for i in range(len(knots))], dtype=bool)
         lo, hi = max(self.s_range[0], self._breaks[0]), min(self.s_range[1], self._breaks[-1])
         edges = np.concatenate([[lo], self._breaks[1:-1][(self._breaks[1:-1] > lo) & (self._breaks[1:-1] < hi)], [hi]])
         grid = np.concatenate(
@@ -273,6 +283,26 @@ class FrenetPath(Path):
             _kernels.curve_derivatives(self._breaks, self._origins, self._pieces, float(s), 0, local)
             self._samples_x[k] = local[0]
 
+    def _law_verdict(self, i: int) -> bool:
+        """Whether knot i's series of κ and τ, shifted to the ends of its piece (where the shift is
+        longest), agree with jets of the laws there: each of the first LAW_SIZE coefficients to
+        1e-13 of its size plus 1e-14 of the law's size over the shift. A knot's piece keeps its
+        ends as knots are added (each new knot is a step from the last), so a verdict stands."""
+        knot = self._knots[i]
+        if knot not in self._law_verdicts:
+            ok = True
+            for end in (self._breaks[i], self._breaks[i + 1]):
+                w = abs(end - knot)
+                powers = w ** np.arange(LAW_SIZE)
+                for law, series in zip((self._kappa, self._tau), self._laws[i], strict=True):
+                    exact = law.series(float(end), LAW_SIZE)
+                    shifted = np.empty(LAW_SIZE)
+                    _kernels.taylor_shift(series, end - knot, LAW_SIZE, shifted)
+                    scale = float(np.max(np.abs(exact) * powers))
+                    ok = ok and bool(np.all(np.abs(shifted - exact) <= 1e-13 * np.abs(exact) + 1e-14 * scale / powers))
+            self._law_verdicts[knot] = ok
+        return self._law_verdicts[knot]
+
     def _push(self, end: int) -> None:
         s0, table, h = self._knots[end], self._tables[end], self._steps[end]
         h = h if end == -1 else -h
@@ -284,14 +314,16 @@ class FrenetPath(Path):
         n /= np.linalg.norm(n)
         b = np.cross(t, n)
         s = s0 + h
-        new = self._table(s, r, t, n, b)
+        new, laws = self._table(s, r, t, n, b)
         if end == -1:
             self._knots.append(s)
             self._tables.append(new)
+            self._laws.append(laws)
             self._steps.append(self._step(new))
         else:
             self._knots.insert(0, s)
             self._tables.insert(0, new)
+            self._laws.insert(0, laws)
             self._steps.insert(0, self._step(new))
 
     def _knot(self, s: float) -> int:
@@ -303,9 +335,20 @@ class FrenetPath(Path):
         i = self._knot(s)
         out = np.empty((order + 1, 3))
         size = max(order, 1)
-        _kernels.frenet_rows(
-            self._tables[i], s - self._knots[i], self._kappa.series(s, size), self._tau.series(s, size), order, out
-        )
+        delta = s - self._knots[i]
+        if size <= LAW_SIZE and self._law_ok[i]:  # laws given as functions: the knot's series
+            kappa, tau = self._law_at(0, i, delta, s, size), self._law_at(1, i, delta, s, size)
+        else:
+            kappa, tau = self._kappa.series(s, size), self._tau.series(s, size)
+        _kernels.frenet_rows(self._tables[i], delta, kappa, tau, order, out)
+        return out
+
+    def _law_at(self, which: int, i: int, delta: float, s: float, size: int) -> np.ndarray:
+        law = self._tau if which else self._kappa
+        if not isinstance(law, _Function):
+            return law.series(s, size)
+        out = np.empty(size)
+        _kernels.taylor_shift(self._law_series[i, which], delta, size, out)
         return out
 
     def _closest(self, x, s_guess) -> ClosestPoint:
