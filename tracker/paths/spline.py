@@ -7,7 +7,9 @@ that the Taylor coefficients at any u are the local polynomial's, shifted:
 
 .. math::  x(u_i + Δ + τ) = \\sum_m b_m τ^m,\\qquad b_m = \\sum_{p \\ge m} \\binom{p}{m} a_p Δ^{p-m},
 
-and arc length comes by the table and series reversion of :class:`ReparameterizedPath`.
+and arc length comes by the table and series reversion of :class:`ReparameterizedPath`. The
+same piecewise polynomial carries the closest-point Newton (:func:`._kernels.newton_closest`): a
+closest point lies on the spline itself, with no polish.
 
 Smoothness: a degree-k spline is C^(k-1) at its knots; its k-th derivative is piecewise
 constant, so R^(k)(s) exists everywhere (one-sided at knots) and nothing beyond it. ``derivatives``
