@@ -21,19 +21,14 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-
-def _njit(fn):
-    """Compiled with numba (cached on disk)."""
-    return numba.njit(cache=True, fastmath=False)(fn)
-
+from ..compiled import njit
 
 # -- piecewise power series ------------------------------------------------------------------
 
 
-@_njit
+@njit
 def locate(breaks, t):
     """The piece i with breaks[i] <= t < breaks[i+1] (clamped to the first and last piece)."""
     lo, hi = 0, breaks.shape[0] - 2
@@ -50,7 +45,7 @@ def locate(breaks, t):
     return lo
 
 
-@_njit
+@njit
 def local_derivatives(coeffs, i, delta, order, column, out):
     """out[m, c] = d^m/dt^m of column ``column + c`` (c = 0, 1, 2) of piece i at offset delta,
     m = 0..order (Horner on Σ j!/(j-m)! c_j Δ^(j-m))."""
@@ -66,7 +61,7 @@ def local_derivatives(coeffs, i, delta, order, column, out):
             out[m, c] = acc
 
 
-@_njit
+@njit
 def _squared_distance(coeffs, origins, breaks, x, t, local):
     i = locate(breaks, t)
     local_derivatives(coeffs, i, t - origins[i], 2, 0, local)
@@ -74,7 +69,7 @@ def _squared_distance(coeffs, origins, breaks, x, t, local):
     return 0.5 * (d0 * d0 + d1 * d1 + d2 * d2)
 
 
-@_njit
+@njit
 def newton_closest(breaks, origins, coeffs, x, t, lo, hi, point):
     """A local minimum of f(t) = |x(t) - X|²/2 inside [lo, hi], from t.
 
@@ -115,7 +110,7 @@ def newton_closest(breaks, origins, coeffs, x, t, lo, hi, point):
     return t, math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
-@_njit
+@njit
 def polish_step(breaks, origins, coeffs, x, t, p, lo, hi, point):
     """One Newton step on |x(t) - X|²/2 with x(t) = p exact and x', x'' from the series; returns
     (t_new, done). ``done`` when the step is below 1e-7 (1 + |t|): then ``point`` holds
@@ -141,14 +136,14 @@ def polish_step(breaks, origins, coeffs, x, t, p, lo, hi, point):
     return new, False
 
 
-@_njit
+@njit
 def curve_derivatives(breaks, origins, coeffs, t, order, out):
     """x(t), x'(t), …, x^(order)(t) of columns 0..2, into out (order+1, 3)."""
     i = locate(breaks, t)
     local_derivatives(coeffs, i, t - origins[i], order, 0, out)
 
 
-@_njit
+@njit
 def nearest_sample(samples, x):
     """(index, distance) of the sample (N, 3) nearest to x."""
     best, where = math.inf, 0
@@ -160,7 +155,7 @@ def nearest_sample(samples, x):
     return where, math.sqrt(best)
 
 
-@_njit
+@njit
 def sample_distances(samples, x, out):
     """out[k] = |samples[k] - x|."""
     for k in range(samples.shape[0]):
@@ -168,7 +163,7 @@ def sample_distances(samples, x, out):
         out[k] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
-@_njit
+@njit
 def sampled_minima(samples, x, count, ends):
     """Indices of the samples (N, 3) where the distance to x has a local minimum, nearest first, at
     most ``count`` (a coarse sampling can rank them wrongly: each is a start); the two ends count
@@ -195,7 +190,7 @@ def sampled_minima(samples, x, count, ends):
     return chosen[np.argsort(dist[chosen])][:count]
 
 
-@_njit
+@njit
 def taylor_shift(coefficients, s, size, out):
     """Normalized Taylor coefficients at s of the polynomial Σ c_m s^m, the first ``size`` of them
     (zero past its degree): repeated synthetic division, b_j = Σ_{m>=j} C(m, j) c_m s^(m-j)."""
@@ -208,7 +203,7 @@ def taylor_shift(coefficients, s, size, out):
         out[j] = b[j] if j < n else 0.0
 
 
-@_njit
+@njit
 def shifted_series(coeffs, i, delta, size, out):
     """Normalized Taylor coefficients (3, size) of piece i at offset delta (zero past its
     degree): b_m = Σ_{p>=m} C(p, m) a_p Δ^(p-m), one synthetic division per coordinate."""
@@ -227,7 +222,7 @@ def shifted_series(coeffs, i, delta, size, out):
 # -- the Frenet-Serret recursion -------------------------------------------------------------
 
 
-@_njit
+@njit
 def frenet_rows(table, delta, kappa, tau, order, out):
     """R, R', …, R^(order) at offset delta from a knot, into out (order+1, 3).
 
@@ -283,7 +278,7 @@ def frenet_rows(table, delta, kappa, tau, order, out):
 # -- arc length of a curve in another parameter ----------------------------------------------
 
 
-@_njit
+@njit
 def clenshaw(u, c):
     """Σ c_k T_k(u) (Clenshaw's recurrence)."""
     b1 = b2 = 0.0
@@ -293,21 +288,21 @@ def clenshaw(u, c):
     return u * b1 - b2 + c[0]
 
 
-@_njit
+@njit
 def _panel_u(t, t_min, half, panels):
     i = int((t - t_min) / (2.0 * half))
     i = min(max(i, 0), panels - 1)
     return i, (t - (t_min + 2.0 * half * i)) / half - 1.0
 
 
-@_njit
+@njit
 def arc_length(t, t_min, half, cumulative, s_cheb):
     """s(t): the panel's Chebyshev series of ∫|x'| dt, plus the lengths of the panels before."""
     i, u = _panel_u(t, t_min, half, s_cheb.shape[0])
     return cumulative[i] + clenshaw(u, s_cheb[i])
 
 
-@_njit
+@njit
 def parameter(s, t_min, t_max, half, cumulative, lengths, t_cheb, s_cheb, speed_cheb):
     """t(s): the inverse table on the panel of s, then one Newton step on s(t) - s (ds/dt = |x'|)."""
     panels = lengths.shape[0]
@@ -326,7 +321,7 @@ def parameter(s, t_min, t_max, half, cumulative, lengths, t_cheb, s_cheb, speed_
     return min(max(t, t_min), t_max)
 
 
-@_njit
+@njit
 def arc_length_rows(x, order, out):
     """R, R', …, R^(order) in arc length, into out (order+1, 3), from the normalized Taylor
     coefficients x (3, >= order+1) of a curve in a regular parameter t.
@@ -377,3 +372,100 @@ def arc_length_rows(x, order, out):
             for i in range(size):
                 series[c, i] = work[i]
             out[k, c] = series[c, 0]
+
+
+# -- helix -------------------------------------------------------------------------------------
+
+TWO_PI = 2.0 * math.pi
+
+
+@njit
+def _helix_f(r, h, u, v, z, t):
+    return (r * math.cos(t) - u) ** 2 + (r * math.sin(t) - v) ** 2 + (h * t - z) ** 2
+
+
+@njit
+def helix_theta_newton(r, h, u, v, z, theta, lo, hi):
+    """A local minimum of F(θ) = (r cos θ - u)² + (r sin θ - v)² + (hθ - z)² in [lo, hi], from θ
+    (the point X in the helix's frame (e_1, e_2, a) is (u, v, z); radius r, rise h per radian).
+
+    F'/2 = r(u sin θ - v cos θ) + h(hθ - z),  F''/2 = r(u cos θ + v sin θ) + h²: Newton's step,
+    a bounded descent step where F'' ≤ 0, halved until F decreases. Returns (θ, F)."""
+    theta = min(max(theta, lo), hi)
+    f = _helix_f(r, h, u, v, z, theta)
+    for _ in range(60):
+        ct, st = math.cos(theta), math.sin(theta)
+        grad = r * (u * st - v * ct) + h * (h * theta - z)
+        curv = r * (u * ct + v * st) + h * h
+        if grad == 0.0 and curv <= 0.0:  # X on the axis of a circle: every angle is as near
+            return theta, f
+        step = -grad / curv if curv > 0.0 else -math.copysign(0.5, grad)
+        step = max(-1.0, min(1.0, step))  # within a sixth of a turn: stay in the basin
+        new = min(max(theta + step, lo), hi)
+        if abs(new - theta) < 1e-9 and curv > 0.0:
+            # in Newton's quadratic basin: this step leaves an error ~ step² (below rounding)
+            return new, _helix_f(r, h, u, v, z, new)
+        f_new = _helix_f(r, h, u, v, z, new)
+        while f_new > f and abs(new - theta) > 4e-16 * (1.0 + abs(theta)):
+            new = theta + 0.5 * (new - theta)
+            f_new = _helix_f(r, h, u, v, z, new)
+        if new == theta:
+            return theta, f
+        theta, f = new, f_new
+    return theta, f
+
+
+@njit
+def _middle(lo, hi):
+    """A point of the angle range [lo, hi] to search a circle's turn from."""
+    if math.isinf(lo):
+        return 0.0
+    return lo if math.isinf(hi) else 0.5 * (lo + hi)
+
+
+@njit
+def helix_global_theta(r, h, u, v, z, lo, hi):
+    """The nearest point's angle and F, without a guess.
+
+    F = r² + ρ² - 2rρ cos(θ - φ) + (hθ - z)²: shifting θ by a turn towards θ_h = z/h keeps the
+    cosine and shrinks the square, so the nearest point has |θ - θ_h| < π: within that turn,
+    from the angle φ of X (θ_c) and from the height (θ_h); on a bounded helix also from the
+    turns next to that one and from the ends."""
+    phi = math.atan2(v, u)
+    centre = z / h if h != 0.0 else _middle(lo, hi)
+    k = round((centre - phi) / TWO_PI)
+    starts = np.empty(6)
+    starts[0] = phi + TWO_PI * k
+    count = 1
+    if h != 0.0:
+        starts[count] = centre
+        count += 1
+    if math.isfinite(lo):
+        starts[count] = phi + TWO_PI * (k - 1)
+        starts[count + 1] = phi + TWO_PI * (k + 1)
+        starts[count + 2] = lo
+        starts[count + 3] = hi
+        count += 4
+    theta, f = starts[0], math.inf
+    for i in range(count):
+        t, ft = helix_theta_newton(r, h, u, v, z, starts[i], lo, hi)
+        if ft < f:
+            theta, f = t, ft
+    return theta, f
+
+
+@njit
+def helix_closest(r, h, u, v, z, guess, lo, hi):
+    """(θ, F) of the nearest point: the search of :func:`helix_global_theta` when ``guess`` is
+    NaN, else Newton from the guess — and the search after all when a turn nearer the height
+    θ_h = z/h lies within the range (the guess was in another turn's basin)."""
+    if math.isnan(guess):
+        return helix_global_theta(r, h, u, v, z, lo, hi)
+    theta, f = helix_theta_newton(r, h, u, v, z, guess, lo, hi)
+    if h != 0.0:
+        centre = z / h
+        if abs(theta - centre) > math.pi and lo <= theta - math.copysign(TWO_PI, theta - centre) <= hi:
+            other, f_other = helix_global_theta(r, h, u, v, z, lo, hi)
+            if f_other < f:
+                theta, f = other, f_other
+    return theta, f

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from ..exceptions import InvalidParameterError, InvalidPathError
+from ._kernels import helix_closest
 from .base import ClosestPoint, Path, check_frame, perpendicular, positive, real, unit, vector
 
 #: the largest radius and |rise| [m] a helix takes: beyond it its points lose more than 1e-10 m
@@ -196,82 +197,14 @@ class Helix(Path):
         (e10, e11, e12), (e20, e21, e22), (a0, a1, a2) = self._e1, self._e2, self._a
         return (r0 * e10 + r1 * e11 + r2 * e12, r0 * e20 + r1 * e21 + r2 * e22, r0 * a0 + r1 * a1 + r2 * a2)
 
-    def _theta_newton(self, u: float, v: float, z: float, theta: float, lo: float, hi: float) -> tuple[float, float]:
-        """A local minimum of F(θ) = (r cos θ - u)² + (r sin θ - v)² + (hθ - z)² in [lo, hi], from θ.
-
-        F'/2 = r(u sin θ - v cos θ) + h(hθ - z),  F''/2 = r(u cos θ + v sin θ) + h²: Newton's step,
-        a bounded descent step where F'' ≤ 0, halved until F decreases. Returns (θ, F)."""
-        r, h = self.radius, self.rise
-        cos, sin = math.cos, math.sin
-
-        def value(t):
-            return (r * cos(t) - u) ** 2 + (r * sin(t) - v) ** 2 + (h * t - z) ** 2
-
-        theta = min(max(theta, lo), hi)
-        f = value(theta)
-        for _ in range(60):
-            ct, st = cos(theta), sin(theta)
-            grad = r * (u * st - v * ct) + h * (h * theta - z)
-            curv = r * (u * ct + v * st) + h * h
-            if grad == 0.0 and curv <= 0.0:  # X on the axis of a circle: every angle is as near
-                return theta, f
-            step = -grad / curv if curv > 0.0 else -math.copysign(0.5, grad)
-            step = max(-1.0, min(1.0, step))  # within a sixth of a turn: stay in the basin
-            new = min(max(theta + step, lo), hi)
-            if abs(new - theta) < 1e-9 and curv > 0.0:
-                # in Newton's quadratic basin: this step leaves an error ~ step² (below rounding)
-                return new, value(new)
-            f_new = value(new)
-            while f_new > f and abs(new - theta) > 4e-16 * (1.0 + abs(theta)):
-                new = theta + 0.5 * (new - theta)
-                f_new = value(new)
-            if new == theta:
-                return theta, f
-            theta, f = new, f_new
-        return theta, f
-
     def _closest(self, x, s_guess) -> ClosestPoint:
         u, v, z = self._local_coordinates(x)
         w = self.omega
         lo, hi = self.s_range[0] * w, self.s_range[1] * w
-        if s_guess is None:
-            theta, f = self._global_theta(u, v, z, lo, hi)
-        else:  # tracking, error measurement: Newton from the guess
-            theta, f = self._theta_newton(u, v, z, s_guess * w, lo, hi)
-            if self.rise != 0.0:
-                # a turn nearer the height θ_h = z/h is nearer (the window argument below): then the
-                # guess was in another basin, and the search decides
-                centre = z / self.rise
-                if abs(theta - centre) > math.pi and lo <= theta - math.copysign(_TWO_PI, theta - centre) <= hi:
-                    other, f_other = self._global_theta(u, v, z, lo, hi)
-                    if f_other < f:
-                        theta, f = other, f_other
+        guess = math.nan if s_guess is None else s_guess * w  # tracking, error measurement: from the guess
+        theta, f = helix_closest(self.radius, self.rise, u, v, z, guess, lo, hi)
         s = theta / w
         return ClosestPoint(s, self._derivatives(s, 0)[0], math.sqrt(max(f, 0.0)))
-
-    def _global_theta(self, u: float, v: float, z: float, lo: float, hi: float) -> tuple[float, float]:
-        """The nearest point's angle and F, without a guess.
-
-        F = r² + ρ² - 2rρ cos(θ - φ) + (hθ - z)²: shifting θ by a turn towards θ_h = z/h keeps the
-        cosine and shrinks the square, so the nearest point has |θ - θ_h| < π: within that turn,
-        from the angle φ of X (θ_c) and from the height (θ_h)."""
-        phi = math.atan2(v, u)
-        if self.rise != 0.0:
-            centre = z / self.rise
-        else:
-            centre = 0.0 if math.isinf(lo) else (lo if math.isinf(hi) else 0.5 * (lo + hi))
-        k = round((centre - phi) / _TWO_PI)
-        starts = [phi + _TWO_PI * k]
-        if self.rise != 0.0:
-            starts.append(centre)
-        if math.isfinite(lo):  # bounded: the turns next to the window, and the ends
-            starts += [phi + _TWO_PI * (k - 1), phi + _TWO_PI * (k + 1), lo, hi]
-        theta, f = None, math.inf
-        for start in starts:
-            t, ft = self._theta_newton(u, v, z, start, lo, hi)
-            if ft < f:
-                theta, f = t, ft
-        return theta, f
 
 
 class Circle(Helix):
