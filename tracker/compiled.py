@@ -383,6 +383,24 @@ def prepare_batch(jac, tangent, lead, scale, dwell_rtol):
     return mats, pinv, regular, condition
 
 
+@njit
+def taylor_coefficients(derivatives, order, unit_tangent):
+    """ρ_k = R^(k)/k! (order+1, 3) from derivatives (rows 0..order at least); with
+    ``unit_tangent`` row 1 is normalized (arc-length derivatives, against rounding)."""
+    out = np.empty((order + 1, 3))
+    factorial = 1.0
+    for k in range(order + 1):
+        if k > 0:
+            factorial *= k
+        for r in range(3):
+            out[k, r] = derivatives[k, r] / factorial
+    if unit_tangent and order >= 1:
+        norm = np.sqrt(out[1, 0] ** 2 + out[1, 1] ** 2 + out[1, 2] ** 2)
+        for r in range(3):
+            out[1, r] /= norm
+    return out
+
+
 SOLVED, RANK_UNCERTAIN, LEAD_UNDECIDED, DWELL = 0, 1, 2, 3  # solve_pose's status
 
 

@@ -289,9 +289,8 @@ def solve_local(
                 f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}", chain.joint_names
             )
         lead = chain.joint_names.index(leading)
-    taylor = derivatives[: order + 1] / factorials(order + 1)[:, None]
-    if arc_length:
-        taylor[1] /= math.sqrt(taylor[1] @ taylor[1])  # the unit tangent
+    derivatives = np.asarray(derivatives, dtype=np.float64)
+    taylor = compiled.taylor_coefficients(derivatives, order, arc_length)  # a unit tangent in arc length
     return speed_ratios_of(chain, q0, solve(chain, q0, taylor, order, lead), s)
 
 
