@@ -172,6 +172,19 @@ def test_circle_with_the_default_settings(order):
     assert_promise(chain, circle, run)
 
 
+@pytest.mark.parametrize("order", [3, 8, 12])
+def test_a_start_on_the_path_takes_a_full_first_step(order):
+    """A start pose on the path (its offset at rounding level, 1e-17 m) does not make the first
+    steps tiny: the first step follows R itself (no decay length yet; e (−1/ℓ)^j with ℓ = 10 limits
+    made order-12 steps of 4e-7 rad that doubled for 18 steps). 0.2 m of the paper's helix at
+    1e-9 m: the first step is the longest or near it, and the run stays within the limit."""
+    chain = paper_chain()
+    run = tk.track(chain, PAPER_Q0, paper_helix(chain), order, error_limit=1e-9, length=0.2)
+    assert run.stop_reason == "end of path" and run.max_error <= 1e-9
+    steps = np.abs(run.lambdas[:-1]) if run.n_steps > 1 else np.abs(run.lambdas)
+    assert abs(run.lambdas[0]) >= 0.25 * steps.max(), np.abs(run.lambdas)
+
+
 def test_a_fixed_step_over_the_limit_stops_before_the_breach(capsys):
     """Order 1 with a fixed 0.01 rad step cannot keep 1 mm on the circle: the run stops before
     the breach with stop reason "error limit", a warning, and the CLI exits non-zero."""

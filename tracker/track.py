@@ -169,18 +169,21 @@ class Tracker:
     def _decay_length(self, distance: float) -> float:
         if self.rejoin_length is not None:
             return self.rejoin_length
-        arc = self._last_arc if self._last_arc else self.error_limit * 10.0
-        return max(DECAY_STEPS * arc, MIN_DECAY_OFFSETS * distance)
+        return max(DECAY_STEPS * (self._last_arc or 0.0), MIN_DECAY_OFFSETS * distance)
 
     def followed_coefficients(self, point: np.ndarray, near: ClosestPoint) -> np.ndarray:
         """Normalized coefficients (order+2, 3) at P, in R's arc length σ from s_k, of the path
         followed from P: R in the direction of travel, or the corrective path once P is off R
-        (:mod:`tracker.correction`)."""
+        (:mod:`tracker.correction`). The first step follows R: its decay length would have no
+        step to be measured from, and one much shorter than the step turns the offset's terms
+        e (−1/ℓ)^j into the largest of the series (a rounding-level offset, 1e-17 m, at ℓ = 1e-8 m
+        made order-12 steps of 4e-7 rad, doubling for 18 steps)."""
         offset = point - near.point
         distance = near.distance
-        if distance <= max(self.correct_at * self.error_limit, 1e-12 * self.error_limit):
-            offset = offset * 0.0
         derivatives = self.path.derivatives(near.s, self.order + 1)
+        first = self._last_arc is None and self.rejoin_length is None
+        if first or distance <= max(self.correct_at * self.error_limit, 1e-12 * self.error_limit):
+            return corrective_coefficients(derivatives, offset * 0.0, 1.0, float(self.direction))  # R itself
         return corrective_coefficients(derivatives, offset, self._decay_length(distance), float(self.direction))
 
     def budget(self, distance: float) -> float:
