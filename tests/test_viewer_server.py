@@ -107,3 +107,54 @@ def test_a_missing_mesh_is_a_viewer_error_and_stops_the_server(tmp_path):
     with pytest.raises(tk.TrackerError, match=r"missing\.stl"):
         view.open_scene(tk.load_chain(file))
     assert before == view._SERVERS
+
+
+def _fetch(url: str) -> str:
+    import urllib.request
+
+    with urllib.request.urlopen(url, timeout=10) as response:
+        assert response.status == 200
+        return response.read().decode("utf-8")
+
+
+def test_live_page_carries_the_legend():
+    """The page the live server gives on 127.0.0.1 is meshcat's viewer with the replay's legend:
+    every label and its colour as on the static page (desired path, orders 1-3, T, N, B)."""
+    import numpy as np
+
+    import tracker as tk
+    from tracker import cli, spec, view
+    from tracker.generated import generated_paths
+
+    chain = tk.load_chain(SPATIAL_3R)
+    q0 = np.radians([40, 10, 70])
+    point = chain.position(q0)
+    path = spec.build(cli.PAPER_PATH_SPEC, point)
+    t, n, _ = path.frenet(path.closest(point).s)
+    scene = view.replay(chain, path, q0, generated_paths(chain, q0, path, (1, 2, 3)), frenet=(point, t, n))
+    try:
+        assert scene.url.startswith("http://127.0.0.1:")
+        for url in (scene.url, scene.url + "index.html"):
+            page = _fetch(url)
+            assert "MeshCat.Viewer" in page and 'id="tracker-legend"' in page
+            labels = [label for label, _ in scene.legend]
+            assert {"desired path", "tangent T", "normal N", "binormal B"} <= set(labels)
+            assert {f"generated path, order {p}" for p in (1, 2, 3)} <= set(labels)
+            for label, color in scene.legend:
+                assert label in page and f"background:#{color:06x}" in page, label
+        assert len(_fetch(scene.url + "main.min.js")) > 100_000  # the viewer's script is still served
+    finally:
+        scene.close()
+
+
+def test_live_page_without_a_legend_is_meshcats_own():
+    """A scene with no legend serves meshcat's page unchanged (no overlay)."""
+    import tracker as tk
+    from tracker import view
+
+    scene = view.open_scene(tk.load_chain(SPATIAL_3R))
+    try:
+        page = _fetch(scene.url)
+        assert "MeshCat.Viewer" in page and "tracker-legend" not in page
+    finally:
+        scene.close()

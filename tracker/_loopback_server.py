@@ -5,6 +5,11 @@ with tornado's ``app.listen(port)`` — every interface. Here the application's 
 given ``address="127.0.0.1"``. The server also ends by itself when the process that started it
 is gone (its parent id changes), so it never outlives a killed viewer.
 
+The page at ``/static/`` is meshcat's ``index.html`` with the scene's legend in it: the viewer
+hands the legend over the zmq socket meshcat already uses, as a command ``tracker_legend``
+whose data is the legend's HTML (msgpack ``{"html": ...}``); the page served afterwards carries
+it just before ``</body>``, as the static export does.
+
 Run by file path (``python -u _loopback_server.py PARENT_PID``), so the child imports
 meshcat and tornado only, not tracker. Prints ``zmq_url=...`` and ``web_url=...`` as
 meshcat's own server does.
@@ -17,15 +22,48 @@ import os
 import sys
 
 LOOPBACK = "127.0.0.1"
+LEGEND_COMMAND = b"tracker_legend"  # zmq command: data is msgpack {"html": the legend's HTML}
 
 
 def main() -> None:
     import tornado.ioloop
-    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+    import tornado.web
+    import umsgpack
+    from meshcat.servers.zmqserver import (
+        VIEWER_HTML,
+        VIEWER_ROOT,
+        StaticFileHandlerNoCache,
+        WebSocketHandler,
+        ZMQWebSocketBridge,
+    )
+
+    class PageWithLegend(tornado.web.RequestHandler):
+        """meshcat's index.html with the legend the viewer last handed over."""
+
+        def initialize(self, bridge):
+            self.bridge = bridge
+
+        def get(self, _name=None):
+            with open(os.path.join(VIEWER_ROOT, VIEWER_HTML), encoding="utf-8") as f:
+                page = f.read()
+            at = page.rfind("</body>")
+            legend = self.bridge.legend_html
+            page = page[:at] + legend + page[at:] if at >= 0 else page + legend
+            self.set_header("Content-Type", "text/html; charset=utf-8")
+            self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
+            self.write(page)
 
     class LoopbackBridge(ZMQWebSocketBridge):
+        legend_html = ""
+
         def make_app(self):
-            app = super().make_app()
+            app = tornado.web.Application(
+                [
+                    (r"/static/(index\.html)?", PageWithLegend, {"bridge": self}),
+                    (r"/static/(.*)", StaticFileHandlerNoCache, {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
+                    (r"/", WebSocketHandler, {"bridge": self}),
+                ]
+            )
             listen = app.listen
 
             def listen_on_loopback(port, **kwargs):
@@ -34,6 +72,17 @@ def main() -> None:
 
             app.listen = listen_on_loopback
             return app
+
+        def handle_zmq(self, frames):
+            if frames[0] == LEGEND_COMMAND:
+                try:
+                    self.legend_html = str(umsgpack.unpackb(frames[-1])["html"])
+                except (umsgpack.UnpackException, KeyError, TypeError) as e:
+                    self.zmq_socket.send(f"error: bad legend ({e})".encode())
+                    return
+                self.zmq_socket.send(b"ok")
+                return
+            super().handle_zmq(frames)
 
     parent = int(sys.argv[1]) if len(sys.argv) > 1 else os.getppid()
     bridge = LoopbackBridge(host=LOOPBACK)

@@ -28,6 +28,7 @@ from pathlib import Path as FilePath
 
 import numpy as np
 
+from ._loopback_server import LEGEND_COMMAND
 from .chain import Chain
 from .exceptions import ViewerError
 from .files import atomic_write_text
@@ -149,21 +150,30 @@ class Scene:
             raise ValueError("the camera is not placed yet (look_from)")
         return _project(np.asarray(points, dtype=float) + self.shift, self.eye, aspect)
 
-    def static_html(self) -> str:
-        """The page, with the legend as an HTML overlay in its top-left corner."""
-        page = self.viewer.static_html()
+    def legend_html(self) -> str:
+        """The legend as an HTML overlay for the page's top-left corner ("" without a legend)."""
         if not self.legend:
-            return page
+            return ""
         rows = "".join(
             f'<div><span style="display:inline-block;width:28px;height:6px;margin:0 8px 3px 0;'
             f'background:#{color:06x}"></span>{html.escape(label)}</div>'
             for label, color in self.legend
         )
-        overlay = (
+        return (
             f'<div id="tracker-legend" style="position:absolute;top:8px;left:8px;padding:6px 10px;'
             f"background:rgba(255,255,255,0.85);font:14px sans-serif;color:#000;border-radius:4px;"
             f'z-index:10">{rows}</div>'
         )
+
+    def publish_legend(self) -> None:
+        """Hand the legend to the live server, whose page (:attr:`url`) shows it from then on
+        (a page already open shows it when reloaded)."""
+        self.viewer.window.send(_LegendCommand(self.legend_html()))
+
+    def static_html(self) -> str:
+        """The page, with the legend as an HTML overlay in its top-left corner."""
+        page = self.viewer.static_html()
+        overlay = self.legend_html()
         at = page.rfind("</body>")
         return page[:at] + overlay + page[at:] if at >= 0 else page + overlay
 
@@ -176,6 +186,17 @@ class Scene:
         """Stop this scene's Meshcat server (also done at exit, on SIGTERM and on Ctrl-C)."""
         if self.server is not None:
             _stop_server(self.server)
+
+
+@dataclass(frozen=True)
+class _LegendCommand:
+    """The legend for the live page, sent as meshcat sends its own commands (tracker's
+    loopback server stores it; a plain meshcat server answers that it does not know it)."""
+
+    html: str
+
+    def lower(self) -> dict:
+        return {"type": LEGEND_COMMAND.decode(), "path": "", "html": self.html}
 
 
 def _project(points: np.ndarray, eye: np.ndarray, aspect: float) -> np.ndarray:
@@ -388,4 +409,5 @@ def replay(chain: Chain, path, q0, generated: dict, run=None, frenet=None) -> Sc
     if run is not None:
         scene.animate(run.q)
     scene.look_from(eye)
+    scene.publish_legend()
     return scene
