@@ -11,23 +11,31 @@
   <material name="link_orange"><color rgba="0.9 0.55 0.15 1"/></material>
   <material name="tip_red"><color rgba="0.85 0.1 0.1 1"/></material>
 
+  <!-- Visuals only (the kinematics are the joints below): a pedestal, a turret on joint1,
+       housings on the axes of joint2 and joint3, links about as thick as an industrial
+       arm's of this reach (0.34 m and 0.28 m across), a slim tool ending in a marker at P. -->
   <link name="base">
-    <visual><origin xyz="0 0 -0.15"/><geometry><cylinder radius="0.12" length="0.3"/></geometry>
+    <visual><origin xyz="0 0 -0.2"/><geometry><cylinder radius="0.25" length="0.2"/></geometry>
       <material name="base_grey"/></visual>
   </link>
   <link name="link1">
     <inertial><mass value="1.0"/><origin xyz="0 0 0"/><inertia ixx="0.004" iyy="0.004" izz="0.004" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><geometry><sphere radius="0.1"/></geometry><material name="base_grey"/></visual>
+    <visual><origin xyz="0 0 -0.05"/><geometry><cylinder radius="0.2" length="0.1"/></geometry>
+      <material name="base_grey"/></visual>
   </link>
   <link name="link2">
     <inertial><mass value="1.0"/><origin xyz="0.5 0 0"/><inertia ixx="0.00125" iyy="0.0839583" izz="0.0839583" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><geometry><cylinder radius="0.22" length="0.46"/></geometry><material name="base_grey"/></visual>
     <visual><origin xyz="0.5 0 0" rpy="0 1.5707963267948966 0"/>
-      <geometry><cylinder radius="0.05" length="1.0"/></geometry><material name="link_blue"/></visual>
+      <geometry><cylinder radius="0.17" length="1.0"/></geometry><material name="link_blue"/></visual>
   </link>
   <link name="link3">
     <inertial><mass value="1.0"/><origin xyz="0.75 0 0"/><inertia ixx="0.0008" iyy="0.1879" izz="0.1879" ixy="0" ixz="0" iyz="0"/></inertial>
-    <visual><origin xyz="0.75 0 0" rpy="0 1.5707963267948966 0"/>
-      <geometry><cylinder radius="0.04" length="1.5"/></geometry><material name="link_orange"/></visual>
+    <visual><geometry><cylinder radius="0.19" length="0.4"/></geometry><material name="base_grey"/></visual>
+    <visual><origin xyz="0.65 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.14" length="1.3"/></geometry><material name="link_orange"/></visual>
+    <visual><origin xyz="1.38 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.05" length="0.16"/></geometry><material name="base_grey"/></visual>
   </link>
   <link name="tip">
     <inertial><mass value="0.2"/><origin xyz="0 0 0"/><inertia ixx="0.000288" iyy="0.000288" izz="0.000288" ixy="0" ixz="0" iyz="0"/></inertial>

@@ -99,7 +99,7 @@ def test_a_missing_mesh_is_a_viewer_error_and_stops_the_server(tmp_path):
     from tracker import view
 
     text = SPATIAL_3R.read_text()
-    cylinder = '<geometry><cylinder radius="0.12" length="0.3"/></geometry>'
+    cylinder = '<geometry><cylinder radius="0.25" length="0.2"/></geometry>'  # the base
     assert cylinder in text
     file = tmp_path / "missing_mesh.urdf"
     file.write_text(text.replace(cylinder, '<geometry><mesh filename="package://nowhere/missing.stl"/></geometry>'))
