@@ -5,7 +5,7 @@ long link broadside."""
 import numpy as np
 import pytest
 
-from tracker import view
+from tracker import camera
 
 RNG = np.random.default_rng(7)
 
@@ -15,9 +15,9 @@ def _fits(ndc) -> bool:
     ndc = np.asarray(ndc)
     return bool(
         np.all(np.isfinite(ndc))
-        and np.abs(ndc[:, 0]).max() <= view.FILL + 1e-9
-        and ndc[:, 1].min() >= -view.FILL - 1e-9
-        and ndc[:, 1].max() <= view.FILL_TOP + 1e-9
+        and np.abs(ndc[:, 0]).max() <= camera.FILL + 1e-9
+        and ndc[:, 1].min() >= -camera.FILL - 1e-9
+        and ndc[:, 1].max() <= camera.FILL_TOP + 1e-9
     )
 
 
@@ -34,19 +34,23 @@ def test_frame_camera_fits_every_point_tightly_and_centred(aspect):
     the margins each side are equal (to 1e-3)."""
     for direction in _directions(20):
         points = RNG.normal(size=(200, 3)) * RNG.uniform(0.1, 3.0, size=3) + RNG.normal(size=3)
-        target, eye = view.frame_camera(points, direction, aspect=aspect)
+        target, eye = camera.frame_camera(points, direction, aspect=aspect)
         assert np.allclose(eye / np.linalg.norm(eye), direction)
-        ndc = view._project(points - target, eye, aspect)
+        ndc = camera.project(points - target, eye, aspect)
         assert _fits(ndc)
         nearest = np.min((points - target - eye) @ (-eye / np.linalg.norm(eye)))
         radius = 0.5 * np.linalg.norm(np.ptp(points, axis=0))
         # tight: some point on an edge, or the eye as near as it may come
-        edges = [np.abs(ndc[:, 0]).max() - view.FILL, -ndc[:, 1].min() - view.FILL, ndc[:, 1].max() - view.FILL_TOP]
-        assert max(edges) == pytest.approx(0.0, abs=1e-9) or nearest == pytest.approx(view.NEAREST * radius, rel=1e-9)
-        assert nearest >= view.NEAREST * radius * (1 - 1e-9)
+        edges = [
+            np.abs(ndc[:, 0]).max() - camera.FILL,
+            -ndc[:, 1].min() - camera.FILL,
+            ndc[:, 1].max() - camera.FILL_TOP,
+        ]
+        assert max(edges) == pytest.approx(0.0, abs=1e-9) or nearest == pytest.approx(camera.NEAREST * radius, rel=1e-9)
+        assert nearest >= camera.NEAREST * radius * (1 - 1e-9)
         # equal margins each side
         assert ndc[:, 0].max() + ndc[:, 0].min() == pytest.approx(0.0, abs=1e-3)
-        assert ndc[:, 1].max() + ndc[:, 1].min() == pytest.approx(view.FILL_TOP - view.FILL, abs=1e-3)
+        assert ndc[:, 1].max() + ndc[:, 1].min() == pytest.approx(camera.FILL_TOP - camera.FILL, abs=1e-3)
 
 
 def test_frame_camera_is_the_nearest_eye():
@@ -56,19 +60,19 @@ def test_frame_camera_is_the_nearest_eye():
     checked = 0
     for direction in _directions(12):
         points = RNG.uniform(-1.0, 1.0, size=(60, 3))
-        target, eye = view.frame_camera(points, direction)
+        target, eye = camera.frame_camera(points, direction)
         nearest = np.min((points - target - eye) @ (-eye / np.linalg.norm(eye)))
-        if nearest < 1.01 * view.NEAREST * 0.5 * np.linalg.norm(np.ptp(points, axis=0)):
+        if nearest < 1.01 * camera.NEAREST * 0.5 * np.linalg.norm(np.ptp(points, axis=0)):
             continue
         checked += 1
-        forward, right, up = view._camera_axes(eye)
+        forward, right, up = camera.camera_axes(eye)
         d = np.linalg.norm(eye)
         world_eye = target + eye
         for dr in np.linspace(-0.05, 0.05, 11) * d:
             for du in np.linspace(-0.05, 0.05, 11) * d:
                 moved = world_eye + 0.001 * d * forward + dr * right + du * up
                 # _project looks from its eye at the origin: look from `moved` at `moved + forward`
-                ndc = view._project(points - moved - forward, -forward, view.PAGE_ASPECT)
+                ndc = camera.project(points - moved - forward, -forward, camera.PAGE_ASPECT)
                 assert not _fits(ndc)
     assert checked >= 3
 
@@ -81,20 +85,20 @@ def test_robot_share_of_a_square_facing_the_camera():
     eye = 4.0 * direction
     a, aspect = 1.2, 4 / 3
     corners = np.array([[x, 0.0, z] for x in (-a / 2, a / 2) for z in (-a / 2, a / 2)])
-    half = np.tan(np.radians(view.CAMERA_FOV) / 2)
+    half = np.tan(np.radians(camera.CAMERA_FOV) / 2)
     expected = (a / (2 * 4.0 * half)) ** 2 / aspect
     width, height = a / (4.0 * half * aspect), a / (4.0 * half)  # in normalized coordinates
-    band = 2 * (width + height) * (2 / min(view.SHARE_GRID)) / 4  # the cells along its edges
-    assert view.robot_share([corners], np.zeros(3), eye, aspect) == pytest.approx(expected, abs=band)
+    band = 2 * (width + height) * (2 / min(camera.SHARE_GRID)) / 4  # the cells along its edges
+    assert camera.robot_share([corners], np.zeros(3), eye, aspect) == pytest.approx(expected, abs=band)
 
 
 def test_robot_share_counts_overlapping_parts_once():
     """Two copies of one part cover what one covers."""
     part = RNG.normal(size=(50, 3)) * 0.3
     eye = np.array([3.0, -2.0, 1.5])
-    one = view.robot_share([part], np.zeros(3), eye)
+    one = camera.robot_share([part], np.zeros(3), eye)
     assert one > 0.01
-    assert view.robot_share([part, part + 1e-9], np.zeros(3), eye) == pytest.approx(one)
+    assert camera.robot_share([part, part + 1e-9], np.zeros(3), eye) == pytest.approx(one)
 
 
 def test_best_view_shows_a_long_link_broadside():
@@ -106,9 +110,9 @@ def test_best_view_shows_a_long_link_broadside():
     rod = np.vstack([rim, rim + np.array([2.0, 0.0, 0.0])])
     ball = RNG.normal(size=(400, 3))
     ball = 1.5 * ball / np.linalg.norm(ball, axis=1, keepdims=True) + np.array([1.0, 0.0, 0.0])
-    target, eye = view.best_view([rod], np.vstack([rod, ball]))
+    target, eye = camera.best_view([rod], np.vstack([rod, ball]))
     assert abs((eye / np.linalg.norm(eye))[0]) < 0.3
-    assert view.robot_share([rod], target, eye) > 0.005
+    assert camera.robot_share([rod], target, eye) > 0.005
 
 
 def test_robot_points_wrap_the_bundled_3r_visuals():
@@ -118,7 +122,7 @@ def test_robot_points_wrap_the_bundled_3r_visuals():
 
     chain = tk.load_chain("spatial_3r")
     q = np.radians([40, 10, 70])
-    points = view.robot_points(chain, q)
+    points = camera.robot_points(chain, q)
     assert points[:, 2].min() == pytest.approx(-0.3, abs=1e-9)
     assert np.hypot(points[:, 0], points[:, 1]).max() >= 0.25 - 1e-9
     assert np.linalg.norm(points - chain.position(q), axis=1).min() == pytest.approx(0.06, abs=1e-9)
