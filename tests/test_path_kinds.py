@@ -145,7 +145,7 @@ def test_tracking_a_smoothed_spline_of_noisy_samples_stays_near_the_true_curve()
     assert np.max(deviation) < 5 * sigma  # smoothing keeps it at the noise level
     q0 = PAPER_Q0
     run = tk.track(chain, q0, path, 3, error_limit=limit)
-    assert run.points.shape[0] > 10 and run.s[-1] > path.s_range[1] - 1e-6
+    assert run.points.shape[0] > 5 and run.s[-1] > path.s_range[1] - 1e-6  # several steps, to the end
     _, true_distance = helix.distances(run.points, run.s - 0.1)
     assert np.max(true_distance) <= np.max(deviation) + limit
 

@@ -138,21 +138,22 @@ def test_spline_closest_point_is_on_scipys_spline():
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_frenet_kernel_equals_the_python_recursion(seed):
-    """frenet_rows on a one-term table (the frame at s = 0) equals frenet_derivatives, the Python
-    recursion, for polynomial κ(s), τ(s) to order 10."""
+def test_frenet_recursion_equals_the_closed_forms(seed):
+    """The Frenet-Serret recursion (frenet_derivatives, on the compiled frenet_rows) with polynomial
+    κ(s), τ(s) equals the closed forms R' = T, R'' = κN, R''' = −κ²T + κ'N + κτB,
+    R'''' = −3κκ'T + (κ'' − κ³ − κτ²)N + (2κ'τ + κτ')B."""
     rng = np.random.default_rng(seed)
     t, n = random_frame(rng)
-    kappa, tau = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 3)
-    order = 10
-    table = np.zeros((2, 12))
-    table[0] = np.concatenate([np.zeros(3), t, n, np.cross(t, n)])
-    series = [np.zeros(order), np.zeros(order)]
-    _kernels.taylor_shift(np.array(tk.paths.frenet._series(list(kappa), 4)), 0.0, order, series[0])
-    _kernels.taylor_shift(np.array(tk.paths.frenet._series(list(tau), 3)), 0.0, order, series[1])
-    out = np.empty((order + 1, 3))
-    _kernels.frenet_rows(table, 0.0, series[0], series[1], order, out)
-    np.testing.assert_allclose(out[1:], frenet_derivatives(t, n, kappa, tau, order), atol=1e-12)
+    b = np.cross(t, n)
+    (k0, k1, k2), (t0, t1) = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 2)
+    got = frenet_derivatives(t, n, [k0, k1, k2], [t0, t1], 4)
+    expected = [
+        t,
+        k0 * n,
+        -(k0**2) * t + k1 * n + k0 * t0 * b,
+        -3 * k0 * k1 * t + (k2 - k0**3 - k0 * t0**2) * n + (2 * k1 * t0 + k0 * t1) * b,
+    ]
+    np.testing.assert_allclose(got, np.array(expected), atol=1e-14)
 
 
 def test_taylor_shift_equals_numpy_polynomial_derivatives():

@@ -305,18 +305,10 @@ def arc_length(t, t_min, half, cumulative, s_cheb):
 @njit
 def parameter(s, t_min, t_max, half, cumulative, lengths, t_cheb, s_cheb, speed_cheb):
     """t(s): the inverse table on the panel of s, then one Newton step on s(t) - s (ds/dt = |x'|)."""
-    panels = lengths.shape[0]
-    lo, hi = 0, panels  # the panel i with cumulative[i] <= s < cumulative[i+1]
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if cumulative[mid] <= s:
-            lo = mid
-        else:
-            hi = mid
-    i = lo
+    i = locate(cumulative, s)  # the panel with cumulative[i] <= s < cumulative[i+1]
     u = 2.0 * (s - cumulative[i]) / lengths[i] - 1.0
     t = clenshaw(u, t_cheb[i])
-    j, v = _panel_u(t, t_min, half, panels)
+    j, v = _panel_u(t, t_min, half, lengths.shape[0])
     t -= (cumulative[j] + clenshaw(v, s_cheb[j]) - s) / clenshaw(v, speed_cheb[j])
     return min(max(t, t_min), t_max)
 

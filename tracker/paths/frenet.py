@@ -45,31 +45,6 @@ SAMPLES_PER_KNOT = 8
 LAW_SIZE = 5
 
 
-def _series_rows(kappa: list, tau: list, count: int) -> list:
-    """α, β, γ of R^{(k)} = α T + β N + γ B, k = 1..count, from the normalized series of κ, τ:
-    α ← α' − κβ, β ← β' + κα − τγ, γ ← γ' + τβ, from R' = T (α = 1). Plain floats."""
-    size = count
-    alpha, beta, gamma = [1.0] + [0.0] * (size - 1), [0.0] * size, [0.0] * size
-    out = [(1.0, 0.0, 0.0)]
-    for k in range(1, count):
-        m = size - k
-        na, nb, ng = [0.0] * m, [0.0] * m, [0.0] * m
-        for i in range(m):
-            ka = kb = tg = tb = 0.0
-            for j in range(i + 1):
-                kj, tj = kappa[j], tau[j]
-                ka += kj * alpha[i - j]
-                kb += kj * beta[i - j]
-                tg += tj * gamma[i - j]
-                tb += tj * beta[i - j]
-            na[i] = (i + 1) * alpha[i + 1] - kb
-            nb[i] = (i + 1) * beta[i + 1] + ka - tg
-            ng[i] = (i + 1) * gamma[i + 1] + tb
-        alpha, beta, gamma = na, nb, ng
-        out.append((alpha[0], beta[0], gamma[0]))
-    return out
-
-
 def _series(values, size: int) -> list:
     """Derivatives [f, f', f'', …] → normalized Taylor coefficients, padded with zeros to ``size``."""
     out = [0.0] * size
@@ -94,8 +69,14 @@ def frenet_derivatives(tangent, normal, curvature, torsion, order: int) -> np.nd
 
 
 def _frame_derivatives(t, n, b, kappa: list, tau: list, order: int) -> np.ndarray:
-    coeffs = np.array(_series_rows(kappa, tau, order)) if order else np.zeros((0, 3))
-    return coeffs @ np.array([t, n, b]) if order else np.zeros((0, 3))
+    """The recursion of :func:`frenet_derivatives` (the compiled one of the FrenetPath's knots,
+    :func:`tracker.paths._kernels.frenet_rows`, on the frame alone)."""
+    if not order:
+        return np.zeros((0, 3))
+    table = np.concatenate([np.zeros(3), t, n, b])[None, :]
+    out = np.empty((order + 1, 3))
+    _kernels.frenet_rows(table, 0.0, np.asarray(kappa, dtype=float), np.asarray(tau, dtype=float), order, out)
+    return out[1:]
 
 
 def _derivative_list(values, name: str) -> list:
