@@ -262,3 +262,20 @@ def test_the_stored_series_reproduce_every_step(order):
     np.testing.assert_allclose(made.ratios.ratios, run.ratios[0], rtol=1e-12)
     np.testing.assert_allclose(made.ratios.arc_length_rates, run.arc_length_rates[0], rtol=1e-12)
     assert made.ratios.leading == chain.joint_names[run.leading[0]]
+
+
+def test_a_step_takes_any_joint_vector_and_refuses_a_wrong_one():
+    """Tracker.step checks q as every entry point does (a list works; a wrong length or a string
+    is an InvalidConfigurationError, not a compiled kernel's typing error)."""
+    chain = paper_chain()
+    path, q0 = workspace_helix_start(chain)
+    tracker = tk.Tracker(chain, path, 3, 1e-4)
+    point = chain.position(q0)
+    near = path.closest(point)
+    made = tracker.step(list(q0), list(point), near, near.s + 0.1)
+    from tracker.track import Step
+
+    assert isinstance(made, Step) and made.near.distance <= 1e-4
+    for bad in ([0.1, 0.2], ["a", 0.1, 0.2], np.full(3, np.nan)):
+        with pytest.raises(tk.InvalidConfigurationError):
+            tracker.step(bad, point, near, near.s + 0.1)
