@@ -89,9 +89,14 @@ class Chain:
 
     # -- description ---------------------------------------------------------------------
     @cached_property
+    def _names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    @property
     def joint_names(self) -> list[str]:
-        """The chain's joints, root to tip (one list, shared by every result: do not modify it)."""
-        return [j.name for j in self.joints]
+        """The chain's joints, root to tip: a new list at each call, so that editing a result's
+        ``joint_names`` never renames the chain's joints for later calls."""
+        return list(self._names)
 
     @property
     def n_joints(self) -> int:
