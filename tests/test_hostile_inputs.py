@@ -31,3 +31,14 @@ def test_editing_a_results_joint_names_leaves_the_chain_alone(chain, helix):
     later = tk.speed_ratios(chain, PAPER_Q0, helix, order=2, leading="joint1")
     assert later.leading == "joint1" and later.leading_index == 0
     np.testing.assert_array_equal(later.ratios[0], [1.0, 0.0])
+
+
+def test_speed_ratios_keep_their_own_start_pose(chain, helix):
+    """A caller that edits its joint vector in place after the call (a loop that updates q)
+    does not move an earlier result's q0, nor its q(λ)."""
+    q = PAPER_Q0.copy()
+    result = tk.speed_ratios(chain, q, helix, order=3)
+    at = result.joint_positions(0.05).copy()
+    q += 0.3
+    np.testing.assert_array_equal(result.q0, PAPER_Q0)
+    np.testing.assert_array_equal(result.joint_positions(0.05), at)

@@ -318,7 +318,7 @@ def speed_ratios_of(
     result = SpeedRatios(
         joint_names=names,
         leading=names[lead],
-        q0=q0,
+        q0=np.array(q0, dtype=float),  # a copy: the caller's array may be edited in place afterwards
         s=float(s),
         ratios=solution.a[:, 1 : order + 1] * fact,
         arc_length_rates=solution.sigma[1 : order + 1] * fact,
