@@ -42,3 +42,52 @@ def test_speed_ratios_keep_their_own_start_pose(chain, helix):
     q += 0.3
     np.testing.assert_array_equal(result.q0, PAPER_Q0)
     np.testing.assert_array_equal(result.joint_positions(0.05), at)
+
+
+def test_a_tracker_step_keeps_its_own_start_pose(chain, helix):
+    """Step.ratios (built when asked for) are those of the pose the step started from, even after
+    the caller edited that array in place."""
+    q = PAPER_Q0.copy()
+    point = chain.position(q)
+    made = tk.Tracker(chain, helix, 3, 1e-5).step(q, point, helix.closest(point), 1.0)
+    q[:] = 0.0
+    np.testing.assert_array_equal(made.ratios.q0, PAPER_Q0)
+
+
+@pytest.mark.parametrize("s", ["a", "0.1", [0.0], np.array([0.0]), 1 + 0j, True])
+def test_speed_ratios_refuse_an_arc_length_that_is_not_a_number(chain, helix, s):
+    with pytest.raises(tk.InvalidParameterError, match="s must be a finite arc length"):
+        tk.speed_ratios(chain, PAPER_Q0, helix, order=2, s=s)
+
+
+@pytest.mark.parametrize("s_start", [True, "0.1", np.array([0.0])])
+def test_track_refuses_a_start_guess_that_is_not_a_number(chain, helix, s_start):
+    with pytest.raises(tk.InvalidParameterError, match="s_start must be a number") as caught:
+        tk.track(chain, PAPER_Q0, helix, order=2, length=0.1, s_start=s_start)
+    assert caught.value.name == "s_start"
+
+
+def test_tracker_step_checks_its_inputs(chain, helix):
+    """Tracker.step is public: a bad pose, point, closest point or end raises a TrackerError
+    (the compiled kernels never see a list, a string or a NaN); good inputs as lists make the
+    step that track makes first."""
+    point = chain.position(PAPER_Q0)
+    near = helix.closest(point)
+    bad = [
+        ({"q": "abc"}, tk.InvalidConfigurationError),
+        ({"q": [np.nan, 0.0, 0.0]}, tk.InvalidConfigurationError),
+        ({"q": PAPER_Q0[:2]}, tk.InvalidConfigurationError),
+        ({"q": [10.0, 0.0, 0.0]}, tk.JointLimitError),
+        ({"point": [np.nan, 0.0, 0.0]}, tk.InvalidPathError),
+        ({"near": (near.s, point, 0.0)}, tk.InvalidParameterError),
+        ({"near": None}, tk.InvalidParameterError),
+        ({"end": "a"}, tk.InvalidParameterError),
+        ({"end": np.nan}, tk.InvalidParameterError),
+    ]
+    for change, error in bad:
+        args = {"q": PAPER_Q0, "point": point, "near": near, "end": 1.0, **change}
+        with pytest.raises(error):
+            tk.Tracker(chain, helix, 3, 1e-5).step(**args)
+    made = tk.Tracker(chain, helix, 3, 1e-5).step(PAPER_Q0.tolist(), point.tolist(), near, near.s + 0.3)
+    run = tk.track(chain, PAPER_Q0, helix, order=3, error_limit=1e-5, length=0.3, max_steps=1)
+    np.testing.assert_allclose(made.q, run.q[1], rtol=0, atol=1e-12)  # P: Pinocchio here, the multilinear form in track

@@ -58,6 +58,7 @@ from .leading import (
     singular_value_ratio,
 )
 from .paths import Path
+from .paths.base import check_s
 
 DWELL_RTOL = 1e-9  # σ_min/σ_max of the coordination matrix below this is a dwell
 RESIDUAL_RTOL = 1e-9  # a coordination equation holds when its residual is below this (relative)
@@ -379,8 +380,7 @@ def speed_ratios(
     if not (np.isfinite(tol) and tol > 0):
         raise InvalidParameterError(f"tol must be a finite distance > 0 [m], got {tol!r}", "tol", tol)
     point = chain.kinematics.positions(q0)
-    if s is None:
-        s = path.closest(point).s
+    s = path.closest(point).s if s is None else check_s(s, "s")
     derivatives = path.derivatives(float(s), order)
     gap = derivatives[0] - point
     distance = math.sqrt(gap @ gap)

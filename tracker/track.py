@@ -48,6 +48,7 @@ from .exceptions import (
 )
 from .jets import factorials
 from .paths import ClosestPoint, Path
+from .paths.base import check_point, check_s
 from .result import TrackResult
 from .stepping import AT_LIMIT, NO_FORWARD, joints_at, plan, predicted_error, series_at
 
@@ -195,8 +196,22 @@ class Tracker:
         return max(min(SAFETY * self.error_limit, TARGET * self.error_limit - rho * distance), 0.02 * self.error_limit)
 
     # -- one step --------------------------------------------------------------------------
-    def step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float) -> Step | Stop:
-        """One step from pose q (P = ``point``, closest point ``near``) towards arc length ``end``."""
+    def step(self, q, point, near: ClosestPoint, end: float) -> Step | Stop:
+        """One step from pose q (P = ``point``, closest point ``near`` on the path) towards arc
+        length ``end`` [m]; the inputs are checked (q: the chain's joint vector inside its limits,
+        ``point`` three finite numbers, ``near`` a :class:`ClosestPoint`, ``end`` a finite arc length)."""
+        q = np.array(self.chain.check_q(q, "q", within_limits=True))  # a copy: Step.start outlives the caller's edits
+        point = check_point(point)
+        if not isinstance(near, ClosestPoint):
+            raise InvalidParameterError(
+                f"near must be the ClosestPoint of P on the path (path.closest(point)), got {near!r:.80}", "near", near
+            )
+        check_s(near.s, "near.s")
+        end = check_s(end, "end")
+        return self._step(q, point, near, end)
+
+    def _step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float) -> Step | Stop:
+        """:meth:`step` on inputs already checked (the run of :func:`track`)."""
         chain, p = self.chain, self.order
         taylor = self.followed_coefficients(point, near)  # in σ, the arc length of R from s_k
         fixed = self.lead if self.fixed_leading and self.lead is not None else -1
@@ -348,12 +363,11 @@ def track(
     q = chain.check_q(q_start, "q_start", within_limits=True)
     lo, hi = path.s_range
     if s_start is not None:
-        try:
-            s_start = float(s_start)
-        except (TypeError, ValueError) as e:
+        if isinstance(s_start, (bool, str, bytes)) or not isinstance(s_start, (int, float, np.integer, np.floating)):
             raise InvalidParameterError(
-                f"s_start must be a number [m] in {path.s_range}, got {s_start!r}", "s_start", s_start
-            ) from e
+                f"s_start must be a number [m] in {path.s_range}, got {s_start!r:.80}", "s_start", s_start
+            )
+        s_start = float(s_start)
         if not (np.isfinite(s_start) and lo <= s_start <= hi):
             raise InvalidParameterError(
                 f"s_start must be a finite arc length [m] in {path.s_range}, got {s_start!r}", "s_start", s_start
@@ -386,7 +400,7 @@ def track(
     stop, message = "max steps", f"{max_steps} steps made"
     try:
         for _ in range(max_steps):
-            made = tracker.step(q, point, near, end)
+            made = tracker._step(q, point, near, end)
             if isinstance(made, Stop):
                 stop, message = made.reason, made.message
                 break
