@@ -67,6 +67,28 @@ def test_track_refuses_a_start_guess_that_is_not_a_number(chain, helix, s_start)
     assert caught.value.name == "s_start"
 
 
+@pytest.mark.parametrize(
+    "q",
+    [PAPER_Q0.astype(complex) + 1j, [True, False, True], np.array(["0.1", "0.2", "0.3"]), ["0.1", "0.2", "0.3"]],
+    ids=["complex", "bools", "numeric-strings", "list-of-strings"],
+)
+def test_a_joint_vector_must_be_real_numbers(chain, q):
+    """Complex numbers (whose imaginary part a cast would drop), booleans and strings are refused."""
+    with pytest.raises(tk.InvalidConfigurationError, match="real numbers for joints"):
+        chain.check_q(q)
+
+
+@pytest.mark.parametrize(
+    "q", [PAPER_Q0.tolist(), PAPER_Q0.astype(np.float32), np.repeat(PAPER_Q0, 2)[::2]], ids=["list", "f32", "strided"]
+)
+def test_other_real_joint_vectors_give_the_same_ratios(chain, helix, q):
+    """A list, a float32 array or a strided view give the ratios of the float64 array (to the
+    float32 rounding of the pose)."""
+    exact = tk.speed_ratios(chain, np.asarray(q, dtype=float), helix, order=3, tol=1e-5)
+    given = tk.speed_ratios(chain, q, helix, order=3, tol=1e-5)
+    np.testing.assert_array_equal(given.ratios, exact.ratios)
+
+
 def test_tracker_step_checks_its_inputs(chain, helix):
     """Tracker.step is public: a bad pose, point, closest point or end raises a TrackerError
     (the compiled kernels never see a list, a string or a NaN); good inputs as lists make the

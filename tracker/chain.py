@@ -144,10 +144,13 @@ class Chain:
         if usual and math.isfinite(q.sum()) and (not within_limits or self._inside(q.tolist())):
             return q  # the usual case, checked at once
         try:
-            arr = np.asarray(q, dtype=float)
+            raw = np.asarray(q)
+            if raw.dtype.kind not in "iufO":  # booleans, complex numbers, strings are no coordinates
+                raise TypeError(f"an array of {raw.dtype}")
+            arr = np.asarray(raw, dtype=float)
         except (TypeError, ValueError, OverflowError) as e:
             raise InvalidConfigurationError(
-                f"{name} must be {self.n_joints} numbers for joints {self.joint_names}, got {q!r}"
+                f"{name} must be {self.n_joints} real numbers for joints {self.joint_names}, got {q!r:.200}"
             ) from e
         if arr.shape != (self.n_joints,):
             raise InvalidConfigurationError(
