@@ -3,9 +3,11 @@ says what was wrong, and no array or list handed back to the user is shared with
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
-from problems import PAPER_Q0, paper_chain, paper_helix
+from problems import PAPER_N, PAPER_Q0, PAPER_T, paper_chain, paper_helix
 
 import tracker as tk
 
@@ -113,3 +115,21 @@ def test_tracker_step_checks_its_inputs(chain, helix):
     made = tk.Tracker(chain, helix, 3, 1e-5).step(PAPER_Q0.tolist(), point.tolist(), near, near.s + 0.3)
     run = tk.track(chain, PAPER_Q0, helix, order=3, error_limit=1e-5, length=0.3, max_steps=1)
     np.testing.assert_allclose(made.q, run.q[1], rtol=0, atol=1e-12)  # P: Pinocchio here, the multilinear form in track
+
+
+def test_a_frenet_path_refuses_an_arc_length_it_would_integrate_for_ever(chain):
+    """s = 1e300 on an unbounded FrenetPath (or a guess that far) is refused at once rather than
+    integrated knot by knot for ever; the path stays usable, with the same derivatives."""
+    point = chain.position(PAPER_Q0)
+    path = tk.FrenetPath(point, PAPER_T, PAPER_N, curvature=[0.5, 0.1], torsion=[0.5])
+    before = path.derivatives(1.0, 3)
+    started = time.perf_counter()
+    for call in (lambda: path.derivatives(1e300, 2), lambda: path.closest(point, s_guess=-1e300)):
+        with pytest.raises(tk.InvalidParameterError, match="beyond what a FrenetPath integrates"):
+            call()
+    assert time.perf_counter() - started < 5.0  # refused, not integrated (20000 knots would take ~5 s)
+    assert len(path._knots) < 100  # nothing integrated towards 1e300
+    np.testing.assert_array_equal(path.derivatives(1.0, 3), before)
+    assert path.closest(point).distance < 1e-12
+    with pytest.raises(tk.InvalidParameterError):
+        tk.FrenetPath(point, PAPER_T, PAPER_N, curvature=[0.5], s_range=(0.0, 1e12))

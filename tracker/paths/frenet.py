@@ -27,7 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..exceptions import InvalidPathError
+from ..exceptions import InvalidParameterError, InvalidPathError
 from . import _kernels
 from .base import ClosestPoint, Path, check_frame, perpendicular, sampled_starts, unit, vector
 from .userfunc import check_follows_jet, jet_values
@@ -38,6 +38,11 @@ MAX_CURVATURE = 1e6
 #: [m] of an unbounded FrenetPath integrated at once, each way from s = 0 (a closest-point search
 #: without a guess covers what is integrated: this, and any arc length asked for since)
 INITIAL_EXTENT = 5.0
+#: the most knots a FrenetPath integrates (~2.4 kB each at degree 24; a few km of a curve of
+#: curvature ~1/m): beyond, an arc length is refused rather than integrated for ever
+MAX_KNOTS = 20_000
+#: [m] the longest step of the integrator
+MAX_STEP = 4.0
 #: samples of the curve per knot, for the closest-point search and for checking a warm start
 SAMPLES_PER_KNOT = 8
 #: κ(s), τ(s) given as functions: their Taylor coefficients up to this many come from the knots'
@@ -220,7 +225,7 @@ class FrenetPath(Path):
     def _step(self, table: np.ndarray) -> float:
         """The step where the last two kept terms of the frame's series are below 1e-16."""
         d = self.degree
-        out = 4.0
+        out = MAX_STEP
         for k in (d - 1, d):
             size = float(np.max(np.abs(table[k, 3:])))
             if size > 0:
@@ -228,16 +233,34 @@ class FrenetPath(Path):
         return out
 
     def _extend_to(self, lo: float, hi: float) -> None:
-        """Add knots until [lo, hi] is covered."""
+        """Add knots until [lo, hi] is covered; an InvalidParameterError past MAX_KNOTS knots (an
+        arc length far beyond the curve's scale: 1e300 would integrate for ever). What was added is
+        kept, ready for use."""
         added = False
-        while self._knots[-1] + 0.5 * self._steps[-1] < hi:
-            self._push(-1)
-            added = True
-        while self._knots[0] - 0.5 * self._steps[0] > lo:
-            self._push(0)
-            added = True
-        if added or not len(self._samples_s):
-            self._rebuild()
+        try:
+            while self._knots[-1] + 0.5 * self._steps[-1] < hi:
+                self._check_size(lo, hi)
+                self._push(-1)
+                added = True
+            while self._knots[0] - 0.5 * self._steps[0] > lo:
+                self._check_size(lo, hi)
+                self._push(0)
+                added = True
+        finally:
+            if added or not len(self._samples_s):
+                self._rebuild()
+
+    def _check_size(self, lo: float, hi: float) -> None:
+        covered = (self._knots[0] - 0.5 * self._steps[0], self._knots[-1] + 0.5 * self._steps[-1])
+        # each knot adds at most MAX_STEP: a range that far needs more knots than are left
+        reach = MAX_STEP * (MAX_KNOTS - len(self._knots))
+        if len(self._knots) >= MAX_KNOTS or hi - covered[1] > reach or covered[0] - lo > reach:
+            raise InvalidParameterError(
+                f"arc lengths [{lo:.6g}, {hi:.6g}] m lie beyond what a FrenetPath integrates ({MAX_KNOTS} knots, "
+                f"here [{covered[0]:.6g}, {covered[1]:.6g}] m): ask for s nearer the start point",
+                "s",
+                hi if hi > covered[1] else lo,
+            )
 
     def _rebuild(self) -> None:
         """The knots as one piecewise power series for the compiled kernels (each knot's series
