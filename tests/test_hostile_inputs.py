@@ -133,3 +133,22 @@ def test_a_frenet_path_refuses_an_arc_length_it_would_integrate_for_ever(chain):
     assert path.closest(point).distance < 1e-12
     with pytest.raises(tk.InvalidParameterError):
         tk.FrenetPath(point, PAPER_T, PAPER_N, curvature=[0.5], s_range=(0.0, 1e12))
+
+
+def test_closest_point_of_a_point_far_away_is_far(chain):
+    """A finite point ~1e300 m away has a closest point at an infinite or huge distance on a line,
+    a spline and a parametric curve — not an OverflowError or a compiled kernel's TypingError."""
+    point = chain.position(PAPER_Q0)
+    u = np.linspace(0.0, 1.0, 10)
+    paths = [
+        tk.Line(point, PAPER_T, length=2.0),
+        tk.SplinePath(point + np.c_[u, np.sin(u), np.zeros(10)]),
+        tk.ParametricPath(lambda t: [point[0] + t, point[1] + t * t, point[2] + 0 * t], (-1.0, 1.0)),
+    ]
+    far = np.array([1e300, 0.0, 0.0])
+    for path in paths:
+        with np.errstate(over="ignore"):
+            near = path.closest(far)
+        assert near.distance >= 1e299
+        lo, hi = path.s_range
+        assert lo <= near.s <= hi

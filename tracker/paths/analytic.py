@@ -48,7 +48,7 @@ class Line(Path):
         lo, hi = self.s_range
         s = min(max((x0 - px) * dx + (x1 - py) * dy + (x2 - pz) * dz, lo), hi)
         p = (px + s * dx, py + s * dy, pz + s * dz)
-        return ClosestPoint(s, np.array(p), math.sqrt((p[0] - x0) ** 2 + (p[1] - x1) ** 2 + (p[2] - x2) ** 2))
+        return ClosestPoint(s, np.array(p), math.hypot(p[0] - x0, p[1] - x1, p[2] - x2))  # no overflow of x²
 
 
 class Helix(Path):

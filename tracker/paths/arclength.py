@@ -222,7 +222,7 @@ class ReparameterizedPath(Path):
             starts = self._search_starts(x)
         for start in starts:
             t, d = _kernels.newton_closest(breaks, origins, pieces, x, float(start), t_min, t_max, point)
-            if d < best_d:
+            if best_t is None or d < best_d:  # the first start counts even at d = inf (a point ~1e300 m off)
                 best_t, best_d, best_p = t, d, point.copy()
         t = best_t
         if not self._curve_exact:
