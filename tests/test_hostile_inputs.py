@@ -152,3 +152,22 @@ def test_closest_point_of_a_point_far_away_is_far(chain):
         assert near.distance >= 1e299
         lo, hi = path.s_range
         assert lo <= near.s <= hi
+
+
+def test_a_dwell_error_does_not_offer_the_dwelling_joint(chain):
+    """Near a dwell of the leading joint (its rate 1e-9 of the others'), the error's ``valid``
+    joints — those the message tells the user to lead with — exclude that joint."""
+    rng = np.random.default_rng(3)
+    q0 = rng.uniform(-2, 2, 3)
+    point, jac = chain.position(q0), chain.jacobian(q0)
+    tangent = jac[:, [1, 2]] @ rng.normal(size=2)
+    tangent = tangent / np.linalg.norm(tangent) + 1e-9 * jac[:, 0]
+    tangent /= np.linalg.norm(tangent)
+    normal = np.cross(tangent, rng.normal(size=3))
+    normal /= np.linalg.norm(normal)
+    path = tk.Helix.from_frenet(point, tangent, normal, 0.7, 0.2)
+    with pytest.raises(tk.LeadingJointDwellError) as caught:
+        tk.speed_ratios(chain, q0, path, 3, leading="joint1")
+    assert caught.value.joint == "joint1"
+    assert caught.value.valid == ["joint2", "joint3"]
+    assert tk.speed_ratios(chain, q0, path, 3).leading in caught.value.valid

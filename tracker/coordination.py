@@ -307,7 +307,7 @@ def speed_ratios_of(
         order = solution.residuals.shape[0]
     if rank == n and not math.isfinite(solution.condition):
         rates = joint_rates(jac, solution.tangent, chain.joint_scale, rank)
-        free = [chain.joint_names[j] for j in range(n) if abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
+        free = [chain.joint_names[j] for j in range(n) if j != lead and abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
         raise LeadingJointDwellError(
             f"leading joint {chain.joint_names[lead]!r} is at a dwell for this tangent (its rate is zero); "
             f"lead with one of {free}, or pass leading=None to choose",
