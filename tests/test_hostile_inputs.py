@@ -171,3 +171,17 @@ def test_a_dwell_error_does_not_offer_the_dwelling_joint(chain):
     assert caught.value.joint == "joint1"
     assert caught.value.valid == ["joint2", "joint3"]
     assert tk.speed_ratios(chain, q0, path, 3).leading in caught.value.valid
+
+
+@pytest.mark.parametrize("guess", [1e9, 1e16, 1e300])
+def test_a_circles_far_guess_still_finds_the_point_on_it(chain, guess):
+    """P on a circle, with a guess of s so large that its angle is rounded by more than 1e-9 rad:
+    the closest point is P itself (distance ~0, and the path's point at the s returned), not
+    the point where Newton stalled (0.8 m off at 1e16); track from there starts."""
+    point = chain.position(PAPER_Q0)
+    circle = tk.Circle(point + np.array([0.5, 0.0, 0.0]), 0.5, start=[-1.0, 0.0, 0.0])
+    near = circle.closest(point, s_guess=guess)
+    assert near.distance < 1e-12
+    np.testing.assert_allclose(circle.position(near.s), point, rtol=0, atol=1e-12)
+    run = tk.track(chain, PAPER_Q0, circle, order=3, length=0.05, error_limit=1e-6, s_start=guess)
+    assert run.n_steps >= 1 and run.max_error <= 1e-6

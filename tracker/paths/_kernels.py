@@ -369,6 +369,7 @@ def arc_length_rows(x, order, out):
 # -- helix -------------------------------------------------------------------------------------
 
 TWO_PI = 2.0 * math.pi
+FAR_ANGLE = 2.0**22  # [rad] an angle this large is rounded to ~1e-9 rad
 
 
 @njit
@@ -450,8 +451,10 @@ def helix_global_theta(r, h, u, v, z, lo, hi):
 def helix_closest(r, h, u, v, z, guess, lo, hi):
     """(θ, F) of the nearest point: the search of :func:`helix_global_theta` when ``guess`` is
     NaN, else Newton from the guess — and the search after all when a turn nearer the height
-    θ_h = z/h lies within the range (the guess was in another turn's basin)."""
-    if math.isnan(guess):
+    θ_h = z/h lies within the range (the guess was in another turn's basin). A circle's guess past
+    FAR_ANGLE is dropped: its rounding (≥ 1e-9 rad) would keep Newton from moving, and no height
+    tells the turn apart (a guess of 1e16 m gave a point 0.8 m off); the search answers."""
+    if math.isnan(guess) or (h == 0.0 and abs(guess) > FAR_ANGLE):
         return helix_global_theta(r, h, u, v, z, lo, hi)
     theta, f = helix_theta_newton(r, h, u, v, z, guess, lo, hi)
     if h != 0.0:
