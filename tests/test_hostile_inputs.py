@@ -185,3 +185,18 @@ def test_a_circles_far_guess_still_finds_the_point_on_it(chain, guess):
     np.testing.assert_allclose(circle.position(near.s), point, rtol=0, atol=1e-12)
     run = tk.track(chain, PAPER_Q0, circle, order=3, length=0.05, error_limit=1e-6, s_start=guess)
     assert run.n_steps >= 1 and run.max_error <= 1e-6
+
+
+def test_checked_joint_vectors_have_the_kernels_layout(chain):
+    """A strided view or a read-only array comes back as a C-contiguous, writeable float64 copy
+    with the same values (the compiled kernels see one layout, never compiled again for another)."""
+    strided = np.tile(PAPER_Q0[:, None], (1, 2))[:, 0]
+    read_only = PAPER_Q0.copy()
+    read_only.flags.writeable = False
+    for given in (strided, read_only, chain.lower_limits):
+        checked = chain.check_q(given)
+        assert checked.dtype == np.float64 and checked.flags.c_contiguous and checked.flags.writeable
+        np.testing.assert_array_equal(checked, given)
+        assert not np.shares_memory(checked, given)
+    usual = PAPER_Q0.copy()
+    assert chain.check_q(usual) is usual

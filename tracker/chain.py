@@ -139,15 +139,19 @@ class Chain:
     def check_q(self, q, name: str = "q", within_limits: bool = False) -> np.ndarray:
         """A joint vector of this chain: n finite numbers, root to tip; with ``within_limits``, each
         inside its joint's [lower, upper] (to :data:`LIMIT_TOLERANCE`), else :class:`JointLimitError`
-        naming the joint, its value and its limits."""
+        naming the joint, its value and its limits. The array returned is float64, C-contiguous and
+        writeable (the caller's own when it already is)."""
         usual = type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self.n_joints,)
+        flags = q.flags if usual else None
+        usual = usual and flags.c_contiguous and flags.writeable  # the one layout the kernels are compiled for
         if usual and math.isfinite(q.sum()) and (not within_limits or self._inside(q.tolist())):
             return q  # the usual case, checked at once
         try:
             raw = np.asarray(q)
             if raw.dtype.kind not in "iufO":  # booleans, complex numbers, strings are no coordinates
                 raise TypeError(f"an array of {raw.dtype}")
-            arr = np.asarray(raw, dtype=float)
+            arr = np.array(raw, dtype=float)  # a new, C-contiguous, writeable array (a strided or
+            # read-only one would have the compiled kernels compiled again for its layout, ~3 s each)
         except (TypeError, ValueError, OverflowError) as e:
             raise InvalidConfigurationError(
                 f"{name} must be {self.n_joints} real numbers for joints {self.joint_names}, got {q!r:.200}"
