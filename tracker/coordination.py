@@ -58,6 +58,7 @@ from .leading import (
     singular_value_ratio,
 )
 from .paths import Path
+from .paths.base import check_s
 
 DWELL_RTOL = 1e-9  # σ_min/σ_max of the coordination matrix below this is a dwell
 RESIDUAL_RTOL = 1e-9  # a coordination equation holds when its residual is below this (relative)
@@ -306,7 +307,7 @@ def speed_ratios_of(
         order = solution.residuals.shape[0]
     if rank == n and not math.isfinite(solution.condition):
         rates = joint_rates(jac, solution.tangent, chain.joint_scale, rank)
-        free = [chain.joint_names[j] for j in range(n) if abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
+        free = [chain.joint_names[j] for j in range(n) if j != lead and abs(rates[j]) > 1e-9 * np.max(np.abs(rates))]
         raise LeadingJointDwellError(
             f"leading joint {chain.joint_names[lead]!r} is at a dwell for this tangent (its rate is zero); "
             f"lead with one of {free}, or pass leading=None to choose",
@@ -318,7 +319,7 @@ def speed_ratios_of(
     result = SpeedRatios(
         joint_names=names,
         leading=names[lead],
-        q0=q0,
+        q0=np.array(q0, dtype=float),  # a copy: the caller's array may be edited in place afterwards
         s=float(s),
         ratios=solution.a[:, 1 : order + 1] * fact,
         arc_length_rates=solution.sigma[1 : order + 1] * fact,
@@ -379,8 +380,7 @@ def speed_ratios(
     if not (np.isfinite(tol) and tol > 0):
         raise InvalidParameterError(f"tol must be a finite distance > 0 [m], got {tol!r}", "tol", tol)
     point = chain.kinematics.positions(q0)
-    if s is None:
-        s = path.closest(point).s
+    s = path.closest(point).s if s is None else check_s(s, "s")
     derivatives = path.derivatives(float(s), order)
     gap = derivatives[0] - point
     distance = math.sqrt(gap @ gap)

@@ -1,0 +1,202 @@
+"""A hostile user's inputs and in-place edits: each bad value raises a TrackerError subclass that
+says what was wrong, and no array or list handed back to the user is shared with later calls."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from problems import PAPER_N, PAPER_Q0, PAPER_T, paper_chain, paper_helix
+
+import tracker as tk
+
+
+@pytest.fixture(scope="module")
+def chain():
+    return paper_chain()
+
+
+@pytest.fixture(scope="module")
+def helix(chain):
+    return paper_helix(chain)
+
+
+def test_editing_a_results_joint_names_leaves_the_chain_alone(chain, helix):
+    """Reversing a result's joint_names (e.g. for display) does not rename the chain's joints: a
+    later call with leading='joint1' still leads with the root joint."""
+    first = tk.speed_ratios(chain, PAPER_Q0, helix, order=2)
+    first.joint_names.reverse()
+    run = tk.track(chain, PAPER_Q0, helix, order=2, length=0.05, error_limit=1e-4)
+    run.joint_names.append("extra")
+    assert chain.joint_names == ["joint1", "joint2", "joint3"]
+    later = tk.speed_ratios(chain, PAPER_Q0, helix, order=2, leading="joint1")
+    assert later.leading == "joint1" and later.leading_index == 0
+    np.testing.assert_array_equal(later.ratios[0], [1.0, 0.0])
+
+
+def test_speed_ratios_keep_their_own_start_pose(chain, helix):
+    """A caller that edits its joint vector in place after the call (a loop that updates q)
+    does not move an earlier result's q0, nor its q(λ)."""
+    q = PAPER_Q0.copy()
+    result = tk.speed_ratios(chain, q, helix, order=3)
+    at = result.joint_positions(0.05).copy()
+    q += 0.3
+    np.testing.assert_array_equal(result.q0, PAPER_Q0)
+    np.testing.assert_array_equal(result.joint_positions(0.05), at)
+
+
+def test_a_tracker_step_keeps_its_own_start_pose(chain, helix):
+    """Step.ratios (built when asked for) are those of the pose the step started from, even after
+    the caller edited that array in place."""
+    q = PAPER_Q0.copy()
+    point = chain.position(q)
+    made = tk.Tracker(chain, helix, 3, 1e-5).step(q, point, helix.closest(point), 1.0)
+    q[:] = 0.0
+    np.testing.assert_array_equal(made.ratios.q0, PAPER_Q0)
+
+
+@pytest.mark.parametrize("s", ["a", "0.1", [0.0], np.array([0.0]), 1 + 0j, True])
+def test_speed_ratios_refuse_an_arc_length_that_is_not_a_number(chain, helix, s):
+    with pytest.raises(tk.InvalidParameterError, match="s must be a finite arc length"):
+        tk.speed_ratios(chain, PAPER_Q0, helix, order=2, s=s)
+
+
+@pytest.mark.parametrize("s_start", [True, "0.1", np.array([0.0])])
+def test_track_refuses_a_start_guess_that_is_not_a_number(chain, helix, s_start):
+    with pytest.raises(tk.InvalidParameterError, match="s_start must be a number") as caught:
+        tk.track(chain, PAPER_Q0, helix, order=2, length=0.1, s_start=s_start)
+    assert caught.value.name == "s_start"
+
+
+@pytest.mark.parametrize(
+    "q",
+    [PAPER_Q0.astype(complex) + 1j, [True, False, True], np.array(["0.1", "0.2", "0.3"]), ["0.1", "0.2", "0.3"]],
+    ids=["complex", "bools", "numeric-strings", "list-of-strings"],
+)
+def test_a_joint_vector_must_be_real_numbers(chain, q):
+    """Complex numbers (whose imaginary part a cast would drop), booleans and strings are refused."""
+    with pytest.raises(tk.InvalidConfigurationError, match="real numbers for joints"):
+        chain.check_q(q)
+
+
+@pytest.mark.parametrize(
+    "q", [PAPER_Q0.tolist(), PAPER_Q0.astype(np.float32), np.repeat(PAPER_Q0, 2)[::2]], ids=["list", "f32", "strided"]
+)
+def test_other_real_joint_vectors_give_the_same_ratios(chain, helix, q):
+    """A list, a float32 array or a strided view give the ratios of the float64 array (to the
+    float32 rounding of the pose)."""
+    exact = tk.speed_ratios(chain, np.asarray(q, dtype=float), helix, order=3, tol=1e-5)
+    given = tk.speed_ratios(chain, q, helix, order=3, tol=1e-5)
+    np.testing.assert_array_equal(given.ratios, exact.ratios)
+
+
+def test_tracker_step_checks_its_inputs(chain, helix):
+    """Tracker.step is public: a bad pose, point, closest point or end raises a TrackerError
+    (the compiled kernels never see a list, a string or a NaN); good inputs as lists make the
+    step that track makes first."""
+    point = chain.position(PAPER_Q0)
+    near = helix.closest(point)
+    bad = [
+        ({"q": "abc"}, tk.InvalidConfigurationError),
+        ({"q": [np.nan, 0.0, 0.0]}, tk.InvalidConfigurationError),
+        ({"q": PAPER_Q0[:2]}, tk.InvalidConfigurationError),
+        ({"q": [10.0, 0.0, 0.0]}, tk.JointLimitError),
+        ({"point": [np.nan, 0.0, 0.0]}, tk.InvalidPathError),
+        ({"near": (near.s, point, 0.0)}, tk.InvalidParameterError),
+        ({"near": None}, tk.InvalidParameterError),
+        ({"end": "a"}, tk.InvalidParameterError),
+        ({"end": np.nan}, tk.InvalidParameterError),
+    ]
+    for change, error in bad:
+        args = {"q": PAPER_Q0, "point": point, "near": near, "end": 1.0, **change}
+        with pytest.raises(error):
+            tk.Tracker(chain, helix, 3, 1e-5).step(**args)
+    made = tk.Tracker(chain, helix, 3, 1e-5).step(PAPER_Q0.tolist(), point.tolist(), near, near.s + 0.3)
+    run = tk.track(chain, PAPER_Q0, helix, order=3, error_limit=1e-5, length=0.3, max_steps=1)
+    np.testing.assert_allclose(made.q, run.q[1], rtol=0, atol=1e-12)  # P: Pinocchio here, the multilinear form in track
+
+
+def test_a_frenet_path_refuses_an_arc_length_it_would_integrate_for_ever(chain):
+    """s = 1e300 on an unbounded FrenetPath (or a guess that far) is refused at once rather than
+    integrated knot by knot for ever; the path stays usable, with the same derivatives."""
+    point = chain.position(PAPER_Q0)
+    path = tk.FrenetPath(point, PAPER_T, PAPER_N, curvature=[0.5, 0.1], torsion=[0.5])
+    before = path.derivatives(1.0, 3)
+    started = time.perf_counter()
+    for call in (lambda: path.derivatives(1e300, 2), lambda: path.closest(point, s_guess=-1e300)):
+        with pytest.raises(tk.InvalidParameterError, match="beyond what a FrenetPath integrates"):
+            call()
+    assert time.perf_counter() - started < 5.0  # refused, not integrated (20000 knots would take ~5 s)
+    assert len(path._knots) < 100  # nothing integrated towards 1e300
+    np.testing.assert_array_equal(path.derivatives(1.0, 3), before)
+    assert path.closest(point).distance < 1e-12
+    with pytest.raises(tk.InvalidParameterError):
+        tk.FrenetPath(point, PAPER_T, PAPER_N, curvature=[0.5], s_range=(0.0, 1e12))
+
+
+def test_closest_point_of_a_point_far_away_is_far(chain):
+    """A finite point ~1e300 m away has a closest point at an infinite or huge distance on a line,
+    a spline and a parametric curve — not an OverflowError or a compiled kernel's TypingError."""
+    point = chain.position(PAPER_Q0)
+    u = np.linspace(0.0, 1.0, 10)
+    paths = [
+        tk.Line(point, PAPER_T, length=2.0),
+        tk.SplinePath(point + np.c_[u, np.sin(u), np.zeros(10)]),
+        tk.ParametricPath(lambda t: [point[0] + t, point[1] + t * t, point[2] + 0 * t], (-1.0, 1.0)),
+    ]
+    far = np.array([1e300, 0.0, 0.0])
+    for path in paths:
+        with np.errstate(over="ignore"):
+            near = path.closest(far)
+        assert near.distance >= 1e299
+        lo, hi = path.s_range
+        assert lo <= near.s <= hi
+
+
+def test_a_dwell_error_does_not_offer_the_dwelling_joint(chain):
+    """Near a dwell of the leading joint (its rate 1e-9 of the others'), the error's ``valid``
+    joints — those the message tells the user to lead with — exclude that joint."""
+    rng = np.random.default_rng(3)
+    q0 = rng.uniform(-2, 2, 3)
+    point, jac = chain.position(q0), chain.jacobian(q0)
+    tangent = jac[:, [1, 2]] @ rng.normal(size=2)
+    tangent = tangent / np.linalg.norm(tangent) + 1e-9 * jac[:, 0]
+    tangent /= np.linalg.norm(tangent)
+    normal = np.cross(tangent, rng.normal(size=3))
+    normal /= np.linalg.norm(normal)
+    path = tk.Helix.from_frenet(point, tangent, normal, 0.7, 0.2)
+    with pytest.raises(tk.LeadingJointDwellError) as caught:
+        tk.speed_ratios(chain, q0, path, 3, leading="joint1")
+    assert caught.value.joint == "joint1"
+    assert caught.value.valid == ["joint2", "joint3"]
+    assert tk.speed_ratios(chain, q0, path, 3).leading in caught.value.valid
+
+
+@pytest.mark.parametrize("guess", [1e9, 1e16, 1e300])
+def test_a_circles_far_guess_still_finds_the_point_on_it(chain, guess):
+    """P on a circle, with a guess of s so large that its angle is rounded by more than 1e-9 rad:
+    the closest point is P itself (distance ~0, and the path's point at the s returned), not
+    the point where Newton stalled (0.8 m off at 1e16); track from there starts."""
+    point = chain.position(PAPER_Q0)
+    circle = tk.Circle(point + np.array([0.5, 0.0, 0.0]), 0.5, start=[-1.0, 0.0, 0.0])
+    near = circle.closest(point, s_guess=guess)
+    assert near.distance < 1e-12
+    np.testing.assert_allclose(circle.position(near.s), point, rtol=0, atol=1e-12)
+    run = tk.track(chain, PAPER_Q0, circle, order=3, length=0.05, error_limit=1e-6, s_start=guess)
+    assert run.n_steps >= 1 and run.max_error <= 1e-6
+
+
+def test_checked_joint_vectors_have_the_kernels_layout(chain):
+    """A strided view or a read-only array comes back as a C-contiguous, writeable float64 copy
+    with the same values (the compiled kernels see one layout, never compiled again for another)."""
+    strided = np.tile(PAPER_Q0[:, None], (1, 2))[:, 0]
+    read_only = PAPER_Q0.copy()
+    read_only.flags.writeable = False
+    for given in (strided, read_only, chain.lower_limits):
+        checked = chain.check_q(given)
+        assert checked.dtype == np.float64 and checked.flags.c_contiguous and checked.flags.writeable
+        np.testing.assert_array_equal(checked, given)
+        assert not np.shares_memory(checked, given)
+    usual = PAPER_Q0.copy()
+    assert chain.check_q(usual) is usual
