@@ -213,8 +213,6 @@ class Tracker:
     def _step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float) -> Step | Stop:
         """:meth:`step` on inputs already checked (the run of :func:`track`)."""
         chain, p = self.chain, self.order
-        q = chain.check_q(q, "q")  # the kernels take n float64 numbers
-        point = np.asarray(point, dtype=np.float64)
         taylor = self.followed_coefficients(point, near)  # in σ, the arc length of R from s_k
         fixed = self.lead if self.fixed_leading and self.lead is not None else -1
         current = -1 if self.lead is None else self.lead
