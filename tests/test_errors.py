@@ -399,3 +399,22 @@ def test_integer_powers_of_a_jet_are_fast_and_exact():
     start = time.perf_counter()
     t**1e9
     assert time.perf_counter() - start < 1.0
+
+
+def test_a_leading_joint_near_a_dwell_is_warned_of():
+    """A tangent the leading joint barely moves P along (its rate 1e-7 of the others') still solves
+    exactly, with a warning naming the joint and how large the ratios are; left to choose, the
+    tracker leads with another joint and says nothing."""
+    chain = paper_chain()
+    jac = chain.jacobian(PAPER_Q0)
+    for lead in range(3):
+        others = [j for j in range(3) if j != lead]
+        tangent = jac[:, others] @ np.array([0.6, -0.8]) + 1e-7 * jac[:, lead]
+        tangent /= np.linalg.norm(tangent)
+        line = tk.Line(chain.position(PAPER_Q0), tangent)
+        name = chain.joint_names[lead]
+        near = tk.speed_ratios(chain, PAPER_Q0, line, 3, leading=name)
+        assert near.warning is not None and "near a dwell" in near.warning and repr(name) in near.warning
+        assert near.condition > 1e6 and np.abs(near.ratios).max() > 1e5
+        chosen = tk.speed_ratios(chain, PAPER_Q0, line, 3)
+        assert chosen.leading != name and chosen.warning is None

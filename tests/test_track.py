@@ -279,3 +279,5 @@ def test_a_step_takes_any_joint_vector_and_refuses_a_wrong_one():
     for bad in ([0.1, 0.2], ["a", 0.1, 0.2], np.full(3, np.nan)):
         with pytest.raises(tk.InvalidConfigurationError):
             tracker.step(bad, point, near, near.s + 0.1)
+    with pytest.raises(tk.InvalidParameterError, match="point must be P at q"):  # a stale or wrong point
+        tracker.step(q0, point + 1e-6, near, near.s + 0.1)

@@ -30,6 +30,7 @@ from .exceptions import (
     InvalidConfigurationError,
     InvalidOrderError,
     JointLimitError,
+    JointSelectionError,
 )
 from .jets import factorials
 from .kinematics import MultilinearChain, position_series
@@ -167,8 +168,8 @@ class Chain:
                 if not joint.lower - LIMIT_TOLERANCE <= value <= joint.upper + LIMIT_TOLERANCE:
                     unit = "m" if joint.kind == "prismatic" else "rad"
                     raise JointLimitError(
-                        f"{name}: joint {joint.name!r} at {value:.6g} {unit} is outside its limits "
-                        f"[{joint.lower:.6g}, {joint.upper:.6g}] {unit}",
+                        f"{name}: joint {joint.name!r} at {float(value)!r} {unit} is outside its limits "
+                        f"[{joint.lower!r}, {joint.upper!r}] {unit}",
                         joint.name,
                         float(value),
                         joint.lower,
@@ -182,6 +183,19 @@ class Chain:
 
     def _inside(self, values: list[float]) -> bool:
         return all(lo <= v <= hi for v, (lo, hi) in zip(values, self._bounds, strict=True))
+
+    def joint_index(self, joint) -> int:
+        """The index of ``joint``, given by name or by index (0 = the root's); a
+        :class:`JointSelectionError` naming the valid ones otherwise."""
+        n = self.n_joints
+        if isinstance(joint, (int, np.integer)) and not isinstance(joint, bool) and 0 <= joint < n:
+            return int(joint)
+        if isinstance(joint, str) and joint in self.joint_names:
+            return self.joint_names.index(joint)
+        raise JointSelectionError(
+            f"joint {joint!r} is not in the chain; give a name of {self.joint_names} or an index 0..{n - 1}",
+            self.joint_names,
+        )
 
     def to_pinocchio(self, q) -> np.ndarray:
         """Pinocchio's configuration vector of the reduced model for joint coordinates q."""

@@ -38,7 +38,6 @@ from . import compiled
 from .chain import Chain, check_order
 from .exceptions import (
     InvalidParameterError,
-    JointSelectionError,
     LeadingJointDwellError,
     PathNotTrackableError,
     PointNotOnPathError,
@@ -61,6 +60,7 @@ from .paths import Path
 from .paths.base import check_s
 
 DWELL_RTOL = 1e-9  # σ_min/σ_max of the coordination matrix below this is a dwell
+NEAR_DWELL_CONDITION = 1e6  # a regular pose's coordination matrix above this condition number: a warning
 RESIDUAL_RTOL = 1e-9  # a coordination equation holds when its residual is below this (relative)
 
 
@@ -279,17 +279,7 @@ def solve_local(
     ``arc_length_rates`` are then the rates d^iσ/dλ^i: the equations P(q(λ)) = R(σ(λ)) hold in
     any parameter, the unknown σ(λ) absorbs it (the tracker's corrective paths use R's own arc
     length this way, with no series reversion)."""
-    n = chain.n_joints
-    if leading is None:
-        lead = -1
-    elif isinstance(leading, (int, np.integer)) and not isinstance(leading, bool) and 0 <= leading < n:
-        lead = int(leading)
-    else:
-        if leading not in chain.joint_names:
-            raise JointSelectionError(
-                f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}", chain.joint_names
-            )
-        lead = chain.joint_names.index(leading)
+    lead = -1 if leading is None else chain.joint_index(leading)
     derivatives = np.asarray(derivatives, dtype=np.float64)
     taylor = compiled.taylor_coefficients(derivatives, order, arc_length)  # a unit tangent in arc length
     return speed_ratios_of(chain, q0, solve(chain, q0, taylor, order, lead), s)
@@ -337,6 +327,15 @@ def speed_ratios_of(
                     f"equations exactly but are large (up to {np.abs(result.ratios).max():.3g})"
                 ),
             )
+    if rank == n and result.warning is None and solution.condition > NEAR_DWELL_CONDITION:
+        result = replace(
+            result,
+            warning=(
+                f"the leading joint {names[lead]!r} is near a dwell for this tangent (condition number "
+                f"{solution.condition:.3g} of the coordination matrix): the ratios are large (up to "
+                f"{np.abs(result.ratios).max():.3g}); lead with another joint, or pass leading=None to choose"
+            ),
+        )
     if rank == n == 3:  # three regular equations in three unknowns: nothing to check
         return result
     if rank < n:

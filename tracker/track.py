@@ -42,7 +42,6 @@ from .correction import corrective_coefficients
 from .exceptions import (
     InvalidOrderError,
     InvalidParameterError,
-    JointSelectionError,
     LeadingJointDwellError,
     PointNotOnPathError,
 )
@@ -157,11 +156,7 @@ class Tracker:
         self.direction = int(direction)
         self.rejoin_length = None if rejoin_length is None else check_positive(rejoin_length, "rejoin_length", "m")
         self.correct_at = check_fraction(correct_at, "correct_at")
-        if leading is not None and leading not in chain.joint_names:
-            raise JointSelectionError(
-                f"leading joint {leading!r} is not in the chain; joints: {chain.joint_names}", chain.joint_names
-            )
-        self.lead = None if leading is None else chain.joint_names.index(leading)
+        self.lead = None if leading is None else chain.joint_index(leading)
         self.fixed_leading = bool(fixed_leading)
         self._last_arc = None  # arc length of the last full step [m]
         self._last_lam = None  # |λ| of the last full step
@@ -199,9 +194,17 @@ class Tracker:
     def step(self, q, point, near: ClosestPoint, end: float) -> Step | Stop:
         """One step from pose q (P = ``point``, closest point ``near`` on the path) towards arc
         length ``end`` [m]; the inputs are checked (q: the chain's joint vector inside its limits,
-        ``point`` three finite numbers, ``near`` a :class:`ClosestPoint`, ``end`` a finite arc length)."""
+        ``point`` P at q, ``near`` a :class:`ClosestPoint`, ``end`` a finite arc length)."""
         q = np.array(self.chain.check_q(q, "q", within_limits=True))  # a copy: Step.start outlives the caller's edits
         point = check_point(point)
+        actual = self.chain.kinematics.positions(q)
+        if not np.linalg.norm(point - actual) <= 1e-9 * (1.0 + np.linalg.norm(actual)):
+            raise InvalidParameterError(
+                f"point must be P at q, {np.round(actual, 9).tolist()} (chain.position(q)), got "
+                f"{np.round(point, 9).tolist()}",
+                "point",
+                point,
+            )
         if not isinstance(near, ClosestPoint):
             raise InvalidParameterError(
                 f"near must be the ClosestPoint of P on the path (path.closest(point)), got {near!r:.80}", "near", near
