@@ -134,12 +134,3 @@ def keep_or_switch(scores: np.ndarray, current: int | None, best: int) -> int:
     if current is None or current == best or scores[current] < SWITCH_SHARE * scores[best]:
         return best
     return current
-
-
-def largest_ratio(first_order_ratios: np.ndarray, lead: int, scale: np.ndarray | None = None) -> float:
-    """The largest first-order speed ratio |dq_i/dλ| in scaled units (the leading joint's is 1):
-    with q̃ = q / D, dq̃_i/dq̃_lead = (dq_i/dq_lead) D_lead / D_i."""
-    r = np.abs(np.asarray(first_order_ratios, dtype=float))
-    if scale is not None:
-        r = r * scale[lead] / scale
-    return float(r.max())
