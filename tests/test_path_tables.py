@@ -7,7 +7,7 @@ from problems import random_frame
 
 import tracker as tk
 from tracker.paths import frenet, parametric
-from tracker.paths.arclength import arc_length_derivatives
+from tracker.paths.arclength import arc_length_derivatives, power_coefficients
 from tracker.paths.userfunc import jet_values
 
 CURVES = {
@@ -92,3 +92,18 @@ def test_frenet_laws_as_functions_from_the_knots_equal_jets_at_s():
     for s in np.linspace(-4.8, 4.8, 25):
         a, b = tabled.derivatives(s, 5), jetted.derivatives(s, 5)
         assert np.all(np.linalg.norm(a - b, axis=1) <= 1e-13 * (1 + np.linalg.norm(b, axis=1)))
+
+
+@pytest.mark.parametrize("degree", [0, 1, 3, 15])
+def test_power_coefficients_keep_their_length(degree):
+    """A Chebyshev series of N terms whose top terms are zero (a fit of a low-degree curve on N
+    nodes) converts to N power coefficients, equal to numpy's where numpy keeps them: cheb2poly
+    trims trailing zeros in numpy 2.4, which broke the parametric table's pieces."""
+    rng = np.random.default_rng(degree)
+    coefficients = np.zeros(16)
+    coefficients[: degree + 1] = rng.normal(size=degree + 1)
+    power = power_coefficients(coefficients)
+    assert power.shape == (16,)
+    u = np.linspace(-1, 1, 9)
+    assert np.allclose(np.polynomial.polynomial.polyval(u, power), np.polynomial.chebyshev.chebval(u, coefficients))
+    assert np.all(power[degree + 1 :] == 0.0)

@@ -43,6 +43,19 @@ def arc_length_derivatives(x: np.ndarray, order: int) -> np.ndarray:
     return out
 
 
+def power_coefficients(chebyshev: np.ndarray) -> np.ndarray:
+    """The power-series coefficients of a Chebyshev series, as many as it has terms.
+
+    numpy's ``cheb2poly`` trims trailing zero coefficients in some releases (2.4 does: a fit of
+    x = t on 16 nodes gives 2 power coefficients, not 16), so its output is padded back to the
+    input's length."""
+    chebyshev = np.asarray(chebyshev, dtype=float)
+    power = cheb.cheb2poly(chebyshev)
+    out = np.zeros(len(chebyshev))
+    out[: len(power)] = power[: len(chebyshev)]
+    return out
+
+
 class ReparameterizedPath(Path):
     """A curve x(t) in a regular parameter t ∈ [t_min, t_max], re-parameterized by arc length.
 
@@ -132,7 +145,7 @@ class ReparameterizedPath(Path):
             pieces = np.empty((panels, nodes, 3))
             for i in range(panels):
                 for c in range(3):
-                    pieces[i, :, c] = cheb.cheb2poly(cheb.chebfit(u, positions[i, :, c], nodes - 1)) * scale
+                    pieces[i, :, c] = power_coefficients(cheb.chebfit(u, positions[i, :, c], nodes - 1)) * scale
             self._curve = (self._edges.copy(), 0.5 * (self._edges[:-1] + self._edges[1:]), pieces)
 
     def _panel(self, t: float) -> int:
