@@ -1,243 +1,295 @@
 #!/usr/bin/env python3
-"""6. The controller in a physics simulator: tracker's online step beside pink's differential IK.
+"""6. The controller in a physics simulator: tracker's Controller beside pink's differential IK.
 
-    python scripts/simulate.py                      # every scenario, with and without noise
-    python scripts/simulate.py --quick              # the 3R's regular circle only, 1 s
-    python scripts/simulate.py --html sim.html      # also the simulated motion as a Meshcat page
+    python scripts/simulate.py                      # every scenario, both peers, the gain sweeps
+    python scripts/simulate.py --quick              # the 3R's regular circle at the default gains, 1 s
+    python scripts/simulate.py --plot docs/controller_pareto.png   # also the Pareto fronts
 
-MuJoCo integrates the robot (1 kHz, RK4); every cycle each policy gets the measured joints
-(σ = 1e-4 rad of Gaussian noise in the noisy rows, the same seed for every policy) and returns
-(q_d, q̇_d, q̈_d); the torque is Pinocchio's RNEA(q_d, q̇_d, q̈_d) + Kp (q_d − q_m) + Kd (q̇_d − q̇).
-The policies (their wiring is printed beside the table):
+MuJoCo integrates the robot (1 kHz, RK4). Every cycle each policy gets the measured joints
+(σ = 1e-4 rad of Gaussian noise in the noisy runs, the same seed for every policy) and returns
+(q_d, q̇_d, q̈_d); the torque, held over the cycle, is the documented loop
 
-  tracker        Controller: q_d from the speed-ratio step taken at the measured pose along the
-                 path that rejoins R at s(t + dt); q̇_d, q̈_d the path's own rates at q_d.
-  tracker/step   the same q_d and q̈_d, with q̇_d = (q_d − q_m)/dt (pink's velocity wiring).
-  pink           pink FrameTask at R(s(t + dt)), v = solve_ik(...), q_d = q_m + v dt, q̇_d = v,
-                 q̈_d = (v − v_prev)/dt.
+    τ = RNEA(q_d, q̇_d, q̈_d) + Kp (q_d − q_m) + Kd (q̇_d − q̇),
 
-Columns: the largest distance of the simulated point from the path over the run and after the
-speed ramp (t ≥ 1 s), the largest torque and torque change between cycles, the policy's median
-time per call, and the max error relative to pink's in the same row group.
+clipped at the actuators' limits in the saturated scenarios. The peers (their wiring is printed):
+
+  tracker  Controller at its defaults, fed q_m and q̇ (tracker.controller's module docstring).
+  pink     pink FrameTask at R(s(t + dt)), v = solve_ik(...), q_d = q_m + v dt, q̇_d = v,
+           q̈_d = (v − v_prev)/dt; task gain 1 (the target's peer), 0.5 and 0.2 in the sweep.
+
+Figures of a scenario: the largest distance of the simulated point from the path without noise
+and with noise, and the largest joint torque of either run. The target: tracker at its defaults
+has, in every scenario, a noise-free error ≤ pink's (gain 1, same PD gains), a noisy error ≤ 1/3
+of pink's and a max torque ≤ pink's; and no swept pink setting (task gain × PD gains) beats
+tracker's defaults in all three figures at once.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
-import timeit
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 import tracker as tk
 from tracker.controller import Controller, RampedSpeed
-from tracker.optimal import optimal_timing
-from tracker.simulation import PinkPolicy, Simulation, StepVelocity, inertia_scaled_gains
-from tracker.trajectory import smooth
+from tracker.simulation import PinkPolicy, Simulation, inertia_scaled_gains
 
-ROBOT = "robots/spatial_3r.urdf"
 UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
 RAMP = 1.0  # [s] the speed law's ramp from rest
+NOISE = 1e-4  # [rad]
+SEED = 7
+PINK_GAINS = (1.0, 0.5, 0.2)
+GAIN_SCALES = (0.25, 1.0, 4.0, 16.0)  # Kp × this, Kd × its square root: the 3R's 100 … 6400 N m/rad
+TORQUE_3R = 40.0  # [N m] the 3R's actuators in the saturated scenarios (its paths need ~20)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Scenario:
     name: str
     chain: tk.Chain
     path: tk.Path
     q_start: np.ndarray
-    law: object  # a speed law: RampedSpeed or toppra's OptimalSpeed
+    law: object
     duration: float
-    gains: tuple
+    gains: tuple  # (kp, kd) at the default scale
     note: str
+    mass_scale: float = 1.0
+    push: tuple | None = None
+    torque_limits: object = None
 
 
-def straight_elbow():
-    return np.radians([40.0, 10.0, 0.0])  # joint3 = 0: the 3R's Jacobian has rank 2
-
-
-def scenarios(quick: bool) -> list[Scenario]:
-    chain = tk.load_chain(ROBOT)
+def scenarios(quick: bool = False) -> list[Scenario]:
+    chain = tk.load_chain("spatial_3r")
     q0 = np.radians([40.0, 10.0, 70.0])
     p0 = chain.position(q0)
     circle = tk.Circle(p0 + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
-    out = [
-        Scenario(
-            "3R regular",
-            chain,
-            circle,
-            q0,
-            RampedSpeed(0.25, RAMP),
-            1.0 if quick else 2.0,
-            (400.0, 40.0),
-            "circle r = 0.5 m through q = (40, 10, 70) deg, 0.25 m/s",
-        )
-    ]
+    gains = (400.0, 40.0)
+    regular = Scenario(
+        "3R regular", chain, circle, q0, RampedSpeed(0.25, RAMP), 1.0 if quick else 2.0, gains,
+        "circle r = 0.5 m through q = (40, 10, 70) deg, 0.25 m/s",
+    )  # fmt: skip
     if quick:
-        return out
-    # from the straight elbow along a tangent half outside the Jacobian's range (the paper's case)
-    q_s = straight_elbow()
-    p_s, jac = chain.position(q_s), chain.jacobian(q_s)
-    tangent = -p_s / np.linalg.norm(p_s) + jac[:, 0] / np.linalg.norm(jac[:, 0])
-    line = tk.Line(p_s, tangent / np.linalg.norm(tangent), length=0.5)
-    out.append(
-        Scenario(
-            "3R singular start",
-            chain,
-            line,
-            q_s,
-            RampedSpeed(0.25, RAMP),
-            1.5,
-            (400.0, 40.0),
-            "line from the straight elbow, tangent 45 deg off the reachable directions, 0.25 m/s",
-        )
-    )
-    # through the straight elbow: a circle inside the workspace sphere touching it there
-    n = np.array([-np.sin(q_s[0]), np.cos(q_s[0]), 0.0])
-    touching = tk.Circle(0.6 * p_s, 1.0, normal=n, start=p_s / np.linalg.norm(p_s))
-    back = tk.track(chain, q_s, touching, 3, None, 1e-6, length=0.25, direction=-1)
-    out.append(
-        Scenario(
-            "3R through singular",
-            chain,
-            touching,
-            back.q[-1],
-            RampedSpeed(0.25, RAMP, s0=back.s[-1]),
-            2.0,
-            (400.0, 40.0),
-            "circle r = 1 m touching the workspace sphere at the straight elbow, reached at t = 1.5 s",
-        )
-    )
-    # the same circle at the fastest speed law within 2 rad/s (the URDF's) and 2 rad/s² (toppra)
-    run = tk.track(chain, q0, circle, 3, None, 1e-4, length=1.0)
-    optimal = optimal_timing(chain, smooth(run, chain, circle), 2.0)
-    out.append(
-        Scenario(
-            "3R regular, optimal",
-            chain,
-            circle,
-            q0,
-            optimal.speed,
-            optimal.duration + 0.1,
-            (400.0, 40.0),
-            f"the same circle, 1 m in {optimal.duration:.3f} s: toppra's fastest law within the URDF's "
-            "2 rad/s and 2 rad/s²",
-        )
-    )
+        return [regular]
+    straight = np.radians([40.0, 10.0, 0.0])  # joint3 = 0: the 3R's Jacobian has rank 2
+    p_s = chain.position(straight)
+    normal = np.array([-np.sin(straight[0]), np.cos(straight[0]), 0.0])
+    touching = tk.Circle(0.6 * p_s, 1.0, normal=normal, start=p_s / np.linalg.norm(p_s))
+    back = tk.track(chain, straight, touching, 3, error_limit=1e-6, length=0.25, direction=-1)
+    helix = tk.Helix.from_frenet(p0, np.array([0, 1, 1]) / np.sqrt(2), [-1, 0, 0], curvature=0.5, torsion=0.5)
     ur5 = tk.load_chain("ur5", joints=UR5_JOINTS)
     q_u = np.array([0.3, -1.0, 1.2])
     p_u = ur5.position(q_u)
-    out.append(
+    base = [
+        regular,
         Scenario(
-            "ur5[:3] regular",
-            ur5,
-            tk.Circle(p_u + np.array([0.0, 0.0, -0.1]), 0.1, normal=(1, 0, 0), start=(0, 0, 1)),
-            q_u,
-            RampedSpeed(0.1, RAMP),
-            2.0,
-            inertia_scaled_gains(ur5, q_u, 20.0, 1.0),
+            "3R straight elbow", chain, touching, back.q[-1], RampedSpeed(0.25, RAMP, s0=back.s[-1]), 2.0, gains,
+            "circle r = 1 m touching the workspace sphere at the straight elbow, reached at t = 1.5 s",
+        ),
+        Scenario(
+            "3R helix", chain, helix, q0, RampedSpeed(0.2, RAMP), 2.0, gains,
+            "the paper's helix (kappa = tau = 0.5) from the paper's pose, 0.2 m/s",
+        ),
+        Scenario(
+            "ur5[:3] regular", ur5, tk.Circle(p_u + np.array([0.0, 0.0, -0.1]), 0.1, normal=(1, 0, 0),
+                                              start=(0, 0, 1)),
+            q_u, RampedSpeed(0.1, RAMP), 2.0, inertia_scaled_gains(ur5, q_u, 20.0, 1.0),
             "circle r = 0.1 m, 0.1 m/s; wrist held by the PD; gains w = 20 rad/s, zeta = 1 per joint",
-        )
-    )
+        ),
+        replace(regular, name="3R +20% mass", mass_scale=1.2,
+                note="the regular circle, every simulated link 20 % heavier than the controller's model"),
+        replace(regular, name="3R push", push=(1.2, 0.1, (0.0, 40.0, 0.0)),
+                note="the regular circle, 40 N on the last link for 0.1 s at t = 1.2 s"),
+    ]  # fmt: skip
+    saturated = []
+    for s in base:
+        limits = "urdf" if s.chain is ur5 else TORQUE_3R
+        where = "the URDF's effort limits" if limits == "urdf" else f"{TORQUE_3R:g} N m"
+        saturated.append(replace(s, name=s.name + ", sat.", torque_limits=limits, note=f"as above, torques at {where}"))
+    return base + saturated
+
+
+def scaled(gains: tuple, scale: float) -> tuple:
+    kp, kd = gains
+    return (np.asarray(kp) * scale, np.asarray(kd) * np.sqrt(scale))
+
+
+def figures(scenario: Scenario, gains: tuple, make_policy, velocity: bool) -> dict:
+    """Noise-free error, noisy error [m] and the largest torque of either run [N m]."""
+    sim = Simulation(scenario.chain, 1e-3, *gains, mass_scale=scenario.mass_scale, torque_limits=scenario.torque_limits)
+    out, messages = {}, []
+    for label, noise in (("error", 0.0), ("noisy", NOISE)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # singular-pose warnings of the straight elbow, every cycle
+            result = sim.run(
+                make_policy(), scenario.path, scenario.q_start, scenario.duration,
+                noise=noise, seed=SEED, velocity=velocity, push=scenario.push,
+            )  # fmt: skip
+        out[label] = result.max_error
+        out[label + " torque"] = result.max_torque
+        out["wiring"] = result.wiring
+        if result.message:
+            messages.append(f"{label}: {result.message}")
+    out["torque"] = max(out["error torque"], out["noisy torque"])
+    out["message"] = "; ".join(messages)
     return out
 
 
-def policies(scenario: Scenario, order: int) -> list[tuple[str, object]]:
-    chain, path, law = scenario.chain, scenario.path, scenario.law
-    return [
-        ("tracker", Controller(chain, path, order, 0.05, law)),
-        ("tracker/step", StepVelocity(Controller(chain, path, order, 0.05, law))),
-        ("pink", PinkPolicy(chain, path, law)),
-    ]
+def tracker_policy(scenario: Scenario, order: int):
+    return lambda: Controller(scenario.chain, scenario.path, order, 0.05, scenario.law)
 
 
-def benchmark(order_list) -> list[str]:
-    """Time of one Controller.command on the 3R mid-run (after 1.5 s of a kinematic loop): the
-    median wall time and the least CPU time of this thread (the machine may be shared)."""
-    chain = tk.load_chain(ROBOT)
+def pink_policy(scenario: Scenario, gain: float):
+    return lambda: PinkPolicy(scenario.chain, scenario.path, scenario.law, gain=gain)
+
+
+def dominates(a: dict, b: dict) -> bool:
+    """a is at least as good as b in all three figures and better in one."""
+    keys = ("error", "noisy", "torque")
+    return all(a[k] <= b[k] for k in keys) and any(a[k] < b[k] for k in keys)
+
+
+def command_cost(order: int, cycles: int = 2000) -> list[str]:
+    """The time of one Controller.command and one pink step on the 3R mid-run, in the same loop,
+    each cycle timed: median and percentiles [µs]."""
+    chain = tk.load_chain("spatial_3r")
     q0 = np.radians([40.0, 10.0, 70.0])
     circle = tk.Circle(chain.position(q0) + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
+    law = RampedSpeed(0.25, RAMP)
+    controller = Controller(chain, circle, order, 0.05, law)
+    pink = PinkPolicy(chain, circle, law)
+    q, qd, dt = q0.copy(), np.zeros(3), 1e-3
+    ours, theirs = [], []
+    for k in range(cycles):
+        t = k * dt
+        start = time.perf_counter()
+        cmd = controller.command(q, t, dt, qd_measured=qd)
+        ours.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        pink.command(q, t, dt)
+        theirs.append(time.perf_counter() - start)
+        qd = (cmd.q - q) / dt
+        q = cmd.q
     lines = []
-    for order in order_list:
-        controller = Controller(chain, circle, order, 0.05, RampedSpeed(0.25, RAMP))
-        q, dt = q0.copy(), 1e-3
-        for k in range(1500):
-            q = controller.command(q, k * dt, dt).q
-        t = 1500 * dt
-        wall = timeit.repeat(lambda: controller.command(q, t, dt), number=200, repeat=7)
-        cpu = timeit.repeat(lambda: controller.command(q, t, dt), number=200, repeat=7, timer=time.thread_time)
-        lines.append(
-            f"  order {order}: {np.median(wall) / 200 * 1e6:6.1f} µs per call (median wall time), "
-            f"{min(cpu) / 200 * 1e6:6.1f} µs of CPU"
-        )
+    for name, samples in (("tracker Controller.command", ours), ("pink step (solve_ik)", theirs)):
+        us = np.array(samples[cycles // 4 :]) * 1e6
+        p10, p50, p90, p99 = np.percentile(us, [10, 50, 90, 99])
+        lines.append(f"  {name:<28} median {p50:6.1f} µs  p10 {p10:6.1f}  p90 {p90:6.1f}  p99 {p99:6.1f}")
     return lines
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--order", type=int, default=3, help="order of tracker's speed ratios")
-    parser.add_argument("--noise", type=float, default=1e-4, help="[rad] sensor noise of the noisy rows")
-    parser.add_argument("--seed", type=int, default=7)
-    parser.add_argument("--quick", action="store_true", help="the 3R's regular circle only, 1 s")
-    parser.add_argument("--html", help="write the simulated motion of the first scenario (tracker) as a Meshcat page")
+    parser.add_argument("--quick", action="store_true", help="the 3R's regular circle at the default gains, 1 s")
+    parser.add_argument("--plot", help="write the Pareto fronts of every scenario to this PNG")
     args = parser.parse_args(argv)
 
-    print("Controller.command on the bundled 3R (circle, 0.25 m/s), a 1 kHz loop needs <= 1000 µs, target 200 µs:")
-    print("\n".join(benchmark([args.order] if args.quick else [2, 3, 4])))
-    head = (
-        f"{'scenario':<20} {'noise':>6} {'policy':<13} {'max err [m]':>11} {'t>=1s [m]':>10} {'max tau':>8} "
-        f"{'d tau':>8} {'µs/call':>7} {'vs pink':>8}"
-    )
+    print(f"cost per cycle on the bundled 3R (order {args.order}, circle at 0.25 m/s, 1 kHz, the same loop):")
+    print("\n".join(command_cost(args.order, 300 if args.quick else 2000)))
     print()
+    head = (
+        f"{'scenario':<26} {'peer':<10} {'error [m]':>10} {'noisy [m]':>10} {'max tau':>8}   "
+        f"{'err/pink':>8} {'noisy/pink':>10} {'tau/pink':>8}  target"
+    )
+    print("at the default PD gains (pink: task gain 1)")
     print(head)
     print("-" * len(head))
-    wirings, notes, first = {}, [], None
+    scales = (1.0,) if args.quick else GAIN_SCALES
+    gains_pink = (1.0,) if args.quick else PINK_GAINS
+    sweep, wirings, notes, met, dominated = {}, {}, [], [], []
     for scenario in scenarios(args.quick):
         notes.append(f"  {scenario.name}: {scenario.note}")
-        sim = Simulation(scenario.chain, 1e-3, *scenario.gains)
-        for noise in (0.0, args.noise):
-            rows = []
-            for name, policy in policies(scenario, args.order):
-                result = sim.run(
-                    policy,
-                    scenario.path,
-                    scenario.q_start,
-                    scenario.duration,
-                    noise=noise,
-                    seed=args.seed,
-                    name=name,
-                    velocity=name != "pink",
-                )
-                wirings[name] = result.wiring
-                rows.append((name, result))
-                if first is None and name == "tracker":
-                    first = (scenario, result)
-            pink = dict(rows)["pink"].max_error
-            for name, r in rows:
-                lost = f"  ({r.message})" if r.message else ""
-                after = r.max_error_after(RAMP) if r.times[-1] >= RAMP else float("nan")
-                print(
-                    f"{scenario.name:<20} {noise:>6.0e} {name:<13} {r.max_error:>11.2e} {after:>10.2e} "
-                    f"{r.max_torque:>8.3g} {r.torque_step():>8.3g} {np.median(r.call_us):>7.0f} "
-                    f"{r.max_error / pink:>8.3g}{lost}"
-                )
+        for scale in scales:
+            gains = scaled(scenario.gains, scale)
+            sweep[(scenario.name, "tracker", scale)] = figures(
+                scenario, gains, tracker_policy(scenario, args.order), True
+            )
+            for g in gains_pink:
+                sweep[(scenario.name, f"pink {g:g}", scale)] = figures(scenario, gains, pink_policy(scenario, g), False)
+        ours, pink = sweep[(scenario.name, "tracker", 1.0)], sweep[(scenario.name, "pink 1", 1.0)]
+        wirings["tracker"], wirings["pink"] = ours["wiring"], pink["wiring"]
+        ok = ours["error"] <= pink["error"] and ours["noisy"] <= pink["noisy"] / 3 and ours["torque"] <= pink["torque"]
+        met.append(ok)
+        beaten_by = [k for k, v in sweep.items() if k[0] == scenario.name and k[1] != "tracker" and dominates(v, ours)]
+        dominated.extend(beaten_by)
+        for name, r in (("tracker", ours), ("pink", pink)):
+            ratios = (
+                f"{ours['error'] / pink['error']:>8.3g} {ours['noisy'] / pink['noisy']:>10.3g} "
+                f"{ours['torque'] / pink['torque']:>8.3g}  {'met' if ok else 'MISSED'}"
+                if name == "tracker"
+                else ""
+            )
+            extra = f"  ({r['message']})" if r["message"] else ""
+            print(
+                f"{scenario.name:<26} {name:<10} {r['error']:>10.2e} {r['noisy']:>10.2e} {r['torque']:>8.3g}   "
+                f"{ratios}{extra}"
+            )
+    print()
+    print(f"target met in {sum(met)} of {len(met)} scenarios")
+    if not args.quick:
+        print(
+            f"swept pink settings (task gain {', '.join(f'{g:g}' for g in PINK_GAINS)} × PD gains × "
+            f"{', '.join(f'{s:g}' for s in GAIN_SCALES)}) that beat tracker's defaults in all three figures: "
+            + (", ".join(f"{n} {p} ×{s:g}" for n, p, s in dominated) if dominated else "none")
+        )
         print()
+        print("the sweep (PD gains × scale; error, noisy error [m], max torque [N m]):")
+        for (name, peer, scale), r in sweep.items():
+            print(f"  {name:<26} {peer:<9} ×{scale:<5g} {r['error']:.2e} {r['noisy']:.2e} {r['torque']:8.3g}")
+    print()
     print("scenarios:")
     print("\n".join(notes))
     print("wiring (torque = RNEA(q_d, qd_d, qdd_d) + Kp (q_d - q_m) + Kd (qd_d - qd); 3R: Kp = 400, Kd = 40):")
     for name, wiring in wirings.items():
         print(f"  {name}: {wiring}")
-    if args.html and first is not None:
-        from tracker import view
+    if args.plot:
+        print(f"wrote {plot(sweep, args.plot)}")
 
-        scenario, result = first
-        scene = view.open_scene(scenario.chain, result.q[0])
-        s = np.linspace(result.s.min(), result.s.max(), 400)
-        scene.add_path("desired", scenario.path.positions(s), view.DESIRED_COLOR)
-        scene.add_path("simulated", result.points[::10], 0x808080, size=view.POINT_SIZE * 0.5)
-        scene.animate(result.q)
-        print(f"wrote {scene.save_html(args.html)}")
+
+def plot(sweep: dict, path: str) -> str:
+    """Each scenario's noise-free against noisy error for every swept setting, the torque as the
+    marker's size, and each peer's Pareto front (the settings no other of the same peer beats)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(dict.fromkeys(k[0] for k in sweep))
+    columns = 4
+    rows = -(-len(names) // columns)
+    fig, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.6 * rows), squeeze=False)
+    colours = {"tracker": "tab:blue", "pink 1": "tab:orange", "pink 0.5": "tab:red", "pink 0.2": "tab:purple"}
+    for ax, name in zip(axes.ravel(), names, strict=False):
+        for peer, colour in colours.items():
+            points = [(v, s) for (n, p, s), v in sweep.items() if n == name and p == peer]
+            if not points:
+                continue
+            x = np.array([v["noisy"] for v, _ in points])
+            y = np.array([v["error"] for v, _ in points])
+            size = 12 + 30 * np.log10(1 + np.array([v["torque"] for v, _ in points]))
+            ax.scatter(x, y, s=size, color=colour, alpha=0.7, label=peer)
+            front = [i for i, (v, _) in enumerate(points) if not any(dominates(w, v) for w, _ in points)]
+            order = sorted(front, key=lambda i: x[i])
+            ax.plot(x[order], y[order], color=colour, lw=1)
+            if peer == "tracker":
+                default = next(i for i, (_, s) in enumerate(points) if s == 1.0)
+                ax.scatter([x[default]], [y[default]], s=140, facecolors="none", edgecolors="k", lw=1.5)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(name, fontsize=10)
+        ax.set_xlabel("noisy error [m]")
+        ax.set_ylabel("noise-free error [m]")
+    for ax in axes.ravel()[len(names) :]:
+        ax.axis("off")
+    axes[0, 0].legend(fontsize=8, loc="upper left")
+    fig.suptitle("tracker (blue; circled: defaults) and pink over PD gains x0.25 to x16; marker size: max torque")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
 
 
 if __name__ == "__main__":

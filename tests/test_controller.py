@@ -7,7 +7,7 @@ from problems import paper_chain
 
 import tracker as tk
 from tracker import timing
-from tracker.controller import Controller, RampedSpeed, as_speed_law
+from tracker.controller import CommandStatus, Controller, RampedSpeed, as_speed_law
 
 Q0 = np.radians([40.0, 10.0, 70.0])
 STRAIGHT = np.radians([40.0, 10.0, 0.0])
@@ -31,7 +31,7 @@ def _kinematic_loop(controller, q, steps, t0=0.0, disturb=None):
 @pytest.mark.parametrize("order", [2, 3, 4])
 def test_commanded_poses_stay_on_the_path_at_the_speed_law(order):
     """A perfect robot fed its own commands: every commanded P lies on the circle (≤ 1e-9 m)
-    at the arc length of the speed law, s(t + dt)."""
+    at the arc length of the speed law at the instant the command is for, s(t)."""
     chain = paper_chain()
     circle = _circle(chain)
     law = RampedSpeed(0.25, 0.2)
@@ -39,17 +39,18 @@ def test_commanded_poses_stay_on_the_path_at_the_speed_law(order):
     for k, cmd in enumerate(commands[::20]):
         near = circle.closest(chain.position(cmd.q), s_guess=cmd.s)
         assert near.distance < 1e-9
-        assert near.s == pytest.approx(law((20 * k + 1) * DT), abs=1e-9)
+        assert near.s == pytest.approx(law(20 * k * DT), abs=1e-9)
+        assert cmd.status == CommandStatus.ON_PATH
 
 
 def test_velocity_and_acceleration_are_the_derivatives_of_the_commanded_poses():
-    """q̇ and q̈ of the commands equal central finite differences of the commanded q (O(dt²)),
-    away from the ramp's kinks in s⃛."""
+    """The path's own rates of the commands, q̇ and q̈, equal central finite differences of the
+    commanded q (O(dt²)), away from the ramp's kinks in s⃛."""
     chain = paper_chain()
     commands = _kinematic_loop(Controller(chain, _circle(chain), 3, 1e-3, RampedSpeed(0.25, 1.0)), Q0.copy(), 600)
     q = np.array([c.q for c in commands])
-    qd = np.array([c.qd for c in commands])
-    qdd = np.array([c.qdd for c in commands])
+    qd = np.array([c.qd_path for c in commands])
+    qdd = np.array([c.qdd_path for c in commands])
     fd1 = (q[2:] - q[:-2]) / (2 * DT)
     fd2 = (q[2:] - 2 * q[1:-1] + q[:-2]) / DT**2
     sel = slice(100, None)
@@ -65,12 +66,12 @@ def test_rates_match_the_time_based_inverse_kinematics():
     circle = _circle(chain)
     law = RampedSpeed(0.25, 1.0)
     cmd = _kinematic_loop(Controller(chain, circle, 3, 1e-3, law), Q0.copy(), 500)[-1]
-    _, sd, sdd = law.rates(500 * DT)
+    _, sd, sdd = law.rates(499 * DT)
     expected = timing.time_derivatives(chain, cmd.q, circle, [sd, sdd], s=cmd.s)
-    assert np.allclose(cmd.qd, expected[0], atol=1e-9)
-    assert np.allclose(cmd.qdd, expected[1], atol=1e-8)
+    assert np.allclose(cmd.qd_path, expected[0], atol=1e-9)
+    assert np.allclose(cmd.qdd_path, expected[1], atol=1e-8)
     tangent = circle.derivatives(cmd.s, 1)[1]
-    assert np.allclose(cmd.qd, np.linalg.solve(chain.jacobian(cmd.q), tangent * sd), atol=1e-9)
+    assert np.allclose(cmd.qd_path, np.linalg.solve(chain.jacobian(cmd.q), tangent * sd), atol=1e-9)
 
 
 def test_measurement_errors_are_corrected_in_one_step_not_integrated():
@@ -88,9 +89,10 @@ def test_measurement_errors_are_corrected_in_one_step_not_integrated():
     assert max(errors[-100:]) < 1e-8  # no build-up
 
 
-def test_a_lagging_robot_is_commanded_to_where_it_should_be():
-    """The measured pose lags the speed law by 1 cm along the path: the command is at s(t + dt)
-    anyway, on the path."""
+def test_a_lagging_robot_is_brought_back_at_the_fastest_safe_progress():
+    """The measured pose lags the speed law by 1 cm along the path: the command is on the path,
+    ahead of the measured point by what the joints can move in one cycle (never more), toward
+    s(t), and says it lags and by how much."""
     chain = paper_chain()
     circle = _circle(chain)
     law = RampedSpeed(0.25, 0.5)
@@ -99,7 +101,10 @@ def test_a_lagging_robot_is_commanded_to_where_it_should_be():
     cmd = controller.command(run.q[-1], 1.0, DT)
     near = circle.closest(chain.position(cmd.q), s_guess=cmd.s)
     assert cmd.near.s == pytest.approx(law(1.0) - 0.01, abs=1e-8)
-    assert near.s == pytest.approx(law(1.0 + DT), abs=1e-9) and near.distance < 1e-9
+    assert near.distance < 1e-9 and near.s == pytest.approx(cmd.s, abs=1e-9)
+    assert cmd.near.s < cmd.s < law(1.0) - 0.005
+    assert np.abs(cmd.q - run.q[-1]).max() <= 2.0 * DT
+    assert cmd.status == CommandStatus.LAGGING and cmd.lag == pytest.approx(law(1.0) - cmd.s)
 
 
 def test_from_the_singular_pose_the_tangent_is_followed():
@@ -110,7 +115,7 @@ def test_from_the_singular_pose_the_tangent_is_followed():
     tangent = -point / np.linalg.norm(point) + jac[:, 0] / np.linalg.norm(jac[:, 0])
     line = tk.Line(point, tangent / np.linalg.norm(tangent), length=0.3)
     commands = _kinematic_loop(Controller(chain, line, 3, 1e-3, RampedSpeed(0.25, 0.5)), STRAIGHT.copy(), 800)
-    assert commands[0].ratios.singular
+    assert next(c for c in commands if c.ratios is not None).ratios.singular
     assert max(line.closest(chain.position(c.q)).distance for c in commands) < 1e-9
     assert abs(commands[-1].q[2]) > np.radians(5) and commands[-1].s > 0.1
 
@@ -170,7 +175,7 @@ def test_with_the_measured_rates_the_straight_elbow_is_passed_through():
     q, qd, q3, errors = back.q[-1].copy(), np.zeros(3), [], []
     for k in range(500):
         cmd = controller.command(q, k * DT, DT, qd_measured=qd)
-        q, qd = cmd.q, cmd.qd
+        q, qd = cmd.q, (cmd.q - q) / DT  # an ideal robot: at the command, with the velocity that took it there
         q3.append(q[2])
         errors.append(circle.closest(chain.position(q), s_guess=cmd.s).distance)
     assert max(errors) < 1e-6

@@ -98,26 +98,27 @@ def test_bad_input(setup, tmp_path):
         Simulation(tk.load_chain(bare), 1e-3)
 
 
-def test_simulate_script_prints_both_peers_and_writes_the_replay(tmp_path):
-    """scripts/simulate.py --quick: the benchmark line, tracker and pink side by side with and
-    without noise, the wiring of each, and the simulated motion as a Meshcat page."""
+def test_simulate_script_prints_both_peers_and_their_figures(tmp_path):
+    """scripts/simulate.py --quick, run from another folder: the cost per cycle of both peers with
+    percentiles, tracker and pink side by side with their three figures and the target's verdict,
+    the wiring of each, and the Pareto plot."""
     pytest.importorskip("pink")
     import subprocess
     import sys
 
     from problems import ROOT
 
-    page = tmp_path / "sim.html"
+    figure = tmp_path / "pareto.png"
     proc = subprocess.run(
-        [sys.executable, str(ROOT / "scripts" / "simulate.py"), "--quick", "--html", str(page)],
+        [sys.executable, str(ROOT / "scripts" / "simulate.py"), "--quick", "--plot", str(figure)],
         capture_output=True,
         text=True,
-        cwd=ROOT,
+        cwd=tmp_path,
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
-    assert "µs per call" in out and "wiring" in out
+    assert "p99" in out and "pink step" in out and "wiring" in out
     rows = [line for line in out.splitlines() if line.startswith("3R regular")]
-    assert len(rows) == 6 and sum("pink" in r for r in rows) == 2 and sum("tracker " in r for r in rows) == 2
-    assert page.stat().st_size > 10_000
+    assert len(rows) == 2 and "met" in rows[0] and "pink" in rows[1]
+    assert figure.stat().st_size > 10_000

@@ -1,48 +1,79 @@
-"""An online step: the geometric step re-solved from the *measured* pose every control cycle.
+"""A path-following controller: the geometric step re-solved from the *measured* pose every cycle,
+inside the robot's limits by contract.
 
-A control loop measures the joints q_m at time t and must command the pose, velocity and
-acceleration for t + dt. :class:`Controller` does it with the pieces of the tracker
-(:func:`tracker.coordination.solve`, the leading joint of :mod:`tracker.leading`), and
-never integrates its own past commands:
+A control loop measures the joints q_m at the instant t a torque is applied and holds that
+torque over the cycle [t, t + dt], here (:mod:`tracker.simulation`)
 
-1. **where P is** — P_m = P(q_m), its closest point s_c on the desired path R (a few Newton
-   steps from the last one) and the offset e_0 = P_m − R(s_c);
-2. **the step** — the speed law gives s* = s(t + dt), ṡ, s̈; the step follows the corrective
-   path that leaves P_m and rejoins R exactly where the point should be at t + dt,
+.. math::  \\tau = \\mathrm{RNEA}(q_d, \\dot q_d, \\ddot q_d) + K_p (q_d - q_m) + K_d (\\dot q_d - \\dot q_m).
 
-   .. math::  C(\\tau) = R(s_c + \\tau\\Delta) + (1 - \\tau)\\, e_0, \\qquad \\Delta = s^* - s_c,
-              \\quad \\tau \\in [0, 1],
+:meth:`Controller.command` returns the triple (q_d, q̇_d, q̈_d) for that instant, in six parts:
 
-   C(0) = P_m, C(1) = R(s*); C'(0) = Δ R'(s_c) − e_0, C^{(k)}(0) = Δ^k R^{(k)}(s_c) (k ≥ 2). The
-   speed ratios of order p at q_m on C give q(λ) and τ(λ); the command is q_d = q(λ*) with
-   τ(λ*) = 1 (Newton on the series). P(q_d) is on R up to the series' own error, which is of
-   order (|Δ| + |e_0|)^(p+1): a following error or sensor noise in q_m is *corrected* in that
-   one step — it never enters the next command, and nothing is integrated;
-3. **the rates** — from the speed ratios of R itself at q_d (order 2, arc length σ in the
-   direction of travel d, σ(λ) = σ'λ + σ''λ²/2), by the chain rule:
+1. **the measurement** — q_m must be finite, of the chain's size and inside the joints' limits
+   (:class:`MeasurementError` otherwise). A sample that jumps from the last one by more than the
+   robot can move, GLITCH_FACTOR · v_max Δt (Δt the time since the last cycle), is rejected: the
+   last accepted sample, moved by its velocity, stands in (status ``measurement rejected``);
+   after MAX_REJECTED rejections in a row the sample is taken as real (the robot was moved);
+2. **the progress** — the controller's own arc length s_c(t). It is the speed law's s(t) while
+   the joints can follow it, and otherwise moves toward s(t) at the fastest safe rate
+   ṡ_max = SPEED_MARGIN · min_i v_i / |q'_i| (q' = dq/ds at the reference pose; with
+   acceleration limits also √(SPEED_MARGIN · a_i / |q''_i|)), reporting the lag s(t) − s_c(t)
+   (status ``lagging``). Past an end of the path, or where a joint would pass its limit, it
+   stops (status ``holding``);
+3. **the reference pose** q_r, with P(q_r) = R(s_c): the speed-ratio step from the measured pose
+   along the path that leaves P_m and rejoins R at s_c (the corrective path C(τ) below, solved at
+   q_m, with q_m + q̇_m Δt as its start where the velocity is measured, which keeps the branch
+   through a singular pose). Where it lands is measured; a step that misses R(s_c) by more
+   than STEP_ACCEPT · error_limit is shortened (the progress lags), so the reference is always
+   on the path;
+4. **the path's rates** at q_r — the order-2 speed ratios of R in arc length, q' and q'', give
+   q̇_r = q' ṡ and q̈_r = q'' ṡ² + q' s̈ (the chain rule, step 3 of the earlier design below);
+5. **feedback** — on the offset of the measured pose from the reference, in acceleration units,
+   so that the loop's inverse dynamics scales it by the inertia of each joint (a computed-torque
+   outer loop of bandwidth ω, damping ratio ζ, and an integral action z, the estimate of the
+   acceleration the model misses: a heavier link, a push):
 
-   .. math::  \\dot\\lambda = \\frac{d\\,\\dot s}{\\sigma'}, \\quad
-              \\ddot\\lambda = \\frac{d\\,\\ddot s - \\sigma''\\dot\\lambda^2}{\\sigma'}, \\quad
-              \\dot q = q'\\dot\\lambda, \\quad \\ddot q = q''\\dot\\lambda^2 + q'\\ddot\\lambda .
+   .. math::  q_d = q_r, \\qquad \\dot q_d = \\dot q_r, \\qquad
+              \\ddot q_d = \\ddot q_r^{\\,h} + \\omega^2 (q_r - q_m) + 2\\zeta\\omega(\\dot q_r - \\dot q_m) + z,
+              \\qquad \\dot z = k_i \\omega^3 (q_r - q_m),
 
-   They are the path's own rates at the commanded pose, free of the correction: feeding forward
-   the corrective path's velocity and curvature instead (the Tracker's exponential rejoin
-   C(σ) = R(s_c + σ) + e^{-σ/ℓ} e_0, re-planned every cycle) asks for an acceleration *away* from
-   the path, ∝ e_0 ṡ²/ℓ², that the PD cannot outweigh: measured in MuJoCo on the 3R's circle
-   (0.25 m/s, K_p = 400, K_d = 40, ℓ = ṡ · 5 ms) that loop left the path by 1 cm within 0.42 s.
-   At a regular pose the order-2 ratios in arc length are written out (q' = J⁻¹R',
-   q'' = J⁻¹(R'' − H(q', q'))); near a singular pose (certified σ_min/σ_max < RATE_RTOL) they
-   come from the speed-ratio solve wherever its matrix [J_others, −T] is well conditioned — the
-   paper's case, a tangent the Jacobian cannot produce: the matrix is regular although J is
-   not — and otherwise (a reachable tangent, e.g. an elbow passing straight) q'' uses a
-   truncated inverse (:meth:`Controller.regular_rates`).
+   where q̈_r^h is q̈_r corrected for the torque being held over the cycle
+   (:class:`HoldCompensation`). The loop's PD acts on top. ω defaults to BANDWIDTH_SHARE / dt
+   (300 rad/s at 1 kHz: stiffer than the PD by M ω² / K_p, about 200× on the 3R, and stable
+   with the cycle, ω dt = 0.3); the feedback needs the measured velocity (``qd_measured``) and is
+   off without it. With it, the measured pose is first fused with the pose the measured velocities
+   carry the last estimate to (weight 1 − α of the new sample, α = e^{−Δt/T_f}, ``filter_time`` T_f;
+   the first samples averaged), and ω is ramped up over the first T_f of the run while that
+   estimate settles. Noise in q_m enters the command once, through ω² (1 − α), never through a
+   difference quotient of measurements;
+6. **the contract** — the step q_d − q_m is held within ±v_max dt (around the pose that stood in
+   for a rejected sample), q_d inside the joints' limits,
+   q̇_d within ±v_max and q̈_d within ±a_max (when given); every value is finite. A command that
+   had to be held to a bound says so (status ``recovering``), and z is frozen meanwhile.
 
-At a singular pose both solves are the least-squares ones of :mod:`tracker.coordination`: where the
-tangent has a component the Jacobian cannot produce, the path variable dwells (τ' = 0,
-τ ≈ τ''λ²/2) and λ* is found on the square-root branch. A step is measured where it lands
-and made in halves when it misses (the series' radius of convergence shrinks near a singular
-pose). Given the measured joint rates, the step starts from q_m + q̇_m dt, which keeps the
-branch the robot moves on through a singular pose.
+Every :class:`Command` carries its :class:`CommandStatus`, its lag [m] and the measured P's
+distance from the path: ``on path``, ``lagging`` and ``holding`` commands put P(q_d) on the path
+within ``error_limit``; ``recovering`` and ``measurement rejected`` ones say that it does not.
+
+The step (part 3): with s_n the closest point of P_m = P(q_m), e_0 = P_m − R(s_n) and Δ = s_c − s_n,
+
+.. math::  C(\\tau) = R(s_n + \\tau\\Delta) + (1 - \\tau)\\, e_0, \\quad \\tau \\in [0, 1],
+
+C(0) = P_m, C(1) = R(s_c); C'(0) = Δ R'(s_n) − e_0, C^{(k)}(0) = Δ^k R^{(k)}(s_n) (k ≥ 2). The
+speed ratios of order p at q_m on C give q(λ) and τ(λ); q_r = q(λ*) with τ(λ*) = 1 (Newton on
+the series), made in halves where it misses (the series' radius of convergence shrinks near a
+singular pose). The rates (part 4), from R's own order-2 ratios at q_r (arc length σ in the
+direction of travel d, σ(λ) = σ'λ + σ''λ²/2):
+
+.. math::  \\dot\\lambda = \\frac{d\\,\\dot s}{\\sigma'}, \\quad
+           \\ddot\\lambda = \\frac{d\\,\\ddot s - \\sigma''\\dot\\lambda^2}{\\sigma'}, \\quad
+           \\dot q = q'\\dot\\lambda, \\quad \\ddot q = q''\\dot\\lambda^2 + q'\\ddot\\lambda .
+
+At a regular pose they are written out (q' = J⁻¹R', q'' = J⁻¹(R'' − H(q', q'))); near a singular
+pose (certified σ_min/σ_max < RATE_RTOL) they come from the speed-ratio solve wherever its matrix
+[J_others, −T] is well conditioned (the paper's case: a tangent the Jacobian cannot produce), and
+otherwise (an elbow passing straight) q'' uses a truncated inverse (:meth:`Controller.regular_rates`).
+The rates are the path's own: feeding forward the corrective path's curvature instead asks for an
+acceleration *away* from the path, ∝ e_0 ṡ²/ℓ² (measured: 1 cm off within 0.42 s in MuJoCo).
 """
 
 from __future__ import annotations
@@ -50,26 +81,45 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
 from .chain import Chain
 from .checks import check_finite, check_order, check_positive
 from .coordination import SpeedRatios, solve, speed_ratios_of
-from .exceptions import InvalidParameterError, PointNotOnPathError
+from .exceptions import (
+    InvalidConfigurationError,
+    InvalidOrderError,
+    InvalidParameterError,
+    MeasurementError,
+    PointNotOnPathError,
+    SpeedLawError,
+    TrackerError,
+)
 from .jets import Jet, factorials
 from .kinematics import position_series as compiled_position_series
 from .leading import certified_ratio
 from .paths import ClosestPoint, Path
-from .track import Tracker
 
-RATE_RTOL = 1e-3  # certified σ_min/σ_max of J̃ at the commanded pose below this: near a singular pose (rates)
+RATE_RTOL = 1e-3  # certified σ_min/σ_max of J̃ at the reference pose below this: near a singular pose (rates)
 COORDINATION_CONDITION_MAX = 1e2  # ... where the speed-ratio matrix is better conditioned than this, it gives them
-STEP_TOLERANCE = 1e-9  # [m] a step landing farther than this from R(s(t + dt)) is made in halves
+STEP_TOLERANCE = 1e-9  # [m] a step landing farther than this from R(s_c) is made in halves
+STEP_ACCEPT = 0.25  # share of error_limit a landing may miss R(s_c) by; farther, the progress is shortened
 MAX_SPLITS = 8
+MAX_SHORTEN = 8  # halvings of the progress of a cycle whose step does not land
+LIMIT_BISECTIONS = 20  # bisections of the progress toward a joint limit
 NEWTON_STEPS = 8  # λ* iterations (quadratic convergence from a good guess)
+SPEED_MARGIN = 0.9  # share of the velocity (and acceleration) limits the progress may use
+GLITCH_FACTOR = 4.0  # a measured joint moving more than this × v_max Δt since the last cycle is a glitch
+GLITCH_FLOOR = 1e-6  # [rad] ... plus this (rounding, a resting robot)
+MAX_REJECTED = 5  # rejections in a row after which a measurement is taken as real
+BANDWIDTH_SHARE = 0.3  # ω dt of the default feedback bandwidth (ω = 300 rad/s at 1 kHz)
+DEFAULT_DAMPING_RATIO = 1.0  # ζ of the feedback
+DEFAULT_FILTER_TIME = 0.05  # [s] T_f of the fusion of the measured pose with the measured velocity
+DEFAULT_INTEGRAL = 0.05  # k_i: the integral action's rate, k_i ω³ [1/s³] (stable for k_i < 2ζ)
 
-__all__ = ["Command", "Controller", "RampedSpeed", "SpeedLaw", "as_speed_law"]
+__all__ = ["Command", "CommandStatus", "Controller", "RampedSpeed", "SpeedLaw", "as_speed_law"]
 
 
 # -- speed laws ----------------------------------------------------------------------------
@@ -144,37 +194,71 @@ def as_speed_law(law) -> SpeedLaw:
 
 
 # -- the controller --------------------------------------------------------------------------
+class CommandStatus(str, Enum):
+    """What a :class:`Command` keeps of the path (a ``str``, so it prints and compares as its words)."""
+
+    ON_PATH = "on path"  # P(q_d) on the path within error_limit, at the speed law's s(t)
+    LAGGING = "lagging"  # on the path, behind (or ahead of) the speed law: the joints cannot follow it
+    HOLDING = "holding"  # on the path, not advancing: at an end of the path or at a joint limit
+    RECOVERING = "recovering"  # the measured P is off the path, or the step was held to its bound: P(q_d) may be too
+    REJECTED = "measurement rejected"  # the measured pose jumped; the last one, moved by its rate, stood in
+
+    def __str__(self) -> str:
+        return self.value
+
+    @property
+    def on_path(self) -> bool:
+        """True where the command puts P on the path within the error limit."""
+        return self in (CommandStatus.ON_PATH, CommandStatus.LAGGING, CommandStatus.HOLDING)
+
+
 @dataclass(frozen=True)
 class Command:
-    """One cycle's command for time t + dt: joint positions ``q`` [rad], velocities ``qd``
-    [rad/s] and accelerations ``qdd`` [rad/s²]; ``s`` the arc length aimed at [m], ``near`` the
-    closest point of the measured P, ``lam`` the leading joint's step λ*, ``ratios`` the step's
-    series (solved at the measured pose on the corrective path) and ``rates`` the path's own
-    order-2 series at the commanded pose where the Jacobian is singular (None where it is
-    regular: the rates are then written out, :meth:`Controller.regular_rates`)."""
+    """One cycle's command for the instant t it is applied: joint positions ``q`` [rad],
+    velocities ``qd`` [rad/s] and accelerations ``qdd`` [rad/s²]; ``s`` the controller's arc length
+    s_c(t) [m] (P(q) = R(s) unless ``status`` says otherwise), ``status`` (:class:`CommandStatus`)
+    and ``reason`` (its words), ``lag`` = s(t) − s_c(t) along the direction of travel [m],
+    ``distance`` of the measured P from the path [m], ``near`` its closest point, ``lam`` the
+    leading joint's step λ*, ``ratios`` the step's series and ``rates`` the path's own order-2
+    series at q where the Jacobian is singular (None where it is regular); ``qd_path`` and
+    ``qdd_path`` the path's own joint rates at q (part 4), before the feedback of part 5."""
 
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
     s: float
+    status: CommandStatus
+    lag: float
+    distance: float
     near: ClosestPoint
     lam: float
-    ratios: SpeedRatios
+    ratios: SpeedRatios | None
     rates: SpeedRatios | None
+    reason: str = ""
+    qd_path: np.ndarray | None = None
+    qdd_path: np.ndarray | None = None
 
     def __iter__(self):  # q, qd, qdd = controller.command(...)
         return iter((self.q, self.qd, self.qdd))
 
 
 class Controller:
-    """The geometric step as a feedback law (module docstring).
+    """The geometric step as a feedback law, safe by contract (module docstring).
 
-    ``order`` p of the step's speed ratios; ``error_limit`` [m]: a measured P farther than this
-    from the path raises :class:`PointNotOnPathError` (the robot has lost the path — no step
-    is made from there). ``speed_law``: a :class:`SpeedLaw` or a function s(t) [m] (see
-    :func:`as_speed_law`), increasing for ``direction=1``, decreasing for ``direction=-1``.
-    ``leading``/``fixed_leading`` as for :class:`tracker.track.Tracker`; ``s_start`` a guess of
-    the first closest point [m].
+    ``order`` p of the step's speed ratios; ``error_limit`` [m]: the tolerance of "on the path".
+    ``speed_law``: a :class:`SpeedLaw` or a function s(t) [m] (see :func:`as_speed_law`),
+    increasing for ``direction=1``, decreasing for ``direction=-1``. ``leading``/``fixed_leading``
+    as for :class:`tracker.track.Tracker`; ``s_start`` a guess of the first closest point [m].
+
+    ``velocity_limits`` [rad/s] (default: the URDF's; one number or one per joint) bound q̇_d and
+    the step q_d − q_m per cycle; ``acceleration_limits`` [rad/s²] (default: none) bound q̈_d and
+    slow the progress where the path's curvature in joint space asks for more.
+    ``bandwidth`` ω [rad/s] (default BANDWIDTH_SHARE / dt), ``damping_ratio`` ζ and ``integral``
+    k_i shape the feedback (part 5; ``bandwidth=0`` turns it off); ``hold_compensation`` the
+    correction for the torque held over the cycle (needs the URDF's inertias: off without them);
+    ``recovery_limit`` [m] (default: 10 error limits, at least 2 % of the chain's length scale):
+    a measured P farther than this from the path raises :class:`PointNotOnPathError` — the robot
+    has lost the path — and between ``error_limit`` and it the command recovers, bounded.
     """
 
     def __init__(
@@ -185,36 +269,86 @@ class Controller:
         error_limit: float,
         speed_law,
         *,
-        leading: str | None = None,
+        leading: str | int | None = None,
         fixed_leading: bool = False,
         direction: int = 1,
         s_start: float | None = None,
+        velocity_limits=None,
+        acceleration_limits=None,
+        bandwidth: float | None = None,
+        damping_ratio: float = DEFAULT_DAMPING_RATIO,
+        integral: float = DEFAULT_INTEGRAL,
+        filter_time: float | None = DEFAULT_FILTER_TIME,
+        hold_compensation: bool = True,
+        recovery_limit: float | None = None,
     ):
-        self.order = check_order(order)
-        self.tracker = Tracker(
-            chain, path, self.order, error_limit, leading=leading, fixed_leading=fixed_leading, direction=direction
-        )
         self.chain, self.path = chain, path
-        self.error_limit = self.tracker.error_limit
-        self.direction = self.tracker.direction
+        self.order = check_order(order)
+        smoothness = getattr(path, "smoothness", None)
+        if smoothness is not None and self.order > smoothness:
+            raise InvalidOrderError(
+                f"the path is C^{smoothness} (a degree-{smoothness + 1} spline): control with order <= {smoothness}"
+            )
+        self.error_limit = check_positive(error_limit, "error_limit", "m")
+        if isinstance(direction, bool) or direction not in (1, -1):
+            raise InvalidParameterError(
+                f"direction must be 1 (s increasing) or -1 (s decreasing), got {direction!r}", "direction", direction
+            )
+        self.direction = int(direction)
+        self.lead = None if leading is None else chain.joint_index(leading)
+        self.fixed_leading = bool(fixed_leading)
         self.speed_law = as_speed_law(speed_law)
+        self.velocity_limits = _joint_limits(chain, velocity_limits, "velocity_limits", "rad/s", _urdf_velocities)
+        self.acceleration_limits = (
+            None
+            if acceleration_limits is None
+            else _joint_limits(chain, acceleration_limits, "acceleration_limits", "rad/s²", None)
+        )
+        self.bandwidth = None if bandwidth is None else _non_negative(bandwidth, "bandwidth", "rad/s")
+        self.damping_ratio = check_positive(damping_ratio, "damping_ratio", "1")
+        self.integral = _non_negative(integral, "integral", "1")
+        self.filter_time = 0.0 if filter_time is None else _non_negative(filter_time, "filter_time", "s")
+        if self.integral >= 2.0 * self.damping_ratio:
+            raise InvalidParameterError(
+                f"integral must be below 2 × damping_ratio = {2.0 * self.damping_ratio:g} (the feedback is unstable "
+                f"beyond), got {integral!r}",
+                "integral",
+                integral,
+            )
+        self._dynamics = HoldCompensation(chain) if hold_compensation else None
+        if self._dynamics is not None and not self._dynamics.available:
+            self._dynamics = None
+        if recovery_limit is None:
+            recovery_limit = max(10.0 * self.error_limit, 0.02 * chain.length_scale)
+        self.recovery_limit = check_positive(recovery_limit, "recovery_limit", "m")
         if s_start is not None:
-            try:
-                s_start = float(s_start)
-            except (TypeError, ValueError) as e:
-                raise InvalidParameterError(f"s_start must be an arc length [m], got {s_start!r}") from e
-            if not np.isfinite(s_start):
-                raise InvalidParameterError(f"s_start must be a finite arc length [m], got {s_start!r}")
-        self._s = s_start
+            s_start = check_finite(s_start, "s_start", "m")
+        self._s = s_start  # the last closest point (warm start)
         self._fact = factorials(max(self.order, 2) + 1)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the run: the next command starts from its measured pose as the first did."""
+        self._progress = None  # s_c of the last command [m]
+        self._t = None  # its time [s]
+        self._sd_max = math.inf  # the fastest safe progress at its reference pose [m/s]
+        self._measured = None  # the last accepted measurement (q, q̇ or None)
+        self._rejected = 0
+        self._samples = 0  # measurements fused so far
+        self._run_time = 0.0  # [s] since the first command
+        self._z = np.zeros(self.chain.n_joints)  # the integral action [rad/s²]
+        self._limit_s = None  # the arc length where a joint limit stops the progress [m]
+        self._qdd_r = None  # the last reference acceleration (its jerk, for the hold compensation)
 
     @property
     def wiring(self) -> str:
         """How this policy is connected in a loop (reported beside its figures)."""
         return (
-            f"tracker Controller(order {self.order}) each cycle from the measured q (and q̇, as a predictor "
-            "q + q̇ dt of the start of the step, when given): q_d = the step's series at s(t+dt) on the path "
-            "rejoining R there; qd_d, qdd_d from R's order-2 ratios at q_d (chain rule)"
+            f"tracker Controller(order {self.order}): at the instant t of the measured q and q̇, q_d on R(s_c(t)) "
+            "by the step from q_m, qd_d = R's rates at q_d, qdd_d = R's rates held-torque-corrected + w^2 (q_d - q_m) "
+            f"+ 2 zeta w (qd_d - qd_m) + integral (w = {self.bandwidth or BANDWIDTH_SHARE}"
+            f"{'' if self.bandwidth else '/dt'} rad/s, zeta = {self.damping_ratio:g}, k_i = {self.integral:g}); "
+            "held within the URDF's position and velocity limits"
         )
 
     # -- pieces --------------------------------------------------------------------------
@@ -224,7 +358,7 @@ class Controller:
         return self.path.closest(point, s_guess=self._s)
 
     def step_derivatives(self, near: ClosestPoint, point: np.ndarray, advance: float) -> np.ndarray:
-        """C^{(k)}(0), k = 0..p (rows), of the step's path C(τ) = R(s_c + τΔ) + (1 − τ) e_0."""
+        """C^{(k)}(0), k = 0..p (rows), of the step's path C(τ) = R(s_n + τΔ) + (1 − τ) e_0."""
         p = self.order
         derivs = self.path.derivatives(near.s, p) * advance ** np.arange(p + 1)[:, None]
         derivs[0] = point
@@ -233,113 +367,398 @@ class Controller:
 
     def solve(self, q: np.ndarray, derivs: np.ndarray, order: int) -> tuple[SpeedRatios, float]:
         """Speed ratios of ``order`` at q for a curve with derivatives ``derivs`` (rows 0..order)
-        in any regular parameter τ (:func:`tracker.coordination.solve`, with the Tracker's
-        leading joint kept or switched). The solve is given a unit first derivative, i.e. the
-        parameter u = |C'(0)| τ: returns (ratios, scale) with τ(λ) = u(λ) / scale."""
-        chain, tracker = self.chain, self.tracker
+        in any regular parameter τ (:func:`tracker.coordination.solve`, the leading joint kept or
+        switched). The solve is given a unit first derivative, i.e. the parameter u = |C'(0)| τ:
+        returns (ratios, scale) with τ(λ) = u(λ) / scale."""
+        chain = self.chain
         scale = float(np.sqrt(derivs[1] @ derivs[1]))
         taylor = derivs[: order + 1] / (scale ** np.arange(order + 1) * self._fact[: order + 1])[:, None]
-        fixed = tracker.lead if tracker.fixed_leading and tracker.lead is not None else -1
-        solution = solve(chain, q, taylor, order, fixed, -1 if tracker.lead is None else tracker.lead)
+        fixed = self.lead if self.fixed_leading and self.lead is not None else -1
+        solution = solve(chain, q, taylor, order, fixed, -1 if self.lead is None else self.lead)
         if solution.rank == chain.n_joints and not math.isfinite(solution.condition):  # the lead dwells
             solution = solve(chain, q, taylor, order)  # take the best joint
-        if not tracker.fixed_leading or tracker.lead is None:
-            tracker.lead = solution.lead
+        if not self.fixed_leading or self.lead is None:
+            self.lead = solution.lead
         return speed_ratios_of(chain, q, solution), scale
 
     def step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, s: float, target: np.ndarray) -> tuple:
-        """The pose whose P is ``target`` = R(s), by the step along C from q (module docstring, step 2), and
-        that step's (ratios, λ*). The landing point is measured: where it misses R(s) by more than
-        STEP_TOLERANCE (a step across a nearly singular pose, where the series' radius of
-        convergence shrinks to the distance from it), the step is made in halves — to C(1/2),
-        then from there — as the Tracker shrinks a step it measured over the limit."""
+        """The pose whose P is ``target`` = R(s), by the step along C from q (module docstring), and
+        (ratios, λ*, miss): ``miss`` [m] is the measured distance of the landing point from the
+        target. Where it misses by more than STEP_TOLERANCE (a step across a nearly singular pose,
+        where the series' radius of convergence shrinks to the distance from it), the step is made
+        in halves — to C(1/2), then from there — as the Tracker shrinks a step it measured over
+        the limit."""
         p, fact = self.order, self._fact[1 : self.order + 1]
-        ratios, lam = None, 0.0
+        ratios, lam, q_new, miss = None, 0.0, q, float(np.linalg.norm(point - target))
         for _ in range(MAX_SPLITS + 1):
             derivs = self.step_derivatives(near, point, s - near.s)
             if derivs[1] @ derivs[1] <= 1e-30:  # at the point aimed at: no step
-                return q, ratios, lam
+                return q, ratios, lam, float(np.linalg.norm(point - target))
             ratios, scale = self.solve(q, derivs, p)
             tau = [0.0] + [float(v) for v in ratios.arc_length_rates / fact / scale]
             lam = _invert(tau, 1.0)
             q_new = q + ratios.ratios @ (lam ** np.arange(1, p + 1) / fact)
-            landed = self.chain.kinematics.positions(q_new)
-            if float(np.linalg.norm(landed - target)) <= STEP_TOLERANCE:
-                return q_new, ratios, lam
+            miss = float(np.linalg.norm(self.chain.kinematics.positions(q_new) - target))
+            if not math.isfinite(miss):
+                return q, ratios, 0.0, math.inf
+            if miss <= STEP_TOLERANCE:
+                return q_new, ratios, lam, miss
             half = _invert(tau, 0.5)
             q = q + ratios.ratios @ (half ** np.arange(1, p + 1) / fact)
             point = self.chain.kinematics.positions(q)
+            if not np.all(np.isfinite(point)):
+                return q_new, ratios, lam, miss
             near = self.closest(point)
-        return q_new, ratios, lam
+        return q_new, ratios, lam, miss
 
     # -- one cycle -------------------------------------------------------------------------
     def command(self, q_measured, t: float, dt: float, qd_measured=None) -> Command:
-        """The command (q_d, q̇_d, q̈_d) for time t + dt from the joints ``q_measured`` at t.
-
-        Given the measured joint velocities ``qd_measured``, the step starts from the pose they
-        predict for t + dt, q_m + q̇_m dt: the same command at a regular pose (the step lands
-        on R(s(t + dt)) from either), but near a singular pose it keeps the branch the robot is
-        moving on — a 3R's elbow passing straight goes through instead of being turned back."""
-        chain, path, _p = self.chain, self.path, self.order
-        q = chain.check_q(q_measured, "q_measured")
+        """The command (q_d, q̇_d, q̈_d) for the instant t, from the joints ``q_measured`` measured
+        then (and their velocities ``qd_measured``, when given); ``dt`` [s] is the cycle's period.
+        The six parts are in the module docstring; the result says what it keeps of the path."""
+        chain, path = self.chain, self.path
+        q_m = chain.check_q(q_measured, "q_measured").copy()
         t, dt = check_finite(t, "t", "s"), check_positive(dt, "dt", "s")
-        point = chain.kinematics.positions(q)
+        v_max = self.velocity_limits
+        qd_m = None
+        if qd_measured is not None:
+            try:
+                qd_m = chain.check_q(qd_measured, "qd_measured")
+            except InvalidConfigurationError as e:
+                raise MeasurementError(f"qd_measured: {e}") from e
+        elapsed = dt if self._t is None or not t > self._t else t - self._t
+        q_raw = q_m
+        q_m, qd_m, rejected = self._measure(q_m, qd_m, elapsed)
+        point = chain.kinematics.positions(q_m)
         near = self.closest(point)
-        if near.distance > self.error_limit:
+        if near.distance > self.recovery_limit:
             raise PointNotOnPathError(
-                f"the measured pose puts P {near.distance:.3g} m from the path (error_limit {self.error_limit:g} m) "
-                f"at s = {near.s:.6g} m: the robot has lost the path",
+                f"the measured pose puts P {near.distance:.3g} m from the path (recovery_limit "
+                f"{self.recovery_limit:g} m, error_limit {self.error_limit:g} m) at s = {near.s:.6g} m: the robot "
+                "has lost the path",
                 near.distance,
             )
         self._s = near.s
-        if qd_measured is not None:
-            q = q + chain.check_q(qd_measured, "qd_measured") * float(dt)
-            point = chain.kinematics.positions(q)
-            near = self.closest(point)
-        s, sd, sdd = (float(v) for v in self.speed_law.rates(float(t) + float(dt)))
+        # part 2: the progress
+        s_law, sd_law, sdd_law = self._law(t)
         lo, hi = path.s_range
-        if not lo <= s <= hi:  # past an end of a bounded path: hold the end
-            s, sd, sdd = min(max(s, lo), hi), 0.0, 0.0
+        goal = min(max(s_law, lo), hi)
         d = self.direction
-        travel = path.derivatives(s, 2) * np.array([1.0, d, 1.0])[:, None]  # R at s(t + dt), along travel
-        q_cmd, ratios, lam = self.step(q, point, near, s, travel[0])
-        # the rates: R's own order-2 speed ratios at q_d, in arc length along the direction of travel
-        jac = chain.kinematics.jacobian(q_cmd)
-        rates = None
-        if chain.n_joints == 3 and certified_ratio(jac, chain.joint_scale) > RATE_RTOL:
-            qd, qdd = self.regular_rates(q_cmd, jac, travel, d * sd, d * sdd)
-        else:  # at or near a singular pose: the speed-ratio solve, where its matrix is regular
-            rates, _ = self.solve(q_cmd, travel, 2)
-            if rates.singular or rates.condition < COORDINATION_CONDITION_MAX:
-                qd, qdd = _chain_rule(rates, sd * d, sdd * d)
+        if self._progress is None:  # the first cycle: the safe speed at the measured pose
+            travel_m = path.derivatives(near.s, 2) * np.array([1.0, d, 1.0])[:, None]
+            self._sd_max = self._safe_speed(*self._path_rates(q_m, travel_m)[:2])
+        previous = near.s  # the progress is counted from where the robot is, never ahead of it
+        reach = self._sd_max * elapsed
+        if self._limit_s is not None and d * (goal - self._limit_s) > 0:  # a joint limit found ahead
+            goal, at_limit_ahead = self._limit_s, True
+        else:
+            self._limit_s, at_limit_ahead = None, False
+        past_end = min(max(s_law, lo), hi) != s_law  # the law is past an end of the path
+        lagging = abs(goal - previous) > reach
+        held = past_end and not lagging
+        s_c = previous + math.copysign(reach, goal - previous) if lagging else goal
+        # part 3: the reference pose, from the predicted start of the step
+        start = q_m if qd_m is None else q_m + np.clip(qd_m, -v_max, v_max) * dt
+        start_point = point if qd_m is None else chain.kinematics.positions(start)
+        start_near = near if qd_m is None else self.closest(start_point)
+        q_r, ratios, lam, s_c, shortened, at_limit = self._reference(
+            start, start_point, start_near, s_c, q_m, v_max * dt
+        )
+        lagging = lagging or shortened
+        at_limit = at_limit or (at_limit_ahead and abs(s_c - goal) <= reach)
+        if at_limit:
+            self._limit_s = s_c
+        held = held or at_limit
+        reason = ""
+        if q_r is None:  # no step lands: hold the measured pose
+            q_r, s_c, held = start.copy(), start_near.s, True
+            reason = "the step from the measured pose does not converge; holding"
+        # part 4: the path's rates at q_r, in arc length along the direction of travel
+        travel = path.derivatives(s_c, 2) * np.array([1.0, d, 1.0])[:, None]
+        first, second, rates = self._path_rates(q_r, travel)
+        sd_max = self._safe_speed(first, second)
+        self._sd_max = sd_max
+        if held or lagging:
+            sd_travel = 0.0 if held else min(sd_max, abs(goal - s_c) / dt)
+            sdd_travel = 0.0
+        else:
+            sd_travel, sdd_travel = d * sd_law, d * sdd_law
+            if abs(sd_travel) > sd_max:
+                sd_travel, sdd_travel, lagging = math.copysign(sd_max, sd_travel), 0.0, True
+        qd_r = first * sd_travel
+        qdd_r = second * sd_travel**2 + first * sdd_travel
+        # part 5: feedback
+        offset = q_r - q_m
+        qd_d = qd_r.copy()
+        omega = (BANDWIDTH_SHARE / dt if self.bandwidth is None else self.bandwidth) if qd_m is not None else 0.0
+        if self.filter_time > 0:  # while the fused pose still carries a sample's noise, a softer feedback
+            omega *= min(1.0, self._run_time / self.filter_time)
+        feedback = self._z  # [rad/s²]: through RNEA, M(q) × this
+        if omega > 0:
+            feedback = feedback + omega**2 * offset + 2.0 * self.damping_ratio * omega * (qd_r - qd_m)
+        qdd_d = qdd_r + feedback
+        if self._dynamics is not None:
+            jerk = np.zeros_like(qdd_r) if self._qdd_r is None or held or lagging else (qdd_r - self._qdd_r) / elapsed
+            qdd_d = self._dynamics.acceleration(q_r, qd_r, qdd_r, jerk, qd_d, 0.5 * dt) + feedback
+        self._qdd_r = qdd_r
+        # part 6: the contract
+        bounded = False
+        step = np.clip(q_r - q_m, -v_max * dt, v_max * dt)
+        q_d = q_m + step
+        if not rejected:  # the bound holds around the raw sample too (q_m is its fusion with the velocity)
+            q_d = np.clip(q_d, q_raw - v_max * dt, q_raw + v_max * dt)
+        q_d = np.clip(q_d, chain.lower_limits, chain.upper_limits)
+        if np.any(np.abs(q_d - q_r) > 1e-12 * (1.0 + np.abs(q_r))):
+            bounded, reason = True, reason or "the step to the path was held to the velocity limits"
+        saturated = bool(np.any(np.abs(qd_d) > v_max))  # P(q_d) is still on the path: noted, not a status
+        if saturated:
+            qd_d = np.clip(qd_d, -v_max, v_max)
+        if self.acceleration_limits is not None:
+            qdd_d = np.clip(qdd_d, -self.acceleration_limits, self.acceleration_limits)
+        if not (np.all(np.isfinite(qd_d)) and np.all(np.isfinite(qdd_d))):  # cannot happen by the clips above
+            qd_d, qdd_d, bounded = np.zeros_like(q_d), np.zeros_like(q_d), True
+            reason = reason or "non-finite rates at the reference pose: holding still"
+        if not (bounded or saturated or rejected) and omega > 0 and self.integral > 0:
+            self._z = self._z + self.integral * omega**3 * offset * min(elapsed, dt)
+        if self._t is not None:
+            self._run_time += elapsed
+        self._progress, self._t = s_c, t
+        lag = d * (s_law - s_c)
+        if rejected:
+            status = CommandStatus.REJECTED
+            reason = f"the measured pose jumped by more than the robot can move in {elapsed:g} s; the last one stood in"
+        elif bounded or near.distance > self.error_limit:
+            status = CommandStatus.RECOVERING
+            reason = (
+                reason or f"the measured P is {near.distance:.3g} m from the path (error_limit {self.error_limit:g} m)"
+            )
+        elif held:
+            status = CommandStatus.HOLDING
+            reason = reason or ("a joint limit is ahead" if at_limit else "at an end of the path")
+        elif lagging:
+            status = CommandStatus.LAGGING
+            reason = f"the joints cannot follow the speed law: {lag:.3g} m behind it"
+        else:
+            status = CommandStatus.ON_PATH
+        if saturated and status.on_path:
+            reason = (reason + "; " if reason else "") + "the velocity was held to the velocity limits"
+        return Command(
+            q_d,
+            qd_d,
+            qdd_d,
+            float(s_c),
+            status,
+            float(lag),
+            float(near.distance),
+            near,
+            float(lam),
+            ratios,
+            rates,
+            reason,
+            qd_r,
+            qdd_r,
+        )
+
+    def _measure(self, q_m: np.ndarray, qd_m, elapsed: float) -> tuple:
+        """Part 1: (q, q̇, rejected) — the measurement checked against the limits and the last one."""
+        chain, v_max = self.chain, self.velocity_limits
+        slack = GLITCH_FACTOR * v_max * elapsed
+        outside = (q_m < chain.lower_limits - slack) | (q_m > chain.upper_limits + slack)
+        if np.any(outside):
+            j = int(np.flatnonzero(outside)[0])
+            raise MeasurementError(
+                f"the measured joint {chain.joint_names[j]!r} at {float(q_m[j])!r} rad is outside its limits "
+                f"[{chain.lower_limits[j]!r}, {chain.upper_limits[j]!r}] by more than it can move in a cycle: a "
+                "sensor fault, or the robot is past its limit"
+            )
+        if qd_m is not None and not np.all(np.abs(qd_m) <= GLITCH_FACTOR * v_max):
+            qd_m = None  # a velocity the robot cannot have: not used to predict
+        if self._measured is not None:
+            last_q, last_qd = self._measured
+            predicted = last_q if last_qd is None else last_q + last_qd * elapsed
+            if np.any(np.abs(q_m - predicted) > slack + GLITCH_FLOOR) and self._rejected < MAX_REJECTED:
+                self._rejected += 1
+                q = np.clip(predicted, chain.lower_limits, chain.upper_limits)
+                self._measured = (q, last_qd)
+                return q, last_qd, True
+            if qd_m is not None and last_qd is not None and self.filter_time > 0:
+                # the measured pose fused with the pose the measured velocities carried the last
+                # estimate to: the noise of q_m passes with weight 1 − α
+                self._samples += 1  # the first samples are averaged (a growing memory), then forgotten at T_f
+                alpha = min(math.exp(-elapsed / self.filter_time), self._samples / (self._samples + 1.0))
+                q_m = alpha * (last_q + 0.5 * (last_qd + qd_m) * elapsed) + (1.0 - alpha) * q_m
+        self._rejected = 0
+        self._measured = (q_m, qd_m)
+        return q_m, qd_m, False
+
+    def _law(self, t: float) -> tuple[float, float, float]:
+        """(s, ṡ, s̈) of the speed law at t, each finite, or a :class:`SpeedLawError`."""
+        try:
+            rates = np.asarray(self.speed_law.rates(t), dtype=float)
+        except TrackerError:
+            raise
+        except Exception as e:  # a user's law: its own error, named
+            raise SpeedLawError(f"the speed law failed at t = {t:g} s: {type(e).__name__}: {e}") from e
+        if rates.shape != (3,) or not np.all(np.isfinite(rates)):
+            raise SpeedLawError(
+                f"the speed law must give a finite (s, ṡ, s̈) [m, m/s, m/s²] at every time, got "
+                f"{np.asarray(rates).tolist()!r:.120} at t = {t:g} s"
+            )
+        return float(rates[0]), float(rates[1]), float(rates[2])
+
+    def _reference(self, q, point, near, s_c: float, q_m: np.ndarray, bound: np.ndarray) -> tuple:
+        """Part 3: (q_r, ratios, λ*, s_c, shortened, at_limit). The progress of the step toward
+        R(s_c) is shortened (halved, up to MAX_SHORTEN times, then none) until it lands within
+        STEP_ACCEPT · error_limit and within ``bound`` of the measured pose q_m (the correction of
+        an offset from the path spends the cycle's joint motion first); where the landing pose passes
+        a joint limit, the progress stops at the limit (bisection on the progress)."""
+        accept = STEP_ACCEPT * self.error_limit
+        shortened = False
+        for attempt in range(MAX_SHORTEN + 2):
+            target = self.path.position(s_c)
+            q_r, ratios, lam, miss = self.step(q, point, near, s_c, target)
+            landed = miss <= accept and np.all(np.isfinite(q_r))
+            if landed and (attempt > MAX_SHORTEN or np.all(np.abs(q_r - q_m) <= bound)):
+                break
+            s_c = near.s if attempt >= MAX_SHORTEN - 1 else near.s + 0.5 * (s_c - near.s)
+            shortened = True
+        else:
+            return None, None, 0.0, s_c, True, False
+        inside = (q_r >= self.chain.lower_limits) & (q_r <= self.chain.upper_limits)
+        if np.all(inside):
+            return q_r, ratios, lam, s_c, shortened, False
+        # a joint limit ahead: the largest share of the progress whose landing pose is inside
+        lo_share, hi_share, best = 0.0, 1.0, None
+        for _ in range(LIMIT_BISECTIONS):
+            share = 0.5 * (lo_share + hi_share)
+            s_try = near.s + share * (s_c - near.s)
+            q_try, r_try, l_try, miss = self.step(q, point, near, s_try, self.path.position(s_try))
+            ok = miss <= accept and np.all((q_try >= self.chain.lower_limits) & (q_try <= self.chain.upper_limits))
+            if ok:
+                lo_share, best = share, (q_try, r_try, l_try, s_try)
             else:
-                qd, qdd = self.regular_rates(q_cmd, jac, travel, d * sd, d * sdd, truncate=True)
-        return Command(q_cmd, qd, qdd, s, near, float(lam), ratios, rates)
+                hi_share = share
+        if best is None:  # already at the limit: stay where the measured pose is on the path
+            q_hold = np.clip(q, self.chain.lower_limits, self.chain.upper_limits)
+            return q_hold, ratios, 0.0, near.s, shortened, True
+        return best[0], best[1], best[2], best[3], shortened, True
+
+    def _path_rates(self, q: np.ndarray, travel: np.ndarray) -> tuple:
+        """Part 4: (q', q'', rates) of R at q in arc length along the direction of travel."""
+        chain = self.chain
+        jac = chain.kinematics.jacobian(q)
+        if chain.n_joints == 3 and certified_ratio(jac, chain.joint_scale) > RATE_RTOL:
+            first, second = self.regular_rates(q, jac, travel, 1.0, 0.0)
+            return first, second, None
+        rates, _ = self.solve(q, travel, 2)  # at or near a singular pose: where its matrix is regular
+        if rates.singular or rates.condition < COORDINATION_CONDITION_MAX:
+            (q1, q2), (s1, s2) = rates.ratios.T, rates.arc_length_rates
+            if abs(s1) > 1e-9:  # q' = q_λ/σ', q'' = (q_λλ − q' σ'')/σ'²
+                return q1 / s1, (q2 - (q1 / s1) * s2) / s1**2, rates
+            return np.zeros_like(q), np.zeros_like(q), rates  # a dwell: no progress along R by λ
+        first, second = self.regular_rates(q, jac, travel, 1.0, 0.0, truncate=True)
+        return first, second, rates
+
+    def _safe_speed(self, first: np.ndarray, second: np.ndarray) -> float:
+        """ṡ_max [m/s]: the fastest progress whose joint rates keep SPEED_MARGIN of the limits."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            speed = float(np.min(SPEED_MARGIN * self.velocity_limits / np.abs(first)))
+            if self.acceleration_limits is not None:
+                speed = min(speed, float(np.min(np.sqrt(SPEED_MARGIN * self.acceleration_limits / np.abs(second)))))
+        return speed if math.isfinite(speed) or speed == math.inf else 0.0
 
     def regular_rates(
         self, q: np.ndarray, jac: np.ndarray, travel: np.ndarray, sd: float, sdd: float, truncate: bool = False
     ) -> tuple:
         """q̇, q̈ at a regular pose from the order-2 speed ratios written out in arc length:
         q' = J⁻¹R' and q'' = J⁻¹(R'' − H(q', q')) (H(v, v) = 2 × the λ² coefficient of P(q + vλ)),
-        then q̇ = q' ṡ and q̈ = q'' ṡ² + q' s̈.
+        then q̇ = q' ṡ and q̈ = q'' ṡ² + q' s̈ (with ṡ = 1, s̈ = 0: q' and q'').
 
         ``truncate``: close to a singular pose where the tangent is one the Jacobian can produce
         (a 3R's elbow passing straight), q'' = J⁻¹(…) is a 0/0 limit that J⁻¹ turns into noise
         (q̈ ~ 1e6 rad/s² a cycle from the straight pose, measured); there q'' uses the pseudo-inverse
         truncated at RATE_RTOL, dropping the vanishing direction for the few cycles where it is
         ill-conditioned. The position command is not affected."""
-        inverse = np.linalg.inv(jac)
+        scale = self.chain.joint_scale
+        if truncate:
+            u, sv, vt = np.linalg.svd(jac * scale)
+            inv_sv = np.where(sv > RATE_RTOL * sv[0], 1.0 / sv, 0.0)
+            inverse = scale[:, None] * (vt.T @ (inv_sv[:, None] * u.T))
+        else:
+            inverse = np.linalg.inv(jac)
         first = inverse @ travel[1]
         series = np.zeros((1, self.chain.n_joints, 3))
         series[0, :, 0], series[0, :, 1] = q, first
         hessian_term = 2.0 * compiled_position_series(self.chain.kinematics, series)[0, :, 2]
-        if truncate:
-            scale = self.chain.joint_scale
-            u, sv, vt = np.linalg.svd(jac * scale)
-            inv_sv = np.where(sv > RATE_RTOL * sv[0], 1.0 / sv, 0.0)
-            inverse = scale[:, None] * (vt.T @ (inv_sv[:, None] * u.T))
         second = inverse @ (travel[2] - hessian_term)
         return first * sd, second * sd**2 + first * sdd
+
+
+class HoldCompensation:
+    """The acceleration whose inverse dynamics, at the commanded pose and velocity, is the torque
+    the reference needs in the middle of the cycle the torque is held over:
+
+    .. math::  \\ddot q_d = M(q_r)^{-1} \big[\\mathrm{RNEA}(q_h, \\dot q_h, \\ddot q_h)
+               - \\mathrm{RNEA}(q_r, \\dot q_d, 0)\big], \\quad
+               q_h = q_r + \\dot q_r h + \\ddot q_r h^2/2, \\ \\dot q_h = \\dot q_r + \\ddot q_r h, \
+               \\ddot q_h = \\ddot q_r + \\dddot q_r h,
+
+    with h = dt/2. A torque held over [t, t + dt] at its value for t lags the reference by
+    (dt/2) τ̇ on average (the gravity torque changing as the arm moves: measured 6e-6 m off the 3R's
+    circle with K_p = 400, 4e-9 m with this compensation). It needs the URDF's inertias
+    (Pinocchio's RNEA and CRBA of the chain's model); without them it is off."""
+
+    def __init__(self, chain: Chain):
+        import pinocchio as pin
+
+        self.pin, self.chain = pin, chain
+        self.model = chain.model
+        self.data = chain.model.createData()
+        masses = [self.model.inertias[i].mass for i in range(1, self.model.njoints)]
+        self.available = bool(masses) and all(m > 0 for m in masses)
+
+    def acceleration(self, q_r, qd_r, qdd_r, jerk, qd_d, h: float) -> np.ndarray:
+        pin, model, data, chain = self.pin, self.model, self.data, self.chain
+        q_h = q_r + qd_r * h + qdd_r * (0.5 * h * h)
+        needed = pin.rnea(model, data, chain.to_pinocchio(q_h), qd_r + qdd_r * h, qdd_r + jerk * h)
+        config = chain.to_pinocchio(q_r)
+        present = pin.rnea(model, data, config, qd_d, np.zeros_like(qd_d))
+        mass = pin.crba(model, data, config)
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        try:
+            out = np.linalg.solve(mass, needed - present)
+        except np.linalg.LinAlgError:
+            return qdd_r
+        return out if np.all(np.isfinite(out)) else qdd_r
+
+
+def _urdf_velocities(chain: Chain) -> np.ndarray:
+    model = chain.model
+    return np.array([float(model.velocityLimit[model.joints[i + 1].idx_v]) for i in range(chain.n_joints)])
+
+
+def _joint_limits(chain: Chain, value, name: str, unit: str, default) -> np.ndarray:
+    """One limit > 0 per joint (n,), from one number, n numbers or (``value`` None) the URDF's."""
+    n = chain.n_joints
+    from_urdf = value is None
+    if from_urdf:
+        value = default(chain)
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    except (TypeError, ValueError) as e:
+        raise InvalidParameterError(f"{name} must be a number > 0 [{unit}] or {n} of them, got {value!r:.80}") from e
+    bad = ~(np.isfinite(arr) & (arr > 0))
+    if np.any(bad):
+        j = int(np.flatnonzero(bad)[0])
+        where = "the URDF gives" if from_urdf else "got"
+        raise InvalidParameterError(
+            f"{name} must be finite and > 0 [{unit}] for every joint: {where} {arr[j]!r} for "
+            f"{chain.joint_names[j]!r}; pass {name}=[...] with one value per joint",
+            name,
+            value,
+        )
+    arr.setflags(write=False)
+    return arr
 
 
 def _chain_rule(rates: SpeedRatios, sd: float, sdd: float) -> tuple:

@@ -97,3 +97,13 @@ class JointLimitError(InvalidConfigurationError):
     def __init__(self, message: str, joint: str, value: float, lower: float, upper: float):
         super().__init__(message)
         self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
+
+
+class SpeedLawError(InvalidParameterError):
+    """A speed law s(t) gave something other than a finite arc length and finite rates (NaN, inf,
+    a wrong shape or type), or cannot be evaluated at a time."""
+
+
+class MeasurementError(InvalidConfigurationError):
+    """A measured joint vector (or velocity) cannot be a state of the robot: outside the joints'
+    limits by more than it can move in a cycle, or not finite."""

@@ -225,6 +225,9 @@ class Simulation:
         kd: float = DEFAULT_KD,
         substeps: int = 1,
         integrator: str = "RK4",
+        *,
+        mass_scale: float = 1.0,
+        torque_limits=None,
     ):
         if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
             raise InvalidParameterError(f"dt must be a finite time > 0 [s], got {dt!r}")
@@ -236,6 +239,11 @@ class Simulation:
             raise InvalidParameterError(f"substeps must be a whole number >= 1, got {substeps!r}")
         self.substeps = substeps
         self.model, self.data = mujoco_model(chain, self.dt / substeps, integrator)
+        if not (isinstance(mass_scale, (int, float)) and not isinstance(mass_scale, bool) and 0 < mass_scale < 1e3):
+            raise InvalidParameterError(f"mass_scale must be a number in (0, 1000), got {mass_scale!r}")
+        self.mass_scale = float(mass_scale)
+        self.model.body_mass[1:] *= self.mass_scale  # the simulated robot heavier than the controller's model
+        self.model.body_inertia[1:] *= self.mass_scale
         full = self.full = chain.full_model
         self.full_data = full.createData()
         if full.nq != full.nv or self.model.nq != full.nq:
@@ -261,6 +269,12 @@ class Simulation:
             self._body = int(self.model.jnt_bodyid[jid])
             self._body_offset = body.placement.translation.copy()
         self._reference = chain.reference_q.copy()
+        if torque_limits is None:
+            self.torque_limits = None
+        elif isinstance(torque_limits, str) and torque_limits == "urdf":
+            self.torque_limits = _gains(np.asarray(full.effortLimit, dtype=float), "the URDF's effort limits", full.nv)
+        else:
+            self.torque_limits = _gains(torque_limits, "torque_limits", full.nv)
 
     def full_q(self, q_chain) -> np.ndarray:
         """The whole robot's coordinates: the chain's joints at q_chain, the others at the reference."""
@@ -290,9 +304,13 @@ class Simulation:
         name: str = "",
         wiring: str | None = None,
         velocity: bool = False,
+        push: tuple | None = None,
     ) -> SimulationResult:
         """Drive the robot from rest at ``q_start`` for ``duration`` [s] with ``policy.command(q_m, t, dt)``
-        (with ``velocity``: ``policy.command(q_m, t, dt, qd_measured=q̇)``, q̇ as the PD reads it)."""
+        (with ``velocity``: ``policy.command(q_m, t, dt, qd_measured=q̇)``, q̇ as the PD reads it).
+        ``push`` = (start [s], length [s], force (3,) [N]): an external force on the tracked link's
+        body (at its centre of mass) over that window. With the simulation's ``torque_limits`` the
+        joint torques saturate there (the recorded torques are the applied ones)."""
         mujoco, m, d, chain = self.mujoco, self.model, self.data, self.chain
         q_start = chain.check_q(q_start, "q_start")
         if not (np.isfinite(duration) and duration > 0):
@@ -300,6 +318,14 @@ class Simulation:
         if not (np.isfinite(noise) and noise >= 0):
             raise InvalidParameterError(f"noise must be a standard deviation >= 0 [rad], got {noise!r}")
         rng = np.random.default_rng(seed)
+        if push is not None:
+            try:
+                push_start, push_length = float(push[0]), float(push[1])
+                push_force = np.asarray(push[2], dtype=float).reshape(3)
+            except (TypeError, ValueError, IndexError) as e:
+                raise InvalidParameterError(
+                    f"push must be (start [s], length [s], force (3,) [N]), got {push!r}"
+                ) from e
         mujoco.mj_resetData(m, d)
         d.qpos[self._mj_index] = self.full_q(q_start)
         d.qvel[:] = 0.0
@@ -339,7 +365,12 @@ class Simulation:
             q_meas_full = q_full.copy()
             q_meas_full[ci] = q_meas
             tau = pin.rnea(full, fdata, qf, vf, af) + self.kp * (qf - q_meas_full) + self.kd * (vf - v_full)
+            if self.torque_limits is not None:
+                tau = np.clip(tau, -self.torque_limits, self.torque_limits)
             d.qfrc_applied[self._mj_index] = tau
+            d.xfrc_applied[:] = 0.0
+            if push is not None and push_start <= t < push_start + push_length:
+                d.xfrc_applied[self._body, :3] = push_force
             out["tau"].append(tau[ci])
             out["qc"].append(np.asarray(q_d, dtype=float).copy())
             mujoco.mj_step(m, d, self.substeps)

@@ -1,0 +1,254 @@
+"""The controller's contract: every command is finite, inside the joints' position limits, with
+|q̇_d| within the velocity limits and a step |q_d − q_m| within what they allow in dt, and it either
+puts P on the path within the error limit or says it does not (its status). Checked on random
+chains, paths, orders and speeds over many cycles, with an ideal servo and with noise, and on each
+case that once broke it."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from problems import curve_through, paper_chain, random_frame, write_random_chain
+
+import tracker as tk
+from tracker.controller import MAX_REJECTED, CommandStatus, Controller, RampedSpeed, SpeedLaw
+
+Q0 = np.radians([40.0, 10.0, 70.0])
+DT = 1e-3
+SLACK = 1e-12  # [rad, rad/s] rounding of the bounds
+
+
+def _circle(chain):
+    return tk.Circle(chain.position(Q0) + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
+
+
+def check_contract(chain, path, controller, cmd, q_m, dt):
+    """The promises of one command (module docstring); returns P(q_d)'s distance from the path."""
+    v = controller.velocity_limits
+    assert np.all(np.isfinite(cmd.q)) and np.all(np.isfinite(cmd.qd)) and np.all(np.isfinite(cmd.qdd))
+    assert np.all(cmd.q >= chain.lower_limits - SLACK) and np.all(cmd.q <= chain.upper_limits + SLACK)
+    assert np.all(np.abs(cmd.qd) <= v + SLACK)
+    if cmd.status != CommandStatus.REJECTED:  # a rejected sample is not where the robot is
+        assert np.all(np.abs(cmd.q - q_m) <= v * dt * (1 + 1e-9) + SLACK)
+    assert isinstance(cmd.status, CommandStatus) and math.isfinite(cmd.lag)
+    distance = path.closest(chain.position(cmd.q)).distance  # a global search, not the controller's guess
+    if cmd.status.on_path:
+        assert distance <= controller.error_limit, (cmd.status, distance)
+    return distance
+
+
+def run_loop(chain, path, controller, q, steps, dt=DT, noise=0.0, rng=None, servo=1.0):
+    """A robot that moves a share ``servo`` of the way to each command (1: an ideal servo), measured
+    with Gaussian noise; every command checked against the contract."""
+    statuses = []
+    for k in range(steps):
+        q_m = q + (rng.normal(0.0, noise, q.shape) if noise else 0.0)
+        q_m = np.clip(q_m, chain.lower_limits, chain.upper_limits)
+        cmd = controller.command(q_m, k * dt, dt)
+        check_contract(chain, path, controller, cmd, q_m, dt)
+        statuses.append(cmd.status)
+        q = q + servo * (cmd.q - q)
+    return statuses, q
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_contract_holds_on_random_chains_paths_and_speeds(tmp_path, seed):
+    """Random 3-joint chains (revolute, prismatic, continuous), a random curve through P, order 1–4,
+    a speed from slow to far beyond the joints' limits: 300 cycles with an ideal servo, then 300 with
+    σ = 1e-4 of noise and a servo that moves half way; every command keeps the contract."""
+    rng = np.random.default_rng(1000 + seed)
+    chain = write_random_chain(tmp_path, rng)
+    q0 = rng.uniform(-1.0, 1.0, size=3)
+    tangent, normal = random_frame(rng)
+    path = curve_through(["helix", "line", "varying", "inflection"][seed % 4], chain.position(q0), tangent, normal, rng)
+    order = int(rng.integers(1, 5))
+    speed = float(10 ** rng.uniform(-2, 1))  # [m/s] up to 10 m/s: joints limited to 1 rad/s fall behind
+    velocity = np.where(np.isfinite(chain.upper_limits), 1.0, 2.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # singular poses are warned; the contract is what is tested
+        controller = Controller(chain, path, order, 1e-3, RampedSpeed(speed, 0.1), velocity_limits=velocity)
+        statuses, q = run_loop(chain, path, controller, q0.copy(), 300)
+        controller.reset()
+        more, _ = run_loop(chain, path, controller, q, 300, noise=1e-4, rng=rng, servo=0.5)
+    assert CommandStatus.ON_PATH in statuses + more or CommandStatus.LAGGING in statuses + more
+
+
+def test_a_speed_law_faster_than_the_robot_is_followed_at_the_fastest_safe_progress():
+    """A law 40× too fast for the 3R's 2 rad/s: the commands stay on the path, lag behind the law
+    by a growing, reported amount, and the fastest joint runs near (never over) its limit."""
+    chain = paper_chain()
+    circle = _circle(chain)
+    controller = Controller(chain, circle, 3, 1e-4, RampedSpeed(10.0, 0.05))
+    statuses, _ = run_loop(chain, circle, controller, Q0.copy(), 400)
+    cmd = controller.command(controller._measured[0], 0.4, DT)
+    assert statuses[-1] == CommandStatus.LAGGING and cmd.lag > 1.0
+    assert "behind" in cmd.reason
+    assert 0.8 * 2.0 < np.abs(cmd.qd_path).max() <= 0.9 * 2.0 + 1e-9
+
+
+def test_a_step_that_would_not_land_is_shortened_not_commanded():
+    """dt = 1 s (a clock that jumps): the old controller returned its last try, P 0.58 m off the path;
+    now every command is on the path or says it is not, and no step exceeds v_max dt."""
+    chain = paper_chain()
+    circle = _circle(chain)
+    controller = Controller(chain, circle, 3, 1e-3, RampedSpeed(0.25, 0.2))
+    statuses, _ = run_loop(chain, circle, controller, Q0.copy(), 20, dt=1.0)
+    assert all(s.on_path for s in statuses)
+
+
+def test_a_clock_far_ahead_gives_a_bounded_step_and_a_lag():
+    """t = 1e4 s on the second cycle: one cycle's safe progress, the lag reported (≈ the law's s)."""
+    chain = paper_chain()
+    circle = _circle(chain)
+    law = RampedSpeed(0.25, 0.2)
+    controller = Controller(chain, circle, 3, 1e-3, law)
+    first = controller.command(Q0, 0.0, DT)
+    cmd = controller.command(first.q, 1e4, DT)
+    check_contract(chain, circle, controller, cmd, first.q, DT)
+    assert cmd.status == CommandStatus.LAGGING and cmd.lag > 1e3
+
+
+def test_an_absurd_measured_velocity_does_not_reach_the_command():
+    """qd_measured = 1e300 rad/s gave q_d ≈ 1e297 rad: the velocity is not used to predict, the
+    command keeps the contract."""
+    chain = paper_chain()
+    circle = _circle(chain)
+    controller = Controller(chain, circle, 3, 1e-3, RampedSpeed(0.25, 0.2))
+    cmd = controller.command(Q0, 0.0, DT, qd_measured=np.full(3, 1e300))
+    check_contract(chain, circle, controller, cmd, Q0, DT)
+    assert np.abs(cmd.q - Q0).max() < 1e-3
+
+
+def test_at_a_singular_start_the_commands_are_bounded():
+    """P on joint 1's axis (a pose where the 3R's Jacobian loses rank whatever the elbow does) and
+    the straight elbow: the first command was 1e9–1e12 rad; now every command keeps the contract."""
+    chain = paper_chain()
+    q_axis = np.array([0.3, np.pi / 2, 0.0])  # links straight up joint 1's axis: P on the axis
+    for q_s in (q_axis, np.radians([40.0, 10.0, 0.0])):
+        line = tk.Line(chain.position(q_s), np.array([1.0, 0.0, 1.0]) / np.sqrt(2), length=0.5)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            controller = Controller(chain, line, 3, 1e-3, RampedSpeed(0.25, 0.2))
+            statuses, _ = run_loop(chain, line, controller, q_s.copy(), 300)
+        assert any(s.on_path for s in statuses)
+
+
+def test_near_the_edge_of_the_reach_the_rates_stay_bounded():
+    """The paper's helix run to the edge of the reach (where q̇ swung to 1e8 rad/s and q̈ to 1e25):
+    with acceleration limits, q̇ within 2 rad/s and q̈ within 20 rad/s² at every cycle; the robot
+    holds or lags at the edge instead of being thrown."""
+    chain = paper_chain()
+    helix = tk.Helix.from_frenet(chain.position(Q0), np.array([0, 1, 1]) / np.sqrt(2), [-1, 0, 0], 0.5, 0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        controller = Controller(chain, helix, 3, 1e-3, RampedSpeed(0.5, 0.2), acceleration_limits=20.0)
+        statuses, _ = run_loop(chain, helix, controller, Q0.copy(), 3000)
+        cmds = [controller.command(controller._measured[0], 3.0 + k * DT, DT) for k in range(3)]
+    assert all(np.abs(c.qdd).max() <= 20.0 + 1e-9 for c in cmds)
+    assert statuses[-1] in (CommandStatus.LAGGING, CommandStatus.HOLDING, CommandStatus.RECOVERING)
+
+
+def test_a_joint_limit_ahead_is_held_not_passed(tmp_path):
+    """The 3R with joint1 limited to [−1, 0.75] rad, a circle around joint 1's axis that needs joint1
+    past 0.75: the commands stop at the limit (holding), never past it, on the path."""
+    chain = paper_chain()
+    with open(chain.urdf_path) as f:
+        urdf = f.read().replace('lower="-3.14159" upper="3.14159"', 'lower="-1" upper="0.75"', 1)
+    limited_path = tmp_path / "limited.urdf"
+    limited_path.write_text(urdf)
+    limited = tk.load_chain(limited_path)
+    q0 = np.array([0.6, 0.2, 1.2])
+    p0 = limited.position(q0)
+    radius = float(np.hypot(p0[0], p0[1]))
+    circle = tk.Circle(np.array([0.0, 0.0, p0[2]]), radius, normal=(0, 0, 1), start=[*p0[:2].tolist(), 0.0])
+    controller = Controller(limited, circle, 3, 1e-3, RampedSpeed(0.5, 0.1))
+    statuses, q = run_loop(limited, circle, controller, q0.copy(), 800)
+    assert statuses[-1] == CommandStatus.HOLDING
+    assert q[0] == pytest.approx(0.75, abs=2e-3) and q[0] <= 0.75
+    assert "joint limit" in controller.command(q, 0.8, DT).reason
+
+
+def test_a_sensor_glitch_is_rejected_then_taken_as_real():
+    """One measurement 0.3 rad off (more than the robot can move in a cycle): the command ignores
+    it (status 'measurement rejected', the command next to the last one); after MAX_REJECTED such
+    samples in a row the measurement is taken as real and recovered toward, bounded."""
+    chain = paper_chain()
+    circle = _circle(chain)
+    controller = Controller(chain, circle, 3, 1e-3, RampedSpeed(0.25, 0.2), recovery_limit=1.0)
+    q = Q0.copy()
+    for k in range(50):
+        q = controller.command(q, k * DT, DT).q
+    glitch = q + np.array([0.0, 0.3, 0.0])
+    cmd = controller.command(glitch, 50 * DT, DT)
+    assert cmd.status == CommandStatus.REJECTED and np.abs(cmd.q - q).max() < 1e-3
+    for k in range(MAX_REJECTED):
+        cmd = controller.command(glitch, (51 + k) * DT, DT)
+    assert cmd.status == CommandStatus.RECOVERING
+    check_contract(chain, circle, controller, cmd, glitch, DT)
+
+
+def test_a_measurement_outside_the_limits_is_a_named_error():
+    chain = paper_chain()
+    controller = Controller(chain, _circle(chain), 3, 1e-3, RampedSpeed(0.25, 0.2))
+    with pytest.raises(tk.MeasurementError, match="outside its limits"):
+        controller.command(Q0 + np.array([0.0, 0.0, 10.0]), 0.0, DT)
+
+
+class _Broken(SpeedLaw):
+    def __init__(self, value):
+        self.value = value
+
+    def rates(self, t):
+        if isinstance(self.value, Exception):
+            raise self.value
+        return self.value
+
+
+@pytest.mark.parametrize(
+    "law",
+    [
+        _Broken(np.array([np.nan, 0.0, 0.0])),
+        _Broken(np.array([0.0, np.inf, 0.0])),
+        _Broken(np.array([0.0, 0.1])),
+        _Broken("fast"),
+        _Broken(ZeroDivisionError("division by zero")),
+        lambda t: t / 0.0,
+    ],
+)
+def test_a_non_finite_or_malformed_speed_law_is_a_named_error(law):
+    chain = paper_chain()
+    controller = Controller(chain, _circle(chain), 3, 1e-3, law)
+    with pytest.raises(tk.SpeedLawError, match="speed law"):
+        controller.command(Q0, 0.1, DT)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"velocity_limits": 0.0},
+        {"velocity_limits": [1.0, np.nan, 1.0]},
+        {"velocity_limits": [1.0, 1.0]},
+        {"acceleration_limits": -1.0},
+        {"bandwidth": -1.0},
+        {"damping_ratio": 0.0},
+        {"integral": np.inf},
+        {"integral": 2.5},
+        {"recovery_limit": "far"},
+    ],
+)
+def test_bad_limits_and_gains_are_named_errors(kwargs):
+    chain = paper_chain()
+    name = next(iter(kwargs))
+    with pytest.raises(tk.InvalidParameterError, match=name):
+        Controller(chain, _circle(chain), 3, 1e-3, RampedSpeed(0.25, 0.2), **kwargs)
+
+
+def test_a_urdf_without_velocity_limits_asks_for_them(tmp_path):
+    """Continuous joints carry no velocity limit in a URDF: the controller says so and what to pass."""
+    rng = np.random.default_rng(3)
+    chain = write_random_chain(tmp_path, rng, kinds=["continuous", "revolute", "revolute"])
+    path = tk.Line(chain.position(np.zeros(3)), [0.0, 0.0, 1.0])
+    with pytest.raises(tk.InvalidParameterError, match="velocity_limits=") as caught:
+        Controller(chain, path, 2, 1e-3, RampedSpeed(0.1, 0.2))
+    assert "j1" in str(caught.value)
