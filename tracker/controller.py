@@ -475,11 +475,12 @@ class Controller:
             reason = "the step from the measured pose does not converge; holding"
         # part 4: the path's rates at q_r, in arc length along the direction of travel
         travel = path.derivatives(s_c, 2) * np.array([1.0, d, 1.0])[:, None]
-        first, second, rates = self._path_rates(q_r, travel)
+        first, second, rates, null = self._path_rates(q_r, travel)
         sd_max = self._safe_speed(first, second)
         self._sd_max = sd_max
         if held or lagging:
-            sd_travel = 0.0 if held else min(sd_max, abs(goal - s_c) / dt)
+            toward = d * (goal - s_c)  # the direction of the remaining progress, along travel
+            sd_travel = 0.0 if held else math.copysign(min(sd_max, abs(toward) / dt), toward)
             sdd_travel = 0.0
         else:
             sd_travel, sdd_travel = d * sd_law, d * sdd_law
@@ -487,6 +488,12 @@ class Controller:
                 sd_travel, sdd_travel, lagging = math.copysign(sd_max, sd_travel), 0.0, True
         qd_r = first * sd_travel
         qdd_r = second * sd_travel**2 + first * sdd_travel
+        if null is not None and qd_m is not None:
+            # an elbow passing straight: the truncated rates drop the direction the Jacobian loses,
+            # along which the robot moves through the singular pose on one branch or the other; the
+            # measured velocity says which, and how fast
+            scale = self.chain.joint_scale
+            qd_r = qd_r + scale * (null @ (null.T @ (qd_m / scale)))
         # part 5: feedback
         offset = q_r - q_m
         qd_d = qd_r.copy()
@@ -644,20 +651,23 @@ class Controller:
         return best[0], best[1], best[2], best[3], shortened, True
 
     def _path_rates(self, q: np.ndarray, travel: np.ndarray) -> tuple:
-        """Part 4: (q', q'', rates) of R at q in arc length along the direction of travel."""
+        """Part 4: (q', q'', rates, null) of R at q in arc length along the direction of travel;
+        ``null`` (n, k), in the length-scaled joint coordinates, spans the directions a truncated
+        inverse dropped (None where none was)."""
         chain = self.chain
         jac = chain.kinematics.jacobian(q)
         if chain.n_joints == 3 and certified_ratio(jac, chain.joint_scale) > RATE_RTOL:
             first, second = self.regular_rates(q, jac, travel, 1.0, 0.0)
-            return first, second, None
+            return first, second, None, None
         rates, _ = self.solve(q, travel, 2)  # at or near a singular pose: where its matrix is regular
         if rates.singular or rates.condition < COORDINATION_CONDITION_MAX:
             (q1, q2), (s1, s2) = rates.ratios.T, rates.arc_length_rates
             if abs(s1) > 1e-9:  # q' = q_λ/σ', q'' = (q_λλ − q' σ'')/σ'²
-                return q1 / s1, (q2 - (q1 / s1) * s2) / s1**2, rates
-            return np.zeros_like(q), np.zeros_like(q), rates  # a dwell: no progress along R by λ
+                return q1 / s1, (q2 - (q1 / s1) * s2) / s1**2, rates, None
+            return np.zeros_like(q), np.zeros_like(q), rates, None  # a dwell: no progress along R by λ
         first, second = self.regular_rates(q, jac, travel, 1.0, 0.0, truncate=True)
-        return first, second, rates
+        _, sv, vt = np.linalg.svd(jac * chain.joint_scale)
+        return first, second, rates, vt[sv <= RATE_RTOL * sv[0]].T
 
     def _safe_speed(self, first: np.ndarray, second: np.ndarray) -> float:
         """ṡ_max [m/s]: the fastest progress whose joint rates keep SPEED_MARGIN of the limits."""
