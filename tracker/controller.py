@@ -42,9 +42,10 @@ torque over the cycle [t, t + dt], here (:mod:`tracker.simulation`)
    with the cycle, ω dt = 0.3); the feedback needs the measured velocity (``qd_measured``) and is
    off without it. With it, the measured pose is first fused with the pose the measured velocities
    carry the last estimate to (weight 1 − α of the new sample, α = e^{−Δt/T_f}, ``filter_time`` T_f;
-   the first samples averaged), and ω is ramped up over the first T_f of the run while that
-   estimate settles. Noise in q_m enters the command once, through ω² (1 − α), never through a
-   difference quotient of measurements;
+   the first samples averaged), and ω is ramped up as (t/T_f)^{1/4} over the first T_f of the
+   run while that estimate settles (its noise falls as 1/√(samples), the feedback's as ω²).
+   Noise in q_m enters the command once, through ω² (1 − α), never through a difference
+   quotient of measurements;
 6. **the contract** — the step q_d − q_m is held within ±v_max dt (around the pose that stood in
    for a rejected sample), q_d inside the joints' limits,
    q̇_d within ±v_max and q̈_d within ±a_max (when given); every value is finite. A command that
@@ -499,7 +500,7 @@ class Controller:
         qd_d = qd_r.copy()
         omega = (BANDWIDTH_SHARE / dt if self.bandwidth is None else self.bandwidth) if qd_m is not None else 0.0
         if self.filter_time > 0:  # while the fused pose still carries a sample's noise, a softer feedback
-            omega *= min(1.0, self._run_time / self.filter_time)
+            omega *= min(1.0, (max(self._run_time, dt) / self.filter_time) ** 0.25)
         feedback = self._z  # [rad/s²]: through RNEA, M(q) × this
         if omega > 0:
             feedback = feedback + omega**2 * offset + 2.0 * self.damping_ratio * omega * (qd_r - qd_m)
