@@ -8,6 +8,8 @@ import pytest
 
 import tracker as tk
 from tracker.exceptions import InvalidOrderError, InvalidParameterError, InvalidPathError
+from tracker.jets import Jet
+from tracker.spec import build
 
 T, N = np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])
 
@@ -81,3 +83,63 @@ def test_a_tiny_circle_refuses_the_orders_that_overflow():
     assert np.all(np.isfinite(circle.derivatives(0.0, circle.max_order)))
     with pytest.raises(InvalidOrderError, match="overflow"):
         circle.derivatives(0.0, circle.max_order + 1)
+
+
+def _plain(t):
+    """The plain number a jet stands for (what a function leaking its argument to math.* reads)."""
+    return t.c[0] if isinstance(t, Jet) else t
+
+
+@pytest.mark.parametrize("t_range", [(0.0, 2000.0), (-3000.0, 0.0), (1e6, 1e6 + 2000.0), (1e9, 1e9 + 10.0)])
+def test_a_curve_far_along_its_parameter_follows_its_jet(t_range):
+    """The derivative check is scale-aware: x = 0.3 cos t over [0, 2000] (the check once compared
+    -0.228768 with a central difference's -0.228752 over t ± 0.02, and refused it as reading only a
+    plain number) and at arguments up to 1e9, where the argument's rounding ε|t| dominates the
+    difference quotient, is accepted; a term read as a plain number is still refused there, down
+    to a 1e-4 share of the derivative (and wholly at 1e9)."""
+    lo = t_range[0]
+
+    def helix(t):
+        return [0.3 * np.cos(t), 0.3 * np.sin(t), 0.01 * (t - lo)]
+
+    tk.ParametricPath(helix, t_range)
+    leak = 1e-4 if t_range[0] < 1e9 else 0.3
+
+    def leaking(t):
+        return [0.3 * np.cos(t) + leak * math.sin(_plain(t)), 0.3 * np.sin(t), 0.01 * (t - lo)]
+
+    with pytest.raises(InvalidPathError, match="reads only a plain number"):
+        tk.ParametricPath(leaking, t_range)
+
+
+def test_the_spec_of_the_probe_far_along_t_is_accepted():
+    spec = {"kind": "parametric", "x": "0.3*cos(t)", "y": "0.3*sin(t)", "z": "0.01*t", "t": [0, 2000]}
+    path = build(spec, np.zeros(3))
+    assert path.t_range == (0.0, 2000.0)
+
+
+def test_a_fast_frenet_law_follows_its_jet():
+    """κ(s) = 1 + 0.5 sin(1e4 s): a central difference over s ± 1e-5 is off by 17 of its 5e3 by
+    truncation (the check once refused it); the step follows the series' own scale. A term read
+    as a plain number, 2e-3 of the derivative, is refused."""
+    path = tk.FrenetPath([0, 0, 0], T, N, curvature=lambda s: 1 + 0.5 * np.sin(1e4 * s))
+    assert path.frenet(0.0)[2] == pytest.approx(1.0, rel=1e-12)
+    with pytest.raises(InvalidPathError, match="reads only a plain number"):
+        tk.FrenetPath([0, 0, 0], T, N, curvature=lambda s: 1 + 0.5 * np.sin(1e4 * s) + 1e-3 * math.sin(1e4 * _plain(s)))
+
+
+def test_the_follow_tolerance_is_rounding_and_truncation():
+    """The tolerance of the derivative check, for a series c_k at t and steps a, b: two values'
+    roundings FOLLOW_ROUNDINGS ε (|f| + max |f| + |t| |f'|) over |a - b|, the jet's own, and the
+    last term |c_K| h^(K-1); the prediction is the series' quotient (exact for a polynomial)."""
+    from tracker.paths import userfunc
+
+    eps = np.finfo(float).eps
+    rows = np.array([[2.0, 3.0, 0.0, 0.5]])  # f(t + τ) = 2 + 3 τ + 0.5 τ³
+    t, h = 1000.0, 1e-3
+    prediction, tolerance = userfunc.follow_tolerance(rows, t, h, -h)
+    assert prediction[0] == pytest.approx(3.0 + 0.5 * h * h, rel=1e-15)
+    slope = 3.0 + 3 * 0.5 * h * h
+    values = userfunc.FOLLOW_ROUNDINGS * eps * (2.0 + 2.0 + t * slope)
+    jet = userfunc.FOLLOW_ROUNDINGS * eps * 3.0
+    assert tolerance[0] == pytest.approx(2 * values / (2 * h) + jet + 0.5 * h * h, rel=1e-12)
