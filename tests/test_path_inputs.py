@@ -2,6 +2,7 @@
 was wrong — never a numpy traceback, a NaN, or a silently wrong curve."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -143,3 +144,22 @@ def test_the_follow_tolerance_is_rounding_and_truncation():
     values = userfunc.FOLLOW_ROUNDINGS * eps * (2.0 + 2.0 + t * slope)
     jet = userfunc.FOLLOW_ROUNDINGS * eps * 3.0
     assert tolerance[0] == pytest.approx(2 * values / (2 * h) + jet + 0.5 * h * h, rel=1e-12)
+
+
+def test_a_tight_frenet_curve_integrates_only_what_is_asked():
+    """κ = 1e4 /m steps ~2e-4 m: the curve is integrated INITIAL_KNOTS knots each way when built
+    (it once integrated 20,000 knots, 18 s, towards ±5 m and then refused arc lengths nobody
+    asked for), further on demand; a bounded range or an arc length the knots left cannot reach is
+    refused at once, naming the step."""
+    from tracker.paths import frenet
+
+    started = time.perf_counter()
+    path = tk.FrenetPath([0, 0, 0], T, N, curvature=[1e4])
+    assert len(path._knots) == 2 * frenet.INITIAL_KNOTS + 1
+    assert np.linalg.norm(path.derivatives(0.01, 2)[2]) == pytest.approx(1e4, rel=1e-9)
+    assert path.closest(path.position(0.02)).distance < 1e-12
+    with pytest.raises(InvalidParameterError, match=r"beyond what a FrenetPath integrates .* steps of about 0.00019"):
+        path.derivatives(10.0, 2)
+    with pytest.raises(InvalidParameterError, match="beyond what a FrenetPath integrates"):
+        tk.FrenetPath([0, 0, 0], T, N, curvature=[1e4], s_range=(0.0, 10.0))
+    assert time.perf_counter() - started < 10.0

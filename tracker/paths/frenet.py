@@ -36,8 +36,14 @@ from .userfunc import check_follows_jet, jet_values
 #: integrator (about 1/κ) is below the rounding of the arc length
 MAX_CURVATURE = 1e6
 #: [m] of an unbounded FrenetPath integrated at once, each way from s = 0 (a closest-point search
-#: without a guess covers what is integrated: this, and any arc length asked for since)
+#: without a guess covers what is integrated: this, and any arc length asked for since) ...
 INITIAL_EXTENT = 5.0
+#: ... or this many knots each way, if fewer: a curve of curvature 1e4 /m steps ~1e-4 m, and would
+#: otherwise integrate 20,000 knots (18 s) towards arc lengths nobody asked for
+INITIAL_KNOTS = 256
+#: an arc length is refused at once (not after MAX_KNOTS knots) when it lies farther than this many
+#: times the recent steps could reach with the knots left
+REACH_FACTOR = 1.5
 #: the most knots a FrenetPath integrates (~2.4 kB each at degree 24; a few km of a curve of
 #: curvature ~1/m): beyond, an arc length is refused rather than integrated for ever
 MAX_KNOTS = 20_000
@@ -189,9 +195,14 @@ class FrenetPath(Path):
         self._powers = np.arange(self.degree + 1)
         self._samples_s = np.zeros(0)
         self._samples_x = np.zeros((0, 3))
-        # a bounded curve is integrated whole; an unbounded one over ±INITIAL_EXTENT, then on demand
+        # a bounded end is integrated to; an unbounded side over INITIAL_EXTENT (at most INITIAL_KNOTS
+        # knots), then on demand
         lo, hi = self.s_range
-        self._extend_to(lo if math.isfinite(lo) else -INITIAL_EXTENT, hi if math.isfinite(hi) else INITIAL_EXTENT)
+        self._extend_to(
+            lo if math.isfinite(lo) else -INITIAL_EXTENT,
+            hi if math.isfinite(hi) else INITIAL_EXTENT,
+            (math.inf if math.isfinite(lo) else INITIAL_KNOTS, math.inf if math.isfinite(hi) else INITIAL_KNOTS),
+        )
 
     def _law(self, law, name: str):
         if callable(law):
@@ -232,32 +243,43 @@ class FrenetPath(Path):
                 out = min(out, (1e-16 / size) ** (1.0 / k))
         return out
 
-    def _extend_to(self, lo: float, hi: float) -> None:
-        """Add knots until [lo, hi] is covered; an InvalidParameterError past MAX_KNOTS knots (an
-        arc length far beyond the curve's scale: 1e300 would integrate for ever). What was added is
-        kept, ready for use."""
+    def _extend_to(self, lo: float, hi: float, budget: tuple[float, float] = (math.inf, math.inf)) -> None:
+        """Add knots until [lo, hi] is covered, or ``budget`` (downwards, upwards) knots were added
+        each way; an InvalidParameterError where that needs more than MAX_KNOTS knots (an arc length
+        far beyond the curve's scale: 1e300 would integrate for ever), said before they are
+        integrated (:meth:`_check_size`). What was added is kept, ready for use."""
         added = False
         try:
-            while self._knots[-1] + 0.5 * self._steps[-1] < hi:
-                self._check_size(lo, hi)
+            # a side with a budget is bounded by it, not checked against MAX_KNOTS in advance
+            check_lo = lo if math.isinf(budget[0]) else self._knots[0]
+            check_hi = hi if math.isinf(budget[1]) else self._knots[-1]
+            pushed = 0
+            while self._knots[-1] + 0.5 * self._steps[-1] < hi and pushed < budget[1]:
+                self._check_size(check_lo, check_hi)
                 self._push(-1)
-                added = True
-            while self._knots[0] - 0.5 * self._steps[0] > lo:
-                self._check_size(lo, hi)
+                added, pushed = True, pushed + 1
+            pushed = 0
+            while self._knots[0] - 0.5 * self._steps[0] > lo and pushed < budget[0]:
+                self._check_size(check_lo, check_hi)
                 self._push(0)
-                added = True
+                added, pushed = True, pushed + 1
         finally:
             if added or not len(self._samples_s):
                 self._rebuild()
 
     def _check_size(self, lo: float, hi: float) -> None:
         covered = (self._knots[0] - 0.5 * self._steps[0], self._knots[-1] + 0.5 * self._steps[-1])
-        # each knot adds at most MAX_STEP: a range that far needs more knots than are left
-        reach = MAX_STEP * (MAX_KNOTS - len(self._knots))
-        if len(self._knots) >= MAX_KNOTS or hi - covered[1] > reach or covered[0] - lo > reach:
+        # each knot adds at most MAX_STEP, and about what the last ones did (REACH_FACTOR times
+        # that, for a curve that straightens): a range that far needs more knots than are left
+        left = MAX_KNOTS - len(self._knots)
+        reach_hi = left * min(MAX_STEP, REACH_FACTOR * max(self._steps[-16:]))
+        reach_lo = left * min(MAX_STEP, REACH_FACTOR * max(self._steps[:16]))
+        if len(self._knots) >= MAX_KNOTS or hi - covered[1] > reach_hi or covered[0] - lo > reach_lo:
             raise InvalidParameterError(
                 f"arc lengths [{lo:.6g}, {hi:.6g}] m lie beyond what a FrenetPath integrates ({MAX_KNOTS} knots, "
-                f"here [{covered[0]:.6g}, {covered[1]:.6g}] m): ask for s nearer the start point",
+                f"here [{covered[0]:.6g}, {covered[1]:.6g}] m, with steps of about "
+                f"{max(self._steps[-16:] if hi - covered[1] > reach_hi else self._steps[:16]):.3g} m): "
+                "ask for s nearer the start point",
                 "s",
                 hi if hi > covered[1] else lo,
             )
