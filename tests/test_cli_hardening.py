@@ -1,6 +1,7 @@
 """The command line under bad input and interruption: one stderr line and exit 2 for every
 TrackerError, 130 on Ctrl-C, nothing from the libraries on stderr."""
 
+import json
 import subprocess
 import sys
 
@@ -96,3 +97,20 @@ def test_malformed_urdf_prints_only_our_line(tmp_path):
     )
     assert done.returncode == 2
     assert len(done.stderr.splitlines()) == 1 and "not well-formed XML" in done.stderr, done.stderr
+
+
+def _strict(constant):
+    raise ValueError(f"not JSON: {constant}")
+
+
+def test_ratios_json_at_a_singular_pose_is_strict_json(capsys):
+    """At the straight elbow the condition number is infinite: JSON has no Infinity (a strict
+    parser refuses it), so it is null, with the reason under "null_reasons"."""
+    code, out, _ = run_cli(capsys, "ratios", SPATIAL_3R, "--q0", 0, 0, 0, *LINE, "--json")
+    assert code == 0
+    data = json.loads(out, parse_constant=_strict)
+    assert data["condition"] is None and data["rank"] == 2
+    assert "singular" in data["null_reasons"]["condition"]
+    code, out, _ = run_cli(capsys, "ratios", SPATIAL_3R, "--q0", 40, 10, 70, "--degrees", *LINE, "--json")
+    data = json.loads(out, parse_constant=_strict)
+    assert code == 0 and data["condition"] > 0 and data["null_reasons"] == {}

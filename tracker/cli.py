@@ -120,7 +120,31 @@ def _cmd_inspect(args) -> int:
     return 0
 
 
+def _json_safe(value, where: str, reasons: dict):
+    """``value`` with every non-finite number replaced by None (JSON has no Infinity or NaN: a
+    strict parser refuses them), and why recorded in ``reasons[where]``."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v, f"{where}.{k}" if where else k, reasons) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v, f"{where}[{i}]", reasons) for i, v in enumerate(value)]
+    if isinstance(value, (float, np.floating)) and not np.isfinite(value):
+        reasons[where] = f"{float(value)}: {_NON_FINITE.get(where, 'not a finite number')}"
+        return None
+    return value
+
+
+_NON_FINITE = {"condition": "the coordination matrix is singular at this pose (see warning)"}
+
+
 def _ratios_json(result) -> dict:
+    """The ratios as strict JSON: a non-finite number is null, its reason under "null_reasons"."""
+    reasons: dict = {}
+    data = _json_safe(_ratios_fields(result), "", reasons)
+    data["null_reasons"] = reasons
+    return data
+
+
+def _ratios_fields(result) -> dict:
     return {
         "joint_names": result.joint_names,
         "leading": result.leading,
@@ -143,7 +167,7 @@ def _cmd_ratios(args) -> int:
     q0 = _q0(args, chain)
     result = speed_ratios(chain, q0, _path(args, chain, q0), args.order, leading=args.leading)
     if args.json:
-        print(json.dumps(_ratios_json(result), indent=2))
+        print(json.dumps(_ratios_json(result), indent=2, allow_nan=False))
         return 0
     print(result.table())
     print(f"\nresidual {result.residual:.1e} m, condition number {result.condition:.3g}")
