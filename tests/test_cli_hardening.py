@@ -2,6 +2,8 @@
 TrackerError, 130 on Ctrl-C, nothing from the libraries on stderr."""
 
 import json
+import os
+import stat
 import subprocess
 import sys
 
@@ -114,3 +116,79 @@ def test_ratios_json_at_a_singular_pose_is_strict_json(capsys):
     code, out, _ = run_cli(capsys, "ratios", SPATIAL_3R, "--q0", 40, 10, 70, "--degrees", *LINE, "--json")
     data = json.loads(out, parse_constant=_strict)
     assert code == 0 and data["condition"] > 0 and data["null_reasons"] == {}
+
+
+# -- nothing lost, nothing overwritten ------------------------------------------------------
+
+
+def _good_run_file(capsys, folder):
+    good = folder / "good.npz"
+    code, _, err = run_cli(capsys, "track", SPATIAL_3R, *LINE, "--length", 0.05, "--quiet", "--out", good)
+    assert code == 0, err
+    return good, good.read_bytes()
+
+
+def test_a_read_only_run_file_is_refused_not_replaced(capsys, tmp_path):
+    good, before = _good_run_file(capsys, tmp_path)
+    good.chmod(0o444)
+    code, _, err = run_cli(capsys, "track", SPATIAL_3R, *LINE, "--length", 0.05, "--quiet", "--out", good)
+    assert code == 2 and "read-only" in err, err
+    assert good.read_bytes() == before and stat.S_IMODE(good.stat().st_mode) == 0o444
+
+
+REPRODUCE = ["reproduce", "--order", 2, "--step-degrees", 2]
+
+
+@pytest.mark.parametrize("kind", ["symlink", "symlink to /dev/full", "fifo", "read-only", "folder"])
+def test_reproduce_refuses_links_and_special_files_in_its_folder(capsys, tmp_path, kind):
+    """A link, a FIFO (which an open for writing would wait on for ever), a read-only file or a
+    folder where reproduce writes one of its files: refused in one line before any work, and what
+    the link points to is left as it was."""
+    out = tmp_path / "figures"
+    out.mkdir()
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    name = out / "fig3_tracking_error.npz"
+    if kind == "symlink":
+        name.symlink_to(victim)
+    elif kind == "symlink to /dev/full":
+        name.symlink_to("/dev/full")
+    elif kind == "fifo":
+        os.mkfifo(name)
+        reader = os.open(name, os.O_RDONLY | os.O_NONBLOCK)  # so that a write would not wait: it would fail here
+    elif kind == "read-only":
+        name.write_text("old")
+        name.chmod(0o444)
+    else:
+        name.mkdir()
+    try:
+        code, stdout, err = run_cli(capsys, *REPRODUCE, "--out", out)
+    finally:
+        if kind == "fifo":
+            os.close(reader)
+    assert code == 2 and stdout == "" and len(err.splitlines()) == 1 and "--out file" in err, err
+    assert victim.read_text() == "precious"
+    assert sorted(p.name for p in out.iterdir()) == ["fig3_tracking_error.npz"]
+
+
+def test_reproduce_keeps_its_folder_consistent(capsys, tmp_path, monkeypatch):
+    """The three files are written together: when the last cannot be written, the first two are
+    not replaced either (and no temporary file is left); then a good run replaces all three."""
+    out = tmp_path / "figures"
+    code, _, _ = run_cli(capsys, *REPRODUCE, "--out", out)
+    assert code == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert sorted(before) == sorted(cli.REPRODUCE_FILES)
+
+    def full(handle, **arrays):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cli.np, "savez", full)
+    code, _, err = run_cli(capsys, *REPRODUCE[:-1], 3, "--out", out)
+    assert code == 2 and "disk is full" in err, err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    monkeypatch.undo()
+    code, _, _ = run_cli(capsys, *REPRODUCE[:-1], 3, "--out", out)
+    after = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert code == 0 and sorted(after) == sorted(before)
+    assert after["fig2_generated_paths.png"] != before["fig2_generated_paths.png"]  # another λ step

@@ -154,3 +154,55 @@ def test_save_html_is_atomic_text(tmp_path):
 
 def test_error_is_a_tracker_error():
     assert issubclass(OutputFileError, tk.TrackerError)
+
+
+def test_several_files_are_written_together_or_not_at_all(tmp_path):
+    """atomic_write_all: a failure in the second file's write leaves the first as it was too, and
+    no temporary file behind; a success replaces both."""
+    from tracker.files import atomic_write_all
+
+    first, second = tmp_path / "a.png", tmp_path / "b.npz"
+    first.write_bytes(b"old a")
+
+    def broken(handle):
+        handle.write(b"half")
+        raise OSError(errno.EIO, "Input/output error")
+
+    with pytest.raises(OutputFileError, match="Input/output error"):
+        atomic_write_all([(first, lambda h: h.write(b"new a")), (second, broken)])
+    assert first.read_bytes() == b"old a" and sorted(p.name for p in tmp_path.iterdir()) == ["a.png"]
+    atomic_write_all([(first, lambda h: h.write(b"new a")), (second, lambda h: h.write(b"new b"))])
+    assert first.read_bytes() == b"new a" and second.read_bytes() == b"new b"
+    with pytest.raises(OutputFileError, match="named twice"):
+        atomic_write_all([(first, lambda h: None), (tmp_path / "." / "a.png", lambda h: None)])
+
+
+def test_a_link_or_a_read_only_file_is_refused(tmp_path):
+    """A symbolic link (a rename would replace the link; an open would write through it) and a
+    read-only file (even for root, who may write anything) are refused and left as they were."""
+    victim = tmp_path / "victim"
+    victim.write_bytes(b"precious")
+    link = tmp_path / "link.npz"
+    link.symlink_to(victim)
+    with pytest.raises(OutputFileError, match="symbolic link"):
+        atomic_write(link, lambda h: h.write(b"x"))
+    assert link.is_symlink() and victim.read_bytes() == b"precious"
+    victim.chmod(0o444)
+    with pytest.raises(OutputFileError, match="read-only"):
+        atomic_write(victim, lambda h: h.write(b"x"))
+    assert victim.read_bytes() == b"precious" and stat.S_IMODE(victim.stat().st_mode) == 0o444
+
+
+def test_a_replaced_file_keeps_its_permissions(tmp_path):
+    """A private file (0o600) stays private when replaced, not 0o644."""
+    target = tmp_path / "run.npz"
+    target.write_bytes(b"old")
+    target.chmod(0o600)
+    atomic_write(target, lambda h: h.write(b"new"))
+    assert target.read_bytes() == b"new" and stat.S_IMODE(target.stat().st_mode) == 0o600
+
+
+@pytest.mark.parametrize("name", [b"run.npz", 3, None])
+def test_an_output_name_that_is_not_text_is_refused(name):
+    with pytest.raises(OutputFileError, match=r"must be a file name \(str or pathlib.Path\)"):
+        check_output_path(name)

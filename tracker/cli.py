@@ -288,18 +288,34 @@ def _cmd_view(args) -> int:
         return 0
 
 
+REPRODUCE_FILES = ("fig2_generated_paths.png", "fig3_tracking_error.png", "fig3_tracking_error.npz")
+
+
 def _cmd_reproduce(args) -> int:
+    """The table, then the three files, written together (:func:`tracker.files.atomic_write_all`):
+    each atomically, and none replaced unless all could be written."""
     from . import paper, plots
+    from .exceptions import OutputFileError
+    from .files import atomic_write_all
 
     out = FilePath(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     print(paper.comparison_table(paper.paper_ratios(args.order)))
     data = paper.generated_paths(step_degrees=args.step_degrees)
-    chain = paper.paper_chain()
-    fig2 = plots.figure2(data, paper.paper_helix(chain), out / "fig2_generated_paths.png")
-    fig3 = plots.figure3(data, out / "fig3_tracking_error.png")
-    np.savez(out / "fig3_tracking_error.npz", **{k: v for k, v in data.items() if not k.startswith("points")})
-    print(f"\nwrote {fig2}, {fig3} and {out / 'fig3_tracking_error.npz'}")
+    helix = paper.paper_helix(paper.paper_chain())
+    arrays = {k: v for k, v in data.items() if not k.startswith("points")}
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputFileError(f"--out folder {out} cannot be created: {e.strerror or e}", str(out)) from e
+    fig2, fig3, npz = atomic_write_all(
+        [
+            (out / REPRODUCE_FILES[0], lambda handle: plots.figure2(data, helix, handle)),
+            (out / REPRODUCE_FILES[1], lambda handle: plots.figure3(data, handle)),
+            (out / REPRODUCE_FILES[2], lambda handle: np.savez(handle, **arrays)),
+        ],
+        "--out file",
+    )
+    print(f"\nwrote {fig2}, {fig3} and {npz}")
     return 0
 
 
@@ -411,7 +427,10 @@ def _check_args(args) -> None:
     _number(getattr(args, "length", None), "--length", "m")
     if args.command == "reproduce":
         _number(args.step_degrees, "--step-degrees", "deg", *STEP_DEGREES_RANGE, open_low=False)
-        check_output_folder(args.out, "--out folder")
+        folder = check_output_folder(args.out, "--out folder")
+        if folder.is_dir():  # its files too: no link, device, pipe or read-only file among them
+            for name in REPRODUCE_FILES:
+                check_output_path(folder / name, "--out file")
     if args.command == "track" and args.out is not None:
         check_output_path(args.out, "--out file")
     if args.command == "view":

@@ -1,11 +1,17 @@
-"""Output files, safely: checked before a run starts, written atomically, never over a device.
+"""Output files, safely: checked before a run starts, written atomically, never over a device,
+a link or a read-only file.
 
-:func:`check_output_path` is called before any work, so a bad ``--out`` costs nothing;
+:func:`check_output_path` is called before any work, so a bad ``--out`` costs nothing; it refuses
+a folder, a device (/dev/full), a pipe or a socket, a symbolic link (a write would replace the
+link, or through it another file), and a read-only file (no write permission bit: even root
+does not replace it).
 :func:`atomic_write` writes a temporary file in the target's own folder, flushes it to disk
 (``fsync``), then renames it over the target (``os.replace``, atomic on POSIX): a reader sees
 the old file or the new one, never half of one; an interrupted or failed write (disk full,
-Ctrl-C) removes the temporary file. The result gets the usual permissions of a new file
-(0o666 without the umask bits), not mkstemp's 0o600.
+Ctrl-C) removes the temporary file. :func:`atomic_write_all` does so for several files at once:
+all are written before any is renamed, so a failure leaves every one as it was. A new file gets
+the usual permissions (0o666 without the umask bits), not mkstemp's 0o600; a replaced one keeps
+its own.
 """
 
 from __future__ import annotations
@@ -30,9 +36,14 @@ def _umask() -> int:
 
 def _text(path) -> str:
     try:
-        return os.fspath(path)
+        text = os.fspath(path)
     except TypeError:
-        raise OutputFileError(f"an output path must be a file name, got {type(path).__name__} {path!r:.80}") from None
+        text = None
+    if not isinstance(text, str):
+        raise OutputFileError(
+            f"an output path must be a file name (str or pathlib.Path), got {type(path).__name__} {path!r:.80}"
+        )
+    return text
 
 
 def check_output_path(path, what: str = "output file") -> Path:
@@ -47,13 +58,25 @@ def check_output_path(path, what: str = "output file") -> Path:
     target = Path(text)
     folder = target.parent
     try:
-        if target.exists() or target.is_symlink():
-            mode = target.stat().st_mode  # a symlink: what it points to
+        if target.is_symlink():
+            raise OutputFileError(
+                f"{what} {text} is a symbolic link (to {os.readlink(target)}): writing would replace the link, not "
+                "what it points to; give the name of a regular file, or remove the link",
+                text,
+            )
+        if target.exists():
+            mode = target.stat().st_mode
             if stat.S_ISDIR(mode):
                 raise OutputFileError(f"{what} {text} is a folder; give a file name", text)
             if not stat.S_ISREG(mode):
                 raise OutputFileError(
                     f"{what} {text} is not a regular file (a device, pipe or socket); give the name of a regular file",
+                    text,
+                )
+            if not (mode & 0o222 and os.access(target, os.W_OK)):
+                raise OutputFileError(
+                    f"{what} {text} is read-only (mode {stat.S_IMODE(mode):o}): it is not replaced; give another "
+                    "name, or make it writable",
                     text,
                 )
         if not folder.is_dir():
@@ -87,12 +110,17 @@ def check_output_folder(path, what: str = "output folder") -> Path:
     return folder
 
 
-def atomic_write(path, write: Callable[[BinaryIO], None], what: str = "output file") -> Path:
-    """Write a file atomically: ``write(handle)`` fills a binary temporary file in the same folder,
-    which is flushed, fsynced and renamed over ``path``. On any failure (including
-    KeyboardInterrupt) the temporary file is removed and ``path`` is left as it was; OS errors
-    (disk full, read-only file system) become :class:`OutputFileError`."""
-    target = check_output_path(path, what)
+def _new_mode(target: Path) -> int:
+    """The permissions of the file that replaces ``target``: its own, or a new file's."""
+    try:
+        return stat.S_IMODE(target.stat().st_mode)
+    except FileNotFoundError:
+        return 0o666 & ~_umask()
+
+
+def _write_temporary(target: Path, write: Callable[[BinaryIO], None], what: str) -> str:
+    """A temporary file next to ``target``, filled by ``write``, flushed, synced and given the
+    final permissions; its name. Removed again if anything fails."""
     folder = str(target.parent)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
@@ -105,17 +133,51 @@ def atomic_write(path, write: Callable[[BinaryIO], None], what: str = "output fi
             write(handle)
             handle.flush()
             os.fsync(handle.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())
-        check_output_path(target, what)  # still absent or regular (not replaced by a device meanwhile)
-        os.replace(tmp, target)
-    except BaseException as e:
+        os.chmod(tmp, _new_mode(target))
+    except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        raise
+    return tmp
+
+
+def atomic_write(path, write: Callable[[BinaryIO], None], what: str = "output file") -> Path:
+    """Write a file atomically: ``write(handle)`` fills a binary temporary file in the same folder,
+    which is flushed, fsynced and renamed over ``path``. On any failure (including
+    KeyboardInterrupt) the temporary file is removed and ``path`` is left as it was; OS errors
+    (disk full, read-only file system) become :class:`OutputFileError`."""
+    return atomic_write_all([(path, write)], what)[0]
+
+
+def atomic_write_all(files, what: str = "output file") -> list[Path]:
+    """Write several files as one: ``files`` is a list of (path, write); every target is checked
+    (:func:`check_output_path`), every temporary file written and synced, and only then is each
+    renamed over its target. A failure before the renames (a full disk, an error in a ``write``,
+    Ctrl-C) removes the temporary files and leaves every target as it was."""
+    targets = [check_output_path(path, what) for path, _ in files]
+    resolved = [t.parent.resolve() / t.name for t in targets]
+    if len(set(resolved)) < len(resolved):
+        raise OutputFileError(f"{what}: the same file is named twice in {[str(t) for t in targets]}")
+    temporary: list[str] = []
+    current = targets[0] if targets else Path()
+    try:
+        for target, (_, write) in zip(targets, files, strict=True):
+            current = target
+            temporary.append(_write_temporary(target, write, what))
+        for target in targets:  # still absent or regular (not replaced by a device or a link meanwhile)
+            check_output_path(target, what)
+        for tmp, target in zip(temporary, targets, strict=True):
+            current = target
+            os.replace(tmp, target)
+    except BaseException as e:
+        for tmp in temporary:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
         if isinstance(e, OSError) and not isinstance(e, OutputFileError):
             reason = "the disk is full" if e.errno in (errno.ENOSPC, errno.EDQUOT) else (e.strerror or str(e))
-            raise OutputFileError(f"could not write {what} {target}: {reason}", str(target)) from e
+            raise OutputFileError(f"could not write {what} {current}: {reason}", str(current)) from e
         raise
-    return target
+    return targets
 
 
 def atomic_write_text(path, text: str, what: str = "output file") -> Path:
