@@ -128,6 +128,42 @@ def _good_run_file(capsys, folder):
     return good, good.read_bytes()
 
 
+def _inputs(folder):
+    urdf = folder / "robot.urdf"
+    urdf.write_bytes(SPATIAL_3R.read_bytes())
+    spec = folder / "line.json"
+    spec.write_text(json.dumps({"kind": "line", "direction": [0, 1, 1]}))
+    csv = folder / "seam.csv"
+    csv.write_text("\n".join(f"{0.6 + 0.01 * i},{0.1 * i},{0.05 * i * i}" for i in range(8)) + "\n")
+    return urdf, spec, csv
+
+
+@pytest.mark.parametrize("which", ["SOURCE", "SPEC file", "spline points file", "hard link"])
+def test_the_out_file_is_never_an_input(capsys, tmp_path, which):
+    """--out naming SOURCE, the SPEC's .json file or a spline's CSV (also spelled another way, or
+    through a hard link) is refused before anything runs; the input is left as it was."""
+    urdf, spec, csv = _inputs(tmp_path)
+    path = ["--path", str(spec)]
+    out = {"SOURCE": urdf, "SPEC file": spec, "hard link": tmp_path / "link.urdf"}.get(which)
+    if which == "spline points file":
+        path, out = ["--path", f"spline points={csv}"], tmp_path / "sub" / ".." / "seam.csv"
+        (tmp_path / "sub").mkdir()
+    if which == "hard link":
+        os.link(urdf, out)
+    before = {f: f.read_bytes() for f in (urdf, spec, csv)}
+    code, stdout, err = run_cli(capsys, "track", urdf, *path, "--length", 0.05, "--quiet", "--out", out)
+    assert code == 2 and stdout == "" and "an input of this command" in err, err
+    assert ("SOURCE" if which == "hard link" else which) in err
+    assert {f: f.read_bytes() for f in (urdf, spec, csv)} == before
+
+
+def test_the_html_page_is_never_the_run_it_shows(capsys, tmp_path):
+    good, before = _good_run_file(capsys, tmp_path)
+    code, _, err = run_cli(capsys, "view", SPATIAL_3R, *LINE, "--run", good, "--html", tmp_path / "." / "good.npz")
+    assert code == 2 and "the --run file" in err, err
+    assert good.read_bytes() == before
+
+
 def test_a_read_only_run_file_is_refused_not_replaced(capsys, tmp_path):
     good, before = _good_run_file(capsys, tmp_path)
     good.chmod(0o444)

@@ -206,3 +206,14 @@ def test_a_replaced_file_keeps_its_permissions(tmp_path):
 def test_an_output_name_that_is_not_text_is_refused(name):
     with pytest.raises(OutputFileError, match=r"must be a file name \(str or pathlib.Path\)"):
         check_output_path(name)
+
+
+def test_the_not_input_check_sees_hard_links(tmp_path):
+    from tracker.files import check_not_input
+
+    source = tmp_path / "robot.urdf"
+    source.write_text("<robot/>")
+    os.link(source, tmp_path / "other.urdf")
+    with pytest.raises(OutputFileError, match="is SOURCE, an input"):
+        check_not_input(tmp_path / "other.urdf", {"SOURCE": source})
+    check_not_input(tmp_path / "new.npz", {"SOURCE": source, "missing": tmp_path / "nope"})

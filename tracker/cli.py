@@ -409,7 +409,7 @@ def _check_args(args) -> None:
     """Every number and output path checked before a chain is loaded or a run computed, so a bad
     argument costs nothing and a finished run is never lost to an unwritable file."""
     from .checks import check_order
-    from .files import check_output_folder, check_output_path
+    from .files import check_not_input, check_output_folder, check_output_path
 
     if getattr(args, "source", None) is not None:
         _check_source(args.source)
@@ -431,13 +431,31 @@ def _check_args(args) -> None:
         if folder.is_dir():  # its files too: no link, device, pipe or read-only file among them
             for name in REPRODUCE_FILES:
                 check_output_path(folder / name, "--out file")
+    inputs = _input_files(args)
     if args.command == "track" and args.out is not None:
         check_output_path(args.out, "--out file")
+        check_not_input(args.out, inputs, "--out file")
     if args.command == "view":
         if args.html is not None:
             check_output_path(args.html, "--html page")
+            check_not_input(args.html, inputs, "--html page")
         if args.run is not None:
             _check_run_file(args.run)
+
+
+def _input_files(args) -> dict:
+    """The files a command reads, {description: name}: SOURCE (a URDF file), the SPEC's .json file
+    and spline points file, and view's --run."""
+    from .spec import input_files
+
+    files = {}
+    if getattr(args, "source", None) is not None and os.path.isfile(args.source):
+        files["SOURCE"] = args.source
+    if getattr(args, "path", None) is not None:
+        files.update(input_files(args.path))
+    if getattr(args, "run", None) is not None:
+        files["the --run file"] = args.run
+    return files
 
 
 def _check_source(source: str) -> None:

@@ -1,10 +1,11 @@
 """Output files, safely: checked before a run starts, written atomically, never over a device,
-a link or a read-only file.
+a link, a read-only file or one of the command's own inputs.
 
 :func:`check_output_path` is called before any work, so a bad ``--out`` costs nothing; it refuses
 a folder, a device (/dev/full), a pipe or a socket, a symbolic link (a write would replace the
 link, or through it another file), and a read-only file (no write permission bit: even root
-does not replace it).
+does not replace it). :func:`check_not_input` refuses an output that is one of the inputs
+(the same file, also through a hard link).
 :func:`atomic_write` writes a temporary file in the target's own folder, flushes it to disk
 (``fsync``), then renames it over the target (``os.replace``, atomic on POSIX): a reader sees
 the old file or the new one, never half of one; an interrupted or failed write (disk full,
@@ -108,6 +109,25 @@ def check_output_folder(path, what: str = "output folder") -> Path:
     except OSError as e:
         raise OutputFileError(f"{what} {text[:200]} cannot be used: {e.strerror or e}", text) from e
     return folder
+
+
+def check_not_input(path, inputs: dict, what: str = "output file") -> None:
+    """Refuse an output ``path`` that is one of ``inputs`` ({description: path}; None or a missing
+    file is skipped): the same file, by name, through a link, or as a hard link. An
+    :class:`OutputFileError` names the input."""
+    text = _text(path)
+    for label, source in inputs.items():
+        if source is None:
+            continue
+        try:
+            same = os.path.samefile(text, source)
+        except (OSError, TypeError, ValueError):  # either one missing, or not a name
+            same = False
+        if same:
+            raise OutputFileError(
+                f"{what} {text} is {label}, an input of this command: it would be written over; give another name",
+                text,
+            )
 
 
 def _new_mode(target: Path) -> int:

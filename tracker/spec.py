@@ -113,7 +113,7 @@ def _read_text(spec) -> str:
     text = spec.strip()
     if len(text) > MAX_SPEC_CHARS:
         raise InvalidPathError(f"path SPEC has {len(text)} characters; at most {MAX_SPEC_CHARS}")
-    if text.lower().endswith(".json") and not text.startswith("{"):
+    if _names_json_file(text):
         file = FilePath(text)
         if not file.is_file():
             raise InvalidPathError(
@@ -130,6 +130,28 @@ def _read_text(spec) -> str:
         if not text.startswith("{"):
             raise InvalidPathError(f'path SPEC file {file} must hold one JSON object {{"kind": ...}}')
     return text
+
+
+def _names_json_file(text: str) -> bool:
+    return text.lower().endswith(".json") and not text.startswith("{")
+
+
+def input_files(spec) -> dict:
+    """The files a SPEC reads, {description: name}: its .json file and a spline's points file
+    (for a command that must not write over its own inputs). A SPEC that cannot be read gives
+    what it names so far (building it reports the error)."""
+    if not isinstance(spec, str):
+        return {}
+    files = {}
+    if _names_json_file(spec.strip()):
+        files["the SPEC file"] = spec.strip()
+    try:
+        data = parse(spec)
+    except InvalidPathError:
+        return files
+    if data.get("kind") == "spline" and isinstance(data.get("points"), str):
+        files["the spline points file"] = data["points"]
+    return files
 
 
 def parse(spec: str) -> dict:
