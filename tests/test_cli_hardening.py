@@ -128,6 +128,26 @@ def _good_run_file(capsys, folder):
     return good, good.read_bytes()
 
 
+def test_a_failed_run_never_replaces_a_good_run_file(capsys, tmp_path, monkeypatch):
+    """A run that exits 1 (it stopped at the error limit) is not saved: the good run file --out
+    names stays as it was, and the error line says so."""
+    import dataclasses
+
+    track_module = sys.modules["tracker.track"]  # the module (tracker.track is the function)
+    good, before = _good_run_file(capsys, tmp_path)
+    tracked = track_module.track
+
+    def failing(*args, **kwargs):
+        run = tracked(*args, **kwargs)
+        return dataclasses.replace(run, stop_reason="error limit", message="a step of 5 would break the error limit")
+
+    monkeypatch.setattr(track_module, "track", failing)
+    code, _, err = run_cli(capsys, "track", SPATIAL_3R, *LINE, "--length", 0.05, "--step", 5, "--quiet", "--out", good)
+    assert code == 1 and "not saved" in err, err
+    assert good.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["good.npz"]
+
+
 def _inputs(folder):
     urdf = folder / "robot.urdf"
     urdf.write_bytes(SPATIAL_3R.read_bytes())

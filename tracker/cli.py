@@ -239,12 +239,13 @@ def _cmd_track(args) -> int:
     print(run.summary())
     for w in run.warnings[:3]:
         print(f"warning: {w}")
+    if not run.kept_limit:  # a fixed step that would have broken the error limit: never a plain success
+        unsaved = f"; the run was not saved to {args.out}" if args.out else ""
+        print(f"tracker: error: {run.message}{unsaved}", file=sys.stderr)
+        return 1  # a failed run never replaces the file --out names (a good run, maybe)
     if args.out:
         run.save(args.out)
         print(f"saved {args.out}")
-    if not run.kept_limit:  # a fixed step that would have broken the error limit: never a plain success
-        print(f"tracker: error: {run.message}", file=sys.stderr)
-        return 1
     return 0
 
 
