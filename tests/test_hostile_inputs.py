@@ -10,6 +10,7 @@ import pytest
 from problems import PAPER_N, PAPER_Q0, PAPER_T, paper_chain, paper_helix
 
 import tracker as tk
+from tracker import spec as tk_spec
 
 
 @pytest.fixture(scope="module")
@@ -200,3 +201,32 @@ def test_checked_joint_vectors_have_the_kernels_layout(chain):
         assert not np.shares_memory(checked, given)
     usual = PAPER_Q0.copy()
     assert chain.check_q(usual) is usual
+
+
+# -- nothing raw: each of these is a named TrackerError saying what was wrong ----------------
+
+
+BIG = "1" + "0" * 400  # 401 digits: past float64 (OverflowError in float())
+HUGE = "1" + "0" * 5000  # past Python's 4300-digit limit on int parsing (ValueError)
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [
+        '{"kind": "line", "direction": [' + BIG + ", 0, 0]}",
+        '{"kind": "line", "direction": [' + HUGE + ", 0, 0]}",
+        '{"kind": "line", "direction": [1, 0, 0], "length": -' + HUGE + "}",
+        '{"kind": "parametric", "x": ' + BIG + ', "y": "t", "z": "0", "t": [0, 1]}',
+    ],
+    ids=["401 digits", "5001 digits", "negative 5001 digits", "401-digit expression"],
+)
+def test_json_numbers_too_long_for_float64_are_path_errors(spec):
+    with pytest.raises(tk.InvalidPathError, match=r"digits .*float64, at most 309 digits"):
+        tk_spec.build(spec, np.zeros(3))
+
+
+def test_a_309_digit_expression_number_is_a_path_error():
+    """10^309 - 1 has 309 digits, within the JSON limit, and still overflows float64."""
+    spec = {"kind": "parametric", "x": int("9" * 309), "y": "t", "z": "0", "t": [0, 1]}
+    with pytest.raises(tk.InvalidPathError, match="too large for float64"):
+        tk_spec.build(spec, np.zeros(3))

@@ -84,7 +84,13 @@ def compile_expression(text) -> Callable:
     """
     if not isinstance(text, str):
         if isinstance(text, (int, float, np.integer, np.floating)) and not isinstance(text, bool):
-            text = repr(float(text))
+            try:
+                text = repr(float(text))
+            except OverflowError:
+                raise InvalidPathError(
+                    f"an expression number has {len(str(abs(int(text))))} digits: too large for float64 (at most "
+                    "about 1.8e308); give a finite number"
+                ) from None
         else:
             raise InvalidPathError(f"an expression must be text or a number, got {type(text).__name__} {text!r:.80}")
     text = text.strip()

@@ -55,6 +55,22 @@ MAX_JSON_DEPTH = 4  # {"kind": ..., "tangent": [..]} is 2 deep
 SAMPLES = 9  # points of [t_min, t_max] where a parametric curve is checked finite
 
 
+#: the most digits of a whole number in a JSON SPEC: 10^309 is past float64's largest, 1.8e308
+MAX_INT_DIGITS = 309
+
+
+def _json_int(text: str) -> int:
+    """A JSON whole number, refused past MAX_INT_DIGITS digits: every number of a path is a float64,
+    and a longer one overflows it (400 digits: OverflowError) or Python's int parsing (4300: ValueError)."""
+    digits = len(text.lstrip("-"))
+    if digits > MAX_INT_DIGITS:
+        raise InvalidPathError(
+            f"a whole number in the JSON path SPEC has {digits} digits ({text[:12]}...): numbers are float64, "
+            f"at most {MAX_INT_DIGITS} digits (about 1.8e308); give a finite number"
+        )
+    return int(text)
+
+
 def _numbers(value, key: str) -> np.ndarray:
     """A flat list of finite numbers from ``"1,2,3"``, a number, or a JSON list of numbers."""
     if isinstance(value, (tuple, np.ndarray)):
@@ -159,7 +175,7 @@ def parse(spec: str) -> dict:
     text = _read_text(spec)
     if text.startswith("{"):
         try:
-            data = json.loads(text, parse_constant=lambda c: math.nan)
+            data = json.loads(text, parse_constant=lambda c: math.nan, parse_int=_json_int)
         except (json.JSONDecodeError, RecursionError) as e:
             raise InvalidPathError(f"path SPEC is not valid JSON: {str(e)[:200]}") from None
         if not isinstance(data, dict):
