@@ -230,3 +230,12 @@ def test_a_309_digit_expression_number_is_a_path_error():
     spec = {"kind": "parametric", "x": int("9" * 309), "y": "t", "z": "0", "t": [0, 1]}
     with pytest.raises(tk.InvalidPathError, match="too large for float64"):
         tk_spec.build(spec, np.zeros(3))
+
+
+@pytest.mark.parametrize("path", ["line direction=0,1,1", {"kind": "line", "direction": [0, 1, 1]}, None, 3.0])
+def test_speed_ratios_refuse_what_is_not_a_path(chain, path):
+    """A SPEC given where a path belongs (it was an AttributeError: 'str' object has no attribute
+    'closest') is an InvalidPathError naming the kinds and, for a SPEC, tracker.spec.build."""
+    with pytest.raises(tk.InvalidPathError, match="must be a tracker path") as caught:
+        tk.speed_ratios(chain, PAPER_Q0, path, 2)
+    assert ("tracker.spec.build" in str(caught.value)) == isinstance(path, (str, dict))

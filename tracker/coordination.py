@@ -57,7 +57,7 @@ from .leading import (
     singular_value_ratio,
 )
 from .paths import Path
-from .paths.base import check_s
+from .paths.base import check_path, check_s
 
 DWELL_RTOL = 1e-9  # σ_min/σ_max of the coordination matrix below this is a dwell
 NEAR_DWELL_CONDITION = 1e6  # a regular pose's coordination matrix above this condition number: a warning
@@ -372,6 +372,7 @@ def speed_ratios(
     """
     order = check_order(order)
     q0 = chain.check_q(q0, "q0", within_limits=True)
+    path = check_path(path)
     try:
         tol = float(tol)
     except (TypeError, ValueError) as e:

@@ -112,6 +112,23 @@ def check_derivative_order(order) -> int:
     return check_order(order)
 
 
+def check_path(path, name: str = "path") -> Path:
+    """A desired path: an instance of :class:`Path` (Helix, Line, FrenetPath, ...). A SPEC text or
+    dict is refused with the way to build one (:func:`tracker.spec.build`)."""
+    if isinstance(path, Path):
+        return path
+    hint = (
+        f"; a SPEC {'text' if isinstance(path, str) else 'dict'} is built into one by "
+        "tracker.spec.build(spec, point), point = chain.position(q0)"
+        if isinstance(path, (str, dict))
+        else ""
+    )
+    raise InvalidPathError(
+        f"{name} must be a tracker path (Helix, Circle, Line, FrenetPath, ParametricPath, SplinePath), got "
+        f"{type(path).__name__} {path!r:.80}{hint}"
+    )
+
+
 def check_point(point) -> np.ndarray:
     fast = type(point) is np.ndarray and point.shape == (3,) and point.dtype == np.float64
     if fast and math.isfinite(point[0] + point[1] + point[2]):
