@@ -11,6 +11,7 @@ from problems import PAPER_N, PAPER_Q0, PAPER_T, paper_chain, paper_helix
 
 import tracker as tk
 from tracker import spec as tk_spec
+from tracker.jets import Jet
 
 
 @pytest.fixture(scope="module")
@@ -239,3 +240,49 @@ def test_speed_ratios_refuse_what_is_not_a_path(chain, path):
     with pytest.raises(tk.InvalidPathError, match="must be a tracker path") as caught:
         tk.speed_ratios(chain, PAPER_Q0, path, 2)
     assert ("tracker.spec.build" in str(caught.value)) == isinstance(path, (str, dict))
+
+
+@pytest.mark.parametrize("name", [b"run.npz", 7, None])
+def test_saving_a_run_under_a_name_that_is_not_text_is_an_output_error(chain, helix, name):
+    run = tk.track(chain, PAPER_Q0, helix, order=2, length=0.02, error_limit=1e-4)
+    with pytest.raises(tk.OutputFileError, match="must be a file name"):
+        run.save(name)
+
+
+def _raising(error):
+    def function(t):
+        if error is RecursionError:
+            return function(t)
+        if error is ZeroDivisionError:
+            return [t, t, 1 / 0]
+        if error is KeyError:
+            return [{}["x"], t, t]
+        raise error("the user's own bug")
+
+    return function
+
+
+@pytest.mark.parametrize("error", [KeyError, RuntimeError, RecursionError, ZeroDivisionError])
+def test_a_user_function_that_raises_is_a_path_error(error):
+    """Whatever a user's curve or Frenet law raises becomes an InvalidPathError naming the
+    function, the error and the t where it happened (KeyError, RuntimeError and RecursionError
+    came out raw)."""
+    with pytest.raises(tk.InvalidPathError, match=rf"the function .*function raised {error.__name__} at t = ") as got:
+        tk.ParametricPath(_raising(error), (0.0, 1.0))
+    assert isinstance(got.value.__cause__, error)
+    with pytest.raises(tk.InvalidPathError, match=rf"raised {error.__name__}"):
+        tk.FrenetPath([0, 0, 0], PAPER_T, PAPER_N, curvature=lambda s: _raising(error)(s)[0] + 0.5)
+
+
+def test_a_user_function_that_fails_later_is_a_path_error():
+    """A curve that raises past t = 0.5 only on jets (after it was checked at its samples there
+    would be no raw error either): the path error names the t."""
+
+    def late(t):
+        if isinstance(t, Jet) and t.c[0] > 0.9:
+            raise KeyError("late")
+        return [t, t * t, 0 * t]
+
+    with pytest.raises(tk.InvalidPathError, match=r"raised KeyError at t = 0.9"):
+        path = tk.ParametricPath(late, (0.0, 1.0))
+        path.derivatives(path.s_range[1] * 0.999, 10)

@@ -134,7 +134,7 @@ class ParametricPath(ReparameterizedPath):
         try:
             with np.errstate(all="ignore"):  # a NaN goes to the checked route below
                 value = np.array(self.function(t), dtype=float)
-        except (TypeError, ValueError, ArithmeticError, AttributeError):
+        except Exception:  # whatever the function raises on a number: the jet route names it
             value = None
         if value is None or value.shape != (3,) or not math.isfinite(value[0] + value[1] + value[2]):
             return jet_values(self.function, t, 0, 3)[:, 0]  # the checked route names what is wrong

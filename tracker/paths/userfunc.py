@@ -17,6 +17,12 @@ def function_name(function: Callable) -> str:
     return getattr(function, "__qualname__", None) or repr(function)
 
 
+def _said(error: BaseException) -> str:
+    """An error's own words, short (a RecursionError's or a KeyError's may be long, or empty)."""
+    text = str(error) or repr(error)
+    return text if len(text) <= 200 else text[:200] + " ..."
+
+
 def jet_values(function: Callable, t: float, order: int, count: int) -> np.ndarray:
     """The normalized Taylor coefficients at t of the ``count`` values ``function`` returns,
     shape (count, order+1). A function that cannot be evaluated on a jet, or returns the wrong
@@ -25,11 +31,16 @@ def jet_values(function: Callable, t: float, order: int, count: int) -> np.ndarr
     try:
         with np.errstate(all="ignore"):  # a NaN is reported below, by name
             value = function(jets.Jet.variable(float(t), order))
-    except (TrackerError, TypeError, ValueError, ArithmeticError, AttributeError) as e:
+    except (TrackerError, TypeError, ValueError, AttributeError) as e:
         raise InvalidPathError(
-            f"the function {name} cannot be evaluated on a Taylor series at t = {t:.6g} ({type(e).__name__}: {e}); "
-            f"write it with arithmetic and numpy functions (np.sin, np.exp, np.sqrt, ...), without comparisons or "
-            f"branches on t"
+            f"the function {name} cannot be evaluated on a Taylor series at t = {t:.6g} ({type(e).__name__}: "
+            f"{_said(e)}); write it with arithmetic and numpy functions (np.sin, np.exp, np.sqrt, ...), without "
+            f"comparisons or branches on t"
+        ) from e
+    except Exception as e:  # the user's own (ZeroDivisionError, KeyError, RecursionError, ...): named, not raw
+        raise InvalidPathError(
+            f"the function {name} raised {type(e).__name__} at t = {t:.6g}: {_said(e)}; a path function must "
+            "return its numbers for every t of its range"
         ) from e
     if count == 1 and not isinstance(value, (list, tuple, np.ndarray)):
         value = [value]
