@@ -286,3 +286,28 @@ def test_a_user_function_that_fails_later_is_a_path_error():
     with pytest.raises(tk.InvalidPathError, match=r"raised KeyError at t = 0.9"):
         path = tk.ParametricPath(late, (0.0, 1.0))
         path.derivatives(path.s_range[1] * 0.999, 10)
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"point": "abc"}, "point"),
+        ({"point": [1.0, 2.0]}, "point"),
+        ({"point": [np.nan, 0.0, 0.0]}, "point"),
+        ({"distance": None}, "distance"),
+        ({"distance": -1.0}, "distance"),
+        ({"distance": np.nan}, "distance"),
+        ({"distance": "0"}, "distance"),
+        ({"s": np.nan}, "s"),
+    ],
+)
+def test_a_malformed_closest_point_is_refused_when_made(chain, helix, change, field):
+    """A ClosestPoint made by hand for Tracker.step with a point that is not 3 finite numbers, a
+    distance that is not >= 0 or a non-finite s: an InvalidParameterError naming the field (a
+    string point was a raw TypeError deep in the step)."""
+    near = helix.closest(chain.position(PAPER_Q0))
+    fields = {"s": near.s, "point": near.point, "distance": near.distance, **change}
+    with pytest.raises(tk.InvalidParameterError, match=f"ClosestPoint.{field}"):
+        tk.ClosestPoint(**fields)
+    made = tk.ClosestPoint(near.s, near.point.tolist(), np.float32(near.distance))
+    assert made.point.dtype == np.float64 and type(made.distance) is float

@@ -24,11 +24,46 @@ _UNIT_TOL = 1e-6
 
 @dataclass(frozen=True)
 class ClosestPoint:
-    """Nearest point of a path: its arc length ``s``, position ``point`` and ``distance`` [m]."""
+    """Nearest point of a path: its arc length ``s``, position ``point`` and ``distance`` [m].
+
+    Checked when made: ``s`` a finite arc length, ``point`` three finite numbers (kept as a float
+    array), ``distance`` a number >= 0 (inf for a point too far to measure); else an
+    :class:`InvalidParameterError` naming the field (one made by hand for ``Tracker.step`` is
+    refused there, not deep in a step)."""
 
     s: float
     point: np.ndarray
     distance: float
+
+    def __post_init__(self):
+        point, distance = self.point, self.distance
+        usual = type(point) is np.ndarray and point.shape == (3,) and point.dtype == np.float64
+        if not (usual and math.isfinite(point[0] + point[1] + point[2])):
+            try:
+                point = vector(point, "point")
+            except InvalidPathError as e:
+                raise InvalidParameterError(
+                    f"ClosestPoint.point must be 3 finite numbers (the path's point at s), got {self.point!r:.80}",
+                    "point",
+                    self.point,
+                ) from e
+            object.__setattr__(self, "point", point)
+        object.__setattr__(self, "s", check_s(self.s, "ClosestPoint.s"))
+        if type(distance) is not float:
+            number = isinstance(distance, (int, float, np.integer, np.floating))
+            if isinstance(distance, (bool, str, bytes)) or not number:
+                raise InvalidParameterError(
+                    f"ClosestPoint.distance must be a distance >= 0 [m], got {distance!r:.80} of type "
+                    f"{type(distance).__name__}",
+                    "distance",
+                    distance,
+                )
+            distance = float(distance)
+            object.__setattr__(self, "distance", distance)
+        if not distance >= 0.0:
+            raise InvalidParameterError(
+                f"ClosestPoint.distance must be a distance >= 0 [m], got {distance!r}", "distance", distance
+            )
 
 
 def real(value, name: str, unit: str = "") -> float:
