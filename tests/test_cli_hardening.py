@@ -7,6 +7,7 @@ import stat
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from problems import SPATIAL_3R
 
@@ -248,3 +249,15 @@ def test_reproduce_keeps_its_folder_consistent(capsys, tmp_path, monkeypatch):
     after = {p.name: p.read_bytes() for p in out.iterdir()}
     assert code == 0 and sorted(after) == sorted(before)
     assert after["fig2_generated_paths.png"] != before["fig2_generated_paths.png"]  # another λ step
+
+
+def test_view_of_a_run_file_missing_arrays_is_one_line(capsys, tmp_path):
+    """A zip holding the five arrays the CLI once looked for, but not the rest of a run (it was a
+    raw KeyError from TrackResult.load): one line naming what it lacks."""
+    good, _ = _good_run_file(capsys, tmp_path)
+    partial = tmp_path / "partial.npz"
+    with np.load(good) as arrays:
+        np.savez(partial, **{k: arrays[k] for k in ("q", "s", "ratios", "lambdas", "arc_length_rates")})
+    code, out, err = run_cli(capsys, "view", SPATIAL_3R, *LINE, "--run", partial, "--html", tmp_path / "page.html")
+    assert code == 2 and out == "" and len(err.splitlines()) == 1
+    assert "--run: run file" in err and "it lacks ['points', 'errors'" in err, err

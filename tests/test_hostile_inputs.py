@@ -3,6 +3,7 @@ says what was wrong, and no array or list handed back to the user is shared with
 
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
@@ -311,3 +312,34 @@ def test_a_malformed_closest_point_is_refused_when_made(chain, helix, change, fi
         tk.ClosestPoint(**fields)
     made = tk.ClosestPoint(near.s, near.point.tolist(), np.float32(near.distance))
     assert made.point.dtype == np.float64 and type(made.distance) is float
+
+
+def test_a_damaged_run_file_is_a_run_file_error(chain, helix, tmp_path):
+    """TrackResult.load on a truncated zip (BadZipFile or EOFError), a zip missing a run's arrays
+    (KeyError), one array (.npy), a text file, a folder or no file: RunFileError saying which."""
+    run = tk.track(chain, PAPER_Q0, helix, order=2, length=0.02, error_limit=1e-4)
+    good = tmp_path / "good.npz"
+    run.save(good)
+    data = good.read_bytes()
+    (tmp_path / "truncated.npz").write_bytes(data[: len(data) // 2])
+    (tmp_path / "tail.npz").write_bytes(data[:-30])
+    with np.load(good) as arrays:
+        kept = ("q", "s", "ratios", "lambdas", "arc_length_rates")  # what the CLI once checked for
+        np.savez(tmp_path / "partial.npz", **{k: arrays[k] for k in kept})
+        np.savez(tmp_path / "mismatched.npz", **{**{k: arrays[k] for k in arrays.files}, "points": np.zeros((1, 3))})
+    np.save(tmp_path / "one.npy", np.zeros(3))
+    (tmp_path / "text.npz").write_text("hello")
+    expected = {
+        "truncated.npz": "damaged",
+        "tail.npz": "damaged",
+        "partial.npz": "it lacks ['points', 'errors'",
+        "mismatched.npz": "do not fit together",
+        "one.npy": "holds one array",
+        "text.npz": "not a run saved by",
+        ".": "not a regular file",
+        "missing.npz": "no such file",
+    }
+    for name, words in expected.items():
+        with pytest.raises(tk.RunFileError, match=re.escape(words)):
+            tk.TrackResult.load(tmp_path / name)
+    assert tk.TrackResult.load(good).n_steps == run.n_steps

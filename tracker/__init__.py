@@ -16,6 +16,7 @@ from .exceptions import (
     OutputFileError,
     PathNotTrackableError,
     PointNotOnPathError,
+    RunFileError,
     TrackerError,
     ViewerError,
 )
@@ -47,6 +48,7 @@ __all__ = [
     "Path",
     "PathNotTrackableError",
     "PointNotOnPathError",
+    "RunFileError",
     "SpeedRatios",
     "SplinePath",
     "TrackResult",

@@ -14,7 +14,6 @@ import os
 import signal
 import sys
 import warnings
-import zipfile
 from pathlib import Path as FilePath
 
 import numpy as np
@@ -388,7 +387,6 @@ def build_parser() -> argparse.ArgumentParser:
 # -- argument checks before any work ------------------------------------------------------
 
 STEP_DEGREES_RANGE = (1e-4, 10.0)  # [deg] reproduce's λ sampling: 1.1 million to 11 samples per order
-_RUN_ARRAYS = ("q", "s", "ratios", "lambdas", "arc_length_rates")
 
 
 def _number(
@@ -477,18 +475,14 @@ def _check_source(source: str) -> None:
 
 
 def _check_run_file(path: str) -> None:
-    """A saved run (.npz from `tracker track --out`): a readable zip holding the run's arrays."""
-    file = FilePath(path)
-    if not file.is_file():
-        raise InvalidParameterError(f"--run {path}: no such file (give a run saved by `tracker track --out`)")
+    """A saved run (.npz from `tracker track --out`) that TrackResult.load reads (RunFileError)."""
+    from .exceptions import RunFileError
+    from .result import TrackResult
+
     try:
-        with zipfile.ZipFile(file) as archive:
-            names = {n.removesuffix(".npy") for n in archive.namelist()}
-    except (zipfile.BadZipFile, OSError) as e:
-        raise InvalidParameterError(f"--run {path} is not a run saved by `tracker track --out` ({e})") from e
-    missing = [a for a in _RUN_ARRAYS if a not in names]
-    if missing:
-        raise InvalidParameterError(f"--run {path} is not a tracked run: it lacks {missing}")
+        TrackResult.load(path)
+    except RunFileError as e:
+        raise RunFileError(f"--run: {e}", e.path) from e
 
 
 def _one_line(error: BaseException) -> str:

@@ -87,6 +87,15 @@ class OutputFileError(TrackerError):
         self.path = path
 
 
+class RunFileError(TrackerError):
+    """A saved run (.npz) cannot be read back: no such file, not a zip of arrays, truncated, or
+    without the arrays :meth:`tracker.TrackResult.save` writes; ``path`` is the file."""
+
+    def __init__(self, message: str, path: str = ""):
+        super().__init__(message)
+        self.path = path
+
+
 class ViewerError(TrackerError):
     """The Meshcat viewer could not be started or fed (its server did not come up, a mesh is missing)."""
 

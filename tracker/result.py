@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
+import os
+import zipfile
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .exceptions import RunFileError
 from .files import atomic_write
 
 STOP_REASONS = ("end of path", "joint limit", "unreachable", "error limit", "max steps", "interrupted")
 _ARRAYS = ("q", "points", "s", "errors", "leading", "lambdas", "ratios", "arc_length_rates", "max_ratios")
+_META = ("joint_names", "order", "step", "error_limit", "stop_reason", "message", "retries", "warnings")
+#: every array a saved run holds (:meth:`TrackResult.save`)
+RUN_KEYS = _ARRAYS + _META
+_SAVED_BY = "a run saved by `tracker track --out` or TrackResult.save"
 
 
 @dataclass
@@ -93,16 +100,65 @@ class TrackResult:
 
     @classmethod
     def load(cls, path) -> TrackResult:
-        with np.load(path, allow_pickle=False) as data:
-            step = float(data["step"])
-            return cls(
-                joint_names=[str(n) for n in data["joint_names"]],
-                order=int(data["order"]),
-                step=None if np.isnan(step) else step,
-                error_limit=float(data["error_limit"]),
-                **{k: data[k] for k in _ARRAYS},
-                stop_reason=str(data["stop_reason"]),
-                message=str(data["message"]),
-                warnings=[str(w) for w in data["warnings"]],
-                retries=int(data["retries"]),
+        """A run saved by :meth:`save`. A file that is missing, not a zip of arrays, truncated, or
+        without the arrays a run holds (:data:`RUN_KEYS`), or whose arrays do not fit together, is a
+        :class:`RunFileError` saying which."""
+        try:
+            name = os.fspath(path)
+        except TypeError:
+            name = None
+        if not isinstance(name, str):
+            raise RunFileError(f"a run file name must be text (str or pathlib.Path), got {type(path).__name__}")
+        if not os.path.isfile(name):
+            what = "is not a regular file" if os.path.exists(name) else "no such file"
+            raise RunFileError(f"run file {name}: {what}; give {_SAVED_BY}", name)
+        try:
+            data = np.load(name, allow_pickle=False)
+            if not hasattr(data, "files"):  # a single .npy array
+                raise RunFileError(f"run file {name} holds one array, not a run: give {_SAVED_BY}", name)
+            with data:
+                return cls._from_arrays(name, data)
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, IndexError, TypeError) as e:
+            raise RunFileError(
+                f"run file {name} is not {_SAVED_BY} (or it is damaged): {type(e).__name__}: {str(e)[:200]}", name
+            ) from e
+
+    @classmethod
+    def _from_arrays(cls, name: str, data) -> TrackResult:
+        missing = [k for k in RUN_KEYS if k not in data.files]
+        if missing:
+            raise RunFileError(
+                f"run file {name} is not a tracked run: it lacks {missing} (a run holds {list(RUN_KEYS)}; give "
+                f"{_SAVED_BY})",
+                name,
             )
+        step = float(data["step"])
+        run = cls(
+            joint_names=[str(n) for n in data["joint_names"]],
+            order=int(data["order"]),
+            step=None if np.isnan(step) else step,
+            error_limit=float(data["error_limit"]),
+            **{k: data[k] for k in _ARRAYS},
+            stop_reason=str(data["stop_reason"]),
+            message=str(data["message"]),
+            warnings=[str(w) for w in data["warnings"]],
+            retries=int(data["retries"]),
+        )
+        poses, n = len(run.q), len(run.joint_names)
+        shapes = {
+            "q": (run.q.shape, (poses, n)),
+            "points": (run.points.shape, (poses, 3)),
+            "s": (run.s.shape, (poses,)),
+            "errors": (run.errors.shape, (poses,)),
+            "lambdas": (run.lambdas.shape, (poses - 1,)),
+            "leading": (run.leading.shape, (poses - 1,)),
+        }
+        wrong = {k: got for k, (got, want) in shapes.items() if got != want}
+        if run.q.ndim != 2 or poses < 1 or wrong:
+            raise RunFileError(
+                f"run file {name}: its arrays do not fit together ({wrong or {'q': run.q.shape}}; a run of {n} "
+                f"joints and k steps has q ({poses}, {n}), points ({poses}, 3), s and errors ({poses},), "
+                "lambdas and leading (k,) = (poses - 1,))",
+                name,
+            )
+        return run
