@@ -14,6 +14,9 @@ from tracker.spec import build
 
 T, N = np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])
 
+_U = np.linspace(0.0, 1.0, 10)
+_POINTS = np.c_[_U, np.sin(_U), 0.1 * _U]
+
 BAD = {
     "helix rise nan": (lambda: tk.Helix([0, 0, 0], 0.5, math.nan), "rise"),
     "helix turns 0": (lambda: tk.Helix([0, 0, 0], 0.5, 0.1, turns=0), "turns"),
@@ -39,6 +42,11 @@ BAD = {
     "parametric returns a string": (lambda: tk.ParametricPath(lambda t: "abc", (0, 1)), "3 numbers"),
     "parametric branches on t": (lambda: tk.ParametricPath(lambda t: [t if t > 0 else -t, t, t], (0, 1)), "<lambda>"),
     "parametric not callable": (lambda: tk.ParametricPath([1, 2, 3], (0, 1)), "callable"),
+    "spline complex points": (lambda: tk.SplinePath(_POINTS + 1e-3j), "complex numbers"),
+    "spline string points": (lambda: tk.SplinePath(_POINTS.astype(str)), "strings"),
+    "spline points at 1e300": (lambda: tk.SplinePath(_POINTS * 1e300), r"within ±1e\+150 m"),
+    "line complex direction": (lambda: tk.Line([0, 0, 0], [1 + 1j, 0, 0]), "complex numbers"),
+    "helix boolean center": (lambda: tk.Helix([True, False, True], 0.5, 0.1), "booleans"),
 }
 
 
@@ -163,3 +171,12 @@ def test_a_tight_frenet_curve_integrates_only_what_is_asked():
     with pytest.raises(InvalidParameterError, match="beyond what a FrenetPath integrates"):
         tk.FrenetPath([0, 0, 0], T, N, curvature=[1e4], s_range=(0.0, 10.0))
     assert time.perf_counter() - started < 10.0
+
+
+def test_points_far_out_are_not_said_to_coincide():
+    """Points at 1e300 overflowed their chords (inf <= 1e-12 inf) and were reported as coinciding:
+    they are refused for their size; distinct points at 1e140 m fit."""
+    with pytest.raises(InvalidPathError) as caught:
+        tk.SplinePath(_POINTS * 1e300)
+    assert "coincide" not in str(caught.value)
+    assert tk.SplinePath(_POINTS * 1e140).s_range[1] > 1e140

@@ -86,14 +86,29 @@ def positive(value, name: str, unit: str = "") -> float:
     return out
 
 
+def real_array(values, name: str, shape: str) -> np.ndarray:
+    """``values`` as a float64 array, refusing what a cast would change silently: complex numbers
+    (their imaginary part dropped), booleans and strings (numeric ones converted), as a chain's
+    joint vector does; ``shape`` says what is valid, for the message."""
+    if isinstance(values, (str, bytes)):
+        raise InvalidPathError(f"{name} must be {shape}, got the string {values!r:.80}")
+    try:
+        raw = np.asarray(values)
+    except (TypeError, ValueError) as e:  # ragged lists
+        raise InvalidPathError(f"{name} must be {shape}, got {values!r:.80}") from e
+    kinds = {"c": "complex numbers (a cast would drop their imaginary part)", "b": "booleans", "U": "strings"}
+    if raw.dtype.kind not in "iufO":
+        what = kinds.get(raw.dtype.kind, f"an array of {raw.dtype}")
+        raise InvalidPathError(f"{name} must be {shape} (real numbers), got {what}: {values!r:.80}")
+    try:
+        return np.array(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError) as e:  # objects: None, complex, ...
+        raise InvalidPathError(f"{name} must be {shape} (real numbers), got {values!r:.80}") from e
+
+
 def vector(v, name: str) -> np.ndarray:
     """Three finite numbers as a float array (3,)."""
-    if isinstance(v, (str, bytes)):
-        raise InvalidPathError(f"{name} must be 3 finite numbers, got the string {v!r}")
-    try:
-        arr = np.asarray(v, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as e:
-        raise InvalidPathError(f"{name} must be 3 finite numbers, got {v!r}") from e
+    arr = real_array(v, name, "3 finite numbers").reshape(-1)
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise InvalidPathError(f"{name} must be 3 finite numbers, got {v!r}")
     return arr

@@ -27,7 +27,11 @@ import numpy as np
 from ..exceptions import InvalidPathError
 from . import _kernels
 from .arclength import ReparameterizedPath
-from .base import real
+from .base import real, real_array
+
+#: the largest |coordinate| of a spline's points [m]: the fit squares distances, and 1e150² is
+#: past float64 (points at 1e300 were reported as coinciding, their chords overflowed)
+MAX_COORDINATE = 1e150
 
 
 class SplinePath(ReparameterizedPath):
@@ -43,14 +47,18 @@ class SplinePath(ReparameterizedPath):
         smoothing = real(smoothing, "smoothing", " [m²]")
         if smoothing < 0:
             raise InvalidPathError(f"smoothing must be >= 0 [m²], got {smoothing!r}")
-        try:
-            pts = np.asarray(points, dtype=float)
-        except (TypeError, ValueError) as e:
-            raise InvalidPathError(f"points must be an (N, 3) array of numbers, got {points!r}") from e
+        pts = real_array(points, "points", "an (N, 3) array of numbers [m]")
         if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] <= degree:
             raise InvalidPathError(f"points must be an (N, 3) array with N > degree = {degree}, got shape {pts.shape}")
         if not np.all(np.isfinite(pts)):
             raise InvalidPathError("points must be finite")
+        largest = float(np.max(np.abs(pts)))
+        if largest > MAX_COORDINATE:
+            i = int(np.argmax(np.max(np.abs(pts), axis=1)))
+            raise InvalidPathError(
+                f"point {i} has a coordinate of {largest:.3g} m: points lie within ±{MAX_COORDINATE:g} m (beyond, "
+                "the spline's fit squares them past float64)"
+            )
         chords = np.linalg.norm(np.diff(pts, axis=0), axis=1)
         if np.min(chords) <= 1e-12 * max(1.0, float(np.max(chords))):
             i = int(np.argmin(chords))
