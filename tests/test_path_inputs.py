@@ -180,3 +180,29 @@ def test_points_far_out_are_not_said_to_coincide():
         tk.SplinePath(_POINTS * 1e300)
     assert "coincide" not in str(caught.value)
     assert tk.SplinePath(_POINTS * 1e140).s_range[1] > 1e140
+
+
+BOUNDED = {
+    "line": lambda: tk.Line([0, 0, 0], [1, 0, 0], length=1.0),
+    "helix": lambda: tk.Helix([0, 0, 0], 0.5, 0.1, turns=1.0),
+    "frenet": lambda: tk.FrenetPath([0, 0, 0], T, N, [0.5], s_range=(-1.0, 1.0)),
+    "spline": lambda: tk.SplinePath(_POINTS),
+    "parametric": lambda: tk.ParametricPath(lambda t: [t, t * t, 0 * t], (0.0, 1.0)),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(BOUNDED))
+def test_a_bounded_path_refuses_arc_lengths_outside_its_range(kind):
+    """Every bounded path refuses s beyond its ends in the same words and error class — a bounded
+    Line, Helix(turns=...) and FrenetPath(s_range=...) extrapolated silently, where splines and
+    parametric curves refused — in derivatives, position and positions; its ends themselves (to
+    rounding) are inside."""
+    path = BOUNDED[kind]()
+    lo, hi = path.s_range
+    for s in (lo - 1e-3, hi + 1e-3 * (1 + hi)):
+        for call in (lambda: path.derivatives(s, 2), lambda: path.position(s), lambda: path.positions([lo, s])):
+            with pytest.raises(InvalidParameterError, match="is outside the path's arc length range"):
+                call()
+    for s in (lo, hi, hi * (1 + 1e-12)):
+        assert np.all(np.isfinite(path.derivatives(s, 2)))
+    assert path.positions(np.linspace(lo, hi, 5)).shape == (5, 3)

@@ -163,7 +163,11 @@ class Helix(Path):
         return out
 
     def positions(self, s) -> np.ndarray:
-        return self._along(np.ravel(np.asarray(s, dtype=float)), 0)[0]
+        s = np.ravel(np.asarray(s, dtype=float))
+        if len(s):  # inside s_range, as Path.positions checks each
+            self._check_in_range(float(np.min(s)))
+            self._check_in_range(float(np.max(s)))
+        return self._along(s, 0)[0]
 
     def distances(self, points: np.ndarray, s_guess: np.ndarray, iterations: int = 30) -> tuple[np.ndarray, np.ndarray]:
         """Vectorized local closest points: Newton on |R(s) - X|² from each guess, for many

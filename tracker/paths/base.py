@@ -195,8 +195,9 @@ class Path:
     max_order: int | None = None
 
     def derivatives(self, s: float, order: int) -> np.ndarray:
-        """R, R', …, R^(order) at arc length ``s``, shape (order+1, 3)."""
-        s = check_s(s)
+        """R, R', …, R^(order) at arc length ``s``, shape (order+1, 3); ``s`` outside a bounded
+        ``s_range`` is an :class:`InvalidParameterError` (never an extrapolation)."""
+        s = self._check_in_range(check_s(s))
         order = check_derivative_order(order)
         if self.max_order is not None and order > self.max_order:
             raise InvalidOrderError(self._order_message(order))
@@ -204,6 +205,19 @@ class Path:
 
     def _order_message(self, order: int) -> str:
         return f"this path has derivatives up to order {self.max_order}, asked for {order}"
+
+    def _check_in_range(self, s: float) -> float:
+        """``s`` itself, if it lies in ``s_range`` (to 1e-9 of its ends' size: the rounding of an
+        end computed elsewhere), else an :class:`InvalidParameterError` naming the range."""
+        lo, hi = self.s_range
+        if lo == -math.inf and hi == math.inf:
+            return s
+        slack = 1e-9 * (1.0 + max(abs(v) for v in (lo, hi) if math.isfinite(v)))
+        if not lo - slack <= s <= hi + slack:
+            raise InvalidParameterError(
+                f"s = {s!r} is outside the path's arc length range [{lo:.6g}, {hi:.6g}] m", "s", s
+            )
+        return s
 
     def closest(self, point, s_guess: float | None = None) -> ClosestPoint:
         """The point of the path nearest to ``point``; ``s_guess`` (an arc length near the answer,
@@ -222,11 +236,11 @@ class Path:
         raise NotImplementedError
 
     def position(self, s: float) -> np.ndarray:
-        return self._derivatives(check_s(s), 0)[0]
+        return self._derivatives(self._check_in_range(check_s(s)), 0)[0]
 
     def positions(self, s) -> np.ndarray:
         """R at each arc length of an array, shape (len, 3)."""
-        return np.array([self._derivatives(check_s(float(v)), 0)[0] for v in np.ravel(s)]).reshape(-1, 3)
+        return np.array([self.position(float(v)) for v in np.ravel(s)]).reshape(-1, 3)
 
     def frenet(self, s: float) -> tuple[np.ndarray, np.ndarray, float]:
         """Unit tangent T, principal normal N (zero where κ = 0) and curvature κ at s."""
