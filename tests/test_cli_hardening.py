@@ -40,7 +40,7 @@ def run_cli(capsys, *argv):
         (["view", SPATIAL_3R, *LINE, "--run", SPATIAL_3R], "not a run"),
         (["ratios", "x" * 5000, *LINE], "at most"),
         (["inspect", "y" * 300], "cannot be looked up"),
-        (["ratios", SPATIAL_3R, "--path", "nope.json"], "file not found"),
+        (["ratios", SPATIAL_3R, "--path", "nope.json"], "nope.json does not exist"),
     ],
 )
 def test_bad_arguments_are_one_line(capsys, argv, words):
@@ -261,3 +261,29 @@ def test_view_of_a_run_file_missing_arrays_is_one_line(capsys, tmp_path):
     code, out, err = run_cli(capsys, "view", SPATIAL_3R, *LINE, "--run", partial, "--html", tmp_path / "page.html")
     assert code == 2 and out == "" and len(err.splitlines()) == 1
     assert "--run: run file" in err and "it lacks ['points', 'errors'" in err, err
+
+
+def _special(folder, kind, name):
+    target = folder / name
+    if kind == "fifo":
+        os.mkfifo(target)
+    else:
+        target.mkdir()
+    return target
+
+
+@pytest.mark.parametrize("kind, words", [("fifo", "is a pipe (FIFO)"), ("folder", "is a folder")])
+@pytest.mark.parametrize("role", ["SOURCE", "SPEC file", "spline points file"])
+def test_an_input_that_is_a_pipe_or_a_folder_is_called_so(capsys, tmp_path, kind, words, role):
+    """A FIFO (which an open would wait on for ever) or a folder where an input file belongs is
+    called what it is — it was reported as "does not exist" — in one line, before it is opened."""
+    source, path = SPATIAL_3R, LINE
+    if role == "SOURCE":
+        source = _special(tmp_path, kind, "robot.urdf")
+    elif role == "SPEC file":
+        path = ["--path", str(_special(tmp_path, kind, "line.json"))]
+    else:
+        path = ["--path", f"spline points={_special(tmp_path, kind, 'seam.csv')}"]
+    code, out, err = run_cli(capsys, "ratios", source, *path)
+    assert code == 2 and out == "" and len(err.splitlines()) == 1
+    assert words in err and "does not exist" not in err, err

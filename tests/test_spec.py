@@ -127,7 +127,7 @@ def test_a_curve_that_is_not_finite_on_its_range(expr):
         ('{"kind": "line", "direction": ' + "[" * 50 + "1" + "]" * 50 + "}", "nested"),
         ("{" + '"a": {' * 2500 + "}" * 2501, "JSON"),
         ("[1, 2]", "key=value"),
-        ("missing-file.json", "file not found"),
+        ("missing-file.json", "missing-file.json does not exist"),
         ("x" * 30000, "characters"),
         ("parametric x=t y=0 z=0 t=1,0", "t_min < t_max"),
         ("parametric x=t y=0 z=0 t=0,1,2", "t_min < t_max"),

@@ -5,7 +5,8 @@ a link, a read-only file or one of the command's own inputs.
 a folder, a device (/dev/full), a pipe or a socket, a symbolic link (a write would replace the
 link, or through it another file), and a read-only file (no write permission bit: even root
 does not replace it). :func:`check_not_input` refuses an output that is one of the inputs
-(the same file, also through a hard link).
+(the same file, also through a hard link). :func:`input_problem` says why a file cannot be read
+(missing, a folder, a pipe, a device) before anything opens it.
 :func:`atomic_write` writes a temporary file in the target's own folder, flushes it to disk
 (``fsync``), then renames it over the target (``os.replace``, atomic on POSIX): a reader sees
 the old file or the new one, never half of one; an interrupted or failed write (disk full,
@@ -128,6 +129,29 @@ def check_not_input(path, inputs: dict, what: str = "output file") -> None:
                 f"{what} {text} is {label}, an input of this command: it would be written over; give another name",
                 text,
             )
+
+
+def input_problem(path) -> str | None:
+    """Why ``path`` cannot be read as an input file, in words ("does not exist", "is a folder",
+    "is a pipe (FIFO)", ...), or None for a regular file (also through a link). Checked before
+    opening: opening a FIFO waits for a writer for ever."""
+    try:
+        text = os.fspath(path)
+        info = os.stat(text)
+    except FileNotFoundError:
+        return "is a broken link" if os.path.islink(text) else "does not exist"
+    except (OSError, TypeError, ValueError) as e:  # a name too long, a loop of links, a NUL
+        return f"cannot be looked up ({getattr(e, 'strerror', None) or e})"
+    mode = info.st_mode
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return "is a folder, not a file"
+    if stat.S_ISFIFO(mode):
+        return "is a pipe (FIFO), not a regular file"
+    if stat.S_ISSOCK(mode):
+        return "is a socket, not a regular file"
+    return "is a device, not a regular file"
 
 
 def _new_mode(target: Path) -> int:

@@ -22,6 +22,7 @@ from .exceptions import (
     InvalidConfigurationError,
     JointSelectionError,
 )
+from .files import input_problem
 
 _REVOLUTE = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
 _CONTINUOUS = {"JointModelRUBX", "JointModelRUBY", "JointModelRUBZ", "JointModelRevoluteUnboundedUnaligned"}
@@ -79,9 +80,13 @@ def resolve_source(source) -> tuple[str, str, list[str]]:
     (:mod:`tracker.bundled`, e.g. ``"spatial_3r"``) or an example-robot-data name."""
     text = os.fspath(source)
     path = Path(text)
-    if path.suffix.lower() in {".urdf", ".xml"} or path.is_file():
-        if not path.is_file():
+    named_file = path.suffix.lower() in {".urdf", ".xml"} or (os.path.lexists(text) and not path.is_dir())
+    if named_file:
+        problem = input_problem(text)
+        if problem == "does not exist":
             raise ChainLoadError(f"URDF file not found: {text}")
+        if problem:
+            raise ChainLoadError(f"URDF file {text} {problem}; give a URDF file or a robot name")
         return text, str(path.resolve()), [str(path.resolve().parent)]
     bundled = bundled_urdf(text)
     if bundled is not None:

@@ -38,6 +38,7 @@ import numpy as np
 
 from .exceptions import InvalidPathError
 from .expressions import compile_curve, compile_expression
+from .files import input_problem
 from .paths import FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
 
 KINDS = {
@@ -131,9 +132,10 @@ def _read_text(spec) -> str:
         raise InvalidPathError(f"path SPEC has {len(text)} characters; at most {MAX_SPEC_CHARS}")
     if _names_json_file(text):
         file = FilePath(text)
-        if not file.is_file():
+        problem = input_problem(text)
+        if problem:
             raise InvalidPathError(
-                f"path SPEC file not found: {text[:200]} (a .json SPEC names a file holding one JSON object)"
+                f"path SPEC file {text[:200]} {problem} (a .json SPEC names a file holding one JSON object)"
             )
         if file.stat().st_size > MAX_SPEC_CHARS:
             raise InvalidPathError(
@@ -300,8 +302,9 @@ def _parametric(data: dict, point: np.ndarray) -> ParametricPath:
 def _spline(data: dict) -> SplinePath:
     """A SplinePath through the points of a CSV file (one point x,y,z a row; '#' comments)."""
     source = FilePath(str(data["points"]))
-    if not source.is_file():
-        raise InvalidPathError(f"spline points file {str(source)!r} does not exist (a CSV of x,y,z rows)")
+    problem = input_problem(source)
+    if problem:
+        raise InvalidPathError(f"spline points file {str(source)!r} {problem} (give a CSV of x,y,z rows)")
     try:
         points = np.loadtxt(source, delimiter=",", ndmin=2)
     except (OSError, ValueError) as e:
