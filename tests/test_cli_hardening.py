@@ -287,3 +287,24 @@ def test_an_input_that_is_a_pipe_or_a_folder_is_called_so(capsys, tmp_path, kind
     code, out, err = run_cli(capsys, "ratios", source, *path)
     assert code == 2 and out == "" and len(err.splitlines()) == 1
     assert words in err and "does not exist" not in err, err
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("0.1,0.2,0.3\nmy password is hunter2\n", "line 2: 1 comma-separated fields, a row needs 3"),
+        ("# seam\n0.1,0.2,0.3\n0.1,secret,0.3\n", "line 3: field 2 is not a number"),
+        ("\ufeffname,value,unit\n", "line 1: field 1 is not a number"),
+        (b"\xff\xfe secret \x00".decode("latin-1"), "line 1: not text (UTF-8)"),
+    ],
+)
+def test_a_bad_spline_file_is_named_by_line_not_echoed(capsys, tmp_path, text, words):
+    """The spline file's own text never reaches the message (any readable file could be named,
+    and the message may go to a log): the line number and what is wrong with it."""
+    csv = tmp_path / "seam.csv"
+    csv.write_bytes(text.encode("latin-1") if "\xff" in text else text.encode("utf-8"))
+    code, _, err = run_cli(capsys, "ratios", SPATIAL_3R, "--path", f"spline points={csv}")
+    assert code == 2 and words in err, err
+    said = err.replace(str(csv), "FILE")  # the file's name is said, of course
+    for secret in ("password", "hunter2", "secret", "name", "value"):
+        assert secret not in said

@@ -305,10 +305,7 @@ def _spline(data: dict) -> SplinePath:
     problem = input_problem(source)
     if problem:
         raise InvalidPathError(f"spline points file {str(source)!r} {problem} (give a CSV of x,y,z rows)")
-    try:
-        points = np.loadtxt(source, delimiter=",", ndmin=2)
-    except (OSError, ValueError) as e:
-        raise InvalidPathError(f"spline points file {str(source)!r} is not a CSV of x,y,z numbers: {e}") from e
+    points = _read_points(source)
     degree = _numbers(data.get("degree", 5), "degree")
     if degree.shape != (1,) or degree[0] != int(degree[0]):
         raise InvalidPathError(f"spline key 'degree' must be one whole number 1..5, got {data.get('degree')!r}")
@@ -316,3 +313,53 @@ def _spline(data: dict) -> SplinePath:
     if smoothing.shape != (1,):
         raise InvalidPathError(f"spline key 'smoothing' must be one number >= 0 [m²], got {data.get('smoothing')!r}")
     return SplinePath(points, degree=int(degree[0]), smoothing=float(smoothing[0]))
+
+
+#: the largest spline points file [bytes] (a million points of 3 numbers is ~60 MB)
+MAX_POINTS_BYTES = 100_000_000
+
+
+def _read_points(source: FilePath) -> np.ndarray:
+    """The rows x,y,z of a CSV file ('#' starts a comment; blank lines are skipped). An error names
+    the line and what is wrong with it, never its text (any readable file could be named here, and
+    the message may end up in a log)."""
+    where = f"spline points file {str(source)!r}"
+    try:
+        size = source.stat().st_size
+        if size > MAX_POINTS_BYTES:
+            raise InvalidPathError(f"{where} has {size} bytes; at most {MAX_POINTS_BYTES}")
+        raw = source.read_bytes()
+    except OSError as e:
+        raise InvalidPathError(f"{where} cannot be read: {e.strerror or type(e).__name__}") from e
+    rows = []
+    for number, line in enumerate(raw.split(b"\n"), start=1):
+        try:
+            text = line.decode("utf-8")
+        except UnicodeDecodeError:
+            raise InvalidPathError(f"{where}, line {number}: not text (UTF-8); give a CSV of x,y,z rows") from None
+        text = text.split("#", 1)[0].strip()
+        if not text:
+            continue
+        fields = text.split(",")
+        if len(fields) != 3:
+            raise InvalidPathError(
+                f"{where}, line {number}: {len(fields)} comma-separated fields, a row needs 3 (x,y,z numbers [m])"
+            )
+        try:
+            rows.append([float(f) for f in fields])
+        except ValueError:
+            bad = next(i for i, f in enumerate(fields, start=1) if not _is_number(f))
+            raise InvalidPathError(
+                f"{where}, line {number}: field {bad} is not a number (a row is x,y,z numbers [m])"
+            ) from None
+    if not rows:
+        raise InvalidPathError(f"{where} holds no rows; give a CSV of x,y,z rows")
+    return np.array(rows)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
