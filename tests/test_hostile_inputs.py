@@ -343,3 +343,12 @@ def test_a_damaged_run_file_is_a_run_file_error(chain, helix, tmp_path):
         with pytest.raises(tk.RunFileError, match=re.escape(words)):
             tk.TrackResult.load(tmp_path / name)
     assert tk.TrackResult.load(good).n_steps == run.n_steps
+
+
+@pytest.mark.parametrize("keyword", ["where=0", "out=None", "dtype=int"])
+def test_an_expression_call_with_a_keyword_is_refused(keyword):
+    """sin(t, where=0) has the one argument the grammar allows, and a keyword numpy would take
+    (where=0: the result left uninitialized); the compiled closure would silently drop it."""
+    spec = {"kind": "parametric", "x": f"0.3*sin(t, {keyword})", "y": "t", "z": "0", "t": [0, 1]}
+    with pytest.raises(tk.InvalidPathError, match=r"sin\(\) takes exactly one argument"):
+        tk_spec.build(spec, np.zeros(3))

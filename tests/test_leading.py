@@ -3,10 +3,11 @@ and solve as independent routes."""
 
 import numpy as np
 import pytest
-from problems import write_random_chain
+from problems import SPATIAL_3R, write_random_chain
 
 import tracker as tk
 from tracker.leading import (
+    DEAD_COLUMN_RTOL,
     SINGULAR_RTOL,
     SWITCH_SHARE,
     choose_leading,
@@ -81,6 +82,24 @@ def test_a_dead_column_never_leads():
         assert choose_leading(jac, t) != dead
 
 
+@pytest.mark.parametrize("size", [1e-7, 5e-7])
+def test_a_nearly_dead_column_never_leads_where_no_score_counts(size):
+    """Where no coordination matrix is regular, the least-squares rates decide, and a column
+    shorter than DEAD_COLUMN_RTOL of ‖J̃‖_F is left out there too: here its singular value
+    (``size``, above SINGULAR_RTOL) is kept by the least squares, which give it the largest rate
+    by far (T_x / size); leading with it would move P by rounding. The columns and T lie in one
+    plane, and joints 1 and 2 move P along the same line, so every score is zero."""
+    jac = np.array([[size, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.8, 0.5]])
+    t = np.array([1e-3, 0.0, 1.0]) / np.hypot(1e-3, 1.0)
+    assert size > SINGULAR_RTOL * np.linalg.norm(jac[:, 1:]) and size < DEAD_COLUMN_RTOL * np.linalg.norm(jac)
+    assert np.all(lead_scores(jac, t) == 0.0)
+    rates = np.abs(joint_rates(jac, t))
+    assert np.argmax(rates) == 0 and rates[0] > 1e3 * rates[1]
+    assert choose_leading(jac, t) == 1  # the faster of the live joints
+    batch = np.stack([jac, jac[:, [1, 0, 2]]])  # in a batch too, the dead one moved to index 1
+    np.testing.assert_array_equal(choose_leading(batch, np.stack([t, t])), [1, 0])
+
+
 def test_hysteresis_keeps_the_leader_until_half_the_best():
     """The leader is kept while its score is at least SWITCH_SHARE of the best one's."""
     scores = np.array([1.0, 0.6, 0.3])
@@ -100,3 +119,24 @@ def test_paper_pose_leads_with_the_fastest_joint():
     rates = np.linalg.solve(chain.jacobian(PAPER_Q0), PAPER_T)
     assert result.leading == chain.joint_names[int(np.argmax(np.abs(rates)))]
     assert np.abs(result.ratios[:, 0]).max() <= 1 + 1e-12
+
+
+def test_the_joint_whose_axis_carries_p_never_leads():
+    """P on joint1's axis (its Jacobian column vanishes) and a tangent half out of the plane the
+    other two columns span: leading with joint1, the coordination matrix [c2, c3, -T] would be
+    regular, and its score the largest by far — but joint1 does not move P. The compiled solve
+    leaves it out (a score of 0), and speed_ratios leads with another joint."""
+    from scipy.optimize import least_squares
+
+    chain = tk.load_chain(SPATIAL_3R)
+    q = least_squares(lambda q: chain.jacobian(q)[:, 0], [-1.6574, -2.6071, 1.6473], xtol=1e-15).x
+    jac = chain.jacobian(q)
+    assert np.linalg.norm(jac[:, 0]) < 1e-8 * np.linalg.norm(jac)
+    off = np.cross(jac[:, 1], jac[:, 2])
+    tangent = off / np.linalg.norm(off) + jac[:, 1] / np.linalg.norm(jac[:, 1])
+    tangent /= np.linalg.norm(tangent)
+    assert abs(np.linalg.det(np.c_[jac[:, 1], jac[:, 2], tangent])) > 0.5  # joint1's matrix: regular
+    assert lead_scores(jac, tangent)[0] == 0.0 and choose_leading(jac, tangent) != 0
+    normal = np.cross(tangent, [0.3, 0.1, 0.9])
+    path = tk.Helix.from_frenet(chain.position(q), tangent, normal / np.linalg.norm(normal), 0.5, 0.2)
+    assert tk.speed_ratios(chain, q, path, 3).leading != "joint1"

@@ -46,6 +46,9 @@ def test_the_subclasses_escape_runs_nothing(tmp_path):
         ("abs(t)", "only the listed functions"),
         ("sin(t, 2)", "exactly one argument"),
         ("sin(x=t)", "exactly one argument"),
+        ("sin(t, where=0)", "exactly one argument"),  # one argument, and a keyword numpy would take
+        ("exp(t, out=None)", "exactly one argument"),
+        ("sqrt(t, **{})", "exactly one argument"),
         ("'a'", "not a real number"),
         ("1j * t", "not a real number"),
         ("True", "not a real number"),
