@@ -100,6 +100,15 @@ def test_a_nearly_dead_column_never_leads_where_no_score_counts(size):
     np.testing.assert_array_equal(choose_leading(batch, np.stack([t, t])), [1, 0])
 
 
+def test_a_dead_column_never_leads_where_every_rate_is_zero():
+    """T off the range of J (every least-squares rate 0, no score counts): the choice falls on a
+    live joint, not on the first index, a dead one."""
+    jac = np.array([[1e-9, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.8, 0.5]])
+    t = np.array([0.0, 1.0, 0.0])
+    assert np.all(joint_rates(jac, t) == 0.0)
+    assert choose_leading(jac, t) != 0
+
+
 def test_hysteresis_keeps_the_leader_until_half_the_best():
     """The leader is kept while its score is at least SWITCH_SHARE of the best one's."""
     scores = np.array([1.0, 0.6, 0.3])

@@ -123,7 +123,9 @@ def choose_leading(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | Non
     js = scaled(np.asarray(jac, dtype=float), scale)
     norms = np.linalg.norm(js, axis=-2)
     frob = np.sqrt(np.sum(norms**2, axis=-1, keepdims=True))
-    rates = np.abs(joint_rates(js, tangent, None, rank)) * (norms > DEAD_COLUMN_RTOL * frob)
+    live = norms > DEAD_COLUMN_RTOL * frob
+    # a dead column never leads, also where every rate is zero (T off the Jacobian's range)
+    rates = np.where(live, np.abs(joint_rates(js, tangent, None, rank)), -1.0)
     out = np.where(decided, best, np.argmax(rates, axis=-1))
     return out if out.ndim else int(out)
 
