@@ -3,6 +3,7 @@ says what was wrong, and no array or list handed back to the user is shared with
 
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
@@ -10,6 +11,8 @@ import pytest
 from problems import PAPER_N, PAPER_Q0, PAPER_T, paper_chain, paper_helix
 
 import tracker as tk
+from tracker import spec as tk_spec
+from tracker.jets import Jet
 
 
 @pytest.fixture(scope="module")
@@ -200,3 +203,152 @@ def test_checked_joint_vectors_have_the_kernels_layout(chain):
         assert not np.shares_memory(checked, given)
     usual = PAPER_Q0.copy()
     assert chain.check_q(usual) is usual
+
+
+# -- nothing raw: each of these is a named TrackerError saying what was wrong ----------------
+
+
+BIG = "1" + "0" * 400  # 401 digits: past float64 (OverflowError in float())
+HUGE = "1" + "0" * 5000  # past Python's 4300-digit limit on int parsing (ValueError)
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [
+        '{"kind": "line", "direction": [' + BIG + ", 0, 0]}",
+        '{"kind": "line", "direction": [' + HUGE + ", 0, 0]}",
+        '{"kind": "line", "direction": [1, 0, 0], "length": -' + HUGE + "}",
+        '{"kind": "parametric", "x": ' + BIG + ', "y": "t", "z": "0", "t": [0, 1]}',
+    ],
+    ids=["401 digits", "5001 digits", "negative 5001 digits", "401-digit expression"],
+)
+def test_json_numbers_too_long_for_float64_are_path_errors(spec):
+    with pytest.raises(tk.InvalidPathError, match=r"digits .*float64, at most 309 digits"):
+        tk_spec.build(spec, np.zeros(3))
+
+
+def test_a_309_digit_expression_number_is_a_path_error():
+    """10^309 - 1 has 309 digits, within the JSON limit, and still overflows float64."""
+    spec = {"kind": "parametric", "x": int("9" * 309), "y": "t", "z": "0", "t": [0, 1]}
+    with pytest.raises(tk.InvalidPathError, match="too large for float64"):
+        tk_spec.build(spec, np.zeros(3))
+
+
+@pytest.mark.parametrize("path", ["line direction=0,1,1", {"kind": "line", "direction": [0, 1, 1]}, None, 3.0])
+def test_speed_ratios_refuse_what_is_not_a_path(chain, path):
+    """A SPEC given where a path belongs (it was an AttributeError: 'str' object has no attribute
+    'closest') is an InvalidPathError naming the kinds and, for a SPEC, tracker.spec.build."""
+    with pytest.raises(tk.InvalidPathError, match="must be a tracker path") as caught:
+        tk.speed_ratios(chain, PAPER_Q0, path, 2)
+    assert ("tracker.spec.build" in str(caught.value)) == isinstance(path, (str, dict))
+
+
+@pytest.mark.parametrize("name", [b"run.npz", 7, None])
+def test_saving_a_run_under_a_name_that_is_not_text_is_an_output_error(chain, helix, name):
+    run = tk.track(chain, PAPER_Q0, helix, order=2, length=0.02, error_limit=1e-4)
+    with pytest.raises(tk.OutputFileError, match="must be a file name"):
+        run.save(name)
+
+
+def _raising(error):
+    def function(t):
+        if error is RecursionError:
+            return function(t)
+        if error is ZeroDivisionError:
+            return [t, t, 1 / 0]
+        if error is KeyError:
+            return [{}["x"], t, t]
+        raise error("the user's own bug")
+
+    return function
+
+
+@pytest.mark.parametrize("error", [KeyError, RuntimeError, RecursionError, ZeroDivisionError])
+def test_a_user_function_that_raises_is_a_path_error(error):
+    """Whatever a user's curve or Frenet law raises becomes an InvalidPathError naming the
+    function, the error and the t where it happened (KeyError, RuntimeError and RecursionError
+    came out raw)."""
+    with pytest.raises(tk.InvalidPathError, match=rf"the function .*function raised {error.__name__} at t = ") as got:
+        tk.ParametricPath(_raising(error), (0.0, 1.0))
+    assert isinstance(got.value.__cause__, error)
+    with pytest.raises(tk.InvalidPathError, match=rf"raised {error.__name__}"):
+        tk.FrenetPath([0, 0, 0], PAPER_T, PAPER_N, curvature=lambda s: _raising(error)(s)[0] + 0.5)
+
+
+def test_a_user_function_that_fails_later_is_a_path_error():
+    """A curve that raises past t = 0.5 only on jets (after it was checked at its samples there
+    would be no raw error either): the path error names the t."""
+
+    def late(t):
+        if isinstance(t, Jet) and t.c[0] > 0.9:
+            raise KeyError("late")
+        return [t, t * t, 0 * t]
+
+    with pytest.raises(tk.InvalidPathError, match=r"raised KeyError at t = 0.9"):
+        path = tk.ParametricPath(late, (0.0, 1.0))
+        path.derivatives(path.s_range[1] * 0.999, 10)
+
+
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"point": "abc"}, "point"),
+        ({"point": [1.0, 2.0]}, "point"),
+        ({"point": [np.nan, 0.0, 0.0]}, "point"),
+        ({"distance": None}, "distance"),
+        ({"distance": -1.0}, "distance"),
+        ({"distance": np.nan}, "distance"),
+        ({"distance": "0"}, "distance"),
+        ({"s": np.nan}, "s"),
+    ],
+)
+def test_a_malformed_closest_point_is_refused_when_made(chain, helix, change, field):
+    """A ClosestPoint made by hand for Tracker.step with a point that is not 3 finite numbers, a
+    distance that is not >= 0 or a non-finite s: an InvalidParameterError naming the field (a
+    string point was a raw TypeError deep in the step)."""
+    near = helix.closest(chain.position(PAPER_Q0))
+    fields = {"s": near.s, "point": near.point, "distance": near.distance, **change}
+    with pytest.raises(tk.InvalidParameterError, match=f"ClosestPoint.{field}"):
+        tk.ClosestPoint(**fields)
+    made = tk.ClosestPoint(near.s, near.point.tolist(), np.float32(near.distance))
+    assert made.point.dtype == np.float64 and type(made.distance) is float
+
+
+def test_a_damaged_run_file_is_a_run_file_error(chain, helix, tmp_path):
+    """TrackResult.load on a truncated zip (BadZipFile or EOFError), a zip missing a run's arrays
+    (KeyError), one array (.npy), a text file, a folder or no file: RunFileError saying which."""
+    run = tk.track(chain, PAPER_Q0, helix, order=2, length=0.02, error_limit=1e-4)
+    good = tmp_path / "good.npz"
+    run.save(good)
+    data = good.read_bytes()
+    (tmp_path / "truncated.npz").write_bytes(data[: len(data) // 2])
+    (tmp_path / "tail.npz").write_bytes(data[:-30])
+    with np.load(good) as arrays:
+        kept = ("q", "s", "ratios", "lambdas", "arc_length_rates")  # what the CLI once checked for
+        np.savez(tmp_path / "partial.npz", **{k: arrays[k] for k in kept})
+        np.savez(tmp_path / "mismatched.npz", **{**{k: arrays[k] for k in arrays.files}, "points": np.zeros((1, 3))})
+    np.save(tmp_path / "one.npy", np.zeros(3))
+    (tmp_path / "text.npz").write_text("hello")
+    expected = {
+        "truncated.npz": "damaged",
+        "tail.npz": "damaged",
+        "partial.npz": "it lacks ['points', 'errors'",
+        "mismatched.npz": "do not fit together",
+        "one.npy": "holds one array",
+        "text.npz": "not a run saved by",
+        ".": "not a regular file",
+        "missing.npz": "no such file",
+    }
+    for name, words in expected.items():
+        with pytest.raises(tk.RunFileError, match=re.escape(words)):
+            tk.TrackResult.load(tmp_path / name)
+    assert tk.TrackResult.load(good).n_steps == run.n_steps
+
+
+@pytest.mark.parametrize("keyword", ["where=0", "out=None", "dtype=int"])
+def test_an_expression_call_with_a_keyword_is_refused(keyword):
+    """sin(t, where=0) has the one argument the grammar allows, and a keyword numpy would take
+    (where=0: the result left uninitialized); the compiled closure would silently drop it."""
+    spec = {"kind": "parametric", "x": f"0.3*sin(t, {keyword})", "y": "t", "z": "0", "t": [0, 1]}
+    with pytest.raises(tk.InvalidPathError, match=r"sin\(\) takes exactly one argument"):
+        tk_spec.build(spec, np.zeros(3))

@@ -14,7 +14,6 @@ import os
 import signal
 import sys
 import warnings
-import zipfile
 from pathlib import Path as FilePath
 
 import numpy as np
@@ -120,7 +119,31 @@ def _cmd_inspect(args) -> int:
     return 0
 
 
+def _json_safe(value, where: str, reasons: dict):
+    """``value`` with every non-finite number replaced by None (JSON has no Infinity or NaN: a
+    strict parser refuses them), and why recorded in ``reasons[where]``."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v, f"{where}.{k}" if where else k, reasons) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v, f"{where}[{i}]", reasons) for i, v in enumerate(value)]
+    if isinstance(value, (float, np.floating)) and not np.isfinite(value):
+        reasons[where] = f"{float(value)}: {_NON_FINITE.get(where, 'not a finite number')}"
+        return None
+    return value
+
+
+_NON_FINITE = {"condition": "the coordination matrix is singular at this pose (see warning)"}
+
+
 def _ratios_json(result) -> dict:
+    """The ratios as strict JSON: a non-finite number is null, its reason under "null_reasons"."""
+    reasons: dict = {}
+    data = _json_safe(_ratios_fields(result), "", reasons)
+    data["null_reasons"] = reasons
+    return data
+
+
+def _ratios_fields(result) -> dict:
     return {
         "joint_names": result.joint_names,
         "leading": result.leading,
@@ -143,7 +166,7 @@ def _cmd_ratios(args) -> int:
     q0 = _q0(args, chain)
     result = speed_ratios(chain, q0, _path(args, chain, q0), args.order, leading=args.leading)
     if args.json:
-        print(json.dumps(_ratios_json(result), indent=2))
+        print(json.dumps(_ratios_json(result), indent=2, allow_nan=False))
         return 0
     print(result.table())
     print(f"\nresidual {result.residual:.1e} m, condition number {result.condition:.3g}")
@@ -215,12 +238,13 @@ def _cmd_track(args) -> int:
     print(run.summary())
     for w in run.warnings[:3]:
         print(f"warning: {w}")
+    if not run.kept_limit:  # a fixed step that would have broken the error limit: never a plain success
+        unsaved = f"; the run was not saved to {args.out}" if args.out else ""
+        print(f"tracker: error: {run.message}{unsaved}", file=sys.stderr)
+        return 1  # a failed run never replaces the file --out names (a good run, maybe)
     if args.out:
         run.save(args.out)
         print(f"saved {args.out}")
-    if not run.kept_limit:  # a fixed step that would have broken the error limit: never a plain success
-        print(f"tracker: error: {run.message}", file=sys.stderr)
-        return 1
     return 0
 
 
@@ -264,18 +288,34 @@ def _cmd_view(args) -> int:
         return 0
 
 
+REPRODUCE_FILES = ("fig2_generated_paths.png", "fig3_tracking_error.png", "fig3_tracking_error.npz")
+
+
 def _cmd_reproduce(args) -> int:
+    """The table, then the three files, written together (:func:`tracker.files.atomic_write_all`):
+    each atomically, and none replaced unless all could be written."""
     from . import paper, plots
+    from .exceptions import OutputFileError
+    from .files import atomic_write_all
 
     out = FilePath(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     print(paper.comparison_table(paper.paper_ratios(args.order)))
     data = paper.generated_paths(step_degrees=args.step_degrees)
-    chain = paper.paper_chain()
-    fig2 = plots.figure2(data, paper.paper_helix(chain), out / "fig2_generated_paths.png")
-    fig3 = plots.figure3(data, out / "fig3_tracking_error.png")
-    np.savez(out / "fig3_tracking_error.npz", **{k: v for k, v in data.items() if not k.startswith("points")})
-    print(f"\nwrote {fig2}, {fig3} and {out / 'fig3_tracking_error.npz'}")
+    helix = paper.paper_helix(paper.paper_chain())
+    arrays = {k: v for k, v in data.items() if not k.startswith("points")}
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputFileError(f"--out folder {out} cannot be created: {e.strerror or e}", str(out)) from e
+    fig2, fig3, npz = atomic_write_all(
+        [
+            (out / REPRODUCE_FILES[0], lambda handle: plots.figure2(data, helix, handle)),
+            (out / REPRODUCE_FILES[1], lambda handle: plots.figure3(data, handle)),
+            (out / REPRODUCE_FILES[2], lambda handle: np.savez(handle, **arrays)),
+        ],
+        "--out file",
+    )
+    print(f"\nwrote {fig2}, {fig3} and {npz}")
     return 0
 
 
@@ -347,7 +387,6 @@ def build_parser() -> argparse.ArgumentParser:
 # -- argument checks before any work ------------------------------------------------------
 
 STEP_DEGREES_RANGE = (1e-4, 10.0)  # [deg] reproduce's λ sampling: 1.1 million to 11 samples per order
-_RUN_ARRAYS = ("q", "s", "ratios", "lambdas", "arc_length_rates")
 
 
 def _number(
@@ -369,7 +408,7 @@ def _check_args(args) -> None:
     """Every number and output path checked before a chain is loaded or a run computed, so a bad
     argument costs nothing and a finished run is never lost to an unwritable file."""
     from .checks import check_order
-    from .files import check_output_folder, check_output_path
+    from .files import check_not_input, check_output_folder, check_output_path
 
     if getattr(args, "source", None) is not None:
         _check_source(args.source)
@@ -387,14 +426,35 @@ def _check_args(args) -> None:
     _number(getattr(args, "length", None), "--length", "m")
     if args.command == "reproduce":
         _number(args.step_degrees, "--step-degrees", "deg", *STEP_DEGREES_RANGE, open_low=False)
-        check_output_folder(args.out, "--out folder")
+        folder = check_output_folder(args.out, "--out folder")
+        if folder.is_dir():  # its files too: no link, device, pipe or read-only file among them
+            for name in REPRODUCE_FILES:
+                check_output_path(folder / name, "--out file")
+    inputs = _input_files(args)
     if args.command == "track" and args.out is not None:
         check_output_path(args.out, "--out file")
+        check_not_input(args.out, inputs, "--out file")
     if args.command == "view":
         if args.html is not None:
             check_output_path(args.html, "--html page")
+            check_not_input(args.html, inputs, "--html page")
         if args.run is not None:
             _check_run_file(args.run)
+
+
+def _input_files(args) -> dict:
+    """The files a command reads, {description: name}: SOURCE (a URDF file), the SPEC's .json file
+    and spline points file, and view's --run."""
+    from .spec import input_files
+
+    files = {}
+    if getattr(args, "source", None) is not None and os.path.isfile(args.source):
+        files["SOURCE"] = args.source
+    if getattr(args, "path", None) is not None:
+        files.update(input_files(args.path))
+    if getattr(args, "run", None) is not None:
+        files["the --run file"] = args.run
+    return files
 
 
 def _check_source(source: str) -> None:
@@ -415,18 +475,14 @@ def _check_source(source: str) -> None:
 
 
 def _check_run_file(path: str) -> None:
-    """A saved run (.npz from `tracker track --out`): a readable zip holding the run's arrays."""
-    file = FilePath(path)
-    if not file.is_file():
-        raise InvalidParameterError(f"--run {path}: no such file (give a run saved by `tracker track --out`)")
+    """A saved run (.npz from `tracker track --out`) that TrackResult.load reads (RunFileError)."""
+    from .exceptions import RunFileError
+    from .result import TrackResult
+
     try:
-        with zipfile.ZipFile(file) as archive:
-            names = {n.removesuffix(".npy") for n in archive.namelist()}
-    except (zipfile.BadZipFile, OSError) as e:
-        raise InvalidParameterError(f"--run {path} is not a run saved by `tracker track --out` ({e})") from e
-    missing = [a for a in _RUN_ARRAYS if a not in names]
-    if missing:
-        raise InvalidParameterError(f"--run {path} is not a tracked run: it lacks {missing}")
+        TrackResult.load(path)
+    except RunFileError as e:
+        raise RunFileError(f"--run: {e}", e.path) from e
 
 
 def _one_line(error: BaseException) -> str:

@@ -38,6 +38,7 @@ import numpy as np
 
 from .exceptions import InvalidPathError
 from .expressions import compile_curve, compile_expression
+from .files import input_problem
 from .paths import FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
 
 KINDS = {
@@ -53,6 +54,22 @@ EXPRESSION_KEYS = {"x", "y", "z"}
 MAX_SPEC_CHARS = 20_000
 MAX_JSON_DEPTH = 4  # {"kind": ..., "tangent": [..]} is 2 deep
 SAMPLES = 9  # points of [t_min, t_max] where a parametric curve is checked finite
+
+
+#: the most digits of a whole number in a JSON SPEC: 10^309 is past float64's largest, 1.8e308
+MAX_INT_DIGITS = 309
+
+
+def _json_int(text: str) -> int:
+    """A JSON whole number, refused past MAX_INT_DIGITS digits: every number of a path is a float64,
+    and a longer one overflows it (400 digits: OverflowError) or Python's int parsing (4300: ValueError)."""
+    digits = len(text.lstrip("-"))
+    if digits > MAX_INT_DIGITS:
+        raise InvalidPathError(
+            f"a whole number in the JSON path SPEC has {digits} digits ({text[:12]}...): numbers are float64, "
+            f"at most {MAX_INT_DIGITS} digits (about 1.8e308); give a finite number"
+        )
+    return int(text)
 
 
 def _numbers(value, key: str) -> np.ndarray:
@@ -113,11 +130,12 @@ def _read_text(spec) -> str:
     text = spec.strip()
     if len(text) > MAX_SPEC_CHARS:
         raise InvalidPathError(f"path SPEC has {len(text)} characters; at most {MAX_SPEC_CHARS}")
-    if text.lower().endswith(".json") and not text.startswith("{"):
+    if _names_json_file(text):
         file = FilePath(text)
-        if not file.is_file():
+        problem = input_problem(text)
+        if problem:
             raise InvalidPathError(
-                f"path SPEC file not found: {text[:200]} (a .json SPEC names a file holding one JSON object)"
+                f"path SPEC file {text[:200]} {problem} (a .json SPEC names a file holding one JSON object)"
             )
         if file.stat().st_size > MAX_SPEC_CHARS:
             raise InvalidPathError(
@@ -132,12 +150,34 @@ def _read_text(spec) -> str:
     return text
 
 
+def _names_json_file(text: str) -> bool:
+    return text.lower().endswith(".json") and not text.startswith("{")
+
+
+def input_files(spec) -> dict:
+    """The files a SPEC reads, {description: name}: its .json file and a spline's points file
+    (for a command that must not write over its own inputs). A SPEC that cannot be read gives
+    what it names so far (building it reports the error)."""
+    if not isinstance(spec, str):
+        return {}
+    files = {}
+    if _names_json_file(spec.strip()):
+        files["the SPEC file"] = spec.strip()
+    try:
+        data = parse(spec)
+    except InvalidPathError:
+        return files
+    if data.get("kind") == "spline" and isinstance(data.get("points"), str):
+        files["the spline points file"] = data["points"]
+    return files
+
+
 def parse(spec: str) -> dict:
     """A SPEC string (text form, JSON object, or .json file name) → a dict with "kind"."""
     text = _read_text(spec)
     if text.startswith("{"):
         try:
-            data = json.loads(text, parse_constant=lambda c: math.nan)
+            data = json.loads(text, parse_constant=lambda c: math.nan, parse_int=_json_int)
         except (json.JSONDecodeError, RecursionError) as e:
             raise InvalidPathError(f"path SPEC is not valid JSON: {str(e)[:200]}") from None
         if not isinstance(data, dict):
@@ -262,12 +302,10 @@ def _parametric(data: dict, point: np.ndarray) -> ParametricPath:
 def _spline(data: dict) -> SplinePath:
     """A SplinePath through the points of a CSV file (one point x,y,z a row; '#' comments)."""
     source = FilePath(str(data["points"]))
-    if not source.is_file():
-        raise InvalidPathError(f"spline points file {str(source)!r} does not exist (a CSV of x,y,z rows)")
-    try:
-        points = np.loadtxt(source, delimiter=",", ndmin=2)
-    except (OSError, ValueError) as e:
-        raise InvalidPathError(f"spline points file {str(source)!r} is not a CSV of x,y,z numbers: {e}") from e
+    problem = input_problem(source)
+    if problem:
+        raise InvalidPathError(f"spline points file {str(source)!r} {problem} (give a CSV of x,y,z rows)")
+    points = _read_points(source)
     degree = _numbers(data.get("degree", 5), "degree")
     if degree.shape != (1,) or degree[0] != int(degree[0]):
         raise InvalidPathError(f"spline key 'degree' must be one whole number 1..5, got {data.get('degree')!r}")
@@ -275,3 +313,53 @@ def _spline(data: dict) -> SplinePath:
     if smoothing.shape != (1,):
         raise InvalidPathError(f"spline key 'smoothing' must be one number >= 0 [m²], got {data.get('smoothing')!r}")
     return SplinePath(points, degree=int(degree[0]), smoothing=float(smoothing[0]))
+
+
+#: the largest spline points file [bytes] (a million points of 3 numbers is ~60 MB)
+MAX_POINTS_BYTES = 100_000_000
+
+
+def _read_points(source: FilePath) -> np.ndarray:
+    """The rows x,y,z of a CSV file ('#' starts a comment; blank lines are skipped). An error names
+    the line and what is wrong with it, never its text (any readable file could be named here, and
+    the message may end up in a log)."""
+    where = f"spline points file {str(source)!r}"
+    try:
+        size = source.stat().st_size
+        if size > MAX_POINTS_BYTES:
+            raise InvalidPathError(f"{where} has {size} bytes; at most {MAX_POINTS_BYTES}")
+        raw = source.read_bytes()
+    except OSError as e:
+        raise InvalidPathError(f"{where} cannot be read: {e.strerror or type(e).__name__}") from e
+    rows = []
+    for number, line in enumerate(raw.split(b"\n"), start=1):
+        try:
+            text = line.decode("utf-8")
+        except UnicodeDecodeError:
+            raise InvalidPathError(f"{where}, line {number}: not text (UTF-8); give a CSV of x,y,z rows") from None
+        text = text.split("#", 1)[0].strip()
+        if not text:
+            continue
+        fields = text.split(",")
+        if len(fields) != 3:
+            raise InvalidPathError(
+                f"{where}, line {number}: {len(fields)} comma-separated fields, a row needs 3 (x,y,z numbers [m])"
+            )
+        try:
+            rows.append([float(f) for f in fields])
+        except ValueError:
+            bad = next(i for i, f in enumerate(fields, start=1) if not _is_number(f))
+            raise InvalidPathError(
+                f"{where}, line {number}: field {bad} is not a number (a row is x,y,z numbers [m])"
+            ) from None
+    if not rows:
+        raise InvalidPathError(f"{where} holds no rows; give a CSV of x,y,z rows")
+    return np.array(rows)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True

@@ -24,11 +24,46 @@ _UNIT_TOL = 1e-6
 
 @dataclass(frozen=True)
 class ClosestPoint:
-    """Nearest point of a path: its arc length ``s``, position ``point`` and ``distance`` [m]."""
+    """Nearest point of a path: its arc length ``s``, position ``point`` and ``distance`` [m].
+
+    Checked when made: ``s`` a finite arc length, ``point`` three finite numbers (kept as a float
+    array), ``distance`` a number >= 0 (inf for a point too far to measure); else an
+    :class:`InvalidParameterError` naming the field (one made by hand for ``Tracker.step`` is
+    refused there, not deep in a step)."""
 
     s: float
     point: np.ndarray
     distance: float
+
+    def __post_init__(self):
+        point, distance = self.point, self.distance
+        usual = type(point) is np.ndarray and point.shape == (3,) and point.dtype == np.float64
+        if not (usual and math.isfinite(point[0] + point[1] + point[2])):
+            try:
+                point = vector(point, "point")
+            except InvalidPathError as e:
+                raise InvalidParameterError(
+                    f"ClosestPoint.point must be 3 finite numbers (the path's point at s), got {self.point!r:.80}",
+                    "point",
+                    self.point,
+                ) from e
+            object.__setattr__(self, "point", point)
+        object.__setattr__(self, "s", check_s(self.s, "ClosestPoint.s"))
+        if type(distance) is not float:
+            number = isinstance(distance, (int, float, np.integer, np.floating))
+            if isinstance(distance, (bool, str, bytes)) or not number:
+                raise InvalidParameterError(
+                    f"ClosestPoint.distance must be a distance >= 0 [m], got {distance!r:.80} of type "
+                    f"{type(distance).__name__}",
+                    "distance",
+                    distance,
+                )
+            distance = float(distance)
+            object.__setattr__(self, "distance", distance)
+        if not distance >= 0.0:
+            raise InvalidParameterError(
+                f"ClosestPoint.distance must be a distance >= 0 [m], got {distance!r}", "distance", distance
+            )
 
 
 def real(value, name: str, unit: str = "") -> float:
@@ -51,14 +86,29 @@ def positive(value, name: str, unit: str = "") -> float:
     return out
 
 
+def real_array(values, name: str, shape: str) -> np.ndarray:
+    """``values`` as a float64 array, refusing what a cast would change silently: complex numbers
+    (their imaginary part dropped), booleans and strings (numeric ones converted), as a chain's
+    joint vector does; ``shape`` says what is valid, for the message."""
+    if isinstance(values, (str, bytes)):
+        raise InvalidPathError(f"{name} must be {shape}, got the string {values!r:.80}")
+    try:
+        raw = np.asarray(values)
+    except (TypeError, ValueError) as e:  # ragged lists
+        raise InvalidPathError(f"{name} must be {shape}, got {values!r:.80}") from e
+    kinds = {"c": "complex numbers (a cast would drop their imaginary part)", "b": "booleans", "U": "strings"}
+    if raw.dtype.kind not in "iufO":
+        what = kinds.get(raw.dtype.kind, f"an array of {raw.dtype}")
+        raise InvalidPathError(f"{name} must be {shape} (real numbers), got {what}: {values!r:.80}")
+    try:
+        return np.array(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError) as e:  # objects: None, complex, ...
+        raise InvalidPathError(f"{name} must be {shape} (real numbers), got {values!r:.80}") from e
+
+
 def vector(v, name: str) -> np.ndarray:
     """Three finite numbers as a float array (3,)."""
-    if isinstance(v, (str, bytes)):
-        raise InvalidPathError(f"{name} must be 3 finite numbers, got the string {v!r}")
-    try:
-        arr = np.asarray(v, dtype=float).reshape(-1)
-    except (TypeError, ValueError) as e:
-        raise InvalidPathError(f"{name} must be 3 finite numbers, got {v!r}") from e
+    arr = real_array(v, name, "3 finite numbers").reshape(-1)
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise InvalidPathError(f"{name} must be 3 finite numbers, got {v!r}")
     return arr
@@ -112,6 +162,23 @@ def check_derivative_order(order) -> int:
     return check_order(order)
 
 
+def check_path(path, name: str = "path") -> Path:
+    """A desired path: an instance of :class:`Path` (Helix, Line, FrenetPath, ...). A SPEC text or
+    dict is refused with the way to build one (:func:`tracker.spec.build`)."""
+    if isinstance(path, Path):
+        return path
+    hint = (
+        f"; a SPEC {'text' if isinstance(path, str) else 'dict'} is built into one by "
+        "tracker.spec.build(spec, point), point = chain.position(q0)"
+        if isinstance(path, (str, dict))
+        else ""
+    )
+    raise InvalidPathError(
+        f"{name} must be a tracker path (Helix, Circle, Line, FrenetPath, ParametricPath, SplinePath), got "
+        f"{type(path).__name__} {path!r:.80}{hint}"
+    )
+
+
 def check_point(point) -> np.ndarray:
     fast = type(point) is np.ndarray and point.shape == (3,) and point.dtype == np.float64
     if fast and math.isfinite(point[0] + point[1] + point[2]):
@@ -128,8 +195,9 @@ class Path:
     max_order: int | None = None
 
     def derivatives(self, s: float, order: int) -> np.ndarray:
-        """R, R', …, R^(order) at arc length ``s``, shape (order+1, 3)."""
-        s = check_s(s)
+        """R, R', …, R^(order) at arc length ``s``, shape (order+1, 3); ``s`` outside a bounded
+        ``s_range`` is an :class:`InvalidParameterError` (never an extrapolation)."""
+        s = self._check_in_range(check_s(s))
         order = check_derivative_order(order)
         if self.max_order is not None and order > self.max_order:
             raise InvalidOrderError(self._order_message(order))
@@ -137,6 +205,19 @@ class Path:
 
     def _order_message(self, order: int) -> str:
         return f"this path has derivatives up to order {self.max_order}, asked for {order}"
+
+    def _check_in_range(self, s: float) -> float:
+        """``s`` itself, if it lies in ``s_range`` (to 1e-9 of its ends' size: the rounding of an
+        end computed elsewhere), else an :class:`InvalidParameterError` naming the range."""
+        lo, hi = self.s_range
+        if lo == -math.inf and hi == math.inf:
+            return s
+        slack = 1e-9 * (1.0 + max(abs(v) for v in (lo, hi) if math.isfinite(v)))
+        if not lo - slack <= s <= hi + slack:
+            raise InvalidParameterError(
+                f"s = {s!r} is outside the path's arc length range [{lo:.6g}, {hi:.6g}] m", "s", s
+            )
+        return s
 
     def closest(self, point, s_guess: float | None = None) -> ClosestPoint:
         """The point of the path nearest to ``point``; ``s_guess`` (an arc length near the answer,
@@ -155,11 +236,11 @@ class Path:
         raise NotImplementedError
 
     def position(self, s: float) -> np.ndarray:
-        return self._derivatives(check_s(s), 0)[0]
+        return self._derivatives(self._check_in_range(check_s(s)), 0)[0]
 
     def positions(self, s) -> np.ndarray:
         """R at each arc length of an array, shape (len, 3)."""
-        return np.array([self._derivatives(check_s(float(v)), 0)[0] for v in np.ravel(s)]).reshape(-1, 3)
+        return np.array([self.position(float(v)) for v in np.ravel(s)]).reshape(-1, 3)
 
     def frenet(self, s: float) -> tuple[np.ndarray, np.ndarray, float]:
         """Unit tangent T, principal normal N (zero where κ = 0) and curvature κ at s."""
