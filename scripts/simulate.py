@@ -253,6 +253,7 @@ def plot(sweep: dict, path: str) -> str:
     """Each scenario's noise-free against noisy error for every swept setting, the torque as the
     marker's size, and each peer's Pareto front (the settings no other of the same peer beats)."""
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -279,6 +280,8 @@ def plot(sweep: dict, path: str) -> str:
                 ax.scatter([x[default]], [y[default]], s=140, facecolors="none", edgecolors="k", lw=1.5)
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_title(name, fontsize=10)
         ax.set_xlabel("noisy error [m]")
         ax.set_ylabel("noise-free error [m]")

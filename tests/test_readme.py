@@ -43,7 +43,18 @@ SNIPPETS = _blocks(README, "python")
 
 
 def test_readme_has_the_snippets_this_test_knows():
-    assert len(SNIPPETS) == 3
+    assert len(SNIPPETS) == 4
+
+
+def test_controller_snippet_prints_what_its_comment_says(monkeypatch, tmp_path):
+    """The controller fed a speed law far beyond the 3R's 2 rad/s: it lags, says so, and the lag it
+    prints is the one the README's comment shows."""
+    monkeypatch.chdir(tmp_path)
+    code = next(s for s in SNIPPETS if "Controller(" in s)
+    printed = _run(code).strip()
+    expected = code.strip().splitlines()[-1].split("# ")[-1].strip()
+    assert printed == expected
+    assert printed.startswith("lagging") and float(printed.split()[1]) > 0.1
 
 
 def test_example_prints_its_expected_output(monkeypatch, tmp_path):
