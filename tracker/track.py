@@ -15,7 +15,8 @@ desired path R (closest point s_k):
    step, the end of the path and the joint limits; or the fixed ``step`` if one is given;
 5. **measure** — P(q(λ)) is computed and its distance to R measured; a step over the limit,
    or one that would move backwards along R, is shrunk and retried (a fixed step is not: the
-   run stops before the breach, and says so).
+   run stops before the breach, with "error limit" where steps from the error law go on from
+   there, else with what stops those).
 
 :func:`track` repeats this to the end of the path and applies the stop rules: the end,
 a joint limit, a point that cannot advance (the edge of the workspace, a dwell with no joint
@@ -28,6 +29,7 @@ Timing is not part of this: the result is a joint *path*; see :mod:`tracker.timi
 
 from __future__ import annotations
 
+import copy
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -56,6 +58,7 @@ TARGET = 0.75  # ... and the predicted distance after it stays under this share
 DECAY_STEPS = 2.0  # the corrective path's decay length ℓ is this many steps' arc length,
 MIN_DECAY_OFFSETS = 20.0  # and at least this many offsets (tangent tilt |e|/ℓ ≤ 0.05)
 MAX_RETRIES = 30  # halvings of a step measured over the limit before giving up
+PROBE_STEPS = 30  # steps from the error law that decide why a fixed step stops (Tracker._probe)
 STALL_STEPS, STALL_SHARE = 5, 1e-4  # stalled: this many steps each below this share of the longest
 LARGEST_STEP = 10.0  # [rad, or length scales] the largest step or max_step accepted
 DEFAULT_MAX_STEP = 0.5  # [rad, or length scales for prismatic joints] largest motion of any joint per step
@@ -251,8 +254,10 @@ class Tracker:
             advanced = self.direction * (near_new.s - near.s) > 0
             if near_new.distance <= self.error_limit and advanced:
                 break
-            if self.step_size is not None or retries >= MAX_RETRIES:
-                return self._refusal(near, near_new, advanced, rank, retries)
+            if self.step_size is not None:
+                return self._fixed_refusal(q, point, near, near_new, end)
+            if retries >= MAX_RETRIES:
+                return self._refusal(near, advanced, rank, retries)
             lam *= 0.5
             finishing = False
             retries += 1
@@ -278,20 +283,54 @@ class Tracker:
             chain,
         )
 
-    def _refusal(self, near: ClosestPoint, near_new: ClosestPoint, advanced: bool, rank: int, retries: int) -> Stop:
+    def _fixed_refusal(self, q, point, near: ClosestPoint, missed: ClosestPoint, end: float) -> Stop:
+        """Why a fixed step that missed (P over the limit, or its closest point not ahead of s_k)
+        stops the run: "error limit" where steps from the error law carry P on from here (the step
+        is too long), else what stops those (:meth:`_probe`): P does not stop for a step's size."""
+        first, stop = self._probe(q, point, near, end)
+        if stop is not None and (first is None or stop.reason == "unreachable"):
+            return stop  # no step from the error law either: its reason is the run's
+        where = f"at s = {near.s:.6g} m"
+        if missed.distance > self.error_limit:
+            what = f"put P {missed.distance:.3g} m from the path {where}, over the limit {self.error_limit:g} m"
+        else:
+            what = f"move P back along the path {where} (its closest point at s = {missed.s:.6g} m)"
+        return Stop(
+            "error limit",
+            f"the fixed step {self.step_size:g} would {what}; steps from the error law go on from here (the "
+            f"first {first:.3g}): use step=None or a smaller step",
+        )
+
+    def _probe(self, q, point, near: ClosestPoint, end: float) -> tuple[float | None, Stop | None]:
+        """Steps from the error law from this pose, none of them kept: up to PROBE_STEPS, until they
+        have covered the last step's arc length (one step, before any) or reached ``end``. Returns
+        the first step's |λ| (None if there was none) and the Stop they met (None if they went on;
+        "unreachable" also where they stalled, as :func:`track` would say)."""
+        probe = copy.copy(self)  # its own step history and leading joint; this tracker's stay as they are
+        probe.step_size = None
+        start, first = near.s, None
+        yardstick = self._last_arc or 0.0  # the first step of a run: one step from the error law decides
+        advances: deque = deque(maxlen=64)
+        for _ in range(PROBE_STEPS):
+            made = probe._step(q, point, near, end)
+            if isinstance(made, Stop):
+                return first, made
+            first = abs(made.lam) if first is None else first
+            advances.append(abs(made.near.s - near.s))
+            q, point, near = made.q, made.point, made.near
+            if made.finishing or abs(near.s - start) >= yardstick:
+                break
+            if _stalled(advances):
+                return first, Stop("unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})")
+        return first, None
+
+    def _refusal(self, near: ClosestPoint, advanced: bool, rank: int, retries: int) -> Stop:
         where = f"at s = {near.s:.6g} m"
         if not advanced:
             return Stop(
                 "unreachable",
                 f"P cannot advance along the path {where} (the edge of the workspace or a "
                 f"singular pose; Jacobian rank {rank})",
-            )
-        if self.step_size is not None:
-            return Stop(
-                "error limit",
-                f"the fixed step {self.step_size:g} would put P {near_new.distance:.3g} m from "
-                f"the path {where}, over the limit {self.error_limit:g} m; use step=None "
-                "(steps from the error law) or a smaller step",
             )
         if rank < self.chain.n_joints:
             return Stop(
@@ -313,6 +352,9 @@ def _stalled(advances: deque) -> bool:
     longest = max(advances)
     recent = list(advances)[-STALL_STEPS:]
     return all(a < STALL_SHARE * longest for a in recent)
+
+
+EDGE = "the edge of the workspace or a singular pose"
 
 
 def track(
@@ -339,10 +381,11 @@ def track(
 
     ``step`` None (default) chooses each step from the error law; a number fixes it [rad or m
     of the leading joint] (a fixed step that would break the limit stops the run, with stop
-    reason "error limit"). The run covers ``length`` [m] of arc length (default: to the end of
-    a bounded path), from the closest point to P (or ``s_start``, a guess of it). ``max_steps``
-    bounds the number of steps; ``progress(s_done, s_total)`` is called after each step; the
-    other parameters are :class:`Tracker`'s.
+    reason "error limit", where steps from the error law go on from there). The run covers
+    ``length`` [m] of arc length (default: to the end of a bounded path), from the closest point
+    to P (or ``s_start``, a guess of it). ``max_steps`` bounds the number of steps;
+    ``progress(s_done, s_total)`` is called after each step; the other parameters are
+    :class:`Tracker`'s.
 
     The run stops at the end, at a joint limit, where P cannot advance, where no step keeps the
     limit, or after ``max_steps``; Ctrl-C stops it too. In every case what was computed is
@@ -435,10 +478,7 @@ def track(
                 stop, message = "end of path", ""
                 break
             if advance < STALL_SHARE * longest and _stalled(advances):
-                stop, message = (
-                    "unreachable",
-                    (f"P stopped advancing at s = {near.s:.6g} m (the edge of the workspace or a singular pose)"),
-                )
+                stop, message = "unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
                 break
     except KeyboardInterrupt:
         stop, message = "interrupted", "stopped by the user"
