@@ -1,8 +1,9 @@
 """Why a run stops, said truly: a fixed step too long for the limit is "error limit" (and the CLI
 exits 1), "unreachable" only where P cannot go on."""
 
+import numpy as np
 import pytest
-from problems import PAPER_Q0, SPATIAL_3R, paper_chain, paper_helix
+from problems import PAPER_N, PAPER_Q0, PAPER_T, SPATIAL_3R, paper_chain, paper_helix
 from test_promise import assert_promise
 
 import tracker as tk
@@ -50,3 +51,31 @@ def test_the_cli_exits_1_for_a_fixed_step_too_long(capsys):
     assert "stopped: error limit" in out and "tracker: error: the fixed step 5 would" in err
     assert cli.main(args) == 0
     assert "stopped: end of path" in capsys.readouterr().out
+
+
+# -- unreachable only where P cannot go on ------------------------------------------------------
+
+
+def hairpin(height: float = 0.2, points: int = 11, curvature: float = 1.5e4) -> tk.SplinePath:
+    """A quintic spline through ``points`` points of the parabola y = κ x²/2 (κ = 1.5e4 m⁻¹ at its
+    vertex, legs ``height`` long), from P at the paper's pose, in the plane of the paper's T, N.
+    The fit has a sharper knot of its own beside the vertex (κ ≈ 5e5 m⁻¹ over ~10 µm), where the
+    speed in the chord parameter changes fast."""
+    p = paper_chain().position(PAPER_Q0)
+    half = np.sqrt(2 * height / curvature)
+    x = np.linspace(-half, half, points)
+    y = curvature / 2 * x**2
+    return tk.SplinePath(p - np.outer(y - y[0], PAPER_T) + np.outer(x - x[0], PAPER_N))
+
+
+def test_a_closest_point_and_the_derivatives_at_its_arc_length_are_one_point():
+    """Along the hairpin, P's closest point and R(s) at its arc length coincide to rounding: the
+    inverse of the arc-length table is solved to convergence (one Newton step from the table left
+    them 3.7e-4 m apart at the fit's sharp knot, so each step followed another point's geometry)."""
+    path = hairpin()
+    lo, hi = path.s_range
+    worst = 0.0
+    for s in np.concatenate([np.linspace(lo, hi, 400), np.linspace(0.2185, 0.2195, 200)]):
+        near = path.closest(path.position(float(s)), s_guess=float(s))
+        worst = max(worst, float(np.linalg.norm(path.derivatives(near.s, 0)[0] - near.point)), abs(near.s - s))
+    assert worst < 1e-12, worst

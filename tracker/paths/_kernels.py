@@ -304,13 +304,30 @@ def arc_length(t, t_min, half, cumulative, s_cheb):
 
 @njit
 def parameter(s, t_min, t_max, half, cumulative, lengths, t_cheb, s_cheb, speed_cheb):
-    """t(s): the inverse table on the panel of s, then one Newton step on s(t) - s (ds/dt = |x'|)."""
+    """t(s): the inverse table on the panel of s, then Newton on s(t) - s (ds/dt = |x'|) until it
+    has converged, kept inside the bracket it narrows (s(t) increases): where the speed varies
+    sharply (a spline's tight turn in its chord parameter) the table alone can be far off, and
+    one step left t(s) 3.7e-4 m from the curve's own s(t), so a closest point and the derivatives
+    at its arc length described different points."""
     i = locate(cumulative, s)  # the panel with cumulative[i] <= s < cumulative[i+1]
     u = 2.0 * (s - cumulative[i]) / lengths[i] - 1.0
-    t = clenshaw(u, t_cheb[i])
-    j, v = _panel_u(t, t_min, half, lengths.shape[0])
-    t -= (cumulative[j] + clenshaw(v, s_cheb[j]) - s) / clenshaw(v, speed_cheb[j])
-    return min(max(t, t_min), t_max)
+    t = min(max(clenshaw(u, t_cheb[i]), t_min), t_max)
+    lo, hi = t_min, t_max
+    for _ in range(60):
+        j, v = _panel_u(t, t_min, half, lengths.shape[0])
+        gap = cumulative[j] + clenshaw(v, s_cheb[j]) - s
+        if gap < 0.0:
+            lo = max(lo, t)
+        else:
+            hi = min(hi, t)
+        step = gap / clenshaw(v, speed_cheb[j])
+        new = t - step
+        if not lo <= new <= hi:  # Newton left the bracket: bisect
+            new = 0.5 * (lo + hi)
+        if abs(new - t) <= 1e-15 * (1.0 + abs(t)) or hi - lo <= 1e-15 * (1.0 + abs(t)):
+            return new
+        t = new
+    return t
 
 
 @njit
