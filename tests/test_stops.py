@@ -1,13 +1,16 @@
 """Why a run stops, said truly: a fixed step too long for the limit is "error limit" (and the CLI
 exits 1), "unreachable" only where P cannot go on."""
 
+from collections import deque
+
 import numpy as np
 import pytest
 from problems import PAPER_N, PAPER_Q0, PAPER_T, SPATIAL_3R, paper_chain, paper_helix
-from test_promise import assert_promise
+from test_promise import assert_promise, independent_distances
 
 import tracker as tk
 from tracker import cli
+from tracker.track import _stalled
 
 README_HELIX = "helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"
 
@@ -79,3 +82,33 @@ def test_a_closest_point_and_the_derivatives_at_its_arc_length_are_one_point():
         near = path.closest(path.position(float(s)), s_guess=float(s))
         worst = max(worst, float(np.linalg.norm(path.derivatives(near.s, 0)[0] - near.point)), abs(near.s - s))
     assert worst < 1e-12, worst
+
+
+@pytest.mark.parametrize("limit", [1e-5, 1e-6])
+@pytest.mark.parametrize("order", [2, 3, 4])
+def test_a_reachable_hairpin_is_tracked_to_its_end(order, limit):
+    """The κ = 1.5e4 m⁻¹ hairpin at 1e-5 and 1e-6 m, orders 2-4: the run reaches the end within the
+    limit (it stopped as unreachable at s ≈ 0.22 m, or past the vertex where the steps start over
+    small and double)."""
+    chain = paper_chain()
+    path = hairpin()
+    run = tk.track(chain, PAPER_Q0, path, order, error_limit=limit)
+    assert run.stop_reason == "end of path", run.summary()
+    assert run.arc_length == pytest.approx(path.s_range[1], abs=limit)
+    assert np.all(np.diff(run.s) > 0) and run.max_error <= limit
+    # measured independently on a sampling fine enough for legs a few mm apart near the vertex
+    assert independent_distances(chain, path, run, samples=100_000).max() <= limit * (1 + 1e-9)
+
+
+def test_what_is_a_stall():
+    """Five tiny advances that collapse or chatter are a stall; five that double again (past a
+    cusp), or that are long for the path's own length scale (a tight turn), are not."""
+
+    def history(*recent):
+        return deque([0.03, *recent])
+
+    assert _stalled(history(1.4e-6, 1.2e-7, 1.6e-9, 6.4e-11, 6.1e-12))  # the edge of the workspace
+    assert _stalled(history(1.0e-9, 8.2e-10, 1.0e-9, 8.2e-10, 1.0e-9))  # chattering at it
+    assert not _stalled(history(3.4e-7, 2.4e-9, 9.5e-8, 5.8e-7, 1.2e-6))  # growing again past a cusp
+    steady = history(1.3e-6, 1.2e-6, 1.3e-6, 1.2e-6, 1.3e-6)
+    assert _stalled(steady) and not _stalled(steady, 6.7e-5)  # steps of 2 % of a 67 µm radius

@@ -60,6 +60,7 @@ MIN_DECAY_OFFSETS = 20.0  # and at least this many offsets (tangent tilt |e|/ℓ
 MAX_RETRIES = 30  # halvings of a step measured over the limit before giving up
 PROBE_STEPS = 30  # steps from the error law that decide why a fixed step stops (Tracker._probe)
 STALL_STEPS, STALL_SHARE = 5, 1e-4  # stalled: this many steps each below this share of the longest
+STALL_GROWTH = 2.0  # and of the path's length scale, the last not this many times the least before it
 LARGEST_STEP = 10.0  # [rad, or length scales] the largest step or max_step accepted
 DEFAULT_MAX_STEP = 0.5  # [rad, or length scales for prismatic joints] largest motion of any joint per step
 
@@ -193,6 +194,17 @@ class Tracker:
             rho = math.exp(-self._last_arc / self._decay_length(distance))
         return max(min(SAFETY * self.error_limit, TARGET * self.error_limit - rho * distance), 0.02 * self.error_limit)
 
+    def path_scale(self, s: float) -> float:
+        """The path's own length scale at arc length s [m]: the least |R^(j)(s)|^(-1/(j-1)), j = 2..p+1
+        (1/κ from R''; inf on a straight line). Steps far below it are not the path's doing."""
+        derivatives = self.path.derivatives(s, self.order + 1)
+        scale = math.inf
+        for j in range(2, derivatives.shape[0]):
+            size = float(np.linalg.norm(derivatives[j]))
+            if size > 0:
+                scale = min(scale, size ** (-1.0 / (j - 1)))
+        return scale
+
     # -- one step --------------------------------------------------------------------------
     def step(self, q, point, near: ClosestPoint, end: float) -> Step | Stop:
         """One step from pose q (P = ``point``, closest point ``near`` on the path) towards arc
@@ -320,7 +332,7 @@ class Tracker:
             q, point, near = made.q, made.point, made.near
             if made.finishing or abs(near.s - start) >= yardstick:
                 break
-            if _stalled(advances):
+            if _stalled(advances) and _stalled(advances, probe.path_scale(near.s)):
                 return first, Stop("unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})")
         return first, None
 
@@ -345,13 +357,19 @@ class Tracker:
         )
 
 
-def _stalled(advances: deque) -> bool:
-    """The last STALL_STEPS steps each advanced less than STALL_SHARE of the longest step so far."""
+def _stalled(advances: deque, scale: float = math.inf) -> bool:
+    """The last STALL_STEPS steps each advanced less than STALL_SHARE of the longest step so far
+    and of ``scale`` (the path's own length scale there, :meth:`Tracker.path_scale`), and they do
+    not grow again (the last is not over STALL_GROWTH times the least before it). Short steps
+    where the path itself turns on a short scale (a hairpin, a spline's sharp knot), or steps that
+    start over small and double (past a cusp), are no stall: P goes on."""
     if len(advances) < STALL_STEPS + 1:
         return False
-    longest = max(advances)
     recent = list(advances)[-STALL_STEPS:]
-    return all(a < STALL_SHARE * longest for a in recent)
+    if recent[-1] > STALL_GROWTH * min(recent[:-1]):
+        return False
+    floor = STALL_SHARE * min(max(advances), scale)
+    return all(a < floor for a in recent)
 
 
 EDGE = "the edge of the workspace or a singular pose"
@@ -477,7 +495,11 @@ def track(
             if made.finishing or (near.s - end) * tracker.direction >= -1e-12:
                 stop, message = "end of path", ""
                 break
-            if advance < STALL_SHARE * longest and _stalled(advances):
+            if (
+                advance < STALL_SHARE * longest
+                and _stalled(advances)
+                and _stalled(advances, tracker.path_scale(near.s))
+            ):
                 stop, message = "unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
                 break
     except KeyboardInterrupt:
