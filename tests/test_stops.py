@@ -1,5 +1,6 @@
 """Why a run stops, said truly: a fixed step too long for the limit is "error limit" (and the CLI
-exits 1), "unreachable" only where P cannot go on."""
+exits 1), "unreachable" only where P cannot go on, and a closed curve started at its junction is
+tracked all the way round."""
 
 from collections import deque
 
@@ -112,3 +113,32 @@ def test_what_is_a_stall():
     assert not _stalled(history(3.4e-7, 2.4e-9, 9.5e-8, 5.8e-7, 1.2e-6))  # growing again past a cusp
     steady = history(1.3e-6, 1.2e-6, 1.3e-6, 1.2e-6, 1.3e-6)
     assert _stalled(steady) and not _stalled(steady, 6.7e-5)  # steps of 2 % of a 67 µm radius
+
+
+# -- a closed curve -----------------------------------------------------------------------------
+
+
+def loop(points: int = 17, degree: int = 5) -> tk.SplinePath:
+    """A closed spline (first point = last) through P at the paper's pose, 0.2 m across."""
+    p = paper_chain().position(PAPER_Q0)
+    b = np.cross(PAPER_T, PAPER_N)
+    th = np.linspace(0, 2 * np.pi, points)
+    pts = p + 0.2 * (
+        np.outer(np.sin(th), PAPER_T) + np.outer(1 - np.cos(th), PAPER_N) + np.outer(0.3 * np.sin(2 * th), b)
+    )
+    pts[-1] = pts[0]
+    return tk.SplinePath(pts, degree=degree)
+
+
+@pytest.mark.parametrize(("points", "degree", "direction"), [(17, 5, 1), (9, 3, 1), (13, 3, -1), (41, 5, -1)])
+def test_a_closed_curve_started_at_its_junction_is_tracked_round(points, degree, direction):
+    """P at the junction of a closed spline is as near to both ends: the run starts at the end it
+    leaves from (s_min forward, s_max backward) and goes all the way round (it said "nothing to
+    track: the start is at the end", or made one step of 2e-16 m)."""
+    chain = paper_chain()
+    path = loop(points, degree)
+    run = tk.track(chain, PAPER_Q0, path, 2, error_limit=1e-4, direction=direction)
+    assert run.stop_reason == "end of path", run.summary()
+    assert run.arc_length == pytest.approx(path.s_range[1], abs=1e-4)
+    assert run.s[0] == pytest.approx(path.s_range[0] if direction > 0 else path.s_range[1], abs=1e-9)
+    assert_promise(chain, path, run)

@@ -375,6 +375,27 @@ def _stalled(advances: deque, scale: float = math.inf) -> bool:
 EDGE = "the edge of the workspace or a singular pose"
 
 
+def _start_of_a_closed_curve(path: Path, point: np.ndarray, near: ClosestPoint, direction: int) -> ClosestPoint:
+    """The start on a closed curve (its two ends at one point, a loop of spline points whose
+    first is its last): P at that point is as near to both ends, and the search may find the end
+    the run is going to, where nothing is left to track. The end the run leaves from is taken
+    instead when P is as near to it (s_min going forward, s_max going backward)."""
+    lo, hi = path.s_range
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return near
+    begin, finish = (lo, hi) if direction > 0 else (hi, lo)
+    if abs(near.s - finish) >= abs(near.s - begin):
+        return near  # nearer the end it leaves from already
+    first, last = path.position(lo), path.position(hi)
+    size = 1.0 + float(np.linalg.norm(first))
+    if float(np.linalg.norm(first - last)) > 1e-12 * size:
+        return near  # not closed
+    leaving = path.closest(point, s_guess=begin)
+    if abs(leaving.s - begin) < abs(leaving.s - finish) and leaving.distance <= near.distance + 1e-12 * size:
+        return leaving
+    return near
+
+
 def track(
     chain: Chain,
     q_start,
@@ -401,7 +422,8 @@ def track(
     of the leading joint] (a fixed step that would break the limit stops the run, with stop
     reason "error limit", where steps from the error law go on from there). The run covers
     ``length`` [m] of arc length (default: to the end of a bounded path), from the closest point
-    to P (or ``s_start``, a guess of it). ``max_steps`` bounds the number of steps;
+    to P (or ``s_start``, a guess of it; on a closed curve started at its junction, the end the
+    run leaves from: s_min forward, s_max backward). ``max_steps`` bounds the number of steps;
     ``progress(s_done, s_total)`` is called after each step; the other parameters are
     :class:`Tracker`'s.
 
@@ -438,6 +460,8 @@ def track(
             )
     point = chain.kinematics.positions(q)
     near = path.closest(point, s_guess=s_start)
+    if s_start is None:
+        near = _start_of_a_closed_curve(path, point, near, tracker.direction)
     if near.distance > tracker.error_limit:
         raise PointNotOnPathError(
             f"the start pose puts P {near.distance:.3g} m from the path (error_limit {tracker.error_limit:g} m); start "
