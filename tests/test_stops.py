@@ -142,3 +142,23 @@ def test_a_closed_curve_started_at_its_junction_is_tracked_round(points, degree,
     assert run.arc_length == pytest.approx(path.s_range[1], abs=1e-4)
     assert run.s[0] == pytest.approx(path.s_range[0] if direction > 0 else path.s_range[1], abs=1e-9)
     assert_promise(chain, path, run)
+
+
+def test_s_start_still_chooses_the_end(tmp_path, capsys):
+    """s_start (and the CLI's --s-start) picks the start on a closed curve: at s_max going forward
+    nothing is left to track (an InvalidParameterError, the CLI's exit 2); at 0 the whole loop. A
+    non-finite --s-start names the option."""
+    chain = paper_chain()
+    path = loop()
+    with pytest.raises(tk.InvalidParameterError, match="nothing to track"):
+        tk.track(chain, PAPER_Q0, path, 2, error_limit=1e-4, s_start=path.s_range[1])
+    points = tmp_path / "loop.csv"
+    np.savetxt(points, path.points, delimiter=",")
+    args = ["track", str(SPATIAL_3R), "--q0", "40", "10", "70", "--degrees", "--path", f"spline points={points}"]
+    args += ["--order", "2", "--error-limit", "1e-4", "--quiet"]
+    assert cli.main([*args, "--s-start", str(path.s_range[1])]) == 2
+    assert "nothing to track" in capsys.readouterr().err
+    assert cli.main([*args, "--s-start", "0"]) == 0
+    assert "stopped: end of path" in capsys.readouterr().out
+    assert cli.main([*args, "--s-start", "nan"]) == 2
+    assert "--s-start must be a finite number" in capsys.readouterr().err

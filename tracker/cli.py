@@ -189,6 +189,7 @@ def _track(args, chain, q0, path):
             args.error_limit,
             length=args.length,
             leading=args.leading,
+            s_start=args.s_start,
             progress=bar.update if bar else None,
         )
     finally:
@@ -205,6 +206,13 @@ def _add_track_args(p) -> None:
     )
     p.add_argument("--error-limit", type=float, default=1e-3, help="largest distance from the path [m]")
     p.add_argument("--length", type=float, help="arc length to track [m] (default: to the path's end)")
+    p.add_argument(
+        "--s-start",
+        type=float,
+        metavar="S",
+        help="arc length [m] where the run starts, a guess of P's closest point (default: the closest point; "
+        "a closed curve started at its junction starts at its beginning)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -357,10 +365,10 @@ def _number(
         return
     low_ok = low is None or (value > low if open_low else value >= low)
     if not (np.isfinite(value) and low_ok and (high is None or value <= high)):
-        bounds = f"{'>' if open_low else '>='} {low:g}" if low is not None else "finite"
+        bounds = f" {'>' if open_low else '>='} {low:g}" if low is not None else ""
         if high is not None:
             bounds += f" and <= {high:g}"
-        err = InvalidParameterError(f"{option} must be a finite number {bounds} [{unit}], got {value!r}")
+        err = InvalidParameterError(f"{option} must be a finite number{bounds} [{unit}], got {value!r}")
         err.value = value
         raise err
 
@@ -385,6 +393,7 @@ def _check_args(args) -> None:
     _number(getattr(args, "step", None), "--step", "rad or m")
     _number(getattr(args, "error_limit", None), "--error-limit", "m")
     _number(getattr(args, "length", None), "--length", "m")
+    _number(getattr(args, "s_start", None), "--s-start", "m", low=None)
     if args.command == "reproduce":
         _number(args.step_degrees, "--step-degrees", "deg", *STEP_DEGREES_RANGE, open_low=False)
         check_output_folder(args.out, "--out folder")
