@@ -22,8 +22,10 @@ class TrackResult:
     step of the leading joint [rad or m]), ``ratios`` (n, order) and ``arc_length_rates``
     (order,) of the series used, ``max_ratios`` the largest first-order speed ratio in
     length-scaled units (see :mod:`tracker.leading`). ``step`` is the fixed step, or None when
-    the steps were chosen from the error law; ``retries`` counts the steps measured over the
-    limit and shrunk. ``stop_reason`` is one of :data:`STOP_REASONS`; ``message`` says more.
+    the steps were chosen from the error law; ``retries`` counts the halvings of the run's kept
+    steps: each time a step from the error law was measured over the limit (or not ahead along
+    the path) and halved (a step halved 3 times counts 3; 0 when every predicted step kept the
+    limit as it was). ``stop_reason`` is one of :data:`STOP_REASONS`; ``message`` says more.
     """
 
     joint_names: list[str]
