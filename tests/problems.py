@@ -184,3 +184,14 @@ def workspace_helix_start(chain: tk.Chain) -> tuple[tk.Helix, np.ndarray]:
     rise 0.05 m/rad; κ ≈ 3.2 m⁻¹) and a pose with P at its start."""
     helix = tk.Helix([1.2, 0.3, 0.4], 0.3, 0.05, axis=[0, 0, 1], start=[1, 0, 0])
     return helix, inverse_kinematics(chain, helix.position(0.0), np.radians([20, 10, 60]))
+
+
+def assert_step_control(run: tk.TrackResult, steps: int, share: float = 0.15) -> None:
+    """The error law chose the run's steps: about ``steps`` of them (within ``share``; the count
+    measured when the test was written) and hardly any measured over the limit and halved
+    (``run.retries`` at most 5 % of the steps, 1 at least). Every pose is under the limit with a
+    broken step-size rule too — the measure-and-halve loop sees to that — but a prediction off by
+    10x takes 1.4-3x the steps, and one 10x low, or always the largest step, halves about one
+    step in two."""
+    assert run.retries <= max(1.0, 0.05 * run.n_steps), f"{run.retries} retries: {run.summary()}"
+    assert abs(run.n_steps - steps) <= share * steps, f"{run.n_steps} steps, not about {steps}: {run.summary()}"

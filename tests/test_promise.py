@@ -9,7 +9,15 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from problems import PAPER_Q0, paper_chain, paper_helix, random_frame, workspace_helix_start, write_random_chain
+from problems import (
+    PAPER_Q0,
+    assert_step_control,
+    paper_chain,
+    paper_helix,
+    random_frame,
+    workspace_helix_start,
+    write_random_chain,
+)
 
 import tracker as tk
 from tracker import cli
@@ -164,12 +172,14 @@ def _arm_plane_circle(chain, radius=0.3):
 @pytest.mark.parametrize("order", [3, 6])
 def test_circle_with_the_default_settings(order):
     """A 0.3 m circle in the 3R's plane with the CLI's defaults (error limit 1 mm, no step
-    given): once round, every pose under the limit (it was 3.75 mm, order 6 4.25 mm)."""
+    given): once round, every pose under the limit (it was 3.75 mm, order 6 4.25 mm), in about 35
+    (order 3) and 22 (order 6) steps from the error law, none halved."""
     chain = paper_chain()
     circle = _arm_plane_circle(chain)
     run = tk.track(chain, PAPER_Q0, circle, order, error_limit=1e-3, length=2 * np.pi * 0.3)
     assert run.stop_reason == "end of path"
     assert_promise(chain, circle, run)
+    assert_step_control(run, {3: 35, 6: 22}[order])
 
 
 @pytest.mark.parametrize("order", [3, 8, 12])
@@ -183,6 +193,7 @@ def test_a_start_on_the_path_takes_a_full_first_step(order):
     assert run.stop_reason == "end of path" and run.max_error <= 1e-9
     steps = np.abs(run.lambdas[:-1]) if run.n_steps > 1 else np.abs(run.lambdas)
     assert abs(run.lambdas[0]) >= 0.25 * steps.max(), np.abs(run.lambdas)
+    assert_step_control(run, {3: 25, 8: 2, 12: 1}[order])
 
 
 def test_a_fixed_step_over_the_limit_stops_before_the_breach(capsys):
@@ -306,6 +317,7 @@ def test_ratios_stay_bounded_along_a_run(tmp_path):
     run = tk.track(chain, q0, helix, 3, error_limit=1e-4, length=2 * np.pi / helix.omega)
     assert run.stop_reason == "end of path" and len(set(run.leading.tolist())) >= 2
     assert run.max_ratios.max() <= 2.0 + 1e-9
+    assert_step_control(run, 51)
     for k in range(run.n_steps):
         rates = np.abs(joint_rates(chain.jacobian(run.q[k]), helix.derivatives(run.s[k], 1)[1], chain.joint_scale))
         best = rates.max() / rates.max()

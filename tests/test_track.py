@@ -4,7 +4,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from problems import PAPER_Q0, error_slope, inverse_kinematics, paper_chain, paper_helix, workspace_helix_start
+from problems import (
+    PAPER_Q0,
+    assert_step_control,
+    error_slope,
+    inverse_kinematics,
+    paper_chain,
+    paper_helix,
+    workspace_helix_start,
+)
 
 import tracker as tk
 from tracker.baseline import resolved_rate
@@ -34,21 +42,25 @@ def test_error_stays_under_the_limit_for_a_whole_helix_turn(helix_runs):
 
 def test_adaptive_steps_need_fewer_steps_at_higher_order(helix_runs):
     """With steps chosen from the error law (step=None) the same turn needs fewer steps the
-    higher the order, every pose stays under the limit, and no step was measured over it."""
+    higher the order — 133, 41, 28, 20, 15 for orders 1, 2, 3, 4, 6 — every pose stays under the
+    limit, and no step was measured over it and halved."""
     chain, helix, q0, _ = helix_runs
     turn = 2 * np.pi / helix.omega
-    runs = [tk.track(chain, q0, helix, p, error_limit=LIMIT, length=turn) for p in (1, 2, 3, 4, 6)]
+    orders = {1: 133, 2: 41, 3: 28, 4: 20, 6: 15}
+    runs = [tk.track(chain, q0, helix, p, error_limit=LIMIT, length=turn) for p in orders]
     steps = [run.n_steps for run in runs]
     assert steps == sorted(steps, reverse=True) and steps[0] > 3 * steps[-1], steps
-    for run in runs:
+    for run, expected in zip(runs, orders.values(), strict=True):
         assert run.stop_reason == "end of path" and run.max_error <= LIMIT, run.summary()
         assert run.step is None
+        assert_step_control(run, expected)
 
 
 def test_drift_does_not_build_up_over_a_long_path():
     """100 m of a 0.3 m-radius circle in the 3R's arm plane (53 turns), order 3, adaptive: the
     corrective path keeps the offset bounded, so the last turn's worst error is no larger than
-    the first's (within 20 %) and every pose is under the limit."""
+    the first's (within 20 %) and every pose is under the limit, in about 1804 steps none of
+    them halved."""
     chain = paper_chain()
     point = chain.position(PAPER_Q0)
     radial = np.array([np.cos(PAPER_Q0[0]), np.sin(PAPER_Q0[0]), 0.0])
@@ -59,6 +71,7 @@ def test_drift_does_not_build_up_over_a_long_path():
     turn = 2 * np.pi * 0.3
     first, last = run.errors[run.s - run.s[0] < turn], run.errors[run.s - run.s[0] > 100.0 - turn]
     assert last.max() <= 1.2 * first.max()
+    assert_step_control(run, 1804, share=0.1)
 
 
 def _varying_curve():
@@ -73,7 +86,7 @@ def _varying_curve():
 
 def test_varying_curvature_and_torsion_under_the_limit():
     """A curve with varying κ and τ (ParametricPath, tracked through its arc-length reversion),
-    orders 1-4: under the limit to the end."""
+    orders 1-4: under the limit to the end, with steps from the error law in 49, 18, 12, 10 steps."""
     chain = paper_chain()
     path = _varying_curve()
     q0 = inverse_kinematics(chain, path.position(0.0), np.radians([20, 10, 60]))
@@ -83,6 +96,7 @@ def test_varying_curvature_and_torsion_under_the_limit():
         assert fixed.stop_reason == "end of path" and fixed.max_error < 2e-3, (p, fixed.summary())
         run = tk.track(chain, q0, path, p, error_limit=2e-3)
         assert run.stop_reason == "end of path" and run.max_error < 2e-3, (p, run.summary())
+        assert_step_control(run, {1: 49, 2: 18, 3: 12, 4: 10}[p])
         steps.append(run.n_steps)
     assert steps == sorted(steps, reverse=True)
 
@@ -248,6 +262,7 @@ def test_the_stored_series_reproduce_every_step(order):
     path, q0 = workspace_helix_start(chain)
     run = tk.track(chain, q0, path, order, error_limit=1e-6, length=0.3)
     assert run.n_steps > 3 and run.stop_reason == "end of path"
+    assert_step_control(run, {1: 587, 3: 17, 6: 4}[order])
     fact = np.array([factorial(i) for i in range(1, order + 1)])
     for k in range(run.n_steps):
         lam = run.lambdas[k]
