@@ -101,6 +101,24 @@ def test_a_reachable_hairpin_is_tracked_to_its_end(order, limit):
     assert independent_distances(chain, path, run, samples=100_000).max() <= limit * (1 + 1e-9)
 
 
+@pytest.mark.parametrize("q0", [PAPER_Q0, np.array([0.3, 0.2, 1.0]), np.array([-1.9, 1.25, 1.65])])
+def test_a_line_down_joint_1s_axis_tracks_as_its_neighbours_by_rounding(q0):
+    """A line through P along joint 1's axis (P off the axis; joint 1 then dwells) and the same
+    direction off by 2e-16: the same steps and stop either way, and the run does not stop at once
+    (reported by an outside probe as a stop at once for the off direction; not reproduced here,
+    kept as a guard)."""
+    chain = paper_chain()
+    point = chain.position(q0)
+    for sign in (1, -1):
+        runs = [
+            tk.track(chain, q0, tk.Line(point, (dx, dy, sign)), 3, error_limit=1e-3, length=0.1)
+            for dx, dy in ((0, 0), (2e-16, 0), (-2e-16, 0), (0, 2e-16), (0, -2e-16))
+        ]
+        assert runs[0].n_steps > 0, runs[0].summary()
+        for run in runs[1:]:
+            assert (run.n_steps, run.stop_reason) == (runs[0].n_steps, runs[0].stop_reason), run.summary()
+
+
 def test_what_is_a_stall():
     """Five tiny advances that collapse or chatter are a stall; five that double again (past a
     cusp), or that are long for the path's own length scale (a tight turn), are not."""
