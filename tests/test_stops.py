@@ -2,6 +2,7 @@
 exits 1), "unreachable" only where P cannot go on, and a closed curve started at its junction is
 tracked all the way round."""
 
+import importlib
 from collections import deque
 
 import numpy as np
@@ -180,3 +181,17 @@ def test_s_start_still_chooses_the_end(tmp_path, capsys):
     assert "stopped: end of path" in capsys.readouterr().out
     assert cli.main([*args, "--s-start", "nan"]) == 2
     assert "--s-start must be a finite number" in capsys.readouterr().err
+
+
+def test_view_takes_s_start_for_the_run_it_tracks(monkeypatch):
+    """`tracker view --length L --s-start S` hands S to track, as `tracker track` does."""
+    seen = {}
+
+    def fake_track(*args, **kwargs):
+        seen.update(kwargs)
+        raise KeyboardInterrupt  # stop there: the view itself is not under test
+
+    monkeypatch.setattr(importlib.import_module("tracker.track"), "track", fake_track)
+    args = ["view", str(SPATIAL_3R), "--q0", "40", "10", "70", "--degrees", "--path", README_HELIX]
+    assert cli.main([*args, "--length", "0.2", "--s-start", "0.05", "--quiet"]) == 130
+    assert seen["s_start"] == 0.05 and seen["length"] == 0.2
