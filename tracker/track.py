@@ -15,7 +15,8 @@ desired path R (closest point s_k):
    step, the end of the path and the joint limits; or the fixed ``step`` if one is given;
 5. **measure** — P(q(λ)) is computed and its distance to R measured; a step over the limit,
    or one that would move backwards along R, is shrunk and retried (a fixed step is not: the
-   run stops before the breach, and says so).
+   run stops before the breach, with "error limit" where steps from the error law go on from
+   there, else with what stops those).
 
 :func:`track` repeats this to the end of the path and applies the stop rules: the end,
 a joint limit, a point that cannot advance (the edge of the workspace, a dwell with no joint
@@ -28,6 +29,7 @@ Timing is not part of this: the result is a joint *path*; see :mod:`tracker.timi
 
 from __future__ import annotations
 
+import copy
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -56,7 +58,9 @@ TARGET = 0.75  # ... and the predicted distance after it stays under this share
 DECAY_STEPS = 2.0  # the corrective path's decay length ℓ is this many steps' arc length,
 MIN_DECAY_OFFSETS = 20.0  # and at least this many offsets (tangent tilt |e|/ℓ ≤ 0.05)
 MAX_RETRIES = 30  # halvings of a step measured over the limit before giving up
+PROBE_STEPS = 30  # steps from the error law that decide why a fixed step stops (Tracker._probe)
 STALL_STEPS, STALL_SHARE = 5, 1e-4  # stalled: this many steps each below this share of the longest
+STALL_GROWTH = 2.0  # and of the path's length scale, the last not this many times the least before it
 LARGEST_STEP = 10.0  # [rad, or length scales] the largest step or max_step accepted
 DEFAULT_MAX_STEP = 0.5  # [rad, or length scales for prismatic joints] largest motion of any joint per step
 
@@ -190,6 +194,17 @@ class Tracker:
             rho = math.exp(-self._last_arc / self._decay_length(distance))
         return max(min(SAFETY * self.error_limit, TARGET * self.error_limit - rho * distance), 0.02 * self.error_limit)
 
+    def path_scale(self, s: float) -> float:
+        """The path's own length scale at arc length s [m]: the least |R^(j)(s)|^(-1/(j-1)), j = 2..p+1
+        (1/κ from R''; inf on a straight line). Steps far below it are not the path's doing."""
+        derivatives = self.path.derivatives(s, self.order + 1)
+        scale = math.inf
+        for j in range(2, derivatives.shape[0]):
+            size = float(np.linalg.norm(derivatives[j]))
+            if size > 0:
+                scale = min(scale, size ** (-1.0 / (j - 1)))
+        return scale
+
     # -- one step --------------------------------------------------------------------------
     def step(self, q, point, near: ClosestPoint, end: float) -> Step | Stop:
         """One step from pose q (P = ``point``, closest point ``near`` on the path) towards arc
@@ -251,8 +266,10 @@ class Tracker:
             advanced = self.direction * (near_new.s - near.s) > 0
             if near_new.distance <= self.error_limit and advanced:
                 break
-            if self.step_size is not None or retries >= MAX_RETRIES:
-                return self._refusal(near, near_new, advanced, rank, retries)
+            if self.step_size is not None:
+                return self._fixed_refusal(q, point, near, near_new, end)
+            if retries >= MAX_RETRIES:
+                return self._refusal(near, advanced, rank, retries)
             lam *= 0.5
             finishing = False
             retries += 1
@@ -278,20 +295,54 @@ class Tracker:
             chain,
         )
 
-    def _refusal(self, near: ClosestPoint, near_new: ClosestPoint, advanced: bool, rank: int, retries: int) -> Stop:
+    def _fixed_refusal(self, q, point, near: ClosestPoint, missed: ClosestPoint, end: float) -> Stop:
+        """Why a fixed step that missed (P over the limit, or its closest point not ahead of s_k)
+        stops the run: "error limit" where steps from the error law carry P on from here (the step
+        is too long), else what stops those (:meth:`_probe`): P does not stop for a step's size."""
+        first, stop = self._probe(q, point, near, end)
+        if stop is not None and (first is None or stop.reason == "unreachable"):
+            return stop  # no step from the error law either: its reason is the run's
+        where = f"at s = {near.s:.6g} m"
+        if missed.distance > self.error_limit:
+            what = f"put P {missed.distance:.3g} m from the path {where}, over the limit {self.error_limit:g} m"
+        else:
+            what = f"move P back along the path {where} (its closest point at s = {missed.s:.6g} m)"
+        return Stop(
+            "error limit",
+            f"the fixed step {self.step_size:g} would {what}; steps from the error law go on from here (the "
+            f"first {first:.3g}): use step=None or a smaller step",
+        )
+
+    def _probe(self, q, point, near: ClosestPoint, end: float) -> tuple[float | None, Stop | None]:
+        """Steps from the error law from this pose, none of them kept: up to PROBE_STEPS, until they
+        have covered the last step's arc length (one step, before any) or reached ``end``. Returns
+        the first step's |λ| (None if there was none) and the Stop they met (None if they went on;
+        "unreachable" also where they stalled, as :func:`track` would say)."""
+        probe = copy.copy(self)  # its own step history and leading joint; this tracker's stay as they are
+        probe.step_size = None
+        start, first = near.s, None
+        yardstick = self._last_arc or 0.0  # the first step of a run: one step from the error law decides
+        advances: deque = deque(maxlen=64)
+        for _ in range(PROBE_STEPS):
+            made = probe._step(q, point, near, end)
+            if isinstance(made, Stop):
+                return first, made
+            first = abs(made.lam) if first is None else first
+            advances.append(abs(made.near.s - near.s))
+            q, point, near = made.q, made.point, made.near
+            if made.finishing or abs(near.s - start) >= yardstick:
+                break
+            if _stalled(advances) and _stalled(advances, probe.path_scale(near.s)):
+                return first, Stop("unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})")
+        return first, None
+
+    def _refusal(self, near: ClosestPoint, advanced: bool, rank: int, retries: int) -> Stop:
         where = f"at s = {near.s:.6g} m"
         if not advanced:
             return Stop(
                 "unreachable",
                 f"P cannot advance along the path {where} (the edge of the workspace or a "
                 f"singular pose; Jacobian rank {rank})",
-            )
-        if self.step_size is not None:
-            return Stop(
-                "error limit",
-                f"the fixed step {self.step_size:g} would put P {near_new.distance:.3g} m from "
-                f"the path {where}, over the limit {self.error_limit:g} m; use step=None "
-                "(steps from the error law) or a smaller step",
             )
         if rank < self.chain.n_joints:
             return Stop(
@@ -306,13 +357,43 @@ class Tracker:
         )
 
 
-def _stalled(advances: deque) -> bool:
-    """The last STALL_STEPS steps each advanced less than STALL_SHARE of the longest step so far."""
+def _stalled(advances: deque, scale: float = math.inf) -> bool:
+    """The last STALL_STEPS steps each advanced less than STALL_SHARE of the longest step so far
+    and of ``scale`` (the path's own length scale there, :meth:`Tracker.path_scale`), and they do
+    not grow again (the last is not over STALL_GROWTH times the least before it). Short steps
+    where the path itself turns on a short scale (a hairpin, a spline's sharp knot), or steps that
+    start over small and double (past a cusp), are no stall: P goes on."""
     if len(advances) < STALL_STEPS + 1:
         return False
-    longest = max(advances)
     recent = list(advances)[-STALL_STEPS:]
-    return all(a < STALL_SHARE * longest for a in recent)
+    if recent[-1] > STALL_GROWTH * min(recent[:-1]):
+        return False
+    floor = STALL_SHARE * min(max(advances), scale)
+    return all(a < floor for a in recent)
+
+
+EDGE = "the edge of the workspace or a singular pose"
+
+
+def _start_of_a_closed_curve(path: Path, point: np.ndarray, near: ClosestPoint, direction: int) -> ClosestPoint:
+    """The start on a closed curve (its two ends at one point, a loop of spline points whose
+    first is its last): P at that point is as near to both ends, and the search may find the end
+    the run is going to, where nothing is left to track. The end the run leaves from is taken
+    instead when P is as near to it (s_min going forward, s_max going backward)."""
+    lo, hi = path.s_range
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        return near
+    begin, finish = (lo, hi) if direction > 0 else (hi, lo)
+    if abs(near.s - finish) >= abs(near.s - begin):
+        return near  # nearer the end it leaves from already
+    first, last = path.position(lo), path.position(hi)
+    size = 1.0 + float(np.linalg.norm(first))
+    if float(np.linalg.norm(first - last)) > 1e-12 * size:
+        return near  # not closed
+    leaving = path.closest(point, s_guess=begin)
+    if abs(leaving.s - begin) < abs(leaving.s - finish) and leaving.distance <= near.distance + 1e-12 * size:
+        return leaving
+    return near
 
 
 def track(
@@ -339,10 +420,12 @@ def track(
 
     ``step`` None (default) chooses each step from the error law; a number fixes it [rad or m
     of the leading joint] (a fixed step that would break the limit stops the run, with stop
-    reason "error limit"). The run covers ``length`` [m] of arc length (default: to the end of
-    a bounded path), from the closest point to P (or ``s_start``, a guess of it). ``max_steps``
-    bounds the number of steps; ``progress(s_done, s_total)`` is called after each step; the
-    other parameters are :class:`Tracker`'s.
+    reason "error limit", where steps from the error law go on from there). The run covers
+    ``length`` [m] of arc length (default: to the end of a bounded path), from the closest point
+    to P (or ``s_start``, a guess of it; on a closed curve started at its junction, the end the
+    run leaves from: s_min forward, s_max backward). ``max_steps`` bounds the number of steps;
+    ``progress(s_done, s_total)`` is called after each step; the other parameters are
+    :class:`Tracker`'s.
 
     The run stops at the end, at a joint limit, where P cannot advance, where no step keeps the
     limit, or after ``max_steps``; Ctrl-C stops it too. In every case what was computed is
@@ -377,6 +460,8 @@ def track(
             )
     point = chain.kinematics.positions(q)
     near = path.closest(point, s_guess=s_start)
+    if s_start is None:
+        near = _start_of_a_closed_curve(path, point, near, tracker.direction)
     if near.distance > tracker.error_limit:
         raise PointNotOnPathError(
             f"the start pose puts P {near.distance:.3g} m from the path (error_limit {tracker.error_limit:g} m); start "
@@ -434,11 +519,12 @@ def track(
             if made.finishing or (near.s - end) * tracker.direction >= -1e-12:
                 stop, message = "end of path", ""
                 break
-            if advance < STALL_SHARE * longest and _stalled(advances):
-                stop, message = (
-                    "unreachable",
-                    (f"P stopped advancing at s = {near.s:.6g} m (the edge of the workspace or a singular pose)"),
-                )
+            if (
+                advance < STALL_SHARE * longest
+                and _stalled(advances)
+                and _stalled(advances, tracker.path_scale(near.s))
+            ):
+                stop, message = "unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
                 break
     except KeyboardInterrupt:
         stop, message = "interrupted", "stopped by the user"
