@@ -48,6 +48,7 @@ def test_ratios_with_a_frenet_spec_in_json(capsys):
     assert code == 0 and json.loads(out)["ratios"]["joint3"][2] == pytest.approx(0.3481, abs=5e-5)
 
 
+@pytest.mark.lowest
 def test_inspect_lists_joints_and_chains(capsys):
     code, out, _ = run_cli(capsys, "inspect", SPATIAL_3R)
     assert code == 0 and "tip_joint" in out and "fixed" in out and "joint1, joint2, joint3 -> tip" in out
@@ -124,6 +125,7 @@ def test_track_saves_a_run(capsys, tmp_path):
     assert run.arc_length == pytest.approx(0.3, abs=1e-9) and run.max_error < 1e-3
 
 
+@pytest.mark.lowest
 def test_view_writes_a_page(capsys, tmp_path):
     target = tmp_path / "scene.html"
     code, _out, _ = run_cli(
@@ -132,6 +134,7 @@ def test_view_writes_a_page(capsys, tmp_path):
     assert code == 0 and target.stat().st_size > 10_000 and "<html" in target.read_text()[:2000].lower()
 
 
+@pytest.mark.lowest
 def test_reproduce_writes_figures_whose_error_falls_with_the_order(capsys, tmp_path):
     """`tracker reproduce`: the PNGs exist, and by the data saved beside them the error near s = 0
     (|s| < 0.05 m) is smaller for each higher order."""
@@ -144,6 +147,7 @@ def test_reproduce_writes_figures_whose_error_falls_with_the_order(capsys, tmp_p
     assert near[0] > near[1] > near[2] > 0
 
 
+@pytest.mark.lowest
 def test_demo(capsys):
     code, out, _ = run_cli(capsys, "demo", "--order", 3)
     assert code == 0 and out.count("end of path") == 3

@@ -28,6 +28,7 @@ def named_chains():
     return [*chains, tk.load_chain("double_pendulum", frame="link2", offset=(0.0, 0.0, 0.2))]
 
 
+@pytest.mark.lowest
 def test_multilinear_form_equals_pinocchio_forward_kinematics(tmp_path, named_chains):
     """The chain's multilinear tensor reproduces Pinocchio's frame position and Jacobian."""
     rng = np.random.default_rng(1)
@@ -53,6 +54,7 @@ def test_hessian_wrapper_equals_finite_differences_of_the_jacobian(tmp_path, nam
             np.testing.assert_allclose(hess[:, :, j], fd, atol=1e-7)
 
 
+@pytest.mark.lowest
 def test_orders_one_and_two_equal_pinocchio_jacobian_and_hessian_route(tmp_path, named_chains):
     """position_derivatives by Taylor jets equals J q' and J q'' + H(q', q') from Pinocchio."""
     rng = np.random.default_rng(3)
@@ -77,6 +79,7 @@ def _fd_weights(order: int, points: np.ndarray) -> np.ndarray:
 FD_STENCILS = {3: (5, 0.02), 4: (6, 0.08), 5: (6, 0.04), 6: (7, 0.08)}
 
 
+@pytest.mark.lowest
 @pytest.mark.parametrize("order", sorted(FD_STENCILS))
 def test_high_orders_equal_finite_differences_of_pinocchio(tmp_path, order):
     """d^p P/dλ^p equals a central finite difference of Pinocchio's forward kinematics along

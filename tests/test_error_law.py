@@ -43,6 +43,7 @@ def _cases_for(chain, q0, path, orders=ORDERS, leading=None):
     return cases
 
 
+@pytest.mark.lowest
 def test_error_law_on_the_papers_example():
     """Paper's 3R and helix, leading joint2: slopes p + 1 for p = 1..6 on both sides of λ = 0."""
     chain = paper_chain()
@@ -68,6 +69,7 @@ def test_error_law_on_random_chains_and_curves(tmp_path, seed):
     _check_law(cases)
 
 
+@pytest.mark.lowest
 def test_error_law_on_a_parametric_curve(tmp_path):
     """A curve given in a non-arc-length parameter (ParametricPath), on two random chains."""
     rng = np.random.default_rng(7)
@@ -81,6 +83,7 @@ def test_error_law_on_a_parametric_curve(tmp_path):
     _check_law(cases)
 
 
+@pytest.mark.lowest
 @pytest.mark.parametrize(
     "name, joints",
     [("ur5", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]), ("solo12", ["FL_HAA", "FL_HFE", "FL_KFE"])],
@@ -114,6 +117,7 @@ def _planar_curves(chain, q0, rng):
     ]
 
 
+@pytest.mark.lowest
 def test_error_law_on_planar_double_pendulum():
     """example-robot-data's double pendulum (2 joints; P 0.2 m along link2): one ratio per order,
     paths in its plane."""

@@ -1,6 +1,7 @@
 """Truncated Taylor arithmetic against the Cauchy integral of the same analytic function."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -23,6 +24,7 @@ def polyval(coeffs: np.ndarray, z: np.ndarray) -> np.ndarray:
 series = arrays(float, st.integers(2, 10), elements=st.floats(-1.0, 1.0))
 
 
+@pytest.mark.lowest
 @settings(max_examples=60, deadline=None)
 @given(series, series)
 def test_mul_is_the_truncated_polynomial_product(a, b):

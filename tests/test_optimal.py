@@ -31,6 +31,7 @@ def _dense(timing, samples=4001):
     return t, q, (q[2:] - q[:-2]) / (2 * h), (q[2:] - 2 * q[1:-1] + q[:-2]) / h**2
 
 
+@pytest.mark.lowest
 def test_limits_hold_and_one_is_active(case):
     """Velocity (the URDF's, 2 rad/s) and acceleration (2 rad/s²) limits hold at 4001 samples of
     the returned motion, by finite differences of q(t) alone; some limit is reached (≥ 99 %)."""

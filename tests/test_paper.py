@@ -6,6 +6,9 @@ from problems import PAPER_N, PAPER_Q0, PAPER_RATIOS, PAPER_T, paper_chain, pape
 
 import tracker as tk
 
+# the paper's table is the first thing the lowest-versions job checks (.ci/run)
+pytestmark = pytest.mark.lowest
+
 
 def test_bundled_urdf_is_the_papers_mechanism():
     """P of the bundled URDF equals the paper's eq. (17) with a2 = 1, a3 = 1.5, at random poses."""

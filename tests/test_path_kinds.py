@@ -19,6 +19,7 @@ def _fd(path, s, k, h=1e-4):
     return (path.derivatives(s + h, k - 1)[k - 1] - path.derivatives(s - h, k - 1)[k - 1]) / (2 * h)
 
 
+@pytest.mark.lowest
 @pytest.mark.parametrize("seed", range(3))
 def test_frenet_path_is_the_closed_form_helix_over_several_turns(seed):
     """Constant κ, τ integrated by the Frenet-Serret equations: position within 1e-9 m and
@@ -94,6 +95,7 @@ def test_parametric_arc_length_table_matches_quadrature():
         assert path.parameter(exact) == pytest.approx(t, abs=1e-11)
 
 
+@pytest.mark.lowest
 def test_parametric_derivatives_against_finite_differences():
     path = tk.ParametricPath(lambda t: [np.cos(t), np.sin(2 * t), 0.2 * t * t], (0.0, 3.0))
     for s in (0.5, 1.7, 3.0):
@@ -108,6 +110,7 @@ def _noisy_helix_points(rng, sigma, count=60, length=1.2):
     return chain, helix, helix.positions(s) + rng.normal(scale=sigma, size=(count, 3))
 
 
+@pytest.mark.lowest
 def test_spline_through_exact_points_is_the_curve():
     """A quintic spline through 60 exact points of a helix lies within 1e-7 m of it, and its
     derivatives in arc length equal the finite differences of the ones below."""
@@ -150,6 +153,7 @@ def test_tracking_a_smoothed_spline_of_noisy_samples_stays_near_the_true_curve()
     assert np.max(true_distance) <= np.max(deviation) + limit
 
 
+@pytest.mark.lowest
 def test_spline_spec_from_a_csv_file(tmp_path):
     """SPEC ``spline points=FILE.csv degree=4``: the path goes through the file's points."""
     _, _, points = _noisy_helix_points(np.random.default_rng(2), 0.0, count=20)

@@ -51,6 +51,7 @@ def test_arc_length_derivatives_from_the_table_equal_the_jet_route(name):
         assert np.all(error <= 1e-12 * np.linalg.norm(exact, axis=1))
 
 
+@pytest.mark.lowest
 def test_a_curve_too_rough_for_the_table_takes_jets(monkeypatch):
     """With fewer knots allowed than the curve needs, the path takes a jet at every t: its
     coefficients equal the jet's exactly, and closest points still lie on the curve."""
@@ -94,6 +95,7 @@ def test_frenet_laws_as_functions_from_the_knots_equal_jets_at_s():
         assert np.all(np.linalg.norm(a - b, axis=1) <= 1e-13 * (1 + np.linalg.norm(b, axis=1)))
 
 
+@pytest.mark.lowest
 @pytest.mark.parametrize("degree", [0, 1, 3, 15])
 def test_power_coefficients_keep_their_length(degree):
     """A Chebyshev series of N terms whose top terms are zero (a fit of a low-degree curve on N

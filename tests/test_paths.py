@@ -42,6 +42,7 @@ def test_frenet_recursion_with_constant_curvature_is_the_helix():
     np.testing.assert_allclose(frenet_derivatives(t, n, [0.7], [-0.4], 12), helix.derivatives(0.0, 12)[1:], atol=1e-12)
 
 
+@pytest.mark.lowest
 def test_parametric_path_is_unit_speed_in_arc_length():
     """ParametricPath: d/ds has |R'| = 1, R'·R'' = 0, and R'·R''' = -|R''|² at random s, and its
     curvature matches the closed form of the parametric curve."""
@@ -63,6 +64,7 @@ def test_parametric_path_is_unit_speed_in_arc_length():
         assert path.arc_length(t) == pytest.approx(s, abs=1e-12)
 
 
+@pytest.mark.lowest
 @pytest.mark.parametrize("kind", ["line", "circle", "helix", "parametric", "spline", "frenet"])
 def test_closest_point_beats_dense_sampling(kind):
     """The closest point is a true nearest point: no sample of a dense grid is nearer, and the

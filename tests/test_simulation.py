@@ -35,6 +35,7 @@ def test_simulated_point_is_pinocchios(setup):
         assert np.allclose(sim.simulated_point(), chain.position(q), atol=1e-12)
 
 
+@pytest.mark.lowest
 def test_controller_keeps_the_simulated_point_on_the_path(setup):
     """1 s on the circle (ramp to 0.25 m/s in 0.5 s), PD 400/40 plus RNEA: the simulated P stays
     within 2e-5 m of the path without noise and within 1e-4 m with σ = 1e-4 rad of noise
@@ -60,6 +61,7 @@ def test_runs_are_reproducible(setup):
     assert not np.array_equal(a.errors, c.errors)
 
 
+@pytest.mark.lowest
 def test_tracker_beats_pink_under_sensor_noise(setup):
     """With σ = 1e-4 rad on the measured joints, pink's differential IK (its velocity command and
     differenced acceleration feed the noise through) leaves the path at least 3× farther than

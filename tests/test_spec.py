@@ -93,6 +93,7 @@ def test_compiled_expression_values_and_derivatives():
     assert jet.c[1] == pytest.approx((f(t0 + h) - f(t0 - h)) / (2 * h), rel=1e-7)
 
 
+@pytest.mark.lowest
 def test_a_parametric_spec_builds_the_right_curve():
     """A helix written as text: its arc length over one turn is 2π·sqrt(r² + c²)."""
     path = spec.build("parametric x=0.5*cos(t) y=0.5*sin(t) z=0.1*t t=0,2*pi", np.zeros(3))

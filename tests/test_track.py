@@ -22,6 +22,7 @@ def helix_runs():
     return chain, helix, q0, {p: tk.track(chain, q0, helix, p, STEP, LIMIT, length=turn) for p in (1, 2, 3, 4)}
 
 
+@pytest.mark.lowest
 def test_error_stays_under_the_limit_for_a_whole_helix_turn(helix_runs):
     """Orders 1-4, one full turn (1.91 m, κ ≈ 3.2 m⁻¹), step 0.002 rad: the run reaches the end
     and the distance from the helix stays below the 1 mm limit at every pose."""
@@ -114,6 +115,7 @@ def test_leading_joint_switch_keeps_the_joint_path_continuous(helix_runs):
         assert error_slope(chain, ratios, helix_here) == pytest.approx(p + 1, abs=0.3)
 
 
+@pytest.mark.lowest
 def test_geometric_tracking_against_resolved_rate_with_the_same_steps(helix_runs):
     """Same helix, same number of steps: the order-3 geometric run's worst error is below the
     open-loop resolved-rate run's (Euler on J⁺T), and order 4's below the closed-loop one's
@@ -136,6 +138,7 @@ def test_paper_helix_stops_at_the_edge_of_the_workspace():
     assert run.max_error < 1e-3
 
 
+@pytest.mark.lowest
 def test_planar_chains_track_circles_in_their_plane():
     """The bundled planar 2R and example-robot-data's double pendulum (P at 0.2 m on link2)."""
     for chain in (
@@ -211,6 +214,7 @@ class TestBadInput:
         assert run.stop_reason == "interrupted" and run.n_steps == 5 and len(run.q) == 6
 
 
+@pytest.mark.lowest
 def test_save_and_load_round_trip(tmp_path, helix_runs):
     run = helix_runs[3][2]
     target = tmp_path / "run.npz"
