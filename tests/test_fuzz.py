@@ -72,6 +72,29 @@ def run(chain):
     return tk.track(chain, PAPER_Q0, paper_helix(chain), 3, 0.02, 1e-3, length=0.3)
 
 
+@pytest.fixture(scope="module", autouse=True)
+def warm_kernels(chain, run):
+    """One valid call of each kind the examples make, before any example runs: on a cold numba
+    cache the first call compiles for seconds, which the examples' deadline would count
+    (test_parametric_paths: DeadlineExceeded, 7.9 s against 4 s). The run fixture warms tracking."""
+    paths = [
+        tk.ParametricPath(CURVES["helix"], (0.0, 1.0)),
+        spec.build("parametric x=0.5*cos(t) y=0.5*sin(t) z=0.1*t t=0,2*pi", np.zeros(3)),
+        spec.build(cli.PAPER_PATH_SPEC, np.zeros(3)),
+        tk.FrenetPath(np.zeros(3), (0, 1, 0), (1, 0, 0), curvature=[1.0, 0.5, -0.5]),
+        tk.Line(np.zeros(3), (0, 0, 1)),
+        tk.Circle(np.zeros(3), 0.5, normal=(1, 0, 0), start=(0, 0, 1)),
+    ]
+    for path in paths:
+        lo, hi = path.s_range
+        path.derivatives(0.5 * (lo + hi) if math.isfinite(hi - lo) else 0.0, 12)
+    tk.speed_ratios(chain, PAPER_Q0, paper_helix(chain), 8)
+    derivs = np.zeros((4, 3))
+    derivs[1], derivs[2] = (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
+    speed_ratios_batch(chain, np.tile(PAPER_Q0, (2, 1)), derivs, 3, None)
+    timing.timed_trajectory(run, timing.constant_speed(0.1, run.s[0]), [0.0, 0.1], order=3)
+
+
 # -- load_chain --------------------------------------------------------------------------------
 
 
