@@ -12,6 +12,7 @@ benchmark = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(benchmark)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("index", [0, 1])
 def test_alternatives_agree_with_tracker(index):
     """Pinocchio's Jacobian/Hessian route (orders 1-2), finite differences of Pinocchio (1-5),
@@ -31,6 +32,7 @@ def test_rtb_agrees_where_installed():
     assert diffs and max(diffs.values()) < 1e-12
 
 
+@pytest.mark.slow
 def test_quick_benchmark_prints_every_row():
     proc = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "benchmark.py"), "--quick"], capture_output=True, text=True, timeout=900

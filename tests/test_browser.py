@@ -116,6 +116,7 @@ def scene_pages(name, tmp_path):
     return scene, generated, shown, hidden
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_replay_frames_the_robot_and_keeps_every_path_inside(name, tmp_path):
     """On each robot: every generated path's colour (orders 1-3) and the desired path are drawn;
@@ -166,6 +167,7 @@ def test_generated_paths_stay_near_the_desired_path_and_are_smooth():
             assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 10, (name, order)
 
 
+@pytest.mark.slow
 def test_legend_is_on_the_page(tmp_path):
     """The static page carries the legend: desired path and each order with its colour."""
     _scene, _, shown, _ = scene_pages("spatial_3r", tmp_path)

@@ -153,6 +153,7 @@ def test_demo(capsys):
     assert code == 0 and out.count("end of path") == 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "argv, words",
     [
@@ -178,6 +179,7 @@ def test_bad_input_prints_one_line_and_exits_non_zero(argv, words):
     assert len(lines) == 1 and words in lines[0] and "Traceback" not in proc.stderr, proc.stderr
 
 
+@pytest.mark.slow
 def test_first_run_says_that_numba_compiles(tmp_path):
     """With an empty numba cache `tracker demo` says on stderr, in one line, that it compiles the
     kernels; once they are cached it says nothing."""

@@ -86,6 +86,7 @@ def test_ctrl_c_is_one_line_and_130(capsys, monkeypatch):
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored for the caller
 
 
+@pytest.mark.slow
 def test_malformed_urdf_prints_only_our_line(tmp_path):
     """urdfdom's "Error: ..." lines and yourdfpy's "Using different parsing approach." stay off
     stderr (in a real process, where C++ writes to file descriptor 2)."""

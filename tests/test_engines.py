@@ -38,6 +38,7 @@ print(json.dumps({{"interpreted": isinstance(compiled.solve_batch, types.Functio
 """
 
 
+@pytest.mark.slow
 def test_kernels_as_plain_python_equal_the_compiled_ones(tmp_path):
     """Derivatives (order 12), Jacobians, speed ratios (order 8) and a tracked run (the step
     control's kernels) on random chains with prismatic and continuous joints: the kernels

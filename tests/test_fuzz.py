@@ -439,6 +439,7 @@ def test_cli_in_process(argv):
 # -- the command line, as a process ----------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "argv",
     [
@@ -456,6 +457,7 @@ def test_cli_as_a_process(argv):
     assert len(done.stderr.splitlines()) == 1 and "Traceback" not in done.stderr, done.stderr
 
 
+@pytest.mark.slow
 def test_demo_into_a_closed_pipe():
     """`tracker demo | head -1`: no BrokenPipeError traceback."""
     done = subprocess.run(

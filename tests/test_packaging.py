@@ -5,9 +5,11 @@ import subprocess
 import sys
 import zipfile
 
+import pytest
 from problems import ROOT
 
 
+@pytest.mark.slow
 def test_wheel_ships_the_robots_and_loads_them_by_name_from_any_folder(tmp_path):
     subprocess.run(
         [

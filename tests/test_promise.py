@@ -84,6 +84,7 @@ def _random_path(kind: str, point, t, n, rng, reach: float) -> tk.Path:
     return tk.ParametricPath(curve, (0.0, reach))
 
 
+@pytest.mark.slow
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     seed=st.integers(0, 2**31 - 1),

@@ -100,6 +100,7 @@ def test_bad_input(setup, tmp_path):
         Simulation(tk.load_chain(bare), 1e-3)
 
 
+@pytest.mark.slow
 def test_simulate_script_prints_both_peers_and_writes_the_replay(tmp_path):
     """scripts/simulate.py --quick: the benchmark line, tracker and pink side by side with and
     without noise, the wiring of each, and the simulated motion as a Meshcat page."""

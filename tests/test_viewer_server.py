@@ -72,6 +72,7 @@ def _wait_gone(pid: int, seconds: float = 5.0) -> bool:
     return False
 
 
+@pytest.mark.slow
 def test_server_listens_on_loopback_only():
     """Both sockets (zmq and web) are IPv4 127.0.0.1 (0100007F in /proc/net/tcp); none on
     0.0.0.0 or IPv6."""
@@ -86,6 +87,7 @@ def test_server_listens_on_loopback_only():
     assert _wait_gone(server)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
 def test_server_ends_with_the_viewer(sig):
     proc, server = _start_viewer()
@@ -117,6 +119,7 @@ def _fetch(url: str) -> str:
         return response.read().decode("utf-8")
 
 
+@pytest.mark.slow
 def test_live_page_carries_the_legend():
     """The page the live server gives on 127.0.0.1 is meshcat's viewer with the replay's legend:
     every label and its colour as on the static page (desired path, orders 1-3, T, N, B)."""
