@@ -120,6 +120,7 @@ def test_an_absurd_measured_velocity_does_not_reach_the_command():
     assert np.abs(cmd.q - Q0).max() < 1e-3
 
 
+@pytest.mark.slow
 def test_at_a_singular_start_the_commands_are_bounded():
     """P on joint 1's axis (a pose where the 3R's Jacobian loses rank whatever the elbow does) and
     the straight elbow: the first command was 1e9–1e12 rad; now every command keeps the contract."""
@@ -134,6 +135,7 @@ def test_at_a_singular_start_the_commands_are_bounded():
         assert any(s.on_path for s in statuses)
 
 
+@pytest.mark.slow
 def test_near_the_edge_of_the_reach_the_rates_stay_bounded():
     """The paper's helix run to the edge of the reach (where q̇ swung to 1e8 rad/s and q̈ to 1e25):
     with acceleration limits, q̇ within 2 rad/s and q̈ within 20 rad/s² at every cycle; the robot
@@ -252,3 +254,27 @@ def test_a_urdf_without_velocity_limits_asks_for_them(tmp_path):
     with pytest.raises(tk.InvalidParameterError, match="velocity_limits=") as caught:
         Controller(chain, path, 2, 1e-3, RampedSpeed(0.1, 0.2))
     assert "j1" in str(caught.value)
+
+
+def test_held_at_the_edge_of_the_reach_a_cycle_costs_a_few_solves(monkeypatch):
+    """The paper's helix leaves the 3R's reach at s ≈ 0.53 m: held there, each cycle tried the full
+    progress, then halved it 8 times, each try a step of up to 9 solves (75 ms a cycle, measured on a
+    loaded machine); now a cycle past a missed step tries one solve beyond and the last progress:
+    at most 4 solves a cycle, and the command says why it lags."""
+    import tracker.controller as controller_module
+
+    chain = paper_chain()
+    helix = tk.Helix.from_frenet(chain.position(Q0), np.array([0, 1, 1]) / np.sqrt(2), [-1, 0, 0], 0.5, 0.5)
+    controller = Controller(chain, helix, 3, 1e-3, RampedSpeed(0.5, 0.2))
+    q = Q0.copy()
+    for k in range(1500):  # to the edge
+        q = controller.command(q, k * DT, DT).q
+    calls = []
+    solve = controller_module.solve
+    monkeypatch.setattr(controller_module, "solve", lambda *a, **k: calls.append(1) or solve(*a, **k))
+    for k in range(1500, 1600):
+        cmd = controller.command(q, k * DT, DT)
+        check_contract(chain, helix, controller, cmd, q, DT)
+        q = cmd.q
+    assert len(calls) <= 4 * 100
+    assert cmd.status == CommandStatus.LAGGING and "does not land" in cmd.reason

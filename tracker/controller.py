@@ -339,6 +339,7 @@ class Controller:
         self._run_time = 0.0  # [s] since the first command
         self._z = np.zeros(self.chain.n_joints)  # the integral action [rad/s²]
         self._limit_s = None  # the arc length where a joint limit stops the progress [m]
+        self._missed = False  # the last cycle's step missed R(s_c) (the path leaving the reach)
         self._qdd_r = None  # the last reference acceleration (its jerk, for the hold compensation)
 
     @property
@@ -382,7 +383,7 @@ class Controller:
             self.lead = solution.lead
         return speed_ratios_of(chain, q, solution), scale
 
-    def step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, s: float, target: np.ndarray) -> tuple:
+    def step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, s: float, target, splits: int = MAX_SPLITS):
         """The pose whose P is ``target`` = R(s), by the step along C from q (module docstring), and
         (ratios, λ*, miss): ``miss`` [m] is the measured distance of the landing point from the
         target. Where it misses by more than STEP_TOLERANCE (a step across a nearly singular pose,
@@ -391,7 +392,7 @@ class Controller:
         the limit."""
         p, fact = self.order, self._fact[1 : self.order + 1]
         ratios, lam, q_new, miss = None, 0.0, q, float(np.linalg.norm(point - target))
-        for _ in range(MAX_SPLITS + 1):
+        for _ in range(splits + 1):
             derivs = self.step_derivatives(near, point, s - near.s)
             if derivs[1] @ derivs[1] <= 1e-30:  # at the point aimed at: no step
                 return q, ratios, lam, float(np.linalg.norm(point - target))
@@ -462,9 +463,13 @@ class Controller:
         start = q_m if qd_m is None else q_m + np.clip(qd_m, -v_max, v_max) * dt
         start_point = point if qd_m is None else chain.kinematics.positions(start)
         start_near = near if qd_m is None else self.closest(start_point)
-        q_r, ratios, lam, s_c, shortened, at_limit = self._reference(
-            start, start_point, start_near, s_c, q_m, v_max * dt
+        fallback = self._progress if self._missed and self._progress is not None else None
+        if fallback is not None and d * (fallback - start_near.s) < 0:
+            fallback = start_near.s
+        q_r, ratios, lam, s_c, shortened, at_limit, missed = self._reference(
+            start, start_point, start_near, s_c, q_m, v_max * dt, fallback
         )
+        self._missed = missed
         lagging = lagging or shortened
         at_limit = at_limit or (at_limit_ahead and abs(s_c - goal) <= reach)
         if at_limit:
@@ -545,7 +550,12 @@ class Controller:
             reason = reason or ("a joint limit is ahead" if at_limit else "at an end of the path")
         elif lagging:
             status = CommandStatus.LAGGING
-            reason = f"the joints cannot follow the speed law: {lag:.3g} m behind it"
+            reason = (
+                f"the step does not land beyond s = {s_c:.6g} m (the path may leave the reach): {lag:.3g} m behind "
+                "the speed law"
+                if missed
+                else f"the joints cannot follow the speed law: {lag:.3g} m behind it"
+            )
         else:
             status = CommandStatus.ON_PATH
         if saturated and status.on_path:
@@ -614,27 +624,37 @@ class Controller:
             )
         return float(rates[0]), float(rates[1]), float(rates[2])
 
-    def _reference(self, q, point, near, s_c: float, q_m: np.ndarray, bound: np.ndarray) -> tuple:
-        """Part 3: (q_r, ratios, λ*, s_c, shortened, at_limit). The progress of the step toward
+    def _reference(self, q, point, near, s_c: float, q_m: np.ndarray, bound: np.ndarray, fallback=None) -> tuple:
+        """Part 3: (q_r, ratios, λ*, s_c, shortened, at_limit, missed). The progress of the step toward
         R(s_c) is shortened (halved, up to MAX_SHORTEN times, then none) until it lands within
         STEP_ACCEPT · error_limit and within ``bound`` of the measured pose q_m (the correction of
-        an offset from the path spends the cycle's joint motion first); where the landing pose passes
-        a joint limit, the progress stops at the limit (bisection on the progress)."""
+        an offset from the path spends the cycle's joint motion first); ``missed``: some try did not
+        land. With ``fallback`` (the last cycle's progress, when that cycle's step missed: the path
+        leaving the reach), only s_c, then the fallback, then no progress are tried, so that a robot
+        held at the edge of its reach costs a few solves a cycle, not tens. Where the landing pose
+        passes a joint limit, the progress stops at the limit (bisection on the progress)."""
         accept = STEP_ACCEPT * self.error_limit
-        shortened = False
-        for attempt in range(MAX_SHORTEN + 2):
+        shortened = missed = False
+        tries = [s_c, fallback, near.s] if fallback is not None else None
+        for attempt in range(MAX_SHORTEN + 2 if tries is None else 3):
             target = self.path.position(s_c)
-            q_r, ratios, lam, miss = self.step(q, point, near, s_c, target)
+            probing = tries is not None and attempt == 0  # beyond where the last cycle missed: one solve
+            q_r, ratios, lam, miss = self.step(q, point, near, s_c, target, 0 if probing else MAX_SPLITS)
             landed = miss <= accept and np.all(np.isfinite(q_r))
-            if landed and (attempt > MAX_SHORTEN or np.all(np.abs(q_r - q_m) <= bound)):
+            missed = missed or not landed
+            last = attempt == (MAX_SHORTEN + 1 if tries is None else 2)
+            if landed and (last or np.all(np.abs(q_r - q_m) <= bound)):
                 break
-            s_c = near.s if attempt >= MAX_SHORTEN - 1 else near.s + 0.5 * (s_c - near.s)
+            if tries is not None:
+                s_c = tries[attempt + 1] if attempt < 2 else s_c
+            else:
+                s_c = near.s if attempt >= MAX_SHORTEN - 1 else near.s + 0.5 * (s_c - near.s)
             shortened = True
         else:
-            return None, None, 0.0, s_c, True, False
+            return None, None, 0.0, s_c, True, False, True
         inside = (q_r >= self.chain.lower_limits) & (q_r <= self.chain.upper_limits)
         if np.all(inside):
-            return q_r, ratios, lam, s_c, shortened, False
+            return q_r, ratios, lam, s_c, shortened, False, missed
         # a joint limit ahead: the largest share of the progress whose landing pose is inside
         lo_share, hi_share, best = 0.0, 1.0, None
         for _ in range(LIMIT_BISECTIONS):
@@ -648,8 +668,8 @@ class Controller:
                 hi_share = share
         if best is None:  # already at the limit: stay where the measured pose is on the path
             q_hold = np.clip(q, self.chain.lower_limits, self.chain.upper_limits)
-            return q_hold, ratios, 0.0, near.s, shortened, True
-        return best[0], best[1], best[2], best[3], shortened, True
+            return q_hold, ratios, 0.0, near.s, shortened, True, missed
+        return best[0], best[1], best[2], best[3], shortened, True, missed
 
     def _path_rates(self, q: np.ndarray, travel: np.ndarray) -> tuple:
         """Part 4: (q', q'', rates, null) of R at q in arc length along the direction of travel;
