@@ -185,6 +185,7 @@ def main(argv=None) -> None:
     parser.add_argument("--order", type=int, default=3, help="order of tracker's speed ratios")
     parser.add_argument("--quick", action="store_true", help="the 3R's regular circle at the default gains, 1 s")
     parser.add_argument("--plot", help="write the Pareto fronts of every scenario to this PNG")
+    parser.add_argument("--no-sweep", action="store_true", help="every scenario at the default gains only")
     args = parser.parse_args(argv)
 
     print(f"cost per cycle on the bundled 3R (order {args.order}, circle at 0.25 m/s, 1 kHz, the same loop):")
@@ -197,8 +198,9 @@ def main(argv=None) -> None:
     print("at the default PD gains (pink: task gain 1)")
     print(head)
     print("-" * len(head))
-    scales = (1.0,) if args.quick else GAIN_SCALES
-    gains_pink = (1.0,) if args.quick else PINK_GAINS
+    sweep_off = args.quick or args.no_sweep
+    scales = (1.0,) if sweep_off else GAIN_SCALES
+    gains_pink = (1.0,) if sweep_off else PINK_GAINS
     sweep, wirings, notes, met, dominated = {}, {}, [], [], []
     for scenario in scenarios(args.quick):
         notes.append(f"  {scenario.name}: {scenario.note}")
@@ -229,7 +231,7 @@ def main(argv=None) -> None:
             )
     print()
     print(f"target met in {sum(met)} of {len(met)} scenarios")
-    if not args.quick:
+    if not sweep_off:
         print(
             f"swept pink settings (task gain {', '.join(f'{g:g}' for g in PINK_GAINS)} × PD gains × "
             f"{', '.join(f'{s:g}' for s in GAIN_SCALES)}) that beat tracker's defaults in all three figures: "

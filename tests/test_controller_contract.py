@@ -278,3 +278,90 @@ def test_held_at_the_edge_of_the_reach_a_cycle_costs_a_few_solves(monkeypatch):
         q = cmd.q
     assert len(calls) <= 4 * 100
     assert cmd.status == CommandStatus.LAGGING and "does not land" in cmd.reason
+
+
+def _limited_3r(tmp_path):
+    chain = paper_chain()
+    with open(chain.urdf_path) as f:
+        urdf = f.read().replace('lower="-3.14159" upper="3.14159"', 'lower="-1" upper="0.75"', 1)
+    limited = tmp_path / "limited.urdf"
+    limited.write_text(urdf)
+    return tk.load_chain(limited)
+
+
+def test_a_measurement_past_a_limit_by_more_than_a_cycle_is_refused_and_within_it_kept():
+    """joint1 measured 3 v_max dt past its limit was accepted and the command clipped into the limit:
+    a step of 3 v_max dt, called 'holding' with P 6e-3 m off. Past by more than a cycle's motion it
+    is a MeasurementError; past by less, the command keeps both bounds."""
+    chain = paper_chain()
+    line = tk.Line(chain.position(np.array([3.14159, 0.3, 1.2])), [0.0, 0.0, 1.0], length=0.5)
+    controller = Controller(chain, line, 3, 1e-3, RampedSpeed(0.25, 0.2))
+    with pytest.raises(tk.MeasurementError, match="joint1"):
+        controller.command(np.array([3.14159 + 0.006, 0.3, 1.2]), 0.0, DT)
+    q_m = np.array([3.14159 + 0.0015, 0.3, 1.2])
+    cmd = Controller(chain, line, 3, 1e-3, RampedSpeed(0.25, 0.2)).command(q_m, 0.0, DT)
+    check_contract(chain, line, controller, cmd, q_m, DT)
+
+
+@pytest.mark.parametrize("case", ["joint limit", "no convergence"])
+def test_a_hold_that_is_off_the_path_says_so(tmp_path, case):
+    """The hold fallbacks returned the predicted start q_m + q̇_m dt, unchecked, as 'holding' (P 1e-3
+    and 4e-3 m off the path); every on-path status is now measured where P lands."""
+    if case == "joint limit":
+        chain = _limited_3r(tmp_path)
+        q_m, w = np.array([0.7499, 0.2, 1.2]), np.array([1.0, 0.5, -0.3])
+        tangent = chain.jacobian(q_m) @ w
+        path = tk.Line(chain.position(q_m), tangent / np.linalg.norm(tangent))
+        controller = Controller(chain, path, 3, 1e-4, lambda t: 1.0 + 0.1 * t)
+        qd = 1.9 * w
+    else:
+        chain = paper_chain()
+        q_m = np.array([0.26287221226458013, np.pi / 2, 0.0])  # the arm straight up, P on joint 1's axis
+        path = tk.Line(chain.position(q_m), [0.7011930067388372, -0.27072732263948773, -0.6595718945475192])
+        controller = Controller(chain, path, 3, 1e-3, lambda t: 0.5 + 0.1 * t)
+        qd = np.array([-1.6, 1.4, 1.2])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cmd = controller.command(q_m, 0.0, DT, qd_measured=qd)
+    check_contract(chain, path, controller, cmd, q_m, DT)
+
+
+def test_a_dwelling_leader_inside_a_step_is_not_an_exception():
+    """A measured pose 1.4e-4 m from a helix (well inside the recovery limit) raised
+    LeadingJointDwellError out of command, telling the user to pass leading=None (it was None)."""
+    chain = paper_chain()
+    helix = tk.Helix(
+        [-0.08623865711684287, 0.30747074506580324, 2.040840135647339], 0.5592880707515497, 0.8133726522375632,
+        axis=[0.3314244945898078, 0.8115473516002039, 0.4811950753037541],
+        start=[0.1541936286982828, -0.5497538051413033, 0.8209720327767044],
+    )  # fmt: skip
+    controller = Controller(chain, helix, 1, 1.2280382910772032e-05, lambda t: -0.00113488 * np.sin(3 * t),
+                            direction=-1, acceleration_limits=522.1774089385592)  # fmt: skip
+    q_m = np.array([-0.76260206820120924, 1.5716455328602663, -0.0013201642894140329])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cmd = controller.command(q_m, 0.00025284985708265, 5.880229234480226e-06)
+    check_contract(chain, helix, controller, cmd, q_m, 5.880229234480226e-06)
+
+
+class _Unreadable:
+    def __float__(self):
+        raise RuntimeError("sensor offline")
+
+
+@pytest.mark.parametrize(
+    "kwargs,error,match",
+    [
+        ({"dt": 1e160}, tk.InvalidParameterError, "dt must be at most"),
+        ({"q_measured": [_Unreadable(), 0.1, 0.2]}, tk.MeasurementError, "q_measured"),
+        ({"qd_measured": [_Unreadable(), 0.1, 0.2]}, tk.MeasurementError, "qd_measured"),
+    ],
+)
+def test_unreadable_measurements_and_absurd_cycles_are_named_errors(kwargs, error, match):
+    """dt = 1e160 s was reported as 'q must be finite, got [nan, nan, nan]'; a measurement whose
+    float() raises escaped as its own RuntimeError."""
+    chain = paper_chain()
+    controller = Controller(chain, _circle(chain), 3, 1e-3, RampedSpeed(0.25, 0.2))
+    call = {"q_measured": Q0, "t": 0.0, "dt": DT, "qd_measured": None, **kwargs}
+    with pytest.raises(error, match=match):
+        controller.command(call["q_measured"], call["t"], call["dt"], qd_measured=call["qd_measured"])

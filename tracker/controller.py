@@ -93,6 +93,7 @@ from .exceptions import (
     InvalidConfigurationError,
     InvalidOrderError,
     InvalidParameterError,
+    LeadingJointDwellError,
     MeasurementError,
     PointNotOnPathError,
     SpeedLawError,
@@ -115,6 +116,7 @@ SPEED_MARGIN = 0.9  # share of the velocity (and acceleration) limits the progre
 GLITCH_FACTOR = 4.0  # a measured joint moving more than this × v_max Δt since the last cycle is a glitch
 GLITCH_FLOOR = 1e-6  # [rad] ... plus this (rounding, a resting robot)
 MAX_REJECTED = 5  # rejections in a row after which a measurement is taken as real
+MAX_DT = 1e3  # [s] the longest cycle a command is made for
 BANDWIDTH_SHARE = 0.3  # ω dt of the default feedback bandwidth (ω = 300 rad/s at 1 kHz)
 DEFAULT_DAMPING_RATIO = 1.0  # ζ of the feedback
 DEFAULT_FILTER_TIME = 0.05  # [s] T_f of the fusion of the measured pose with the measured velocity
@@ -396,7 +398,10 @@ class Controller:
             derivs = self.step_derivatives(near, point, s - near.s)
             if derivs[1] @ derivs[1] <= 1e-30:  # at the point aimed at: no step
                 return q, ratios, lam, float(np.linalg.norm(point - target))
-            ratios, scale = self.solve(q, derivs, p)
+            try:
+                ratios, scale = self.solve(q, derivs, p)
+            except LeadingJointDwellError:  # no joint can lead along this step: it does not land
+                return q_new, ratios, lam, math.inf
             tau = [0.0] + [float(v) for v in ratios.arc_length_rates / fact / scale]
             lam = _invert(tau, 1.0)
             q_new = q + ratios.ratios @ (lam ** np.arange(1, p + 1) / fact)
@@ -419,15 +424,12 @@ class Controller:
         then (and their velocities ``qd_measured``, when given); ``dt`` [s] is the cycle's period.
         The six parts are in the module docstring; the result says what it keeps of the path."""
         chain, path = self.chain, self.path
-        q_m = chain.check_q(q_measured, "q_measured").copy()
+        q_m = _measured_vector(chain, q_measured, "q_measured").copy()
         t, dt = check_finite(t, "t", "s"), check_positive(dt, "dt", "s")
+        if dt > MAX_DT:
+            raise InvalidParameterError(f"dt must be at most {MAX_DT:g} s (a control cycle), got {dt!r}", "dt", dt)
         v_max = self.velocity_limits
-        qd_m = None
-        if qd_measured is not None:
-            try:
-                qd_m = chain.check_q(qd_measured, "qd_measured")
-            except InvalidConfigurationError as e:
-                raise MeasurementError(f"qd_measured: {e}") from e
+        qd_m = None if qd_measured is None else _measured_vector(chain, qd_measured, "qd_measured")
         elapsed = dt if self._t is None or not t > self._t else t - self._t
         q_raw = q_m
         q_m, qd_m, rejected = self._measure(q_m, qd_m, elapsed)
@@ -477,7 +479,7 @@ class Controller:
         held = held or at_limit
         reason = ""
         if q_r is None:  # no step lands: hold the measured pose
-            q_r, s_c, held = start.copy(), start_near.s, True
+            q_r, s_c, held = q_m.copy(), near.s, True
             reason = "the step from the measured pose does not converge; holding"
         # part 4: the path's rates at q_r, in arc length along the direction of travel
         travel = path.derivatives(s_c, 2) * np.array([1.0, d, 1.0])[:, None]
@@ -558,6 +560,14 @@ class Controller:
             )
         else:
             status = CommandStatus.ON_PATH
+        if status.on_path:  # the claim is measured, whatever route the command took
+            landed = float(np.linalg.norm(chain.kinematics.positions(q_d) - path.position(s_c)))
+            if not landed <= self.error_limit:
+                status = CommandStatus.RECOVERING
+                reason = (
+                    f"the command puts P {landed:.3g} m from R(s = {s_c:.6g} m) (error_limit {self.error_limit:g} m)"
+                    + (f": {reason}" if reason else "")
+                )
         if saturated and status.on_path:
             reason = (reason + "; " if reason else "") + "the velocity was held to the velocity limits"
         return Command(
@@ -581,12 +591,16 @@ class Controller:
         """Part 1: (q, q̇, rejected) — the measurement checked against the limits and the last one."""
         chain, v_max = self.chain, self.velocity_limits
         slack = GLITCH_FACTOR * v_max * elapsed
-        outside = (q_m < chain.lower_limits - slack) | (q_m > chain.upper_limits + slack)
+        # past a limit by more than a cycle's motion, no command can be both inside the limits and
+        # within v_max dt of the measured pose
+        past = v_max * min(elapsed, MAX_DT) * (1.0 - 1e-9)
+        outside = (q_m < chain.lower_limits - past) | (q_m > chain.upper_limits + past)
         if np.any(outside):
             j = int(np.flatnonzero(outside)[0])
             raise MeasurementError(
                 f"the measured joint {chain.joint_names[j]!r} at {float(q_m[j])!r} rad is outside its limits "
-                f"[{chain.lower_limits[j]!r}, {chain.upper_limits[j]!r}] by more than it can move in a cycle: a "
+                f"[{float(chain.lower_limits[j])!r}, {float(chain.upper_limits[j])!r}] by more than it can move in a "
+                "cycle: a "
                 "sensor fault, or the robot is past its limit"
             )
         if qd_m is not None and not np.all(np.abs(qd_m) <= GLITCH_FACTOR * v_max):
@@ -667,7 +681,7 @@ class Controller:
             else:
                 hi_share = share
         if best is None:  # already at the limit: stay where the measured pose is on the path
-            q_hold = np.clip(q, self.chain.lower_limits, self.chain.upper_limits)
+            q_hold = np.clip(q_m, self.chain.lower_limits, self.chain.upper_limits)
             return q_hold, ratios, 0.0, near.s, shortened, True, missed
         return best[0], best[1], best[2], best[3], shortened, True, missed
 
@@ -680,7 +694,10 @@ class Controller:
         if chain.n_joints == 3 and certified_ratio(jac, chain.joint_scale) > RATE_RTOL:
             first, second = self.regular_rates(q, jac, travel, 1.0, 0.0)
             return first, second, None, None
-        rates, _ = self.solve(q, travel, 2)  # at or near a singular pose: where its matrix is regular
+        try:
+            rates, _ = self.solve(q, travel, 2)  # at or near a singular pose: where its matrix is regular
+        except LeadingJointDwellError:  # no joint can lead along R here: no rates to move by
+            return np.zeros_like(q), np.zeros_like(q), None, None
         if rates.singular or rates.condition < COORDINATION_CONDITION_MAX:
             (q1, q2), (s1, s2) = rates.ratios.T, rates.arc_length_rates
             if abs(s1) > 1e-9:  # q' = q_λ/σ', q'' = (q_λλ − q' σ'')/σ'²
@@ -751,6 +768,8 @@ class HoldCompensation:
     def acceleration(self, q_r, qd_r, qdd_r, jerk, qd_d, h: float) -> np.ndarray:
         pin, model, data, chain = self.pin, self.model, self.data, self.chain
         q_h = q_r + qd_r * h + qdd_r * (0.5 * h * h)
+        if not (np.all(np.isfinite(q_h)) and np.all(np.isfinite(jerk))):
+            return qdd_r
         needed = pin.rnea(model, data, chain.to_pinocchio(q_h), qd_r + qdd_r * h, qdd_r + jerk * h)
         config = chain.to_pinocchio(q_r)
         present = pin.rnea(model, data, config, qd_d, np.zeros_like(qd_d))
@@ -761,6 +780,21 @@ class HoldCompensation:
         except np.linalg.LinAlgError:
             return qdd_r
         return out if np.all(np.isfinite(out)) else qdd_r
+
+
+def _measured_vector(chain: Chain, value, name: str) -> np.ndarray:
+    """A measured joint vector (or velocity) checked as a joint vector; anything that cannot even be
+    read as numbers (an object whose float() raises, say) is a :class:`MeasurementError` too."""
+    try:
+        return chain.check_q(value, name)
+    except InvalidConfigurationError as e:
+        if name == "q_measured":
+            raise
+        raise MeasurementError(f"{name}: {e}") from e
+    except TrackerError:
+        raise
+    except Exception as e:
+        raise MeasurementError(f"{name} must be {chain.n_joints} numbers, got {value!r:.80} ({e})") from e
 
 
 def _urdf_velocities(chain: Chain) -> np.ndarray:
