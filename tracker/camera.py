@@ -230,14 +230,16 @@ def robot_points(chain: Chain, q, visual=None) -> np.ndarray:
     return np.vstack(robot_parts(chain, q, visual))
 
 
-def robot_parts(chain: Chain, q, visual=None) -> list[np.ndarray]:
+def robot_parts(chain: Chain, q, visual=None, mesh_points=None, joints=None) -> list[np.ndarray]:
     """Points on each of the robot's visual geometries at chain coordinates ``q``, world frame
     [m], one (N, 3) array per geometry. ``visual`` is its Pinocchio visual GeometryModel
     (built from the URDF when not given); without one, the origins of the robot's frames.
 
     A mesh gives its vertices (every ``MESH_STRIDE``-th, enough for an outline) in MESH_SLABS
     slabs, a cylinder its two rims, a sphere three great circles, anything else the corners of
-    its bounding box."""
+    its bounding box. ``mesh_points`` ({geometry name: points (N, 3) in its frame}) stand for
+    the geometries they name (the viewer's meshes, when ``visual`` holds stand-ins); with
+    ``joints`` (ids of the full model), only the geometries those joints carry."""
     import pinocchio as pin
 
     model = chain.full_model
@@ -256,9 +258,13 @@ def robot_parts(chain: Chain, q, visual=None) -> list[np.ndarray]:
     pin.forwardKinematics(model, data, chain.full_configuration(q))
     pin.updateGeometryPlacements(model, data, visual, geometry_data)
     parts = []
+    mesh_points = mesh_points or {}
     for obj, placement in zip(visual.geometryObjects, geometry_data.oMg, strict=True):
-        points = _surface_points(obj.geometry) @ placement.rotation.T + placement.translation
-        parts += _slabs(points) if hasattr(obj.geometry, "vertices") else [points]
+        if joints is not None and obj.parentJoint not in joints:
+            continue
+        local = mesh_points[obj.name][::MESH_STRIDE] if obj.name in mesh_points else _surface_points(obj.geometry)
+        points = local @ placement.rotation.T + placement.translation
+        parts += _slabs(points) if obj.name in mesh_points or hasattr(obj.geometry, "vertices") else [points]
     return parts
 
 
@@ -301,3 +307,107 @@ def _surface_points(geometry) -> np.ndarray:
     lo, hi = np.asarray(geometry.aabb_local.min_), np.asarray(geometry.aabb_local.max_)
     corners = np.array(np.meshgrid([0, 1], [0, 1], [0, 1], indexing="ij")).reshape(3, -1).T
     return lo + corners * (hi - lo)
+
+
+# -- framed on the paths (tracker.view.replay) ------------------------------------------------
+
+PATH_SHARE = 0.5  # with the chain's links framed too, the paths must span this share of the smaller side
+PATHS_ALONE = 0.7  # ... else the paths are framed alone, spanning about this share of it
+MAX_TILT = 24.0  # [deg] the view's largest angle to the desired path's plane normal (the issue: 30)
+MAX_ELEVATION = 72.0  # [deg] no view from higher above (the camera's up is Z: straight down has none)
+LINE_FLATNESS = 1e-3  # a path whose second spread is below this share of its first is a line
+
+
+def plane_normal(points) -> np.ndarray | None:
+    """The unit normal of the best-fit plane of ``points`` (N, 3) (the least principal axis), or
+    None when they lie on a line (no plane to face)."""
+    points = np.asarray(points, dtype=float)
+    centred = points - points.mean(axis=0)
+    _, spread, axes = np.linalg.svd(centred, full_matrices=False)
+    if len(spread) < 3 or spread[0] <= 0 or spread[1] < LINE_FLATNESS * spread[0]:
+        return None
+    return axes[2] / np.linalg.norm(axes[2])
+
+
+def principal_axis(points) -> np.ndarray:
+    centred = np.asarray(points, dtype=float) - np.mean(points, axis=0)
+    return np.linalg.svd(centred, full_matrices=False)[2][0]
+
+
+def path_directions(desired) -> np.ndarray:
+    """Candidate viewing directions (unit, from the scene towards the eye) for the desired
+    path: its plane normal, either way, and directions tilted from it by MAX_TILT / 2 and
+    MAX_TILT at eight azimuths; for a line, the directions perpendicular to it. None higher
+    than MAX_ELEVATION above the horizon."""
+    normal = plane_normal(desired)
+    out = []
+    if normal is None:
+        axis = principal_axis(desired)
+        helper = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+        u = np.cross(axis, helper)
+        u /= np.linalg.norm(u)
+        v = np.cross(axis, u)
+        for angle in np.radians(np.arange(0.0, 360.0, 15.0)):
+            out.append(np.cos(angle) * u + np.sin(angle) * v)
+    else:
+        helper = np.array([0.0, 0.0, 1.0]) if abs(normal[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+        u = np.cross(normal, helper)
+        u /= np.linalg.norm(u)
+        v = np.cross(normal, u)
+        for sign in (1.0, -1.0):
+            out.append(sign * normal)
+            for tilt in np.radians([MAX_TILT / 2, MAX_TILT]):
+                for angle in np.radians(np.arange(0.0, 360.0, 45.0)):
+                    side = np.cos(angle) * u + np.sin(angle) * v
+                    out.append(sign * np.cos(tilt) * normal + np.sin(tilt) * side)
+    out = np.array(out)
+    out /= np.linalg.norm(out, axis=1, keepdims=True)
+    keep = out[:, 2] <= np.sin(np.radians(MAX_ELEVATION))
+    return out[keep]
+
+
+def extent_share(points, target, eye, aspect: float = PAGE_ASPECT) -> float:
+    """The larger of the width and height the ``points`` span in the view, as a share of the
+    page's smaller side (its height when ``aspect`` >= 1)."""
+    ndc = project(np.asarray(points, dtype=float) - target, eye, aspect)
+    ndc = ndc[np.all(np.isfinite(ndc), axis=1)]
+    if len(ndc) == 0:
+        return 0.0
+    width, height = np.ptp(ndc[:, 0]) * aspect / 2, np.ptp(ndc[:, 1]) / 2  # in page heights
+    return float(max(width, height) / min(1.0, aspect))
+
+
+def path_views(desired, paths, links=(), robot=(), aspect: float = PAGE_ASPECT) -> dict:
+    """The camera presets of the replay, ``{"paths": (target, eye), "robot": (target, eye)}``,
+    both from one direction: the candidate of :func:`path_directions` (within MAX_TILT of the
+    desired path's plane normal) from which the robot's parts hide the least of the paths,
+    the face-on one among equals, then a view from above the horizon.
+
+    "paths" frames the ``paths`` (every drawn point, (N, 3)) with the chain's ``links`` (its
+    parts, points (N, 3) each) when the paths then span PATH_SHARE of the page's smaller side at
+    least; else the paths alone, on about PATHS_ALONE of it (a 0.1 m path on a 1.5 m robot).
+    "robot" frames the whole robot and the paths."""
+    desired = np.asarray(desired, dtype=float)
+    paths = np.asarray(paths, dtype=float)
+    links = [np.asarray(p, dtype=float) for p in links]
+    robot = [np.asarray(p, dtype=float) for p in robot]
+    normal = plane_normal(desired)
+    sample = paths[:: max(1, len(paths) // SEARCH_POINTS)]
+    hull_paths = _hull_points(paths)
+    occluders = [_hull_points(p) for p in (robot or links)]
+    best, best_score = None, -np.inf
+    for direction in path_directions(desired):
+        target, eye = frame_camera(hull_paths, direction, aspect=aspect)
+        visible = 1.0 - hidden_share(sample, occluders, target, eye, aspect) if occluders else 1.0
+        face_on = 1.0 if normal is None else abs(float(direction @ normal))
+        score = visible + 0.02 * face_on + (0.01 if direction[2] >= 0.0 else 0.0)
+        if score > best_score:
+            best, best_score = direction, score
+    with_links = _hull_points(np.vstack([paths, *links])) if links else hull_paths
+    target, eye = frame_camera(with_links, best, aspect=aspect)
+    if extent_share(paths, target, eye, aspect) < PATH_SHARE:
+        centre = 0.5 * (paths.min(axis=0) + paths.max(axis=0))
+        inflated = centre + (hull_paths - centre) * (FILL / PATHS_ALONE)
+        target, eye = frame_camera(inflated, best, aspect=aspect)
+    whole = _hull_points(np.vstack([paths, *robot])) if robot else with_links
+    return {"paths": (target, eye), "robot": frame_camera(whole, best, aspect=aspect)}

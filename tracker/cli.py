@@ -255,6 +255,28 @@ def _generated_paths(chain, q0, path, order, leading) -> dict:
     return generated_paths(chain, q0, path, range(1, order + 1), leading=leading)
 
 
+def _progress_line(label: str):
+    """A callable that shows one line of progress on stderr (rewritten in place on a terminal,
+    one line per step in a log); ``None`` ends it."""
+    tty = sys.stderr.isatty()
+    state = {"open": False}
+
+    def say(text) -> None:
+        if text is None:
+            if state["open"] and tty:
+                print("\r\033[K", end="", file=sys.stderr, flush=True)
+            state["open"] = False
+            return
+        line = f"{label}: {text}"
+        if tty:
+            print(f"\r\033[K{line[:200]}", end="", file=sys.stderr, flush=True)
+        else:
+            print(line, file=sys.stderr, flush=True)
+        state["open"] = True
+
+    return say
+
+
 def _cmd_view(args) -> int:
     from . import view
     from .track import TrackResult
@@ -270,13 +292,17 @@ def _cmd_view(args) -> int:
         run = _track(args, chain, q0, path)
     generated = _generated_paths(chain, q0, path, args.order, args.leading)
     t, n, _ = path.frenet(path.closest(chain.position(q0)).s)
-    scene = view.replay(chain, path, q0, generated, run=run, frenet=(chain.position(q0), t, n))
-    if args.no_robot:
-        scene.show_robot(False)
+    say = _progress_line("tracker view")
+    scene = view.replay(
+        chain, path, q0, generated, run=run, frenet=(chain.position(q0), t, n), robot=not args.no_robot, progress=say
+    )
     if args.html:
-        scene.save_html(args.html)
-        print(f"wrote {args.html}")
+        say(f"writing {args.html}")
+        written = scene.save_html(args.html)
+        say(None)
+        print(f"wrote {args.html} ({os.path.getsize(written) / 1e6:.1f} MB)")
         return 0
+    say(None)
     print(f"Meshcat viewer: {scene.url}  (Ctrl-C to stop)")
     print("legend: " + ", ".join(f"{label} #{color:06x}" for label, color in scene.legend))
     try:
@@ -369,7 +395,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_track_args(p)
     p.add_argument("--run", help="a saved run (.npz) to animate; else --length tracks a fresh one")
     p.add_argument("--html", help="write a static page instead of serving")
-    p.add_argument("--no-robot", action="store_true", help="hide the robot's meshes")
+    p.add_argument("--no-robot", action="store_true", help="the paths alone: no meshes embedded or loaded")
     p.set_defaults(handler=_cmd_view)
 
     p = sub.add_parser("reproduce", help="the paper's table, Fig. 2 and Fig. 3 (PNG)")

@@ -1,14 +1,17 @@
 """Meshcat replay: the robot's meshes, the desired path, generated paths, the Frenet trihedron
 at P and the tracked motion, in a viewer served on loopback or as a self-contained page.
 
-meshcat and Pinocchio's MeshcatVisualizer are imported here only (the ``view`` face).
-Paths are drawn as lines plus unlit points, so they keep exact colours in a screenshot; the
-points, the trihedron and the marker at P are sized from the chain and the framed view.
+meshcat is imported here only (the ``view`` face); the robot is drawn by :class:`RobotVisuals`.
+Paths are drawn as lines plus unlit points, over the robot (no depth test), so they keep exact
+colours in a screenshot and no link hides them; the points and the marker at P are sized from
+the framed view, the trihedron from the paths. Meshes are light (:mod:`tracker.meshes`: read
+once per file, decimated, binary): go1's page went from 163 MB to 7.7 MB.
 
 Framing (:mod:`tracker.camera`): meshcat's orbit controls always look at the world origin, so
 the nodes ``robot`` and ``paths`` are translated by −c, c the point the camera looks at, and the
-camera is put where :func:`tracker.camera.best_view` says; :meth:`Scene.project` gives the
-same projection.
+camera is put where :func:`tracker.camera.path_views` says (on the paths; a second preset on
+the whole robot, switched by the page's buttons); :meth:`Scene.project` gives the same
+projection.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import atexit
 import contextlib
 import html
 import io
+import json
 import os
 import signal
 import subprocess
@@ -42,6 +46,9 @@ POINT_SIZE = 0.02  # [m] default size of a path's points
 MARKER_COLOR = 0x303030  # the sphere at P
 TRIHEDRON = 0.15  # [chain sizes] the length of the trihedron's arrows
 DESIRED_MARGIN = 0.03  # the desired path runs on this share of the generated paths' span each way
+TRACKED_COLOR = 0x8B4513  # the tracked run's poses (brown: no order's colour, nor the trihedron's)
+TRACKED_MARKS = 40  # at most this many of its poses are marked
+TRACKED_SIZE = 2.6  # [path dots] a marked pose's size: it stands out of the desired path's line
 
 
 def _meshcat():
@@ -49,16 +56,70 @@ def _meshcat():
         import meshcat
         import meshcat.geometry as g
         from meshcat.animation import Animation
-        from pinocchio.visualize import MeshcatVisualizer
     except ImportError as e:
         raise ImportError("meshcat not found, try `pip install tracker[view]`") from e
-    return meshcat, g, Animation, MeshcatVisualizer
+    return meshcat, g, Animation, RobotVisuals
+
+
+class RobotVisuals:
+    """The robot's visuals in a Meshcat viewer: one node per geometry of Pinocchio's visual
+    model under ``robot/visuals``, placed at a configuration of the full model by
+    :meth:`display` (what Pinocchio's MeshcatVisualizer does, without importing
+    ``pinocchio.visualize``, whose other viewers import trimesh: 2.2 s). ``viewer`` may be
+    swapped for an animation frame, which then records the placements."""
+
+    def __init__(self, viewer, model, visual_model):
+        self.viewer, self.model, self.visual_model = viewer, model, visual_model
+        self.data, self.visual_data = model.createData(), visual_model.createData()
+        self.extra: dict = {}  # geometry name -> a transform after its placement (meshcat's Y-up cylinders)
+        self.mesh_points: dict = {}  # geometry name -> its mesh's points in its own frame
+
+    @staticmethod
+    def node(obj) -> str:
+        return f"robot/visuals/{obj.name}"
+
+    def add_primitive(self, obj, g) -> None:
+        """A box, cylinder, capsule (drawn as its cylinder and two spheres) or sphere of the URDF."""
+        import coal
+
+        shape, material = obj.geometry, _material(obj, g)
+        node = self.viewer[self.node(obj)]
+        if isinstance(shape, coal.Box):
+            node.set_object(g.Box(list(2 * np.asarray(shape.halfSide, dtype=float))), material)
+        elif isinstance(shape, coal.Sphere):
+            node.set_object(g.Sphere(float(shape.radius)), material)
+        elif isinstance(shape, (coal.Cylinder, coal.Capsule)):
+            node["body"].set_object(g.Cylinder(2 * float(shape.halfLength), float(shape.radius)), material)
+            if isinstance(shape, coal.Capsule):
+                for end, sign in (("top", 1.0), ("bottom", -1.0)):
+                    node[end].set_object(g.Sphere(float(shape.radius)), material)
+                    node[end].set_transform(_translation([0.0, sign * float(shape.halfLength), 0.0]))
+            turn = np.eye(4)  # meshcat's cylinder runs along Y, the URDF's along Z
+            turn[1:3, 1:3] = [[0.0, -1.0], [1.0, 0.0]]
+            self.extra[obj.name] = turn
+
+    def display(self, q_full) -> None:
+        import pinocchio as pin
+
+        pin.forwardKinematics(self.model, self.data, q_full)
+        pin.updateGeometryPlacements(self.model, self.data, self.visual_model, self.visual_data)
+        for obj, placement in zip(self.visual_model.geometryObjects, self.visual_data.oMg, strict=True):
+            transform = placement.homogeneous
+            if obj.name in self.extra:
+                transform = transform @ self.extra[obj.name]
+            self.viewer[self.node(obj)].set_transform(transform)
+
+
+def _translation(vector) -> np.ndarray:
+    transform = np.eye(4)
+    transform[:3, 3] = vector
+    return transform
 
 
 @dataclass
 class Scene:
     """A live Meshcat scene: ``viewer`` (meshcat.Visualizer) and ``robot`` (Pinocchio's
-    MeshcatVisualizer of the full model)."""
+    visuals, :class:`RobotVisuals`; None in a scene of the paths alone)."""
 
     viewer: object
     robot: object
@@ -67,13 +128,24 @@ class Scene:
     legend: list = field(default_factory=list)  # (label, colour 0xRRGGBB) shown on the page
     shift: np.ndarray = field(default_factory=lambda: np.zeros(3))  # world -> scene translation
     eye: np.ndarray | None = None  # camera position in scene coordinates (target: the origin)
+    views: dict = field(default_factory=dict)  # camera presets: name -> (scene shift, eye)
+    playable: bool = False  # an animation to play and pause
 
     @property
     def url(self) -> str:
         return self.viewer.url()
 
     def display(self, q) -> None:
-        self.robot.display(self.chain.full_configuration(q))
+        if self.robot is not None:  # None: a scene of the paths alone (no meshes loaded)
+            self.robot.display(self.chain.full_configuration(q))
+
+    def robot_parts(self, q, joints=None) -> list[np.ndarray]:
+        """Points on each of the robot's visuals at chain coordinates ``q`` (world frame), as
+        loaded in this scene (only those ``joints`` carry, when given); the origins of the
+        robot's frames when no mesh is loaded."""
+        if self.robot is None:
+            return camera.robot_parts(self.chain, q, visual=_NO_GEOMETRY)
+        return camera.robot_parts(self.chain, q, self.robot.visual_model, self.robot.mesh_points, joints=joints)
 
     def show_robot(self, visible: bool) -> None:
         self.viewer["robot"].set_property("visible", bool(visible))
@@ -83,11 +155,17 @@ class Scene:
         _, g, _, _ = _meshcat()
         pts = np.asarray(points, dtype=np.float32).T
         node = self.viewer["paths"][name]
-        node["line"].set_object(g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=color, linewidth=3)))
+        node["line"].set_object(g.Line(g.PointsGeometry(pts), g.LineBasicMaterial(color=color, linewidth=3, **ON_TOP)))
         node["points"].set_object(
-            g.Points(
-                g.PointsGeometry(pts, color=np.tile(_rgb(color), (pts.shape[1], 1)).T), g.PointsMaterial(size=size)
-            )
+            g.Points(g.PointsGeometry(pts, color=np.tile(_rgb(color), (pts.shape[1], 1)).T), _points_material(size))
+        )
+
+    def add_points(self, name: str, points: np.ndarray, color: int, size: float) -> None:
+        """Unlit points of ``size`` [m] at ``points`` (N, 3), no line between them."""
+        _, g, _, _ = _meshcat()
+        pts = np.asarray(points, dtype=np.float32).T
+        self.viewer["paths"][name].set_object(
+            g.Points(g.PointsGeometry(pts, color=np.tile(_rgb(color), (pts.shape[1], 1)).T), _points_material(size))
         )
 
     def add_trihedron(self, point, tangent, normal, length: float = 0.3, size: float = POINT_SIZE) -> None:
@@ -104,7 +182,7 @@ class Scene:
         """A sphere of ``radius`` [m] at ``point`` (P at the start pose)."""
         _, g, _, _ = _meshcat()
         node = self.viewer["paths"][name]
-        node.set_object(g.Sphere(radius), g.MeshLambertMaterial(color=color))
+        node.set_object(g.Sphere(radius), g.MeshLambertMaterial(color=color, **ON_TOP))
         transform = np.eye(4)
         transform[:3, 3] = point
         node.set_transform(transform)
@@ -113,6 +191,8 @@ class Scene:
         """The tracked motion as a Meshcat animation (played in the page, also when exported;
         with ``play=False`` the page opens on the first pose and plays from its controls)."""
         _, _, Animation, _ = _meshcat()
+        if self.robot is None:  # nothing moves in a scene of the paths alone
+            return
         idx = np.unique(np.linspace(0, len(q_path) - 1, min(len(q_path), max_frames)).astype(int))
         anim = Animation(default_framerate=fps)
         live = self.robot.viewer
@@ -162,8 +242,37 @@ class Scene:
         return (
             f'<div id="tracker-legend" style="position:absolute;top:8px;left:8px;padding:6px 10px;'
             f"background:rgba(255,255,255,0.85);font:14px sans-serif;color:#000;border-radius:4px;"
-            f'z-index:10">{rows}</div>'
+            f'z-index:10">{rows}{self._controls_html()}</div>'
         )
+
+    def _controls_html(self) -> str:
+        """Buttons under the legend: one per camera preset (the paths first), and play / pause
+        when the run is animated. They send the page's viewer the commands meshcat itself sends
+        (the scene's shift, the camera's position), so they work offline and on the live page."""
+        if not self.views and not self.playable:
+            return ""
+        views = {
+            name: {"shift": [float(x) for x in shift], "eye": [float(eye[0]), float(eye[2]), float(-eye[1])]}
+            for name, (shift, eye) in self.views.items()
+        }
+        nodes = [self.viewer[node].path.lower() for node in ("robot", "paths")]
+        buttons = "".join(
+            f'<button type="button" onclick="trackerView({json.dumps(name)})">{html.escape(name)}</button> '
+            for name in views
+        )
+        if self.playable:
+            buttons += '<button type="button" id="tracker-play" onclick="trackerPlay()">play / pause</button>'
+        script = (
+            f"var trackerViews = {json.dumps(views)}; var trackerNodes = {json.dumps(nodes)};"
+            "function trackerView(name) { var v = trackerViews[name];"
+            " var m = new Float32Array([1,0,0,0, 0,1,0,0, 0,0,1,0, v.shift[0], v.shift[1], v.shift[2], 1]);"
+            " trackerNodes.forEach(function (p) {"
+            " viewer.handle_command({type: 'set_transform', path: p, matrix: m}); });"
+            " viewer.handle_command({type: 'set_property', path: '/Cameras/default/rotated/<object>',"
+            " property: 'position', value: v.eye}); }"
+            "function trackerPlay() { var a = viewer.animator; if (a.playing) { a.pause(); } else { a.play(); } }"
+        )
+        return f'<div id="tracker-controls" style="margin-top:4px">view: {buttons}</div><script>{script}</script>'
 
     def publish_legend(self) -> None:
         """Hand the legend to the live server, whose page (:attr:`url`) shows it from then on
@@ -188,6 +297,13 @@ class Scene:
             _stop_server(self.server)
 
 
+class _NoGeometry:
+    ngeoms = 0
+
+
+_NO_GEOMETRY = _NoGeometry()
+
+
 @dataclass(frozen=True)
 class _LegendCommand:
     """The legend for the live page, sent as meshcat sends its own commands (tracker's
@@ -197,6 +313,21 @@ class _LegendCommand:
 
     def lower(self) -> dict:
         return {"type": LEGEND_COMMAND.decode(), "path": "", "html": self.html}
+
+
+# the paths are drawn over the robot: no depth test, and in three.js's pass for transparent
+# objects, after every opaque mesh (a link in front of a path never hides it)
+ON_TOP = {"depthTest": False, "transparent": True}
+
+
+def _points_material(size: float):
+    _, g, _, _ = _meshcat()
+
+    class _OnTopPoints(g.PointsMaterial):
+        def lower(self, object_data):
+            return {**super().lower(object_data), **ON_TOP}
+
+    return _OnTopPoints(size=size)
 
 
 def _rgb(color: int) -> np.ndarray:
@@ -277,47 +408,196 @@ def start_server() -> tuple[subprocess.Popen, str, str]:
     return proc, urls["zmq_url"], urls["web_url"]
 
 
-def open_scene(chain: Chain, q=None, grid: bool = False) -> Scene:
-    """Start a Meshcat server on 127.0.0.1 and load the robot's visual meshes."""
-    import pinocchio as pin
-
-    meshcat, _, _, MeshcatVisualizer = _meshcat()
+def open_scene(chain: Chain, q=None, grid: bool = False, robot: bool = True, progress=None) -> Scene:
+    """Start a Meshcat server on 127.0.0.1 and load the robot's visual meshes, light
+    (:func:`load_robot`); with ``robot=False`` no mesh at all (the paths alone). ``progress``
+    (a callable taking one line of text) hears what is being done."""
+    meshcat, _, _, _ = _meshcat()
+    say = progress or (lambda _line: None)
     server, zmq_url, _ = start_server()
     with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL; the CLI prints its own line
         viewer = meshcat.Visualizer(zmq_url=zmq_url)
-    try:
-        visual = pin.buildGeomFromUrdf(
-            chain.full_model, chain.urdf_path, pin.GeometryType.VISUAL, package_dirs=chain.package_dirs
-        )
-        robot = MeshcatVisualizer(chain.full_model, visual, visual)
-        robot.initViewer(viewer=viewer)
-        robot.loadViewerModel(rootNodeName="robot")
-    except (RuntimeError, ValueError, OSError) as e:  # a missing mesh, an unresolvable package:// URI
-        _stop_server(server)
-        raise ViewerError(
-            f"could not load the visual meshes of {chain.urdf_path} (package folders "
-            f"{chain.package_dirs}): {str(e).strip()[:300]}"
-        ) from e
+    visualizer = None
+    if robot:
+        try:
+            visualizer = load_robot(viewer, chain, say)
+        except ViewerError:
+            _stop_server(server)
+            raise
     viewer["/Grid"].set_property("visible", grid)
     viewer["/Axes"].set_property("visible", grid)
-    scene = Scene(viewer, robot, chain, server)
+    scene = Scene(viewer, visualizer, chain, server)
     scene.display(chain.reference_coordinates() if q is None else q)
     return scene
 
 
-def replay(chain: Chain, path, q0, generated: dict, run=None, frenet=None, play: bool = True) -> Scene:
+MESH_STAND_IN = 1e-6  # [m] the box that stands for a mesh in the geometry Pinocchio builds
+
+
+def visual_model(chain: Chain):
+    """The robot's visual geometry (Pinocchio's GeometryModel: placements, colours, boxes,
+    cylinders and spheres) with every mesh replaced by a tiny box, and ``{geometry name: (mesh
+    file, scale)}``: the meshes are read later, once per file (:func:`load_robot`), not once
+    per link and again for the collision model (go1: 10.5 s before its page had a triangle)."""
+    import xml.etree.ElementTree as ElementTree
+
+    import pinocchio as pin
+
+    try:
+        root = ElementTree.parse(chain.urdf_path).getroot()
+    except (ElementTree.ParseError, OSError) as e:
+        raise ViewerError(f"could not read {chain.urdf_path} for its visual meshes: {e}") from e
+    meshes = {}
+    for link in root.iter("link"):
+        for index, visual in enumerate(link.findall("visual")):
+            geometry = visual.find("geometry")
+            mesh = geometry.find("mesh") if geometry is not None else None
+            if mesh is None:
+                continue
+            scale = [float(x) for x in (mesh.get("scale") or "1 1 1").split()]
+            meshes[f"{link.get('name')}_{index}"] = (
+                _mesh_file(mesh.get("filename", ""), chain),
+                np.array(scale * 3 if len(scale) == 1 else scale),
+            )
+            geometry.remove(mesh)
+            ElementTree.SubElement(geometry, "box", size=" ".join([str(MESH_STAND_IN)] * 3))
+    try:
+        visual = pin.buildGeomFromUrdfString(
+            chain.full_model,
+            ElementTree.tostring(root, encoding="unicode"),
+            pin.GeometryType.VISUAL,
+            package_dirs=chain.package_dirs,
+        )
+    except (RuntimeError, ValueError, OSError) as e:
+        raise ViewerError(f"could not load the visual geometry of {chain.urdf_path}: {str(e).strip()[:300]}") from e
+    return visual, {name: m for name, m in meshes.items() if visual.existGeometryName(name)}
+
+
+def _mesh_file(filename: str, chain: Chain) -> str:
+    """A URDF mesh file name resolved as Pinocchio does: ``package://PKG/...`` in the package
+    folders, ``file://`` and relative names beside the URDF."""
+    if filename.startswith("package://"):
+        rest = filename[len("package://") :]
+        for folder in chain.package_dirs:
+            for candidate in (os.path.join(folder, rest), os.path.join(folder, rest.split("/", 1)[-1])):
+                if os.path.isfile(candidate):
+                    return os.path.normpath(candidate)
+        raise ViewerError(
+            f"mesh {filename} of {chain.urdf_path} is in none of the package folders {chain.package_dirs}"
+        )
+    path = filename[len("file://") :] if filename.startswith("file://") else filename
+    path = path if os.path.isabs(path) else os.path.join(os.path.dirname(chain.urdf_path), path)
+    if not os.path.isfile(path):
+        raise ViewerError(f"mesh {filename} of {chain.urdf_path} not found (looked for {path})")
+    return os.path.normpath(path)
+
+
+def chain_links(chain: Chain, model) -> set[int]:
+    """The joints of the full model whose links the chain moves: its joints and every joint
+    below them."""
+    joints = {model.getJointId(name) for name in chain.joint_names if model.existJointName(name)}
+    moved = set()
+    for j in range(1, model.njoints):
+        k = j
+        while k > 0 and k not in joints:
+            k = model.parents[k]
+        if k > 0:
+            moved.add(j)
+    return moved
+
+
+def load_robot(viewer, chain: Chain, say=lambda _line: None) -> RobotVisuals:
+    """The robot's visuals (:class:`RobotVisuals`, no collision geometry), each mesh file read
+    once however many links use it and sent as binary triangles decimated by
+    :mod:`tracker.meshes`: the chain's links in detail, the rest as context."""
+    from . import meshes
+
+    _, g, _, _ = _meshcat()
+    visual, mesh_files = visual_model(chain)
+    robot = RobotVisuals(viewer, chain.full_model, visual)
+    moved = chain_links(chain, chain.full_model)
+    objects = list(visual.geometryObjects)
+
+    def key(obj):
+        file, scale = mesh_files[obj.name]
+        return file, tuple(np.round(scale, 12)), obj.parentJoint in moved
+
+    loaded: dict = {}
+    for obj in objects:
+        if obj.name in mesh_files and key(obj)[:2] not in loaded:
+            file, scale = mesh_files[obj.name]
+            say(f"reading mesh file {len(loaded) + 1}: {os.path.basename(file)}")
+            try:
+                loaded[key(obj)[:2]] = meshes.read(file, scale)
+            except (RuntimeError, ValueError, OSError) as e:
+                raise ViewerError(f"could not read mesh {file} of {chain.urdf_path}: {str(e).strip()[:300]}") from e
+    counts = {key(o): len(loaded[key(o)[:2]][1]) for o in objects if o.name in mesh_files}
+    budget = meshes.budgets(counts, {k for k in counts if k[2]})
+    say(
+        f"sending {len(objects)} visuals ({len(loaded)} mesh files, {sum(counts.values()):,} triangles "
+        f"decimated to {sum(budget.values()):,} at most)"
+    )
+    decimated: dict = {}
+    for obj in objects:
+        if obj.name not in mesh_files:
+            robot.add_primitive(obj, g)
+            continue
+        k = key(obj)
+        if k not in decimated:
+            vertices, faces = meshes.decimate(*loaded[k[:2]], budget[k])  # scaled: the stand-in box is not
+            decimated[k] = (meshes.mesh_geometry(vertices, faces), vertices)
+        geometry, vertices = decimated[k]
+        viewer[robot.node(obj)].set_object(geometry, _material(obj, g))
+        robot.mesh_points[obj.name] = vertices
+    return robot
+
+
+def _material(obj, g):
+    """The URDF's colour of a geometry as Pinocchio's own loader gives it."""
+    import pinocchio as pin
+
+    def to_int(rgba) -> int:
+        return int(rgba[0] * 255) * 256**2 + int(rgba[1] * 255) * 256 + int(rgba[2] * 255)
+
+    rgba = obj.meshColor
+    material = g.MeshPhongMaterial(color=to_int(rgba))
+    if float(rgba[3]) != 1.0:
+        material.transparent = True
+        material.opacity = float(rgba[3])
+    if obj.overrideMaterial and isinstance(obj.meshMaterial, pin.GeometryPhongMaterial):
+        material.emissive = to_int(obj.meshMaterial.meshEmissionColor)
+        material.specular = to_int(obj.meshMaterial.meshSpecularColor)
+        material.shininess = obj.meshMaterial.meshShininess * 100.0
+    return material
+
+
+def replay(
+    chain: Chain,
+    path,
+    q0,
+    generated: dict,
+    run=None,
+    frenet=None,
+    play: bool = False,
+    robot: bool = True,
+    progress=None,
+) -> Scene:
     """A scene with the desired path, the generated paths ``generated[order]`` (a
     :class:`~tracker.generated.GeneratedPath`, or points (N, 3)), the trihedron
-    ``frenet = (P, T, N)``, a sphere at P, and the run's motion animated when ``run`` is given.
+    ``frenet = (P, T, N)``, a sphere at P at the start pose, and the run's motion animated
+    when ``run`` is given (its poses marked along the path).
 
     The desired path is drawn over the arc length the generated paths cover (DESIRED_MARGIN of
     it more each way; a quarter of the chain's size each way when nothing is generated) and
-    over the run. The camera frames the robot's visual geometry at ``q0`` and everything drawn
-    (:func:`frame_camera`), from the candidate direction that shows the robot largest with
-    the paths unhidden (:func:`best_view`); markers scale with the view, the trihedron with the
-    chain. ``play=False`` opens the page on the start pose, the animation paused.
+    over the run. The camera looks at the paths, within :data:`tracker.camera.MAX_TILT` of the
+    desired path's plane normal, from where the robot hides the least of them
+    (:func:`tracker.camera.path_views`); a second preset frames the whole robot. The page's
+    buttons switch the two and play or pause the run; it opens on the start pose, paused
+    (``play=True``: playing). ``robot=False``: no meshes at all. ``progress`` (a callable
+    taking one line of text) hears what is being done.
     """
-    scene = open_scene(chain, q0)
+    say = progress or (lambda _line: None)
+    scene = open_scene(chain, q0, robot=robot, progress=say)
     point = chain.position(q0)
     size = chain_size(chain, q0)
     curves = {
@@ -342,13 +622,22 @@ def replay(chain: Chain, path, q0, generated: dict, run=None, frenet=None, play:
     lo, hi = path.s_range
     desired = path.positions(np.linspace(max(lo, first), min(hi, last), 600))
 
-    parts = camera.robot_parts(chain, q0, scene.robot.visual_model)
-    framed = np.vstack([*parts, desired, *curves.values(), point[None]] + ([run.points] if run is not None else []))
+    say("framing the paths")
+    drawn = np.vstack([desired, *curves.values(), point[None]] + ([run.points] if run is not None else []))
+    path_size = float(np.linalg.norm(np.ptp(drawn, axis=0))) or size
+    arrow = TRIHEDRON * min(size, path_size)  # the trihedron sized for the paths it sits on
     if frenet is not None:  # the trihedron's three arrows are framed too
         tip, tangent, normal = (np.asarray(v, dtype=float) for v in frenet)
-        arrows = tip + TRIHEDRON * size * np.array([tangent, normal, np.cross(tangent, normal)])
-        framed = np.vstack([framed, arrows])
-    center, eye = camera.best_view(parts, framed, paths=np.vstack([desired, *curves.values()]))
+        drawn = np.vstack([drawn, tip + arrow * np.array([tangent, normal, np.cross(tangent, normal)])])
+    moved = chain_links(chain, chain.full_model)
+    links = scene.robot_parts(q0, joints=moved) if robot else []
+    parts = scene.robot_parts(q0) if robot else []
+    views = camera.path_views(desired, drawn, links=links, robot=parts)
+    center, eye = views["paths"]
+    scene.views = {
+        "paths": (-center, eye),
+        "whole robot": (-views["robot"][0], views["robot"][1]),
+    }
     scene.move_scene(-center)
     view_height = 2 * np.linalg.norm(eye) * np.tan(np.radians(camera.CAMERA_FOV) / 2)  # at the centre [m]
     dot = 0.006 * view_height  # ≈ 4 px on a 750 px page
@@ -360,14 +649,20 @@ def replay(chain: Chain, path, q0, generated: dict, run=None, frenet=None, play:
         scene.add_path(f"order_{order}", pts, color, size=dot)
         scene.legend.append((f"generated path, order {order}", color))
     if run is not None:
-        scene.add_path("tracked", run.points, 0x808080, size=0.6 * dot)
-        scene.legend.append(("tracked run", 0x808080))
+        poses = run.points[
+            np.unique(np.linspace(0, len(run.points) - 1, min(len(run.points), TRACKED_MARKS)).astype(int))
+        ]
+        scene.add_points("tracked", poses, TRACKED_COLOR, size=TRACKED_SIZE * dot)
+        scene.legend.append(("tracked run (dots at its poses)", TRACKED_COLOR))
     if frenet is not None:
-        scene.add_trihedron(*frenet, length=TRIHEDRON * size, size=0.8 * dot)
+        scene.add_trihedron(*frenet, length=arrow, size=0.8 * dot)
         scene.legend += [("tangent T", FRAME_COLORS[0]), ("normal N", FRAME_COLORS[1]), ("binormal B", FRAME_COLORS[2])]
-    scene.add_marker("P", point, radius=1.2 * dot)
-    if run is not None:
+    scene.add_marker("P", point, radius=1.6 * dot)
+    scene.legend.append(("P at the start pose", MARKER_COLOR))
+    if run is not None and robot:
+        say(f"animating {len(run.q)} poses")
         scene.animate(run.q, play=play)
+        scene.playable = True
     scene.look_from(eye)
     scene.publish_legend()
     return scene
