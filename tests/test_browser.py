@@ -1,6 +1,10 @@
 """A real browser renders the Meshcat replay: headless Chromium screenshots of the static page,
-checked from pixels (SwiftShader renders deterministically), on the bundled 3R and on three
-example-robot-data robots the paper does not mention."""
+checked from pixels (SwiftShader renders deterministically). The camera is on the paths: on six
+robots (three of them legs: go1, anymal, bolt) the drawn paths span at least a third of the
+page's smaller side, the desired path's plane is seen within 30 degrees of face-on (also in
+pixels: its outline keeps its proportions), the legend shows every colour, the tracked run's
+dots are drawn, and the chain's links are in the view. One page per robot, rendered with the
+meshes hidden (paths are drawn over the robot, so these are the pixels a user sees of them)."""
 
 import os
 import shutil
@@ -11,9 +15,9 @@ import numpy as np
 import pytest
 
 import tracker as tk
-from tracker import cli, spec, view
+from tracker import camera, cli, spec, view
 from tracker.generated import generated_paths
-from tracker.view import ORDER_COLORS
+from tracker.view import DESIRED_COLOR, ORDER_COLORS, TRACKED_COLOR
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None:
@@ -23,17 +27,11 @@ if CHROMIUM is None:
 
 WIDTH, HEIGHT = 1000, 750
 TOP = 30  # the "Open Controls" bar
-LEGEND = (160, 230)  # rows, columns the legend overlay covers (top left)
+LEGEND = (200, 300)  # rows, columns the legend overlay and its buttons cover (top left)
+PATH_SHARE = 1 / 3  # the issue: the paths take at least a third of the frame's smaller side
+MAX_ANGLE = 30.0  # [deg] the desired path's plane from face-on
 
-SHARE = 0.10  # the share of the page the robot's own pixels must cover (the issue's 10 %)
-# ... except on the UR10, whose order-2 and order-3 paths follow its 1 m helix over 1.3 m of
-# height beside a robot 0.75 m tall: framed whole, below meshcat's controls bar, from 15 degrees
-# up at least and without a perspective close-up, its robot covers 9.5 % (the best of every
-# candidate view measured in the browser); 9 % is asserted there.
-SHARE_EXCEPT = {"ur10": 0.09}
-
-# robot, joints, start pose [deg], a helix sized for the robot, arc length of the run [m]
-# (measured robot shares at the start pose: 3R 10.5 %, panda 37.3 %, solo12 leg 41.5 %, UR10 9.5 %)
+# robot, joints, start pose [deg], a path sized for the robot, arc length of the run [m]
 ROBOTS = {
     "spatial_3r": ("spatial_3r", None, (40, 10, 70), cli.PAPER_PATH_SPEC, 0.2),
     "panda": (
@@ -43,6 +41,27 @@ ROBOTS = {
         "helix tangent=0,1,1 normal=-1,0,0 curvature=2 torsion=1",
         0.1,
     ),
+    "go1_leg": (
+        "go1",
+        ["FL_hip_joint", "FL_thigh_joint", "FL_calf_joint"],
+        (0, 40, -80),
+        "circle tangent=0,1,0 normal=0,0,1 curvature=20",
+        0.1,
+    ),
+    "anymal_leg": (
+        "anymal",
+        ["LF_HAA", "LF_HFE", "LF_KFE"],
+        (0, 40, -80),
+        "circle tangent=1,0,0 normal=0,0,1 curvature=15",
+        0.1,
+    ),
+    "bolt_leg": (
+        "bolt",
+        ["FL_HAA", "FL_HFE", "FL_KFE"],
+        (0, 30, -60),
+        "helix tangent=1,0,1 normal=0,1,0 curvature=20 torsion=5",
+        0.05,
+    ),
     "solo12_leg": (
         "solo12",
         ["FL_HAA", "FL_HFE", "FL_KFE"],
@@ -50,19 +69,20 @@ ROBOTS = {
         "helix tangent=0,1,1 normal=-1,0,0 curvature=5 torsion=2",
         0.05,
     ),
-    "ur10": (
-        "ur10",
-        ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"],
-        (0, -60, 90),
-        "helix tangent=0,1,1 normal=-1,0,0 curvature=1 torsion=0.5",
-        0.2,
-    ),
 }
 
 
-def screenshot(html, png) -> np.ndarray:
+def screenshot(html, png, script: str = "") -> np.ndarray:
+    """The page rendered by headless Chromium; ``script`` (JavaScript) runs in it first, after
+    the scene is built."""
     import matplotlib.image
 
+    if script:
+        page = html.read_text().replace(
+            "</body>", f"<script>setTimeout(function () {{ {script} }}, 50);</script></body>"
+        )
+        html = html.with_name(html.stem + "_scripted.html")
+        html.write_text(page)
     command = [
         CHROMIUM,
         "--headless",
@@ -97,8 +117,15 @@ def mask(image, color: int, tol: int = 40) -> np.ndarray:
     return np.abs(image - rgb).max(axis=-1) < tol
 
 
-def scene_pages(name, tmp_path):
-    """The replay of a short tracked run, written with the robot shown and hidden, and the scene."""
+def body_mask() -> np.ndarray:
+    body = np.ones((HEIGHT, WIDTH), bool)
+    body[:TOP] = False
+    body[: LEGEND[0], : LEGEND[1]] = False
+    return body
+
+
+def hidden_page(name, tmp_path):
+    """The replay of a short tracked run with the robot hidden, the scene and its desired path."""
     source, joints, q_deg, path_spec, length = ROBOTS[name]
     chain = tk.load_chain(source, joints=joints)
     q0 = np.radians(q_deg)
@@ -106,46 +133,103 @@ def scene_pages(name, tmp_path):
     generated = generated_paths(chain, q0, path, (1, 2, 3))
     run = tk.track(chain, q0, path, order=3, step=0.02, error_limit=1e-3, length=length)
     t, n, _ = path.frenet(path.closest(chain.position(q0)).s)
-    # the page opens on the start pose (the animation not playing): the pixels measured are those
-    # of the pose the camera framed, the same at every run
-    scene = view.replay(chain, path, q0, generated, run=run, frenet=(chain.position(q0), t, n), play=False)
-    shown, hidden = tmp_path / "shown.html", tmp_path / "hidden.html"
-    scene.save_html(shown)
+    scene = view.replay(chain, path, q0, generated, run=run, frenet=(chain.position(q0), t, n))
     scene.show_robot(False)
-    scene.save_html(hidden)
-    return scene, generated, shown, hidden
+    page = tmp_path / "hidden.html"
+    scene.save_html(page)
+    desired = scene.drawn["desired"]
+    return scene, chain, q0, desired, page
+
+
+def spread_ratio(points2d) -> float:
+    """The second over the first principal spread of 2-D points."""
+    centred = points2d - points2d.mean(axis=0)
+    s = np.linalg.svd(centred, compute_uv=False)
+    return float(s[1] / s[0])
 
 
 @pytest.mark.parametrize("name", list(ROBOTS))
-def test_replay_frames_the_robot_and_keeps_every_path_inside(name, tmp_path):
-    """On each robot: every generated path's colour (orders 1-3) and the desired path are drawn;
-    the robot fills a fair part of the page (>= 10 % of the pixels change when it is hidden);
-    no path colour touches the page's border, and the camera's own projection of every drawn
-    path point falls inside the page."""
-    scene, generated, shown, hidden = scene_pages(name, tmp_path)
-    with_robot = screenshot(shown, tmp_path / "shown.png")
-    without = screenshot(hidden, tmp_path / "hidden.png")
-    assert with_robot.shape[:2] == (HEIGHT, WIDTH)
-    body = np.ones((HEIGHT, WIDTH), bool)
-    body[:TOP] = False
-    body[: LEGEND[0], : LEGEND[1]] = False  # the legend's own colour swatches
+def test_replay_is_framed_on_the_paths(name, tmp_path):
+    """The paths (desired and orders 1-3) span at least a third of the page's smaller side and
+    touch no border; the desired path's plane is within 30 degrees of face-on: by the camera's
+    own geometry, checked in pixels (the black pixels lie on the path as that camera projects
+    it, whose second/first spread keeps at least cos 30 of its in-plane value); the tracked
+    run's dots are drawn; every legend colour is in the legend; a visual of the tracked link has
+    points inside the view, and every link the chain moves inside the "whole robot" preset's."""
+    scene, chain, q0, desired, page = hidden_page(name, tmp_path)
+    image = screenshot(page, tmp_path / "hidden.png")
+    assert image.shape[:2] == (HEIGHT, WIDTH)
+    body = body_mask()
 
+    drawn = np.zeros((HEIGHT, WIDTH), bool)
+    for color in (DESIRED_COLOR, *(ORDER_COLORS[o] for o in (1, 2, 3))):
+        drawn |= mask(image, color) & body
+    rows, cols = np.nonzero(drawn)
+    extent = max(np.ptp(rows), np.ptp(cols))
+    assert extent >= PATH_SHARE * HEIGHT, f"the paths span {extent} px of {HEIGHT}"
+    border = np.zeros_like(drawn)
+    border[TOP : TOP + 3], border[-3:], border[:, :3], border[:, -3:] = True, True, True, True
+    assert not (drawn & border).any(), "a path touches the border"
     for order in (1, 2, 3):
-        drawn = mask(without, ORDER_COLORS[order]) & body
-        assert drawn.sum() > 50, (order, drawn.sum())
-        border = np.zeros_like(drawn)
-        border[TOP : TOP + 3], border[-3:], border[:, :3], border[:, -3:] = True, True, True, True
-        assert not (drawn & border).any(), f"order {order} touches the border"
-    assert (mask(without, 0x000000) & body).sum() > 200  # the desired path (black)
+        assert (mask(image, ORDER_COLORS[order]) & body).sum() > 50, order
+    assert (mask(image, TRACKED_COLOR, tol=30) & body).sum() > 20, "no dot of the tracked run"
 
-    robot = (np.abs(with_robot - without).max(axis=-1) > 30)[TOP:]
-    share = SHARE_EXCEPT.get(name, SHARE)
-    assert robot.mean() >= share, f"the robot covers {robot.mean():.1%} of the page"
+    normal = camera.plane_normal(desired)
+    if normal is not None:
+        angle = np.degrees(np.arccos(min(1.0, abs(normal @ scene.eye) / np.linalg.norm(scene.eye))))
+        assert angle <= MAX_ANGLE, angle
+        centred = desired - desired.mean(axis=0)
+        in_plane = spread_ratio(centred @ np.linalg.svd(centred, full_matrices=False)[2][:2].T)
+        # the page's camera is the one the scene projects with: the desired path's black pixels
+        # lie on its projected polyline (the generated paths, drawn over it, hide some of them)
+        ndc = scene.project(desired, WIDTH / HEIGHT)
+        px = np.stack([(ndc[:, 0] + 1) / 2 * WIDTH, (1 - ndc[:, 1]) / 2 * HEIGHT], axis=1)
+        ys, xs = np.nonzero(mask(image, DESIRED_COLOR, tol=30) & body)
+        assert len(xs) > 200
+        near = np.array([np.min(np.hypot(px[:, 0] - x, px[:, 1] - y)) for x, y in zip(xs[::7], ys[::7], strict=True)])
+        assert np.quantile(near, 0.95) < 6.0, np.quantile(near, 0.95)
+        if in_plane > 0.2:  # an outline with a width to measure: it keeps its proportions on the page
+            assert spread_ratio(px) >= np.cos(np.radians(MAX_ANGLE)) * in_plane, (spread_ratio(px), in_plane)
 
-    aspect = WIDTH / HEIGHT
-    for g in generated.values():
-        ndc = scene.project(g.points, aspect)
-        assert np.all(np.isfinite(ndc)) and np.abs(ndc).max() < 0.95, np.abs(ndc).max()
+    legend = image[: LEGEND[0], : LEGEND[1]]
+    for label, color in scene.legend:
+        assert mask(legend, color, tol=30).sum() >= 40, f"legend swatch {label} #{color:06x}"
+
+    # a visual of the tracked link (the one P is on: anymal's foot adapter, not its whole shank)
+    # is in the paths' view, every link the chain moves in the whole robot's (a 0.1 m circle on a
+    # leg: its hip is out of the paths' close-up)
+    tracked = chain.full_model.getJointId(chain.joint_names[-1])
+    moved = view.chain_links(chain, chain.full_model)
+    visual, mesh_points = scene.robot.visual_model, scene.robot.mesh_points
+    shift, robot_eye = scene.views["whole robot"]
+    tracked_in_view = []
+    for obj in visual.geometryObjects:
+        if obj.parentJoint in moved and obj.name in mesh_points:
+            part = camera.robot_parts(chain, q0, visual, {obj.name: mesh_points[obj.name]}, joints={obj.parentJoint})
+            points = np.vstack(part)
+            ndc = camera.project(points + shift, robot_eye, WIDTH / HEIGHT)
+            assert (np.abs(ndc) < 1).all(axis=1).any(), f"link {obj.name} is out of the whole robot's view"
+    for part in camera.robot_parts(chain, q0, visual, mesh_points, joints={tracked}):
+        tracked_in_view.append(bool((np.abs(scene.project(part, WIDTH / HEIGHT)) < 1).all(axis=1).any()))
+    assert any(tracked_in_view), "no visual of the tracked link is in the paths' view"
+
+
+def test_robot_preset_button_zooms_out_and_play_is_offered(tmp_path):
+    """The page's "whole robot" button (go1: a 0.1 m circle on a 0.6 m robot) moves the camera
+    out: the paths then span less than half of what they span in the first view; the page
+    offers play / pause and opens on the start pose, paused."""
+    scene, *_, page = hidden_page("go1_leg", tmp_path)
+    text = page.read_text()
+    assert 'id="tracker-play"' in text and "trackerPlay()" in text
+    first = screenshot(page, tmp_path / "paths.png")
+    zoomed = screenshot(page, tmp_path / "robot.png", script="trackerView('whole robot');")
+
+    def extent(image):
+        rows, cols = np.nonzero(mask(image, DESIRED_COLOR, tol=30) & body_mask())
+        return max(np.ptp(rows), np.ptp(cols))
+
+    assert extent(zoomed) < 0.5 * extent(first), (extent(zoomed), extent(first))
+    assert list(scene.views) == ["paths", "whole robot"]
 
 
 def test_generated_paths_stay_near_the_desired_path_and_are_smooth():
@@ -164,12 +248,3 @@ def test_generated_paths_stay_near_the_desired_path_and_are_smooth():
                 np.sum(seg[1:] * seg[:-1], axis=1) / np.linalg.norm(seg[1:], axis=1) / np.linalg.norm(seg[:-1], axis=1)
             )
             assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 10, (name, order)
-
-
-def test_legend_is_on_the_page(tmp_path):
-    """The static page carries the legend: desired path and each order with its colour."""
-    _scene, _, shown, _ = scene_pages("spatial_3r", tmp_path)
-    page = shown.read_text()
-    assert 'id="tracker-legend"' in page and "desired path" in page
-    for order in (1, 2, 3):
-        assert f"order {order}" in page and f"#{ORDER_COLORS[order]:06x}" in page

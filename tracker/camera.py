@@ -313,8 +313,9 @@ def _surface_points(geometry) -> np.ndarray:
 
 PATH_SHARE = 0.5  # with the chain's links framed too, the paths must span this share of the smaller side
 PATHS_ALONE = 0.7  # ... else the paths are framed alone, spanning about this share of it
-MAX_TILT = 24.0  # [deg] the view's largest angle to the desired path's plane normal (the issue: 30)
+MAX_TILT = 15.0  # [deg] the view's largest angle to the desired path's plane normal (the issue: 30)
 MAX_ELEVATION = 72.0  # [deg] no view from higher above (the camera's up is Z: straight down has none)
+NEAR_LINK_POINTS = 12  # the links' points nearest the paths framed with them in a close-up
 LINE_FLATNESS = 1e-3  # a path whose second spread is below this share of its first is a line
 
 
@@ -362,7 +363,7 @@ def path_directions(desired) -> np.ndarray:
                     out.append(sign * np.cos(tilt) * normal + np.sin(tilt) * side)
     out = np.array(out)
     out /= np.linalg.norm(out, axis=1, keepdims=True)
-    keep = out[:, 2] <= np.sin(np.radians(MAX_ELEVATION))
+    keep = np.abs(out[:, 2]) <= np.sin(np.radians(MAX_ELEVATION))  # nor from straight below
     return out[keep]
 
 
@@ -377,11 +378,24 @@ def extent_share(points, target, eye, aspect: float = PAGE_ASPECT) -> float:
     return float(max(width, height) / min(1.0, aspect))
 
 
+def _links_in_view(links, target, eye, aspect: float) -> float:
+    """The share of the chain's links (points (N, 3) each) with a point inside the view (in
+    front of the eye): a view from inside the robot, its hip behind the camera, scores low."""
+    if not links:
+        return 1.0
+    seen = []
+    for part in links:
+        ndc = project(part - target, eye, aspect)
+        seen.append(bool(np.any(np.all(np.abs(ndc) < 1.0, axis=1))))
+    return float(np.mean(seen))
+
+
 def path_views(desired, paths, links=(), robot=(), aspect: float = PAGE_ASPECT) -> dict:
     """The camera presets of the replay, ``{"paths": (target, eye), "robot": (target, eye)}``,
     both from one direction: the candidate of :func:`path_directions` (within MAX_TILT of the
-    desired path's plane normal) from which the robot's parts hide the least of the paths,
-    the face-on one among equals, then a view from above the horizon.
+    desired path's plane normal) from which the robot's parts hide the least of the paths and
+    the most of the chain's links are in view, the face-on one among equals, then a view from
+    above the horizon.
 
     "paths" frames the ``paths`` (every drawn point, (N, 3)) with the chain's ``links`` (its
     parts, points (N, 3) each) when the paths then span PATH_SHARE of the page's smaller side at
@@ -400,7 +414,7 @@ def path_views(desired, paths, links=(), robot=(), aspect: float = PAGE_ASPECT) 
         target, eye = frame_camera(hull_paths, direction, aspect=aspect)
         visible = 1.0 - hidden_share(sample, occluders, target, eye, aspect) if occluders else 1.0
         face_on = 1.0 if normal is None else abs(float(direction @ normal))
-        score = visible + 0.02 * face_on + (0.01 if direction[2] >= 0.0 else 0.0)
+        score = visible + _links_in_view(links, target, eye, aspect) + 0.02 * face_on + 0.01 * (direction[2] >= 0.0)
         if score > best_score:
             best, best_score = direction, score
     with_links = _hull_points(np.vstack([paths, *links])) if links else hull_paths
@@ -408,6 +422,10 @@ def path_views(desired, paths, links=(), robot=(), aspect: float = PAGE_ASPECT) 
     if extent_share(paths, target, eye, aspect) < PATH_SHARE:
         centre = 0.5 * (paths.min(axis=0) + paths.max(axis=0))
         inflated = centre + (hull_paths - centre) * (FILL / PATHS_ALONE)
+        if links:  # and the links' points nearest the paths (the tracked link's end at P)
+            every = np.vstack(links)
+            nearest = every[np.argsort(np.linalg.norm(every - centre, axis=1))[:NEAR_LINK_POINTS]]
+            inflated = np.vstack([inflated, nearest])
         target, eye = frame_camera(inflated, best, aspect=aspect)
     whole = _hull_points(np.vstack([paths, *robot])) if robot else with_links
     return {"paths": (target, eye), "robot": frame_camera(whole, best, aspect=aspect)}

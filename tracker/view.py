@@ -130,6 +130,7 @@ class Scene:
     eye: np.ndarray | None = None  # camera position in scene coordinates (target: the origin)
     views: dict = field(default_factory=dict)  # camera presets: name -> (scene shift, eye)
     playable: bool = False  # an animation to play and pause
+    drawn: dict = field(default_factory=dict)  # name -> the points (N, 3) of what was drawn [m, world]
 
     @property
     def url(self) -> str:
@@ -643,6 +644,7 @@ def replay(
     dot = 0.006 * view_height  # ≈ 4 px on a 750 px page
 
     scene.add_path("desired", desired, DESIRED_COLOR, size=dot)
+    scene.drawn["desired"] = desired
     scene.legend.append(("desired path", DESIRED_COLOR))
     for order, pts in curves.items():
         color = ORDER_COLORS.get(order, 0x808080)
