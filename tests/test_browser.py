@@ -73,13 +73,13 @@ ROBOTS = {
 
 
 def screenshot(html, png, script: str = "") -> np.ndarray:
-    """The page rendered by headless Chromium; ``script`` (JavaScript) runs in it first, after
-    the scene is built."""
+    """The page rendered by headless Chromium; ``script`` (JavaScript) runs in it every 100 ms
+    of the page's (virtual) time once the scene is built, so a slow start cannot miss it."""
     import matplotlib.image
 
     if script:
         page = html.read_text().replace(
-            "</body>", f"<script>setTimeout(function () {{ {script} }}, 50);</script></body>"
+            "</body>", f"<script>setInterval(function () {{ {script} }}, 100);</script></body>"
         )
         html = html.with_name(html.stem + "_scripted.html")
         html.write_text(page)
