@@ -296,3 +296,17 @@ def test_a_step_takes_any_joint_vector_and_refuses_a_wrong_one():
             tracker.step(bad, point, near, near.s + 0.1)
     with pytest.raises(tk.InvalidParameterError, match="point must be P at q"):  # a stale or wrong point
         tracker.step(q0, point + 1e-6, near, near.s + 0.1)
+
+
+@pytest.mark.parametrize("path", ["helix tangent=0,1,1 radius=0.2", {"kind": "line"}, None, 3.0])
+def test_a_path_that_is_no_path_is_an_invalid_path_error(path):
+    """A SPEC text or dict (or None, a number) as the path: an InvalidPathError naming the path
+    kinds, and for a SPEC the way to build one, from track() and Tracker alike (was a raw
+    AttributeError on path.s_range)."""
+    chain = tk.load_chain("spatial_3r")
+    q0 = np.array([0.3, 0.2, 1.0])
+    for call in (lambda: tk.track(chain, q0, path, 3), lambda: tk.Tracker(chain, path, 3, 1e-3)):
+        with pytest.raises(tk.InvalidPathError, match="Helix, Circle, Line") as info:
+            call()
+        if isinstance(path, (str, dict)):
+            assert "tracker.spec.build" in str(info.value)

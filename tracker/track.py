@@ -49,7 +49,7 @@ from .exceptions import (
 )
 from .jets import factorials
 from .paths import ClosestPoint, Path
-from .paths.base import check_point, check_s
+from .paths.base import check_path, check_point, check_s
 from .result import TrackResult
 from .stepping import AT_LIMIT, NO_FORWARD, joints_at, plan, predicted_error, series_at
 
@@ -134,6 +134,7 @@ class Tracker:
         rejoin_length: float | None = None,
         correct_at: float = 0.0,
     ):
+        path = check_path(path)  # a SPEC text, dict, None, number: the path kinds and tracker.spec.build named
         self.chain, self.path = chain, path
         self.order = check_order(order)
         smoothness = getattr(path, "smoothness", None)  # a spline's: derivatives continuous up to this order
