@@ -310,3 +310,25 @@ def test_a_path_that_is_no_path_is_an_invalid_path_error(path):
             call()
         if isinstance(path, (str, dict)):
             assert "tracker.spec.build" in str(info.value)
+
+
+def test_a_step_refuses_a_closest_point_that_does_not_match_the_path_or_p():
+    """Tracker.step with a ClosestPoint of the right types but wrong values: its point off the
+    path at its s, or its distance not |P - point|, is an InvalidParameterError that says which
+    and by how much; rounding (1e-12 m) is accepted, a distance off by 1e-6 m is not."""
+    from tracker.paths import ClosestPoint
+    from tracker.track import Step
+
+    chain = paper_chain()
+    path, q0 = workspace_helix_start(chain)
+    tracker = tk.Tracker(chain, path, 3, 1e-4)
+    point = chain.position(q0)
+    near = path.closest(point)
+    end = near.s + 0.1
+    rounded = ClosestPoint(near.s, near.point + 1e-12, near.distance + 1e-12)
+    assert isinstance(tracker.step(q0, point, rounded, end), Step)
+    moved = ClosestPoint(near.s + 0.05, near.point, near.distance)  # the point of another s
+    with pytest.raises(tk.InvalidParameterError, match=r"near.point is 0.0[45]\d* m from the path's point"):
+        tk.Tracker(chain, path, 3, 1e-4).step(q0, point, moved, end)
+    with pytest.raises(tk.InvalidParameterError, match=r"near.distance is .* \(off by 1e-06 m"):
+        tk.Tracker(chain, path, 3, 1e-4).step(q0, point, ClosestPoint(near.s, near.point, near.distance + 1e-6), end)

@@ -63,6 +63,7 @@ STALL_STEPS, STALL_SHARE = 5, 1e-4  # stalled: this many steps each below this s
 STALL_GROWTH = 2.0  # and of the path's length scale, the last not this many times the least before it
 LARGEST_STEP = 10.0  # [rad, or length scales] the largest step or max_step accepted
 DEFAULT_MAX_STEP = 0.5  # [rad, or length scales for prismatic joints] largest motion of any joint per step
+NEAR_RTOL = 4e-9  # a ClosestPoint handed to Tracker.step is consistent to this share of the scale 1 + |P|
 
 __all__ = ["Step", "Stop", "TrackResult", "Tracker", "track"]
 
@@ -226,8 +227,32 @@ class Tracker:
                 f"near must be the ClosestPoint of P on the path (path.closest(point)), got {near!r:.80}", "near", near
             )
         check_s(near.s, "near.s")
+        self._check_near(point, near)
         end = check_s(end, "end")
         return self._step(q, point, near, end)
+
+    def _check_near(self, point: np.ndarray, near: ClosestPoint) -> None:
+        """``near`` consistent with the path and P: its point the path's at its s, its distance
+        |P − point|, to NEAR_RTOL of the scale (1 + the largest of |P|, |R(s)|) [m]."""
+        on_path = self.path.position(near.s)  # near.s outside a bounded path: InvalidParameterError
+        scale = 1.0 + max(float(np.linalg.norm(point)), float(np.linalg.norm(on_path)))
+        tol = NEAR_RTOL * scale
+        off = float(np.linalg.norm(near.point - on_path))
+        if not off <= tol:
+            raise InvalidParameterError(
+                f"near.point is {off:.3g} m from the path's point at near.s = {near.s:.6g} m "
+                f"({np.round(on_path, 9).tolist()}; tolerance {tol:.3g} m): pass path.closest(point)",
+                "near",
+                near,
+            )
+        gap = float(np.linalg.norm(point - near.point))
+        if not abs(near.distance - gap) <= tol:
+            raise InvalidParameterError(
+                f"near.distance is {near.distance!r} m but |P - near.point| is {gap:.12g} m (off by "
+                f"{abs(near.distance - gap):.3g} m, tolerance {tol:.3g} m): pass path.closest(point)",
+                "near",
+                near,
+            )
 
     def _step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float) -> Step | Stop:
         """:meth:`step` on inputs already checked (the run of :func:`track`)."""
