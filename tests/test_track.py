@@ -332,3 +332,22 @@ def test_a_step_refuses_a_closest_point_that_does_not_match_the_path_or_p():
         tk.Tracker(chain, path, 3, 1e-4).step(q0, point, moved, end)
     with pytest.raises(tk.InvalidParameterError, match=r"near.distance is .* \(off by 1e-06 m"):
         tk.Tracker(chain, path, 3, 1e-4).step(q0, point, ClosestPoint(near.s, near.point, near.distance + 1e-6), end)
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+@pytest.mark.parametrize("q0", [np.array([0.3, 0.2, 1.0]), np.array([-1.9, 1.25, 1.65]), np.array([1.31, 0.95, -1.49])])
+def test_a_fixed_leading_joint_at_a_dwell_stops_the_run_as_speed_ratios_refuses_it(q0, sign):
+    """A Line through P along joint 1's axis on the bundled 3R, led by joint 1 fixed: joint 1
+    dwells (the coordination matrix is singular, condition inf). speed_ratios refuses the pose
+    with a LeadingJointDwellError; the run stops at once with "unreachable" and that error's
+    message, both ways along the line (one way took 3-6 steps on the singular solve, silently)."""
+    chain = tk.load_chain("spatial_3r")
+    path = tk.Line(chain.position(q0), (0.0, 0.0, sign))
+    with pytest.raises(tk.LeadingJointDwellError) as info:
+        tk.speed_ratios(chain, q0, path, 3, leading="joint1")
+    run = tk.track(chain, q0, path, 3, leading="joint1", fixed_leading=True, length=0.1)
+    assert (run.n_steps, run.stop_reason) == (0, "unreachable"), run.summary()
+    assert str(info.value) in run.message
+    assert "'joint1' is at a dwell" in run.message and "joint2" in run.message
+    free = tk.track(chain, q0, path, 3, leading="joint1", length=0.1)  # not fixed: another joint leads
+    assert free.stop_reason == "end of path" and set(free.leading.tolist()) <= {1, 2}, free.summary()

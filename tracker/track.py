@@ -262,8 +262,8 @@ class Tracker:
         current = -1 if self.lead is None else self.lead
         solution = solve(chain, q, taylor, p + 1, fixed, current)
         rank, lead = solution.rank, solution.lead
-        if not rank == chain.n_joints == 3:  # what a regular 3-joint pose needs no word on
-            try:  # a dwell, a singular pose, a 2-joint chain's path leaving its surface (to order p + 1)
+        if not (rank == chain.n_joints == 3 and math.isfinite(solution.condition)):  # a regular 3-joint pose
+            try:  # a dwell (a fixed leading joint's), a singular pose, a 2-joint chain's path leaving its surface
                 speed_ratios_of(chain, q, solution, 0.0)
             except LeadingJointDwellError as e:
                 return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
