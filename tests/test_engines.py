@@ -143,3 +143,40 @@ def test_the_one_call_solve_equals_the_general_route(tmp_path):
         assert got.condition == pytest.approx(condition[0], rel=1e-12)
         compared += 1
     assert compared == 60
+
+
+def test_speed_ratios_one_call_equals_the_general_route_field_by_field(monkeypatch):
+    """speed_ratios' one compiled call (regular 3-joint poses) gives what the general route
+    (solve_local → speed_ratios_of) gives, bit for bit, for every path kind, leading joint and
+    order; and the result is its own (editing it, or q0, changes no later call)."""
+    from tracker.coordination import solve_local
+
+    chain = tk.load_chain(SPATIAL_3R)
+    rng = np.random.default_rng(22)
+    fast_calls = 0
+    for _ in range(12):
+        q0 = rng.uniform(-1.2, 1.2, 3)
+        t, n = random_frame(rng)
+        point = chain.position(q0)
+        helix = tk.Helix.from_frenet(point, t, n, 0.7, 0.3)
+        paths = [tk.Line(point, t), helix, tk.FrenetPath(point, t, n, [0.5, 0.1], [0.2])]
+        for path, order, leading in zip(paths, (1, 3, 6), (None, "joint2", 0), strict=True):
+            fast = tk.speed_ratios(chain, q0, path, order, leading=leading)
+            s = path.closest(chain.kinematics.positions(q0)).s
+            general = solve_local(chain, q0, path.derivatives(s, order), order, leading, s)
+            for name in ("joint_names", "leading", "s", "condition", "rank", "warning"):
+                assert getattr(fast, name) == getattr(general, name), name
+            for name in ("q0", "ratios", "arc_length_rates", "residuals"):
+                assert np.array_equal(getattr(fast, name), getattr(general, name)), name
+            with monkeypatch.context() as patch:  # the one call made it: no general route taken
+                patch.setattr("tracker.coordination.solve_local", None)
+                try:
+                    again = tk.speed_ratios(chain, q0, path, order, leading=leading)
+                    fast_calls += bool(np.array_equal(again.ratios, fast.ratios))
+                except TypeError:  # a near-singular or near-dwell pose: the general route says so
+                    assert fast.warning is not None
+            fast.ratios[:] = 0.0
+            fast.joint_names.append("x")
+            assert tk.speed_ratios(chain, q0, path, order, leading=leading).ratios.any()
+            assert tk.speed_ratios(chain, q0, path, order, leading=leading).joint_names == chain.joint_names
+    assert fast_calls >= 30

@@ -142,11 +142,11 @@ class Chain:
         inside its joint's [lower, upper] (to :data:`LIMIT_TOLERANCE`), else :class:`JointLimitError`
         naming the joint, its value and its limits. The array returned is float64, C-contiguous and
         writeable (the caller's own when it already is)."""
-        usual = type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self.n_joints,)
+        usual = type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._shape
         flags = q.flags if usual else None
         usual = usual and flags.c_contiguous and flags.writeable  # the one layout the kernels are compiled for
-        if usual and math.isfinite(q.sum()) and (not within_limits or self._inside(q.tolist())):
-            return q  # the usual case, checked at once
+        if usual and (self._inside(q.tolist()) if within_limits and self._bounded else math.isfinite(q.sum())):
+            return q  # the usual case, checked at once (finite bounds hold no NaN or inf)
         try:
             raw = np.asarray(q)
             if raw.dtype.kind not in "iufO":  # booleans, complex numbers, strings are no coordinates
@@ -176,6 +176,15 @@ class Chain:
                         joint.upper,
                     )
         return arr
+
+    @cached_property
+    def _shape(self) -> tuple[int]:
+        return (self.n_joints,)
+
+    @cached_property
+    def _bounded(self) -> bool:
+        """Every joint's limits finite: inside them, a value is finite too."""
+        return all(math.isfinite(lo) and math.isfinite(hi) for lo, hi in self._bounds)
 
     @cached_property
     def _bounds(self) -> list[tuple[float, float]]:

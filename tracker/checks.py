@@ -17,6 +17,8 @@ result; 40 keeps a margin below that and far below 171, where p! overflows float
 
 def check_order(order) -> int:
     """A derivative or coordination order: a whole number in 1..:data:`MAX_ORDER`."""
+    if type(order) is int and 1 <= order <= MAX_ORDER:  # the usual case, at once
+        return order
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= MAX_ORDER:
         err = InvalidOrderError(
             f"order must be a whole number >= 1 and <= {MAX_ORDER} (the largest supported order), got {order!r:.80}"

@@ -481,3 +481,39 @@ def position_batch(tensor, prismatic, q):
     for b in range(batch):
         position(tensor, prismatic, q[b], u, out[b])
     return out
+
+
+@njit
+def position_one(tensor, prismatic, q):
+    """P (3,) at one pose q (n,): position_batch's arithmetic, without the batch's reshapes."""
+    out = np.zeros(3)
+    position(tensor, prismatic, q, np.zeros((q.shape[0], 3)), out)
+    return out
+
+
+@njit
+def speed_ratios_pose(tensor, prismatic, scale, q0, derivatives, point, fixed, order, tols, fact):
+    """:func:`tracker.coordination.speed_ratios` after its checks, closest point and derivatives, in
+    one call: the distance |R(s) − P|, the Taylor coefficients (unit tangent), :func:`solve_pose`
+    (``tols`` = singular, dead column, regular score, dwell tolerances and the switch share) and the
+    scaling by ``fact`` = [0!, …, order!] of what SpeedRatios holds. Returns (status, distance,
+    certified ratio, lead, ratios (n, order), arc-length rates (order,), residuals (order,),
+    condition); anything but SOLVED is left to the general route."""
+    gap = 0.0
+    for r in range(3):
+        gap += (derivatives[0, r] - point[r]) ** 2
+    taylor = taylor_coefficients(derivatives, order, True)
+    status, _jac, certified, _tangent, lead, a, sigma, residuals, condition = solve_pose(
+        tensor, prismatic, scale, q0, taylor, fixed, -1, tols[4], order, (tols[0], tols[1], tols[2], tols[3])
+    )
+    n = q0.shape[0]
+    ratios = np.empty((n, order))
+    rates = np.empty(order)
+    scaled = np.empty(order)
+    for i in range(order):
+        f = fact[i + 1]
+        for j in range(n):
+            ratios[j, i] = a[j, i + 1] * f
+        rates[i] = sigma[i + 1] * f
+        scaled[i] = residuals[i] * f
+    return status, np.sqrt(gap), certified, lead, ratios, rates, scaled, condition

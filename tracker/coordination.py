@@ -38,6 +38,7 @@ from . import compiled
 from .chain import Chain, check_order
 from .exceptions import (
     InvalidParameterError,
+    JointSelectionError,
     LeadingJointDwellError,
     PathNotTrackableError,
     PointNotOnPathError,
@@ -373,21 +374,55 @@ def speed_ratios(
     order = check_order(order)
     q0 = chain.check_q(q0, "q0", within_limits=True)
     path = check_path(path)
+    if not (type(tol) is float and 0.0 < tol < math.inf):  # the usual case, a positive float, at once
+        try:
+            tol = float(tol)
+        except (TypeError, ValueError) as e:
+            raise InvalidParameterError(f"tol must be a distance > 0 [m], got {tol!r}", "tol", tol) from e
+        if not (np.isfinite(tol) and tol > 0):
+            raise InvalidParameterError(f"tol must be a finite distance > 0 [m], got {tol!r}", "tol", tol)
+    kin = chain.kinematics
     try:
-        tol = float(tol)
-    except (TypeError, ValueError) as e:
-        raise InvalidParameterError(f"tol must be a distance > 0 [m], got {tol!r}", "tol", tol) from e
-    if not (np.isfinite(tol) and tol > 0):
-        raise InvalidParameterError(f"tol must be a finite distance > 0 [m], got {tol!r}", "tol", tol)
-    point = chain.kinematics.positions(q0)
+        lead = -1 if leading is None else chain.joint_index(leading)
+    except JointSelectionError:
+        lead = -2  # no joint: refused by the general route, after the distance check (as before)
+    point = compiled.position_one(kin.tensor, kin.prismatic, q0)
     s = path.closest(point).s if s is None else check_s(s, "s")
     derivatives = path.derivatives(float(s), order)
-    gap = derivatives[0] - point
-    distance = math.sqrt(gap @ gap)
+    status, distance, certified, lead_used, ratios, rates, residuals, condition = compiled.speed_ratios_pose(
+        kin.tensor, kin.prismatic, chain.joint_scale, q0, derivatives, point, lead, order, _POSE_TOLS,
+        factorials(order + 1),
+    )  # fmt: skip
     if distance > tol:
         raise PointNotOnPathError(
             f"the tracked point {np.round(point, 6).tolist()} is {distance:.3g} m from the path at s = {s:.6g} "
             f"(tolerance {tol:g} m); start from a pose on the path",
             distance,
         )
+    regular = status == compiled.SOLVED and certified >= NEAR_SINGULAR_RTOL and condition <= NEAR_DWELL_CONDITION
+    if regular and lead >= -1 and chain.n_joints == 3:  # nothing to say: what speed_ratios_of would make
+        return _regular_ratios(chain, q0, float(s), int(lead_used), ratios, rates, residuals, condition)
     return solve_local(chain, q0, derivatives, order, leading, float(s))
+
+
+_POSE_TOLS = np.array([*_RTOLS, SWITCH_SHARE])  # compiled.speed_ratios_pose's tolerances
+
+
+def _regular_ratios(chain, q0, s, lead, ratios, rates, residuals, condition) -> SpeedRatios:
+    """The SpeedRatios of a regular 3-joint pose with no warning, made without the frozen
+    dataclass's field-by-field __init__ (the same fields, values and types as speed_ratios_of's)."""
+    result = object.__new__(SpeedRatios)
+    names = chain.joint_names  # a new list: the result's own
+    result.__dict__.update(
+        joint_names=names,
+        leading=names[lead],
+        q0=q0.copy(),  # a copy: the caller's array may be edited in place afterwards
+        s=s,
+        ratios=ratios,
+        arc_length_rates=rates,
+        residuals=residuals,
+        condition=condition,
+        rank=3,
+        warning=None,
+    )
+    return result
