@@ -497,8 +497,9 @@ def speed_ratios_pose(tensor, prismatic, scale, q0, derivatives, point, fixed, o
     one call: the distance |R(s) − P|, the Taylor coefficients (unit tangent), :func:`solve_pose`
     (``tols`` = singular, dead column, regular score, dwell tolerances and the switch share) and the
     scaling by ``fact`` = [0!, …, order!] of what SpeedRatios holds. Returns (status, distance,
-    certified ratio, lead, ratios (n, order), arc-length rates (order,), residuals (order,),
-    condition); anything but SOLVED is left to the general route."""
+    certified ratio, lead, condition, out): ``out`` (n + 2, order) holds the ratios (rows 0..n-1),
+    the arc-length rates (row n) and the residuals (row n+1); anything but SOLVED is left to the
+    general route."""
     gap = 0.0
     for r in range(3):
         gap += (derivatives[0, r] - point[r]) ** 2
@@ -507,13 +508,11 @@ def speed_ratios_pose(tensor, prismatic, scale, q0, derivatives, point, fixed, o
         tensor, prismatic, scale, q0, taylor, fixed, -1, tols[4], order, (tols[0], tols[1], tols[2], tols[3])
     )
     n = q0.shape[0]
-    ratios = np.empty((n, order))
-    rates = np.empty(order)
-    scaled = np.empty(order)
+    out = np.empty((n + 2, order))  # one array out (each array returned costs a boxing)
     for i in range(order):
         f = fact[i + 1]
         for j in range(n):
-            ratios[j, i] = a[j, i + 1] * f
-        rates[i] = sigma[i + 1] * f
-        scaled[i] = residuals[i] * f
-    return status, np.sqrt(gap), certified, lead, ratios, rates, scaled, condition
+            out[j, i] = a[j, i + 1] * f
+        out[n, i] = sigma[i + 1] * f
+        out[n + 1, i] = residuals[i] * f
+    return status, np.sqrt(gap), certified, lead, condition, out

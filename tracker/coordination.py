@@ -389,7 +389,7 @@ def speed_ratios(
     point = compiled.position_one(kin.tensor, kin.prismatic, q0)
     s = path.closest(point).s if s is None else check_s(s, "s")
     derivatives = path.derivatives(float(s), order)
-    status, distance, certified, lead_used, ratios, rates, residuals, condition = compiled.speed_ratios_pose(
+    status, distance, certified, lead_used, condition, out = compiled.speed_ratios_pose(
         kin.tensor, kin.prismatic, chain.joint_scale, q0, derivatives, point, lead, order, _POSE_TOLS,
         factorials(order + 1),
     )  # fmt: skip
@@ -401,7 +401,8 @@ def speed_ratios(
         )
     regular = status == compiled.SOLVED and certified >= NEAR_SINGULAR_RTOL and condition <= NEAR_DWELL_CONDITION
     if regular and lead >= -1 and chain.n_joints == 3:  # nothing to say: what speed_ratios_of would make
-        return _regular_ratios(chain, q0, float(s), int(lead_used), ratios, rates, residuals, condition)
+        n = chain.n_joints
+        return _regular_ratios(chain, q0, float(s), int(lead_used), out[:n], out[n], out[n + 1], condition)
     return solve_local(chain, q0, derivatives, order, leading, float(s))
 
 
