@@ -180,3 +180,23 @@ def test_speed_ratios_one_call_equals_the_general_route_field_by_field(monkeypat
             assert tk.speed_ratios(chain, q0, path, order, leading=leading).ratios.any()
             assert tk.speed_ratios(chain, q0, path, order, leading=leading).joint_names == chain.joint_names
     assert fast_calls >= 30
+
+
+@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+@pytest.mark.parametrize("joint", [0, 1, 2])
+def test_the_quick_joint_check_still_refuses_what_is_not_finite(tmp_path, bad, joint):
+    """check_q's quick case (a float64 array inside finite limits) lets nothing non-finite through
+    where a joint has no limits (continuous): inf or NaN on any joint is an
+    InvalidConfigurationError or JointLimitError, with and without within_limits, and a finite
+    value past a bounded joint's limit is still a JointLimitError on such a chain."""
+    chain = write_random_chain(tmp_path, np.random.default_rng(5), kinds=["continuous", "revolute", "prismatic"])
+    q = np.array([0.1, 0.2, 0.3])
+    assert chain.check_q(q, within_limits=True) is q
+    q[joint] = bad
+    for within in (True, False):
+        with pytest.raises((tk.InvalidConfigurationError, tk.JointLimitError)):
+            chain.check_q(q.copy(), within_limits=within)
+    beyond = np.array([0.1, 20.0, 0.3])  # finite, joint 2 past its limit 10 on a chain not bounded everywhere
+    with pytest.raises(tk.JointLimitError, match="joint"):
+        chain.check_q(beyond, within_limits=True)
+    assert chain.check_q(beyond) is beyond
