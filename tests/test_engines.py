@@ -144,3 +144,60 @@ def test_the_one_call_solve_equals_the_general_route(tmp_path):
         assert got.condition == pytest.approx(condition[0], rel=1e-12)
         compared += 1
     assert compared == 60
+
+
+def test_speed_ratios_one_call_equals_the_general_route_field_by_field(monkeypatch):
+    """speed_ratios' one compiled call (regular 3-joint poses) gives what the general route
+    (solve_local → speed_ratios_of) gives, bit for bit, for every path kind, leading joint and
+    order; and the result is its own (editing it, or q0, changes no later call)."""
+    from tracker.coordination import solve_local
+
+    chain = tk.load_chain(SPATIAL_3R)
+    rng = np.random.default_rng(22)
+    fast_calls = 0
+    for _ in range(12):
+        q0 = rng.uniform(-1.2, 1.2, 3)
+        t, n = random_frame(rng)
+        point = chain.position(q0)
+        helix = tk.Helix.from_frenet(point, t, n, 0.7, 0.3)
+        paths = [tk.Line(point, t), helix, tk.FrenetPath(point, t, n, [0.5, 0.1], [0.2])]
+        for path, order, leading in zip(paths, (1, 3, 6), (None, "joint2", 0), strict=True):
+            fast = tk.speed_ratios(chain, q0, path, order, leading=leading)
+            s = path.closest(chain.kinematics.positions(q0)).s
+            general = solve_local(chain, q0, path.derivatives(s, order), order, leading, s)
+            for name in ("joint_names", "leading", "s", "condition", "rank", "warning"):
+                assert getattr(fast, name) == getattr(general, name), name
+            for name in ("q0", "ratios", "arc_length_rates", "residuals"):
+                assert np.array_equal(getattr(fast, name), getattr(general, name)), name
+            with monkeypatch.context() as patch:  # the one call made it: no general route taken
+                patch.setattr("tracker.coordination.solve_local", None)
+                try:
+                    again = tk.speed_ratios(chain, q0, path, order, leading=leading)
+                    fast_calls += bool(np.array_equal(again.ratios, fast.ratios))
+                except TypeError:  # a near-singular or near-dwell pose: the general route says so
+                    assert fast.warning is not None
+            fast.ratios[:] = 0.0
+            fast.joint_names.append("x")
+            assert tk.speed_ratios(chain, q0, path, order, leading=leading).ratios.any()
+            assert tk.speed_ratios(chain, q0, path, order, leading=leading).joint_names == chain.joint_names
+    assert fast_calls >= 30
+
+
+@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+@pytest.mark.parametrize("joint", [0, 1, 2])
+def test_the_quick_joint_check_still_refuses_what_is_not_finite(tmp_path, bad, joint):
+    """check_q's quick case (a float64 array inside finite limits) lets nothing non-finite through
+    where a joint has no limits (continuous): inf or NaN on any joint is an
+    InvalidConfigurationError or JointLimitError, with and without within_limits, and a finite
+    value past a bounded joint's limit is still a JointLimitError on such a chain."""
+    chain = write_random_chain(tmp_path, np.random.default_rng(5), kinds=["continuous", "revolute", "prismatic"])
+    q = np.array([0.1, 0.2, 0.3])
+    assert chain.check_q(q, within_limits=True) is q
+    q[joint] = bad
+    for within in (True, False):
+        with pytest.raises((tk.InvalidConfigurationError, tk.JointLimitError)):
+            chain.check_q(q.copy(), within_limits=within)
+    beyond = np.array([0.1, 20.0, 0.3])  # finite, joint 2 past its limit 10 on a chain not bounded everywhere
+    with pytest.raises(tk.JointLimitError, match="joint"):
+        chain.check_q(beyond, within_limits=True)
+    assert chain.check_q(beyond) is beyond

@@ -300,3 +300,58 @@ def test_a_step_takes_any_joint_vector_and_refuses_a_wrong_one():
             tracker.step(bad, point, near, near.s + 0.1)
     with pytest.raises(tk.InvalidParameterError, match="point must be P at q"):  # a stale or wrong point
         tracker.step(q0, point + 1e-6, near, near.s + 0.1)
+
+
+@pytest.mark.parametrize("path", ["helix tangent=0,1,1 radius=0.2", {"kind": "line"}, None, 3.0])
+def test_a_path_that_is_no_path_is_an_invalid_path_error(path):
+    """A SPEC text or dict (or None, a number) as the path: an InvalidPathError naming the path
+    kinds, and for a SPEC the way to build one, from track() and Tracker alike (was a raw
+    AttributeError on path.s_range)."""
+    chain = tk.load_chain("spatial_3r")
+    q0 = np.array([0.3, 0.2, 1.0])
+    for call in (lambda: tk.track(chain, q0, path, 3), lambda: tk.Tracker(chain, path, 3, 1e-3)):
+        with pytest.raises(tk.InvalidPathError, match="Helix, Circle, Line") as info:
+            call()
+        if isinstance(path, (str, dict)):
+            assert "tracker.spec.build" in str(info.value)
+
+
+def test_a_step_refuses_a_closest_point_that_does_not_match_the_path_or_p():
+    """Tracker.step with a ClosestPoint of the right types but wrong values: its point off the
+    path at its s, or its distance not |P - point|, is an InvalidParameterError that says which
+    and by how much; rounding (1e-12 m) is accepted, a distance off by 1e-6 m is not."""
+    from tracker.paths import ClosestPoint
+    from tracker.track import Step
+
+    chain = paper_chain()
+    path, q0 = workspace_helix_start(chain)
+    tracker = tk.Tracker(chain, path, 3, 1e-4)
+    point = chain.position(q0)
+    near = path.closest(point)
+    end = near.s + 0.1
+    rounded = ClosestPoint(near.s, near.point + 1e-12, near.distance + 1e-12)
+    assert isinstance(tracker.step(q0, point, rounded, end), Step)
+    moved = ClosestPoint(near.s + 0.05, near.point, near.distance)  # the point of another s
+    with pytest.raises(tk.InvalidParameterError, match=r"near.point is 0.0[45]\d* m from the path's point"):
+        tk.Tracker(chain, path, 3, 1e-4).step(q0, point, moved, end)
+    with pytest.raises(tk.InvalidParameterError, match=r"near.distance is .* \(off by 1e-06 m"):
+        tk.Tracker(chain, path, 3, 1e-4).step(q0, point, ClosestPoint(near.s, near.point, near.distance + 1e-6), end)
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+@pytest.mark.parametrize("q0", [np.array([0.3, 0.2, 1.0]), np.array([-1.9, 1.25, 1.65]), np.array([1.31, 0.95, -1.49])])
+def test_a_fixed_leading_joint_at_a_dwell_stops_the_run_as_speed_ratios_refuses_it(q0, sign):
+    """A Line through P along joint 1's axis on the bundled 3R, led by joint 1 fixed: joint 1
+    dwells (the coordination matrix is singular, condition inf). speed_ratios refuses the pose
+    with a LeadingJointDwellError; the run stops at once with "unreachable" and that error's
+    message, both ways along the line (one way took 3-6 steps on the singular solve, silently)."""
+    chain = tk.load_chain("spatial_3r")
+    path = tk.Line(chain.position(q0), (0.0, 0.0, sign))
+    with pytest.raises(tk.LeadingJointDwellError) as info:
+        tk.speed_ratios(chain, q0, path, 3, leading="joint1")
+    run = tk.track(chain, q0, path, 3, leading="joint1", fixed_leading=True, length=0.1)
+    assert (run.n_steps, run.stop_reason) == (0, "unreachable"), run.summary()
+    assert str(info.value) in run.message
+    assert "'joint1' is at a dwell" in run.message and "joint2" in run.message
+    free = tk.track(chain, q0, path, 3, leading="joint1", length=0.1)  # not fixed: another joint leads
+    assert free.stop_reason == "end of path" and set(free.leading.tolist()) <= {1, 2}, free.summary()

@@ -142,10 +142,12 @@ class Chain:
         inside its joint's [lower, upper] (to :data:`LIMIT_TOLERANCE`), else :class:`JointLimitError`
         naming the joint, its value and its limits. The array returned is float64, C-contiguous and
         writeable (the caller's own when it already is)."""
-        usual = type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (self.n_joints,)
+        usual = type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._shape
         flags = q.flags if usual else None
         usual = usual and flags.c_contiguous and flags.writeable  # the one layout the kernels are compiled for
-        if usual and math.isfinite(q.sum()) and (not within_limits or self._inside(q.tolist())):
+        if within_limits:  # inside finite limits a value is finite too: no separate test then
+            usual = usual and self._inside(q.tolist()) and (self._bounded or math.isfinite(q.sum()))
+        if usual and (within_limits or math.isfinite(q.sum())):
             return q  # the usual case, checked at once
         try:
             raw = np.asarray(q)
@@ -176,6 +178,15 @@ class Chain:
                         joint.upper,
                     )
         return arr
+
+    @cached_property
+    def _shape(self) -> tuple[int]:
+        return (self.n_joints,)
+
+    @cached_property
+    def _bounded(self) -> bool:
+        """Every joint's limits finite: inside them, a value is finite too."""
+        return all(math.isfinite(lo) and math.isfinite(hi) for lo, hi in self._bounds)
 
     @cached_property
     def _bounds(self) -> list[tuple[float, float]]:
