@@ -142,9 +142,12 @@ def test_planar_chain_with_a_path_out_of_its_plane():
 
 
 def test_every_error_is_a_tracker_error():
+    """Every exception tracker exports is a TrackerError; its warnings (not errors) are UserWarnings."""
     for name in tk.__all__:
         obj = getattr(tk, name)
-        if isinstance(obj, type) and issubclass(obj, Exception):
+        if isinstance(obj, type) and issubclass(obj, Warning):
+            assert issubclass(obj, UserWarning) and not issubclass(obj, tk.TrackerError)
+        elif isinstance(obj, type) and issubclass(obj, Exception):
             assert issubclass(obj, tk.TrackerError)
 
 

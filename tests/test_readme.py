@@ -32,10 +32,10 @@ def _blocks(text: str, lang: str) -> list[str]:
     return blocks
 
 
-def _run(code: str) -> str:
+def _run(code: str, namespace: dict | None = None) -> str:
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
-        exec(compile(code, "README.md", "exec"), {})
+        exec(compile(code, "README.md", "exec"), {} if namespace is None else namespace)
     return out.getvalue()
 
 
@@ -53,9 +53,15 @@ def test_example_prints_its_expected_output(monkeypatch, tmp_path):
 
 def test_whole_paths_and_timing_snippet(monkeypatch, tmp_path):
     """It tracks within the error limit, saves the run where it says, and times it: q, q̇, q̈ of
-    shape (times, joints)."""
+    shape (times, joints), every timed P within the limit of the path (global closest points), with
+    the trimmed stretch the README states (to 0.507 m, said by a TrajectoryTrimmedWarning)."""
     monkeypatch.chdir(tmp_path)
-    lines = _run(SNIPPETS[1]).strip().splitlines()
+    names: dict = {}
+    with pytest.warns(tk.TrajectoryTrimmedWarning, match=r"regular only up to s = 0\.507"):
+        lines = _run(SNIPPETS[1], names).strip().splitlines()
+    chain, path, traj = names["chain"], names["path"], names["traj"]
+    assert max(path.closest(p).distance for p in chain.kinematics.positions(traj.q)) <= 1e-3
+    assert "to 0.507 m" in README and abs(names["trajectory"].length - 0.507) < 5e-4
     summary, shapes = lines[0], lines[-1]
     error = float(re.search(r"max error ([0-9.e+-]+) m", summary).group(1))
     assert error < 1e-3 and "arc length" in summary and "stopped" in summary

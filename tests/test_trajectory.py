@@ -3,7 +3,7 @@ limit, and a clock on it without the jumps of the segment-by-segment timing."""
 
 import numpy as np
 import pytest
-from problems import PAPER_Q0, paper_chain
+from problems import PAPER_N, PAPER_Q0, PAPER_T, paper_chain
 
 import tracker as tk
 from tracker import timing
@@ -73,8 +73,9 @@ def test_smoothed_path_error_is_measured_and_kept_under_the_limit(case):
     tight = 1.01 * run.max_error
     refined = smooth(run, chain, circle, tight)
     assert refined.max_error(chain, circle) <= tight and len(refined.knots) >= len(run.s)
-    with pytest.raises(tk.InvalidParameterError, match="smaller error_limit"):
+    with pytest.raises(tk.TrajectoryOffPathError, match="smaller error_limit") as err:
         smooth(run, chain, circle, 0.5 * run.max_error)
+    assert err.value.distance > err.value.limit == 0.5 * run.max_error
 
 
 def test_outside_the_trajectory_is_an_error(case):
@@ -93,3 +94,130 @@ def test_bad_arc_lengths_are_refused(case, s):
     _chain, _circle, run = case
     with pytest.raises(tk.InvalidParameterError, match="arc lengths"):
         smooth(run).q(s)
+
+
+# -- every timed curve on the path ------------------------------------------------------------------
+
+
+def _readme_run():
+    """The README's timing example: the 3R on the paper's helix, order 3, 1e-3 m, 1 m asked; the helix
+    leaves the reach about 0.53 m on, and the run stops `unreachable` there."""
+    chain = tk.load_chain("spatial_3r")
+    path = tk.Helix.from_frenet(chain.position(PAPER_Q0), PAPER_T, PAPER_N, curvature=0.5, torsion=0.5)
+    return chain, path, tk.track(chain, PAPER_Q0, path, order=3, error_limit=1e-3, length=1.0)
+
+
+def _dense_distances(chain, path, q) -> np.ndarray:
+    """Distance of P(q) from the path by its own closest point with no guess (a global search)."""
+    return np.array([path.closest(p).distance for p in chain.kinematics.positions(q)])
+
+
+def test_the_readme_run_is_timed_on_the_path():
+    """The README's run stops `unreachable` at the edge of the reach: its timed trajectory put P 2.3 m
+    from the path with q̇ up to 4e4 rad/s (the smoothed curve ran through the fold, where q(s) has an
+    infinite slope, unchecked). Now the default timing is the checked curve over the regular stretch
+    (to 0.507 of the run's 0.531 m, said by a TrajectoryTrimmedWarning and `trimmed`): within the
+    limit at 2001 times, q̇ ≤ 1.1 rad/s at 0.2 m/s, and a time past the stretch is refused."""
+    chain, path, run = _readme_run()
+    assert run.stop_reason == "unreachable"
+    with pytest.warns(tk.TrajectoryTrimmedWarning, match="regular only up to"):
+        trajectory = smooth(run)
+    assert 0.5 < trajectory.length < run.arc_length and "folds back" in trajectory.trimmed
+    times = np.linspace(0.0, trajectory.length / 0.2, 2001)
+    with pytest.warns(tk.TrajectoryTrimmedWarning):
+        traj = timing.timed_trajectory(run, timing.constant_speed(0.2), times, order=2)
+    assert _dense_distances(chain, path, traj.q).max() <= run.error_limit
+    assert np.abs(traj.qd).max() < 2.0 and traj.trimmed == trajectory.trimmed
+    with pytest.warns(tk.TrajectoryTrimmedWarning), pytest.raises(tk.InvalidParameterError, match="regular only"):
+        timing.timed_trajectory(run, timing.constant_speed(0.2), [run.arc_length / 0.2])
+
+
+@pytest.mark.parametrize("order, limit", [(3, 1e-5), (4, 1e-3), (5, 1e-4), (6, 1e-5)])
+def test_runs_stopping_at_the_edge_of_the_reach_are_smoothed_on_their_regular_stretch(order, limit):
+    """Runs along the paper's helix that stop `unreachable` at the edge of the reach (3 m asked):
+    smoothing raised scipy's raw ValueError ('x must be strictly increasing': σ(λ) folds back
+    there). Now: a warning, a curve over at least 95 % of the run, within the limit at 4001 points
+    (global closest points), and the series route refuses past it in the same words."""
+    chain = tk.load_chain("spatial_3r")
+    path = tk.Helix.from_frenet(chain.position(PAPER_Q0), PAPER_T, PAPER_N, 0.5, 0.5)
+    run = tk.track(chain, PAPER_Q0, path, order, None, limit, length=3.0)
+    assert run.stop_reason == "unreachable"
+    with pytest.warns(tk.TrajectoryTrimmedWarning):
+        trajectory = smooth(run)
+    assert trajectory.length >= 0.95 * run.arc_length
+    s = np.linspace(*trajectory.s_range, 4001)
+    assert _dense_distances(chain, path, trajectory.q(s)).max() <= limit
+    past = (run.s[-1] - run.s[0]) / 0.1
+    with pytest.warns(tk.TrajectoryTrimmedWarning), pytest.raises(tk.InvalidParameterError, match="regular only"):
+        timing.timed_trajectory(run, timing.constant_speed(0.1, run.s[0]), [past], order=3)
+
+
+def test_a_loaded_run_needs_its_chain_and_path(case, tmp_path):
+    """A run loaded from a file carries no chain or path: smoothing or timing it unchecked is refused
+    (UncheckedRunError); given them it is the same curve as the tracked run's; a chain or a path
+    that is not the run's is refused."""
+    chain, circle, run = case
+    run.save(tmp_path / "run.npz")
+    loaded = tk.TrackResult.load(tmp_path / "run.npz")
+    law = timing.constant_speed(SPEED, run.s[0])
+    with pytest.raises(tk.UncheckedRunError, match="chain= and path="):
+        smooth(loaded)
+    with pytest.raises(tk.UncheckedRunError, match="chain= and path="):
+        timing.timed_trajectory(loaded, law, [0.1])
+    with pytest.raises(tk.UncheckedRunError, match="chain= and path="):
+        timing.timed_trajectory(loaded, law, [0.1], smooth=False)
+    np.testing.assert_array_equal(smooth(loaded, chain, circle).q(run.s[3]), smooth(run).q(run.s[3]))
+    np.testing.assert_array_equal(
+        timing.timed_trajectory(loaded, law, [0.1], chain=chain, path=circle).qd,
+        timing.timed_trajectory(run, law, [0.1]).qd,
+    )
+    elsewhere = tk.Circle(circle.center + 0.01, circle.radius, normal=(1, 0, 0), start=(0, 0, 1))
+    with pytest.raises(tk.UncheckedRunError, match="the path the run was tracked with"):
+        smooth(loaded, chain, elsewhere)
+    ur5 = tk.load_chain("ur5", joints=["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"])
+    with pytest.raises(tk.UncheckedRunError, match="chain the run"):
+        smooth(loaded, ur5, circle)
+
+
+@pytest.mark.parametrize("value", ["x", None, np.nan, np.inf, -1e-4, 0.0, True, [1e-4]])
+def test_smoothing_refuses_a_bad_error_limit(case, value):
+    """error_limit must be a finite number > 0: a string, NaN (which compares False with every
+    distance and would switch the check off), ±inf, 0 or a list is an InvalidParameterError naming
+    it. None is the run's own limit."""
+    _chain, _circle, run = case
+    if value is None:
+        assert smooth(run, error_limit=None).error_limit == run.error_limit
+        return
+    with pytest.raises(tk.InvalidParameterError, match="error_limit") as err:
+        smooth(run, error_limit=value)
+    assert err.value.name == "error_limit"
+
+
+def test_smoothing_keeps_the_runs_promise_not_a_looser_one(case):
+    """A limit above the run's is refused: its poses are only promised within the run's."""
+    _chain, _circle, run = case
+    with pytest.raises(tk.InvalidParameterError, match="at most the run's"):
+        smooth(run, error_limit=2 * run.error_limit)
+
+
+@pytest.mark.parametrize("value", [None, 0, -3, 2.5, "8", True])
+def test_samples_per_segment_must_be_a_whole_number(case, value):
+    """samples_per_segment=0 sampled nothing inside the segments (the check passed unseen) and None
+    raised numpy's TypeError: both, and every non-whole number, are an InvalidParameterError."""
+    chain, circle, run = case
+    with pytest.raises(tk.InvalidParameterError, match="samples_per_segment must be a whole number >= 1"):
+        smooth(run, samples_per_segment=value)
+    trajectory = smooth(run)
+    with pytest.raises(tk.InvalidParameterError, match="samples_per_segment"):
+        trajectory.path_errors(chain, circle, samples_per_segment=value)
+
+
+@pytest.mark.parametrize("order", [-1, 6, 2.0, "2", None, True])
+def test_derivative_orders_of_the_smooth_curve(case, order):
+    """derivatives(order=-1) raised numpy's 'need at least one array to stack': an order outside
+    0..5 (the curve is quintic) or not a whole number is an InvalidOrderError saying so."""
+    _chain, _circle, run = case
+    trajectory = smooth(run)
+    with pytest.raises(tk.InvalidOrderError, match=r"whole number in 0\.\.5"):
+        trajectory.derivatives(run.s[1], order)
+    assert trajectory.derivatives(run.s[1], 0).shape == (1, 1, 3)

@@ -97,3 +97,36 @@ class JointLimitError(InvalidConfigurationError):
     def __init__(self, message: str, joint: str, value: float, lower: float, upper: float):
         super().__init__(message)
         self.joint, self.value, self.lower, self.upper = joint, value, lower, upper
+
+
+class TrajectoryError(TrackerError):
+    """A smoothed or timed trajectory cannot be given on the desired path (the three below)."""
+
+
+class UncheckedRunError(TrajectoryError):
+    """A run is to be smoothed or timed without the chain and path to check the result against
+    (a run loaded from a file carries neither), or with a chain or path that is not the run's."""
+
+
+class TrajectoryOffPathError(TrajectoryError):
+    """No curve through the run's poses could be kept within ``limit`` [m] of the path: ``distance``
+    [m] is how far the best one went, at arc length ``s`` [m]."""
+
+    def __init__(self, message: str, distance: float = float("nan"), limit: float = float("nan"), s=None):
+        super().__init__(message)
+        self.distance, self.limit, self.s = distance, limit, s
+
+
+class IrregularRunError(TrajectoryError):
+    """The run has no regular stretch to time: the path variable folds back (ds/dλ changes sign)
+    from its first step; ``s`` is where [m]."""
+
+    def __init__(self, message: str, s=None):
+        super().__init__(message)
+        self.s = s
+
+
+class TrajectoryTrimmedWarning(UserWarning):
+    """The smoothed (and timed) curve ends before the run does: past that point the run folds back
+    along the path (ds/dλ changes sign: the edge of the reach, a fold), where no finite joint rate
+    moves P at a finite path speed. The message says where the curve ends and why."""

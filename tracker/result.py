@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -24,6 +25,10 @@ class TrackResult:
     length-scaled units (see :mod:`tracker.leading`). ``step`` is the fixed step, or None when
     the steps were chosen from the error law; ``retries`` counts the steps measured over the
     limit and shrunk. ``stop_reason`` is one of :data:`STOP_REASONS`; ``message`` says more.
+
+    ``chain`` and ``path`` are the chain and desired path the run was tracked with (set by
+    :func:`tracker.track`): what smoothing and timing check their curves against. They are not
+    saved: a loaded run has None, and smoothing or timing it asks for them.
     """
 
     joint_names: list[str]
@@ -43,6 +48,8 @@ class TrackResult:
     message: str = ""
     warnings: list[str] = field(default_factory=list)
     retries: int = 0
+    chain: Any = field(default=None, repr=False, compare=False)
+    path: Any = field(default=None, repr=False, compare=False)
 
     @property
     def n_steps(self) -> int:

@@ -14,6 +14,7 @@ time-based inverse kinematics, eq. (11) (:func:`time_derivatives`).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from math import comb
@@ -23,20 +24,28 @@ import numpy as np
 from . import jets
 from .chain import Chain
 from .checks import check_finite, check_finite_list, check_order
-from .exceptions import InvalidConfigurationError, InvalidParameterError
+from .exceptions import (
+    InvalidConfigurationError,
+    InvalidParameterError,
+    TrajectoryOffPathError,
+    TrajectoryTrimmedWarning,
+)
 from .jets import factorials
 from .kinematics import position_series
+from .onpath import check_run_context, regular_segments
 from .paths import Path
 
 
 @dataclass(frozen=True)
 class TimedTrajectory:
     """Joint motion sampled at ``times`` [s]: ``derivatives[i]`` is d^i q/dt^i, shape
-    (order+1, len(times), n); ``s`` the arc length at each time [m]."""
+    (order+1, len(times), n); ``s`` the arc length at each time [m]; ``trimmed`` None, or why the
+    motion covers only part of the run (it folds back at its end: :mod:`tracker.onpath`)."""
 
     times: np.ndarray
     s: np.ndarray
     derivatives: np.ndarray
+    trimmed: str | None = None
 
     @property
     def q(self) -> np.ndarray:
@@ -91,8 +100,11 @@ def _poly_shift(coeffs: np.ndarray, x0: float) -> np.ndarray:
     return out
 
 
-def timed_trajectory(result, s_of_t: Callable, times, order: int = 2, smooth: bool = True) -> TimedTrajectory:
-    """q(t) and its time derivatives up to ``order`` for a tracked run and a speed law.
+def timed_trajectory(
+    result, s_of_t: Callable, times, order: int = 2, smooth: bool = True, *, chain=None, path=None
+) -> TimedTrajectory:
+    """q(t) and its time derivatives up to ``order`` for a tracked run and a speed law, within the
+    run's error limit of the path at every time.
 
     ``s_of_t(t)`` [m] must increase along the run (for ``direction=-1`` runs: decrease) and be
     written with Python arithmetic and numpy functions, so that it can be evaluated on a
@@ -103,41 +115,65 @@ def timed_trajectory(result, s_of_t: Callable, times, order: int = 2, smooth: bo
     across the steps (each step's own series leaves them jumping, a torque step at every
     segment). Otherwise each segment's own arc-length series is used, rescaled to end where the
     next segment starts, so s is continuous along the run (any order).
-    """
-    order = check_order(order)
-    if smooth and order <= 2:
-        from .trajectory import smooth as smooth_path  # trajectory builds on this module's TimedTrajectory
 
-        if not callable(s_of_t):
-            raise InvalidParameterError(f"s_of_t must be a function of time t [s] giving s [m], got {s_of_t!r:.80}")
-        times = check_finite_list(times, "times", "[s]")
-        if times.size == 0:
-            return TimedTrajectory(times, np.zeros(0), np.zeros((order + 1, 0, len(result.joint_names))))
-        if result.n_steps == 0:
-            raise InvalidParameterError("the run has no steps to time")
-        for t in times:  # the same refusal as the series route, before any sampling
-            _check_on_run(result, float(t), _series_in_time(s_of_t, float(t), 0)[0])
-        with np.errstate(all="ignore"):  # every sample is checked finite below
-            timed = smooth_path(result).timed(s_of_t, times)
-        if not np.all(np.isfinite(timed.derivatives)):
-            raise InvalidParameterError("the speed law gives a non-finite s, ṡ or s̈ at some of the times")
-        return TimedTrajectory(timed.times, timed.s, timed.derivatives[: order + 1])
+    Either curve is checked against the path before it is sampled — its distance bounded between
+    samples, :mod:`tracker.onpath` — so ``chain`` and ``path`` are needed: by default the run's
+    own (:func:`tracker.track` stores them); a run loaded from a file must be given them
+    (:class:`tracker.exceptions.UncheckedRunError` otherwise). A curve that cannot be kept within
+    the limit is a :class:`tracker.exceptions.TrajectoryOffPathError`. A run that folds back at its
+    end (it stops ``unreachable`` at the edge of the reach) is timed over its regular stretch only:
+    a :class:`tracker.exceptions.TrajectoryTrimmedWarning`, the reason in ``trimmed``, and times
+    past that stretch are refused. Smoothing runs on every call: to sample one run many times,
+    smooth it once and call :meth:`tracker.trajectory.SmoothTrajectory.timed`.
+    """
+    from .trajectory import DEFAULT_SAMPLES, series_check  # trajectory builds on this module's TimedTrajectory
+    from .trajectory import smooth as smooth_path
+
+    order = check_order(order)
     if not callable(s_of_t):
         raise InvalidParameterError(f"s_of_t must be a function of time t [s] giving s [m], got {s_of_t!r:.80}")
     times = check_finite_list(times, "times", "[s]")
-    n_seg = result.n_steps
-    if n_seg == 0:
+    if result.n_steps == 0:
         raise InvalidParameterError("the run has no steps to time")
-    s_first, s_last = float(result.s[0]), float(result.s[-1])
-    slack = 1e-9 * max(1.0, abs(s_last - s_first))  # [m] rounding at the ends of the run
-    p = result.order
-    fact = factorials(p + 1)
+    chain, path = check_run_context(result, chain, path)
+    if times.size == 0:
+        return TimedTrajectory(times, np.zeros(0), np.zeros((order + 1, 0, len(result.joint_names))))
+    for t in times:  # the same refusal on both routes, before any smoothing or sampling
+        _check_on_run(result, float(t), _series_in_time(s_of_t, float(t), 0)[0])
+    if smooth and order <= 2:
+        with warnings.catch_warnings(record=True) as caught:  # said once, from the caller's line
+            warnings.simplefilter("always", TrajectoryTrimmedWarning)
+            trajectory = smooth_path(result, chain, path)
+        for w in caught:
+            warnings.warn(w.message, w.category, stacklevel=2)
+        with np.errstate(all="ignore"):  # every sample is checked finite below
+            timed = trajectory.timed(s_of_t, times)
+        if not np.all(np.isfinite(timed.derivatives)):
+            raise InvalidParameterError("the speed law gives a non-finite s, ṡ or s̈ at some of the times")
+        return TimedTrajectory(timed.times, timed.s, timed.derivatives[: order + 1], trimmed=trajectory.trimmed)
+    s_first = float(result.s[0])
     direction = 1.0 if result.s[-1] >= result.s[0] else -1.0
+    segments, trimmed = regular_segments(result, chain, path)
+    limit = float(result.error_limit)
+    check = series_check(segments, chain, path, limit, s_first, direction, DEFAULT_SAMPLES)
+    if not check.ok:
+        steps = sorted({segments[i].index for i in check.bad})
+        raise TrajectoryOffPathError(
+            f"the run's own series in step(s) {steps} come {check.bound:.3g} m from the path between the poses "
+            f"(near s = {check.s:.6g} m), over its error limit {limit:g} m (the poses were measured, the motion "
+            "between them was not): time it with smooth=True and order <= 2 (a curve refined until it holds), "
+            "or track with a smaller error_limit",
+            check.bound,
+            limit,
+            check.s,
+        )
+    if trimmed:
+        warnings.warn(trimmed, TrajectoryTrimmedWarning, stacklevel=2)
     out = np.zeros((order + 1, len(times), len(result.joint_names)))
     s_out = np.zeros(len(times))
     with np.errstate(all="ignore"):  # every sample is checked finite below; overflow is reported in words
-        _fill_samples(result, s_of_t, times, order, out, s_out, direction, fact, n_seg, s_first, s_last, slack)
-    return TimedTrajectory(times, s_out, out)
+        _fill_samples(result, segments, trimmed, s_of_t, times, order, out, s_out, direction)
+    return TimedTrajectory(times, s_out, out, trimmed=trimmed)
 
 
 def _check_on_run(result, t: float, s_now: float) -> float:
@@ -156,23 +192,28 @@ def _check_on_run(result, t: float, s_now: float) -> float:
     return progress
 
 
-def _fill_samples(result, s_of_t, times, order, out, s_out, direction, fact, n_seg, s_first, s_last, slack) -> None:
-    p = result.order
+def _fill_samples(result, segments, trimmed, s_of_t, times, order, out, s_out, direction) -> None:
+    s_first = float(result.s[0])
+    ends = np.array([seg.u1 for seg in segments])
+    slack = 1e-9 * max(1.0, float(ends[-1]))
     for idx, t in enumerate(times):
         st = _series_in_time(s_of_t, t, order)
         s_now = st[0]
         progress = _check_on_run(result, t, s_now)
-        ends = direction * (result.s[1:] - result.s[0])
-        k = int(np.clip(np.searchsorted(ends, progress), 0, n_seg - 1))
-        lam_k = result.lambdas[k]
+        if progress > ends[-1] + slack:
+            raise InvalidParameterError(
+                f"at t = {t:g} s the speed law gives s = {s_now:.6g} m, past the end of the timed stretch "
+                f"s = {s_first + direction * ends[-1]:.6g} m ({trimmed}): choose times within it"
+            )
+        k = int(np.clip(np.searchsorted(ends, progress), 0, len(segments) - 1))
+        seg = segments[k]
+        p = seg.ratios.shape[1]
+        fact = factorials(p + 1)
         # segment polynomials in λ (ascending, normalized): joints (n, p+1) and arc length (p+1,)
-        qk = np.concatenate([result.q[k][:, None], result.ratios[k] / fact[1:]], axis=1)
-        sk = np.concatenate([[result.s[k]], result.arc_length_rates[k] / fact[1:]])
-        s_end_series = float(np.polyval(sk[::-1], lam_k))
-        scale = (result.s[k + 1] - result.s[k]) / (s_end_series - result.s[k]) if s_end_series != result.s[k] else 1.0
-        sk[1:] *= scale  # continuous s from segment to segment
+        qk = np.concatenate([seg.q0[:, None], seg.ratios / fact[1:]], axis=1)
+        sk = np.concatenate([[s_first + direction * seg.u0], direction * seg.scale * seg.rates / fact[1:]])
         # λ* with s_k(λ*) = s(t): Newton from the linear guess
-        lam = lam_k * (s_now - result.s[k]) / (result.s[k + 1] - result.s[k]) if result.s[k + 1] != result.s[k] else 0
+        lam = seg.lam * (progress - seg.u0) / (seg.u1 - seg.u0)
         for _ in range(50):
             val = np.polyval(sk[::-1], lam) - s_now
             slope = np.polyval((sk[1:] * np.arange(1, p + 1))[::-1], lam)

@@ -464,4 +464,6 @@ def track(
         message=message,
         warnings=warnings,
         retries=retries,
+        chain=chain,
+        path=path,
     )
