@@ -13,7 +13,7 @@ pytest.importorskip("toppra")
 from tracker.optimal import TimingInfeasibleError, optimal_timing
 
 ACCELERATION = 2.0  # [rad/s²]
-TOLERANCE = 1.01  # toppra holds the limits at its grid points; between them, within 1 %
+TOLERANCE = 1.0  # between toppra's grid points too (it alone reached 1.0007 here: re-solved with a margin)
 
 
 @pytest.fixture(scope="module")
@@ -99,3 +99,98 @@ def test_bad_limits(case):
         optimal_timing(chain, trajectory, 1.0, torque_limits="lots")
     with pytest.raises(tk.InvalidParameterError, match="grid"):
         optimal_timing(chain, trajectory, 1.0, grid=1)
+
+
+# -- limits between grid points, on real robots -------------------------------------------------------
+
+ROBOTS = {
+    "ur5": ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"],
+    "xarm7": ["joint1", "joint2", "joint4"],
+    "baxter": ["right_s0", "right_s1", "right_e1"],
+}
+
+
+def _robot_case(name: str):
+    """A 0.1 m circle from a well-conditioned pose (smallest/largest singular value of J > 0.3) of
+    three joints of an example-robot-data arm, tracked at order 4 within 1e-5 m, smoothed."""
+    chain = tk.load_chain(name, joints=ROBOTS[name])
+    rng = np.random.default_rng(0)
+    lo, hi = np.maximum(chain.lower_limits, -2.5), np.minimum(chain.upper_limits, 2.5)
+    for _ in range(500):
+        q0 = rng.uniform(lo, hi)
+        sv = np.linalg.svd(chain.jacobian(q0), compute_uv=False)
+        if sv[-1] > 0.3 * sv[0]:
+            break
+    circle = tk.Circle(chain.position(q0) + np.array([0, 0, -0.1]), 0.1, normal=(1, 0, 0), start=(0, 0, 1))
+    run = tk.track(chain, q0, circle, 4, None, 1e-5, length=0.5)
+    return chain, smooth(run)
+
+
+def _shares_in_time(chain, timing, factor: int = 20) -> dict:
+    """Largest |q̇|/v, |q̈|/a and |τ|/τ̄ (Pinocchio's RNEA of the sampled q, q̇, q̈) over `factor` times
+    as many evenly spaced times as the grid has points: independent of the solver's own check."""
+    t = np.linspace(0.0, timing.duration, factor * (len(timing.speed.grid) - 1) + 1)
+    motion = timing.sample(t)
+    out = {
+        "velocity": float((np.abs(motion.qd) / timing.velocity_limits).max()),
+        "acceleration": float((np.abs(motion.qdd) / timing.acceleration_limits).max()),
+    }
+    if timing.torque_limits is not None:
+        data = chain.model.createData()
+        tau = np.array(
+            [
+                pin.rnea(chain.model, data, chain.to_pinocchio(a), b, c)
+                for a, b, c in zip(*motion.derivatives, strict=True)
+            ]
+        )
+        out["torque"] = float((np.abs(tau) / timing.torque_limits).max())
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(ROBOTS))
+def test_limits_hold_between_grid_points_on_real_robots(name):
+    """toppra keeps the limits at its grid points only: sampled at 20x the grid, |q̈|/a reached
+    1.0068 (ur5), 1.0029 (baxter), 1.0111 (xarm7), and with torque limits just above gravity's
+    |τ|/τ̄ reached 1.247 (ur5) and 1.142 (baxter). Now every share stays ≤ 1 at those times, and a
+    limit is still reached (≥ 0.998): the margin costs about 0.1 %, not speed."""
+    chain, trajectory = _robot_case(name)
+    free = optimal_timing(chain, trajectory, ACCELERATION)
+    grid = trajectory.derivatives(np.linspace(*trajectory.s_range, 200), 0)[0]
+    zero = np.zeros(3)
+    gravity = np.array([pin.rnea(chain.model, chain.data, chain.to_pinocchio(q), zero, zero) for q in grid])
+    limited = optimal_timing(chain, trajectory, ACCELERATION, torque_limits=1.05 * np.abs(gravity).max(axis=0) + 0.5)
+    for timing in (free, limited):
+        shares = _shares_in_time(chain, timing)
+        assert max(shares.values()) <= 1.0, shares
+        assert max(shares.values()) >= 0.998, shares
+        assert all(float(v.max()) <= 1.0 - 1e-4 for v in timing.shares.values())  # the solver's own check
+    assert limited.duration >= free.duration  # (xarm7: these torque limits never bind)
+
+
+@pytest.mark.parametrize("value", [None, "0", True, np.nan, -0.1, np.inf, [0.0]])
+def test_start_and_end_speeds_must_be_finite_numbers(case, value):
+    """start_speed=None raised numpy's TypeError ('ufunc isfinite not supported'): every start or end
+    speed that is not a finite number >= 0 [m/s] is an InvalidParameterError naming it."""
+    chain, _circle, trajectory = case
+    for name in ("start_speed", "end_speed"):
+        with pytest.raises(tk.InvalidParameterError, match=f"{name} must be a finite path speed >= 0") as err:
+            optimal_timing(chain, trajectory, ACCELERATION, **{name: value})
+        assert err.value.name == name
+
+
+@pytest.mark.parametrize("t", [np.nan, np.inf, "soon", None])
+def test_the_optimal_speed_law_refuses_a_time_that_is_not_a_number(case, t):
+    """OptimalSpeed.rates(nan) fell through every comparison to the last grid interval and returned
+    NaN rates: a time that is not a finite number is an InvalidParameterError, also through s(t)."""
+    chain, _circle, trajectory = case
+    speed = optimal_timing(chain, trajectory, ACCELERATION).speed
+    with pytest.raises(tk.InvalidParameterError, match="t must be a finite number"):
+        speed.rates(t)
+    with pytest.raises(tk.InvalidParameterError, match="t must be a finite number"):
+        speed(t)
+
+
+def test_optimal_timing_refuses_what_is_not_a_smooth_trajectory(case):
+    chain, _circle, _trajectory = case
+    with pytest.raises(tk.InvalidParameterError, match="SmoothTrajectory"):
+        optimal_timing(chain, "circle", ACCELERATION)
