@@ -10,6 +10,7 @@ import numpy as np
 
 import tracker as tk
 from tracker import timing
+from tracker.trajectory import smooth
 
 
 def main(argv=None) -> None:
@@ -43,9 +44,14 @@ def main(argv=None) -> None:
         length=args.turns * 2 * np.pi / helix.omega,
     )
     print(run.summary())
+    if run.n_steps == 0:
+        return
+    trajectory = smooth(run)  # within the error limit of the helix at every s (over its regular stretch)
+    if trajectory.trimmed:
+        print(f"timed over s = {trajectory.s_range[0]:.4g} .. {trajectory.s_range[1]:.4g} m: {trajectory.trimmed}")
     for speed in (0.1, 0.5):  # [m/s]: the same joint path, two clocks
-        times = np.linspace(0, run.arc_length / speed, 5)
-        traj = timing.timed_trajectory(run, timing.constant_speed(speed, run.s[0]), times, order=2)
+        times = np.linspace(0, trajectory.length / speed, 5)
+        traj = trajectory.timed(timing.constant_speed(speed * trajectory.direction, trajectory.s0), times)
         qd, qdd = np.abs(traj.qd).max(), np.abs(traj.qdd).max()
         print(f"at {speed} m/s: max |q̇| = {qd:.3f} rad/s, max |q̈| = {qdd:.3f} rad/s²")
     if args.out:
