@@ -1,6 +1,8 @@
 """The smooth joint path: C² across the poses of a run, its own path error measured under the
 limit, and a clock on it without the jumps of the segment-by-segment timing."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from problems import PAPER_N, PAPER_Q0, PAPER_T, paper_chain
@@ -132,12 +134,14 @@ def test_the_readme_run_is_timed_on_the_path():
         timing.timed_trajectory(run, timing.constant_speed(0.2), [run.arc_length / 0.2])
 
 
-@pytest.mark.parametrize("order, limit", [(3, 1e-5), (4, 1e-3), (5, 1e-4), (6, 1e-5)])
+@pytest.mark.parametrize("order, limit", [(1, 1e-2), (2, 1e-2), (3, 1e-5), (4, 1e-3), (5, 1e-4), (6, 1e-5)])
 def test_runs_stopping_at_the_edge_of_the_reach_are_smoothed_on_their_regular_stretch(order, limit):
     """Runs along the paper's helix that stop `unreachable` at the edge of the reach (3 m asked):
     smoothing raised scipy's raw ValueError ('x must be strictly increasing': σ(λ) folds back
-    there). Now: a warning, a curve over at least 95 % of the run, within the limit at 4001 points
-    (global closest points), and the series route refuses past it in the same words."""
+    there; 33 of 72 such runs, orders 1-6) or, at order 1 (one ds/dλ per step, no fold inside a
+    step, P dithering at the edge), gave up with the curve 0.01 m off. Now: a warning, a curve over
+    at least 95 % of the run, within the limit at 4001 points (global closest points), and the
+    series route refuses past it in the same words."""
     chain = tk.load_chain("spatial_3r")
     path = tk.Helix.from_frenet(chain.position(PAPER_Q0), PAPER_T, PAPER_N, 0.5, 0.5)
     run = tk.track(chain, PAPER_Q0, path, order, None, limit, length=3.0)
@@ -221,3 +225,18 @@ def test_derivative_orders_of_the_smooth_curve(case, order):
     with pytest.raises(tk.InvalidOrderError, match=r"whole number in 0\.\.5"):
         trajectory.derivatives(run.s[1], order)
     assert trajectory.derivatives(run.s[1], 0).shape == (1, 1, 3)
+
+
+def test_a_run_folding_back_from_its_first_step_has_nothing_to_time(case):
+    """A run whose path variable runs backwards from its start (its first step's ds/dλ of the
+    wrong sign: doctored here, as a run starting at a fold would be) has no regular stretch:
+    IrregularRunError, on both routes, saying where."""
+    _chain, _circle, run = case
+    rates = run.arc_length_rates.copy()
+    rates[0] = -rates[0]
+    folded = dataclasses.replace(run, arc_length_rates=rates)
+    with pytest.raises(tk.IrregularRunError, match="no regular stretch") as err:
+        smooth(folded)
+    assert err.value.s == run.s[0]
+    with pytest.raises(tk.IrregularRunError, match="folds back along the path in step 0"):
+        timing.timed_trajectory(folded, timing.constant_speed(SPEED, run.s[0]), [0.0], smooth=False)
