@@ -107,7 +107,7 @@ def certify(evaluate, s_guess, starts, ends, chain, path, limit: float, per_piec
     piece = np.repeat(np.arange(len(starts)), per_piece + 1)
     t = (starts[:, None] + (ends - starts)[:, None] * fractions[None, :]).ravel()
     values = _measure(evaluate, s_guess, chain, path, piece, t)
-    for _ in range(MAX_ROUNDS + 1):
+    for round_ in range(MAX_ROUNDS + 1):
         d, s, p2, p3, k2, k3 = values
         a = np.flatnonzero(piece[1:] == piece[:-1])
         b = a + 1
@@ -118,8 +118,8 @@ def certify(evaluate, s_guess, starts, ends, chain, path, limit: float, per_piec
         bound = sampled + SAFETY * (h * h * m_p + ds * ds * m_r) / 8.0
         over_pieces = np.unique(piece[a][sampled > limit])
         unresolved = (bound > limit) & ~np.isin(piece[a], over_pieces) & (h > 0)
-        if not unresolved.any() or len(t) > MAX_SAMPLES:
-            break
+        if not unresolved.any() or len(t) > MAX_SAMPLES or round_ == MAX_ROUNDS:
+            break  # the bound above is the one of the samples measured
         new_piece, new_t = piece[a][unresolved], 0.5 * (t[a] + t[b])[unresolved]
         new_values = _measure(evaluate, s_guess, chain, path, new_piece, new_t)
         order = np.lexsort((np.concatenate([t, new_t]), np.concatenate([piece, new_piece])))
@@ -128,7 +128,7 @@ def certify(evaluate, s_guess, starts, ends, chain, path, limit: float, per_piec
         values = np.concatenate([values, new_values], axis=1)[:, order]
     bad = np.unique(piece[a][bound > limit])
     worst = int(np.argmax(d))
-    return Check(float(bound.max()) if bound.size else float(d.max()), float(d[worst]), float(s[worst]), bad, len(t))
+    return Check(float(bound.max()), float(d[worst]), float(s[worst]), bad, len(t))
 
 
 # -- a run's segments ------------------------------------------------------------------------------
