@@ -2,6 +2,7 @@
 limit, and a clock on it without the jumps of the segment-by-segment timing."""
 
 import dataclasses
+import warnings
 
 import numpy as np
 import pytest
@@ -240,3 +241,35 @@ def test_a_run_folding_back_from_its_first_step_has_nothing_to_time(case):
     assert err.value.s == run.s[0]
     with pytest.raises(tk.IrregularRunError, match="folds back along the path in step 0"):
         timing.timed_trajectory(folded, timing.constant_speed(SPEED, run.s[0]), [0.0], smooth=False)
+
+
+@pytest.mark.parametrize("kind", ["circle", "helix"])
+def test_runs_in_the_negative_direction(kind):
+    """direction=-1 runs (s decreasing; the steps' σ is still the arc length in the direction of
+    travel): smoothed and timed on both routes within the limit at 2001 points. The circle is
+    covered whole. The helix run ends at a joint limit just short of a fold: in its last two steps
+    ds/dλ falls to 0.1 and to 5e-4 of its start value (q'(s) ~ 1/(ds/dλ), and no C² curve through
+    those poses kept the limit: TrajectoryOffPathError before), so the curve ends inside step 19,
+    where ds/dλ has halved, 2.2 mm short of the run's end, and says so."""
+    chain = paper_chain()
+    if kind == "circle":
+        path = tk.Circle(chain.position(PAPER_Q0) + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
+    else:
+        path = tk.Helix.from_frenet(chain.position(PAPER_Q0), PAPER_T, PAPER_N, 0.5, 0.5)
+    run = tk.track(chain, PAPER_Q0, path, 3, None, 1e-4, length=0.6 if kind == "circle" else 3.0, direction=-1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tk.TrajectoryTrimmedWarning)
+        trajectory = smooth(run)
+        assert trajectory.direction == -1
+        if kind == "circle":
+            assert trajectory.trimmed is None and trajectory.length == pytest.approx(run.arc_length, abs=1e-12)
+        else:
+            assert "nearly a fold" in trajectory.trimmed and run.arc_length - 3e-3 < trajectory.length < run.arc_length
+        s = np.linspace(*trajectory.s_range, 2001)
+        assert _dense_distances(chain, path, trajectory.q(s)).max() <= run.error_limit
+        law = timing.constant_speed(-0.25, run.s[0])
+        times = np.linspace(0.0, trajectory.length / 0.25, 2001)
+        for smoothed in (True, False):
+            traj = timing.timed_trajectory(run, law, times, order=2, smooth=smoothed)
+            assert _dense_distances(chain, path, traj.q).max() <= run.error_limit
+            np.testing.assert_allclose(traj.s, run.s[0] - 0.25 * times, atol=1e-12)

@@ -176,17 +176,79 @@ def _series_derivatives(coeffs: np.ndarray, lam, count: int) -> np.ndarray:
     return out
 
 
-def _progress_rate(rates: np.ndarray, lam: float, direction: float, mu: np.ndarray) -> np.ndarray:
-    """d(progress)/dμ at λ = μ·lam: direction · σ′(μ lam) · lam."""
+def _progress_rate(rates: np.ndarray, lam: float, mu: np.ndarray) -> np.ndarray:
+    """d(progress)/dμ at λ = μ·lam: σ′(μ lam) · lam (σ is R's arc length in the direction of travel,
+    s = s_k + d·σ: :func:`tracker.correction.corrective_coefficients`)."""
     p = rates.shape[0]
     fact = factorials(p + 1)
     x = mu * lam
-    return direction * lam * sum(rates[i] * x**i / fact[i] for i in range(p))
+    return lam * sum(rates[i] * x**i / fact[i] for i in range(p))
 
 
 def fmt(x: float) -> str:
     """An arc length for a message: 6 digits, and 0 for a rounding-level one."""
     return f"{x:.6g}" if abs(x) > 1e-12 else "0"
+
+
+_MU = np.linspace(0.0, 1.0, 2001)
+
+
+def fold_share(result, k: int) -> float:
+    """The smallest ds/dλ of step k over the step, as a share of its value at the step's start
+    (≤ 0: the path variable folds back within the step; small: it nearly does)."""
+    rate = _progress_rate(result.arc_length_rates[k], float(result.lambdas[k]), _MU)
+    return float(rate.min() / rate[0]) if rate[0] > 0 else -np.inf
+
+
+def fold_cut(result, chain, path, k: int) -> Segment | None:
+    """The part of step k up to where its ds/dλ has fallen to :data:`FOLD_SHARE` of its value at
+    the step's start, as a segment ending at the measured closest point of its end (None if
+    nothing of the step is left)."""
+    s = np.asarray(result.s, dtype=float)
+    direction = 1.0 if s[-1] >= s[0] else -1.0
+    u = direction * (s - s[0])
+    ratios, rates, lam = result.ratios[k], result.arc_length_rates[k], float(result.lambdas[k])
+    q0 = np.asarray(result.q[k], dtype=float)
+    rate = _progress_rate(rates, lam, _MU)
+    if not rate[0] > 0:
+        return None
+    target = FOLD_SHARE * rate[0]
+    j = int(np.argmax(rate <= target))
+    lo_mu, hi_mu = _MU[j - 1], _MU[j]
+    for _ in range(60):
+        mid = 0.5 * (lo_mu + hi_mu)
+        if _progress_rate(rates, lam, np.array([mid]))[0] > target:
+            lo_mu = mid
+        else:
+            hi_mu = mid
+    cut = lo_mu * lam
+    draft = Segment(k, q0, ratios, rates, cut, u[k], u[k], 1.0)
+    q_cut = draft.joint_derivatives(cut, 1)[0, 0]
+    lo, hi = path.s_range
+    guess = float(np.clip(s[k] + direction * draft.sigma(cut), lo, hi))
+    u_cut = direction * (path.closest(chain.kinematics.positions(q_cut), s_guess=guess).s - s[0])
+    sigma_cut = draft.sigma(cut)
+    if not (u_cut > u[k] and sigma_cut > 0):
+        return None
+    return Segment(k, q0, ratios, rates, cut, u[k], u_cut, (u_cut - u[k]) / sigma_cut)
+
+
+def trim_message(result, segments: list[Segment], why: str, cut: bool) -> str:
+    """Why the curve ends where it does; IrregularRunError if nothing is left."""
+    s = np.asarray(result.s, dtype=float)
+    direction = 1.0 if s[-1] >= s[0] else -1.0
+    if not segments:
+        raise IrregularRunError(
+            f"the run has no regular stretch to smooth or time: {why}; it stopped: {result.stop_reason or 'unknown'}. "
+            "Start the run farther from the edge of the reach or the singular pose",
+            float(s[0]),
+        )
+    end_s = float(s[0] + direction * segments[-1].u1)
+    return (
+        f"the run is regular only up to s = {fmt(end_s)} m of its {fmt(s[0])} to {fmt(s[-1])} m "
+        f"(it stopped: {result.stop_reason or 'unknown'}): {why}"
+        + (f"; the curve ends where ds/dλ has fallen to {FOLD_SHARE:g} of its start value" if cut else "")
+    )
 
 
 def regular_segments(result, chain, path) -> tuple[list[Segment], str | None]:
@@ -197,7 +259,9 @@ def regular_segments(result, chain, path) -> tuple[list[Segment], str | None]:
     than :data:`tracker.track.STALL_SHARE` of its longest step, as where :func:`tracker.track`
     stops `unreachable`: P dithering at the edge of the reach, where q(s) is no function) and,
     before it, the first step whose ds/dλ changes sign (kept up to where ds/dλ has fallen to
-    :data:`FOLD_SHARE` of its value at the step's start)."""
+    :data:`FOLD_SHARE` of its value at the step's start: :func:`fold_cut`). A step whose ds/dλ
+    nearly vanishes without changing sign is kept here; :func:`tracker.trajectory.smooth` cuts it
+    the same way if no curve through it keeps the limit."""
     s = np.asarray(result.s, dtype=float)
     direction = 1.0 if s[-1] >= s[0] else -1.0
     u = direction * (s - s[0])
@@ -205,62 +269,30 @@ def regular_segments(result, chain, path) -> tuple[list[Segment], str | None]:
     n_steps = result.n_steps
     longest = float(np.max(advances))
     stalled = n_steps - 1 - int(np.flatnonzero(advances >= STALL_SHARE * longest)[-1])  # trailing stalled steps
-    mu = np.linspace(0.0, 1.0, 2001)
     segments: list[Segment] = []
-    why, kept = None, None
     for k in range(n_steps - stalled):
-        ratios, rates, lam = result.ratios[k], result.arc_length_rates[k], float(result.lambdas[k])
-        q0 = np.asarray(result.q[k], dtype=float)
-        rate = _progress_rate(rates, lam, direction, mu)
-        if np.all(rate > 0):
+        if fold_share(result, k) > 0:
+            ratios, rates, lam = result.ratios[k], result.arc_length_rates[k], float(result.lambdas[k])
+            q0 = np.asarray(result.q[k], dtype=float)
             sigma_end = Segment(k, q0, ratios, rates, lam, 0, 0, 1).sigma(lam)
             segments.append(Segment(k, q0, ratios, rates, lam, u[k], u[k + 1], (u[k + 1] - u[k]) / sigma_end))
             continue
-        # ds/dλ changes sign in this step: keep it up to where it has fallen to FOLD_SHARE of its start
-        if rate[0] > 0:
-            target = FOLD_SHARE * rate[0]
-            j = int(np.argmax(rate <= target))
-            lo_mu, hi_mu = mu[j - 1], mu[j]
-            for _ in range(60):
-                mid = 0.5 * (lo_mu + hi_mu)
-                if _progress_rate(rates, lam, direction, np.array([mid]))[0] > target:
-                    lo_mu = mid
-                else:
-                    hi_mu = mid
-            cut = lo_mu * lam
-            draft = Segment(k, q0, ratios, rates, cut, u[k], u[k], 1.0)
-            q_cut = draft.joint_derivatives(cut, 1)[0, 0]
-            lo, hi = path.s_range
-            guess = float(np.clip(s[k] + draft.sigma(cut), lo, hi))
-            u_cut = direction * (path.closest(chain.kinematics.positions(q_cut), s_guess=guess).s - s[0])
-            sigma_cut = draft.sigma(cut)
-            if u_cut > u[k] and direction * sigma_cut > 0:
-                kept = Segment(k, q0, ratios, rates, cut, u[k], u_cut, (u_cut - u[k]) / sigma_cut)
-                segments.append(kept)
+        kept = fold_cut(result, chain, path, k)
+        if kept is not None:
+            segments.append(kept)
         why = (
             f"it folds back along the path in step {k} (from s = {fmt(s[k])} m, ds/dλ changes sign: the edge of "
             "the reach or a fold, where q(s) has an infinite slope)"
         )
-        break
-    if why is None and stalled:
-        why = (
-            f"its last {stalled} steps each advance less than {STALL_SHARE:g} of its longest step (from "
-            f"s = {fmt(s[n_steps - stalled])} m: stalled at the edge of the reach or a singular pose)"
-        )
-    if why is None:
+        return segments, trim_message(result, segments, why, kept is not None)
+    if not stalled:
         return segments, None
-    if not segments:
-        raise IrregularRunError(
-            f"the run has no regular stretch to smooth or time: {why}; it stopped: {result.stop_reason or 'unknown'}. "
-            "Start the run farther from the edge of the reach or the singular pose",
-            float(s[0]),
-        )
-    end_s = float(s[0] + direction * segments[-1].u1)
-    return segments, (
-        f"the run is regular only up to s = {fmt(end_s)} m of its {fmt(s[0])} to {fmt(s[-1])} m "
-        f"(it stopped: {result.stop_reason or 'unknown'}): {why}"
-        + (f"; the curve ends where ds/dλ has fallen to {FOLD_SHARE:g} of its start value" if kept else "")
+    steps = "its last step advances" if stalled == 1 else f"its last {stalled} steps each advance"
+    why = (
+        f"{steps} less than {STALL_SHARE:g} of its longest step (from s = {fmt(s[n_steps - stalled])} m it "
+        "barely moves, as at the edge of the reach, a singular pose or a joint limit)"
     )
+    return segments, trim_message(result, segments, why, False)
 
 
 def check_run_context(result, chain, path):

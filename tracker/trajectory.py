@@ -22,7 +22,8 @@ u) with closest points Δs apart, the distance exceeds the larger sampled one by
 limit. Where it is not, the segment gets knots inside it, taken from its own series (q, q′, q″
 of q_k(λ) at λ = j λ_k / m), doubling m up to 2^MAX_REFINEMENTS; a segment that still cannot be
 kept is an error (:class:`tracker.exceptions.TrajectoryOffPathError`), never a curve off the
-path. A run that folds back at its end (it stops ``unreachable`` at the edge of the reach) is
+path — except in a step whose ds/dλ nearly vanishes (a fold just ahead), where the curve ends
+instead. A run that folds back at its end (it stops ``unreachable`` at the edge of the reach) is
 smoothed over its regular stretch only (:func:`tracker.onpath.regular_segments`), with a
 :class:`tracker.exceptions.TrajectoryTrimmedWarning` and the reason in
 :attr:`SmoothTrajectory.trimmed`.
@@ -50,7 +51,18 @@ from .exceptions import (
     TrajectoryTrimmedWarning,
 )
 from .jets import Jet, factorials
-from .onpath import Check, Segment, certify, check_run_context, fmt, regular_segments
+from .onpath import (
+    FOLD_SHARE,
+    Check,
+    Segment,
+    certify,
+    check_run_context,
+    fmt,
+    fold_cut,
+    fold_share,
+    regular_segments,
+    trim_message,
+)
 from .paths import Path
 from .timing import TimedTrajectory
 
@@ -240,8 +252,11 @@ def smooth(
     Where the curve leaves the limit, the segment gets knots from its own series, doubled up to
     MAX_REFINEMENTS times; if it still does not hold, :class:`tracker.exceptions.TrajectoryOffPathError`.
     A run that folds back at its end is smoothed over its regular stretch, with a
-    :class:`tracker.exceptions.TrajectoryTrimmedWarning` and the reason in ``trimmed``; one with
-    no regular stretch is an :class:`tracker.exceptions.IrregularRunError`."""
+    :class:`tracker.exceptions.TrajectoryTrimmedWarning` and the reason in ``trimmed``; so is a run
+    with a step whose ds/dλ nearly vanishes (below FOLD_SHARE of its start value: a fold just
+    ahead, q′(s) ~ 1/(ds/dλ)) where even the most refined curve leaves the limit — the curve ends
+    in that step, where ds/dλ has fallen to FOLD_SHARE. A run with no regular stretch is an
+    :class:`tracker.exceptions.IrregularRunError`."""
     per = check_samples(samples_per_segment)
     if result.n_steps == 0:
         raise InvalidParameterError("the run has no steps to smooth")
@@ -280,6 +295,27 @@ def smooth(
         bad = np.unique(owner[check.bad])
         widths = np.array([seg.u1 - seg.u0 for seg in segments])[bad]
         room = (pieces[bad] < 2**MAX_REFINEMENTS) & (widths / (2 * pieces[bad]) > 1e-10 * max(1.0, u[-1]))
+        folding = [
+            i
+            for i, r in zip(bad, room, strict=True)
+            if not r
+            and segments[i].lam == result.lambdas[segments[i].index]
+            and fold_share(result, segments[i].index) < FOLD_SHARE
+        ]
+        if folding:
+            # split as far as it goes, and its ds/dλ nearly vanishes (q'(s) ~ 1/(ds/dλ): a fold just
+            # ahead): end the curve in that step, where ds/dλ has fallen to FOLD_SHARE
+            i = folding[0]
+            k = segments[i].index
+            kept = fold_cut(result, chain, path, k)
+            segments = segments[:i] + ([kept] if kept is not None else [])
+            why = (
+                f"in step {k} (from s = {fmt(s[k])} m) ds/dλ falls to {fold_share(result, k):.2g} of its value at "
+                "the step's start, nearly a fold, where no C² curve through the poses kept the limit"
+            )
+            trimmed = trim_message(result, segments, why, kept is not None)
+            pieces = pieces[:i] if kept is None else np.append(pieces[:i], 1)
+            continue
         if not room.any():  # every segment over the limit is split as far as it goes
             break
         pieces[bad[room]] *= 2
