@@ -28,13 +28,15 @@ check passes when every interval's bound is within the limit. The one assumption
 |P''| and |R''| within an interval stay below that estimate, i.e. they do not grow by more than
 twice their third-derivative slope between samples — what the bisection makes true as h → 0.
 
-**The regular stretch.** A run's segment k follows q_k(λ), s_k(λ) = s_k + σ_k(λ); timing in s
-needs λ(s), so σ_k must be monotone over the step. At a fold of the reach (a run that stops
-`unreachable` at its edge) ds/dλ changes sign: there q(s) has an infinite slope, and no finite
-joint rate moves P along the path at a finite speed. :func:`regular_segments` keeps the segments
-before the first one whose ds/dλ changes sign, and of that one the part up to where ds/dλ has
-fallen to half its value at the step's start (so q′(s) at most doubles there); the rest of the
-run cannot be timed.
+**The regular stretch.** A run's segment k follows q_k(λ), s_k(λ) = s_k + d·σ_k(λ) (σ the
+path's arc length in the direction of travel d); timing in s needs λ(s), so σ_k must be
+monotone over the step. At a fold of the reach (a run that stops `unreachable` at its edge)
+ds/dλ changes sign: there q(s) has an infinite slope (q′ = q_λ/s_λ), and no finite joint rate
+moves P along the path at a finite speed. :func:`regular_segments` keeps the segments before the
+first one whose ds/dλ changes sign, and of that one the part up to where ds/dλ has fallen to
+half its value at the step's start (so q′(s) at most doubles there); a stalled tail (the last
+steps each advancing less than :data:`tracker.track.STALL_SHARE` of the longest, P dithering at
+the edge) is dropped too. The rest of the run cannot be timed.
 """
 
 from __future__ import annotations
