@@ -113,3 +113,38 @@ def test_a_curve_over_the_limit_between_samples_is_caught():
     refined = smooth(run, error_limit=limit)
     assert refined.max_error(chain, circle, samples_per_segment=400) <= limit
     assert len(refined.knots) > len(first.knots)
+
+
+# the generator's state at run 94 of a 242-run sweep (seed 12345, the kinds above in turn)
+RUN_94 = {
+    "bit_generator": "PCG64",
+    "state": {"state": 312385440781839499430396986149452106734, "inc": 268209174141567072605526753992732310247},
+    "has_uint32": 0,
+    "uinteger": 690606393,
+}
+
+
+def test_a_step_just_short_of_a_fold_ends_the_curve(tmp_path):
+    """Found by a 242-run sweep: a random chain on a parametric curve, order 3, 9.3e-3 m, stopping
+    `unreachable`. Step 4's ds/dλ falls to 0.0021 of its start value and step 5 folds back; step 5
+    was cut where its ds/dλ halves, but the pose it shares with step 4 takes step 4's near-infinite
+    slope, and no curve through it kept the limit even split 64 times (TrajectoryOffPathError). Now
+    the curve ends inside step 4 (0.591 of the run's 0.602 m), within the limit at 200 points per
+    piece, and says so."""
+    rng = np.random.default_rng()
+    rng.bit_generator.state = RUN_94
+    chain = write_random_chain(tmp_path, rng)
+    t, n = random_frame(rng)
+    q0 = well_conditioned_pose(chain, rng, lambda point, jac: t)
+    path = curve_through("parametric", chain.position(q0), t, n, rng)
+    order, limit = int(rng.integers(1, 7)), float(10 ** rng.uniform(-6, -2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        run = tk.track(chain, q0, path, order, None, limit, max_steps=300)
+    assert (order, run.stop_reason) == (3, "unreachable")
+    with pytest.warns(tk.TrajectoryTrimmedWarning, match="in step 4 .* nearly a fold"):
+        trajectory = smooth(run)
+    assert 0.9 * run.arc_length < trajectory.length < run.arc_length
+    u = trajectory.knots
+    dense_u = np.append((u[:-1, None] + np.diff(u)[:, None] * np.arange(DENSE) / DENSE).ravel(), u[-1])
+    assert _global_distances(chain, path, trajectory.q(trajectory.s0 + dense_u)).max() <= limit

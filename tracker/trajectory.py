@@ -295,16 +295,17 @@ def smooth(
         bad = np.unique(owner[check.bad])
         widths = np.array([seg.u1 - seg.u0 for seg in segments])[bad]
         room = (pieces[bad] < 2**MAX_REFINEMENTS) & (widths / (2 * pieces[bad]) > 1e-10 * max(1.0, u[-1]))
-        folding = [
-            i
-            for i, r in zip(bad, room, strict=True)
-            if not r
-            and segments[i].lam == result.lambdas[segments[i].index]
-            and fold_share(result, segments[i].index) < FOLD_SHARE
-        ]
+        # a segment split as far as it goes, in or just after a step whose ds/dλ nearly vanishes (q'(s) ~
+        # 1/(ds/dλ): a fold just ahead, whose slope also skews the pose they share): end the curve there,
+        # where ds/dλ has fallen to FOLD_SHARE
+        stuck = [i for i, r in zip(bad, room, strict=True) if not r]
+        folding = sorted(
+            j
+            for j in {*stuck, *(i - 1 for i in stuck if i > 0)}
+            if segments[j].lam == result.lambdas[segments[j].index]
+            and fold_share(result, segments[j].index) < FOLD_SHARE
+        )
         if folding:
-            # split as far as it goes, and its ds/dλ nearly vanishes (q'(s) ~ 1/(ds/dλ): a fold just
-            # ahead): end the curve in that step, where ds/dλ has fallen to FOLD_SHARE
             i = folding[0]
             k = segments[i].index
             kept = fold_cut(result, chain, path, k)
