@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import zipfile
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -33,6 +34,10 @@ class TrackResult:
     steps: each time a step from the error law was measured over the limit (or not ahead along
     the path) and halved (a step halved 3 times counts 3; 0 when every predicted step kept the
     limit as it was). ``stop_reason`` is one of :data:`STOP_REASONS`; ``message`` says more.
+
+    ``chain`` and ``path`` are the chain and desired path the run was tracked with (set by
+    :func:`tracker.track`): what smoothing and timing check their curves against. They are not
+    saved: a loaded run has None, and smoothing or timing it asks for them.
     """
 
     joint_names: list[str]
@@ -52,6 +57,8 @@ class TrackResult:
     message: str = ""
     warnings: list[str] = field(default_factory=list)
     retries: int = 0
+    chain: Any = field(default=None, repr=False, compare=False)
+    path: Any = field(default=None, repr=False, compare=False)
 
     @property
     def n_steps(self) -> int:

@@ -576,4 +576,6 @@ def track(
         message=message,
         warnings=warnings,
         retries=retries,
+        chain=chain,
+        path=path,
     )
