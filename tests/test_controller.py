@@ -207,3 +207,28 @@ def test_bad_times_of_a_command(name, value):
     with pytest.raises(tk.InvalidParameterError, match=name) as caught:
         controller.command(Q0, times["t"], times["dt"])
     assert caught.value.name == name
+
+
+@pytest.mark.parametrize("robot", ["spatial_3r", "ur5"])
+def test_the_hold_compensation_commands_the_torque_of_mid_cycle(robot):
+    """The acceleration of the hold compensation is the one whose inverse dynamics at the commanded
+    pose and velocity is the reference's torque half a cycle later: RNEA(q_r, q̇_d, q̈_d) =
+    RNEA(q_h, q̇_h, q̈_h) with q_h = q_r + q̇_r h + q̈_r h²/2, q̇_h = q̇_r + q̈_r h, q̈_h = q̈_r + q⃛_r h
+    (Pinocchio's RNEA, an independent route from the forward dynamics the compensation uses)."""
+    import pinocchio as pin
+
+    from tracker.controller import HoldCompensation
+
+    joints = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"] if robot == "ur5" else None
+    chain = tk.load_chain(robot, joints=joints)
+    compensation = HoldCompensation(chain)
+    assert compensation.available
+    rng = np.random.default_rng(4)
+    data = chain.model.createData()
+    h = 0.5e-3
+    for _ in range(5):
+        q, qd, qdd, jerk, qd_d = (rng.normal(size=3) for _ in range(5))
+        out = compensation.acceleration(q, qd, qdd, jerk, qd_d, h)
+        needed = pin.rnea(chain.model, data, q + qd * h + qdd * h * h / 2, qd + qdd * h, qdd + jerk * h)
+        assert np.allclose(pin.rnea(chain.model, data, q, qd_d, out), needed, atol=1e-9)
+        assert not np.allclose(out, qdd)  # the compensation does something

@@ -771,14 +771,8 @@ class HoldCompensation:
         if not (np.all(np.isfinite(q_h)) and np.all(np.isfinite(jerk))):
             return qdd_r
         needed = pin.rnea(model, data, chain.to_pinocchio(q_h), qd_r + qdd_r * h, qdd_r + jerk * h)
-        config = chain.to_pinocchio(q_r)
-        present = pin.rnea(model, data, config, qd_d, np.zeros_like(qd_d))
-        mass = pin.crba(model, data, config)
-        mass = np.triu(mass) + np.triu(mass, 1).T
-        try:
-            out = np.linalg.solve(mass, needed - present)
-        except np.linalg.LinAlgError:
-            return qdd_r
+        # the acceleration whose inverse dynamics at (q_r, q̇_d) is that torque: forward dynamics (ABA)
+        out = pin.aba(model, data, chain.to_pinocchio(q_r), qd_d, needed)
         return out if np.all(np.isfinite(out)) else qdd_r
 
 
