@@ -215,6 +215,7 @@ class _Broken(SpeedLaw):
         _Broken(np.array([0.0, 0.1])),
         _Broken("fast"),
         _Broken(ZeroDivisionError("division by zero")),
+        _Broken(np.array([0.1 + 1e-3j, 0.0, 0.0])),
         lambda t: t / 0.0,
     ],
 )
@@ -237,6 +238,7 @@ def test_a_non_finite_or_malformed_speed_law_is_a_named_error(law):
         {"integral": np.inf},
         {"integral": 2.5},
         {"recovery_limit": "far"},
+        {"recovery_limit": 1e-4},
     ],
 )
 def test_bad_limits_and_gains_are_named_errors(kwargs):

@@ -324,6 +324,13 @@ class Controller:
         if recovery_limit is None:
             recovery_limit = max(10.0 * self.error_limit, 0.02 * chain.length_scale)
         self.recovery_limit = check_positive(recovery_limit, "recovery_limit", "m")
+        if self.recovery_limit < self.error_limit:
+            raise InvalidParameterError(
+                f"recovery_limit must be at least error_limit = {self.error_limit:g} m (a P within the error limit "
+                f"is on the path), got {recovery_limit!r}",
+                "recovery_limit",
+                recovery_limit,
+            )
         if s_start is not None:
             s_start = check_finite(s_start, "s_start", "m")
         self._s = s_start  # the last closest point (warm start)
@@ -626,7 +633,10 @@ class Controller:
     def _law(self, t: float) -> tuple[float, float, float]:
         """(s, ṡ, s̈) of the speed law at t, each finite, or a :class:`SpeedLawError`."""
         try:
-            rates = np.asarray(self.speed_law.rates(t), dtype=float)
+            raw = self.speed_law.rates(t)
+            if np.iscomplexobj(raw):
+                raise SpeedLawError(f"the speed law must give real (s, ṡ, s̈), got {raw!r:.120} at t = {t:g} s")
+            rates = np.asarray(raw, dtype=float)
         except TrackerError:
             raise
         except Exception as e:  # a user's law: its own error, named
