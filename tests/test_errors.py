@@ -1,5 +1,7 @@
 """Bad input: each is a named TrackerError subclass whose message says what is valid."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from problems import PAPER_N, PAPER_Q0, PAPER_T, SPATIAL_3R, paper_chain, paper_helix
@@ -421,3 +423,27 @@ def test_a_leading_joint_near_a_dwell_is_warned_of():
         assert near.condition > 1e6 and np.abs(near.ratios).max() > 1e5
         chosen = tk.speed_ratios(chain, PAPER_Q0, line, 3)
         assert chosen.leading != name and chosen.warning is None
+
+
+def test_a_wrong_frame_name_suggests_the_close_ones_and_the_tips_not_every_frame():
+    """A misspelt frame on a humanoid-size model listed all its frames; now the message names the
+    close ones ("did you mean") and the link frames at the ends of the chains, and keeps every frame
+    in ``valid``."""
+    with pytest.raises(tk.FrameNotFoundError) as caught:
+        tk.load_chain("ur5", joints=["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"], frame="tool1")
+    message = str(caught.value)
+    assert "did you mean 'tool0'" in message and "'ee_link'" in message
+    assert "wrist_1_joint" not in message  # joint frames are not offered as tracked points
+    assert "tool0" in caught.value.valid and len(caught.value.valid) > 12
+
+
+def test_long_joint_names_keep_the_ratio_table_in_columns():
+    """A leading joint named like a legged robot's (FL_thigh_joint (lead): 21 characters) pushed its
+    row out of the table's columns: every row now has the same width and the numbers line up."""
+    chain = paper_chain()
+    result = tk.speed_ratios(chain, np.radians([40, 10, 70]), paper_helix(chain), 3, leading="joint2")
+    long_names = ["front_left_hip_joint", "front_left_thigh_joint", "front_left_calf_joint"]
+    table = dataclasses.replace(result, joint_names=long_names, leading=long_names[1]).table()
+    lines = table.splitlines()
+    assert len({len(line) for line in lines}) == 1
+    assert "front_left_thigh_joint (lead)" in table

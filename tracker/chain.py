@@ -396,6 +396,24 @@ def _hessian_layout_is_transposed(chain: Chain) -> bool:
     return False  # the readings agree at every pose tried: either is right for this chain
 
 
+def _unknown_frame_message(model: pin.Model, name: str, source: str) -> str:
+    """What to say of a frame name the model lacks: the names close to it, then the frames at the
+    ends of the kinematic tree (where a tool or a foot is), not every frame (a humanoid has ~90)."""
+    import difflib
+
+    names = sorted({f.name for f in model.frames if f.name != "universe"})
+    close = difflib.get_close_matches(name, names, n=3, cutoff=0.6)
+    parents = set(model.parents[1:])
+    leaves = {j for j in range(1, model.njoints) if j not in parents}
+    links = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+    tips = sorted({f.name for f in model.frames if f.parentJoint in leaves and f.type in links})[:12]
+    hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else "."
+    return (
+        f"{name[:200]!r} is not a frame of {source}{hint} Frames at the ends of its chains: {tips} "
+        f"({len(names)} frames in all; `tracker inspect SOURCE --all` lists them)"
+    )
+
+
 def find_frame(model: pin.Model, name, source: str) -> int:
     """The id of frame ``name``. Several frames may share a name (a link and the fixed joint into
     it, e.g. z1's ``gripperStator``): when their placements coincide the link (BODY) frame is
@@ -404,8 +422,9 @@ def find_frame(model: pin.Model, name, source: str) -> int:
         raise FrameNotFoundError(f"frame must be a frame name (text), got {type(name).__name__} {name!r:.80}")
     ids = [i for i, f in enumerate(model.frames) if f.name == name]
     if not ids:
-        frames = sorted({f.name for f in model.frames})
-        raise FrameNotFoundError(f"{name[:200]!r} is not a frame of {source}; frames: {frames}")
+        raise FrameNotFoundError(
+            _unknown_frame_message(model, name, source), valid=sorted({f.name for f in model.frames})
+        )
     if len(ids) == 1:
         return ids[0]
     data = model.createData()

@@ -149,12 +149,13 @@ class SpeedRatios:
 
     def table(self) -> str:
         """A text table: one row per joint, one column per order."""
-        head = f"{'joint':>14} " + " ".join(f"{f'd^{i}/dλ^{i}':>11}" for i in range(1, self.order + 1))
+        labels = [name + (" (lead)" if name == self.leading else "") for name in self.joint_names]
+        width = max(14, *(len(label) for label in labels))  # long joint names widen the column
+        head = f"{'joint':>{width}} " + " ".join(f"{f'd^{i}/dλ^{i}':>11}" for i in range(1, self.order + 1))
         rows = [head]
-        for name, row in zip(self.joint_names, self.ratios, strict=False):
-            mark = " (lead)" if name == self.leading else ""
-            rows.append(f"{name + mark:>14} " + " ".join(f"{v:11.4f}" for v in row))
-        rows.append(f"{'s':>14} " + " ".join(f"{v:11.4f}" for v in self.arc_length_rates))
+        for label, row in zip(labels, self.ratios, strict=False):
+            rows.append(f"{label:>{width}} " + " ".join(f"{v:11.4f}" for v in row))
+        rows.append(f"{'s':>{width}} " + " ".join(f"{v:11.4f}" for v in self.arc_length_rates))
         return "\n".join(rows)
 
 
