@@ -447,3 +447,16 @@ def test_long_joint_names_keep_the_ratio_table_in_columns():
     lines = table.splitlines()
     assert len({len(line) for line in lines}) == 1
     assert "front_left_thigh_joint (lead)" in table
+
+
+def test_joint_values_that_look_like_degrees_say_so():
+    """q = (40, 10, 70) given in degrees to a chain that reads radians: '40.0 rad is outside its limits'
+    now adds that the numbers read as degrees would be inside (np.radians, or --degrees); 4 rad, just
+    past π and plausible as radians, gets no such hint."""
+    chain = paper_chain()
+    with pytest.raises(tk.JointLimitError, match="read as degrees") as caught:
+        chain.check_q([40.0, 10.0, 70.0], within_limits=True)
+    assert "--degrees" in str(caught.value) and "np.radians" in str(caught.value)
+    with pytest.raises(tk.JointLimitError) as caught:
+        chain.check_q([4.0, 1.0, 1.0], within_limits=True)
+    assert "degrees" not in str(caught.value)

@@ -169,9 +169,24 @@ class Chain:
             for joint, value in zip(self.joints, arr, strict=False):
                 if not joint.lower - LIMIT_TOLERANCE <= value <= joint.upper + LIMIT_TOLERANCE:
                     unit = "m" if joint.kind == "prismatic" else "rad"
+                    revolute = [float(v) for v, j in zip(arr, self.joints, strict=False) if j.kind != "prismatic"]
+                    degrees = (
+                        unit == "rad"
+                        and abs(float(value)) > 2 * math.pi
+                        and all(
+                            j.kind == "prismatic" or j.lower - 1e-9 <= math.radians(float(v)) <= j.upper + 1e-9
+                            for v, j in zip(arr, self.joints, strict=False)
+                        )
+                    )
+                    hint = (
+                        f" (read as degrees, {[round(v, 6) for v in revolute]} would be inside: convert with "
+                        "np.radians, or pass --degrees on the command line)"
+                        if degrees
+                        else ""
+                    )
                     raise JointLimitError(
                         f"{name}: joint {joint.name!r} at {float(value)!r} {unit} is outside its limits "
-                        f"[{joint.lower!r}, {joint.upper!r}] {unit}",
+                        f"[{joint.lower!r}, {joint.upper!r}] {unit}{hint}",
                         joint.name,
                         float(value),
                         joint.lower,
