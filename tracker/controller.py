@@ -830,19 +830,6 @@ def _joint_limits(chain: Chain, value, name: str, unit: str, default) -> np.ndar
     return arr
 
 
-def _chain_rule(rates: SpeedRatios, sd: float, sdd: float) -> tuple:
-    """q̇, q̈ at λ = 0 of a series q(λ), σ(λ) for σ̇ = sd, σ̈ = sdd (module docstring, step 3); at a
-    dwell (σ' = 0) σ ≈ σ''λ²/2 and σ ≈ σ̈t²/2 give λ̇ = √(σ̈/σ'')."""
-    (q1, q2), (s1, s2) = rates.ratios.T, rates.arc_length_rates
-    if abs(s1) > 1e-9:
-        lam_d = sd / s1
-        lam_dd = (sdd - s2 * lam_d**2) / s1
-    else:
-        lam_d = float(np.sqrt(max(sdd, 0.0) / s2)) if s2 > 0 else 0.0
-        lam_dd = 0.0
-    return q1 * lam_d, q2 * lam_d**2 + q1 * lam_dd
-
-
 def _invert(series: list, target: float) -> float:
     """λ with τ(λ) = target for τ(λ) = Σ_i series[i] λ^i (series[0] = 0): Newton from the
     nearest root of the quadratic part τ_1 λ + τ_2 λ² = target, which is the right branch both
