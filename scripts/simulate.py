@@ -152,31 +152,43 @@ def dominates(a: dict, b: dict) -> bool:
 
 
 def command_cost(order: int, cycles: int = 2000) -> list[str]:
-    """The time of one Controller.command and one pink step on the 3R mid-run, in the same loop,
-    each cycle timed: median and percentiles [µs]."""
+    """The time of one Controller.command and one pink step on the 3R mid-run, each cycle timed
+    [µs, median and percentiles]: each policy in a loop of its own (a control loop runs one), then
+    both in the same loop, one after the other each cycle (each finds the caches the other left)."""
     chain = tk.load_chain("spatial_3r")
     q0 = np.radians([40.0, 10.0, 70.0])
     circle = tk.Circle(chain.position(q0) + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
     law = RampedSpeed(0.25, RAMP)
-    controller = Controller(chain, circle, order, 0.05, law)
-    pink = PinkPolicy(chain, circle, law)
-    q, qd, dt = q0.copy(), np.zeros(3), 1e-3
-    ours, theirs = [], []
-    for k in range(cycles):
-        t = k * dt
-        start = time.perf_counter()
-        cmd = controller.command(q, t, dt, qd_measured=qd)
-        ours.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        pink.command(q, t, dt)
-        theirs.append(time.perf_counter() - start)
-        qd = (cmd.q - q) / dt
-        q = cmd.q
+    dt = 1e-3
+
+    def loop(policies) -> list[list[float]]:
+        controller = Controller(chain, circle, order, 0.05, law) if "tracker" in policies else None
+        pink = PinkPolicy(chain, circle, law) if "pink" in policies else None
+        q, qd, times = q0.copy(), np.zeros(3), {name: [] for name in policies}
+        for k in range(cycles):
+            t = k * dt
+            if controller is not None:
+                start = time.perf_counter()
+                cmd = controller.command(q, t, dt, qd_measured=qd)
+                times["tracker"].append(time.perf_counter() - start)
+                q_next = cmd.q
+            if pink is not None:
+                start = time.perf_counter()
+                q_pink = pink.command(q, t, dt)[0]
+                times["pink"].append(time.perf_counter() - start)
+                q_next = q_next if controller is not None else q_pink
+            qd, q = (q_next - q) / dt, q_next
+        return times
+
     lines = []
-    for name, samples in (("tracker Controller.command", ours), ("pink step (solve_ik)", theirs)):
-        us = np.array(samples[cycles // 4 :]) * 1e6
-        p10, p50, p90, p99 = np.percentile(us, [10, 50, 90, 99])
-        lines.append(f"  {name:<28} median {p50:6.1f} µs  p10 {p10:6.1f}  p90 {p90:6.1f}  p99 {p99:6.1f}")
+    runs = (("alone", loop(("tracker",)) | loop(("pink",))), ("the same loop", loop(("tracker", "pink"))))
+    for where, times in runs:
+        for name, label in (("tracker", "tracker Controller.command"), ("pink", "pink step (solve_ik)")):
+            us = np.array(times[name][cycles // 4 :]) * 1e6
+            p10, p50, p90, p99 = np.percentile(us, [10, 50, 90, 99])
+            lines.append(
+                f"  {label:<28} {where:<14} median {p50:6.1f} µs  p10 {p10:6.1f}  p90 {p90:6.1f}  p99 {p99:6.1f}"
+            )
     return lines
 
 
@@ -188,7 +200,7 @@ def main(argv=None) -> None:
     parser.add_argument("--no-sweep", action="store_true", help="every scenario at the default gains only")
     args = parser.parse_args(argv)
 
-    print(f"cost per cycle on the bundled 3R (order {args.order}, circle at 0.25 m/s, 1 kHz, the same loop):")
+    print(f"cost per cycle on the bundled 3R (order {args.order}, circle at 0.25 m/s, 1 kHz):")
     print("\n".join(command_cost(args.order, 300 if args.quick else 2000)))
     print()
     head = (

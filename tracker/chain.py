@@ -145,10 +145,12 @@ class Chain:
         usual = type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._shape
         flags = q.flags if usual else None
         usual = usual and flags.c_contiguous and flags.writeable  # the one layout the kernels are compiled for
-        if within_limits:  # inside finite limits a value is finite too: no separate test then
-            usual = usual and self._inside(q.tolist()) and (self._bounded or math.isfinite(q.sum()))
-        if usual and (within_limits or math.isfinite(q.sum())):
-            return q  # the usual case, checked at once
+        if usual:  # (a sum of floats overflowing to inf takes the long way, which accepts it)
+            values = q.tolist()
+            if within_limits:  # inside finite limits a value is finite too: no separate test then
+                usual = self._inside(values) and (self._bounded or math.isfinite(sum(values)))
+            if usual and (within_limits or math.isfinite(sum(values))):
+                return q  # the usual case, checked at once
         try:
             raw = np.asarray(q)
             if raw.dtype.kind not in "iufO":  # booleans, complex numbers, strings are no coordinates

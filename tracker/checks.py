@@ -4,6 +4,8 @@ paths, chains, the solve, tracking and timing validate the same way, in the same
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .exceptions import InvalidOrderError, InvalidParameterError
@@ -32,9 +34,9 @@ def check_positive(value, name: str, unit: str) -> float:
     """A finite number > 0 [unit], or an InvalidParameterError naming ``name``."""
     try:
         v = float(value)
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError, OverflowError) as e:
         raise InvalidParameterError(f"{name} must be a number > 0 [{unit}], got {value!r}", name, value) from e
-    if isinstance(value, bool) or not (np.isfinite(v) and v > 0):
+    if isinstance(value, bool) or not (math.isfinite(v) and v > 0):
         raise InvalidParameterError(f"{name} must be a finite number > 0 [{unit}], got {value!r}", name, value)
     return v
 
@@ -56,7 +58,7 @@ def check_finite(value, name: str, unit: str) -> float:
         v = float(value)
     except (TypeError, ValueError, OverflowError):
         v = np.nan
-    if isinstance(value, bool) or not np.isfinite(v):
+    if isinstance(value, bool) or not math.isfinite(v):
         raise InvalidParameterError(f"{name} must be a finite number [{unit}], got {value!r:.80}", name, value)
     return v
 
@@ -72,3 +74,12 @@ def check_finite_list(values, name: str, unit: str) -> np.ndarray:
             f"{name} must be a flat list of finite numbers {unit}, got shape {out.shape}", name, values
         )
     return out
+
+
+def unchecked(cls, **fields):
+    """An instance of the dataclass ``cls`` with ``fields`` (all of them, defaults included), made
+    without its ``__init__`` and checks: for results a compiled kernel made from checked inputs,
+    where building a frozen dataclass field by field costs more than the kernel's arithmetic."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(fields)
+    return obj

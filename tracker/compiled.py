@@ -210,6 +210,14 @@ def _jacobian(tensor, prismatic, q, out, u, du):
             u[j, 1], u[j, 2], du[j, 1], du[j, 2] = q[j], 0.0, 1.0, 0.0
         else:
             u[j, 1], u[j, 2], du[j, 1], du[j, 2] = c, s, -s, c
+    if n == 3:
+        column = np.zeros(3)
+        for col in range(3):
+            column[:] = 0.0
+            _contract3(tensor, du if col == 0 else u, du if col == 1 else u, du if col == 2 else u, column)
+            for r in range(3):
+                out[r, col] = column[r]
+        return
     for col in range(n):
         for x in range(3**n):
             prod = 1.0
@@ -453,6 +461,25 @@ def solve_pose(tensor, prismatic, scale, q0, taylor, fixed, current, switch_shar
 
 
 @njit
+def _contract3(tensor, u0, u1, u2, out):
+    """out += C · (u0[0] ⊗ u1[1] ⊗ u2[2]) for a 3-joint form: row j of u_j is joint j's basis."""
+    for a in range(3):
+        wa = u0[0, a]
+        if wa == 0.0:
+            continue
+        for b in range(3):
+            wb = wa * u1[1, b]
+            if wb == 0.0:
+                continue
+            x = 9 * a + 3 * b
+            for c in range(3):
+                w = wb * u2[2, c]
+                out[0] += tensor[0, x + c] * w
+                out[1] += tensor[1, x + c] * w
+                out[2] += tensor[2, x + c] * w
+
+
+@njit
 def position(tensor, prismatic, q, u, out):
     """P (3,) at pose q (n,) into ``out``: the multilinear form contracted with each joint's
     basis u (n, 3, scratch)."""
@@ -462,6 +489,9 @@ def position(tensor, prismatic, q, u, out):
         u[j, 1] = q[j] if prismatic[j] else np.cos(q[j])
         u[j, 2] = 0.0 if prismatic[j] else np.sin(q[j])
     out[:] = 0.0
+    if n == 3:  # the usual chain: the products by nested loops (x = 9a + 3b + c), no digit arithmetic
+        _contract3(tensor, u, u, u, out)
+        return
     for x in range(3**n):
         prod = 1.0
         rem = x

@@ -86,9 +86,22 @@ from enum import Enum
 
 import numpy as np
 
+from . import _controller_kernel as kernel
+from ._controller_kernel import (
+    BANDWIDTH_SHARE,
+    GLITCH_FACTOR,
+    GLITCH_FLOOR,
+    MAX_DT,
+    MAX_REJECTED,
+    MAX_SPLITS,
+    RATE_RTOL,
+    STEP_ACCEPT,
+    STEP_TOLERANCE,
+)
+from ._dynamics_kernel import flat_model
 from .chain import Chain
-from .checks import check_finite, check_order, check_positive
-from .coordination import SpeedRatios, solve, speed_ratios_of
+from .checks import check_finite, check_order, check_positive, unchecked
+from .coordination import _RTOLS, SpeedRatios, solve, speed_ratios_of
 from .exceptions import (
     InvalidConfigurationError,
     InvalidOrderError,
@@ -101,23 +114,12 @@ from .exceptions import (
 )
 from .jets import Jet, factorials
 from .kinematics import position_series as compiled_position_series
-from .leading import certified_ratio
-from .paths import ClosestPoint, Path
+from .leading import NEAR_SINGULAR_RTOL, SWITCH_SHARE, certified_ratio
+from .paths import Circle, ClosestPoint, Helix, Line, Path
 
-RATE_RTOL = 1e-3  # certified σ_min/σ_max of J̃ at the reference pose below this: near a singular pose (rates)
 COORDINATION_CONDITION_MAX = 1e2  # ... where the speed-ratio matrix is better conditioned than this, it gives them
-STEP_TOLERANCE = 1e-9  # [m] a step landing farther than this from R(s_c) is made in halves
-STEP_ACCEPT = 0.25  # share of error_limit a landing may miss R(s_c) by; farther, the progress is shortened
-MAX_SPLITS = 8
 MAX_SHORTEN = 8  # halvings of the progress of a cycle whose step does not land
 LIMIT_BISECTIONS = 20  # bisections of the progress toward a joint limit
-NEWTON_STEPS = 8  # λ* iterations (quadratic convergence from a good guess)
-SPEED_MARGIN = 0.9  # share of the velocity (and acceleration) limits the progress may use
-GLITCH_FACTOR = 4.0  # a measured joint moving more than this × v_max Δt since the last cycle is a glitch
-GLITCH_FLOOR = 1e-6  # [rad] ... plus this (rounding, a resting robot)
-MAX_REJECTED = 5  # rejections in a row after which a measurement is taken as real
-MAX_DT = 1e3  # [s] the longest cycle a command is made for
-BANDWIDTH_SHARE = 0.3  # ω dt of the default feedback bandwidth (ω = 300 rad/s at 1 kHz)
 DEFAULT_DAMPING_RATIO = 1.0  # ζ of the feedback
 DEFAULT_FILTER_TIME = 0.05  # [s] T_f of the fusion of the measured pose with the measured velocity
 DEFAULT_INTEGRAL = 0.05  # k_i: the integral action's rate, k_i ω³ [1/s³] (stable for k_i < 2ζ)
@@ -196,6 +198,70 @@ def as_speed_law(law) -> SpeedLaw:
     )
 
 
+# -- the controller's state, in one array shared with the compiled cycle -----------------------
+class _Scalar:
+    """A state variable held at ``state[index]``: a float, or None where ``none`` (NaN or −1)
+    marks it; ``cast`` gives its Python type (the general route reads and writes it as before)."""
+
+    def __init__(self, index: int, cast=float, none: float | None = None):
+        self.index, self.cast, self.none = index, cast, none
+
+    def __get__(self, obj, objtype=None):
+        if obj is None:
+            return self
+        value = float(obj._state[self.index])
+        if self.none is not None and (value == self.none or (value != value and self.none != self.none)):
+            return None
+        return self.cast(value)
+
+    def __set__(self, obj, value) -> None:
+        obj._state[self.index] = self.none if value is None else value
+
+
+class _Vector:
+    """A joint vector held in block ``block`` of the state (a copy when read), optional where
+    ``flag`` (a scalar's index) says whether it is held."""
+
+    def __init__(self, block: int, flag: int | None = None):
+        self.block, self.flag = block, flag
+
+    def _slice(self, obj) -> slice:
+        n = obj.chain.n_joints
+        start = kernel.SCALARS + self.block * n
+        return slice(start, start + n)
+
+    def __get__(self, obj, objtype=None):
+        if obj is None:
+            return self
+        if self.flag is not None and not obj._state[self.flag]:
+            return None
+        return obj._state[self._slice(obj)].copy()
+
+    def __set__(self, obj, value) -> None:
+        if self.flag is not None:
+            obj._state[self.flag] = value is not None
+        obj._state[self._slice(obj)] = 0.0 if value is None else value
+
+
+class _Measured:
+    """The last accepted measurement (q, q̇ or None), or None, in the state."""
+
+    def __get__(self, obj, objtype=None):
+        if obj is None:
+            return self
+        state = obj._state
+        if not state[kernel.S_MEASURED]:
+            return None
+        q = _Vector(kernel.V_LAST_Q).__get__(obj)
+        return q, _Vector(kernel.V_LAST_QD, kernel.S_HAS_LAST_QD).__get__(obj)
+
+    def __set__(self, obj, value) -> None:
+        obj._state[kernel.S_MEASURED] = value is not None
+        q, qd = (None, None) if value is None else value
+        _Vector(kernel.V_LAST_Q).__set__(obj, q)
+        _Vector(kernel.V_LAST_QD, kernel.S_HAS_LAST_QD).__set__(obj, qd)
+
+
 # -- the controller --------------------------------------------------------------------------
 class CommandStatus(str, Enum):
     """What a :class:`Command` keeps of the path (a ``str``, so it prints and compares as its words)."""
@@ -264,6 +330,21 @@ class Controller:
     has lost the path — and between ``error_limit`` and it the command recovers, bounded.
     """
 
+    # the state (:mod:`tracker._controller_kernel`'s S_* and V_*), one array the compiled cycle updates
+    _progress = _Scalar(kernel.S_PROGRESS, none=math.nan)  # s_c of the last command [m]
+    _t = _Scalar(kernel.S_T, none=math.nan)  # its time [s]
+    _sd_max = _Scalar(kernel.S_SD_MAX)  # the fastest safe progress at its reference pose [m/s]
+    _measured = _Measured()  # the last accepted measurement (q, q̇ or None)
+    _rejected = _Scalar(kernel.S_REJECTED, int)  # rejections in a row
+    _samples = _Scalar(kernel.S_SAMPLES, int)  # measurements fused so far
+    _run_time = _Scalar(kernel.S_RUN_TIME)  # [s] since the first command
+    _z = _Vector(kernel.V_Z)  # the integral action [rad/s²]
+    _limit_s = _Scalar(kernel.S_LIMIT, none=math.nan)  # where a joint limit stops the progress [m]
+    _missed = _Scalar(kernel.S_MISSED, bool)  # the last cycle's step missed R(s_c) (the path leaving the reach)
+    _qdd_r = _Vector(kernel.V_QDD, kernel.S_HAS_QDD)  # the last reference acceleration (its jerk)
+    _s = _Scalar(kernel.S_WARM, none=math.nan)  # the last closest point (warm start) [m]
+    lead = _Scalar(kernel.S_LEAD, int, none=-1.0)  # the leading joint's index (None: not chosen yet)
+
     def __init__(
         self,
         chain: Chain,
@@ -286,6 +367,7 @@ class Controller:
         recovery_limit: float | None = None,
     ):
         self.chain, self.path = chain, path
+        self._state = np.zeros(kernel.SCALARS + kernel.VECTORS * chain.n_joints)
         self.order = check_order(order)
         smoothness = getattr(path, "smoothness", None)
         if smoothness is not None and self.order > smoothness:
@@ -324,6 +406,7 @@ class Controller:
         if recovery_limit is None:
             recovery_limit = max(10.0 * self.error_limit, 0.02 * chain.length_scale)
         self.recovery_limit = check_positive(recovery_limit, "recovery_limit", "m")
+        self._compiled = self._compiled_setup()
         if self.recovery_limit < self.error_limit:
             raise InvalidParameterError(
                 f"recovery_limit must be at least error_limit = {self.error_limit:g} m (a P within the error limit "
@@ -337,19 +420,37 @@ class Controller:
         self._fact = factorials(max(self.order, 2) + 1)
         self.reset()
 
+    def _compiled_setup(self):
+        """What the compiled cycle (:mod:`tracker._controller_kernel`) needs, or None where it does
+        not apply: a 3-joint chain on an analytic path (Line, Circle, Helix)."""
+        chain = self.chain
+        if chain.n_joints != 3 or type(self.path) not in (Line, Circle, Helix):
+            return None
+        accel = self.acceleration_limits
+        joints = np.vstack(
+            [chain.joint_scale, chain.lower_limits, chain.upper_limits, self.velocity_limits,
+             self.velocity_limits if accel is None else accel]
+        )  # fmt: skip
+        cfg = np.zeros(kernel.CFG_SIZE)
+        cfg[kernel.C_ORDER], cfg[kernel.C_ERROR] = self.order, self.error_limit
+        cfg[kernel.C_RECOVERY] = self.recovery_limit
+        cfg[kernel.C_DIRECTION], cfg[kernel.C_FIXED] = self.direction, self.fixed_leading
+        cfg[kernel.C_BANDWIDTH] = -1.0 if self.bandwidth is None else self.bandwidth
+        cfg[kernel.C_DAMPING], cfg[kernel.C_INTEGRAL] = self.damping_ratio, self.integral
+        cfg[kernel.C_FILTER], cfg[kernel.C_ACCEL] = self.filter_time, accel is not None
+        cfg[kernel.C_NEAR_SINGULAR], cfg[kernel.C_SWITCH] = NEAR_SINGULAR_RTOL, SWITCH_SHARE
+        cfg[kernel.C_RTOL0 : kernel.C_RTOL0 + 4] = _RTOLS
+        # Pinocchio's configuration is the joint vector itself unless a joint is continuous (cos, sin)
+        direct = chain.model.nq == chain.n_joints
+        model = None if self._dynamics is None else flat_model(chain.model)
+        cfg[kernel.C_DYNAMICS] = model is not None
+        return joints, self.path.kernel_form, cfg, np.zeros(1) if model is None else model, direct
+
     def reset(self) -> None:
         """Forget the run: the next command starts from its measured pose as the first did."""
-        self._progress = None  # s_c of the last command [m]
-        self._t = None  # its time [s]
-        self._sd_max = math.inf  # the fastest safe progress at its reference pose [m/s]
-        self._measured = None  # the last accepted measurement (q, q̇ or None)
-        self._rejected = 0
-        self._samples = 0  # measurements fused so far
-        self._run_time = 0.0  # [s] since the first command
-        self._z = np.zeros(self.chain.n_joints)  # the integral action [rad/s²]
-        self._limit_s = None  # the arc length where a joint limit stops the progress [m]
-        self._missed = False  # the last cycle's step missed R(s_c) (the path leaving the reach)
-        self._qdd_r = None  # the last reference acceleration (its jerk, for the hold compensation)
+        self._progress = self._t = self._limit_s = self._measured = self._qdd_r = None
+        self._sd_max, self._rejected, self._samples, self._run_time = math.inf, 0, 0, 0.0
+        self._z, self._missed = np.zeros(self.chain.n_joints), False
 
     @property
     def wiring(self) -> str:
@@ -409,15 +510,15 @@ class Controller:
                 ratios, scale = self.solve(q, derivs, p)
             except LeadingJointDwellError:  # no joint can lead along this step: it does not land
                 return q_new, ratios, lam, math.inf
-            tau = [0.0] + [float(v) for v in ratios.arc_length_rates / fact / scale]
-            lam = _invert(tau, 1.0)
+            tau = np.concatenate(([0.0], ratios.arc_length_rates / fact / scale))
+            lam = float(kernel.invert(tau, 1.0))
             q_new = q + ratios.ratios @ (lam ** np.arange(1, p + 1) / fact)
             miss = float(np.linalg.norm(self.chain.kinematics.positions(q_new) - target))
             if not math.isfinite(miss):
                 return q, ratios, 0.0, math.inf
             if miss <= STEP_TOLERANCE:
                 return q_new, ratios, lam, miss
-            half = _invert(tau, 0.5)
+            half = kernel.invert(tau, 0.5)
             q = q + ratios.ratios @ (half ** np.arange(1, p + 1) / fact)
             point = self.chain.kinematics.positions(q)
             if not np.all(np.isfinite(point)):
@@ -437,6 +538,10 @@ class Controller:
             raise InvalidParameterError(f"dt must be at most {MAX_DT:g} s (a control cycle), got {dt!r}", "dt", dt)
         v_max = self.velocity_limits
         qd_m = None if qd_measured is None else _measured_vector(chain, qd_measured, "qd_measured")
+        if self._compiled is not None:
+            command = self._compiled_cycle(q_m, qd_m, t, dt)
+            if command is not None:
+                return command
         elapsed = dt if self._t is None or not t > self._t else t - self._t
         q_raw = q_m
         q_m, qd_m, rejected = self._measure(q_m, qd_m, elapsed)
@@ -451,7 +556,7 @@ class Controller:
             )
         self._s = near.s
         # part 2: the progress
-        s_law, sd_law, sdd_law = self._law(t)
+        s_law, sd_law, sdd_law = self._law(t).tolist()
         lo, hi = path.s_range
         goal = min(max(s_law, lo), hi)
         d = self.direction
@@ -594,6 +699,63 @@ class Controller:
             qdd_r,
         )
 
+    def _compiled_cycle(self, q_raw: np.ndarray, qd_raw, t: float, dt: float) -> Command | None:
+        """The cycle by :func:`tracker._controller_kernel.cycle` and the hold compensation's two
+        Pinocchio calls, the state updated as the general route does; None (nothing changed) where
+        the cycle is not the usual case."""
+        joints, form, cfg, model, direct = self._compiled
+        kinematics = self.chain.kinematics
+        out = kernel.cycle(
+            kinematics.tensor, kinematics.prismatic, joints, form, cfg, model, self._state, q_raw,
+            q_raw if qd_raw is None else qd_raw, qd_raw is not None, t, dt, self._law(t),
+        )  # fmt: skip
+        K, n, p = kernel, self.chain.n_joints, self.order
+        if out[0] != K.DONE:
+            return None
+        _, s_c, lag, near_s, distance, lam, lagging, bounded, saturated, _, landed, _, _, lead, _, condition, \
+            hold_ok = out[: K.HEADER].tolist()  # fmt: skip
+        q_d, qd_d, qdd_d, qd_r, qdd_r, q_r, feedback, _, _, _, start, q_h, qd_h, qdd_h = out[
+            K.HEADER : K.HEADER + K.BLOCKS * n
+        ].reshape(K.BLOCKS, n)
+        if hold_ok and self._dynamics is not None:  # by Pinocchio: a model the compiled dynamics does not cover
+            pin, model, data = self._dynamics.pin, self._dynamics.model, self._dynamics.data
+            if not direct:
+                q_h, q_r = self.chain.to_pinocchio(q_h), self.chain.to_pinocchio(q_r)
+            hold = pin.aba(model, data, q_r, qd_r, pin.rnea(model, data, q_h, qd_h, qdd_h))
+            qdd_d = (hold if math.isfinite(sum(hold.tolist())) else qdd_r) + feedback
+        if self.acceleration_limits is not None:
+            qdd_d = np.clip(qdd_d, -self.acceleration_limits, self.acceleration_limits)
+        status, reason, error_limit = CommandStatus.ON_PATH, "", self.error_limit
+        if bounded:
+            status, reason = CommandStatus.RECOVERING, "the step to the path was held to the velocity limits"
+        elif distance > error_limit:
+            status = CommandStatus.RECOVERING
+            reason = f"the measured P is {distance:.3g} m from the path (error_limit {error_limit:g} m)"
+        elif lagging:
+            status, reason = CommandStatus.LAGGING, f"the joints cannot follow the speed law: {lag:.3g} m behind it"
+        if status is not CommandStatus.RECOVERING:  # on the path: measured where P(q_d) lands
+            if not landed <= error_limit:
+                status = CommandStatus.RECOVERING
+                reason = (
+                    f"the command puts P {landed:.3g} m from R(s = {s_c:.6g} m) (error_limit {error_limit:g} m)"
+                    + (f": {reason}" if reason else "")
+                )
+            elif saturated:
+                reason = (reason + "; " if reason else "") + "the velocity was held to the velocity limits"
+        base = K.HEADER + K.BLOCKS * n
+        rates = out[base + 3 :]
+        names = self.chain.joint_names
+        near = unchecked(ClosestPoint, s=near_s, point=out[base : base + 3], distance=distance)
+        ratios = unchecked(
+            SpeedRatios, joint_names=names, leading=names[int(lead)], q0=start, s=0.0,
+            ratios=rates[: n * p].reshape(n, p), arc_length_rates=rates[n * p : n * p + p],
+            residuals=rates[n * p + p :], condition=condition, rank=n, warning=None,
+        )  # fmt: skip
+        return unchecked(
+            Command, q=q_d, qd=qd_d, qdd=qdd_d, s=s_c, status=status, lag=lag, distance=distance, near=near, lam=lam,
+            ratios=ratios, rates=None, reason=reason, qd_path=qd_r, qdd_path=qdd_r,
+        )  # fmt: skip
+
     def _measure(self, q_m: np.ndarray, qd_m, elapsed: float) -> tuple:
         """Part 1: (q, q̇, rejected) — the measurement checked against the limits and the last one."""
         chain, v_max = self.chain, self.velocity_limits
@@ -627,13 +789,16 @@ class Controller:
                 alpha = min(math.exp(-elapsed / self.filter_time), self._samples / (self._samples + 1.0))
                 q_m = alpha * (last_q + 0.5 * (last_qd + qd_m) * elapsed) + (1.0 - alpha) * q_m
         self._rejected = 0
-        self._measured = (q_m, qd_m)
+        self._measured = (q_m, None if qd_m is None else qd_m.copy())  # the caller may reuse its buffer
         return q_m, qd_m, False
 
-    def _law(self, t: float) -> tuple[float, float, float]:
-        """(s, ṡ, s̈) of the speed law at t, each finite, or a :class:`SpeedLawError`."""
+    def _law(self, t: float) -> np.ndarray:
+        """[s, ṡ, s̈] of the speed law at t, each finite, or a :class:`SpeedLawError`."""
         try:
             raw = self.speed_law.rates(t)
+            usual = type(raw) is np.ndarray and raw.dtype == np.float64 and raw.shape == (3,)
+            if usual and math.isfinite(raw[0] + raw[1] + raw[2]):  # the usual case, checked at once
+                return raw
             if np.iscomplexobj(raw):
                 raise SpeedLawError(f"the speed law must give real (s, ṡ, s̈), got {raw!r:.120} at t = {t:g} s")
             rates = np.asarray(raw, dtype=float)
@@ -646,7 +811,7 @@ class Controller:
                 f"the speed law must give a finite (s, ṡ, s̈) [m, m/s, m/s²] at every time, got "
                 f"{np.asarray(rates).tolist()!r:.120} at t = {t:g} s"
             )
-        return float(rates[0]), float(rates[1]), float(rates[2])
+        return rates
 
     def _reference(self, q, point, near, s_c: float, q_m: np.ndarray, bound: np.ndarray, fallback=None) -> tuple:
         """Part 3: (q_r, ratios, λ*, s_c, shortened, at_limit, missed). The progress of the step toward
@@ -718,12 +883,11 @@ class Controller:
         return first, second, rates, vt[sv <= RATE_RTOL * sv[0]].T
 
     def _safe_speed(self, first: np.ndarray, second: np.ndarray) -> float:
-        """ṡ_max [m/s]: the fastest progress whose joint rates keep SPEED_MARGIN of the limits."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            speed = float(np.min(SPEED_MARGIN * self.velocity_limits / np.abs(first)))
-            if self.acceleration_limits is not None:
-                speed = min(speed, float(np.min(np.sqrt(SPEED_MARGIN * self.acceleration_limits / np.abs(second)))))
-        return speed if math.isfinite(speed) or speed == math.inf else 0.0
+        """ṡ_max [m/s]: the fastest progress whose joint rates keep SPEED_MARGIN of the limits
+        (:func:`tracker._controller_kernel.safe_speed`)."""
+        accel = self.acceleration_limits
+        limits = first if accel is None else accel  # (not read without acceleration limits)
+        return kernel.safe_speed(self.velocity_limits, limits, accel is not None, first, second)
 
     def regular_rates(
         self, q: np.ndarray, jac: np.ndarray, travel: np.ndarray, sd: float, sdd: float, truncate: bool = False
@@ -828,36 +992,6 @@ def _joint_limits(chain: Chain, value, name: str, unit: str, default) -> np.ndar
         )
     arr.setflags(write=False)
     return arr
-
-
-def _invert(series: list, target: float) -> float:
-    """λ with τ(λ) = target for τ(λ) = Σ_i series[i] λ^i (series[0] = 0): Newton from the
-    nearest root of the quadratic part τ_1 λ + τ_2 λ² = target, which is the right branch both
-    where τ_1 dominates (λ ≈ target/τ_1) and at a dwell (τ_1 ≈ 0: λ ≈ √(target/τ_2)); where the
-    quadratic part cannot reach the target, its turning point."""
-    s1 = series[1]
-    s2 = series[2] if len(series) > 2 else 0.0
-    disc = s1 * s1 + 4.0 * s2 * target
-    if disc < 0.0:  # beyond the turning point: the nearest reachable value
-        return float(-s1 / (2.0 * s2))
-    root = disc**0.5
-    denominator = s1 + root if s1 >= 0 else s1 - root  # the stable form of the smaller root
-    if denominator == 0.0:
-        return 0.0
-    lam = 2.0 * target / denominator
-    top = len(series) - 1
-    for _ in range(NEWTON_STEPS):
-        value, slope = series[top], 0.0
-        for i in range(top - 1, -1, -1):  # Horner for σ and σ' together
-            slope = slope * lam + value
-            value = value * lam + series[i]
-        if slope == 0.0:
-            break
-        step = (value - target) / slope
-        lam -= step
-        if abs(step) <= 1e-15 * (1.0 + abs(lam)):
-            break
-    return float(lam)
 
 
 def _non_negative(value, name: str, unit: str) -> float:

@@ -481,3 +481,69 @@ def helix_closest(r, h, u, v, z, guess, lo, hi):
             if f_other < f:
                 theta, f = other, f_other
     return theta, f
+
+
+# -- analytic paths in one array: what a compiled loop needs of a Line or a Helix -----------
+# ``form`` = [kind, s_min, s_max, ...]: LINE then point (3), direction (3); HELIX then centre (3),
+# e_1 (3), e_2 (3), axis (3), radius, rise, ω (tracker.paths.analytic); the formulas are theirs.
+LINE, HELIX = 1.0, 2.0
+
+
+@njit
+def analytic_derivatives(form, s, order, out):
+    """R, R', …, R^(order) at arc length s into ``out`` (≥ order+1, 3) (Line._derivatives,
+    Helix._derivatives)."""
+    if form[0] == LINE:
+        for r in range(3):
+            out[0, r] = form[3 + r] + s * form[6 + r]
+        for k in range(1, order + 1):
+            for r in range(3):
+                out[k, r] = form[6 + r] if k == 1 else 0.0
+        return
+    radius, rise, omega = form[15], form[16], form[17]
+    theta = omega * s
+    c, si = math.cos(theta), math.sin(theta)
+    h = rise * theta
+    scale = radius
+    for r in range(3):
+        out[0, r] = form[3 + r] + h * form[12 + r] + scale * c * form[6 + r] + scale * si * form[9 + r]
+    v = rise * omega
+    for k in range(1, order + 1):
+        scale *= omega
+        quarter = k & 3
+        ck = c if quarter == 0 else (-si if quarter == 1 else (-c if quarter == 2 else si))
+        sk = si if quarter == 0 else (c if quarter == 1 else (-si if quarter == 2 else -c))
+        a, b = scale * ck, scale * sk
+        for r in range(3):
+            if k == 1:
+                out[k, r] = v * form[12 + r] + a * form[6 + r] + b * form[9 + r]
+            else:
+                out[k, r] = a * form[6 + r] + b * form[9 + r]
+
+
+@njit
+def analytic_closest(form, x, guess, point):
+    """(s, distance) of the point of the path nearest to x, its position into ``point`` (3,):
+    Line._closest, Helix._closest (``guess`` NaN: the search without a guess)."""
+    lo, hi = form[1], form[2]
+    if form[0] == LINE:
+        s = 0.0
+        for r in range(3):
+            s += (x[r] - form[3 + r]) * form[6 + r]
+        s = min(max(s, lo), hi)
+        for r in range(3):
+            point[r] = form[3 + r] + s * form[6 + r]
+        return s, math.hypot(math.hypot(point[0] - x[0], point[1] - x[1]), point[2] - x[2])  # no overflow of x²
+    rel0, rel1, rel2 = x[0] - form[3], x[1] - form[4], x[2] - form[5]
+    u = rel0 * form[6] + rel1 * form[7] + rel2 * form[8]
+    v = rel0 * form[9] + rel1 * form[10] + rel2 * form[11]
+    z = rel0 * form[12] + rel1 * form[13] + rel2 * form[14]
+    w = form[17]
+    theta, f = helix_closest(form[15], form[16], u, v, z, guess * w, lo * w, hi * w)
+    s = theta / w
+    radius, rise = form[15], form[16]
+    theta = w * s
+    c, si, h = math.cos(theta), math.sin(theta), rise * theta
+    for r in range(3):
+        point[r] = form[3 + r] + h * form[12 + r] + radius * c * form[6 + r] + radius * si * form[9 + r]
+    return s, math.sqrt(max(f, 0.0))

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from ..exceptions import InvalidParameterError, InvalidPathError
-from ._kernels import helix_closest
+from ._kernels import HELIX, LINE, helix_closest
 from .base import ClosestPoint, Path, check_frame, perpendicular, positive, real, unit, vector
 
 #: the largest radius and |rise| [m] a helix takes: beyond it its points lose more than 1e-10 m
@@ -33,6 +33,7 @@ class Line(Path):
         self._d = self.direction.tolist()
         if length is not None:
             self.s_range = (0.0, positive(length, "length", " [m]"))
+        self.kernel_form = np.array([LINE, *self.s_range, *self._p, *self._d])
 
     def _derivatives(self, s: float, order: int) -> np.ndarray:
         out = np.zeros((order + 1, 3))
@@ -97,6 +98,9 @@ class Helix(Path):
         self._e1, self._e2 = self.e1.tolist(), self.e2.tolist()
         if turns is not None:
             self.s_range = (0.0, positive(turns, "turns", " (a number of turns > 0)") * _TWO_PI / self.omega)
+        self.kernel_form = np.array(
+            [HELIX, *self.s_range, *self._c, *self._e1, *self._e2, *self._a, radius, rise, self.omega]
+        )
 
     def _order_message(self, order: int) -> str:
         return (

@@ -193,6 +193,8 @@ class Path:
     s_range: tuple[float, float] = (-math.inf, math.inf)
     #: the highest order of ``derivatives`` (None: any order)
     max_order: int | None = None
+    #: the path as one array for compiled loops (:func:`._kernels.analytic_derivatives`), or None
+    kernel_form: np.ndarray | None = None
 
     def derivatives(self, s: float, order: int) -> np.ndarray:
         """R, R', …, R^(order) at arc length ``s``, shape (order+1, 3); ``s`` outside a bounded

@@ -1,0 +1,247 @@
+"""The controller's compiled cycle (tracker._controller_kernel) against its general route, and the
+compiled dynamics against Pinocchio's RNEA and ABA.
+
+The compiled cycle is an implementation of the same six parts; where it applies, every field of
+every command must be the general route's, over whole runs (the state it leaves behind included),
+on chains and paths of every analytic kind, with an ideal servo and with noise. It must also be
+the route actually taken on a regular run, or the speed it buys is not there."""
+
+import collections
+import math
+import re
+import warnings
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from problems import PAPER_Q0, random_chain_urdf, random_frame
+
+import tracker as tk
+import tracker._controller_kernel as kernel
+from tracker._dynamics_kernel import chain_model, forward_dynamics, rnea
+from tracker.controller import CommandStatus, Controller, RampedSpeed, _urdf_velocities
+
+DT = 1e-3
+
+
+def _with_inertias(urdf: str, rng) -> str:
+    """The URDF with a random body (mass, centre of mass, rotational inertia) on every moving link."""
+
+    def body(match):
+        name = match.group(1)
+        if name in ("base", "world", "tip"):
+            return match.group(0)
+        m = rng.uniform(0.5, 3.0)
+        c = rng.uniform(-0.3, 0.3, size=3)
+        d = rng.uniform(0.01, 0.1, size=3)
+        return (
+            f"<link name='{name}'><inertial><origin xyz='{c[0]:.9g} {c[1]:.9g} {c[2]:.9g}' rpy='0 0 0'/>"
+            f"<mass value='{m:.9g}'/><inertia ixx='{d[0]:.9g}' iyy='{d[1]:.9g}' izz='{d[2]:.9g}' ixy='0' ixz='0' "
+            "iyz='0'/></inertial></link>"
+        )
+
+    return re.sub(r"<link name='([^']+)'/>", body, urdf)
+
+
+def _inertial_chain(tmp_path, rng, kinds=None):
+    urdf = tmp_path / f"inertial_{rng.integers(1 << 30)}.urdf"
+    urdf.write_text(_with_inertias(random_chain_urdf(rng, kinds=kinds), rng))
+    return tk.load_chain(urdf)
+
+
+def _robot(name):
+    if name == "spatial_3r":
+        return tk.load_chain("spatial_3r")
+    if name == "ur5":
+        return tk.load_chain("ur5", joints=["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"])
+    return tk.load_chain("kinova", joints=["j2s6s200_joint_1", "j2s6s200_joint_2", "j2s6s200_joint_3"])
+
+
+def _paths(chain, q0, rng):
+    point = chain.position(q0)
+    t, n = random_frame(rng)
+    radius = 0.2 * chain.length_scale
+    return [
+        tk.Line(point, t),
+        tk.Circle(point - radius * n, radius, normal=np.cross(t, n), start=n),
+        tk.Helix.from_frenet(point, t, n, 1.0 / radius, 0.3 / radius),
+    ]
+
+
+def _run(chain, path, q0, order, compiled, speed, noise, seed, with_velocity=True, **options):
+    """Commands of a run on an ideal servo (measured with noise), and how often the compiled
+    cycle made them."""
+    rng = np.random.default_rng(seed)
+    controller = Controller(chain, path, order, 1e-3, RampedSpeed(speed, 0.05), **options)
+    if not compiled:
+        controller._compiled = None
+    taken = collections.Counter()
+    original = kernel.cycle
+
+    def counted(*args):
+        out = original(*args)
+        taken[int(out[0]) == kernel.DONE] += 1
+        return out
+
+    kernel.cycle = counted
+    try:
+        q, qd, commands = q0.copy(), np.zeros(chain.n_joints), []
+        for k in range(300):
+            q_m = np.clip(q + rng.normal(0.0, noise, q.shape), chain.lower_limits, chain.upper_limits)
+            cmd = controller.command(q_m, k * DT, DT, qd_measured=qd if with_velocity else None)
+            commands.append(cmd)
+            qd, q = (cmd.q - q) / DT, cmd.q
+    finally:
+        kernel.cycle = original
+    return commands, controller, taken[True] / max(1, sum(taken.values()))
+
+
+def _same(a, b, state_a, state_b):
+    for x, y in zip(a, b, strict=True):
+        assert x.status == y.status and x.reason == y.reason
+        np.testing.assert_allclose(x.q, y.q, rtol=0, atol=1e-12)
+        for name in ("qd", "qd_path"):  # q' = J⁻¹ R': the two routes invert J differently
+            value = getattr(y, name)
+            np.testing.assert_allclose(getattr(x, name), value, rtol=0, atol=1e-9 * (1.0 + np.abs(value).max()))
+        scale = 1.0 + np.abs(y.qdd).max()  # q̈ carries ω² (q_r − q_m): the rounding of q times 1e5
+        np.testing.assert_allclose(x.qdd, y.qdd, rtol=0, atol=1e-8 * scale)
+        assert abs(x.s - y.s) <= 1e-12 and abs(x.lag - y.lag) <= 1e-12 and abs(x.distance - y.distance) <= 1e-12
+        assert abs(x.lam - y.lam) <= 1e-9 * (1 + abs(y.lam))
+        assert (x.ratios is None) == (y.ratios is None)
+        if x.ratios is not None:
+            assert x.ratios.leading == y.ratios.leading
+            # the step's ratios are in the parameter u = |C'(0)| τ, with |C'(0)| ~ the cycle's advance:
+            # the rounding of the advance's powers shows in the high orders' digits (not in q, above)
+            scale = 1.0 + np.abs(y.ratios.ratios).max()
+            np.testing.assert_allclose(x.ratios.ratios, y.ratios.ratios, rtol=0, atol=1e-6 * scale)
+    np.testing.assert_allclose(state_a, state_b, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("robot", ["spatial_3r", "ur5", "kinova"])
+@pytest.mark.parametrize("kind", [0, 1, 2])
+def test_the_compiled_cycle_gives_the_general_routes_commands(robot, kind):
+    """Robots with continuous joints and with inertias (the hold compensation made compiled), each
+    analytic path kind, orders 1–5, with and without noise: the same commands, the same state,
+    and the compiled cycle made most of them."""
+    chain = _robot(robot)
+    rng = np.random.default_rng(7 * kind + len(robot))
+    q0 = {"spatial_3r": PAPER_Q0, "ur5": np.array([0.3, -1.0, 1.2]), "kinova": np.array([0.3, 2.5, 2.0])}[robot]
+    path = _paths(chain, q0, rng)[kind]
+    order = 1 + (kind + len(robot)) % 5
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for noise in (0.0, 1e-4):
+            speed = 0.1 * chain.length_scale * float(np.min(_urdf_velocities(chain)))  # within the joints' reach
+            a, ca, share = _run(chain, path, q0, order, True, speed, noise, kind)
+            b, cb, _ = _run(chain, path, q0, order, False, speed, noise, kind)
+            _same(a, b, ca._state, cb._state)
+            assert share > 0.9, share
+            assert sum(c.status == CommandStatus.ON_PATH for c in a) > 250
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_inertial_chains_take_the_same_route(tmp_path, seed):
+    """Random chains with bodies (revolute, prismatic, continuous joints), speeds from slow to past
+    the joints' limits, acceleration limits or none, with and without the measured velocity."""
+    rng = np.random.default_rng(300 + seed)
+    chain = _inertial_chain(tmp_path, rng)
+    q0 = rng.uniform(-1.0, 1.0, size=3)
+    path = _paths(chain, q0, rng)[seed % 3]
+    speed = float(10 ** rng.uniform(-2, 0.5))
+    options = {"velocity_limits": 1.0}
+    if seed % 2:
+        options["acceleration_limits"] = 20.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for noise, velocity in ((0.0, True), (1e-4, True), (1e-4, False)):
+            a, ca, _ = _run(chain, path, q0, 1 + seed % 4, True, speed, noise, seed, velocity, **options)
+            b, cb, _ = _run(chain, path, q0, 1 + seed % 4, False, speed, noise, seed, velocity, **options)
+            _same(a, b, ca._state, cb._state)
+
+
+def test_a_cycle_the_kernel_leaves_changes_no_state():
+    """A glitch (a sample far from the last) is the general route's: the kernel returns GLITCH and
+    the state array is as it was, bit for bit."""
+    chain = tk.load_chain("spatial_3r")
+    path = _paths(chain, PAPER_Q0, np.random.default_rng(0))[1]
+    controller = Controller(chain, path, 3, 1e-3, RampedSpeed(0.1, 0.05))
+    q = PAPER_Q0.copy()
+    for k in range(20):
+        q = controller.command(q, k * DT, DT, qd_measured=np.zeros(3)).q
+    before = controller._state.copy()
+    joints, form, cfg, model, _ = controller._compiled
+    far = q + 0.5
+    out = kernel.cycle(
+        chain.kinematics.tensor, chain.kinematics.prismatic, joints, form, cfg, model, controller._state, far,
+        np.zeros(3), True, 20 * DT, DT, controller._law(20 * DT),
+    )  # fmt: skip
+    assert out[0] == kernel.GLITCH
+    assert np.array_equal(controller._state, before, equal_nan=True)
+    cmd = controller.command(far, 20 * DT, DT, qd_measured=np.zeros(3))
+    assert cmd.status == CommandStatus.REJECTED
+
+
+def test_reset_forgets_the_run_in_the_state_array():
+    chain = tk.load_chain("spatial_3r")
+    path = _paths(chain, PAPER_Q0, np.random.default_rng(1))[0]
+    controller = Controller(chain, path, 2, 1e-3, RampedSpeed(0.1, 0.05))
+    first = controller.command(PAPER_Q0, 0.0, DT, qd_measured=np.zeros(3))
+    q = first.q
+    for k in range(1, 30):
+        q = controller.command(q, k * DT, DT, qd_measured=np.zeros(3)).q
+    assert controller._progress is not None and controller._measured is not None
+    controller.reset()
+    assert controller._progress is None and controller._measured is None and controller._qdd_r is None
+    again = controller.command(PAPER_Q0, 0.0, DT, qd_measured=np.zeros(3))
+    np.testing.assert_array_equal(again.q, first.q)
+
+
+def _pinocchio_pair(chain):
+    model = chain.model
+    return model, model.createData()
+
+
+@pytest.mark.parametrize("source", ["spatial_3r", "ur5", "kinova", "random"])
+def test_compiled_dynamics_is_pinocchios(tmp_path, source):
+    """RNEA and forward dynamics (M⁻¹ by n + 1 RNEA passes) against Pinocchio's RNEA and ABA at
+    random states, to rounding; prismatic and continuous joints in the random chains."""
+    rng = np.random.default_rng(len(source))
+    chains = (
+        [_inertial_chain(tmp_path, rng, kinds=k) for k in (["prismatic", "revolute", "continuous"], None, None)]
+        if source == "random"
+        else [tk.load_chain(source) if source in ("spatial_3r", "planar_2r") else _robot(source)]
+    )
+    for chain in chains:
+        model, data = _pinocchio_pair(chain)
+        arrays = chain_model(model)
+        assert arrays is not None
+        n = chain.n_joints
+        for _ in range(20):
+            q, v, a = rng.uniform(-2, 2, n), rng.normal(size=n), rng.normal(size=n)
+            tau = np.zeros(n)
+            rnea(*arrays, q, v, a, True, tau, np.empty((n, 12, 3)))
+            reference = pin.rnea(model, data, chain.to_pinocchio(q), v, a)
+            assert np.abs(tau - reference).max() <= 1e-12 * (1 + np.abs(reference).max())
+            torque = rng.normal(size=n) * 10
+            out = np.zeros(n)
+            assert forward_dynamics(*arrays, q, v, torque, out)
+            reference = pin.aba(model, data, chain.to_pinocchio(q), v, torque)
+            assert np.abs(out - reference).max() <= 1e-10 * (1 + np.abs(reference).max())
+
+
+def test_a_model_the_compiled_dynamics_does_not_cover_is_left_to_pinocchio(tmp_path):
+    """A model with rotor inertia (armature) or a joint that is not the child of the one before:
+    chain_model says None, and the controller's hold compensation is Pinocchio's."""
+    chain = tk.load_chain("spatial_3r")
+    model = chain.model.copy()
+    model.armature = np.full(model.nv, 0.1)
+    assert chain_model(model) is None
+    assert chain_model(chain.model) is not None
+
+
+def test_a_sum_of_finite_joint_values_that_overflows_is_still_accepted():
+    """check_q's quick finiteness test sums the values: a sum that overflows takes the long way."""
+    chain = tk.load_chain("spatial_3r")
+    q = np.array([1.5e308, 1.5e308, 0.0])
+    assert math.isinf(sum(q.tolist()))
+    np.testing.assert_array_equal(chain.check_q(q), q)
