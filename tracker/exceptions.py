@@ -149,3 +149,12 @@ class TrajectoryTrimmedWarning(UserWarning):
     """The smoothed (and timed) curve ends before the run does: past that point the run folds back
     along the path (ds/dλ changes sign: the edge of the reach, a fold), where no finite joint rate
     moves P at a finite path speed. The message says where the curve ends and why."""
+
+
+class OrientationNotOnPathError(TrackerError):
+    """The tracked frame's orientation is farther from the pose path's than the tolerance: ``angle``
+    [rad] is the geodesic angle between them."""
+
+    def __init__(self, message: str, angle: float):
+        super().__init__(message)
+        self.angle = angle

@@ -189,7 +189,7 @@ def default_tip(model: pin.Model, last_joint: int) -> str:
     return model.frames[best].name
 
 
-def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Chain:
+def load_chain(source, joints=None, frame=None, locked=None, offset=None, *, pose: bool = False) -> Chain:
     """Load a tracked chain.
 
     Parameters
@@ -209,7 +209,12 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
         P is this point of ``frame`` [m, in the frame's axes] instead of its origin (a tool
         tip, or the end of a link that has no frame there); it becomes a frame named
         ``"<frame>_offset"``.
+    pose : bool
+        A chain of 6 joints moving the frame's pose (:func:`tracker.pose.load_pose_chain`): the
+        joints' count is 6, and a joint that turns the frame about its origin is kept.
     """
+    counts = (6,) if pose else (2, 3)
+    wanted = "6 (a pose: position and orientation)" if pose else "3 of them (spatial) or 2 (planar)"
     if not isinstance(source, (str, os.PathLike)):
         raise ChainLoadError(
             f"source must be a URDF file name or an example-robot-data robot name (text), "
@@ -240,10 +245,9 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
     mimics = _urdf_mimics(urdf)
     movable = [j for j in _movable_joint_names(full) if j not in mimics]
     if joints is None:
-        if len(movable) not in (2, 3):
+        if len(movable) not in counts:
             raise JointSelectionError(
-                f"{name} has {len(movable)} movable joints; pass joints=[...] with 3 of them (spatial) "
-                f"or 2 (planar): {movable}"
+                f"{name} has {len(movable)} movable joints; pass joints=[...] with {wanted}: {movable}"
             )
         joints = movable
     if isinstance(joints, (str, bytes)) or not hasattr(joints, "__iter__"):
@@ -254,10 +258,13 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
     bad = [j for j in joints if not isinstance(j, str)]
     if bad:
         raise JointSelectionError(f"joints must be joint names (text), got {bad!r:.80}; movable joints: {movable}")
-    if len(joints) not in (2, 3):
-        raise JointSelectionError(
-            f"a non-redundant regional chain has 3 joints (spatial) or 2 (planar); got {len(joints)}: {joints!r:.200}"
+    if len(joints) not in counts:
+        what = (
+            "a non-redundant pose chain has 6 joints"
+            if pose
+            else "a non-redundant regional chain has 3 joints (spatial) or 2 (planar)"
         )
+        raise JointSelectionError(f"{what}; got {len(joints)}: {joints!r:.200}")
     if len(set(joints)) != len(joints):
         raise JointSelectionError(f"joints must be distinct, got {joints}")
     for j in joints:
@@ -384,7 +391,8 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
                 lo, hi = -np.inf, np.inf
         chain_joints.append(Joint(model.names[i], kind, axis / np.linalg.norm(axis), lo, hi))
     chain = Chain(model, frame, chain_joints, name, urdf, full, reference, package_dirs, frame_id=frame_id)
-    _check_every_joint_moves_p(chain)
+    if not pose:  # a wrist joint turns the frame about its origin: it moves the pose, not P
+        _check_every_joint_moves_p(chain)
     return chain
 
 

@@ -1,0 +1,28 @@
+"""Full-pose tracking: six joints move a frame along a path in position and orientation.
+
+The layers are those of the point case, one level up: :mod:`.so3` (rotation series),
+:mod:`.orientation` (pose paths and their orientation laws), :mod:`.chain` (six-joint chains and
+their pose jets, compiled in :mod:`._kernels`), :mod:`.ratios` (the 6×6 coordination equations)
+and :mod:`.track` (marching with the promise in position and angle).
+"""
+
+from .chain import PoseChain, load_pose_chain
+from .orientation import (
+    ConstantOrientation,
+    FrenetOrientation,
+    KeyOrientations,
+    OrientationLaw,
+    PosePath,
+    poses_from_csv,
+)
+
+__all__ = [
+    "ConstantOrientation",
+    "FrenetOrientation",
+    "KeyOrientations",
+    "OrientationLaw",
+    "PoseChain",
+    "PosePath",
+    "load_pose_chain",
+    "poses_from_csv",
+]
