@@ -65,8 +65,10 @@ def helix_pose_path(pchain, q0, rng, curvature=2.0, torsion=1.0, law="frenet"):
     keys = [rotation]
     for _ in range(3):
         keys.append(keys[-1] @ pin.exp3(rng.normal(size=3) * 0.4))
-    path = tk.Helix.from_frenet(point, t, n, curvature, torsion)
-    return PosePath(path, KeyOrientations([-0.3, 0.0, 0.25, 0.6], [keys[1], keys[0], keys[2], keys[3]]))
+    knots = [-0.3, 0.1, 0.35, 0.6]  # s = 0 inside a piece: the spline is analytic there
+    at_zero = KeyOrientations(knots, keys).series(helix, 0.0, 0)[..., 0]
+    left = rotation @ at_zero.T  # the spline is left-invariant: L R_d(s) passes through R(q0) at s = 0
+    return PosePath(helix, KeyOrientations(knots, [left @ k for k in keys]))
 
 
 def pose_errors(pchain, pose_path, ratios, lambdas):

@@ -13,8 +13,11 @@ from .orientation import (
     KeyOrientations,
     OrientationLaw,
     PosePath,
+    TurningOrientation,
     poses_from_csv,
 )
+from .ratios import PoseSpeedRatios, pose_speed_ratios
+from .track import PoseTracker, PoseTrackResult, track_pose
 
 __all__ = [
     "ConstantOrientation",
@@ -23,6 +26,12 @@ __all__ = [
     "OrientationLaw",
     "PoseChain",
     "PosePath",
+    "PoseSpeedRatios",
+    "PoseTrackResult",
+    "PoseTracker",
+    "TurningOrientation",
     "load_pose_chain",
+    "pose_speed_ratios",
     "poses_from_csv",
+    "track_pose",
 ]

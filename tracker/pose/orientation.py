@@ -6,6 +6,8 @@ The laws (each gives the normalized rotation series (3, 3, K+1) of R_d(s + h) in
 
 * :class:`ConstantOrientation` — R_d(s) = R_0 (by default the start pose's, filled in by
   :func:`tracker.pose.track_pose`);
+* :class:`TurningOrientation` — a uniform turn, R_d(s) = Exp((s − s_0) ω) R_0 with a fixed world
+  angular rate ω [rad/m] (a tool turning along a line);
 * :class:`FrenetOrientation` — the path's Frenet frame with a fixed offset rotation,
   R_d(s) = [T N B](s) R_off, so a tool keeps its attitude to the seam. With T(s + h) =
   Σ_k R^{(k+1)}(s) h^k/k!, the series follow by series arithmetic (:mod:`tracker.jets`):
@@ -94,6 +96,28 @@ class ConstantOrientation(OrientationLaw):
                 "ConstantOrientation(rotation) a 3×3 rotation"
             )
         return so3.constant(self.rotation0, order + 1)
+
+
+class TurningOrientation(OrientationLaw):
+    """R_d(s) = Exp((s − ``s0``) ``rate``) ``rotation``: a turn at the fixed world angular rate
+    ``rate`` (3,) [rad/m] about a fixed axis, through ``rotation`` at ``s0``."""
+
+    def __init__(self, rotation, rate, s0: float = 0.0):
+        self.rotation0 = check_rotation(rotation)
+        try:
+            self.rate = np.array(rate, dtype=float).reshape(3)
+        except (TypeError, ValueError) as e:
+            raise InvalidPathError(f"rate must be 3 numbers [rad/m], got {rate!r:.80}") from e
+        if not np.all(np.isfinite(self.rate)):
+            raise InvalidPathError(f"rate must be finite [rad/m], got {self.rate.tolist()}")
+        self.s0 = check_s(s0, "s0")
+
+    def series(self, path: Path, s: float, order: int) -> np.ndarray:
+        v = np.zeros((3, order + 1))
+        v[:, 0] = (s - self.s0) * self.rate
+        if order >= 1:
+            v[:, 1] = self.rate
+        return np.einsum("ijk,jl->ilk", so3.exp_series(v), self.rotation0)
 
 
 class FrenetOrientation(OrientationLaw):
