@@ -7,6 +7,7 @@ import io
 import re
 import shlex
 
+import numpy as np
 import pytest
 from problems import PAPER_Q0, PAPER_RATIOS, ROOT
 
@@ -43,7 +44,7 @@ SNIPPETS = _blocks(README, "python")
 
 
 def test_readme_has_the_snippets_this_test_knows():
-    assert len(SNIPPETS) == 4
+    assert len(SNIPPETS) == 5
 
 
 def test_controller_snippet_prints_what_its_comment_says(monkeypatch, tmp_path):
@@ -82,6 +83,24 @@ def test_whole_paths_and_timing_snippet(monkeypatch, tmp_path):
     if "unreachable" in summary:  # the README explains this stop: check its number
         arc = float(re.search(r"arc length ([0-9.]+) m", summary).group(1))
         assert "about 0.53 m" in README and abs(arc - 0.53) < 0.01
+
+
+def test_pose_snippet_prints_what_its_comment_says_and_keeps_both_limits(monkeypatch, tmp_path):
+    """The six-joint example tracks the seam to its end; what it prints is its comment, and its
+    poses are within both limits by Pinocchio's placement (closest points by the helix's search)."""
+    import pinocchio as pin
+
+    monkeypatch.chdir(tmp_path)
+    code = next(s for s in SNIPPETS if "track_pose" in s)
+    names: dict = {}
+    printed = _run(code, names).strip()
+    assert printed == code.strip().splitlines()[-1].split("# ")[-1].strip() == "end of path True True"
+    arm, seam, run = names["arm"], names["seam"], names["run"]
+    for q in run.q:
+        placement = arm.pinocchio_placement(q)
+        near = seam.closest(placement.translation)
+        assert near.distance <= 1e-6
+        assert np.linalg.norm(pin.log3(seam.rotation(near.s).T @ placement.rotation)) <= 1e-5
 
 
 def test_workspace_snippet(monkeypatch, tmp_path):

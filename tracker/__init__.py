@@ -15,6 +15,7 @@ from .exceptions import (
     JointSelectionError,
     LeadingJointDwellError,
     MeasurementError,
+    OrientationNotOnPathError,
     OutputFileError,
     PathNotTrackableError,
     PointNotOnPathError,
@@ -29,6 +30,20 @@ from .exceptions import (
 )
 from .loading import load_chain
 from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
+from .pose import (
+    ConstantOrientation,
+    FrenetOrientation,
+    KeyOrientations,
+    PoseChain,
+    PosePath,
+    PoseSpeedRatios,
+    PoseTrackResult,
+    TurningOrientation,
+    load_pose_chain,
+    pose_speed_ratios,
+    poses_from_csv,
+    track_pose,
+)
 from .result import TrackResult
 from .track import Tracker, track
 
@@ -37,7 +52,9 @@ __all__ = [
     "ChainLoadError",
     "Circle",
     "ClosestPoint",
+    "ConstantOrientation",
     "FrameNotFoundError",
+    "FrenetOrientation",
     "FrenetPath",
     "Helix",
     "InvalidConfigurationError",
@@ -49,14 +66,20 @@ __all__ = [
     "Joint",
     "JointLimitError",
     "JointSelectionError",
+    "KeyOrientations",
     "LeadingJointDwellError",
     "Line",
     "MeasurementError",
+    "OrientationNotOnPathError",
     "OutputFileError",
     "ParametricPath",
     "Path",
     "PathNotTrackableError",
     "PointNotOnPathError",
+    "PoseChain",
+    "PosePath",
+    "PoseSpeedRatios",
+    "PoseTrackResult",
     "RunFileError",
     "SpeedLawError",
     "SpeedRatios",
@@ -67,10 +90,15 @@ __all__ = [
     "TrajectoryError",
     "TrajectoryOffPathError",
     "TrajectoryTrimmedWarning",
+    "TurningOrientation",
     "UncheckedRunError",
     "ViewerError",
     "load_chain",
+    "load_pose_chain",
+    "pose_speed_ratios",
+    "poses_from_csv",
     "speed_ratios",
     "track",
+    "track_pose",
 ]
 __version__ = "0.1.0"
