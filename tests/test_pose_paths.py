@@ -174,3 +174,22 @@ def test_bad_laws_are_refused_with_what_is_valid():
         PosePath(tk.Line([0, 0, 0], [1, 0, 0])).rotation(0.0)
     with pytest.raises(TrackerError, match="not a law"):
         PosePath(tk.Line([0, 0, 0], [1, 0, 0]), "sideways")
+
+
+def test_exp_series_is_pinocchios_exp3_along_a_curve():
+    """The series of Exp(v(h)) (a turning axis, |v| up to ~5 rad, and v(0) = 0) equals the Taylor
+    coefficients of a degree-14 fit of pin.exp3(v(h)) on h ∈ [-0.1, 0.1] (orders 0-4); about a
+    fixed axis the sin/cos route gives the same series."""
+    rng = np.random.default_rng(3)
+    for size in (0.0, 1.0, 5.0):
+        v = rng.normal(size=(3, 6))
+        v[:, 0] *= size / max(np.linalg.norm(v[:, 0]), 1e-300) if size else 0.0
+        series = so3.exp_series(v)
+        hs = np.linspace(-0.1, 0.1, 31)
+        values = np.array([pin.exp3(v @ h ** np.arange(6)).ravel() for h in hs])
+        fit = np.polynomial.polynomial.polyfit(hs, values, 14)
+        for k in range(5):
+            assert np.abs(series[..., k].ravel() - fit[k]).max() < 1e-7 * 10**k, (size, k)
+    axis = np.array([0.6, 0.0, 0.8])
+    angle = rng.normal(size=7)
+    assert np.abs(so3.exp_axis_series(axis, angle) - so3.exp_series(axis[:, None] * angle)).max() < 1e-14

@@ -13,8 +13,11 @@ This module owns the few operations pose paths and the pose solve need:
              a(x) = \\sum_{k\\ge 0} \\frac{(-x)^k}{(2k+1)!},\\quad b(x) = \\sum_{k\\ge 0} \\frac{(-x)^k}{(2k+2)!}
 
   (a = sin θ/θ, b = (1 − cos θ)/θ², θ = |v|; [v]×² = v vᵀ − x I). The series a∘x, b∘x are
-  summed by Horner's scheme on the series x(h) itself (:data:`TERMS` terms: for θ ≤ 2π the
-  neglected terms are below 1e-40);
+  summed by Horner's scheme on the series x(h) itself, with as many terms N as make the first
+  neglected one, max(x_0, 1)^N/(2N)!, below 1e-22 (at most :data:`TERMS`: θ ≤ 2π);
+* about a fixed axis u, Exp(α(h) u) = I + sin α [u]× + (1 − cos α)[u]×², with the series of
+  sin α and cos α by their recurrences (:func:`tracker.jets.sincos`): the correction's
+  Exp(e^{-σ/ℓ} θ_0), O(K²);
 * the angular rate ω = vee(R′ Rᵀ) (world frame) and the geodesic angle |log(Aᵀ B)|.
 """
 
@@ -72,12 +75,21 @@ def _horner(coefficients: np.ndarray, x: np.ndarray) -> np.ndarray:
     return out
 
 
+def _terms(x0: float) -> int:
+    big = max(abs(x0), 1.0)
+    for n in range(6, TERMS):
+        if big**n / factorial(2 * n) < 1e-22:
+            return n
+    return TERMS
+
+
 def exp_series(v: np.ndarray) -> np.ndarray:
     """Exp of a vector series v (3, K+1): the rotation series (3, 3, K+1) (module docstring)."""
     v = np.asarray(v, dtype=float)
     size = v.shape[-1]
     x = sum(jets.mul(v[i], v[i]) for i in range(3))
-    a, b = _horner(_A, x), _horner(_B, x)
+    n = _terms(float(x[0]))
+    a, b = _horner(_A[:n], x), _horner(_B[:n], x)
     out = np.zeros((3, 3, size))
     for i in range(3):
         out[i, i, 0] += 1.0
@@ -87,6 +99,18 @@ def exp_series(v: np.ndarray) -> np.ndarray:
     k = np.zeros((3, 3, size))
     k[0, 1], k[0, 2], k[1, 0], k[1, 2], k[2, 0], k[2, 1] = -v[2], v[1], v[2], -v[0], -v[1], v[0]
     return out + jets.mul(a, k)
+
+
+def exp_axis_series(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Exp(α(h) u) (3, 3, K+1) for a unit ``axis`` u (3,) and an angle series α (K+1,) (module
+    docstring)."""
+    k = skew(np.asarray(axis, dtype=float))
+    sin, cos = jets.sincos(np.asarray(angle, dtype=float))
+    one_minus_cos = -cos
+    one_minus_cos[0] += 1.0
+    return (
+        np.eye(3)[..., None] * (np.arange(sin.shape[-1]) == 0) + k[..., None] * sin + (k @ k)[..., None] * one_minus_cos
+    )
 
 
 def derivatives_from_series(series: np.ndarray) -> np.ndarray:

@@ -201,8 +201,12 @@ class PoseTracker:
         decay = self._decay_length(near.distance, angle)
         taylor = corrective_coefficients(derivatives, offset, decay, float(self.direction))
         theta = _log3(desired[..., 0].T @ rotation)
-        v = theta[:, None] * (-1.0 / decay) ** np.arange(size) / factorials(size)
-        rot = so3.matmul(desired, so3.exp_series(v))
+        size_theta = float(np.linalg.norm(theta))
+        if size_theta > 0.0:
+            alpha = size_theta * (-1.0 / decay) ** np.arange(size) / factorials(size)  # |θ_0| e^{-σ/ℓ}
+            rot = so3.matmul(desired, so3.exp_axis_series(theta / size_theta, alpha))
+        else:
+            rot = desired
         return taylor, np.ascontiguousarray(np.moveaxis(rot, -1, 0))
 
     def _budget(self, limit: float, error: float, distance: float, angle: float) -> float:
