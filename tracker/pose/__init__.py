@@ -1,0 +1,37 @@
+"""Full-pose tracking: six joints move a frame along a path in position and orientation.
+
+The layers are those of the point case, one level up: :mod:`.so3` (rotation series),
+:mod:`.orientation` (pose paths and their orientation laws), :mod:`.chain` (six-joint chains and
+their pose jets, compiled in :mod:`._kernels`), :mod:`.ratios` (the 6×6 coordination equations)
+and :mod:`.track` (marching with the promise in position and angle).
+"""
+
+from .chain import PoseChain, load_pose_chain
+from .orientation import (
+    ConstantOrientation,
+    FrenetOrientation,
+    KeyOrientations,
+    OrientationLaw,
+    PosePath,
+    TurningOrientation,
+    poses_from_csv,
+)
+from .ratios import PoseSpeedRatios, pose_speed_ratios
+from .track import PoseTracker, PoseTrackResult, track_pose
+
+__all__ = [
+    "ConstantOrientation",
+    "FrenetOrientation",
+    "KeyOrientations",
+    "OrientationLaw",
+    "PoseChain",
+    "PosePath",
+    "PoseSpeedRatios",
+    "PoseTrackResult",
+    "PoseTracker",
+    "TurningOrientation",
+    "load_pose_chain",
+    "pose_speed_ratios",
+    "poses_from_csv",
+    "track_pose",
+]
