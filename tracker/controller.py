@@ -532,16 +532,19 @@ class Controller:
         then (and their velocities ``qd_measured``, when given); ``dt`` [s] is the cycle's period.
         The six parts are in the module docstring; the result says what it keeps of the path."""
         chain, path = self.chain, self.path
-        q_m = _measured_vector(chain, q_measured, "q_measured").copy()
-        t, dt = check_finite(t, "t", "s"), check_positive(dt, "dt", "s")
-        if dt > MAX_DT:
-            raise InvalidParameterError(f"dt must be at most {MAX_DT:g} s (a control cycle), got {dt!r}", "dt", dt)
-        v_max = self.velocity_limits
+        q_m = _measured_vector(chain, q_measured, "q_measured")
+        if not (type(t) is float and math.isfinite(t)):
+            t = check_finite(t, "t", "s")
+        if not (type(dt) is float and 0.0 < dt <= MAX_DT):
+            dt = check_positive(dt, "dt", "s")
+            if dt > MAX_DT:
+                raise InvalidParameterError(f"dt must be at most {MAX_DT:g} s (a control cycle), got {dt!r}", "dt", dt)
         qd_m = None if qd_measured is None else _measured_vector(chain, qd_measured, "qd_measured")
-        if self._compiled is not None:
+        if self._compiled is not None:  # the usual cycle, compiled (it reads q_m, never writes it)
             command = self._compiled_cycle(q_m, qd_m, t, dt)
             if command is not None:
                 return command
+        q_m, v_max = q_m.copy(), self.velocity_limits
         elapsed = dt if self._t is None or not t > self._t else t - self._t
         q_raw = q_m
         q_m, qd_m, rejected = self._measure(q_m, qd_m, elapsed)
@@ -714,10 +717,16 @@ class Controller:
             return None
         _, s_c, lag, near_s, distance, lam, lagging, bounded, saturated, _, landed, _, _, lead, _, condition, \
             hold_ok = out[: K.HEADER].tolist()  # fmt: skip
-        q_d, qd_d, qdd_d, qd_r, qdd_r, q_r, feedback, _, _, _, start, q_h, qd_h, qdd_h = out[
-            K.HEADER : K.HEADER + K.BLOCKS * n
-        ].reshape(K.BLOCKS, n)
+        at = K.HEADER
+        q_d, qd_d, qdd_d = out[at : at + n], out[at + n : at + 2 * n], out[at + 2 * n : at + 3 * n]
+        qd_r, qdd_r = (
+            out[at + K.B_QD_R * n : at + (K.B_QD_R + 1) * n],
+            out[at + K.B_QDD_R * n : at + (K.B_QDD_R + 1) * n],
+        )
         if hold_ok and self._dynamics is not None:  # by Pinocchio: a model the compiled dynamics does not cover
+            q_r, feedback, q_h, qd_h, qdd_h = out[at : at + K.BLOCKS * n].reshape(K.BLOCKS, n)[
+                [K.B_Q_R, K.B_FEEDBACK, K.B_Q_H, K.B_QD_H, K.B_QDD_H]
+            ]
             pin, model, data = self._dynamics.pin, self._dynamics.model, self._dynamics.data
             if not direct:
                 q_h, q_r = self.chain.to_pinocchio(q_h), self.chain.to_pinocchio(q_r)
@@ -742,8 +751,8 @@ class Controller:
                 )
             elif saturated:
                 reason = (reason + "; " if reason else "") + "the velocity was held to the velocity limits"
-        base = K.HEADER + K.BLOCKS * n
-        rates = out[base + 3 :]
+        base = at + K.BLOCKS * n
+        rates, start = out[base + 3 :], out[at + K.B_START * n : at + (K.B_START + 1) * n]
         names = self.chain.joint_names
         near = unchecked(ClosestPoint, s=near_s, point=out[base : base + 3], distance=distance)
         ratios = unchecked(
