@@ -125,3 +125,24 @@ def test_simulate_script_prints_both_peers_and_their_figures(tmp_path):
     rows = [line for line in out.splitlines() if line.startswith("3R regular")]
     assert len(rows) == 2 and "met" in rows[0] and "pink" in rows[1]
     assert figure.stat().st_size > 10_000
+
+
+def test_the_robot_brakes_into_a_joint_limit_instead_of_hitting_it(tmp_path):
+    """The 3R with joint1 limited to 0.75 rad and a circle that needs it past the limit, at 1 m/s:
+    the commands slow the joint as it nears the limit (√(2 a m), the braking envelope), so the
+    simulated joint stops within 0.3 mrad of it (an abrupt stop let it pass by 1.2 mrad) and the
+    path is kept on the way."""
+    chain = paper_chain()
+    with open(chain.urdf_path) as f:
+        urdf = f.read().replace('lower="-3.14159" upper="3.14159"', 'lower="-1" upper="0.75"', 1)
+    (tmp_path / "limited.urdf").write_text(urdf)
+    limited = tk.load_chain(tmp_path / "limited.urdf")
+    q0 = np.array([0.6, 0.2, 1.2])
+    p0 = limited.position(q0)
+    circle = tk.Circle(np.array([0.0, 0.0, p0[2]]), float(np.hypot(p0[0], p0[1])), start=[*p0[:2].tolist(), 0.0])
+    controller = Controller(limited, circle, 3, 1e-3, RampedSpeed(1.0, 0.1))
+    run = Simulation(limited, 1e-3).run(controller, circle, q0, 1.0, velocity=True)
+    assert run.message == ""
+    assert run.q[:, 0].max() <= 0.75 + 3e-4
+    assert run.q[-1, 0] == pytest.approx(0.75, abs=1e-3)  # it got there
+    assert run.max_error < 1e-3

@@ -42,6 +42,7 @@ MAX_REJECTED = 5  # rejections in a row after which a measurement is taken as re
 MAX_DT = 1e3  # [s] the longest cycle a command is made for
 MAX_SPLITS = 8  # halvings of a step that misses R(s_c) by more than STEP_TOLERANCE
 BANDWIDTH_SHARE = 0.3  # ω dt of the default feedback bandwidth (ω = 300 rad/s at 1 kHz)
+BRAKING_TIME = 0.1  # [s] without acceleration limits, a joint is slowed as if v_max took this to stop
 
 # codes: DONE, or why the general route makes the cycle
 (DONE, FIRST, OUTSIDE, GLITCH, LOST, AT_END, NO_STEP, NOT_REGULAR, NEAR_SINGULAR, MISSED, HELD_BACK, AT_LIMIT, RATES,
@@ -130,15 +131,22 @@ def invert(series, target):
 
 
 @njit
-def safe_speed(v_max, a_max, has_accel, first, second):
+def safe_speed(v_max, a_max, has_accel, first, second, q, lower, upper):
     """ṡ_max [m/s]: the fastest progress whose joint rates q' ṡ (and q'' ṡ², with acceleration
-    limits) keep SPEED_MARGIN of the limits; 0 where that is not a number."""
+    limits) keep SPEED_MARGIN of the limits, and that can still brake before a joint limit: a joint
+    at q moving toward its limit (the sign of q'), m from it, moves at most √(2 a m), with a the
+    acceleration limit (SPEED_MARGIN of it) or, without one, v_max / BRAKING_TIME. 0 where that is
+    not a number."""
     speed = math.inf
     for j in range(first.shape[0]):
         if math.isnan(first[j]) or (has_accel and math.isnan(second[j])):
             return 0.0
         if first[j] != 0.0:
             speed = min(speed, SPEED_MARGIN * v_max[j] / abs(first[j]))
+            margin = upper[j] - q[j] if first[j] > 0.0 else q[j] - lower[j]
+            if math.isfinite(margin):
+                braking = SPEED_MARGIN * a_max[j] if has_accel else v_max[j] / BRAKING_TIME
+                speed = min(speed, math.sqrt(2.0 * braking * max(margin, 0.0)) / abs(first[j]))
         if has_accel and second[j] != 0.0:
             speed = min(speed, math.sqrt(SPEED_MARGIN * a_max[j] / abs(second[j])))
     return speed
@@ -375,7 +383,7 @@ def cycle(tensor, prismatic, joints, form, cfg, model, state, q_raw, qd_raw, has
     if not regular_rates(tensor, prismatic, q_r, jac, travel, first, second):
         out[H_CODE] = RATES
         return out
-    sd_max = safe_speed(v_max, a_max, has_accel, first, second)
+    sd_max = safe_speed(v_max, a_max, has_accel, first, second, q_r, lower, upper)
     if lagging:
         toward = d * (goal - s_c)
         sd_travel, sdd_travel = math.copysign(min(sd_max, abs(toward) / dt), toward), 0.0

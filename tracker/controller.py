@@ -16,7 +16,9 @@ torque over the cycle [t, t + dt], here (:mod:`tracker.simulation`)
 2. **the progress** — the controller's own arc length s_c(t). It is the speed law's s(t) while
    the joints can follow it, and otherwise moves toward s(t) at the fastest safe rate
    ṡ_max = SPEED_MARGIN · min_i v_i / |q'_i| (q' = dq/ds at the reference pose; with
-   acceleration limits also √(SPEED_MARGIN · a_i / |q''_i|)), reporting the lag s(t) − s_c(t)
+   acceleration limits also √(SPEED_MARGIN · a_i / |q''_i|)), and slow enough that a joint
+   heading for its limit, m_i from it, can still brake: |q'_i| ṡ ≤ √(2 a_i m_i) (a_i the
+   acceleration limit, or v_i / BRAKING_TIME without one); it reports the lag s(t) − s_c(t)
    (status ``lagging``). Past an end of the path, or where a joint would pass its limit, it
    stops (status ``holding``);
 3. **the reference pose** q_r, with P(q_r) = R(s_c): the speed-ratio step from the measured pose
@@ -565,7 +567,7 @@ class Controller:
         d = self.direction
         if self._progress is None:  # the first cycle: the safe speed at the measured pose
             travel_m = path.derivatives(near.s, 2) * np.array([1.0, d, 1.0])[:, None]
-            self._sd_max = self._safe_speed(*self._path_rates(q_m, travel_m)[:2])
+            self._sd_max = self._safe_speed(q_m, *self._path_rates(q_m, travel_m)[:2])
         previous = near.s  # the progress is counted from where the robot is, never ahead of it
         reach = self._sd_max * elapsed
         if self._limit_s is not None and d * (goal - self._limit_s) > 0:  # a joint limit found ahead
@@ -599,7 +601,7 @@ class Controller:
         # part 4: the path's rates at q_r, in arc length along the direction of travel
         travel = path.derivatives(s_c, 2) * np.array([1.0, d, 1.0])[:, None]
         first, second, rates, null = self._path_rates(q_r, travel)
-        sd_max = self._safe_speed(first, second)
+        sd_max = self._safe_speed(q_r, first, second)
         self._sd_max = sd_max
         if held or lagging:
             toward = d * (goal - s_c)  # the direction of the remaining progress, along travel
@@ -891,12 +893,15 @@ class Controller:
         _, sv, vt = np.linalg.svd(jac * chain.joint_scale)
         return first, second, rates, vt[sv <= RATE_RTOL * sv[0]].T
 
-    def _safe_speed(self, first: np.ndarray, second: np.ndarray) -> float:
+    def _safe_speed(self, q: np.ndarray, first: np.ndarray, second: np.ndarray) -> float:
         """ṡ_max [m/s]: the fastest progress whose joint rates keep SPEED_MARGIN of the limits
         (:func:`tracker._controller_kernel.safe_speed`)."""
         accel = self.acceleration_limits
         limits = first if accel is None else accel  # (not read without acceleration limits)
-        return kernel.safe_speed(self.velocity_limits, limits, accel is not None, first, second)
+        chain = self.chain
+        return kernel.safe_speed(
+            self.velocity_limits, limits, accel is not None, first, second, q, chain.lower_limits, chain.upper_limits
+        )
 
     def regular_rates(
         self, q: np.ndarray, jac: np.ndarray, travel: np.ndarray, sd: float, sdd: float, truncate: bool = False
