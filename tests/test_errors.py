@@ -460,3 +460,24 @@ def test_joint_values_that_look_like_degrees_say_so():
     with pytest.raises(tk.JointLimitError) as caught:
         chain.check_q([4.0, 1.0, 1.0], within_limits=True)
     assert "degrees" not in str(caught.value)
+
+
+def test_every_error_lives_in_exceptions_and_is_exported():
+    """One vocabulary: each TrackerError subclass defined anywhere in tracker is defined in
+    tracker.exceptions and exported by the package (SimulationError and TimingInfeasibleError
+    once lived beside their modules, unexported)."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    found = {}
+    for info in pkgutil.walk_packages(tk.__path__, "tracker."):
+        if info.name.endswith(("__main__", "_loopback_server")):
+            continue
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            if inspect.isclass(obj) and issubclass(obj, (tk.TrackerError, Warning)) and obj.__module__ == info.name:
+                found[name] = info.name
+    assert found, "no error classes found"
+    assert {name: where for name, where in found.items() if where != "tracker.exceptions"} == {}
+    assert {name for name in found if not hasattr(tk, name) and name != "TrackerWarning"} == set()

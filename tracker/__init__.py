@@ -1,6 +1,7 @@
 """tracker: geometric path tracking with non-redundant manipulators by speed-ratio control."""
 
 from .chain import Chain, Joint
+from .controller import Command, CommandStatus, Controller, RampedSpeed, SpeedLaw
 from .coordination import SpeedRatios, speed_ratios
 from .exceptions import (
     ChainLoadError,
@@ -20,7 +21,9 @@ from .exceptions import (
     PathNotTrackableError,
     PointNotOnPathError,
     RunFileError,
+    SimulationError,
     SpeedLawError,
+    TimingInfeasibleError,
     TrackerError,
     TrajectoryError,
     TrajectoryOffPathError,
@@ -45,14 +48,17 @@ from .pose import (
     track_pose,
 )
 from .result import TrackResult
-from .track import Tracker, track
+from .track import Step, Stop, Tracker, track
 
 __all__ = [
     "Chain",
     "ChainLoadError",
     "Circle",
     "ClosestPoint",
+    "Command",
+    "CommandStatus",
     "ConstantOrientation",
+    "Controller",
     "FrameNotFoundError",
     "FrenetOrientation",
     "FrenetPath",
@@ -80,10 +86,16 @@ __all__ = [
     "PosePath",
     "PoseSpeedRatios",
     "PoseTrackResult",
+    "RampedSpeed",
     "RunFileError",
+    "SimulationError",
+    "SpeedLaw",
     "SpeedLawError",
     "SpeedRatios",
     "SplinePath",
+    "Step",
+    "Stop",
+    "TimingInfeasibleError",
     "TrackResult",
     "Tracker",
     "TrackerError",

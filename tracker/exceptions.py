@@ -158,3 +158,11 @@ class OrientationNotOnPathError(TrackerError):
     def __init__(self, message: str, angle: float):
         super().__init__(message)
         self.angle = angle
+
+
+class SimulationError(TrackerError):
+    """The simulated robot cannot be built from the chain's URDF (what MuJoCo said, and why)."""
+
+
+class TimingInfeasibleError(TrackerError):
+    """No speed law moves along the path within the limits (e.g. a torque limit below gravity's)."""

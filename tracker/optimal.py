@@ -41,7 +41,7 @@ import pinocchio as pin
 from .chain import Chain
 from .checks import check_finite
 from .controller import SpeedLaw
-from .exceptions import InvalidParameterError, TrackerError
+from .exceptions import InvalidParameterError, TimingInfeasibleError
 from .trajectory import SmoothTrajectory
 
 DEFAULT_GRID = 400  # grid points along the path
@@ -61,10 +61,6 @@ def _toppra():
     except ImportError as e:  # pragma: no cover - depends on the installation
         raise ImportError("toppra not found, try `pip install tracker[sim]`") from e
     return toppra
-
-
-class TimingInfeasibleError(TrackerError):
-    """No speed law moves along the path within the limits (e.g. a torque limit below gravity's)."""
 
 
 class OptimalSpeed(SpeedLaw):

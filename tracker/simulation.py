@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from .chain import Chain
-from .exceptions import InvalidParameterError, TrackerError
+from .exceptions import InvalidParameterError, SimulationError, TrackerError
 from .paths import Path
 
 DEFAULT_KP = 400.0  # [N m/rad] joint stiffness of the PD
@@ -61,10 +61,6 @@ def _pink():
     except ImportError as e:  # pragma: no cover - depends on the installation
         raise ImportError("pink not found, try `pip install tracker[sim]` (pin-pink and daqp)") from e
     return pink
-
-
-class SimulationError(TrackerError):
-    """The simulated robot cannot be built from the chain's URDF (what MuJoCo said, and why)."""
 
 
 def mujoco_urdf(urdf_path: str) -> str:
