@@ -1,7 +1,7 @@
 """tracker: geometric path tracking with non-redundant manipulators by speed-ratio control."""
 
 from .chain import Chain, Joint
-from .controller import Command, CommandStatus, Controller, RampedSpeed, SpeedLaw
+from .controller import Command, CommandStatus, Controller
 from .coordination import SpeedRatios, speed_ratios
 from .exceptions import (
     ChainLoadError,
@@ -48,6 +48,7 @@ from .pose import (
     track_pose,
 )
 from .result import TrackResult
+from .speed import RampedSpeed, SpeedLaw
 from .track import Step, Stop, Tracker, track
 
 __all__ = [

@@ -40,8 +40,8 @@ import pinocchio as pin
 
 from .chain import Chain
 from .checks import check_finite
-from .controller import SpeedLaw
 from .exceptions import InvalidParameterError, TimingInfeasibleError
+from .speed import SpeedLaw
 from .trajectory import SmoothTrajectory
 
 DEFAULT_GRID = 400  # grid points along the path

@@ -32,6 +32,7 @@ import pinocchio as pin
 from .chain import Chain
 from .exceptions import InvalidParameterError, SimulationError, TrackerError
 from .paths import Path
+from .speed import as_speed_law
 
 DEFAULT_KP = 400.0  # [N m/rad] joint stiffness of the PD
 DEFAULT_KD = 40.0  # [N m s/rad] joint damping of the PD
@@ -149,7 +150,6 @@ class PinkPolicy:
     def __init__(
         self, chain: Chain, path: Path, speed_law, gain: float = 1.0, solver: str = "daqp", damping: float = 1e-12
     ):
-        from .controller import as_speed_law
 
         self.pink = _pink()
         self.chain, self.path = chain, path
@@ -278,10 +278,7 @@ class Simulation:
 
     @staticmethod
     def full_q_of(chain: Chain, q_chain) -> np.ndarray:
-        full = chain.full_model
-        out = chain.reference_q.copy()
-        out[[full.joints[full.getJointId(n)].idx_q for n in chain.joint_names]] = q_chain
-        return out
+        return chain.full_configuration(q_chain)
 
     def simulated_point(self) -> np.ndarray:
         """P of the simulated robot [m] (MuJoCo's body of the tracked frame)."""
