@@ -367,3 +367,19 @@ def test_unreadable_measurements_and_absurd_cycles_are_named_errors(kwargs, erro
     call = {"q_measured": Q0, "t": 0.0, "dt": DT, "qd_measured": None, **kwargs}
     with pytest.raises(error, match=match):
         controller.command(call["q_measured"], call["t"], call["dt"], qd_measured=call["qd_measured"])
+
+
+@pytest.mark.parametrize("laps", [1, -1, 3])
+def test_a_start_guess_a_lap_off_on_a_circle_is_the_same_point(laps):
+    """s_start one or more turns away on a circle names the same point: the controller follows the
+    speed law from there (it ran once around the circle, lagging, to reach the law's s)."""
+    chain = paper_chain()
+    circle = _circle(chain)
+    controller = Controller(chain, circle, 3, 1e-3, RampedSpeed(0.25, 0.2), s_start=laps * circle.period)
+    q, qd = Q0.copy(), np.zeros(3)
+    for k in range(300):
+        cmd = controller.command(q, k * DT, DT, qd_measured=qd)
+        qd, q = (cmd.q - q) / DT, cmd.q
+    assert cmd.status == CommandStatus.ON_PATH and abs(cmd.lag) < 1e-9
+    assert cmd.s == pytest.approx(RampedSpeed(0.25, 0.2).rates(299 * DT)[0], abs=1e-9)
+    assert circle.period == pytest.approx(2 * math.pi * 0.5) and tk.Helix([0, 0, 0], 0.5, 0.1).period is None

@@ -488,9 +488,15 @@ class Controller:
                 "has lost the path",
                 near.distance,
             )
-        self._s = near.s
         # part 2: the progress
         s_law, sd_law, sdd_law = self._law(t).tolist()
+        period = getattr(path, "period", None)
+        if period is not None and self._progress is None and abs(near.s - s_law) > 0.5 * period:
+            # the first cycle on a closed path: the measured point's arc length on the law's lap, not
+            # another lap's (s_start one lap off sent the robot once around the circle to the law's
+            # s); later cycles follow the warm start, so that a robot lagging by laps says so
+            near = ClosestPoint(near.s + period * round((s_law - near.s) / period), near.point, near.distance)
+        self._s = near.s
         lo, hi = path.s_range
         goal = min(max(s_law, lo), hi)
         d = self.direction

@@ -98,6 +98,8 @@ class Helix(Path):
         self._e1, self._e2 = self.e1.tolist(), self.e2.tolist()
         if turns is not None:
             self.s_range = (0.0, positive(turns, "turns", " (a number of turns > 0)") * _TWO_PI / self.omega)
+        #: [m] the arc length of one turn where the curve closes on itself (a circle, unbounded s), else None
+        self.period = _TWO_PI / self.omega if rise == 0.0 and turns is None else None
         self.kernel_form = np.array(
             [HELIX, *self.s_range, *self._c, *self._e1, *self._e2, *self._a, radius, rise, self.omega]
         )

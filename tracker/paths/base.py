@@ -195,6 +195,8 @@ class Path:
     max_order: int | None = None
     #: the path as one array for compiled loops (:func:`._kernels.analytic_derivatives`), or None
     kernel_form: np.ndarray | None = None
+    #: [m] the arc length after which the curve repeats itself (a circle), or None
+    period: float | None = None
 
     def derivatives(self, s: float, order: int) -> np.ndarray:
         """R, R', …, R^(order) at arc length ``s``, shape (order+1, 3); ``s`` outside a bounded
