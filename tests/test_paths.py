@@ -109,3 +109,30 @@ def test_helix_closest_point_without_guess_is_global(seed):
         grid = near.s + np.linspace(-2.5 * turn, 2.5 * turn, 20001)
         assert near.distance <= np.linalg.norm(helix.positions(grid) - x, axis=1).min() + 1e-12
         assert abs(helix.derivatives(near.s, 1)[1] @ (x - near.point)) < 1e-9
+
+
+def _long_helix_paths():
+    curve = tk.ParametricPath(lambda t: np.array([np.cos(t), np.sin(t), 0.01 * t]), (0.0, 500.0))
+    tangent = np.array([0.0, 1.0, 0.01]) / np.sqrt(1.0001)
+    frenet = tk.FrenetPath(
+        [1, 0, 0], tangent, [-1, 0, 0], curvature=(1.0 / 1.0001,), torsion=(0.01 / 1.0001,), s_range=(0.0, 500.0)
+    )
+    return [("parametric, 80 turns", curve), ("frenet, 80 turns", frenet)]
+
+
+@pytest.mark.parametrize("name", ["parametric, 80 turns", "frenet, 80 turns"])
+def test_closest_without_a_guess_finds_the_nearest_turn_of_a_long_helix(name):
+    """A helix of 80 turns 6 cm apart, as a user's curve (on 64 panels, more than a turn each) and as
+    a Frenet law: the closest point of points near it, without a guess, is the nearest one a
+    dense search finds. It was a turn off for 9 of 30 points (the sampled distances ranked the
+    turns wrongly, and the parametric table could not resolve a turn a panel)."""
+    path = dict(_long_helix_paths())[name]
+    helix = tk.Helix([0, 0, 0], 1.0, 0.01, start=(1, 0, 0))  # the same curve, in closed form
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        s0 = rng.uniform(0.0, 499.0)
+        x = helix.position(s0) + rng.normal(0.0, 3e-3, 3)
+        found = path.closest(x)
+        dense = np.linspace(max(0.0, s0 - 0.5), s0 + 0.5, 20001)
+        nearest = np.linalg.norm(helix.positions(dense) - x, axis=1).min()
+        assert found.distance <= nearest + 1e-7

@@ -25,6 +25,8 @@ import numpy as np
 
 from ..compiled import njit
 
+MAX_STARTS = 32  # the most Newton starts a closest point without a guess takes from the samples
+
 # -- piecewise power series ------------------------------------------------------------------
 
 
@@ -164,10 +166,12 @@ def sample_distances(samples, x, out):
 
 
 @njit
-def sampled_minima(samples, x, count, ends):
-    """Indices of the samples (N, 3) where the distance to x has a local minimum, nearest first, at
-    most ``count`` (a coarse sampling can rank them wrongly: each is a start); the two ends count
-    too when ``ends`` (a bounded path), and the nearest sample when there is no other."""
+def sampled_minima(samples, x, count, ends, slack):
+    """Indices of the samples (N, 3) where the distance to x has a local minimum, nearest first:
+    the ``count`` nearest, and every other within ``slack`` of the nearest (at most MAX_STARTS in
+    all: a coarse sampling ranks minima wrongly by up to half the arc length between samples, so
+    with ``slack`` that long the nearest point's basin is among them); the two ends count too when
+    ``ends`` (a bounded path), and the nearest sample when there is no other."""
     n = samples.shape[0]
     dist = np.empty(n)
     sample_distances(samples, x, dist)
@@ -187,7 +191,11 @@ def sampled_minima(samples, x, count, ends):
         candidates[0] = np.argmin(dist)
         size = 1
     chosen = candidates[:size]
-    return chosen[np.argsort(dist[chosen])][:count]
+    ranked = chosen[np.argsort(dist[chosen])]
+    keep = min(count, size)
+    while keep < min(size, MAX_STARTS) and dist[ranked[keep]] <= dist[ranked[0]] + slack:
+        keep += 1
+    return ranked[:keep]
 
 
 @njit

@@ -24,6 +24,10 @@ from .base import ClosestPoint, Path, check_s, sampled_starts
 
 #: at most this many samples check a warm-started closest point (a subset of the table's nodes)
 CHECK_SAMPLES = 512
+#: the arc-length table's panels are doubled until the last two Chebyshev coefficients of x and
+#: |x'| in each are below this share of the curve's size (of the largest speed), up to MAX_PANELS
+TAIL_TOLERANCE = 1e-9
+MAX_PANELS = 4096
 
 
 def arc_length_derivatives(x: np.ndarray, order: int) -> np.ndarray:
@@ -69,6 +73,9 @@ class ReparameterizedPath(Path):
 
     #: Chebyshev nodes per panel (the speed is interpolated by a degree-15 polynomial)
     NODES = 16
+    #: the panels are doubled until each panel's series converges (an analytic curve's do; a
+    #: spline's, C^(degree-1) at its knots, need not: it sets its panels by its knots)
+    REFINE = False
     #: x(t) as a piecewise power series for closest points (None: from the table's nodes)
     _curve = None
     _curve_exact = False
@@ -83,9 +90,9 @@ class ReparameterizedPath(Path):
         if len(values) != 2 or not (math.isfinite(values[0]) and math.isfinite(values[1]) and values[1] > values[0]):
             raise InvalidPathError(f"t_range must be two finite numbers with t_min < t_max, got {t_range!r}")
         self.t_range = (values[0], values[1])
-        if isinstance(panels, bool) or not isinstance(panels, (int, np.integer)) or not 1 <= panels <= 4096:
+        if isinstance(panels, bool) or not isinstance(panels, (int, np.integer)) or not 1 <= panels <= MAX_PANELS:
             raise InvalidPathError(
-                f"panels (of the arc-length table) must be a whole number from 1 to 4096, got {panels!r}"
+                f"panels (of the arc-length table) must be a whole number from 1 to {MAX_PANELS}, got {panels!r}"
             )
         self._panels = int(panels)
 
@@ -94,13 +101,14 @@ class ReparameterizedPath(Path):
 
     # -- the arc-length map, built once ----------------------------------------------------
 
-    def _build_map(self) -> None:
+    def _nodes(self, panels: int) -> tuple:
+        """x and |x'| at the Chebyshev nodes of ``panels`` equal panels of t_range."""
         t_min, t_max = self.t_range
-        panels, nodes = self._panels, self.NODES
-        self._edges = np.linspace(t_min, t_max, panels + 1)
-        self._half = (t_max - t_min) / panels / 2
+        nodes = self.NODES
+        edges = np.linspace(t_min, t_max, panels + 1)
+        half = (t_max - t_min) / panels / 2
         u = np.cos(np.pi * (np.arange(nodes) + 0.5) / nodes)[::-1]  # Chebyshev nodes on [-1, 1]
-        t_nodes = (self._edges[:-1, None] + self._edges[1:, None]) / 2 + self._half * u
+        t_nodes = (edges[:-1, None] + edges[1:, None]) / 2 + half * u
         positions = np.empty((panels, nodes, 3))
         speeds = np.empty((panels, nodes))
         for i in range(panels):
@@ -108,6 +116,31 @@ class ReparameterizedPath(Path):
                 c = self.taylor(float(t_nodes[i, j]), 1)
                 positions[i, j] = c[:, 0]
                 speeds[i, j] = math.sqrt(float(c[:, 1] @ c[:, 1]))
+        return edges, half, u, t_nodes, positions, speeds
+
+    @staticmethod
+    def _resolved(u: np.ndarray, positions: np.ndarray, speeds: np.ndarray) -> bool:
+        """Whether every panel's Chebyshev series of x and |x'| has converged: its last two
+        coefficients below TAIL_TOLERANCE of the curve's size (of the largest speed)."""
+        size = max(float(np.ptp(positions.reshape(-1, 3), axis=0).max()), float(np.abs(positions).max()), 1e-300)
+        top = max(float(np.max(speeds)), 1e-300)
+        for i in range(positions.shape[0]):
+            tail_x = np.abs(cheb.chebfit(u, positions[i], len(u) - 1)[-2:]).max()
+            tail_v = np.abs(cheb.chebfit(u, speeds[i], len(u) - 1)[-2:]).max()
+            if tail_x > TAIL_TOLERANCE * size or tail_v > TAIL_TOLERANCE * top:
+                return False
+        return True
+
+    def _build_map(self) -> None:
+        # the panels: as many as asked, doubled (REFINE) until every panel's series has converged (a
+        # curve of many turns on 64 panels, a turn or more each, gave closest points a turn off)
+        panels = self._panels
+        edges, half, u, t_nodes, positions, speeds = self._nodes(panels)
+        while self.REFINE and panels < MAX_PANELS and not self._resolved(u, positions, speeds):
+            panels = min(2 * panels, MAX_PANELS)
+            edges, half, u, t_nodes, positions, speeds = self._nodes(panels)
+        self._panels, nodes = panels, self.NODES
+        self._edges, self._half = edges, half
         self._speed_cheb = np.array([cheb.chebfit(u, speeds[i], nodes - 1) for i in range(panels)])
         # a zero of the speed between nodes: the interpolated speed on a fine grid of each panel
         fine = np.linspace(-1.0, 1.0, 65)
@@ -136,6 +169,10 @@ class ReparameterizedPath(Path):
         self._lengths = lengths
         self._sample_t = t_nodes.ravel()
         self._sample_x = np.ascontiguousarray(positions.reshape(-1, 3))
+        # the longest arc between two samples (the panels' ends included): a sampled distance is
+        # within half of it of the true one, the slack of the closest point's search
+        s_samples = np.array([self._arc_length(float(t)) for t in self._sample_t])
+        self._sample_gap = float(np.max(np.diff(np.concatenate([[0.0], s_samples, [self.s_range[1]]]))))
         stride = max(1, -(-len(self._sample_t) // CHECK_SAMPLES))
         self._check_x = np.ascontiguousarray(self._sample_x[::stride])
         if self._curve is None:
@@ -245,7 +282,7 @@ class ReparameterizedPath(Path):
         return ClosestPoint(self._arc_length(t), best_p, best_d)
 
     def _search_starts(self, x: np.ndarray) -> list:
-        return sampled_starts(self._sample_x, self._sample_t, x, 3, True)
+        return sampled_starts(self._sample_x, self._sample_t, x, 3, True, self._sample_gap)
 
     def _polish(self, x: np.ndarray, t: float) -> tuple[float, np.ndarray]:
         t_min, t_max = self.t_range

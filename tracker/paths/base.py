@@ -255,9 +255,13 @@ class Path:
         return tangent, normal, kappa
 
 
-def sampled_starts(samples_x: np.ndarray, samples_s: np.ndarray, x: np.ndarray, count: int, ends: bool) -> list:
+def sampled_starts(
+    samples_x: np.ndarray, samples_s: np.ndarray, x: np.ndarray, count: int, ends: bool, gap: float = 0.0
+) -> list:
     """The parameters of the samples where the distance to x has a local minimum, nearest first
-    (every one is a candidate: a coarse sampling can rank them wrongly); the two ends count too
-    when ``ends`` (a bounded path), and the nearest sample when there is no other
-    (:func:`._kernels.sampled_minima`)."""
-    return samples_s[_kernels.sampled_minima(samples_x, x, count, ends)].tolist()
+    (every one is a candidate: a coarse sampling can rank them wrongly): the ``count`` nearest and
+    every other within ``gap`` [m] of the nearest — ``gap`` the longest arc between two samples,
+    so that the nearest point's basin is always among them (a curve of many turns sampled a few
+    times a turn put the nearest turn fourth); the two ends count too when ``ends`` (a bounded
+    path), and the nearest sample when there is no other (:func:`._kernels.sampled_minima`)."""
+    return samples_s[_kernels.sampled_minima(samples_x, x, count, ends, gap)].tolist()

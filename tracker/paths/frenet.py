@@ -303,6 +303,7 @@ class FrenetPath(Path):
             [np.linspace(a, b, SAMPLES_PER_KNOT, endpoint=False) for a, b in itertools.pairwise(edges)] + [[hi]]
         )
         self._samples_s = grid
+        self._sample_gap = float(np.max(np.diff(grid))) if len(grid) > 1 else 0.0  # the longest arc between samples
         self._samples_x = np.empty((len(grid), 3))
         local = np.empty((1, 3))
         for k, s in enumerate(grid):
@@ -391,7 +392,7 @@ class FrenetPath(Path):
                 return near
             starts.append(near.s)
         ends = math.isfinite(lo) and math.isfinite(hi)
-        starts.extend(sampled_starts(self._samples_x, self._samples_s, x, 2, ends))
+        starts.extend(sampled_starts(self._samples_x, self._samples_s, x, 2, ends, self._sample_gap))
         best = None
         for start in starts:
             near = self._newton(x, float(start), lo, hi)

@@ -47,7 +47,12 @@ class ParametricPath(ReparameterizedPath):
     Refused (:class:`InvalidPathError`): a function that reads only the value of t (``math.sin``,
     ``float(t)``: its series would be constant), that branches on t, returns other than 3
     numbers, is not finite, or whose speed |x'(t)| vanishes somewhere on t_range.
+
+    ``panels``: the arc-length table's panels to start from; they are doubled (up to
+    MAX_PANELS) until every panel's Chebyshev series of x and |x'| has converged.
     """
+
+    REFINE = True  # an analytic curve: as many panels as its arc-length series need
 
     def __init__(self, function: Callable, t_range: tuple[float, float], panels: int = 64):
         if not callable(function):
