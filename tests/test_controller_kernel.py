@@ -245,3 +245,24 @@ def test_a_sum_of_finite_joint_values_that_overflows_is_still_accepted():
     q = np.array([1.5e308, 1.5e308, 0.0])
     assert math.isinf(sum(q.tolist()))
     np.testing.assert_array_equal(chain.check_q(q), q)
+
+
+def test_making_the_controller_loads_its_compiled_cycle():
+    """The compiled cycle is loaded (on a fresh install, compiled: tens of seconds) when the
+    controller is made, not in the control loop's first cycles (a fresh interpreter, no command)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np, tracker as tk\n"
+        "import tracker._controller_kernel as kernel\n"
+        "from tracker.controller import Controller, RampedSpeed\n"
+        "chain = tk.load_chain('spatial_3r')\n"
+        "line = tk.Line(chain.position(np.array([0.7, 0.2, 1.2])), [0.0, 0.0, 1.0])\n"
+        "assert not kernel.cycle.signatures\n"
+        "Controller(chain, line, 2, 1e-3, RampedSpeed(0.1, 0.1))\n"
+        "print(len(kernel.cycle.signatures))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert int(proc.stdout.split()[-1]) >= 1

@@ -350,6 +350,30 @@ class Controller:
         self._s = s_start  # the last closest point (warm start)
         self._fact = factorials(max(self.order, 2) + 1)
         self.reset()
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load every compiled kernel a command runs (on a fresh install, compile them: tens of
+        seconds, once), here rather than in the loop's first cycles: the compiled cycle (called
+        with no run yet, it returns at once), and the first cycle's forward kinematics, closest
+        point, path derivatives and solve at the middle of the joints' limits."""
+        chain = self.chain
+        q = np.where(
+            np.isfinite(chain.lower_limits + chain.upper_limits), 0.5 * (chain.lower_limits + chain.upper_limits), 0.0
+        )
+        if self._compiled is not None:
+            joints, form, cfg, model, _ = self._compiled
+            kernel.cycle(
+                chain.kinematics.tensor, chain.kinematics.prismatic, joints, form, cfg, model, self._state, q, q,
+                True, 0.0, 1e-3, np.zeros(3),
+            )  # fmt: skip
+        try:
+            near = self.path.closest(chain.kinematics.positions(q))
+            derivs = self.path.derivatives(near.s, self.order)
+            derivs[1] /= max(float(np.linalg.norm(derivs[1])), 1e-300)
+            solve(chain, q, derivs / self._fact[: self.order + 1, None], self.order)
+        except TrackerError:  # a pose or path the solve refuses: those kernels load in the first cycle
+            pass
 
     def _compiled_setup(self):
         """What the compiled cycle (:mod:`tracker._controller_kernel`) needs, or None where it does
