@@ -354,7 +354,7 @@ class _Unreadable:
 @pytest.mark.parametrize(
     "kwargs,error,match",
     [
-        ({"dt": 1e160}, tk.InvalidParameterError, "dt must be at most"),
+        ({"dt": 1e160}, tk.InvalidParameterError, "dt must be from"),
         ({"q_measured": [_Unreadable(), 0.1, 0.2]}, tk.MeasurementError, "q_measured"),
         ({"qd_measured": [_Unreadable(), 0.1, 0.2]}, tk.MeasurementError, "qd_measured"),
     ],

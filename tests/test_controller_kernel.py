@@ -266,3 +266,139 @@ def test_making_the_controller_loads_its_compiled_cycle():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert int(proc.stdout.split()[-1]) >= 1
+
+
+# -- what a probe of the compiled cycle found ----------------------------------------------------
+def _regular_controller(**options):
+    chain = tk.load_chain("spatial_3r")
+    circle = _paths(chain, PAPER_Q0, np.random.default_rng(3))[1]
+    return chain, Controller(chain, circle, 3, 1e-3, RampedSpeed(0.1, 0.05), **options)
+
+
+def _drive(controller, q, cycles, start=0):
+    for k in range(start, start + cycles):
+        q = controller.command(q, k * DT, DT, qd_measured=np.zeros(3)).q
+    return q
+
+
+@pytest.mark.parametrize(
+    "name, value",
+    [("velocity_limits", np.full(3, 0.05)), ("order", 2), ("bandwidth", 0.0), ("recovery_limit", 1e-6),
+     ("path", tk.Line([0, 0, 0], [1, 0, 0])), ("acceleration_limits", 1.0)],
+)  # fmt: skip
+def test_a_setting_is_fixed_once_the_controller_is_made(name, value):
+    """The compiled cycle holds a copy of the settings: assigning one (a tighter velocity limit the
+    compiled route kept breaking, a path it kept ignoring) is refused by name."""
+    _, controller = _regular_controller()
+    with pytest.raises(tk.InvalidParameterError, match=f"Controller.{name} is fixed"):
+        setattr(controller, name, value)
+
+
+def test_the_leading_joint_is_set_by_name_or_index_and_checked():
+    _chain, controller = _regular_controller()
+    controller.lead = "joint2"
+    assert controller.lead == 1
+    controller.lead = 2
+    assert controller.lead == 2
+    with pytest.raises(tk.JointSelectionError):
+        controller.lead = "elbow"
+
+
+def test_copies_run_on_their_own_and_pickle():
+    """copy.copy shares nothing a run changes (it shared the state array); deepcopy and pickle
+    work with the hold compensation on (it held the pinocchio module)."""
+    import copy
+    import pickle
+
+    _chain, controller = _regular_controller()
+    assert controller._dynamics is not None
+    q = _drive(controller, PAPER_Q0.copy(), 20)
+    twins = [copy.copy(controller), copy.deepcopy(controller), pickle.loads(pickle.dumps(controller))]
+    progress = [twin._progress for twin in twins]
+    reference = controller.command(q, 20 * DT, DT, qd_measured=np.zeros(3))
+    for twin, before in zip(twins, progress, strict=True):
+        assert twin._progress == before  # running the original did not move the copy
+        again = twin.command(q, 20 * DT, DT, qd_measured=np.zeros(3))
+        np.testing.assert_allclose(again.q, reference.q, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(again.qdd, reference.qdd, rtol=1e-12, atol=1e-12)
+    twins[0].reset()
+    assert controller._progress is not None
+
+
+def test_a_leading_joint_near_a_dwell_is_warned_on_the_compiled_route_too():
+    """A fixed leading joint near a dwell: the general route warns (condition above 1e6); the
+    compiled cycle used to leave the warning out, with ratios up to 6e17."""
+    chain = tk.load_chain("spatial_3r")
+    path = tk.Line(chain.position(PAPER_Q0), [0.18881711923692265, -0.19839032737660414, 0.9617636786063786])
+    warned = []
+    for compiled in (True, False):
+        controller = Controller(chain, path, 3, 1e-4, RampedSpeed(0.5, 0.05), leading=0, fixed_leading=True)
+        if not compiled:
+            controller._compiled = None
+        q, qd = PAPER_Q0.copy(), np.zeros(3)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for k in range(362):
+                cmd = controller.command(q, k * DT, DT, qd)
+                qd, q = (cmd.q - q) / DT, cmd.q
+        warned.append(cmd.ratios.warning)
+    assert warned[1] is not None and "dwell" in warned[1]
+    assert warned[0] == warned[1]
+
+
+def test_a_read_only_speed_law_array_does_not_compile_the_cycle_again():
+    """A speed law returning a read-only (or strided) array gives the same command, through a copy
+    in the layout the cycle is compiled for (it compiled a second version mid-run: 14-21 s)."""
+    chain, controller = _regular_controller()
+    law = RampedSpeed(0.1, 0.05)
+
+    class ReadOnly(RampedSpeed):
+        def rates(self, t):
+            out = np.zeros(6)
+            out[::2] = law.rates(t)
+            view = out[::2]
+            view.setflags(write=False)
+            return view
+
+    other = Controller(chain, controller.path, 3, 1e-3, ReadOnly(0.1, 0.05))
+    compiled = len(kernel.cycle.signatures)
+    q = a = b = PAPER_Q0.copy()
+    for k in range(30):
+        a = controller.command(q, k * DT, DT, qd_measured=np.zeros(3))
+        b = other.command(q, k * DT, DT, qd_measured=np.zeros(3))
+        np.testing.assert_array_equal(a.q, b.q)
+        q = a.q
+    assert len(kernel.cycle.signatures) == compiled
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [({"dt": 1e-300}, "dt must be from"), ({"dt": "0.001"}, "text"), ({"t": "0.0"}, "text")],
+)
+def test_absurd_cycles_and_clocks_are_named_errors(kwargs, match):
+    """dt = 1e-300 overflowed ω² = (0.3/dt)² into an OverflowError; text read as numbers."""
+    _, controller = _regular_controller()
+    call = {"q_measured": PAPER_Q0, "t": 0.0, "dt": DT, "qd_measured": np.zeros(3)} | kwargs
+    with pytest.raises(tk.InvalidParameterError, match=match):
+        controller.command(**call)
+    with pytest.raises(tk.InvalidParameterError, match="bandwidth must be at most"):
+        _regular_controller(bandwidth=1e160)
+
+
+def test_the_speed_law_is_asked_once_a_cycle_whichever_route():
+    """A fallback cycle asked the speed law twice (the compiled route, then the general one)."""
+    chain, controller = _regular_controller()
+    calls = []
+    law = RampedSpeed(0.1, 0.05)
+
+    class Counted(RampedSpeed):
+        def rates(self, t):
+            calls.append(t)
+            return law.rates(t)
+
+    counted = Controller(chain, controller.path, 3, 1e-3, Counted(0.1, 0.05))
+    q = PAPER_Q0.copy()
+    for k in range(10):
+        q = counted.command(q, k * DT, DT, qd_measured=np.zeros(3)).q
+    counted.command(q + 0.3, 10 * DT, DT, qd_measured=np.zeros(3))  # a glitch: the general route
+    assert len(calls) == 11

@@ -52,7 +52,8 @@ BRAKING_TIME = 0.1  # [s] without acceleration limits, a joint is slowed as if v
 C_ORDER, C_ERROR, C_RECOVERY, C_DIRECTION, C_FIXED, C_BANDWIDTH, C_DAMPING, C_INTEGRAL, C_FILTER, C_ACCEL = range(10)
 C_NEAR_SINGULAR, C_SWITCH, C_RTOL0 = 10, 11, 12  # C_RTOL0..+3: tracker.coordination's four tolerances
 C_DYNAMICS = 16  # the hold compensation is made in the cycle
-CFG_SIZE = 17
+C_NEAR_DWELL = 17  # tracker.coordination.NEAR_DWELL_CONDITION
+CFG_SIZE = 18
 
 # header of the output
 (
@@ -322,7 +323,7 @@ def cycle(tensor, prismatic, joints, form, cfg, model, state, q_raw, qd_raw, has
         if status != SOLVED or not math.isfinite(condition):
             out[H_CODE] = NOT_REGULAR
             return out
-        if certified < cfg[C_NEAR_SINGULAR]:  # the solve's warning: the general route words it
+        if certified < cfg[C_NEAR_SINGULAR] or condition > cfg[C_NEAR_DWELL]:  # warned: the general route words it
             out[H_CODE] = NEAR_SINGULAR
             return out
         if not fixed_leading or lead < 0:
@@ -362,7 +363,7 @@ def cycle(tensor, prismatic, joints, form, cfg, model, state, q_raw, qd_raw, has
         out[H_CODE] = MISSED
         return out
     for j in range(n):
-        if not abs(q_r[j] - q_m[j]) <= v_max[j] * dt:
+        if not (abs(q_r[j] - q_m[j]) <= v_max[j] * dt and abs(q_r[j] - q_raw[j]) <= v_max[j] * dt):
             out[H_CODE] = HELD_BACK
             return out
         if not lower[j] <= q_r[j] <= upper[j]:

@@ -102,7 +102,7 @@ from ._controller_kernel import (
 from ._dynamics_kernel import flat_model
 from .chain import Chain
 from .checks import check_finite, check_order, check_positive, unchecked
-from .coordination import _RTOLS, SpeedRatios, solve, speed_ratios_of
+from .coordination import _RTOLS, NEAR_DWELL_CONDITION, SpeedRatios, solve, speed_ratios_of
 from .exceptions import (
     InvalidConfigurationError,
     InvalidOrderError,
@@ -119,6 +119,8 @@ from .leading import NEAR_SINGULAR_RTOL, SWITCH_SHARE, certified_ratio
 from .paths import Circle, ClosestPoint, Helix, Line, Path
 from .speed import RampedSpeed, SpeedLaw, as_speed_law
 
+MIN_DT = 1e-9  # [s] the shortest cycle a command is made for (ω = 0.3/dt stays below 1e9 rad/s)
+MAX_BANDWIDTH = 1e9  # [rad/s] of the feedback (ω³ of the integral action stays finite)
 COORDINATION_CONDITION_MAX = 1e2  # ... where the speed-ratio matrix is better conditioned than this, it gives them
 MAX_SHORTEN = 8  # halvings of the progress of a cycle whose step does not land
 LIMIT_BISECTIONS = 20  # bisections of the progress toward a joint limit
@@ -259,6 +261,11 @@ class Controller:
     ``recovery_limit`` [m] (default: 10 error limits, at least 2 % of the chain's length scale):
     a measured P farther than this from the path raises :class:`PointNotOnPathError` — the robot
     has lost the path — and between ``error_limit`` and it the command recovers, bounded.
+
+    These settings are fixed once the controller is made (assigning one is an
+    :class:`InvalidParameterError`), and so is what it read of the chain's model (the inertias of
+    the hold compensation): for others, make a new controller. ``copy.copy`` gives a controller
+    in the same state that runs on its own.
     """
 
     # the state (:mod:`tracker._controller_kernel`'s S_* and V_*), one array the compiled cycle updates
@@ -321,6 +328,10 @@ class Controller:
             else _joint_limits(chain, acceleration_limits, "acceleration_limits", "rad/s²", None)
         )
         self.bandwidth = None if bandwidth is None else _non_negative(bandwidth, "bandwidth", "rad/s")
+        if self.bandwidth is not None and self.bandwidth > MAX_BANDWIDTH:
+            raise InvalidParameterError(
+                f"bandwidth must be at most {MAX_BANDWIDTH:g} rad/s, got {bandwidth!r}", "bandwidth", bandwidth
+            )
         self.damping_ratio = check_positive(damping_ratio, "damping_ratio", "1")
         self.integral = _non_negative(integral, "integral", "1")
         self.filter_time = 0.0 if filter_time is None else _non_negative(filter_time, "filter_time", "s")
@@ -351,12 +362,14 @@ class Controller:
         self._fact = factorials(max(self.order, 2) + 1)
         self.reset()
         self._warm_up()
+        self._made = True
 
     def _warm_up(self) -> None:
         """Load every compiled kernel a command runs (on a fresh install, compile them: tens of
         seconds, once), here rather than in the loop's first cycles: the compiled cycle (called
-        with no run yet, it returns at once), and the first cycle's forward kinematics, closest
-        point, path derivatives and solve at the middle of the joints' limits."""
+        with no run yet, it returns at once), and the general route's forward kinematics, closest
+        point, step and path rates at the middle of the joints' limits (the first cycle and the
+        first fallback of a run cost 50-140 ms while they loaded)."""
         chain = self.chain
         q = np.where(
             np.isfinite(chain.lower_limits + chain.upper_limits), 0.5 * (chain.lower_limits + chain.upper_limits), 0.0
@@ -367,13 +380,18 @@ class Controller:
                 chain.kinematics.tensor, chain.kinematics.prismatic, joints, form, cfg, model, self._state, q, q,
                 True, 0.0, 1e-3, np.zeros(3),
             )  # fmt: skip
-        try:
-            near = self.path.closest(chain.kinematics.positions(q))
-            derivs = self.path.derivatives(near.s, self.order)
-            derivs[1] /= max(float(np.linalg.norm(derivs[1])), 1e-300)
-            solve(chain, q, derivs / self._fact[: self.order + 1, None], self.order)
-        except TrackerError:  # a pose or path the solve refuses: those kernels load in the first cycle
+        lead = self.lead
+        try:  # the general route's pieces, on the path's point nearest that pose (the lead kept)
+            point = chain.kinematics.positions(q)
+            near = self.path.closest(point)
+            lo, hi = self.path.s_range
+            s_try = min(max(near.s + 1e-3 * chain.length_scale, lo), hi)
+            self.step(q, point, near, s_try, self.path.position(s_try), splits=1)
+            self._path_rates(q, self.path.derivatives(near.s, 2))
+        except (TrackerError, np.linalg.LinAlgError):  # a pose the solve refuses: those load in the first cycle
             pass
+        finally:
+            self.lead = lead
 
     def _compiled_setup(self):
         """What the compiled cycle (:mod:`tracker._controller_kernel`) needs, or None where it does
@@ -394,12 +412,39 @@ class Controller:
         cfg[kernel.C_DAMPING], cfg[kernel.C_INTEGRAL] = self.damping_ratio, self.integral
         cfg[kernel.C_FILTER], cfg[kernel.C_ACCEL] = self.filter_time, accel is not None
         cfg[kernel.C_NEAR_SINGULAR], cfg[kernel.C_SWITCH] = NEAR_SINGULAR_RTOL, SWITCH_SHARE
+        cfg[kernel.C_NEAR_DWELL] = NEAR_DWELL_CONDITION
         cfg[kernel.C_RTOL0 : kernel.C_RTOL0 + 4] = _RTOLS
         # Pinocchio's configuration is the joint vector itself unless a joint is continuous (cos, sin)
         direct = chain.model.nq == chain.n_joints
         model = None if self._dynamics is None else flat_model(chain.model)
         cfg[kernel.C_DYNAMICS] = model is not None
         return joints, self.path.kernel_form, cfg, np.zeros(1) if model is None else model, direct
+
+    #: what a controller is made with: fixed once made (the compiled cycle holds a copy of each)
+    _SETTINGS = frozenset(
+        ("chain", "path", "order", "error_limit", "speed_law", "direction", "fixed_leading", "velocity_limits",
+         "acceleration_limits", "bandwidth", "damping_ratio", "integral", "filter_time", "recovery_limit")
+    )  # fmt: skip
+
+    def __setattr__(self, name: str, value) -> None:
+        if name in Controller._SETTINGS and self.__dict__.get("_made", False):
+            raise InvalidParameterError(
+                f"Controller.{name} is fixed when the controller is made (its compiled cycle holds a copy): make a "
+                f"new Controller(..., {name}=...) instead",
+                name,
+                value,
+            )
+        if name == "lead" and value is not None:  # a joint's name or index, checked
+            value = self.chain.joint_index(value)
+        object.__setattr__(self, name, value)
+
+    def __copy__(self) -> Controller:
+        """A controller in the same state that runs on its own (the state array is copied; the
+        chain and path are shared, as they are not changed by a run)."""
+        other = object.__new__(type(self))
+        other.__dict__.update(self.__dict__)
+        other._state = self._state.copy()
+        return other
 
     def reset(self) -> None:
         """Forget the run: the next command starts from its measured pose as the first did."""
@@ -484,19 +529,24 @@ class Controller:
     # -- one cycle -------------------------------------------------------------------------
     def command(self, q_measured, t: float, dt: float, qd_measured=None) -> Command:
         """The command (q_d, q̇_d, q̈_d) for the instant t, from the joints ``q_measured`` measured
-        then (and their velocities ``qd_measured``, when given); ``dt`` [s] is the cycle's period.
+        then (and their velocities ``qd_measured``, when given: the velocities at t, as a servo
+        drive reports them — a backward difference (q(t) − q(t − dt))/dt lags by half a cycle and
+        moves the fused pose by q̈ dt²/2); ``dt`` [s] is the cycle's period.
         The six parts are in the module docstring; the result says what it keeps of the path."""
         chain, path = self.chain, self.path
         q_m = _measured_vector(chain, q_measured, "q_measured")
         if not (type(t) is float and math.isfinite(t)):
-            t = check_finite(t, "t", "s")
-        if not (type(dt) is float and 0.0 < dt <= MAX_DT):
-            dt = check_positive(dt, "dt", "s")
-            if dt > MAX_DT:
-                raise InvalidParameterError(f"dt must be at most {MAX_DT:g} s (a control cycle), got {dt!r}", "dt", dt)
+            t = check_finite(_number(t, "t", "s"), "t", "s")
+        if not (type(dt) is float and MIN_DT <= dt <= MAX_DT):
+            dt = check_positive(_number(dt, "dt", "s"), "dt", "s")
+            if not MIN_DT <= dt <= MAX_DT:
+                raise InvalidParameterError(
+                    f"dt must be from {MIN_DT:g} to {MAX_DT:g} s (a control cycle), got {dt!r}", "dt", dt
+                )
         qd_m = None if qd_measured is None else _measured_vector(chain, qd_measured, "qd_measured")
+        law = self._law(t)  # once a cycle, whichever route makes it
         if self._compiled is not None:  # the usual cycle, compiled (it reads q_m, never writes it)
-            command = self._compiled_cycle(q_m, qd_m, t, dt)
+            command = self._compiled_cycle(q_m, qd_m, t, dt, law)
             if command is not None:
                 return command
         q_m, v_max = q_m.copy(), self.velocity_limits
@@ -513,7 +563,7 @@ class Controller:
                 near.distance,
             )
         # part 2: the progress
-        s_law, sd_law, sdd_law = self._law(t).tolist()
+        s_law, sd_law, sdd_law = law.tolist()
         period = getattr(path, "period", None)
         if period is not None and self._progress is None and abs(near.s - s_law) > 0.5 * period:
             # the first cycle on a closed path: the measured point's arc length on the law's lap, not
@@ -545,7 +595,7 @@ class Controller:
         if fallback is not None and d * (fallback - start_near.s) < 0:
             fallback = start_near.s
         q_r, ratios, lam, s_c, shortened, at_limit, missed = self._reference(
-            start, start_point, start_near, s_c, q_m, v_max * dt, fallback
+            start, start_point, start_near, s_c, q_m, v_max * dt, fallback, None if rejected else q_raw
         )
         self._missed = missed
         lagging = lagging or shortened
@@ -663,7 +713,7 @@ class Controller:
             qdd_r,
         )
 
-    def _compiled_cycle(self, q_raw: np.ndarray, qd_raw, t: float, dt: float) -> Command | None:
+    def _compiled_cycle(self, q_raw: np.ndarray, qd_raw, t: float, dt: float, law: np.ndarray) -> Command | None:
         """The cycle by :func:`tracker._controller_kernel.cycle` and the hold compensation's two
         Pinocchio calls, the state updated as the general route does; None (nothing changed) where
         the cycle is not the usual case."""
@@ -671,7 +721,7 @@ class Controller:
         kinematics = self.chain.kinematics
         out = kernel.cycle(
             kinematics.tensor, kinematics.prismatic, joints, form, cfg, model, self._state, q_raw,
-            q_raw if qd_raw is None else qd_raw, qd_raw is not None, t, dt, self._law(t),
+            q_raw if qd_raw is None else qd_raw, qd_raw is not None, t, dt, law,
         )  # fmt: skip
         K, n, p = kernel, self.chain.n_joints, self.order
         if out[0] != K.DONE:
@@ -688,7 +738,9 @@ class Controller:
             q_r, feedback, q_h, qd_h, qdd_h = out[at : at + K.BLOCKS * n].reshape(K.BLOCKS, n)[
                 [K.B_Q_R, K.B_FEEDBACK, K.B_Q_H, K.B_QD_H, K.B_QDD_H]
             ]
-            pin, model, data = self._dynamics.pin, self._dynamics.model, self._dynamics.data
+            import pinocchio as pin
+
+            model, data = self._dynamics.model, self._dynamics.data
             if not direct:
                 q_h, q_r = self.chain.to_pinocchio(q_h), self.chain.to_pinocchio(q_r)
             hold = pin.aba(model, data, q_r, qd_r, pin.rnea(model, data, q_h, qd_h, qdd_h))
@@ -767,11 +819,11 @@ class Controller:
         try:
             raw = self.speed_law.rates(t)
             usual = type(raw) is np.ndarray and raw.dtype == np.float64 and raw.shape == (3,)
-            if usual and math.isfinite(raw[0] + raw[1] + raw[2]):  # the usual case, checked at once
-                return raw
+            if usual and raw.flags.c_contiguous and raw.flags.writeable and math.isfinite(raw[0] + raw[1] + raw[2]):
+                return raw  # the usual case, checked at once (the layout the compiled cycle is compiled for)
             if np.iscomplexobj(raw):
                 raise SpeedLawError(f"the speed law must give real (s, ṡ, s̈), got {raw!r:.120} at t = {t:g} s")
-            rates = np.asarray(raw, dtype=float)
+            rates = np.array(raw, dtype=float)  # a copy: C-contiguous and writeable, whatever the law gave
         except TrackerError:
             raise
         except Exception as e:  # a user's law: its own error, named
@@ -783,7 +835,9 @@ class Controller:
             )
         return rates
 
-    def _reference(self, q, point, near, s_c: float, q_m: np.ndarray, bound: np.ndarray, fallback=None) -> tuple:
+    def _reference(
+        self, q, point, near, s_c: float, q_m: np.ndarray, bound: np.ndarray, fallback=None, q_raw=None
+    ) -> tuple:
         """Part 3: (q_r, ratios, λ*, s_c, shortened, at_limit, missed). The progress of the step toward
         R(s_c) is shortened (halved, up to MAX_SHORTEN times, then none) until it lands within
         STEP_ACCEPT · error_limit and within ``bound`` of the measured pose q_m (the correction of
@@ -802,7 +856,8 @@ class Controller:
             landed = miss <= accept and np.all(np.isfinite(q_r))
             missed = missed or not landed
             last = attempt == (MAX_SHORTEN + 1 if tries is None else 2)
-            if landed and (last or np.all(np.abs(q_r - q_m) <= bound)):
+            within = np.all(np.abs(q_r - q_m) <= bound) and (q_raw is None or np.all(np.abs(q_r - q_raw) <= bound))
+            if landed and (last or within):
                 break
             if tries is not None:
                 s_c = tries[attempt + 1] if attempt < 2 else s_c
@@ -904,16 +959,16 @@ class HoldCompensation:
     (Pinocchio's RNEA and CRBA of the chain's model); without them it is off."""
 
     def __init__(self, chain: Chain):
-        import pinocchio as pin
-
-        self.pin, self.chain = pin, chain
+        self.chain = chain
         self.model = chain.model
         self.data = chain.model.createData()
         masses = [self.model.inertias[i].mass for i in range(1, self.model.njoints)]
         self.available = bool(masses) and all(m > 0 for m in masses)
 
     def acceleration(self, q_r, qd_r, qdd_r, jerk, qd_d, h: float) -> np.ndarray:
-        pin, model, data, chain = self.pin, self.model, self.data, self.chain
+        import pinocchio as pin  # (not held: a controller must copy and pickle)
+
+        model, data, chain = self.model, self.data, self.chain
         q_h = q_r + qd_r * h + qdd_r * (0.5 * h * h)
         if not (np.all(np.isfinite(q_h)) and np.all(np.isfinite(jerk))):
             return qdd_r
@@ -965,6 +1020,13 @@ def _joint_limits(chain: Chain, value, name: str, unit: str, default) -> np.ndar
         )
     arr.setflags(write=False)
     return arr
+
+
+def _number(value, name: str, unit: str):
+    """``value`` unless it is text: "0.001" is not a time, even though float() reads it."""
+    if isinstance(value, (str, bytes)):
+        raise InvalidParameterError(f"{name} must be a number [{unit}], got the text {value!r:.40}", name, value)
+    return value
 
 
 def _non_negative(value, name: str, unit: str) -> float:
