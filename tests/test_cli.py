@@ -93,6 +93,21 @@ def test_inspect_chains_are_the_ones_load_chain_builds(capsys):
     assert code == 0 and "--all lists them" in out
 
 
+def test_inspect_so100_whose_joint_is_named_like_a_link(capsys):
+    """so100 (joint ``gripper`` carried by link ``gripper``): inspect lists its chains, each
+    loads, and `ratios --frame jaw` solves."""
+    code, out, _ = run_cli(capsys, "inspect", "so100")
+    assert code == 0
+    rows = [line.strip() for line in out.split("regional chains")[1].splitlines()[1:] if " -> " in line]
+    assert rows
+    for row in rows[:3]:
+        joints, frame = row.split(" -> ")
+        assert tk.load_chain("so100", joints=[j.strip() for j in joints.split(",")]).frame_name == frame.strip()
+    argv = ["ratios", "so100", "--joints", "shoulder_lift", "elbow_flex", "wrist_flex", "--frame", "jaw"]
+    code, out, _ = run_cli(capsys, *argv, "--q0", 0.3, -0.5, 0.4, "--path", "line direction=1,0,0")
+    assert code == 0 and "elbow_flex" in out
+
+
 def test_default_frame_is_the_end_of_the_chain():
     """The default tracked frame is the chain's end, not a visual, finger or sensor frame."""
     assert (

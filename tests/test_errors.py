@@ -211,6 +211,26 @@ def test_z1_frames_sharing_a_name():
     tk.load_chain("z1", joints=["joint4", "joint5", "joint6"], frame="gripperStator", offset=(0.1, 0.05, 0))
 
 
+def test_so100_a_moving_joint_named_like_a_link():
+    """so100's joint ``gripper`` shares its name with the link it is carried by (Pinocchio's
+    buildReducedModel: "several frames match the filter"). Chains load with that joint locked and
+    with it moving; the joint keeps its URDF name and P equals the full model's forward kinematics."""
+    import pinocchio as pin
+
+    locked = tk.load_chain("so100", joints=["shoulder_lift", "elbow_flex", "wrist_flex"], frame="jaw")
+    wrist = ["wrist_flex", "wrist_roll", "gripper"]
+    moving = tk.load_chain("so100", joints=wrist, frame="jaw", offset=(0.0, -0.05, 0.02))
+    assert moving.joint_names == ["wrist_flex", "wrist_roll", "gripper"]
+    full = pin.buildModelFromUrdf(locked.urdf_path)
+    data = full.createData()
+    jaw = next(i for i, f in enumerate(full.frames) if f.name == "jaw" and f.type == pin.FrameType.BODY)
+    for chain, q in ((locked, [0.3, -0.5, 0.4]), (moving, [0.3, -0.5, 0.4])):
+        pin.framesForwardKinematics(full, data, chain.full_configuration(q))
+        placement = data.oMf[jaw]
+        expected = placement.act(np.array([0.0, -0.05, 0.02]) if chain is moving else np.zeros(3))
+        np.testing.assert_allclose(chain.position(q), expected, atol=1e-12)
+
+
 def test_a_zero_joint_axis(tmp_path):
     text = SPATIAL_3R.read_text()
     import re

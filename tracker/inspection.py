@@ -9,7 +9,7 @@ import itertools
 import numpy as np
 import pinocchio as pin
 
-from .loading import NOT_A_TIP, default_tip, joint_kind
+from .loading import NOT_A_TIP, _rename_shadowed_joint_frames, default_tip, joint_kind, reduce_model
 
 
 def end_frame(model, joint: int) -> str:
@@ -23,7 +23,7 @@ def end_frame(model, joint: int) -> str:
         kids = [i for i in range(j + 1, model.njoints) if model.parents[i] == j]
         below += kids
         stack += kids
-    reduced = pin.buildReducedModel(model, below, pin.neutral(model)) if below else model
+    reduced = reduce_model(model, below, pin.neutral(model))
     return default_tip(reduced, reduced.getJointId(model.names[joint]))
 
 
@@ -36,6 +36,8 @@ def regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
     combination of joints.
     """
 
+    model = pin.Model(model)
+    _rename_shadowed_joint_frames(model)  # frame names as load_chain sees them, each one frame
     children = {i: [] for i in range(model.njoints)}
     for i in range(1, model.njoints):
         children[model.parents[i]].append(i)

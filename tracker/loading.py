@@ -321,7 +321,7 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
     _rename_shadowed_joint_frames(full)
     to_lock = [i for i in range(1, full.njoints) if full.names[i] not in joints]
     try:
-        model = pin.buildReducedModel(full, to_lock, reference) if to_lock else full
+        model = reduce_model(full, to_lock, reference)
     except (RuntimeError, ValueError) as e:
         raise ChainLoadError(f"Pinocchio could not lock the joints of {name} other than {joints}: {e}") from e
 
@@ -389,17 +389,44 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
 
 
 def _rename_shadowed_joint_frames(model: pin.Model) -> None:
-    """A fixed joint named like its child link (z1's ``gripperStator``) gives two frames of one
-    name, which ``pin.buildReducedModel`` cannot tell apart: the joint's frame becomes
-    ``<name>_joint``; the link's frame keeps the name."""
+    """A joint named like a link gives two frames of one name, which ``pin.buildReducedModel``
+    cannot tell apart ("several frames match the filter"): a fixed joint into its child link
+    (z1's ``gripperStator``), or a moving joint named like a link (so100's joint ``gripper``,
+    which moves the link ``jaw`` and is carried by the link ``gripper``). The joint's frame
+    becomes ``<name>_joint`` (or ``<name>_joint2``, ... when that is taken); the link's frame
+    keeps the name, and the joint keeps its name."""
     bodies = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
     taken = {f.name for f in model.frames}
     for i, f in enumerate(model.frames):
-        if f.type == pin.FrameType.FIXED_JOINT and f.name in bodies and f"{f.name}_joint" not in taken:
-            renamed = model.frames[i]
-            renamed.name = f"{f.name}_joint"
-            model.frames[i] = renamed
-            taken.add(renamed.name)
+        if f.type not in (pin.FrameType.FIXED_JOINT, pin.FrameType.JOINT) or f.name not in bodies:
+            continue
+        new, k = f"{f.name}_joint", 2
+        while new in taken:
+            new, k = f"{f.name}_joint{k}", k + 1
+        renamed = model.frames[i]
+        renamed.name = new
+        model.frames[i] = renamed
+        taken.add(new)
+
+
+def reduce_model(model: pin.Model, to_lock: list[int], reference: np.ndarray) -> pin.Model:
+    """``pin.buildReducedModel(model, to_lock, reference)`` for a model whose frame names may
+    repeat (a joint named like a link). The reduction runs on a copy whose joint frames are
+    renamed ``<name>_joint`` (:func:`_rename_shadowed_joint_frames`) and whose moving joints
+    carry their frames' names for the reduction only (Pinocchio looks a joint's frame up by the
+    joint's name). The reduced model's joints keep their URDF names; ``model`` is not changed."""
+    work = pin.Model(model)
+    _rename_shadowed_joint_frames(work)
+    restore = {}
+    for f in work.frames:
+        if f.type == pin.FrameType.JOINT and work.names[f.parentJoint] != f.name:
+            restore[f.name] = work.names[f.parentJoint]
+            work.names[f.parentJoint] = f.name
+    reduced = pin.buildReducedModel(work, list(to_lock), reference) if len(to_lock) else work
+    for i in range(1, reduced.njoints):
+        if reduced.names[i] in restore:
+            reduced.names[i] = restore[reduced.names[i]]
+    return reduced
 
 
 def _full_ancestors(model: pin.Model, frame) -> list[str]:
