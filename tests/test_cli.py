@@ -196,8 +196,8 @@ def test_bad_input_prints_one_line_and_exits_non_zero(argv, words):
 
 @pytest.mark.slow
 def test_first_run_says_that_numba_compiles(tmp_path):
-    """With an empty numba cache `tracker demo` says on stderr, in one line, that it compiles the
-    kernels; once they are cached it says nothing."""
+    """With an empty numba cache `tracker demo` says on stderr that it compiles the kernels (a
+    first line, then reminders with the time waited); once they are cached it says nothing."""
     import os
 
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
@@ -206,5 +206,5 @@ def test_first_run_says_that_numba_compiles(tmp_path):
     second = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600)
     assert first.returncode == second.returncode == 0, first.stderr
     notice = [line for line in first.stderr.splitlines() if "compiling" in line]
-    assert len(notice) == 1 and "numba" in notice[0]
+    assert notice and "compiling numba kernels" in notice[0] and all("still compiling" in n for n in notice[1:])
     assert "compiling" not in second.stderr

@@ -1,6 +1,7 @@
 """tracker: geometric path tracking with non-redundant manipulators by speed-ratio control."""
 
 from .chain import Chain, Joint
+from .compile_notice import announce_compiles
 from .coordination import SpeedRatios, speed_ratios
 from .exceptions import (
     ChainLoadError,
@@ -74,3 +75,5 @@ __all__ = [
     "track",
 ]
 __version__ = "0.1.0"
+
+announce_compiles()  # a line on stderr whenever numba compiles tracker's kernels (first uses only)

@@ -353,14 +353,6 @@ def _cmd_reproduce(args) -> int:
     return 0
 
 
-def _notice_compilation() -> None:
-    """One line on stderr when numba has not cached the compiled kernels yet."""
-    from . import compiled
-
-    if compiled.cold_cache():
-        print("tracker: compiling the numba kernels (once, about 15 s; cached afterwards)", file=sys.stderr, flush=True)
-
-
 def _cmd_demo(args) -> int:
     from . import paper
     from .track import track
@@ -555,8 +547,6 @@ def main(argv=None) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             _check_args(args)
-            if args.command != "inspect":  # every other command runs the kernels
-                _notice_compilation()
             code = args.handler(args)
         sys.stdout.flush()
         return code
