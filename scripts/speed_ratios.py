@@ -13,7 +13,12 @@ import tracker as tk
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("urdf", help="URDF file or example-robot-data name")
+    parser.add_argument(
+        "urdf",
+        nargs="?",
+        default="spatial_3r",
+        help="URDF file, bundled robot or example-robot-data name (default: the bundled spatial_3r)",
+    )
     parser.add_argument("--joints", nargs="+", help="the 3 joints that move (default: all, when there are 3)")
     parser.add_argument("--q0", nargs="+", type=float, default=[40, 10, 70], help="start pose [deg]")
     parser.add_argument("--order", type=int, default=6)

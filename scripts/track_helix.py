@@ -15,7 +15,12 @@ from tracker.trajectory import smooth
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("urdf", help="URDF file or example-robot-data name")
+    parser.add_argument(
+        "urdf",
+        nargs="?",
+        default="spatial_3r",
+        help="URDF file, bundled robot or example-robot-data name (default: the bundled spatial_3r)",
+    )
     parser.add_argument("--joints", nargs="+")
     parser.add_argument("--order", type=int, default=3)
     parser.add_argument(

@@ -17,7 +17,12 @@ from tracker.generated import generated_paths
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("urdf", help="URDF file, bundled robot (spatial_3r) or example-robot-data name")
+    parser.add_argument(
+        "urdf",
+        nargs="?",
+        default="spatial_3r",
+        help="URDF file, bundled robot or example-robot-data name (default: the bundled spatial_3r)",
+    )
     parser.add_argument("--joints", nargs="+")
     parser.add_argument("--q0", nargs="+", type=float, default=[40, 10, 70], help="start pose [deg]")
     parser.add_argument("--order", type=int, default=3)
