@@ -140,6 +140,35 @@ def test_track_saves_a_run(capsys, tmp_path):
     assert run.arc_length == pytest.approx(0.3, abs=1e-9) and run.max_error < 1e-3
 
 
+SHORT_LINE = ["--q0", "40", "10", "70", "--degrees", "--path", "line direction=1,0,0", "--quiet"]
+
+
+def test_a_run_that_stops_short_exits_3_and_is_saved(capsys, tmp_path):
+    """2 m asked of a line the 3R leaves at 0.74 m (unreachable): exit status 3, one stderr line
+    with the length covered and asked; the run, which kept its limit, is saved. The same run
+    asked for 0.3 m exits 0."""
+    target = tmp_path / "run.npz"
+    code, out, err = run_cli(capsys, "track", "spatial_3r", *SHORT_LINE, "--length", 2, "--out", target)
+    assert code == cli.SHORT == 3 and "stopped: unreachable" in out
+    assert "stopped short: covered 0.74" in err and "of the 2 m asked" in err and len(err.strip().splitlines()) == 1
+    assert tk.TrackResult.load(target).stop_reason == "unreachable"
+    code, _, err = run_cli(capsys, "track", "spatial_3r", *SHORT_LINE, "--length", 0.3)
+    assert code == 0 and "stopped short" not in err
+
+
+def test_view_of_a_run_that_stops_short_writes_the_page_and_exits_3(capsys, tmp_path):
+    target = tmp_path / "scene.html"
+    code, _, err = run_cli(capsys, "view", "spatial_3r", *SHORT_LINE, "--length", 2, "--no-robot", "--html", target)
+    assert code == 3 and target.stat().st_size > 1000 and "stopped short" in err
+
+
+def test_help_documents_the_exit_statuses(capsys):
+    """`tracker --help`, `tracker track --help` and `tracker view --help` list the exit statuses."""
+    for argv in ([], ["track"], ["view"]):
+        code, out, _ = run_cli(capsys, *argv, "--help")
+        assert code == 0 and "exit status:" in out and "3    the run stopped short" in out, argv
+
+
 @pytest.mark.lowest
 def test_view_writes_a_page(capsys, tmp_path):
     target = tmp_path / "scene.html"

@@ -125,7 +125,8 @@ def test_ratios_json_at_a_singular_pose_is_strict_json(capsys):
 
 def _good_run_file(capsys, folder):
     good = folder / "good.npz"
-    code, _, err = run_cli(capsys, "track", SPATIAL_3R, *LINE, "--length", 0.05, "--quiet", "--out", good)
+    argv = ["track", SPATIAL_3R, "--q0", 40, 10, 70, "--degrees", *LINE, "--length", 0.05, "--quiet", "--out", good]
+    code, _, err = run_cli(capsys, *argv)
     assert code == 0, err
     return good, good.read_bytes()
 

@@ -239,10 +239,41 @@ def _add_track_args(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+EXIT_STATUS = """exit status:
+  0    done: the run (if any) covered the length asked (--length, else the path's end)
+  1    a fixed --step would have broken the error limit (stop reason "error limit"; not saved)
+  2    bad input, or any other error (one line on stderr)
+  3    the run stopped short of the length asked (stop reason "joint limit", "unreachable" or
+       "max steps"): it kept the error limit and is still saved (--out) or shown (view)
+  130  Ctrl-C (also a run stopped by it)
+  141  stdout closed early (`tracker demo | head`)"""
+SHORT = 3  # exit status of a run that stopped short of the length asked
+
+
+def _short_of_length(run, path, args) -> int:
+    """0 when ``run`` reached the length asked; else one line on stderr saying how far it got and
+    why, and the exit status: :data:`SHORT`, or 130 when Ctrl-C stopped it."""
+    if run.stop_reason in ("end of path", "error limit"):
+        return 0
+    if args.length is not None:
+        of = f" of the {args.length:.4g} m asked"
+    else:  # to the path's end
+        rest = abs(path.s_range[1] - float(run.s[0]))
+        of = f" of the {rest:.4g} m to the path's end" if np.isfinite(rest) else ""
+    print(
+        f"tracker: stopped short: covered {run.arc_length:.4g} m{of} ({run.stop_reason}"
+        + (f": {run.message}" if run.message else "")
+        + f"); exit status {130 if run.stop_reason == 'interrupted' else SHORT}",
+        file=sys.stderr,
+    )
+    return 130 if run.stop_reason == "interrupted" else SHORT
+
+
 def _cmd_track(args) -> int:
     chain = _chain(args)
     q0 = _q0(args, chain)
-    run = _track(args, chain, q0, _path(args, chain, q0))
+    path = _path(args, chain, q0)
+    run = _track(args, chain, q0, path)
     print(run.summary())
     for w in run.warnings[:3]:
         print(f"warning: {w}")
@@ -253,7 +284,7 @@ def _cmd_track(args) -> int:
     if args.out:
         run.save(args.out)
         print(f"saved {args.out}")
-    return 0
+    return _short_of_length(run, path, args)
 
 
 def _generated_paths(chain, q0, path, order, leading) -> dict:
@@ -298,6 +329,7 @@ def _cmd_view(args) -> int:
         q0 = run.q[0]
     elif args.length:
         run = _track(args, chain, q0, path)
+    short = _short_of_length(run, path, args) if run is not None and not args.run else 0
     generated = _generated_paths(chain, q0, path, args.order, args.leading)
     t, n, _ = path.frenet(path.closest(chain.position(q0)).s)
     say = _progress_line("tracker view")
@@ -309,7 +341,7 @@ def _cmd_view(args) -> int:
         written = scene.save_html(args.html)
         say(None)
         print(f"wrote {args.html} ({os.path.getsize(written) / 1e6:.1f} MB)")
-        return 0
+        return short
     say(None)
     print(f"Meshcat viewer: {scene.url}  (Ctrl-C to stop)")
     print("legend: " + ", ".join(f"{label} #{color:06x}" for label, color in scene.legend))
@@ -319,7 +351,7 @@ def _cmd_view(args) -> int:
 
             time.sleep(1.0)
     except KeyboardInterrupt:
-        return 0
+        return short
 
 
 REPRODUCE_FILES = ("fig2_generated_paths.png", "fig3_tracking_error.png", "fig3_tracking_error.npz")
@@ -370,8 +402,13 @@ def _cmd_demo(args) -> int:
     return 0
 
 
+_RAW = argparse.RawDescriptionHelpFormatter
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="tracker", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = _Parser(
+        prog="tracker", description=__doc__, epilog=EXIT_STATUS, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("inspect", help="joints, frames and the joint triples that can track")
@@ -384,13 +421,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=_cmd_ratios)
 
-    p = sub.add_parser("track", help="track a path with correction")
+    p = sub.add_parser("track", help="track a path with correction", epilog=EXIT_STATUS, formatter_class=_RAW)
     _add_chain_args(p)
     _add_track_args(p)
     p.add_argument("--out", help="save the run (.npz, written atomically)")
     p.set_defaults(handler=_cmd_track)
 
-    p = sub.add_parser("view", help="replay in Meshcat (or --html FILE for a self-contained page)")
+    view_help = "replay in Meshcat (or --html FILE for a self-contained page)"
+    p = sub.add_parser("view", help=view_help, epilog=EXIT_STATUS, formatter_class=_RAW)
     _add_chain_args(p)
     _add_track_args(p)
     p.add_argument("--run", help="a saved run (.npz) to animate; else --length tracks a fresh one")
@@ -535,8 +573,9 @@ def _stdout_gone() -> int:
 
 
 def main(argv=None) -> int:
-    """Run the command line; returns the exit status: 0, 2 for bad input or any TrackerError (one
-    line on stderr), 130 on Ctrl-C, 141 when stdout is closed early."""
+    """Run the command line; returns the exit status (:data:`EXIT_STATUS`): 0, 1 for a fixed step
+    over the error limit, 2 for bad input or any TrackerError (one line on stderr), 3 for a run
+    that stopped short of the length asked, 130 on Ctrl-C, 141 when stdout is closed early."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
