@@ -425,10 +425,13 @@ def run_main(argv) -> tuple[int, str, str]:
 @FUZZ
 @given(argv=argv_lists())
 def test_cli_in_process(argv):
-    """Exit 0 with output, or exit 2 with exactly one stderr line that is ours."""
+    """Exit 0 with output, exit 3 (a run stopped short) with output and one stderr line saying so,
+    or exit 2 with exactly one stderr line that is ours."""
     code, out, err = run_main(argv)
-    assert code in (0, 2), (argv, code, err)
-    if code == 2:
+    assert code in (0, 2, 3), (argv, code, err)
+    if code == 3:
+        assert out and err.startswith("tracker: stopped short") and len(err.splitlines()) == 1, (argv, err)
+    elif code == 2:
         lines = err.splitlines()
         assert len(lines) == 1 and lines[0].startswith("tracker"), (argv, err)
         assert "Traceback" not in err
