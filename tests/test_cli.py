@@ -121,6 +121,26 @@ def test_default_frame_is_the_end_of_the_chain():
     assert "finger" not in kinova.frame_name
 
 
+def test_default_frame_prefers_the_tool_to_sensors_on_the_hand(capsys):
+    """baxter: inspect proposed left_hand_range_link (a range sensor on the hand) and left_w0_fixed
+    (a visual's frame on the elbow); every listed chain now tracks the gripper frame, and so does
+    load_chain. "ee" is a tool word as a word (ee_link), not inside another (knee)."""
+    from tracker.loading import TOOL_WORDS, _has_word
+
+    code, out, _ = run_cli(capsys, "inspect", "baxter", "--all")
+    rows = out.split("regional chains")[1].splitlines()[1:]
+    frames = {line.split(" -> ")[1].strip() for line in rows if " -> " in line}
+    assert code == 0 and frames == {"left_gripper", "right_gripper"}
+    assert tk.load_chain("baxter", joints=["left_s0", "left_s1", "left_e0"]).frame_name == "left_gripper"
+    assert [_has_word(n, TOOL_WORDS) for n in ("ee_link", "tool0", "LF_KNEE", "wheel", "panda_hand_tcp")] == [
+        True,
+        True,
+        False,
+        False,
+        True,
+    ]
+
+
 def test_unknown_robot_names_the_closest_matches():
     with pytest.raises(tk.ChainLoadError) as e:
         tk.load_chain("tiagoo")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import re
 import sys
 import xml.etree.ElementTree as ElementTree
 from collections.abc import Mapping
@@ -164,18 +165,35 @@ NOT_A_TIP = (
 )
 
 
+# words that name a tool or end-effector frame, preferred as the default tracked point; short
+# ones (ee, tcp, tip) only as a whole word or with a number (ee1, tool0), long ones anywhere
+TOOL_WORDS = ("tool", "tcp", "ee", "eef", "effector", "hand", "gripper", "flange", "tip", "endpoint")
+# words of sensor frames that ride on the hand (baxter's left_hand_range_link): taken last
+SENSOR_WORDS = ("range", "accelerometer", "sensor", "lidar", "sonar")
+
+
+def _has_word(name: str, words) -> bool:
+    low = name.lower()
+    return any(re.search(rf"(^|[^a-z]){w}(\d*)($|[^a-z])", low) if len(w) <= 3 else w in low for w in words)
+
+
+def _frame_depth(model: pin.Model, frame_id: int) -> int:
+    """The number of frames between ``frame_id`` and its joint's frame (the fixed links below the
+    joint), following ``parentFrame`` (:func:`reduce_model` repairs those of locked joints)."""
+    steps, seen = 0, set()
+    while model.frames[frame_id].type != pin.FrameType.JOINT and frame_id not in seen and frame_id > 0:
+        seen.add(frame_id)
+        frame_id = model.frames[frame_id].parentFrame
+        steps += 1
+    return steps
+
+
 def default_tip(model: pin.Model, last_joint: int) -> str:
-    """The end of the chain: the deepest frame carried by ``last_joint`` (most fixed joints below
-    the joint; the last declared among equals) that is not a visual, collision, finger or sensor
-    frame. The joint itself when it carries none."""
-
-    def depth(frame_id: int) -> int:
-        steps = 0
-        while model.frames[frame_id].type != pin.FrameType.JOINT and steps < len(model.frames):
-            frame_id = model.frames[frame_id].parentFrame
-            steps += 1
-        return steps
-
+    """The end of the chain: among the frames carried by ``last_joint`` that are not a visual,
+    collision, finger or camera frame (:data:`NOT_A_TIP`), a tool or end-effector frame first
+    (:data:`TOOL_WORDS`: ``tool0``, ``panda_hand_tcp``, baxter's ``left_gripper``), sensor frames
+    last (:data:`SENSOR_WORDS`), a link's frame before a fixed joint's, then the deepest (most
+    fixed joints below the joint; the last declared among equals). The joint itself when it carries none."""
     candidates = [
         i
         for i, f in enumerate(model.frames)
@@ -185,8 +203,13 @@ def default_tip(model: pin.Model, last_joint: int) -> str:
     ]
     if not candidates:
         return model.names[last_joint]
-    best = max(candidates, key=lambda i: (depth(i), i))
-    return model.frames[best].name
+
+    def rank(i: int) -> tuple:
+        name = model.frames[i].name
+        link = model.frames[i].type != pin.FrameType.FIXED_JOINT
+        return (not _has_word(name, SENSOR_WORDS), _has_word(name, TOOL_WORDS), link, _frame_depth(model, i), i)
+
+    return model.frames[max(candidates, key=rank)].name
 
 
 def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Chain:
@@ -426,6 +449,14 @@ def reduce_model(model: pin.Model, to_lock: list[int], reference: np.ndarray) ->
     for i in range(1, reduced.njoints):
         if reduced.names[i] in restore:
             reduced.names[i] = restore[reduced.names[i]]
+    ids = {(f.name, f.type): i for i, f in enumerate(reduced.frames)}
+    for i, f in enumerate(reduced.frames):
+        if i and f.parentFrame == i and work.existFrame(f.name):  # a locked joint's frame, its own parent
+            parent = work.frames[work.frames[work.getFrameId(f.name)].parentFrame]
+            if (parent.name, parent.type) in ids:
+                repaired = reduced.frames[i]
+                repaired.parentFrame = ids[(parent.name, parent.type)]
+                reduced.frames[i] = repaired
     return reduced
 
 
