@@ -38,6 +38,21 @@ def test_ratios_table(capsys):
     assert code == 0 and "-1.4905" in out and "0.5272" in out and "(lead)" in out
 
 
+def test_ratios_says_which_joint_leads_and_why(capsys):
+    """Without --leading the 3R leads with joint3 on the paper's example, whose table uses joint2:
+    the output says which joint leads, why, and how to get the paper's; --leading is named as
+    the reason when given; --json carries the reason too."""
+    spec = ["--q0", 40, 10, 70, "--degrees", "--path", cli.PAPER_PATH_SPEC, "--order", 3]
+    code, out, _ = run_cli(capsys, "ratios", "spatial_3r", *spec)
+    first = out.splitlines()[0]
+    assert code == 0 and first.startswith("lead: joint3 (the default: the joint that moves fastest")
+    assert "the paper's table and `tracker demo` use joint2: --leading joint2" in first
+    code, out, _ = run_cli(capsys, "ratios", "spatial_3r", *spec, "--leading", "joint2")
+    assert code == 0 and out.splitlines()[0] == "lead: joint2 (--leading)"
+    code, out, _ = run_cli(capsys, "ratios", "spatial_3r", *spec, "--json")
+    assert code == 0 and json.loads(out)["leading_reason"].startswith("the default")
+
+
 def test_ratios_with_a_frenet_spec_in_json(capsys):
     spec = json.dumps(
         {"kind": "frenet", "tangent": [0, 1, 1], "normal": [-1, 0, 0], "curvature": [0.5], "torsion": [0.5]}

@@ -61,7 +61,7 @@ def _add_chain_args(p, path_required: bool = True) -> None:
     p.add_argument("--degrees", action="store_true", help="--q0 angles in degrees (prismatic stay in m)")
     p.add_argument("--path", required=path_required, metavar="SPEC", help="desired path through P (see tracker.spec)")
     p.add_argument("--order", type=int, default=3, help="order of coordination (default 3)")
-    p.add_argument("--leading", help="leading joint (default: the one farthest from a dwell)")
+    p.add_argument("--leading", help="leading joint (default: the one that moves fastest along the path)")
 
 
 # -- subcommands -------------------------------------------------------------------------
@@ -159,6 +159,29 @@ def _ratios_fields(result) -> dict:
     }
 
 
+def _leading_reason(args, chain, result) -> str:
+    """Why ``result.leading`` leads: --leading, or the default choice (:mod:`tracker.leading`), and
+    how to lead with another; on the paper's robot, which joint its table (and `tracker demo`) uses."""
+    from . import paper
+    from .bundled import bundled_urdf
+
+    if args.leading is not None:
+        return "--leading"
+    if result.singular:
+        why = "the default at this singular pose: a joint whose coordination equations stay solvable"
+    else:
+        why = (
+            "the default: the joint that moves fastest along the path (the largest coordination "
+            "determinant), so every other first-order ratio is at most 1"
+        )
+    how = "; --leading NAME leads with another"
+    paper_robot = bundled_urdf("spatial_3r")
+    on_paper_robot = paper_robot is not None and os.path.realpath(chain.urdf_path) == os.path.realpath(paper_robot)
+    if on_paper_robot and result.leading != paper.LEADING:
+        how += f" (the paper's table and `tracker demo` use {paper.LEADING}: --leading {paper.LEADING})"
+    return why + how
+
+
 def _cmd_ratios(args) -> int:
     from .coordination import speed_ratios
 
@@ -166,8 +189,10 @@ def _cmd_ratios(args) -> int:
     q0 = _q0(args, chain)
     result = speed_ratios(chain, q0, _path(args, chain, q0), args.order, leading=args.leading)
     if args.json:
-        print(json.dumps(_ratios_json(result), indent=2, allow_nan=False))
+        data = _ratios_json(result) | {"leading_reason": _leading_reason(args, chain, result)}
+        print(json.dumps(data, indent=2, allow_nan=False))
         return 0
+    print(f"lead: {result.leading} ({_leading_reason(args, chain, result)})")
     print(result.table())
     print(f"\nresidual {result.residual:.1e} m, condition number {result.condition:.3g}")
     if result.warning:
