@@ -75,3 +75,60 @@ def test_third_order_solution_satisfies_the_papers_coordination_equations():
     np.testing.assert_allclose(np.cross(r2, t) + kappa * (r1 @ r1) * b, 0, atol=1e-12)
     eq9 = np.cross(r3, t) - kappa * tau * (r1 @ r1) ** 1.5 * n + 3 * kappa * (r1 @ r2) * b
     np.testing.assert_allclose(eq9, 0, atol=1e-12)
+
+
+def test_the_workspace_edge_is_where_figure3_turns_back():
+    """The helix leaves the 3R's reach at s ≈ 0.531 m: a run tracked there stops as unreachable
+    with the arm stretched (joint3 = μ ≈ 0). The order-3 generated path's closest point goes no
+    farther than 2 mm past it before turning back (Fig. 3's hook)."""
+    from tracker import paper
+
+    edge = paper.workspace_edge()
+    assert edge == pytest.approx(0.531, abs=1e-3)
+    chain = paper_chain()
+    run = tk.track(chain, PAPER_Q0, paper_helix(chain), 3, error_limit=1e-6, length=1.0)
+    assert run.stop_reason == "unreachable" and abs(run.q[-1][2]) < np.radians(0.05)
+    data = paper.generated_paths(orders=(3,), step_degrees=0.05)
+    top = int(np.argmax(data["s_3"]))
+    assert edge - 0.01 < data["s_3"][top] < edge + 2e-3 and top < len(data["s_3"]) - 1
+
+
+def test_figure2_labels_sit_clear_of_the_other_arrows(monkeypatch, tmp_path):
+    """Fig. 2: on the page, each of the T, N, B labels is farther than 8 px from the other two
+    arrows (the B label once sat on the N arrow)."""
+    from mpl_toolkits.mplot3d import proj3d
+
+    from tracker import paper, plots
+
+    kept = {}
+    monkeypatch.setattr(plots, "_save", lambda plt, fig, file, what: kept.setdefault("fig", fig))
+    chain = paper_chain()
+    helix = paper_helix(chain)
+    plots.figure2(paper.generated_paths(step_degrees=0.5), helix, tmp_path / "f.png")
+    fig = kept["fig"]
+    ax = fig.axes[0]
+    fig.canvas.draw()
+    origin = helix.position(0.0)
+    t, n, _ = helix.frenet(0.0)
+    arrows = dict(zip("TNB", (t, n, np.cross(t, n)), strict=True))
+
+    def page(point):
+        x, y, _ = proj3d.proj_transform(*point, ax.get_proj())
+        return np.asarray(ax.transData.transform((x, y)))
+
+    labels = {text.get_text(): text for text in ax.texts if text.get_text() in arrows}
+    assert set(labels) == set(arrows)
+    renderer = fig.canvas.get_renderer()
+    for name, text in labels.items():
+        box = text.get_window_extent(renderer)
+        if hasattr(text, "get_position_3d"):  # a 3D text (placed in data space): its anchor is its left baseline
+            centre = page(text.get_position_3d()) + np.array([0.5 * box.width, 0.3 * box.height])
+        else:
+            centre = np.array([0.5 * (box.x0 + box.x1), 0.5 * (box.y0 + box.y1)])
+        for other, vec in arrows.items():
+            if other == name:
+                continue
+            a, b = page(origin), page(origin + 0.4 * vec)
+            u = np.clip(np.dot(centre - a, b - a) / np.dot(b - a, b - a), 0.0, 1.0)
+            gap = np.linalg.norm(centre - (a + u * (b - a))) - 0.5 * np.hypot(box.width, box.height)
+            assert gap > 8, (name, other, gap)

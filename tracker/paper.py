@@ -70,6 +70,18 @@ def comparison_table(result: SpeedRatios) -> str:
     return "\n".join(lines)
 
 
+def workspace_edge() -> float:
+    """Arc length [m] where the helix leaves the 3R's workspace, ≈ 0.531 m: the run tracked from
+    the paper's pose (order 3, error limit 1 µm) stops there as unreachable, the arm stretched
+    straight (μ = joint3 = 0, a singular pose). Past it no pose puts P on the helix: Fig. 3's
+    generated paths of orders 2 and 3 reach their largest s near there and turn back."""
+    from .track import track
+
+    chain = paper_chain()
+    run = track(chain, paper_q0(), paper_helix(chain), 3, error_limit=1e-6, length=1.0)
+    return float(run.s[-1])
+
+
 def generated_paths(orders=(1, 2, 3), lam_degrees=(-60.0, 50.0), step_degrees: float = 1e-3):
     """The paper's Figs. 2 and 3: for each order, λ sampled every ``step_degrees`` over
     ``lam_degrees`` (the paper's range, not the meaningful range :mod:`tracker.generated` picks),
