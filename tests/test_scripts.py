@@ -56,3 +56,47 @@ def test_every_script_starts_from_any_folder(script, tmp_path):
     out = run(script, "--help", cwd=tmp_path)
     assert "usage" in out
     assert "robots/" not in (ROOT / "scripts" / script).read_text()
+
+
+def _robots_table():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("robots_table", ROOT / "scripts" / "robots_table.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_robots_table_chooses_a_consecutive_well_conditioned_chain():
+    """ur5: the chosen chain is three joints that follow one another (shoulder pan, lift, elbow),
+    its tracked frame the tool, its start pose inside the limits and away from a singular pose;
+    the circle's plane is that of the Jacobian's two best directions (tangent ⟂ normal, unit)."""
+    import numpy as np
+
+    import tracker as tk
+
+    table = _robots_table()
+    row = table.Row("ur5")
+    table.choose_chain("ur5", row)
+    assert row.joints == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"] and row.frame == "tool0"
+    chain = tk.load_chain("ur5", joints=row.joints, frame=row.frame)
+    q0 = chain.check_q(row.q0)
+    sv = np.linalg.svd(chain.jacobian(q0), compute_uv=False)
+    assert sv[-1] / sv[0] > 0.05
+    words = dict(w.split("=") for w in row.spec.split()[1:])
+    t, n = (np.array(words[k].split(","), dtype=float) for k in ("tangent", "normal"))
+    assert abs(t @ n) < 1e-6 and abs(np.linalg.norm(t) - 1) < 1e-6 and row.length > 0
+
+
+@pytest.mark.slow
+def test_robots_table_on_two_robots(tmp_path):
+    """The table script on ur5 and so100 (its joint named like a link), from another folder: both
+    pass all four commands, each page is under the issue's 20 MB and 15 s, and the Markdown has
+    one row per robot."""
+    out = tmp_path / "robots.md"
+    printed = run("robots_table.py", "--robots", "ur5", "so100", "--out", out, cwd=tmp_path)
+    assert "2 of 2 pass" in printed
+    rows = [line.split(" | ") for line in out.read_text().splitlines() if line.startswith(("| ur5 ", "| so100 "))]
+    assert len(rows) == 2
+    for cells in rows:
+        assert cells[3] == "**pass**" and float(cells[7]) <= 15 and float(cells[8]) <= 20, cells
