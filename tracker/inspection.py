@@ -9,7 +9,7 @@ import itertools
 import numpy as np
 import pinocchio as pin
 
-from .loading import NOT_A_TIP, _rename_shadowed_joint_frames, default_tip, joint_kind, reduce_model
+from .loading import NOT_A_TIP, default_tip, joint_kind, reduce_model, rename_shadowed_joint_frames
 
 
 def end_frame(model, joint: int) -> str:
@@ -37,7 +37,7 @@ def regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
     """
 
     model = pin.Model(model)
-    _rename_shadowed_joint_frames(model)  # frame names as load_chain sees them, each one frame
+    rename_shadowed_joint_frames(model)  # frame names as load_chain sees them, each one frame
     children = {i: [] for i in range(model.njoints)}
     for i in range(1, model.njoints):
         children[model.parents[i]].append(i)

@@ -341,7 +341,7 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
         elif joint_kind(jm) is not None:
             reference[jm.idx_q] = number
 
-    _rename_shadowed_joint_frames(full)
+    rename_shadowed_joint_frames(full)
     to_lock = [i for i in range(1, full.njoints) if full.names[i] not in joints]
     try:
         model = reduce_model(full, to_lock, reference)
@@ -411,7 +411,7 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
     return chain
 
 
-def _rename_shadowed_joint_frames(model: pin.Model) -> None:
+def rename_shadowed_joint_frames(model: pin.Model) -> None:
     """A joint named like a link gives two frames of one name, which ``pin.buildReducedModel``
     cannot tell apart ("several frames match the filter"): a fixed joint into its child link
     (z1's ``gripperStator``), or a moving joint named like a link (so100's joint ``gripper``,
@@ -435,11 +435,11 @@ def _rename_shadowed_joint_frames(model: pin.Model) -> None:
 def reduce_model(model: pin.Model, to_lock: list[int], reference: np.ndarray) -> pin.Model:
     """``pin.buildReducedModel(model, to_lock, reference)`` for a model whose frame names may
     repeat (a joint named like a link). The reduction runs on a copy whose joint frames are
-    renamed ``<name>_joint`` (:func:`_rename_shadowed_joint_frames`) and whose moving joints
+    renamed ``<name>_joint`` (:func:`rename_shadowed_joint_frames`) and whose moving joints
     carry their frames' names for the reduction only (Pinocchio looks a joint's frame up by the
     joint's name). The reduced model's joints keep their URDF names; ``model`` is not changed."""
     work = pin.Model(model)
-    _rename_shadowed_joint_frames(work)
+    rename_shadowed_joint_frames(work)
     restore = {}
     for f in work.frames:
         if f.type == pin.FrameType.JOINT and work.names[f.parentJoint] != f.name:
