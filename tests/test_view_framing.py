@@ -126,3 +126,19 @@ def test_robot_points_wrap_the_bundled_3r_visuals():
     assert points[:, 2].min() == pytest.approx(-0.3, abs=1e-9)
     assert np.hypot(points[:, 0], points[:, 1]).max() >= 0.25 - 1e-9
     assert np.linalg.norm(points - chain.position(q), axis=1).min() == pytest.approx(0.06, abs=1e-9)
+
+
+def test_a_level_circle_is_framed_from_the_highest_view_allowed():
+    """A horizontal circle (its plane normal vertical): every view within MAX_TILT of face-on is
+    higher than MAX_ELEVATION, which left no candidate and crashed `tracker view` (found on
+    simple_humanoid_classical and hextilt). Now both presets are finite, seen from the cap:
+    90° − MAX_ELEVATION from face-on, inside the issue's 30°."""
+    angle = np.linspace(0.0, 2 * np.pi, 200)
+    circle = np.column_stack([0.1 * np.cos(angle), 0.1 * np.sin(angle), np.full_like(angle, 0.4)])
+    directions = camera.path_directions(circle)
+    tilts = np.degrees(np.arccos(np.abs(directions[:, 2])))
+    assert len(directions) and np.allclose(tilts, 90.0 - camera.MAX_ELEVATION) and tilts.max() <= 30.0
+    for target, eye in camera.path_views(circle, circle).values():  # eye: relative to the target
+        assert np.all(np.isfinite(target)) and np.all(np.isfinite(eye))
+        tilt = np.degrees(np.arccos(eye[2] / np.linalg.norm(eye)))
+        assert tilt == pytest.approx(90.0 - camera.MAX_ELEVATION, abs=1e-6)  # from above, at the cap

@@ -339,7 +339,8 @@ def path_directions(desired) -> np.ndarray:
     """Candidate viewing directions (unit, from the scene towards the eye) for the desired
     path: its plane normal, either way, and directions tilted from it by MAX_TILT / 2 and
     MAX_TILT at eight azimuths; for a line, the directions perpendicular to it. None higher
-    than MAX_ELEVATION above the horizon."""
+    than MAX_ELEVATION above the horizon: a level path (a horizontal circle, its normal
+    vertical) is seen from MAX_ELEVATION, 90° − MAX_ELEVATION from face-on, at eight azimuths."""
     normal = plane_normal(desired)
     out = []
     if normal is None:
@@ -364,6 +365,12 @@ def path_directions(desired) -> np.ndarray:
     out = np.array(out)
     out /= np.linalg.norm(out, axis=1, keepdims=True)
     keep = np.abs(out[:, 2]) <= np.sin(np.radians(MAX_ELEVATION))  # nor from straight below
+    if not np.any(keep):  # a level path: every view within MAX_TILT of its normal is higher than that
+        elevation = np.radians(MAX_ELEVATION)  # the views nearest face-on that are left: from above, at the cap
+        azimuths = np.radians(np.arange(0.0, 360.0, 45.0))
+        return np.column_stack(
+            [np.cos(elevation) * np.cos(azimuths), np.cos(elevation) * np.sin(azimuths), np.full(8, np.sin(elevation))]
+        )
     return out[keep]
 
 
@@ -409,8 +416,9 @@ def path_views(desired, paths, links=(), robot=(), aspect: float = PAGE_ASPECT) 
     sample = paths[:: max(1, len(paths) // SEARCH_POINTS)]
     hull_paths = _hull_points(paths)
     occluders = [_hull_points(p) for p in (robot or links)]
-    best, best_score = None, -np.inf
-    for direction in path_directions(desired):
+    directions = path_directions(desired)
+    best, best_score = directions[0], -np.inf  # the first when no score is a number
+    for direction in directions:
         target, eye = frame_camera(hull_paths, direction, aspect=aspect)
         visible = 1.0 - hidden_share(sample, occluders, target, eye, aspect) if occluders else 1.0
         face_on = 1.0 if normal is None else abs(float(direction @ normal))
