@@ -11,12 +11,12 @@ robot, chain, frame, pass/fail, times, page size — is written as Markdown.
 
 The chain: among the non-redundant regional chains `tracker inspect` lists, those whose joints
 follow one another on a branch of the kinematic tree (a shoulder-elbow triple, a hip-knee leg)
-are preferred, and of them the one whose Jacobian's smallest singular value (length-scaled) is
-largest at the start pose: the chain that moves its tracked point best in every direction. The
-start pose is the middle of each joint's limits (0.5 rad for a joint without finite limits of at
-most a turn). The path: a circle through P in the plane of the Jacobian's two best directions,
-of radius a fifth of the chain's length scale, tracked for half a turn at order 3 (order 1 for
-2-joint chains, whose paths must stay on the surface they reach).
+are preferred, and of them, over a dozen start poses (the middle of each joint's limits and
+seeded random poses in the middle half of them), the chain and pose whose Jacobian's singular
+value ratio σ_min/σ_max (length-scaled) is nearest 1: the tracked point moves alike in every
+direction, far from a singular pose. The path: a circle through P in the plane of the Jacobian's
+two best directions, of radius a fifth of the chain's length scale, tracked for half a turn at
+order 3 (order 1 for 2-joint chains, whose paths must stay on the surface they reach).
 """
 
 from __future__ import annotations
@@ -60,12 +60,20 @@ class Row:
         return bool(self.status) and all(self.status.get(c) == "ok" for c in COMMANDS)
 
 
-def start_pose(chain) -> np.ndarray:
-    """The middle of each joint's limits; 0.5 rad (or m) where they are not finite or span more
-    than a turn (UR's ±2π: its middle, 0, is a stretched arm)."""
+POSES = 12  # candidate start poses per chain: the middle of the limits and seeded random ones
+
+
+def start_poses(chain) -> np.ndarray:
+    """(POSES, n) candidate start poses: the middle of each joint's limits, then seeded random
+    poses in the middle half of them. A joint without finite limits of at most a turn (UR's ±2π:
+    its middle, 0, is a stretched arm) is taken around 0.5 rad (or m) instead, ±π/4."""
     lo, hi = np.asarray(chain.lower_limits), np.asarray(chain.upper_limits)
     bounded = np.isfinite(lo) & np.isfinite(hi) & (hi - lo <= 2 * np.pi)
-    return np.where(bounded, 0.5 * (lo + hi), np.clip(0.5, lo, hi))
+    with np.errstate(invalid="ignore"):
+        middle = np.where(bounded, 0.5 * (lo + hi), np.clip(0.5, lo, hi))
+        half = np.where(bounded, 0.25 * (hi - lo), np.pi / 4)
+    spread = np.random.default_rng(0).uniform(-1.0, 1.0, size=(POSES - 1, chain.n_joints))
+    return np.clip(np.vstack([middle, middle + spread * half]), lo, hi)
 
 
 def _consecutive(model, joints) -> bool:
@@ -98,21 +106,22 @@ def choose_chain(robot: str, row: Row) -> None:
     for joints, frame in consecutive or chains:
         try:
             chain = tk.load_chain(robot, joints=list(joints), frame=frame)
-            q0 = start_pose(chain)
-            sv = np.linalg.svd(chain.jacobian(q0) * chain.joint_scale, compute_uv=False)
         except tk.TrackerError:
             continue
-        if best is None or sv[-1] > best[0]:
-            best = (float(sv[-1]), chain, q0)
+        for q0 in start_poses(chain):
+            sv = np.linalg.svd(chain.jacobian(q0) * chain.joint_scale, compute_uv=False)
+            score = float(sv[-1] / sv[0]) if sv[0] > 0 else 0.0  # 1: P moves alike in every direction
+            if best is None or score > best[0]:
+                best = (score, chain, q0)
     if best is None:
         row.note = "no listed chain loads"
         return
     _, chain, q0 = best
     u = np.linalg.svd(chain.jacobian(q0) * chain.joint_scale)[0]
     radius = 0.2 * chain.length_scale
-    vec = lambda v: ",".join(f"{x:.6g}" for x in v)  # noqa: E731
+    vec = lambda v: ",".join(repr(float(x)) for x in v)  # noqa: E731 (every digit: a 2-joint chain's tangent stays in its plane)
     row.joints, row.frame, row.q0 = chain.joint_names, chain.frame_name, [float(x) for x in q0]
-    row.spec = f"circle tangent={vec(u[:, 0])} normal={vec(u[:, 1])} curvature={1 / radius:.6g}"
+    row.spec = f"circle tangent={vec(u[:, 0])} normal={vec(u[:, 1])} curvature={1 / radius!r}"
     row.length = float(np.pi * radius)
     row.order = 3 if chain.n_joints == 3 else 1
 

@@ -63,6 +63,7 @@ def _robots_table():
 
     spec = importlib.util.spec_from_file_location("robots_table", ROOT / "scripts" / "robots_table.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules["robots_table"] = module  # its dataclass looks its module up there
     spec.loader.exec_module(module)
     return module
 
