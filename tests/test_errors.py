@@ -480,3 +480,16 @@ def test_joint_values_that_look_like_degrees_say_so():
     with pytest.raises(tk.JointLimitError) as caught:
         chain.check_q([4.0, 1.0, 1.0], within_limits=True)
     assert "degrees" not in str(caught.value)
+
+
+def test_too_many_joints_suggests_a_chain_for_the_frame():
+    """`ratios so100 --frame jaw` without --joints was refused with the list of 6 joints only; the
+    message now gives a chain inspect lists whose joints all move that frame, and it loads."""
+    import ast
+
+    with pytest.raises(tk.JointSelectionError) as e:
+        tk.load_chain("so100", frame="jaw")
+    text = str(e.value)
+    assert "e.g. [" in text and "tracker inspect so100" in text
+    example = ast.literal_eval(text[text.index("e.g. ") + 5 : text.index("]", text.index("e.g. ")) + 1])
+    assert tk.load_chain("so100", joints=example, frame="jaw").frame_name == "jaw"

@@ -20,6 +20,7 @@ from .bundled import bundled_names, bundled_urdf
 from .chain import Chain, Joint, find_frame
 from .exceptions import (
     ChainLoadError,
+    FrameNotFoundError,
     InvalidConfigurationError,
     JointSelectionError,
 )
@@ -264,9 +265,11 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None) -> Cha
     movable = [j for j in _movable_joint_names(full) if j not in mimics]
     if joints is None:
         if len(movable) not in (2, 3):
+            example = _suggested_joints(full, frame, name)
+            hint = f", e.g. {example} (`tracker inspect {name}` lists the chains that can track)" if example else ""
             raise JointSelectionError(
-                f"{name} has {len(movable)} movable joints; pass joints=[...] with 3 of them (spatial) "
-                f"or 2 (planar): {movable}"
+                f"{name} has {len(movable)} movable joints; pass joints=[...] (--joints) with 3 of them "
+                f"(spatial) or 2 (planar){hint}; movable joints: {movable}"
             )
         joints = movable
     if isinstance(joints, (str, bytes)) or not hasattr(joints, "__iter__"):
@@ -458,6 +461,22 @@ def reduce_model(model: pin.Model, to_lock: list[int], reference: np.ndarray) ->
                 repaired.parentFrame = ids[(parent.name, parent.type)]
                 reduced.frames[i] = repaired
     return reduced
+
+
+def _suggested_joints(full: pin.Model, frame, name: str) -> list[str] | None:
+    """The first chain `tracker inspect` lists (:func:`tracker.inspection.regional_chains`) whose
+    joints all move ``frame`` (any chain when ``frame`` is None or unknown), or None."""
+    from .inspection import regional_chains
+
+    chains = regional_chains(full, 3) or regional_chains(full, 2)
+    if isinstance(frame, str):
+        try:
+            carriers = set(_full_ancestors(full, full.frames[find_frame(full, frame, name)]))
+        except FrameNotFoundError:
+            carriers = None
+        if carriers is not None:
+            chains = [c for c in chains if set(c[0]) <= carriers]
+    return list(chains[0][0]) if chains else None
 
 
 def _full_ancestors(model: pin.Model, frame) -> list[str]:
