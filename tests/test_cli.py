@@ -38,6 +38,21 @@ def test_ratios_table(capsys):
     assert code == 0 and "-1.4905" in out and "0.5272" in out and "(lead)" in out
 
 
+def test_ratios_says_which_joint_leads_and_why(capsys):
+    """Without --leading the 3R leads with joint3 on the paper's example, whose table uses joint2:
+    the output says which joint leads, why, and how to get the paper's; --leading is named as
+    the reason when given; --json carries the reason too."""
+    spec = ["--q0", 40, 10, 70, "--degrees", "--path", cli.PAPER_PATH_SPEC, "--order", 3]
+    code, out, _ = run_cli(capsys, "ratios", "spatial_3r", *spec)
+    first = out.splitlines()[0]
+    assert code == 0 and first.startswith("lead: joint3 (the default: the joint that moves fastest")
+    assert "the paper's table and `tracker demo` use joint2: --leading joint2" in first
+    code, out, _ = run_cli(capsys, "ratios", "spatial_3r", *spec, "--leading", "joint2")
+    assert code == 0 and out.splitlines()[0] == "lead: joint2 (--leading)"
+    code, out, _ = run_cli(capsys, "ratios", "spatial_3r", *spec, "--json")
+    assert code == 0 and json.loads(out)["leading_reason"].startswith("the default")
+
+
 def test_ratios_with_a_frenet_spec_in_json(capsys):
     spec = json.dumps(
         {"kind": "frenet", "tangent": [0, 1, 1], "normal": [-1, 0, 0], "curvature": [0.5], "torsion": [0.5]}
@@ -93,6 +108,21 @@ def test_inspect_chains_are_the_ones_load_chain_builds(capsys):
     assert code == 0 and "--all lists them" in out
 
 
+def test_inspect_so100_whose_joint_is_named_like_a_link(capsys):
+    """so100 (joint ``gripper`` carried by link ``gripper``): inspect lists its chains, each
+    loads, and `ratios --frame jaw` solves."""
+    code, out, _ = run_cli(capsys, "inspect", "so100")
+    assert code == 0
+    rows = [line.strip() for line in out.split("regional chains")[1].splitlines()[1:] if " -> " in line]
+    assert rows
+    for row in rows[:3]:
+        joints, frame = row.split(" -> ")
+        assert tk.load_chain("so100", joints=[j.strip() for j in joints.split(",")]).frame_name == frame.strip()
+    argv = ["ratios", "so100", "--joints", "shoulder_lift", "elbow_flex", "wrist_flex", "--frame", "jaw"]
+    code, out, _ = run_cli(capsys, *argv, "--q0", 0.3, -0.5, 0.4, "--path", "line direction=1,0,0")
+    assert code == 0 and "elbow_flex" in out
+
+
 def test_default_frame_is_the_end_of_the_chain():
     """The default tracked frame is the chain's end, not a visual, finger or sensor frame."""
     assert (
@@ -104,6 +134,26 @@ def test_default_frame_is_the_end_of_the_chain():
     assert tk.load_chain("solo12", joints=["FL_HAA", "FL_HFE", "FL_KFE"]).frame_name == "FL_FOOT"
     kinova = tk.load_chain("kinova", joints=["j2s6s200_joint_1", "j2s6s200_joint_2", "j2s6s200_joint_3"])
     assert "finger" not in kinova.frame_name
+
+
+def test_default_frame_prefers_the_tool_to_sensors_on_the_hand(capsys):
+    """baxter: inspect proposed left_hand_range_link (a range sensor on the hand) and left_w0_fixed
+    (a visual's frame on the elbow); every listed chain now tracks the gripper frame, and so does
+    load_chain. "ee" is a tool word as a word (ee_link), not inside another (knee)."""
+    from tracker.loading import TOOL_WORDS, _has_word
+
+    code, out, _ = run_cli(capsys, "inspect", "baxter", "--all")
+    rows = out.split("regional chains")[1].splitlines()[1:]
+    frames = {line.split(" -> ")[1].strip() for line in rows if " -> " in line}
+    assert code == 0 and frames == {"left_gripper", "right_gripper"}
+    assert tk.load_chain("baxter", joints=["left_s0", "left_s1", "left_e0"]).frame_name == "left_gripper"
+    assert [_has_word(n, TOOL_WORDS) for n in ("ee_link", "tool0", "LF_KNEE", "wheel", "panda_hand_tcp")] == [
+        True,
+        True,
+        False,
+        False,
+        True,
+    ]
 
 
 def test_unknown_robot_names_the_closest_matches():
@@ -123,6 +173,35 @@ def test_track_saves_a_run(capsys, tmp_path):
     assert code == 0 and "end of path" in out
     run = tk.TrackResult.load(target)
     assert run.arc_length == pytest.approx(0.3, abs=1e-9) and run.max_error < 1e-3
+
+
+SHORT_LINE = ["--q0", "40", "10", "70", "--degrees", "--path", "line direction=1,0,0", "--quiet"]
+
+
+def test_a_run_that_stops_short_exits_3_and_is_saved(capsys, tmp_path):
+    """2 m asked of a line the 3R leaves at 0.74 m (unreachable): exit status 3, one stderr line
+    with the length covered and asked; the run, which kept its limit, is saved. The same run
+    asked for 0.3 m exits 0."""
+    target = tmp_path / "run.npz"
+    code, out, err = run_cli(capsys, "track", "spatial_3r", *SHORT_LINE, "--length", 2, "--out", target)
+    assert code == cli.SHORT == 3 and "stopped: unreachable" in out
+    assert "stopped short: covered 0.74" in err and "of the 2 m asked" in err and len(err.strip().splitlines()) == 1
+    assert tk.TrackResult.load(target).stop_reason == "unreachable"
+    code, _, err = run_cli(capsys, "track", "spatial_3r", *SHORT_LINE, "--length", 0.3)
+    assert code == 0 and "stopped short" not in err
+
+
+def test_view_of_a_run_that_stops_short_writes_the_page_and_exits_3(capsys, tmp_path):
+    target = tmp_path / "scene.html"
+    code, _, err = run_cli(capsys, "view", "spatial_3r", *SHORT_LINE, "--length", 2, "--no-robot", "--html", target)
+    assert code == 3 and target.stat().st_size > 1000 and "stopped short" in err
+
+
+def test_help_documents_the_exit_statuses(capsys):
+    """`tracker --help`, `tracker track --help` and `tracker view --help` list the exit statuses."""
+    for argv in ([], ["track"], ["view"]):
+        code, out, _ = run_cli(capsys, *argv, "--help")
+        assert code == 0 and "exit status:" in out and "3    the run stopped short" in out, argv
 
 
 @pytest.mark.lowest
@@ -181,8 +260,8 @@ def test_bad_input_prints_one_line_and_exits_non_zero(argv, words):
 
 @pytest.mark.slow
 def test_first_run_says_that_numba_compiles(tmp_path):
-    """With an empty numba cache `tracker demo` says on stderr, in one line, that it compiles the
-    kernels; once they are cached it says nothing."""
+    """With an empty numba cache `tracker demo` says on stderr that it compiles the kernels (a
+    first line, then reminders with the time waited); once they are cached it says nothing."""
     import os
 
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
@@ -191,5 +270,5 @@ def test_first_run_says_that_numba_compiles(tmp_path):
     second = subprocess.run(command, capture_output=True, text=True, cwd=tmp_path, env=env, timeout=600)
     assert first.returncode == second.returncode == 0, first.stderr
     notice = [line for line in first.stderr.splitlines() if "compiling" in line]
-    assert len(notice) == 1 and "numba" in notice[0]
+    assert notice and "compiling numba kernels" in notice[0] and all("still compiling" in n for n in notice[1:])
     assert "compiling" not in second.stderr

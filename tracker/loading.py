@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import re
 import sys
 import xml.etree.ElementTree as ElementTree
 from collections.abc import Mapping
@@ -19,6 +20,7 @@ from .bundled import bundled_names, bundled_urdf
 from .chain import Chain, Joint, find_frame
 from .exceptions import (
     ChainLoadError,
+    FrameNotFoundError,
     InvalidConfigurationError,
     JointSelectionError,
 )
@@ -164,18 +166,35 @@ NOT_A_TIP = (
 )
 
 
+# words that name a tool or end-effector frame, preferred as the default tracked point; short
+# ones (ee, tcp, tip) only as a whole word or with a number (ee1, tool0), long ones anywhere
+TOOL_WORDS = ("tool", "tcp", "ee", "eef", "effector", "hand", "gripper", "flange", "tip", "endpoint")
+# words of sensor frames that ride on the hand (baxter's left_hand_range_link): taken last
+SENSOR_WORDS = ("range", "accelerometer", "sensor", "lidar", "sonar")
+
+
+def _has_word(name: str, words) -> bool:
+    low = name.lower()
+    return any(re.search(rf"(^|[^a-z]){w}(\d*)($|[^a-z])", low) if len(w) <= 3 else w in low for w in words)
+
+
+def _frame_depth(model: pin.Model, frame_id: int) -> int:
+    """The number of frames between ``frame_id`` and its joint's frame (the fixed links below the
+    joint), following ``parentFrame`` (:func:`reduce_model` repairs those of locked joints)."""
+    steps, seen = 0, set()
+    while model.frames[frame_id].type != pin.FrameType.JOINT and frame_id not in seen and frame_id > 0:
+        seen.add(frame_id)
+        frame_id = model.frames[frame_id].parentFrame
+        steps += 1
+    return steps
+
+
 def default_tip(model: pin.Model, last_joint: int) -> str:
-    """The end of the chain: the deepest frame carried by ``last_joint`` (most fixed joints below
-    the joint; the last declared among equals) that is not a visual, collision, finger or sensor
-    frame. The joint itself when it carries none."""
-
-    def depth(frame_id: int) -> int:
-        steps = 0
-        while model.frames[frame_id].type != pin.FrameType.JOINT and steps < len(model.frames):
-            frame_id = model.frames[frame_id].parentFrame
-            steps += 1
-        return steps
-
+    """The end of the chain: among the frames carried by ``last_joint`` that are not a visual,
+    collision, finger or camera frame (:data:`NOT_A_TIP`), a tool or end-effector frame first
+    (:data:`TOOL_WORDS`: ``tool0``, ``panda_hand_tcp``, baxter's ``left_gripper``), sensor frames
+    last (:data:`SENSOR_WORDS`), a link's frame before a fixed joint's, then the deepest (most
+    fixed joints below the joint; the last declared among equals). The joint itself when it carries none."""
     candidates = [
         i
         for i, f in enumerate(model.frames)
@@ -185,8 +204,13 @@ def default_tip(model: pin.Model, last_joint: int) -> str:
     ]
     if not candidates:
         return model.names[last_joint]
-    best = max(candidates, key=lambda i: (depth(i), i))
-    return model.frames[best].name
+
+    def rank(i: int) -> tuple:
+        name = model.frames[i].name
+        link = model.frames[i].type != pin.FrameType.FIXED_JOINT
+        return (not _has_word(name, SENSOR_WORDS), _has_word(name, TOOL_WORDS), link, _frame_depth(model, i), i)
+
+    return model.frames[max(candidates, key=rank)].name
 
 
 def load_chain(source, joints=None, frame=None, locked=None, offset=None, *, pose: bool = False) -> Chain:
@@ -246,8 +270,11 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None, *, pos
     movable = [j for j in _movable_joint_names(full) if j not in mimics]
     if joints is None:
         if len(movable) not in counts:
+            example = None if pose else _suggested_joints(full, frame, name)
+            hint = f", e.g. {example} (`tracker inspect {name}` lists the chains that can track)" if example else ""
             raise JointSelectionError(
-                f"{name} has {len(movable)} movable joints; pass joints=[...] with {wanted}: {movable}"
+                f"{name} has {len(movable)} movable joints; pass joints=[...] (--joints) with {wanted}{hint}; "
+                f"movable joints: {movable}"
             )
         joints = movable
     if isinstance(joints, (str, bytes)) or not hasattr(joints, "__iter__"):
@@ -325,10 +352,10 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None, *, pos
         elif joint_kind(jm) is not None:
             reference[jm.idx_q] = number
 
-    _rename_shadowed_joint_frames(full)
+    rename_shadowed_joint_frames(full)
     to_lock = [i for i in range(1, full.njoints) if full.names[i] not in joints]
     try:
-        model = pin.buildReducedModel(full, to_lock, reference) if to_lock else full
+        model = reduce_model(full, to_lock, reference)
     except (RuntimeError, ValueError) as e:
         raise ChainLoadError(f"Pinocchio could not lock the joints of {name} other than {joints}: {e}") from e
 
@@ -396,18 +423,69 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None, *, pos
     return chain
 
 
-def _rename_shadowed_joint_frames(model: pin.Model) -> None:
-    """A fixed joint named like its child link (z1's ``gripperStator``) gives two frames of one
-    name, which ``pin.buildReducedModel`` cannot tell apart: the joint's frame becomes
-    ``<name>_joint``; the link's frame keeps the name."""
+def rename_shadowed_joint_frames(model: pin.Model) -> None:
+    """A joint named like a link gives two frames of one name, which ``pin.buildReducedModel``
+    cannot tell apart ("several frames match the filter"): a fixed joint into its child link
+    (z1's ``gripperStator``), or a moving joint named like a link (so100's joint ``gripper``,
+    which moves the link ``jaw`` and is carried by the link ``gripper``). The joint's frame
+    becomes ``<name>_joint`` (or ``<name>_joint2``, ... when that is taken); the link's frame
+    keeps the name, and the joint keeps its name."""
     bodies = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
     taken = {f.name for f in model.frames}
     for i, f in enumerate(model.frames):
-        if f.type == pin.FrameType.FIXED_JOINT and f.name in bodies and f"{f.name}_joint" not in taken:
-            renamed = model.frames[i]
-            renamed.name = f"{f.name}_joint"
-            model.frames[i] = renamed
-            taken.add(renamed.name)
+        if f.type not in (pin.FrameType.FIXED_JOINT, pin.FrameType.JOINT) or f.name not in bodies:
+            continue
+        new, k = f"{f.name}_joint", 2
+        while new in taken:
+            new, k = f"{f.name}_joint{k}", k + 1
+        renamed = model.frames[i]
+        renamed.name = new
+        model.frames[i] = renamed
+        taken.add(new)
+
+
+def reduce_model(model: pin.Model, to_lock: list[int], reference: np.ndarray) -> pin.Model:
+    """``pin.buildReducedModel(model, to_lock, reference)`` for a model whose frame names may
+    repeat (a joint named like a link). The reduction runs on a copy whose joint frames are
+    renamed ``<name>_joint`` (:func:`rename_shadowed_joint_frames`) and whose moving joints
+    carry their frames' names for the reduction only (Pinocchio looks a joint's frame up by the
+    joint's name). The reduced model's joints keep their URDF names; ``model`` is not changed."""
+    work = pin.Model(model)
+    rename_shadowed_joint_frames(work)
+    restore = {}
+    for f in work.frames:
+        if f.type == pin.FrameType.JOINT and work.names[f.parentJoint] != f.name:
+            restore[f.name] = work.names[f.parentJoint]
+            work.names[f.parentJoint] = f.name
+    reduced = pin.buildReducedModel(work, list(to_lock), reference) if len(to_lock) else work
+    for i in range(1, reduced.njoints):
+        if reduced.names[i] in restore:
+            reduced.names[i] = restore[reduced.names[i]]
+    ids = {(f.name, f.type): i for i, f in enumerate(reduced.frames)}
+    for i, f in enumerate(reduced.frames):
+        if i and f.parentFrame == i and work.existFrame(f.name):  # a locked joint's frame, its own parent
+            parent = work.frames[work.frames[work.getFrameId(f.name)].parentFrame]
+            if (parent.name, parent.type) in ids:
+                repaired = reduced.frames[i]
+                repaired.parentFrame = ids[(parent.name, parent.type)]
+                reduced.frames[i] = repaired
+    return reduced
+
+
+def _suggested_joints(full: pin.Model, frame, name: str) -> list[str] | None:
+    """The first chain `tracker inspect` lists (:func:`tracker.inspection.regional_chains`) whose
+    joints all move ``frame`` (any chain when ``frame`` is None or unknown), or None."""
+    from .inspection import regional_chains
+
+    chains = regional_chains(full, 3) or regional_chains(full, 2)
+    if isinstance(frame, str):
+        try:
+            carriers = set(_full_ancestors(full, full.frames[find_frame(full, frame, name)]))
+        except FrameNotFoundError:
+            carriers = None
+        if carriers is not None:
+            chains = [c for c in chains if set(c[0]) <= carriers]
+    return list(chains[0][0]) if chains else None
 
 
 def _full_ancestors(model: pin.Model, frame) -> list[str]:
