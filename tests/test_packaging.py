@@ -50,3 +50,18 @@ def test_wheel_ships_the_robots_and_loads_them_by_name_from_any_folder(tmp_path)
     module, robots, joints, ratio = proc.stdout.strip().splitlines()
     assert module.startswith(str(tmp_path / "site")) and robots == str(tmp_path / "site" / "tracker" / "robots")
     assert joints == "['joint1', 'joint2', 'joint3']" and abs(float(ratio) + 1.4905) < 5e-5
+
+
+def test_every_extra_a_message_names_exists():
+    """`pip install tracker[x]` in an error message names an extra pyproject.toml defines (the
+    viewer's message named tracker[view], which never existed: meshcat is a dependency)."""
+    import re
+
+    import tomllib
+    from problems import ROOT
+
+    extras = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"])
+    named = set()
+    for source in (ROOT / "tracker").rglob("*.py"):
+        named |= set(re.findall(r"tracker\[(\w+)\]", source.read_text()))
+    assert named and named <= extras, named - extras

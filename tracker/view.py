@@ -57,7 +57,9 @@ def _meshcat():
         import meshcat.geometry as g
         from meshcat.animation import Animation
     except ImportError as e:
-        raise ImportError("meshcat not found, try `pip install tracker[view]`") from e
+        raise ImportError(
+            "meshcat not found (a dependency of tracker): reinstall tracker or `pip install meshcat`"
+        ) from e
     return meshcat, g, Animation, RobotVisuals
 
 
