@@ -257,7 +257,7 @@ def robot_parts(chain: Chain, q, visual=None, mesh_points=None, joints=None) -> 
     geometry_data = visual.createData()
     pin.forwardKinematics(model, data, chain.full_configuration(q))
     pin.updateGeometryPlacements(model, data, visual, geometry_data)
-    parts = []
+    parts: list[np.ndarray] = []
     mesh_points = mesh_points or {}
     for obj, placement in zip(visual.geometryObjects, geometry_data.oMg, strict=True):
         if joints is not None and obj.parentJoint not in joints:
@@ -362,16 +362,16 @@ def path_directions(desired) -> np.ndarray:
                 for angle in np.radians(np.arange(0.0, 360.0, 45.0)):
                     side = np.cos(angle) * u + np.sin(angle) * v
                     out.append(sign * np.cos(tilt) * normal + np.sin(tilt) * side)
-    out = np.array(out)
-    out /= np.linalg.norm(out, axis=1, keepdims=True)
-    keep = np.abs(out[:, 2]) <= np.sin(np.radians(MAX_ELEVATION))  # nor from straight below
+    views = np.array(out)
+    views /= np.linalg.norm(views, axis=1, keepdims=True)
+    keep = np.abs(views[:, 2]) <= np.sin(np.radians(MAX_ELEVATION))  # nor from straight below
     if not np.any(keep):  # a level path: every view within MAX_TILT of its normal is higher than that
         elevation = np.radians(MAX_ELEVATION)  # the views nearest face-on that are left: from above, at the cap
         azimuths = np.radians(np.arange(0.0, 360.0, 45.0))
         return np.column_stack(
             [np.cos(elevation) * np.cos(azimuths), np.cos(elevation) * np.sin(azimuths), np.full(8, np.sin(elevation))]
         )
-    return out[keep]
+    return views[keep]
 
 
 def extent_share(points, target, eye, aspect: float = PAGE_ASPECT) -> float:

@@ -15,6 +15,7 @@ import signal
 import sys
 import warnings
 from pathlib import Path as FilePath
+from typing import Any
 
 import numpy as np
 
@@ -204,7 +205,8 @@ class _ProgressBar:
     """A tqdm bar on stderr, opened at the first update (so bad input prints no empty bar)."""
 
     def __init__(self, label: str):
-        self.label, self.bar = label, None
+        self.label = label
+        self.bar: Any = None  # tqdm's, once opened
 
     def update(self, done: float, total: float) -> None:
         if self.bar is None and not sys.stderr.isatty():  # a log or a pipe gets no bar, only the result

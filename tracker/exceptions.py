@@ -8,7 +8,11 @@ from __future__ import annotations
 
 
 class TrackerError(Exception):
-    """Root of every error that tracker raises on purpose."""
+    """Root of every error that tracker raises on purpose; ``value`` the input refused and ``valid``
+    what would have been accepted, where the raiser knows them."""
+
+    value: object = None
+    valid: object = None
 
 
 class ChainLoadError(TrackerError):

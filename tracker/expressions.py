@@ -73,7 +73,7 @@ def _const(value) -> Callable:
     def fn(t):
         return value
 
-    fn.constant = value
+    fn.constant = value  # type: ignore[attr-defined]  # what _constant reads
     return fn
 
 
@@ -133,8 +133,9 @@ def _compile(text: str, node: ast.AST) -> Callable:
         inner = _compile(text, node.operand)
         if isinstance(node.op, ast.UAdd):
             return inner
-        if _constant(inner) is not None:
-            return _const(-_constant(inner))
+        constant = _constant(inner)
+        if constant is not None:
+            return _const(-constant)
         return lambda t: -inner(t)
     if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
         left, right = _compile(text, node.left), _compile(text, node.right)
@@ -143,9 +144,10 @@ def _compile(text: str, node: ast.AST) -> Callable:
             exponent = _constant(right)
             if exponent is not None and not abs(exponent) <= MAX_EXPONENT:
                 raise _fail(text, node, f"exponent {float(exponent):.6g} is larger than {MAX_EXPONENT:g} in size")
-        if _constant(left) is not None and _constant(right) is not None:
+        a, b = _constant(left), _constant(right)
+        if a is not None and b is not None:
             with np.errstate(all="ignore"):
-                value = ufunc(_constant(left), _constant(right))
+                value = ufunc(a, b)
             if not np.isfinite(value):
                 raise _fail(text, node, f"the constant {_BINARY_SYMBOL[type(node.op)]} gives {value}")
             return _const(value)
@@ -156,11 +158,12 @@ def _compile(text: str, node: ast.AST) -> Callable:
         if len(node.args) != 1 or node.keywords or isinstance(node.args[0], ast.Starred):
             raise _fail(text, node, f"{node.func.id}() takes exactly one argument")
         fn, inner = FUNCTIONS[node.func.id], _compile(text, node.args[0])
-        if _constant(inner) is not None:
+        constant = _constant(inner)
+        if constant is not None:
             with np.errstate(all="ignore"):
-                value = fn(_constant(inner))
+                value = fn(constant)
             if not np.isfinite(value):
-                raise _fail(text, node, f"{node.func.id} of {float(_constant(inner)):.6g} is {value}")
+                raise _fail(text, node, f"{node.func.id} of {float(constant):.6g} is {value}")
             return _const(value)
         return lambda t: fn(inner(t))
     what = {ast.BinOp: "operator", ast.UnaryOp: "operator"}.get(type(node), type(node).__name__)

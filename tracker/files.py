@@ -185,7 +185,7 @@ def _write_temporary(target: Path, write: Callable[[BinaryIO], None], what: str)
     return tmp
 
 
-def atomic_write(path, write: Callable[[BinaryIO], None], what: str = "output file") -> Path:
+def atomic_write(path, write: Callable[[BinaryIO], object], what: str = "output file") -> Path:
     """Write a file atomically: ``write(handle)`` fills a binary temporary file in the same folder,
     which is flushed, fsynced and renamed over ``path``. On any failure (including
     KeyboardInterrupt) the temporary file is removed and ``path`` is left as it was; OS errors

@@ -38,7 +38,7 @@ def regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
 
     model = pin.Model(model)
     rename_shadowed_joint_frames(model)  # frame names as load_chain sees them, each one frame
-    children = {i: [] for i in range(model.njoints)}
+    children: dict[int, list[int]] = {i: [] for i in range(model.njoints)}
     for i in range(1, model.njoints):
         children[model.parents[i]].append(i)
     leaves = [i for i in range(1, model.njoints) if not children[i]]

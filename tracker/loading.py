@@ -115,10 +115,11 @@ def _urdf_mimics(urdf: str) -> dict[str, tuple[str, float, float]]:
     out = {}
     for joint in root.iter("joint"):
         mimic = joint.find("mimic")
-        if mimic is not None and joint.get("name") and mimic.get("joint"):
+        name, leader = joint.get("name"), None if mimic is None else mimic.get("joint")
+        if mimic is not None and name and leader:
             try:
-                out[joint.get("name")] = (
-                    mimic.get("joint"),
+                out[name] = (
+                    leader,
                     float(mimic.get("multiplier", 1.0)),
                     float(mimic.get("offset", 0.0)),
                 )
@@ -257,7 +258,7 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None, *, pos
         try:
             full = pin.buildModelFromUrdf(urdf)
         except Exception as e:  # Pinocchio raises RuntimeError/ValueError with parser text
-            failure = e
+            failure: Exception | None = e
         else:
             failure = None
     if failure is not None:
@@ -416,6 +417,7 @@ def load_chain(source, joints=None, frame=None, locked=None, offset=None, *, pos
             hi = np.inf if hi > 1e300 else hi
             if lo >= hi:  # e.g. lower = upper = 0, as some exporters write "no limit"
                 lo, hi = -np.inf, np.inf
+        assert kind is not None  # the reduced model holds the chain's movable joints only
         chain_joints.append(Joint(model.names[i], kind, axis / np.linalg.norm(axis), lo, hi))
     chain = Chain(model, frame, chain_joints, name, urdf, full, reference, package_dirs, frame_id=frame_id)
     if not pose:  # a wrist joint turns the frame about its origin: it moves the pose, not P

@@ -69,8 +69,8 @@ def _cluster(vertices, faces, lo, cell) -> tuple[np.ndarray, np.ndarray]:
     keys = cells[:, 0] + span[0] * (cells[:, 1] + span[1] * cells[:, 2])  # one integer per cell
     _, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
-    merged = np.stack([np.bincount(inverse, weights=vertices[:, i], minlength=len(counts)) for i in range(3)], axis=1)
-    merged /= counts[:, None]
+    sums = np.stack([np.bincount(inverse, weights=vertices[:, i], minlength=len(counts)) for i in range(3)], axis=1)
+    merged = sums / counts[:, None]
     f = inverse[faces]
     keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])
     f = f[keep]

@@ -248,13 +248,13 @@ class Simulation:
                 f"nv = {full.nv}; MuJoCo nq = {self.model.nq})"
             )
         # MuJoCo's joint order, by name, in Pinocchio's coordinates
-        self._mj_index = []
+        index = []
         for j in range(1, full.njoints):
             jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, full.names[j])
             if jid < 0:
                 raise SimulationError(f"MuJoCo's model has no joint {full.names[j]!r}")
-            self._mj_index.append(int(self.model.jnt_qposadr[jid]))
-        self._mj_index = np.array(self._mj_index)
+            index.append(int(self.model.jnt_qposadr[jid]))
+        self._mj_index = np.array(index)
         self._chain_index = np.array([full.joints[full.getJointId(n)].idx_q for n in chain.joint_names])
         body = full.frames[full.getFrameId(chain.frame_name)]
         self._body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, chain.frame_name)
@@ -325,7 +325,7 @@ class Simulation:
         mujoco.mj_forward(m, d)
         steps = round(duration / self.dt)
         nc = chain.n_joints
-        out = {k: [] for k in ("t", "q", "qc", "p", "s", "e", "tau", "us")}
+        out: dict[str, list] = {k: [] for k in ("t", "q", "qc", "p", "s", "e", "tau", "us")}
         full, fdata, ci = self.full, self.full_data, self._chain_index
         s_guess, message = None, ""
         for k in range(steps + 1):

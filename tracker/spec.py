@@ -267,7 +267,7 @@ def _t_range(value) -> np.ndarray:
         fn = compile_expression(part)
         if getattr(fn, "constant", None) is None:
             raise InvalidPathError(f"parametric key 't' takes constants (numbers, pi), got {part!r:.80}")
-        out.append(float(fn.constant))
+        out.append(float(getattr(fn, "constant")))  # noqa: B009 (an attribute of some functions only)
     return np.array(out)
 
 

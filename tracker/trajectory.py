@@ -371,8 +371,12 @@ def _build(segments: list[Segment], pieces: np.ndarray, direction: float, s0: fl
     """The quintic Hermite curve through the segments' poses (and ``pieces`` − 1 knots inside each,
     from its own series), ending at ``end_q`` (default: the last series' end), and the segment each
     piece of it belongs to."""
-    knots, values, slopes, curvatures, owner = [], [], [], [], []
-    previous_end = None  # (q', q'') of the segment ending at the current knot
+    knots: list = []
+    values: list = []
+    slopes: list = []
+    curvatures: list = []
+    owner: list = []
+    previous_end: tuple | None = None  # (q', q'', q) of the segment ending at the current knot
     for i, (seg, m) in enumerate(zip(segments, pieces, strict=True)):
         ats = seg.lam * np.arange(m + 1) / m
         qd = seg.joint_derivatives(ats, 3)  # (3, m+1, n): q and its λ-derivatives
@@ -397,18 +401,19 @@ def _build(segments: list[Segment], pieces: np.ndarray, direction: float, s0: fl
             owner.append(i)
         previous_end = (dq[m], ddq[m], qd[0][m])
     last = segments[-1]
+    assert previous_end is not None  # a run has at least one segment
     knots.append(last.u1)
     values.append(previous_end[2] if end_q is None else end_q)
     slopes.append(previous_end[0])
     curvatures.append(previous_end[1])
-    knots = np.array(knots)
-    if not np.all(np.diff(knots) > 0):
-        k = int(np.flatnonzero(np.diff(knots) <= 0)[0])
+    knots_array = np.array(knots)
+    if not np.all(np.diff(knots_array) > 0):
+        k = int(np.flatnonzero(np.diff(knots_array) <= 0)[0])
         raise TrajectoryError(
-            f"the knots of the smoothed curve do not increase at s = {s0 + direction * knots[k]:.6g} m (the "
+            f"the knots of the smoothed curve do not increase at s = {s0 + direction * knots_array[k]:.6g} m (the "
             "run's arc-length series fold there)"
         )
     trajectory = SmoothTrajectory(
-        knots, np.array(values, dtype=float), np.array(slopes), np.array(curvatures), direction, s0
+        knots_array, np.array(values, dtype=float), np.array(slopes), np.array(curvatures), direction, s0
     )
     return trajectory, np.array(owner, dtype=int)

@@ -28,6 +28,7 @@ import sys
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
+from typing import Any
 
 import numpy as np
 
@@ -123,8 +124,8 @@ class Scene:
     """A live Meshcat scene: ``viewer`` (meshcat.Visualizer) and ``robot`` (Pinocchio's
     visuals, :class:`RobotVisuals`; None in a scene of the paths alone)."""
 
-    viewer: object
-    robot: object
+    viewer: Any  # meshcat.Visualizer (imported only when a scene is made)
+    robot: RobotVisuals | None
     chain: Chain
     server: subprocess.Popen | None = field(default=None, repr=False)
     legend: list = field(default_factory=list)  # (label, colour 0xRRGGBB) shown on the page
@@ -326,7 +327,7 @@ ON_TOP = {"depthTest": False, "transparent": True}
 def _points_material(size: float):
     _, g, _, _ = _meshcat()
 
-    class _OnTopPoints(g.PointsMaterial):
+    class _OnTopPoints(g.PointsMaterial):  # type: ignore[name-defined]  # meshcat's, imported here
         def lower(self, object_data):
             return {**super().lower(object_data), **ON_TOP}
 
@@ -447,7 +448,7 @@ def visual_model(chain: Chain):
     import pinocchio as pin
 
     try:
-        root = ElementTree.parse(chain.urdf_path).getroot()
+        root = ElementTree.parse(str(chain.urdf_path)).getroot()
     except (ElementTree.ParseError, OSError) as e:
         raise ViewerError(f"could not read {chain.urdf_path} for its visual meshes: {e}") from e
     meshes = {}
@@ -455,7 +456,7 @@ def visual_model(chain: Chain):
         for index, visual in enumerate(link.findall("visual")):
             geometry = visual.find("geometry")
             mesh = geometry.find("mesh") if geometry is not None else None
-            if mesh is None:
+            if geometry is None or mesh is None:
                 continue
             scale = [float(x) for x in (mesh.get("scale") or "1 1 1").split()]
             meshes[f"{link.get('name')}_{index}"] = (
@@ -489,7 +490,7 @@ def _mesh_file(filename: str, chain: Chain) -> str:
             f"mesh {filename} of {chain.urdf_path} is in none of the package folders {chain.package_dirs}"
         )
     path = filename[len("file://") :] if filename.startswith("file://") else filename
-    path = path if os.path.isabs(path) else os.path.join(os.path.dirname(chain.urdf_path), path)
+    path = path if os.path.isabs(path) else os.path.join(os.path.dirname(str(chain.urdf_path)), path)
     if not os.path.isfile(path):
         raise ViewerError(f"mesh {filename} of {chain.urdf_path} not found (looked for {path})")
     return os.path.normpath(path)
@@ -525,7 +526,7 @@ def load_robot(viewer, chain: Chain, say=lambda _line: None) -> RobotVisuals:
         file, scale = mesh_files[obj.name]
         return file, tuple(np.round(scale, 12)), obj.parentJoint in moved
 
-    loaded: dict = {}
+    loaded: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}
     for obj in objects:
         if obj.name in mesh_files and key(obj)[:2] not in loaded:
             file, scale = mesh_files[obj.name]
@@ -580,7 +581,7 @@ def replay(
     q0,
     generated: dict,
     run=None,
-    frenet=None,
+    frenet: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     play: bool = False,
     robot: bool = True,
     progress=None,
