@@ -132,6 +132,25 @@ class Chain:
         """The joints' upper limits (n,), read-only."""
         return _read_only([j.upper for j in self.joints])
 
+    @cached_property
+    def kernel_form(self) -> np.ndarray:
+        """The chain as one array for compiled loops (:mod:`tracker._ratios_kernel`): n, the limit
+        tolerance, the multilinear form C (3, 3^n) row by row, then per joint prismatic (0/1), the
+        scale D, the lower and the upper limit. Writeable (the kernels are compiled for writeable
+        arrays, as every other array they take) but not to be edited."""
+        kin = self.kinematics
+        return np.array(
+            [
+                self.n_joints,
+                LIMIT_TOLERANCE,
+                *kin.tensor.ravel(),
+                *kin.prismatic.astype(float),
+                *self.joint_scale,
+                *self.lower_limits,
+                *self.upper_limits,
+            ]
+        )
+
     def __repr__(self) -> str:
         kinds = ", ".join(f"{j.name} ({j.kind})" for j in self.joints)
         return f"Chain({self.source!r}, joints=[{kinds}], frame={self.frame_name!r})"

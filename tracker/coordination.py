@@ -34,8 +34,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import compiled
+from . import _ratios_kernel, compiled
 from .chain import Chain, check_order
+from .checks import MAX_ORDER
 from .exceptions import (
     InvalidParameterError,
     JointSelectionError,
@@ -58,6 +59,7 @@ from .leading import (
     singular_value_ratio,
 )
 from .paths import Path
+from .paths._packed import packed
 from .paths.base import check_path, check_s
 
 DWELL_RTOL = 1e-9  # σ_min/σ_max of the coordination matrix below this is a dwell
@@ -371,9 +373,20 @@ def speed_ratios(
     Raises :class:`PointNotOnPathError`, :class:`LeadingJointDwellError`,
     :class:`PathNotTrackableError` (a 2-joint chain whose path leaves the surface it can
     reach) and the input errors of :meth:`Chain.check_q`.
+
+    A regular pose on a path kind with compiled geometry (Line, Circle, Helix, FrenetPath,
+    SplinePath, a tabled ParametricPath) is one compiled call after the checks
+    (:func:`tracker._ratios_kernel.speed_ratios_path`; a ParametricPath's closest point is
+    polished on its function between two); anything else takes the general route
+    (:func:`_speed_ratios_general`), which is also what says why a pose is refused.
     """
     order = check_order(order)
-    q0 = chain.check_q(q0, "q0", within_limits=True)
+    usual = type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == chain._shape
+    if usual:  # finite and inside the limits: checked in the compiled call (BAD_Q below)
+        flags = q0.flags
+        usual = flags.c_contiguous and flags.writeable
+    if not usual:
+        q0 = chain.check_q(q0, "q0", within_limits=True)
     path = check_path(path)
     if not (type(tol) is float and 0.0 < tol < math.inf):  # the usual case, a positive float, at once
         try:
@@ -382,11 +395,39 @@ def speed_ratios(
             raise InvalidParameterError(f"tol must be a distance > 0 [m], got {tol!r}", "tol", tol) from e
         if not (np.isfinite(tol) and tol > 0):
             raise InvalidParameterError(f"tol must be a finite distance > 0 [m], got {tol!r}", "tol", tol)
+    if leading is None:
+        lead = -1
+    else:
+        try:
+            lead = chain.joint_index(leading)
+        except JointSelectionError:
+            lead = -2  # no joint: refused by the general route, after the distance check (as before)
+    blob = packed(path)
+    if blob is None or (path.max_order is not None and order > path.max_order):
+        return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
+    s_in = math.nan if s is None else check_s(s, "s")
+    status, s_at, distance, lead_used, condition, out = _ratios_kernel.speed_ratios_path(
+        chain.kernel_form, _CONSTANTS, blob, q0, s_in, order, lead
+    )
+    if status == _ratios_kernel.POLISHING:  # a ParametricPath: its closest point polished on its function
+        point = compiled.position_one(chain.kinematics.tensor, chain.kinematics.prismatic, q0)
+        t, _ = path._polish(point, s_at)
+        status, s_at, distance, lead_used, condition, out = _ratios_kernel.speed_ratios_path(
+            chain.kernel_form, _CONSTANTS, blob, q0, path._arc_length(t), order, lead
+        )
+    if status == _ratios_kernel.REGULAR and distance <= tol:
+        n = chain.n_joints
+        return _regular_ratios(chain, q0, s_at, int(lead_used), out[:n], out[n], out[n + 1], condition)
+    if status == _ratios_kernel.BAD_Q:
+        q0 = chain.check_q(q0, "q0", within_limits=True)  # says what is wrong
+    return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
+
+
+def _speed_ratios_general(chain: Chain, q0, path: Path, order: int, leading, s, tol: float, lead: int) -> SpeedRatios:
+    """:func:`speed_ratios` after its checks, by the Python route: the closest point and the
+    derivatives by the path's methods, one compiled solve, and :func:`solve_local` wherever the
+    pose is not regular (its warnings and errors)."""
     kin = chain.kinematics
-    try:
-        lead = -1 if leading is None else chain.joint_index(leading)
-    except JointSelectionError:
-        lead = -2  # no joint: refused by the general route, after the distance check (as before)
     point = compiled.position_one(kin.tensor, kin.prismatic, q0)
     s = path.closest(point).s if s is None else check_s(s, "s")
     derivatives = path.derivatives(float(s), order)
@@ -408,6 +449,9 @@ def speed_ratios(
 
 
 _POSE_TOLS = np.array([*_RTOLS, SWITCH_SHARE])  # compiled.speed_ratios_pose's tolerances
+# _ratios_kernel.speed_ratios_path's constants: those tolerances, the warnings' thresholds, then
+# 0!, 1!, … (as jets.factorials gives them)
+_CONSTANTS = np.concatenate([_POSE_TOLS, [NEAR_SINGULAR_RTOL, NEAR_DWELL_CONDITION, 0.0], factorials(MAX_ORDER + 3)])
 
 
 def _regular_ratios(chain, q0, s, lead, ratios, rates, residuals, condition) -> SpeedRatios:

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from ..exceptions import InvalidParameterError, InvalidPathError
-from ._kernels import HELIX, LINE, helix_closest
+from ._kernels import HELIX, LINE, analytic_closest, helix_closest
 from .base import ClosestPoint, Path, check_frame, perpendicular, positive, real, unit, vector
 
 #: the largest radius and |rise| [m] a helix takes: beyond it its points lose more than 1e-10 m
@@ -44,12 +44,11 @@ class Line(Path):
         return out
 
     def _closest(self, x, s_guess) -> ClosestPoint:
-        (px, py, pz), (dx, dy, dz) = self._p, self._d
-        x0, x1, x2 = x.tolist()
-        lo, hi = self.s_range
-        s = min(max((x0 - px) * dx + (x1 - py) * dy + (x2 - pz) * dz, lo), hi)
-        p = (px + s * dx, py + s * dy, pz + s * dz)
-        return ClosestPoint(s, np.array(p), math.hypot(p[0] - x0, p[1] - x1, p[2] - x2))  # no overflow of x²
+        # the compiled closed form (s = (X - p)·d clamped to the range, the distance by hypot, no
+        # overflow of x²): the one the compiled loops use, so both routes agree to the last bit
+        point = np.empty(3)
+        s, distance = analytic_closest(self.kernel_form, x, math.nan, point)
+        return ClosestPoint(s, point, distance)
 
 
 class Helix(Path):

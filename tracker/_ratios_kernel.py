@@ -1,0 +1,85 @@
+"""The speed ratios of one pose in one compiled call, after the argument checks: the pose's
+own checks (finite, inside the limits), P, the closest point, the path's derivatives, then
+:func:`tracker.compiled.speed_ratios_pose` (the Jacobian, its rank certificate, the leading
+joint, every order's solve) — what :func:`tracker.coordination.speed_ratios` does in Python
+around its kernels, so that a call costs about one crossing into compiled code.
+
+Its inputs are few arrays (each array a Python call hands over costs ~0.2 µs): the chain's
+``kernel_form``, the path packed (:func:`tracker.paths._packed.packed`) and the constants of
+the solve (:data:`tracker.coordination._CONSTANTS`: the tolerances, then 0!, 1!, …). What it
+cannot finish — a pose outside its limits, a path that needs Python, a singular or near-singular
+pose, a dwell — it hands back by status, and the caller takes the general route, which says why.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .compiled import SOLVED, njit, position, speed_ratios_pose
+from .paths._packed import OK, POLISH, packed_closest, packed_derivatives
+
+REGULAR, BAD_Q, GENERAL, POLISHING = 0, 1, 2, 3  # status of speed_ratios_path
+TOLS = 8  # constants: 5 tolerances of speed_ratios_pose, near-singular, near-dwell, spare; then i!
+
+
+@njit
+def chain_parts(form):
+    """n, C (3, 3^n), prismatic (n,), D (n,), lower, upper limits and their tolerance."""
+    n = int(form[0])
+    width = 3**n
+    start = 2 + 3 * width
+    tensor = form[2:start].reshape((3, width))
+    prismatic = form[start : start + n] != 0.0
+    scale = form[start + n : start + 2 * n]
+    lower = form[start + 2 * n : start + 3 * n]
+    upper = form[start + 3 * n : start + 4 * n]
+    return n, tensor, prismatic, scale, lower, upper, form[1]
+
+
+@njit
+def inside_limits(q, lower, upper, tolerance):
+    """Chain.check_q(q, within_limits=True)'s test on a float64 array: finite, each joint inside
+    [lower - tolerance, upper + tolerance]."""
+    for j in range(q.shape[0]):
+        v = q[j]
+        if not (math.isfinite(v) and lower[j] - tolerance <= v <= upper[j] + tolerance):
+            return False
+    return True
+
+
+@njit
+def speed_ratios_path(form, constants, blob, q0, s_given, order, lead):
+    """tracker.coordination.speed_ratios after its type checks, in one call.
+
+    ``s_given`` NaN: s is the closest point of P; ``lead`` ≥ 0 the leading joint, -1 the best,
+    -2 a name the chain does not have (refused by the general route). Returns (status, s,
+    distance |R(s) − P|, lead, condition, out (n + 2, order): ratios, arc-length rates,
+    residuals). REGULAR: a regular 3-joint pose with no warning, the result in ``out``; BAD_Q:
+    q0 not finite or outside the limits; POLISHING: a ParametricPath's closest point wants its
+    polish (``s`` is then its parameter t); GENERAL: anything else, left to the general route."""
+    n, tensor, prismatic, scale, lower, upper, tolerance = chain_parts(form)
+    empty = np.zeros((n + 2, order))
+    if not inside_limits(q0, lower, upper, tolerance):
+        return BAD_Q, 0.0, 0.0, lead, math.inf, empty
+    point = np.empty(3)
+    position(tensor, prismatic, q0, np.empty((n, 3)), point)
+    s = s_given
+    if math.isnan(s):
+        near = np.empty(3)
+        status, s, _ = packed_closest(blob, point, math.nan, near)
+        if status == POLISH:
+            return POLISHING, s, 0.0, lead, math.inf, empty
+        if status != OK:
+            return GENERAL, s, 0.0, lead, math.inf, empty
+    derivatives = np.empty((order + 1, 3))
+    if packed_derivatives(blob, s, order, derivatives) != OK:
+        return GENERAL, s, 0.0, lead, math.inf, empty
+    status, distance, certified, used, condition, out = speed_ratios_pose(
+        tensor, prismatic, scale, q0, derivatives, point, lead, order, constants[:5], constants[TOLS : TOLS + order + 1]
+    )
+    regular = status == SOLVED and certified >= constants[5] and condition <= constants[6]
+    if regular and lead >= -1 and n == 3:
+        return REGULAR, s, distance, used, condition, out
+    return GENERAL, s, distance, used, condition, out
