@@ -37,9 +37,10 @@ from functools import cached_property
 
 import numpy as np
 
+from . import _track_kernel as kernel
 from .chain import Chain
-from .checks import check_fraction, check_order, check_positive
-from .coordination import Solution, SpeedRatios, solve, speed_ratios_of
+from .checks import check_fraction, check_order, check_positive, unchecked
+from .coordination import _CONSTANTS, Solution, SpeedRatios, solve, speed_ratios_of
 from .correction import corrective_coefficients
 from .exceptions import (
     InvalidOrderError,
@@ -49,6 +50,7 @@ from .exceptions import (
 )
 from .jets import factorials
 from .paths import ClosestPoint, Path
+from .paths._packed import packed
 from .paths.base import check_path, check_point, check_s
 from .result import TrackResult
 from .stepping import AT_LIMIT, NO_FORWARD, joints_at, plan, predicted_error, series_at
@@ -64,6 +66,10 @@ STALL_GROWTH = 2.0  # and of the path's length scale, the last not this many tim
 LARGEST_STEP = 10.0  # [rad, or length scales] the largest step or max_step accepted
 DEFAULT_MAX_STEP = 0.5  # [rad, or length scales for prismatic joints] largest motion of any joint per step
 NEAR_RTOL = 4e-9  # a ClosestPoint handed to Tracker.step is consistent to this share of the scale 1 + |P|
+CHUNK = 256  # steps of a run made in one compiled call (Ctrl-C and memory are looked at between them)
+#: steps made by the compiled kernel (tracker._track_kernel) where it applies; False: the Python
+#: route throughout (the tests compare the two)
+COMPILED_STEPS = True
 
 __all__ = ["Step", "Stop", "TrackResult", "Tracker", "track"]
 
@@ -207,6 +213,92 @@ class Tracker:
                 scale = min(scale, size ** (-1.0 / (j - 1)))
         return scale
 
+    # -- the compiled route ----------------------------------------------------------------
+    def _kernel_path(self) -> np.ndarray | None:
+        """The path packed for the compiled steps, or None where they do not apply (a path kind
+        without compiled geometry, a ParametricPath — its closest points are polished on its
+        function —, a 2-joint chain, an order past the path's derivatives)."""
+        if not COMPILED_STEPS or self.chain.n_joints != 3:
+            return None
+        max_order = self.path.max_order
+        if max_order is not None and self.order + 1 > max_order:
+            return None
+        blob = packed(self.path)
+        return None if blob is None or blob[0] == 5.0 else blob  # 5: _packed.PARAMETRIC
+
+    def _kernel_state(self, point, near: ClosestPoint, end: float, advances=None, longest: float = 0.0):
+        """The tracker, the pose's P and closest point as :mod:`tracker._track_kernel`'s state;
+        with ``advances`` (track's deque) the run's checks too."""
+        state = np.zeros(kernel.STATE_SIZE)
+        state[kernel.LEAD] = -1 if self.lead is None else self.lead
+        state[kernel.FIXED] = self.fixed_leading
+        state[kernel.LAST_ARC] = math.nan if self._last_arc is None else self._last_arc
+        state[kernel.LAST_LAM] = math.nan if self._last_lam is None else self._last_lam
+        state[kernel.REJOIN] = math.nan if self.rejoin_length is None else self.rejoin_length
+        state[kernel.CORRECT_AT], state[kernel.LIMIT] = self.correct_at, self.error_limit
+        state[kernel.STEP], state[kernel.MAX_STEP] = self.step_size or 0.0, self.max_step
+        state[kernel.DIRECTION], state[kernel.ORDER], state[kernel.END] = self.direction, self.order, end
+        state[kernel.NEAR_S], state[kernel.NEAR_D] = near.s, near.distance
+        state[kernel.NEAR_P : kernel.NEAR_P + 3] = near.point
+        state[kernel.POINT : kernel.POINT + 3] = point
+        state[kernel.SAFETY], state[kernel.TARGET] = SAFETY, TARGET
+        state[kernel.DECAY_STEPS], state[kernel.MIN_DECAY] = DECAY_STEPS, MIN_DECAY_OFFSETS
+        state[kernel.MAX_RETRIES] = MAX_RETRIES
+        state[kernel.STALL_STEPS], state[kernel.STALL_SHARE], state[kernel.STALL_GROWTH] = (
+            STALL_STEPS,
+            STALL_SHARE,
+            STALL_GROWTH,
+        )
+        if advances is not None:
+            state[kernel.RUN], state[kernel.LONGEST], state[kernel.ADVANCES] = 1.0, longest, len(advances)
+            recent = list(advances)[-kernel.RING :]
+            state[kernel.RING_AT : kernel.RING_AT + len(recent)] = recent
+        return state
+
+    def _from_kernel_state(self, state: np.ndarray) -> None:
+        """What a compiled step changed of the tracker: its leading joint, the last step."""
+        lead = int(state[kernel.LEAD])
+        self.lead = None if lead < 0 else lead
+        self._last_arc = None if math.isnan(state[kernel.LAST_ARC]) else float(state[kernel.LAST_ARC])
+        self._last_lam = None if math.isnan(state[kernel.LAST_LAM]) else float(state[kernel.LAST_LAM])
+
+    def _step_of_row(self, row: np.ndarray, start: np.ndarray) -> Step:
+        """The Step a compiled row describes (the same fields as the Python route's)."""
+        n, p = self.chain.n_joints, self.order
+        at = kernel.row_offsets(n, p).tolist()
+        solution = Solution(
+            row[at[kernel.R_JAC] : at[kernel.R_JAC] + 3 * n].reshape(3, n),
+            n,
+            row[at[kernel.R_TAN] : at[kernel.R_TAN] + 3],
+            int(row[at[kernel.R_LEAD]]),
+            row[at[kernel.R_A] : at[kernel.R_A] + n * (p + 2)].reshape(n, p + 2),
+            row[at[kernel.R_SIGMA] : at[kernel.R_SIGMA] + p + 2],
+            row[at[kernel.R_RES] : at[kernel.R_RES] + p + 1],
+            float(row[at[kernel.R_COND]]),
+            float(row[at[kernel.R_CERT]]),
+        )
+        near = unchecked(
+            ClosestPoint,
+            s=float(row[at[kernel.R_S]]),
+            point=row[at[kernel.R_NEAR] : at[kernel.R_NEAR] + 3],
+            distance=float(row[at[kernel.R_DIST]]),
+        )
+        return Step(
+            row[at[kernel.R_Q] : at[kernel.R_Q] + n],
+            row[at[kernel.R_POINT] : at[kernel.R_POINT] + 3],
+            near,
+            float(row[at[kernel.R_LAM]]),
+            int(row[at[kernel.R_LEAD]]),
+            float(row[at[kernel.R_MAXR]]),
+            float(row[at[kernel.R_PRED]]),
+            int(row[at[kernel.R_RETRIES]]),
+            bool(row[at[kernel.R_FIN]]),
+            solution,
+            start,
+            p,
+            self.chain,
+        )
+
     # -- one step --------------------------------------------------------------------------
     def step(self, q, point, near: ClosestPoint, end: float) -> Step | Stop:
         """One step from pose q (P = ``point``, closest point ``near`` on the path) towards arc
@@ -255,7 +347,20 @@ class Tracker:
             )
 
     def _step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float) -> Step | Stop:
-        """:meth:`step` on inputs already checked (the run of :func:`track`)."""
+        """:meth:`step` on inputs already checked (the run of :func:`track`): one compiled call
+        (:func:`tracker._track_kernel.run_steps`) where it applies, else :meth:`_python_step`."""
+        blob = self._kernel_path()
+        if blob is not None:
+            state = self._kernel_state(point, near, end)
+            rows = np.empty((1, _row_width(self.chain.n_joints, self.order)))
+            made, _ = kernel.run_steps(self.chain.kernel_form, _CONSTANTS, blob, state, q.copy(), 1, rows)
+            if made:
+                self._from_kernel_state(state)
+                return self._step_of_row(rows[0], q)
+        return self._python_step(q, point, near, end)
+
+    def _python_step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float) -> Step | Stop:
+        """:meth:`_step` by the Python route (the module docstring's five parts)."""
         chain, p = self.chain, self.order
         taylor = self.followed_coefficients(point, near)  # in σ, the arc length of R from s_k
         fixed = self.lead if self.fixed_leading and self.lead is not None else -1
@@ -505,16 +610,56 @@ def track(
     if total <= 0:
         raise InvalidParameterError(f"nothing to track: the start is at the end of the path (s = {s0:.6g} m)")
 
-    qs, points, ss, errors = [q], [point], [s0], [near.distance]
-    leads, lambdas, ratio_rows, rate_rows, max_ratios = [], [], [], [], []
+    n, p = chain.n_joints, tracker.order
+    columns = _Columns(n, p)
+    columns.add_pose(q, point, near)
     warnings: list[str] = []
     advances: deque = deque(maxlen=64)
     longest = 0.0  # no step is stalled unless it is below STALL_SHARE of this
     retries = 0
     stop, message = "max steps", f"{max_steps} steps made"
+    width = _row_width(n, p)
+    made_steps = 0
     try:
-        for _ in range(max_steps):
-            made = tracker._step(q, point, near, end)
+        while made_steps < max_steps:
+            outcome = kernel.FALLBACK
+            blob = tracker._kernel_path()  # again each time: a FrenetPath may have integrated further
+            if blob is not None:  # compiled steps, CHUNK at a time (one at a time with a progress callback)
+                count = 1 if progress is not None else min(CHUNK, max_steps - made_steps)
+                state = tracker._kernel_state(point, near, end, advances, longest)
+                rows = np.empty((count, width))
+                made, outcome = kernel.run_steps(chain.kernel_form, _CONSTANTS, blob, state, q.copy(), count, rows)
+                tracker._from_kernel_state(state)
+                if made:
+                    at = columns.add_rows(rows[:made])
+                    last = rows[made - 1]
+                    q = last[at[kernel.R_Q] : at[kernel.R_Q] + n].copy()
+                    point = last[at[kernel.R_POINT] : at[kernel.R_POINT] + 3].copy()
+                    near = unchecked(
+                        ClosestPoint,
+                        s=float(last[at[kernel.R_S]]),
+                        point=last[at[kernel.R_NEAR] : at[kernel.R_NEAR] + 3].copy(),
+                        distance=float(last[at[kernel.R_DIST]]),
+                    )
+                    retries += int(rows[:made, at[kernel.R_RETRIES]].sum())
+                    made_steps += made
+                    kept = min(int(state[kernel.ADVANCES]), kernel.RING)
+                    advances.extend(state[kernel.RING_AT : kernel.RING_AT + kept].tolist()[-made:])
+                    longest = float(state[kernel.LONGEST])
+                    if progress is not None:
+                        progress(min(abs(near.s - s0), total), total)
+                if outcome == kernel.END_OF_PATH:
+                    stop, message = "end of path", ""
+                    break
+                stalled = outcome == kernel.STALLED
+                if outcome == kernel.STALL_CHECK:
+                    stalled = _stalled(advances, tracker.path_scale(near.s))
+                if stalled:
+                    stop, message = "unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
+                    break
+                if outcome != kernel.FALLBACK or made_steps >= max_steps:
+                    continue
+            made = tracker._python_step(q, point, near, end)
             if isinstance(made, Stop):
                 stop, message = made.reason, made.message
                 break
@@ -530,16 +675,9 @@ def track(
             advances.append(advance)
             longest = max(longest, advance)
             q, point, near = made.q, made.point, made.near
-            qs.append(q)
-            points.append(point)
-            ss.append(near.s)
-            errors.append(near.distance)
-            leads.append(made.lead)
-            lambdas.append(made.lam)
-            ratio_rows.append(made.solution.a[:, 1 : tracker.order + 1])  # normalized: × i! below
-            rate_rows.append(made.solution.sigma[1 : tracker.order + 1])
-            max_ratios.append(made.max_ratio)
+            columns.add_step(made)
             retries += made.retries
+            made_steps += 1
             if progress is not None:
                 progress(min(abs(near.s - s0), total), total)
             if made.finishing or (near.s - end) * tracker.direction >= -1e-12:
@@ -556,22 +694,22 @@ def track(
         stop, message = "interrupted", "stopped by the user"
     if stop == "error limit":
         warnings.append(message)
-    n = chain.n_joints
     fact = factorials(tracker.order + 1)[1:]
+    arrays = columns.arrays()
     return TrackResult(
         joint_names=chain.joint_names,
         order=tracker.order,
         step=tracker.step_size,
         error_limit=tracker.error_limit,
-        q=np.array(qs),
-        points=np.array(points),
-        s=np.array(ss),
-        errors=np.array(errors),
-        leading=np.array(leads, dtype=int),
-        lambdas=np.array(lambdas),
-        ratios=np.array(ratio_rows).reshape(-1, n, tracker.order) * fact,
-        arc_length_rates=np.array(rate_rows).reshape(-1, tracker.order) * fact,
-        max_ratios=np.array(max_ratios),
+        q=arrays["q"],
+        points=arrays["points"],
+        s=arrays["s"],
+        errors=arrays["errors"],
+        leading=arrays["leading"].astype(int),
+        lambdas=arrays["lambdas"],
+        ratios=arrays["ratios"].reshape(-1, n, tracker.order) * fact,
+        arc_length_rates=arrays["rates"].reshape(-1, tracker.order) * fact,
+        max_ratios=arrays["max_ratios"],
         stop_reason=stop,
         message=message,
         warnings=warnings,
@@ -579,3 +717,58 @@ def track(
         chain=chain,
         path=path,
     )
+
+
+def _row_width(n: int, p: int) -> int:
+    return int(kernel.row_offsets(n, p)[kernel.R_WIDTH])
+
+
+class _Columns:
+    """A run's poses and steps as they are made, in blocks (the compiled steps' rows, a Python
+    step's values), joined once at the end: per pose q, P, s and the distance; per step the
+    leading joint, λ, the largest ratio, the normalized ratios (n, p) and arc-length rates (p,)."""
+
+    def __init__(self, n: int, p: int):
+        self.n, self.p = n, p
+        self.at = kernel.row_offsets(n, p).tolist()
+        self.poses: list[np.ndarray] = []  # blocks (k, n + 5): q, P, s, distance
+        self.steps: list[np.ndarray] = []  # blocks (k, 3 + (n + 1) p): lead, λ, largest ratio, ratios, rates
+
+    def add_pose(self, q, point, near: ClosestPoint) -> None:
+        self.poses.append(np.concatenate([q, point, [near.s, near.distance]])[None])
+
+    def add_step(self, made: Step) -> None:
+        self.add_pose(made.q, made.point, made.near)
+        ratios = made.solution.a[:, 1 : self.p + 1].ravel()
+        rates = made.solution.sigma[1 : self.p + 1]
+        self.steps.append(np.concatenate([[made.lead, made.lam, made.max_ratio], ratios, rates])[None])
+
+    def add_rows(self, rows: np.ndarray) -> list:
+        """Rows of :func:`tracker._track_kernel.run_steps`; returns their offsets."""
+        at, n, p = self.at, self.n, self.p
+        self.poses.append(
+            np.concatenate(
+                [rows[:, at[kernel.R_Q] : at[kernel.R_Q] + n + 3], rows[:, at[kernel.R_S] : at[kernel.R_S] + 2]], axis=1
+            )
+        )
+        a = rows[:, at[kernel.R_A] : at[kernel.R_A] + n * (p + 2)].reshape(-1, n, p + 2)[:, :, 1 : p + 1]
+        sigma = rows[:, at[kernel.R_SIGMA] + 1 : at[kernel.R_SIGMA] + p + 1]
+        head = rows[:, [at[kernel.R_LEAD], at[kernel.R_LAM], at[kernel.R_MAXR]]]
+        self.steps.append(np.concatenate([head, a.reshape(len(rows), -1), sigma], axis=1))
+        return at
+
+    def arrays(self) -> dict:
+        n, p = self.n, self.p
+        poses = np.concatenate(self.poses)
+        steps = np.concatenate(self.steps) if self.steps else np.zeros((0, 3 + (n + 1) * p))
+        return {
+            "q": poses[:, :n].copy(),
+            "points": poses[:, n : n + 3].copy(),
+            "s": poses[:, n + 3].copy(),
+            "errors": poses[:, n + 4].copy(),
+            "leading": steps[:, 0],
+            "lambdas": steps[:, 1].copy(),
+            "max_ratios": steps[:, 2].copy(),
+            "ratios": steps[:, 3 : 3 + n * p].copy(),
+            "rates": steps[:, 3 + n * p :].copy(),
+        }
