@@ -15,9 +15,21 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
-from .compiled import SOLVED, njit, position, speed_ratios_pose
+from .compiled import (
+    SOLVED,
+    _certified_volume,
+    _jacobian,
+    _lead_scores,
+    _prepare,
+    _solve,
+    _workspace,
+    njit,
+    position,
+    speed_ratios_pose,
+)
 from .paths._packed import OK, POLISH, packed_closest, packed_derivatives
 
 REGULAR, BAD_Q, GENERAL, POLISHING = 0, 1, 2, 3  # status of speed_ratios_path
@@ -83,3 +95,67 @@ def speed_ratios_path(form, constants, blob, q0, s_given, order, lead):
     if regular and lead >= -1 and n == 3:
         return REGULAR, s, distance, used, condition, out
     return GENERAL, s, distance, used, condition, out
+
+
+@numba.njit(cache=True, parallel=True)
+def batch_solve(tensor, prismatic, scale, q0, taylor, lead, order, constants, fact, blocks):
+    """tracker.batch.speed_ratios_batch's solve for N poses across every core (numba's prange):
+    for each pose the Jacobian, its rank certificate (unscaled, as the batch's rank), the leading
+    joint where ``lead`` is -1 (its scores in scaled units), the coordination matrix and every
+    order's solve — :func:`tracker.coordination.solve_coefficients` for a regular pose, in the
+    same operations. ``taylor`` (M, order+1, 3) with M = N, or 1 shared by every pose.
+
+    Returns ratios (N, n, order) and arc-length rates (N, order) scaled by ``fact`` (i!),
+    residuals (N, order) likewise, the condition (N,), the leading joint (N,) and ``general``
+    (N,): the poses left to the general route (rank not certified, no leading joint decided, a
+    dwell), whose rows are zero."""
+    batch, n = q0.shape
+    size = order + 1
+    ratios = np.zeros((batch, n, order))
+    rates = np.zeros((batch, order))
+    residuals_out = np.zeros((batch, order))
+    condition = np.full(batch, np.inf)
+    lead_out = lead.copy()
+    general = np.zeros(batch, dtype=np.bool_)
+    shared = taylor.shape[0] == 1
+    # ``blocks`` of poses (a few per thread), each with its scratch arrays: an allocation per pose
+    # costs more than the pose's arithmetic when the threads share the allocator
+    blocks = max(1, min(batch, blocks))
+    for block in numba.prange(blocks):
+        ones = np.ones(n)
+        jac = np.zeros((3, n))
+        u3, du3 = np.zeros((n, 3)), np.zeros((n, 3))
+        scores, c = np.zeros(n), np.empty((3, n))
+        mat, pinv, column_scale = np.zeros((3, n)), np.zeros((n, 3)), np.ones(n)
+        a, sigma, residuals = np.zeros((n, size)), np.zeros(size), np.zeros(order)
+        cs, u, w, p, powers, rhs, x = _workspace(n, size)
+        for b in range(block * batch // blocks, (block + 1) * batch // blocks):
+            _jacobian(tensor, prismatic, q0[b], jac, u3, du3)
+            if not _certified_volume(jac, n, ones) > constants[0]:
+                general[b] = True
+                continue
+            path = taylor[0] if shared else taylor[b]
+            chosen = lead[b]
+            if chosen < 0:
+                best, decided = _lead_scores(jac, path[1], scale, constants[1], constants[2], scores, c)
+                if not decided:
+                    general[b] = True
+                    continue
+                chosen = best
+            regular, cond = _prepare(jac, path[1], chosen, scale, constants[3], mat, pinv, column_scale)
+            if not regular:
+                general[b] = True
+                continue
+            _solve(
+                tensor, prismatic, q0[b], path, chosen, pinv, mat, order, a, sigma, residuals, cs, u, w, p, powers,
+                rhs, x,
+            )  # fmt: skip
+            for i in range(order):
+                f = fact[i + 1]
+                for j in range(n):
+                    ratios[b, j, i] = a[j, i + 1] * f
+                rates[b, i] = sigma[i + 1] * f
+                residuals_out[b, i] = residuals[i] * f
+            condition[b] = cond
+            lead_out[b] = chosen
+    return ratios, rates, residuals_out, condition, lead_out, general

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
+from . import _ratios_kernel
 from .chain import Chain, check_order
-from .coordination import jacobian_rank, solve_coefficients
+from .coordination import _CONSTANTS, jacobian_rank, solve_coefficients
 from .exceptions import InvalidConfigurationError, InvalidPathError, JointSelectionError
 from .jets import factorials
 from .paths import frenet_derivatives
@@ -79,16 +81,16 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
     if not np.all(np.isfinite(derivs[:, 1 : order + 1])):
         bad = np.flatnonzero(~np.all(np.isfinite(derivs[:, 1 : order + 1]), axis=(1, 2)))
         raise InvalidPathError(f"derivatives must be finite; poses {bad[:10].tolist()} have NaN or inf")
+    shared = derivs.ndim == 3 and derivs.strides[0] == 0  # one geometry for every pose (workspace_map)
+    rows = derivs[:1] if shared else derivs
     with np.errstate(all="ignore"):
-        taylor = np.ascontiguousarray(derivs[:, : order + 1] / factorials(order + 1)[:, None])
+        taylor = np.ascontiguousarray(rows[:, : order + 1] / factorials(order + 1)[:, None])
         norm = np.linalg.norm(taylor[:, 1], axis=-1, keepdims=True)
     flat = np.flatnonzero(~(norm[:, 0] > 1e-12) | ~np.isfinite(norm[:, 0]))
     if flat.size:
-        raise InvalidPathError(
-            f"the tangent R' must be a non-zero vector at every pose; zero at poses {flat[:10].tolist()}"
-        )
+        where = list(range(min(10, q0.shape[0]))) if shared else flat[:10].tolist()
+        raise InvalidPathError(f"the tangent R' must be a non-zero vector at every pose; zero at poses {where}")
     taylor[:, 1] /= norm  # unit tangent
-    jac = chain.kinematics.jacobian(q0)
     if leading is None:
         lead = np.full(q0.shape[0], -1)
     elif isinstance(leading, str):
@@ -106,19 +108,33 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
                 f"joint indices in 0..{n - 1}; got {leading!r:.80}"
             )
         lead = lead.astype(int)
-    rank = jacobian_rank(jac)
-    a, sigma, residuals, condition, lead = solve_coefficients(chain, q0, taylor, lead, order, jac)
+    q0 = np.ascontiguousarray(q0)
     fact = factorials(order + 1)
-    with np.errstate(all="ignore"):  # an overflow is refused just below, in words
-        ratios = a[:, :, 1:] * fact[1:]
-        rates = sigma[:, 1:] * fact[1:]
+    kin = chain.kinematics
+    # the regular poses across every core, in one compiled call; the rest by the general route
+    with np.errstate(all="ignore"):
+        ratios, rates, residuals, condition, lead, general = _ratios_kernel.batch_solve(
+            kin.tensor, kin.prismatic, np.ascontiguousarray(chain.joint_scale), q0, taylor,
+            np.ascontiguousarray(lead, dtype=np.int64), order, _CONSTANTS, np.array(fact), 8 * numba.get_num_threads(),
+        )  # fmt: skip
+    rank = np.full(q0.shape[0], n)
+    rest = np.flatnonzero(general)
+    if rest.size:
+        jac = kin.jacobian(q0[rest])
+        rank[rest] = jacobian_rank(jac)
+        sub_taylor = np.ascontiguousarray(np.broadcast_to(taylor, (q0.shape[0], *taylor.shape[1:]))[rest])
+        a, sigma, res, cond, sub_lead = solve_coefficients(chain, q0[rest], sub_taylor, lead[rest], order, jac)
+        with np.errstate(all="ignore"):  # an overflow is refused just below, in words
+            ratios[rest] = a[:, :, 1:] * fact[1:]
+            rates[rest] = sigma[:, 1:] * fact[1:]
+        residuals[rest], condition[rest], lead[rest] = res * fact[1:], cond, sub_lead
     broken = np.flatnonzero(~(np.all(np.isfinite(ratios), axis=(1, 2)) & np.all(np.isfinite(rates), axis=1)))
     if broken.size:
         raise InvalidConfigurationError(
             f"the speed ratios are not finite at poses {broken[:10].tolist()} (order "
             f"{order} overflows there); lower the order"
         )
-    return BatchRatios(chain.joint_names, q0, ratios, rates, lead, condition, rank, residuals * fact[1:])
+    return BatchRatios(chain.joint_names, q0, ratios, rates, lead, condition, rank, residuals)
 
 
 def workspace_map(

@@ -1,0 +1,47 @@
+"""speed_ratios_batch's compiled parallel solve (tracker._ratios_kernel.batch_solve) against the
+general route it stands in for on regular poses (tracker.coordination.solve_coefficients on every
+pose, the Jacobian's rank by tracker.leading.jacobian_rank): the same numbers, bit for bit, on
+regular, singular and dwell poses mixed in one batch, shared and per-pose geometry."""
+
+import numpy as np
+import pytest
+from problems import PAPER_N, PAPER_T, paper_chain
+
+from tracker import batch
+from tracker.coordination import jacobian_rank, solve_coefficients
+from tracker.jets import factorials
+from tracker.paths import frenet_derivatives
+
+
+def _general(chain, q0, derivs, order, lead):
+    taylor = np.ascontiguousarray(derivs[:, : order + 1] / factorials(order + 1)[:, None])
+    taylor[:, 1] /= np.linalg.norm(taylor[:, 1], axis=-1, keepdims=True)
+    jac = chain.kinematics.jacobian(q0)
+    a, sigma, residuals, condition, lead = solve_coefficients(chain, q0, taylor, lead, order, jac)
+    fact = factorials(order + 1)
+    return a[:, :, 1:] * fact[1:], sigma[:, 1:] * fact[1:], residuals * fact[1:], condition, lead, jacobian_rank(jac)
+
+
+@pytest.mark.parametrize("shared", [True, False])
+@pytest.mark.parametrize("order", [1, 3, 7])
+def test_batch_kernel_is_the_general_route(shared, order):
+    chain = paper_chain()
+    rng = np.random.default_rng(order)
+    q0 = rng.uniform(-2.0, 2.0, (400, 3))
+    q0[::7, 1] = 0.0  # singular poses of the 3R mixed in (rank not certified: the general route)
+    q0[::11, 2] = 0.0
+    frenet = np.vstack([np.zeros(3), frenet_derivatives(PAPER_T, PAPER_N, [0.5], [0.5], order)])
+    derivs = np.broadcast_to(frenet, (len(q0), order + 1, 3))
+    if not shared:
+        derivs = derivs + rng.normal(size=derivs.shape) * 0.1
+    for leading in (None, "joint2"):
+        out = batch.speed_ratios_batch(chain, q0, frenet if shared else derivs, order, leading)
+        lead = np.full(len(q0), -1 if leading is None else 1)
+        ratios, rates, residuals, condition, leads, rank = _general(chain, q0, np.asarray(derivs), order, lead)
+        np.testing.assert_array_equal(out.ratios, ratios)
+        np.testing.assert_array_equal(out.arc_length_rates, rates)
+        np.testing.assert_array_equal(out.residuals, residuals)
+        np.testing.assert_array_equal(out.condition, condition)
+        np.testing.assert_array_equal(out.leading, leads)
+        np.testing.assert_array_equal(out.rank, rank)
+        assert (rank < 3).any() and (rank == 3).mean() > 0.7  # both routes were taken
