@@ -27,9 +27,20 @@ chosen from the error law (``step=None``, the default), the fastest of orders 4,
 
 Last, steps chosen from the error law beside the best fixed step (``benchmark_steps.py``).
 
+The floor (``--sections floor``): every call as a user makes it — ``tk.speed_ratios`` per path
+kind, a ``tk.track`` step (a whole run's time over its steps) per path kind, ``workspace_map``
+per pose at N = 10^3 … 10^6 with its peak memory — timed in rounds interleaved with Pinocchio's
+Jacobian + kinematic Hessian of the same chain (``computeJointJacobians``,
+``computeJointKinematicHessians``, ``getFrameJacobian``, ``getFrameKinematicHessian``: the unit,
+2-4 µs), reported as the median and the 10th/90th percentiles of the per-round ratio: on a
+shared machine the ratio holds where the microseconds do not. The growth (``--sections
+growth``): a track step against the path's length (1 m to 1 km) and a speed-ratio call against
+the order (1 to 20), with the exponents of log-log fits, and the memory a run holds per step.
+
     python scripts/benchmark.py            # the full tables (several minutes)
     python scripts/benchmark.py --quick    # few repetitions, tight caps (CI)
     python scripts/benchmark.py --sections geometry pink   # the path tables alone
+    python scripts/benchmark.py --readme README.md         # rewrite the README's marked tables
 """
 
 from __future__ import annotations
@@ -40,7 +51,6 @@ import itertools
 import math
 import time
 import timeit
-import tracemalloc
 from math import factorial
 
 import numpy as np
@@ -323,10 +333,7 @@ def batch_rows(quick: bool = False) -> list[dict]:
             batch.workspace_map(chain, q, paper.TANGENT, paper.NORMAL, 0.5, 0.5, order=3)
             times.append(time.perf_counter() - t0)
         elapsed = float(np.median(times))
-        tracemalloc.start()
-        batch.workspace_map(chain, q, paper.TANGENT, paper.NORMAL, 0.5, 0.5, order=3)
-        peak = tracemalloc.get_traced_memory()[1]
-        tracemalloc.stop()
+        peak = batch_peak_mb(n, quick) * 1e6  # numba's arrays too: tracemalloc sees only numpy's
         out.append({"poses": n, "us_per_pose": elapsed / n * 1e6, "peak_mb": peak / 1e6})
     return out
 
@@ -637,7 +644,240 @@ def pink_table(rows) -> str:
     return "\n".join([title, *aligned(header, body, left=2)])
 
 
-SECTIONS = ("engine", "geometry", "pink", "steps")
+# -- the floor: each call beside Pinocchio's Jacobian + Hessian, in the same run -------------
+
+
+def pinocchio_jh(chain, q0):
+    """One call of Pinocchio's Jacobian and kinematic Hessian of the tracked frame (the unit of
+    the floor's ratios)."""
+    model, data, frame = chain.model, chain.data, chain.frame_id
+    pq = chain.to_pinocchio(q0)
+    world = pin.LOCAL_WORLD_ALIGNED
+
+    def call():
+        pin.computeJointJacobians(model, data, pq)
+        pin.computeJointKinematicHessians(model, data, pq)
+        pin.getFrameJacobian(model, data, frame, world)
+        pin.getFrameKinematicHessian(model, data, frame, world)
+
+    return call
+
+
+def _batch_seconds(fn, number: int) -> float:
+    t0 = time.perf_counter()
+    for _ in range(number):
+        fn()
+    return (time.perf_counter() - t0) / number
+
+
+def beside(fn, reference, rounds: int = 15, budget: float = 0.3, per_call: int = 1) -> dict:
+    """``fn`` timed in ``rounds`` rounds interleaved with ``reference`` (the same wall time each):
+    the median, 10th and 90th percentile of its time per call [s] (a call doing ``per_call``
+    units is divided by them) and of its ratio to the reference in the same round."""
+    fn()
+    reference()
+    once = max(_batch_seconds(fn, 1), 1e-7)
+    number = max(1, int(budget / rounds / 2 / once))
+    ref_number = max(1, int(budget / rounds / 2 / max(_batch_seconds(reference, 50), 1e-8)))
+    times, ratios = [], []
+    for _ in range(rounds):
+        ref = _batch_seconds(reference, ref_number)
+        t = _batch_seconds(fn, number) / per_call
+        times.append(t)
+        ratios.append(t / ref)
+    p10, p50, p90 = np.percentile(times, [10, 50, 90])
+    r10, r50, r90 = np.percentile(ratios, [10, 50, 90])
+    return {"us": p50 * 1e6, "us_p10": p10 * 1e6, "us_p90": p90 * 1e6, "ratio": r50, "p10": r10, "p90": r90}
+
+
+def floor_tracks(chain, q0):
+    """A 0.5 m circle, a helix, a FrenetPath (κ' ≠ 0) and a spline through P (the pink peers' frame)."""
+    paths = peer_problems()[0][3] if chain.n_joints == 3 and chain.source == paper.paper_chain().source else None
+    point = chain.position(q0)
+    helix = paths["helix"] if paths else tk.Helix.from_frenet(point, paper.TANGENT, paper.NORMAL, 1.98, 0.2)
+    s = helix.closest(point).s
+    tangent, normal, kappa = helix.frenet(s)
+    return {
+        "Circle": paths["circle"] if paths else tk.Circle(point - 0.5 * normal, 0.5, normal=np.cross(tangent, normal)),
+        "Helix": helix,
+        "FrenetPath κ(s)": tk.FrenetPath(point, tangent, normal, [kappa, 0.05], [helix.torsion]),
+        "SplinePath": tk.SplinePath(helix.positions(s + np.linspace(0.0, 3.0, 40))),
+    }
+
+
+def floor_rows(quick: bool = False) -> dict:
+    """The floor: speed_ratios per path kind, a track step per path kind, the batch per pose."""
+    rounds, budget = (5, 0.05) if quick else (15, 0.6)
+    chain, q0 = paper.paper_chain(), paper.paper_q0()
+    reference = pinocchio_jh(chain, q0)
+    out = {"ratios": [], "track": [], "batch": []}
+    for name, path in geometry_paths(chain, q0).items():
+        row = beside(lambda: tk.speed_ratios(chain, q0, path, 3), reference, rounds, budget)
+        out["ratios"].append({"what": name, **row})
+    for name, path in floor_tracks(chain, q0).items():
+        for order in (4,) if quick else (4, 8):
+            kwargs = {"error_limit": 1e-6, "length": 2.5}
+            if name == "SplinePath":
+                order, kwargs = min(order, 4), {"error_limit": 1e-6}
+            run = tk.track(chain, q0, path, order, **kwargs)
+            row = beside(lambda: tk.track(chain, q0, path, order, **kwargs), reference, rounds, budget, run.n_steps)
+            out["track"].append({"what": f"{name}, p = {order}, {run.n_steps} steps ({run.stop_reason})", **row})
+            if name == "SplinePath":
+                break
+    for size in (1000, 10000) if quick else (1000, 10000, 100000, 1000000):
+        q = np.random.default_rng(1).uniform(-2, 2, (size, 3))
+        row = beside(
+            lambda: batch.workspace_map(chain, q, paper.TANGENT, paper.NORMAL, 0.5, 0.5, order=3),
+            reference, 3 if size >= 100000 else rounds, budget * (4 if size >= 100000 else 1), size,
+        )  # fmt: skip
+        out["batch"].append({"what": f"N = {size}", **row, "peak_mb": batch_peak_mb(size, quick)})
+    return out
+
+
+def batch_peak_mb(size: int, quick: bool) -> float:
+    """The peak resident memory [MB] that workspace_map(N poses, order 3) adds to a fresh process
+    (numpy's arrays and the compiled kernels' alike; tracemalloc sees only numpy's)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import resource, numpy as np\n"
+        "from tracker import batch, paper\n"
+        "chain = paper.paper_chain()\n"
+        f"q = np.random.default_rng(1).uniform(-2, 2, ({size}, 3))\n"
+        "batch.workspace_map(chain, q[:10], paper.TANGENT, paper.NORMAL, 0.5, 0.5, order=3)\n"
+        "before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        "batch.workspace_map(chain, q, paper.TANGENT, paper.NORMAL, 0.5, 0.5, order=3)\n"
+        "print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1e3)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    return float(done.stdout.strip().splitlines()[-1]) if done.returncode == 0 else math.nan
+
+
+def floor_table(rows: dict) -> str:
+    header = ["call (bundled 3R)", "µs", "p10-p90 µs", "× pin J+H", "p10-p90"]
+
+    def body(kind, extra=None):
+        lines = []
+        for r in rows[kind]:
+            line = [
+                r["what"],
+                f"{r['us']:.2f}" if r["us"] < 10 else f"{r['us']:.1f}",
+                f"{r['us_p10']:.3g}-{r['us_p90']:.3g}",
+                f"{r['ratio']:.2f}",
+                f"{r['p10']:.2f}-{r['p90']:.2f}",
+            ]
+            if extra:
+                line.append(extra(r))
+            lines.append(line)
+        return lines
+
+    parts = ["speed_ratios(chain, q0, path, 3) as a user calls it (no s=), per path kind:"]
+    parts += aligned(header, body("ratios"))
+    parts += ["", "a track step: tk.track(chain, q0, path, p, error_limit=1e-6, length=2.5) over its steps:"]
+    parts += aligned(["path", *header[1:]], body("track"))
+    parts += ["", "workspace_map (order 3) per pose, every core; peak memory added to a fresh process:"]
+    parts += aligned(["poses", *header[1:], "peak MB"], body("batch", lambda r: f"{r['peak_mb']:.0f}"))
+    return "\n".join(parts)
+
+
+# -- growth ------------------------------------------------------------------------------------
+
+
+def fitted_exponent(xs, ys) -> float:
+    """b of y ≈ a·x^b (a least-squares line in log-log)."""
+    return float(np.polyfit(np.log(xs), np.log(ys), 1)[0])
+
+
+def growth_rows(quick: bool = False) -> dict:
+    """A track step against the length tracked (a 0.5 m circle, 1 m to 1 km: 318 turns), on the
+    Circle and on a FrenetPath of the same curvature; a speed-ratio call against the order."""
+    rounds, budget = (3, 0.05) if quick else (7, 0.5)
+    chain, q0 = paper.paper_chain(), paper.paper_q0()
+    reference = pinocchio_jh(chain, q0)
+    tracks = floor_tracks(chain, q0)
+    lengths = (1.0, 10.0, 100.0) if quick else (1.0, 10.0, 100.0, 1000.0)
+    out = {"length": [], "order": []}
+    circle = tracks["Circle"]
+    point = chain.position(q0)
+    s = circle.closest(point).s
+    tangent, normal, kappa = circle.frenet(s)
+    for name in ("Circle", "FrenetPath"):
+        for length in lengths:
+            # the circle, and the same circle as a FrenetPath (fresh each time: integrated as it is tracked)
+            path = circle if name == "Circle" else tk.FrenetPath(point, tangent, normal, [kappa], [0.0])
+            t0 = time.perf_counter()
+            run = tk.track(chain, q0, path, 6, error_limit=1e-6, length=length, max_steps=10**7)
+            seconds = time.perf_counter() - t0
+            held = sum(getattr(run, k).nbytes for k in ("q", "points", "s", "errors", "leading", "lambdas"))
+            held += sum(getattr(run, k).nbytes for k in ("ratios", "arc_length_rates", "max_ratios"))
+            timed = beside(
+                lambda: tk.track(chain, q0, path, 6, error_limit=1e-6, length=length, max_steps=10**7),
+                reference, rounds if length <= 10 else 1, budget, run.n_steps,
+            )  # fmt: skip
+            out["length"].append(
+                {
+                    "path": name, "length": length, "steps": run.n_steps, "stop": run.stop_reason, "us": timed["us"],
+                    "ratio": timed["ratio"], "bytes_per_step": held / max(run.n_steps, 1), "first": seconds,
+                }
+            )  # fmt: skip
+    helix = geometry_paths(chain, q0)["Helix"]
+    for order in (1, 2, 3, 5, 8, 12, 16, 20):
+        timed = beside(lambda: tk.speed_ratios(chain, q0, helix, order), reference, rounds, budget)
+        out["order"].append({"order": order, **timed})
+    return out
+
+
+def growth_table(rows: dict) -> str:
+    lines = ["a track step (order 6, error_limit 1e-6 m) against the length tracked:"]
+    body = [
+        [
+            r["path"], f"{r['length']:g}", str(r["steps"]), r["stop"], f"{r['us']:.1f}", f"{r['ratio']:.2f}",
+            f"{r['bytes_per_step']:.0f}",
+        ]
+        for r in rows["length"]
+    ]  # fmt: skip
+    lines += aligned(["path", "m", "steps", "stop", "µs/step", "× pin J+H", "bytes held/step"], body)
+    for name in dict.fromkeys(r["path"] for r in rows["length"]):
+        sel = [r for r in rows["length"] if r["path"] == name and r["steps"] > 0]
+        lines.append(
+            f"  {name}: µs per step ~ length^{fitted_exponent([r['length'] for r in sel], [r['us'] for r in sel]):.2f}"
+            f", steps ~ length^{fitted_exponent([r['length'] for r in sel], [r['steps'] for r in sel]):.2f}"
+        )
+    lines += ["", "speed_ratios(chain, q0, helix, p) against the order p:"]
+    body = [
+        [str(r["order"]), f"{r['us']:.1f}", f"{r['ratio']:.2f}", f"{r['p10']:.2f}-{r['p90']:.2f}"]
+        for r in rows["order"]
+    ]
+    lines += aligned(["p", "µs", "× pin J+H", "p10-p90"], body)
+    orders = [r["order"] for r in rows["order"]]
+    lines.append(
+        f"  µs per call ~ p^{fitted_exponent(orders, [r['us'] for r in rows['order']]):.2f} over p = 1-20, "
+        f"~ p^{fitted_exponent(orders[-4:], [r['us'] for r in rows['order']][-4:]):.2f} over p = 8-20"
+    )
+    return "\n".join(lines)
+
+
+# -- the README's tables, regenerated --------------------------------------------------------
+
+README_BLOCKS = ("engine", "geometry", "floor", "growth")
+
+
+def rewrite_readme(text: str, blocks: dict) -> str:
+    """``text`` with the code block between ``<!-- benchmark:NAME -->`` and
+    ``<!-- /benchmark:NAME -->`` replaced by ``blocks[NAME]`` for each name given; a marker
+    missing from the text is an error (nothing is rewritten silently elsewhere)."""
+    for name, body in blocks.items():
+        start, end = f"<!-- benchmark:{name} -->", f"<!-- /benchmark:{name} -->"
+        if text.count(start) != 1 or text.count(end) != 1 or text.index(start) > text.index(end):
+            raise ValueError(f"the README has no single {start} ... {end} block")
+        head, rest = text.split(start)
+        _, tail = rest.split(end)
+        text = f"{head}{start}\n```\n{body.rstrip()}\n```\n{end}{tail}"
+    return text
+
+
+SECTIONS = ("engine", "geometry", "floor", "growth", "pink", "steps")
 
 
 def main(argv=None) -> None:
@@ -647,40 +887,63 @@ def main(argv=None) -> None:
         "--sections",
         nargs="+",
         choices=SECTIONS,
-        default=list(SECTIONS),
-        help="the parts to run: engine (derivatives, ratios, batch), geometry (path kinds), "
-        "pink (tracking beside pink), steps (adaptive against fixed steps); default all",
+        default=None,
+        help="the parts to run: engine (derivatives, ratios, batch), geometry (path kinds), floor (each call "
+        "beside Pinocchio's J+H), growth (against length and order), pink (tracking beside pink), steps "
+        "(adaptive against fixed steps); default all (with --readme: the README's tables)",
+    )
+    parser.add_argument(
+        "--readme",
+        metavar="FILE",
+        help="rewrite the <!-- benchmark:NAME --> blocks of FILE (the README) with the tables just measured",
     )
     args = parser.parse_args(argv)
-    if "engine" in args.sections:
+    sections = args.sections or (list(README_BLOCKS) if args.readme else list(SECTIONS))
+    blocks = {}
+    if "engine" in sections:
+        lines = []
         for problem in problems():
             diffs = check_agreement(problem, orders=(1, 2, 3) if args.quick else (1, 2, 3, 5))
             worst = max(diffs.values())
-            print(f"agreement on {problem[0]}: {len(diffs)} checks, largest relative difference {worst:.1e}")
+            lines.append(f"agreement on {problem[0]}: {len(diffs)} checks, largest relative difference {worst:.1e}")
             if worst > 1e-5:
                 raise SystemExit(f"an alternative disagrees with tracker: {diffs}")
         rows = run(quick=args.quick)
-        print()
-        print(table(rows))
+        lines += ["", table(rows)]
         for robot in ("spatial_3r", "ur5[:3]"):
-            print(
+            lines.append(
                 f"growth of tracker's time with the order on {robot}: speed ratios ~ p^{growth(rows, robot):.2f}, "
                 f"derivatives ~ p^{growth(rows, robot, 'tracker'):.2f}"
             )
-        print("\nbatch speed ratios (order 3, bundled 3R, workspace_map):")
+        lines.append("\nbatch speed ratios (order 3, bundled 3R, workspace_map):")
         for b in batch_rows(quick=args.quick):
-            print(f"  N = {b['poses']:>6}: {b['us_per_pose']:.2f} µs per pose, peak memory {b['peak_mb']:.1f} MB")
+            lines.append(
+                f"  N = {b['poses']:>6}: {b['us_per_pose']:.2f} µs per pose, peak memory {b['peak_mb']:.1f} MB"
+            )
+        blocks["engine"] = "\n".join(lines)
+    if "geometry" in sections:
+        blocks["geometry"] = geometry_table(geometry_rows(quick=args.quick))
+    if "floor" in sections:
+        blocks["floor"] = floor_table(floor_rows(quick=args.quick))
+    if "growth" in sections:
+        blocks["growth"] = growth_table(growth_rows(quick=args.quick))
+    for text in blocks.values():
+        print(text)
         print()
-    if "geometry" in args.sections:
-        print(geometry_table(geometry_rows(quick=args.quick)))
-        print()
-    if "pink" in args.sections:
+    if "pink" in sections:
         print(pink_table(pink_rows(quick=args.quick)))
         print()
-    if "steps" in args.sections:
+    if "steps" in sections:
         import benchmark_steps  # scripts/ is on the path when this file runs as a script
 
         benchmark_steps.main(["--quick"] if args.quick else [])
+    if args.readme:
+        from pathlib import Path
+
+        readme = Path(args.readme)
+        wanted = {name: text for name, text in blocks.items() if name in README_BLOCKS}
+        readme.write_text(rewrite_readme(readme.read_text(), wanted))
+        print(f"rewrote {', '.join(wanted)} in {readme}")
 
 
 if __name__ == "__main__":
