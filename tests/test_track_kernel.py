@@ -161,3 +161,24 @@ def test_progress_is_called_after_every_compiled_step(monkeypatch):
     _assert_same_run(compiled, python)
     assert len(calls) == 2 * compiled.n_steps  # once per step in each run
     assert counts["compiled"] == compiled.n_steps
+
+
+def test_streamed_run_is_the_held_run(tmp_path, monkeypatch):
+    """A run streamed to disk (stream=folder) has the held run's arrays, values and dtypes, as
+    read-only memory maps of .npy files np.load reads as they are; its steps span several
+    compiled blocks (CHUNK made small) and the Python route's steps alike."""
+    monkeypatch.setattr(track_module, "CHUNK", 7)
+    chain = paper_chain()
+    q0 = np.radians([20.0, 35.0, 70.0])
+    path = tk.Helix.from_frenet(chain.position(q0), PAPER_T, PAPER_N, 1.5, 0.5)
+    held = tk.track(chain, q0, path, 3, error_limit=1e-6, length=0.6)
+    streamed = tk.track(chain, q0, path, 3, error_limit=1e-6, length=0.6, stream=tmp_path / "run")
+    assert held.n_steps > 3 * 7
+    _assert_same_run(streamed, held)
+    for name in FIELDS:
+        value = getattr(streamed, name)
+        assert isinstance(value, np.memmap) and not value.flags.writeable, name
+        np.testing.assert_array_equal(np.load(tmp_path / "run" / f"{name}.npy"), value)
+    monkeypatch.setattr(track_module, "COMPILED_STEPS", False)
+    python = tk.track(chain, q0, path, 3, error_limit=1e-6, length=0.6, stream=tmp_path / "python")
+    _assert_same_run(python, held)

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 from collections import deque
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -545,6 +546,7 @@ def track(
     rejoin_length: float | None = None,
     correct_at: float = 0.0,
     progress=None,
+    stream=None,
 ) -> TrackResult:
     """Track ``path`` from pose ``q_start`` with order-``order`` speed ratios, every pose within
     ``error_limit`` [m] of the path.
@@ -555,8 +557,10 @@ def track(
     ``length`` [m] of arc length (default: to the end of a bounded path), from the closest point
     to P (or ``s_start``, a guess of it; on a closed curve started at its junction, the end the
     run leaves from: s_min forward, s_max backward). ``max_steps`` bounds the number of steps;
-    ``progress(s_done, s_total)`` is called after each step; the other parameters are
-    :class:`Tracker`'s.
+    ``progress(s_done, s_total)`` is called after each step; ``stream`` (a folder) writes the
+    poses and steps to ``poses.npy`` and ``steps.npy`` there as they are made (CHUNK steps in
+    memory at a time), the result's arrays then being read-only memory maps of those files; the
+    other parameters are :class:`Tracker`'s.
 
     The run stops at the end, at a joint limit, where P cannot advance, where no step keeps the
     limit, or after ``max_steps``; Ctrl-C stops it too. In every case what was computed is
@@ -611,7 +615,7 @@ def track(
         raise InvalidParameterError(f"nothing to track: the start is at the end of the path (s = {s0:.6g} m)")
 
     n, p = chain.n_joints, tracker.order
-    columns = _Columns(n, p)
+    columns = _Columns(n, p, stream)
     columns.add_pose(q, point, near)
     warnings: list[str] = []
     advances: deque = deque(maxlen=64)
@@ -694,7 +698,6 @@ def track(
         stop, message = "interrupted", "stopped by the user"
     if stop == "error limit":
         warnings.append(message)
-    fact = factorials(tracker.order + 1)[1:]
     arrays = columns.arrays()
     return TrackResult(
         joint_names=chain.joint_names,
@@ -705,10 +708,10 @@ def track(
         points=arrays["points"],
         s=arrays["s"],
         errors=arrays["errors"],
-        leading=arrays["leading"].astype(int),
+        leading=arrays["leading"],
         lambdas=arrays["lambdas"],
-        ratios=arrays["ratios"].reshape(-1, n, tracker.order) * fact,
-        arc_length_rates=arrays["rates"].reshape(-1, tracker.order) * fact,
+        ratios=arrays["ratios"],
+        arc_length_rates=arrays["arc_length_rates"],
         max_ratios=arrays["max_ratios"],
         stop_reason=stop,
         message=message,
@@ -723,52 +726,107 @@ def _row_width(n: int, p: int) -> int:
     return int(kernel.row_offsets(n, p)[kernel.R_WIDTH])
 
 
+_COLUMNS = ("q", "points", "s", "errors", "leading", "lambdas", "max_ratios", "ratios", "arc_length_rates")
+
+
 class _Columns:
     """A run's poses and steps as they are made, in blocks (the compiled steps' rows, a Python
     step's values), joined once at the end: per pose q, P, s and the distance; per step the
-    leading joint, λ, the largest ratio, the normalized ratios (n, p) and arc-length rates (p,)."""
+    leading joint, λ, the largest ratio, the ratios (n, p) and arc-length rates (p,), scaled by i!.
 
-    def __init__(self, n: int, p: int):
+    With ``stream`` (a folder) each block is written to one .npy file per array there (q.npy,
+    points.npy, …) as it is made, and the run's arrays are read-only memory maps of those files: a
+    long run holds CHUNK steps in memory, not all of them."""
+
+    def __init__(self, n: int, p: int, stream=None):
         self.n, self.p = n, p
         self.at = kernel.row_offsets(n, p).tolist()
-        self.poses: list[np.ndarray] = []  # blocks (k, n + 5): q, P, s, distance
-        self.steps: list[np.ndarray] = []  # blocks (k, 3 + (n + 1) p): lead, λ, largest ratio, ratios, rates
+        self.fact = factorials(p + 1)[1:]
+        self.blocks: dict = {name: [] for name in _COLUMNS}
+        self.files = None
+        if stream is not None:
+            folder = os.fspath(stream)
+            os.makedirs(folder, exist_ok=True)
+            self.files = {name: _NpyStream(os.path.join(folder, f"{name}.npy")) for name in _COLUMNS}
+
+    def _add(self, **blocks) -> None:
+        for name, block in blocks.items():
+            if self.files is None:
+                self.blocks[name].append(block)
+            else:
+                self.files[name].write(block)
 
     def add_pose(self, q, point, near: ClosestPoint) -> None:
-        self.poses.append(np.concatenate([q, point, [near.s, near.distance]])[None])
+        self._add(q=q[None], points=point[None], s=np.array([near.s]), errors=np.array([near.distance]))
 
     def add_step(self, made: Step) -> None:
         self.add_pose(made.q, made.point, made.near)
-        ratios = made.solution.a[:, 1 : self.p + 1].ravel()
-        rates = made.solution.sigma[1 : self.p + 1]
-        self.steps.append(np.concatenate([[made.lead, made.lam, made.max_ratio], ratios, rates])[None])
+        self._add(
+            leading=np.array([made.lead]),
+            lambdas=np.array([made.lam]),
+            max_ratios=np.array([made.max_ratio]),
+            ratios=made.solution.a[None, :, 1 : self.p + 1] * self.fact,
+            arc_length_rates=made.solution.sigma[None, 1 : self.p + 1] * self.fact,
+        )
 
     def add_rows(self, rows: np.ndarray) -> list:
         """Rows of :func:`tracker._track_kernel.run_steps`; returns their offsets."""
         at, n, p = self.at, self.n, self.p
-        self.poses.append(
-            np.concatenate(
-                [rows[:, at[kernel.R_Q] : at[kernel.R_Q] + n + 3], rows[:, at[kernel.R_S] : at[kernel.R_S] + 2]], axis=1
-            )
-        )
         a = rows[:, at[kernel.R_A] : at[kernel.R_A] + n * (p + 2)].reshape(-1, n, p + 2)[:, :, 1 : p + 1]
-        sigma = rows[:, at[kernel.R_SIGMA] + 1 : at[kernel.R_SIGMA] + p + 1]
-        head = rows[:, [at[kernel.R_LEAD], at[kernel.R_LAM], at[kernel.R_MAXR]]]
-        self.steps.append(np.concatenate([head, a.reshape(len(rows), -1), sigma], axis=1))
+        self._add(
+            q=rows[:, at[kernel.R_Q] : at[kernel.R_Q] + n],
+            points=rows[:, at[kernel.R_POINT] : at[kernel.R_POINT] + 3],
+            s=rows[:, at[kernel.R_S]],
+            errors=rows[:, at[kernel.R_DIST]],
+            leading=rows[:, at[kernel.R_LEAD]].astype(int),
+            lambdas=rows[:, at[kernel.R_LAM]],
+            max_ratios=rows[:, at[kernel.R_MAXR]],
+            ratios=a * self.fact,
+            arc_length_rates=rows[:, at[kernel.R_SIGMA] + 1 : at[kernel.R_SIGMA] + p + 1] * self.fact,
+        )
         return at
 
     def arrays(self) -> dict:
         n, p = self.n, self.p
-        poses = np.concatenate(self.poses)
-        steps = np.concatenate(self.steps) if self.steps else np.zeros((0, 3 + (n + 1) * p))
-        return {
-            "q": poses[:, :n].copy(),
-            "points": poses[:, n : n + 3].copy(),
-            "s": poses[:, n + 3].copy(),
-            "errors": poses[:, n + 4].copy(),
-            "leading": steps[:, 0],
-            "lambdas": steps[:, 1].copy(),
-            "max_ratios": steps[:, 2].copy(),
-            "ratios": steps[:, 3 : 3 + n * p].copy(),
-            "rates": steps[:, 3 + n * p :].copy(),
-        }
+        shapes = {"q": (n,), "points": (3,), "ratios": (n, p), "arc_length_rates": (p,)}
+        out = {}
+        for name in _COLUMNS:
+            shape = shapes.get(name, ())
+            if self.files is not None:
+                out[name] = self.files[name].close(shape, int if name == "leading" else float)
+            elif self.blocks[name]:
+                out[name] = np.ascontiguousarray(np.concatenate(self.blocks[name]))
+            else:
+                out[name] = np.zeros((0, *shape), dtype=int if name == "leading" else float)
+        return out
+
+
+class _NpyStream:
+    """A .npy file appended block by block: a header of fixed size is reserved first and written
+    with the final shape on close, so that np.load reads the file as it is (memory-mapped)."""
+
+    HEADER = 128  # bytes: magic, version, length and the padded header dictionary
+
+    def __init__(self, name: str):
+        self.name = name
+        self.rows = 0
+        self.kind = None
+        self.handle = open(name, "wb")  # noqa: SIM115 (kept open for the run's blocks, closed by close())
+        self.handle.write(b"\0" * self.HEADER)
+
+    def write(self, block: np.ndarray) -> None:
+        block = np.asarray(block)
+        self.kind = "<i8" if block.dtype.kind in "iu" else "<f8"
+        self.handle.write(np.ascontiguousarray(block, dtype=self.kind).tobytes())
+        self.rows += len(block)
+
+    def close(self, shape: tuple, dtype) -> np.ndarray:
+        kind = self.kind or ("<i8" if dtype is int else "<f8")
+        text = repr({"descr": kind, "fortran_order": False, "shape": (self.rows, *shape)})
+        body = text.encode("latin1").ljust(self.HEADER - 10 - 1) + b"\n"
+        self.handle.seek(0)
+        self.handle.write(b"\x93NUMPY\x01\x00" + len(body).to_bytes(2, "little") + body)
+        self.handle.close()
+        if self.rows == 0:
+            return np.zeros((0, *shape), dtype=dtype)
+        return np.load(self.name, mmap_mode="r")
