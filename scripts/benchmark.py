@@ -730,25 +730,33 @@ def floor_rows(quick: bool = False) -> dict:
             lambda: batch.workspace_map(chain, q, paper.TANGENT, paper.NORMAL, 0.5, 0.5, order=3),
             reference, 3 if size >= 100000 else rounds, budget * (4 if size >= 100000 else 1), size,
         )  # fmt: skip
-        out["batch"].append({"what": f"N = {size}", **row, "peak_mb": batch_peak_mb(size, quick)})
+        peak = batch_peak_mb(size, quick)
+        out["batch"].append({"what": f"N = {size}", **row, "peak_mb": peak, "bytes_per_pose": peak * 1e6 / size})
     return out
 
 
 def batch_peak_mb(size: int, quick: bool) -> float:
-    """The peak resident memory [MB] that workspace_map(N poses, order 3) adds to a fresh process
-    (numpy's arrays and the compiled kernels' alike; tracemalloc sees only numpy's)."""
+    """The peak resident memory [MB] that workspace_map(N poses, order 3) adds to a process that
+    has imported and compiled everything (numpy's arrays and the compiled kernels' alike:
+    tracemalloc sees only numpy's): Linux's high-water mark VmHWM, reset just before the call
+    (/proc/self/clear_refs), less the resident size VmRSS then. NaN where /proc says nothing."""
     import subprocess
     import sys
 
     code = (
-        "import resource, numpy as np\n"
+        "import numpy as np\n"
         "from tracker import batch, paper\n"
+        "def status(key):\n"
+        "    for line in open('/proc/self/status'):\n"
+        "        if line.startswith(key):\n"
+        "            return int(line.split()[1]) / 1e3\n"
         "chain = paper.paper_chain()\n"
         f"q = np.random.default_rng(1).uniform(-2, 2, ({size}, 3))\n"
         "batch.workspace_map(chain, q[:10], paper.TANGENT, paper.NORMAL, 0.5, 0.5, order=3)\n"
-        "before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
+        "open('/proc/self/clear_refs', 'w').write('5')\n"
+        "before = status('VmRSS:')\n"
         "batch.workspace_map(chain, q, paper.TANGENT, paper.NORMAL, 0.5, 0.5, order=3)\n"
-        "print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1e3)\n"
+        "print(status('VmHWM:') - before)\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
     return float(done.stdout.strip().splitlines()[-1]) if done.returncode == 0 else math.nan
@@ -768,7 +776,7 @@ def floor_table(rows: dict) -> str:
                 f"{r['p10']:.2f}-{r['p90']:.2f}",
             ]
             if extra:
-                line.append(extra(r))
+                line.extend(extra(r))
             lines.append(line)
         return lines
 
@@ -777,7 +785,10 @@ def floor_table(rows: dict) -> str:
     parts += ["", "a track step: tk.track(chain, q0, path, p, error_limit=1e-6, length=2.5) over its steps:"]
     parts += aligned(["path", *header[1:]], body("track"))
     parts += ["", "workspace_map (order 3) per pose, every core; peak memory added to a fresh process:"]
-    parts += aligned(["poses", *header[1:], "peak MB"], body("batch", lambda r: f"{r['peak_mb']:.0f}"))
+    parts += aligned(
+        ["poses", *header[1:], "peak MB", "bytes/pose"],
+        body("batch", lambda r: [f"{r['peak_mb']:.1f}", f"{r['bytes_per_pose']:.0f}"]),
+    )
     return "\n".join(parts)
 
 
