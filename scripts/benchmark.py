@@ -784,7 +784,7 @@ def floor_table(rows: dict) -> str:
     parts += aligned(header, body("ratios"))
     parts += ["", "a track step: tk.track(chain, q0, path, p, error_limit=1e-6, length=2.5) over its steps:"]
     parts += aligned(["path", *header[1:]], body("track"))
-    parts += ["", "workspace_map (order 3) per pose, every core; peak memory added to a fresh process:"]
+    parts += ["", "workspace_map (order 3) per pose, every core; the peak memory the call adds (its high-water mark):"]
     parts += aligned(
         ["poses", *header[1:], "peak MB", "bytes/pose"],
         body("batch", lambda r: [f"{r['peak_mb']:.1f}", f"{r['bytes_per_pose']:.0f}"]),
