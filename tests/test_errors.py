@@ -211,6 +211,26 @@ def test_z1_frames_sharing_a_name():
     tk.load_chain("z1", joints=["joint4", "joint5", "joint6"], frame="gripperStator", offset=(0.1, 0.05, 0))
 
 
+def test_so100_a_moving_joint_named_like_a_link():
+    """so100's joint ``gripper`` shares its name with the link it is carried by (Pinocchio's
+    buildReducedModel: "several frames match the filter"). Chains load with that joint locked and
+    with it moving; the joint keeps its URDF name and P equals the full model's forward kinematics."""
+    import pinocchio as pin
+
+    locked = tk.load_chain("so100", joints=["shoulder_lift", "elbow_flex", "wrist_flex"], frame="jaw")
+    wrist = ["wrist_flex", "wrist_roll", "gripper"]
+    moving = tk.load_chain("so100", joints=wrist, frame="jaw", offset=(0.0, -0.05, 0.02))
+    assert moving.joint_names == ["wrist_flex", "wrist_roll", "gripper"]
+    full = pin.buildModelFromUrdf(locked.urdf_path)
+    data = full.createData()
+    jaw = next(i for i, f in enumerate(full.frames) if f.name == "jaw" and f.type == pin.FrameType.BODY)
+    for chain, q in ((locked, [0.3, -0.5, 0.4]), (moving, [0.3, -0.5, 0.4])):
+        pin.framesForwardKinematics(full, data, chain.full_configuration(q))
+        placement = data.oMf[jaw]
+        expected = placement.act(np.array([0.0, -0.05, 0.02]) if chain is moving else np.zeros(3))
+        np.testing.assert_allclose(chain.position(q), expected, atol=1e-12)
+
+
 def test_a_zero_joint_axis(tmp_path):
     text = SPATIAL_3R.read_text()
     import re
@@ -460,3 +480,37 @@ def test_joint_values_that_look_like_degrees_say_so():
     with pytest.raises(tk.JointLimitError) as caught:
         chain.check_q([4.0, 1.0, 1.0], within_limits=True)
     assert "degrees" not in str(caught.value)
+
+
+def test_every_error_lives_in_exceptions_and_is_exported():
+    """One vocabulary: each TrackerError subclass defined anywhere in tracker is defined in
+    tracker.exceptions and exported by the package (SimulationError and TimingInfeasibleError
+    once lived beside their modules, unexported)."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    found = {}
+    for info in pkgutil.walk_packages(tk.__path__, "tracker."):
+        if info.name.endswith(("__main__", "_loopback_server")):
+            continue
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            if inspect.isclass(obj) and issubclass(obj, (tk.TrackerError, Warning)) and obj.__module__ == info.name:
+                found[name] = info.name
+    assert found, "no error classes found"
+    assert {name: where for name, where in found.items() if where != "tracker.exceptions"} == {}
+    assert {name for name in found if not hasattr(tk, name) and name != "TrackerWarning"} == set()
+
+
+def test_too_many_joints_suggests_a_chain_for_the_frame():
+    """`ratios so100 --frame jaw` without --joints was refused with the list of 6 joints only; the
+    message now gives a chain inspect lists whose joints all move that frame, and it loads."""
+    import ast
+
+    with pytest.raises(tk.JointSelectionError) as e:
+        tk.load_chain("so100", frame="jaw")
+    text = str(e.value)
+    assert "e.g. [" in text and "tracker inspect so100" in text
+    example = ast.literal_eval(text[text.index("e.g. ") + 5 : text.index("]", text.index("e.g. ")) + 1])
+    assert tk.load_chain("so100", joints=example, frame="jaw").frame_name == "jaw"

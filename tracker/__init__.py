@@ -1,6 +1,8 @@
 """tracker: geometric path tracking with non-redundant manipulators by speed-ratio control."""
 
 from .chain import Chain, Joint
+from .compile_notice import announce_compiles
+from .controller import Command, CommandStatus, Controller
 from .coordination import SpeedRatios, speed_ratios
 from .exceptions import (
     ChainLoadError,
@@ -20,7 +22,9 @@ from .exceptions import (
     PathNotTrackableError,
     PointNotOnPathError,
     RunFileError,
+    SimulationError,
     SpeedLawError,
+    TimingInfeasibleError,
     TrackerError,
     TrajectoryError,
     TrajectoryOffPathError,
@@ -45,14 +49,18 @@ from .pose import (
     track_pose,
 )
 from .result import TrackResult
-from .track import Tracker, track
+from .speed import RampedSpeed, SpeedLaw
+from .track import Step, Stop, Tracker, track
 
 __all__ = [
     "Chain",
     "ChainLoadError",
     "Circle",
     "ClosestPoint",
+    "Command",
+    "CommandStatus",
     "ConstantOrientation",
+    "Controller",
     "FrameNotFoundError",
     "FrenetOrientation",
     "FrenetPath",
@@ -80,10 +88,16 @@ __all__ = [
     "PosePath",
     "PoseSpeedRatios",
     "PoseTrackResult",
+    "RampedSpeed",
     "RunFileError",
+    "SimulationError",
+    "SpeedLaw",
     "SpeedLawError",
     "SpeedRatios",
     "SplinePath",
+    "Step",
+    "Stop",
+    "TimingInfeasibleError",
     "TrackResult",
     "Tracker",
     "TrackerError",
@@ -102,3 +116,5 @@ __all__ = [
     "track_pose",
 ]
 __version__ = "0.1.0"
+
+announce_compiles()  # a line on stderr whenever numba compiles tracker's kernels (first uses only)

@@ -61,7 +61,7 @@ def _add_chain_args(p, path_required: bool = True) -> None:
     p.add_argument("--degrees", action="store_true", help="--q0 angles in degrees (prismatic stay in m)")
     p.add_argument("--path", required=path_required, metavar="SPEC", help="desired path through P (see tracker.spec)")
     p.add_argument("--order", type=int, default=3, help="order of coordination (default 3)")
-    p.add_argument("--leading", help="leading joint (default: the one farthest from a dwell)")
+    p.add_argument("--leading", help="leading joint (default: the one that moves fastest along the path)")
 
 
 # -- subcommands -------------------------------------------------------------------------
@@ -159,6 +159,29 @@ def _ratios_fields(result) -> dict:
     }
 
 
+def _leading_reason(args, chain, result) -> str:
+    """Why ``result.leading`` leads: --leading, or the default choice (:mod:`tracker.leading`), and
+    how to lead with another; on the paper's robot, which joint its table (and `tracker demo`) uses."""
+    from . import paper
+    from .bundled import bundled_urdf
+
+    if args.leading is not None:
+        return "--leading"
+    if result.singular:
+        why = "the default at this singular pose: a joint whose coordination equations stay solvable"
+    else:
+        why = (
+            "the default: the joint that moves fastest along the path (the largest coordination "
+            "determinant), so every other first-order ratio is at most 1"
+        )
+    how = "; --leading NAME leads with another"
+    paper_robot = bundled_urdf("spatial_3r")
+    on_paper_robot = paper_robot is not None and os.path.realpath(chain.urdf_path) == os.path.realpath(paper_robot)
+    if on_paper_robot and result.leading != paper.LEADING:
+        how += f" (the paper's table and `tracker demo` use {paper.LEADING}: --leading {paper.LEADING})"
+    return why + how
+
+
 def _cmd_ratios(args) -> int:
     from .coordination import speed_ratios
 
@@ -166,8 +189,10 @@ def _cmd_ratios(args) -> int:
     q0 = _q0(args, chain)
     result = speed_ratios(chain, q0, _path(args, chain, q0), args.order, leading=args.leading)
     if args.json:
-        print(json.dumps(_ratios_json(result), indent=2, allow_nan=False))
+        data = _ratios_json(result) | {"leading_reason": _leading_reason(args, chain, result)}
+        print(json.dumps(data, indent=2, allow_nan=False))
         return 0
+    print(f"lead: {result.leading} ({_leading_reason(args, chain, result)})")
     print(result.table())
     print(f"\nresidual {result.residual:.1e} m, condition number {result.condition:.3g}")
     if result.warning:
@@ -239,10 +264,41 @@ def _add_track_args(p) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+EXIT_STATUS = """exit status:
+  0    done: the run (if any) covered the length asked (--length, else the path's end)
+  1    a fixed --step would have broken the error limit (stop reason "error limit"; not saved)
+  2    bad input, or any other error (one line on stderr)
+  3    the run stopped short of the length asked (stop reason "joint limit", "unreachable" or
+       "max steps"): it kept the error limit and is still saved (--out) or shown (view)
+  130  Ctrl-C (also a run stopped by it)
+  141  stdout closed early (`tracker demo | head`)"""
+SHORT = 3  # exit status of a run that stopped short of the length asked
+
+
+def _short_of_length(run, path, args) -> int:
+    """0 when ``run`` reached the length asked; else one line on stderr saying how far it got and
+    why, and the exit status: :data:`SHORT`, or 130 when Ctrl-C stopped it."""
+    if run.stop_reason in ("end of path", "error limit"):
+        return 0
+    if args.length is not None:
+        of = f" of the {args.length:.4g} m asked"
+    else:  # to the path's end
+        rest = abs(path.s_range[1] - float(run.s[0]))
+        of = f" of the {rest:.4g} m to the path's end" if np.isfinite(rest) else ""
+    print(
+        f"tracker: stopped short: covered {run.arc_length:.4g} m{of} ({run.stop_reason}"
+        + (f": {run.message}" if run.message else "")
+        + f"); exit status {130 if run.stop_reason == 'interrupted' else SHORT}",
+        file=sys.stderr,
+    )
+    return 130 if run.stop_reason == "interrupted" else SHORT
+
+
 def _cmd_track(args) -> int:
     chain = _chain(args)
     q0 = _q0(args, chain)
-    run = _track(args, chain, q0, _path(args, chain, q0))
+    path = _path(args, chain, q0)
+    run = _track(args, chain, q0, path)
     print(run.summary())
     for w in run.warnings[:3]:
         print(f"warning: {w}")
@@ -253,7 +309,7 @@ def _cmd_track(args) -> int:
     if args.out:
         run.save(args.out)
         print(f"saved {args.out}")
-    return 0
+    return _short_of_length(run, path, args)
 
 
 def _generated_paths(chain, q0, path, order, leading) -> dict:
@@ -298,6 +354,7 @@ def _cmd_view(args) -> int:
         q0 = run.q[0]
     elif args.length:
         run = _track(args, chain, q0, path)
+    short = _short_of_length(run, path, args) if run is not None and not args.run else 0
     generated = _generated_paths(chain, q0, path, args.order, args.leading)
     t, n, _ = path.frenet(path.closest(chain.position(q0)).s)
     say = _progress_line("tracker view")
@@ -309,7 +366,7 @@ def _cmd_view(args) -> int:
         written = scene.save_html(args.html)
         say(None)
         print(f"wrote {args.html} ({os.path.getsize(written) / 1e6:.1f} MB)")
-        return 0
+        return short
     say(None)
     print(f"Meshcat viewer: {scene.url}  (Ctrl-C to stop)")
     print("legend: " + ", ".join(f"{label} #{color:06x}" for label, color in scene.legend))
@@ -319,7 +376,7 @@ def _cmd_view(args) -> int:
 
             time.sleep(1.0)
     except KeyboardInterrupt:
-        return 0
+        return short
 
 
 REPRODUCE_FILES = ("fig2_generated_paths.png", "fig3_tracking_error.png", "fig3_tracking_error.npz")
@@ -335,6 +392,7 @@ def _cmd_reproduce(args) -> int:
     out = FilePath(args.out)
     print(paper.comparison_table(paper.paper_ratios(args.order)))
     data = paper.generated_paths(step_degrees=args.step_degrees)
+    data["edge_s"] = paper.workspace_edge()  # where the helix leaves the 3R's reach (Fig. 3)
     helix = paper.paper_helix(paper.paper_chain())
     arrays = {k: v for k, v in data.items() if not k.startswith("points")}
     try:
@@ -351,14 +409,6 @@ def _cmd_reproduce(args) -> int:
     )
     print(f"\nwrote {fig2}, {fig3} and {npz}")
     return 0
-
-
-def _notice_compilation() -> None:
-    """One line on stderr when numba has not cached the compiled kernels yet."""
-    from . import compiled
-
-    if compiled.cold_cache():
-        print("tracker: compiling the numba kernels (once, about 15 s; cached afterwards)", file=sys.stderr, flush=True)
 
 
 def _cmd_demo(args) -> int:
@@ -378,8 +428,13 @@ def _cmd_demo(args) -> int:
     return 0
 
 
+_RAW = argparse.RawDescriptionHelpFormatter
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="tracker", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = _Parser(
+        prog="tracker", description=__doc__, epilog=EXIT_STATUS, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("inspect", help="joints, frames and the joint triples that can track")
@@ -392,13 +447,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(handler=_cmd_ratios)
 
-    p = sub.add_parser("track", help="track a path with correction")
+    p = sub.add_parser("track", help="track a path with correction", epilog=EXIT_STATUS, formatter_class=_RAW)
     _add_chain_args(p)
     _add_track_args(p)
     p.add_argument("--out", help="save the run (.npz, written atomically)")
     p.set_defaults(handler=_cmd_track)
 
-    p = sub.add_parser("view", help="replay in Meshcat (or --html FILE for a self-contained page)")
+    view_help = "replay in Meshcat (or --html FILE for a self-contained page)"
+    p = sub.add_parser("view", help=view_help, epilog=EXIT_STATUS, formatter_class=_RAW)
     _add_chain_args(p)
     _add_track_args(p)
     p.add_argument("--run", help="a saved run (.npz) to animate; else --length tracks a fresh one")
@@ -543,8 +599,9 @@ def _stdout_gone() -> int:
 
 
 def main(argv=None) -> int:
-    """Run the command line; returns the exit status: 0, 2 for bad input or any TrackerError (one
-    line on stderr), 130 on Ctrl-C, 141 when stdout is closed early."""
+    """Run the command line; returns the exit status (:data:`EXIT_STATUS`): 0, 1 for a fixed step
+    over the error limit, 2 for bad input or any TrackerError (one line on stderr), 3 for a run
+    that stopped short of the length asked, 130 on Ctrl-C, 141 when stdout is closed early."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -555,8 +612,6 @@ def main(argv=None) -> int:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             _check_args(args)
-            if args.command != "inspect":  # every other command runs the kernels
-                _notice_compilation()
             code = args.handler(args)
         sys.stdout.flush()
         return code

@@ -16,7 +16,9 @@ torque over the cycle [t, t + dt], here (:mod:`tracker.simulation`)
 2. **the progress** — the controller's own arc length s_c(t). It is the speed law's s(t) while
    the joints can follow it, and otherwise moves toward s(t) at the fastest safe rate
    ṡ_max = SPEED_MARGIN · min_i v_i / |q'_i| (q' = dq/ds at the reference pose; with
-   acceleration limits also √(SPEED_MARGIN · a_i / |q''_i|)), reporting the lag s(t) − s_c(t)
+   acceleration limits also √(SPEED_MARGIN · a_i / |q''_i|)), and slow enough that a joint
+   heading for its limit, m_i from it, can still brake: |q'_i| ṡ ≤ √(2 a_i m_i) (a_i the
+   acceleration limit, or v_i / BRAKING_TIME without one); it reports the lag s(t) − s_c(t)
    (status ``lagging``). Past an end of the path, or where a joint would pass its limit, it
    stops (status ``holding``);
 3. **the reference pose** q_r, with P(q_r) = R(s_c): the speed-ratio step from the measured pose
@@ -80,7 +82,6 @@ acceleration *away* from the path, ∝ e_0 ṡ²/ℓ² (measured: 1 cm off withi
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from enum import Enum
 
@@ -101,7 +102,7 @@ from ._controller_kernel import (
 from ._dynamics_kernel import flat_model
 from .chain import Chain
 from .checks import check_finite, check_order, check_positive, unchecked
-from .coordination import _RTOLS, SpeedRatios, solve, speed_ratios_of
+from .coordination import _RTOLS, NEAR_DWELL_CONDITION, SpeedRatios, solve, speed_ratios_of
 from .exceptions import (
     InvalidConfigurationError,
     InvalidOrderError,
@@ -112,11 +113,14 @@ from .exceptions import (
     SpeedLawError,
     TrackerError,
 )
-from .jets import Jet, factorials
+from .jets import factorials
 from .kinematics import position_series as compiled_position_series
 from .leading import NEAR_SINGULAR_RTOL, SWITCH_SHARE, certified_ratio
 from .paths import Circle, ClosestPoint, Helix, Line, Path
+from .speed import RampedSpeed, SpeedLaw, as_speed_law
 
+MIN_DT = 1e-9  # [s] the shortest cycle a command is made for (ω = 0.3/dt stays below 1e9 rad/s)
+MAX_BANDWIDTH = 1e9  # [rad/s] of the feedback (ω³ of the integral action stays finite)
 COORDINATION_CONDITION_MAX = 1e2  # ... where the speed-ratio matrix is better conditioned than this, it gives them
 MAX_SHORTEN = 8  # halvings of the progress of a cycle whose step does not land
 LIMIT_BISECTIONS = 20  # bisections of the progress toward a joint limit
@@ -125,77 +129,6 @@ DEFAULT_FILTER_TIME = 0.05  # [s] T_f of the fusion of the measured pose with th
 DEFAULT_INTEGRAL = 0.05  # k_i: the integral action's rate, k_i ω³ [1/s³] (stable for k_i < 2ζ)
 
 __all__ = ["Command", "CommandStatus", "Controller", "RampedSpeed", "SpeedLaw", "as_speed_law"]
-
-
-# -- speed laws ----------------------------------------------------------------------------
-class SpeedLaw:
-    """A clock for the path: ``rates(t)`` → [s, ṡ, s̈] at time t [m, m/s, m/s²]."""
-
-    def rates(self, t: float) -> np.ndarray:  # pragma: no cover - abstract
-        raise NotImplementedError
-
-    def __call__(self, t: float) -> float:
-        return float(self.rates(t)[0])
-
-
-class RampedSpeed(SpeedLaw):
-    """From rest to ``speed`` [m/s] over ``ramp_time`` [s], then constant:
-
-    .. math::  \\dot s(t) = v\\,\\tfrac12\\big(1 - \\cos(\\pi t/T_0)\\big) \\ (t < T_0), \\qquad
-               s(t) = s_0 + \\tfrac v2\\big(t - \\tfrac{T_0}{\\pi}\\sin(\\pi t/T_0)\\big),
-
-    then s(t) = s_0 + v (t − T_0/2): C¹ in ṡ, so the command starts without a jerk in force. Times
-    before 0 are at rest at s_0. A constant speed from t = 0 would ask for an infinite acceleration."""
-
-    def __init__(self, speed: float, ramp_time: float = 1.0, s0: float = 0.0):
-        try:
-            self.speed, self.ramp_time, self.s0 = float(speed), float(ramp_time), float(s0)
-        except (TypeError, ValueError) as e:
-            raise InvalidParameterError(
-                f"speed [m/s], ramp_time [s] and s0 [m] must be numbers, got {speed!r}, {ramp_time!r}, {s0!r}"
-            ) from e
-        if not (np.isfinite(self.speed) and np.isfinite(self.s0)):
-            raise InvalidParameterError(f"speed and s0 must be finite, got {speed!r}, {s0!r}")
-        if not (np.isfinite(self.ramp_time) and self.ramp_time > 0):
-            raise InvalidParameterError(f"ramp_time must be a finite time > 0 [s], got {ramp_time!r}")
-
-    def rates(self, t: float) -> np.ndarray:
-        v, t0 = self.speed, self.ramp_time
-        if t <= 0:
-            return np.array([self.s0, 0.0, 0.0])
-        if t < t0:
-            w = np.pi / t0
-            return np.array(
-                [
-                    self.s0 + 0.5 * v * (t - np.sin(w * t) / w),
-                    0.5 * v * (1 - np.cos(w * t)),
-                    0.5 * v * w * np.sin(w * t),
-                ]
-            )
-        return np.array([self.s0 + v * (t - 0.5 * t0), v, 0.0])
-
-
-class _JetSpeedLaw(SpeedLaw):
-    def __init__(self, function: Callable):
-        self.function = function
-
-    def rates(self, t: float) -> np.ndarray:
-        value = self.function(Jet.variable(float(t), 2))
-        if isinstance(value, Jet):
-            return value.c * factorials(3)
-        return np.array([float(value), 0.0, 0.0])
-
-
-def as_speed_law(law) -> SpeedLaw:
-    """A :class:`SpeedLaw` as is, or a function s(t) written with Python arithmetic and numpy
-    functions (as :func:`tracker.timing.constant_speed`), differentiated on a Taylor jet."""
-    if isinstance(law, SpeedLaw):
-        return law
-    if callable(law):
-        return _JetSpeedLaw(law)
-    raise InvalidParameterError(
-        f"speed_law must be a SpeedLaw (e.g. RampedSpeed(0.25)) or a function s(t) [m], got {law!r}"
-    )
 
 
 # -- the controller's state, in one array shared with the compiled cycle -----------------------
@@ -328,6 +261,11 @@ class Controller:
     ``recovery_limit`` [m] (default: 10 error limits, at least 2 % of the chain's length scale):
     a measured P farther than this from the path raises :class:`PointNotOnPathError` — the robot
     has lost the path — and between ``error_limit`` and it the command recovers, bounded.
+
+    These settings are fixed once the controller is made (assigning one is an
+    :class:`InvalidParameterError`), and so is what it read of the chain's model (the inertias of
+    the hold compensation): for others, make a new controller. ``copy.copy`` gives a controller
+    in the same state that runs on its own.
     """
 
     # the state (:mod:`tracker._controller_kernel`'s S_* and V_*), one array the compiled cycle updates
@@ -390,6 +328,10 @@ class Controller:
             else _joint_limits(chain, acceleration_limits, "acceleration_limits", "rad/s²", None)
         )
         self.bandwidth = None if bandwidth is None else _non_negative(bandwidth, "bandwidth", "rad/s")
+        if self.bandwidth is not None and self.bandwidth > MAX_BANDWIDTH:
+            raise InvalidParameterError(
+                f"bandwidth must be at most {MAX_BANDWIDTH:g} rad/s, got {bandwidth!r}", "bandwidth", bandwidth
+            )
         self.damping_ratio = check_positive(damping_ratio, "damping_ratio", "1")
         self.integral = _non_negative(integral, "integral", "1")
         self.filter_time = 0.0 if filter_time is None else _non_negative(filter_time, "filter_time", "s")
@@ -419,6 +361,37 @@ class Controller:
         self._s = s_start  # the last closest point (warm start)
         self._fact = factorials(max(self.order, 2) + 1)
         self.reset()
+        self._warm_up()
+        self._made = True
+
+    def _warm_up(self) -> None:
+        """Load every compiled kernel a command runs (on a fresh install, compile them: tens of
+        seconds, once), here rather than in the loop's first cycles: the compiled cycle (called
+        with no run yet, it returns at once), and the general route's forward kinematics, closest
+        point, step and path rates at the middle of the joints' limits (the first cycle and the
+        first fallback of a run cost 50-140 ms while they loaded)."""
+        chain = self.chain
+        q = np.where(
+            np.isfinite(chain.lower_limits + chain.upper_limits), 0.5 * (chain.lower_limits + chain.upper_limits), 0.0
+        )
+        if self._compiled is not None:
+            joints, form, cfg, model, _ = self._compiled
+            kernel.cycle(
+                chain.kinematics.tensor, chain.kinematics.prismatic, joints, form, cfg, model, self._state, q, q,
+                True, 0.0, 1e-3, np.zeros(3),
+            )  # fmt: skip
+        lead = self.lead
+        try:  # the general route's pieces, on the path's point nearest that pose (the lead kept)
+            point = chain.kinematics.positions(q)
+            near = self.path.closest(point)
+            lo, hi = self.path.s_range
+            s_try = min(max(near.s + 1e-3 * chain.length_scale, lo), hi)
+            self.step(q, point, near, s_try, self.path.position(s_try), splits=1)
+            self._path_rates(q, self.path.derivatives(near.s, 2))
+        except (TrackerError, np.linalg.LinAlgError):  # a pose the solve refuses: those load in the first cycle
+            pass
+        finally:
+            self.lead = lead
 
     def _compiled_setup(self):
         """What the compiled cycle (:mod:`tracker._controller_kernel`) needs, or None where it does
@@ -439,12 +412,39 @@ class Controller:
         cfg[kernel.C_DAMPING], cfg[kernel.C_INTEGRAL] = self.damping_ratio, self.integral
         cfg[kernel.C_FILTER], cfg[kernel.C_ACCEL] = self.filter_time, accel is not None
         cfg[kernel.C_NEAR_SINGULAR], cfg[kernel.C_SWITCH] = NEAR_SINGULAR_RTOL, SWITCH_SHARE
+        cfg[kernel.C_NEAR_DWELL] = NEAR_DWELL_CONDITION
         cfg[kernel.C_RTOL0 : kernel.C_RTOL0 + 4] = _RTOLS
         # Pinocchio's configuration is the joint vector itself unless a joint is continuous (cos, sin)
         direct = chain.model.nq == chain.n_joints
         model = None if self._dynamics is None else flat_model(chain.model)
         cfg[kernel.C_DYNAMICS] = model is not None
         return joints, self.path.kernel_form, cfg, np.zeros(1) if model is None else model, direct
+
+    #: what a controller is made with: fixed once made (the compiled cycle holds a copy of each)
+    _SETTINGS = frozenset(
+        ("chain", "path", "order", "error_limit", "speed_law", "direction", "fixed_leading", "velocity_limits",
+         "acceleration_limits", "bandwidth", "damping_ratio", "integral", "filter_time", "recovery_limit")
+    )  # fmt: skip
+
+    def __setattr__(self, name: str, value) -> None:
+        if name in Controller._SETTINGS and self.__dict__.get("_made", False):
+            raise InvalidParameterError(
+                f"Controller.{name} is fixed when the controller is made (its compiled cycle holds a copy): make a "
+                f"new Controller(..., {name}=...) instead",
+                name,
+                value,
+            )
+        if name == "lead" and value is not None:  # a joint's name or index, checked
+            value = self.chain.joint_index(value)
+        object.__setattr__(self, name, value)
+
+    def __copy__(self) -> Controller:
+        """A controller in the same state that runs on its own (the state array is copied; the
+        chain and path are shared, as they are not changed by a run)."""
+        other = object.__new__(type(self))
+        other.__dict__.update(self.__dict__)
+        other._state = self._state.copy()
+        return other
 
     def reset(self) -> None:
         """Forget the run: the next command starts from its measured pose as the first did."""
@@ -529,19 +529,27 @@ class Controller:
     # -- one cycle -------------------------------------------------------------------------
     def command(self, q_measured, t: float, dt: float, qd_measured=None) -> Command:
         """The command (q_d, q̇_d, q̈_d) for the instant t, from the joints ``q_measured`` measured
-        then (and their velocities ``qd_measured``, when given); ``dt`` [s] is the cycle's period.
+        then (and their velocities ``qd_measured``, when given: the velocities at t, as a servo
+        drive reports them — a backward difference (q(t) − q(t − dt))/dt lags by half a cycle and
+        moves the fused pose by q̈ dt²/2); ``dt`` [s] is the cycle's period.
         The six parts are in the module docstring; the result says what it keeps of the path."""
         chain, path = self.chain, self.path
-        q_m = _measured_vector(chain, q_measured, "q_measured").copy()
-        t, dt = check_finite(t, "t", "s"), check_positive(dt, "dt", "s")
-        if dt > MAX_DT:
-            raise InvalidParameterError(f"dt must be at most {MAX_DT:g} s (a control cycle), got {dt!r}", "dt", dt)
-        v_max = self.velocity_limits
+        q_m = _measured_vector(chain, q_measured, "q_measured")
+        if not (type(t) is float and math.isfinite(t)):
+            t = check_finite(_number(t, "t", "s"), "t", "s")
+        if not (type(dt) is float and MIN_DT <= dt <= MAX_DT):
+            dt = check_positive(_number(dt, "dt", "s"), "dt", "s")
+            if not MIN_DT <= dt <= MAX_DT:
+                raise InvalidParameterError(
+                    f"dt must be from {MIN_DT:g} to {MAX_DT:g} s (a control cycle), got {dt!r}", "dt", dt
+                )
         qd_m = None if qd_measured is None else _measured_vector(chain, qd_measured, "qd_measured")
-        if self._compiled is not None:
-            command = self._compiled_cycle(q_m, qd_m, t, dt)
+        law = self._law(t)  # once a cycle, whichever route makes it
+        if self._compiled is not None:  # the usual cycle, compiled (it reads q_m, never writes it)
+            command = self._compiled_cycle(q_m, qd_m, t, dt, law)
             if command is not None:
                 return command
+        q_m, v_max = q_m.copy(), self.velocity_limits
         elapsed = dt if self._t is None or not t > self._t else t - self._t
         q_raw = q_m
         q_m, qd_m, rejected = self._measure(q_m, qd_m, elapsed)
@@ -554,15 +562,21 @@ class Controller:
                 "has lost the path",
                 near.distance,
             )
-        self._s = near.s
         # part 2: the progress
-        s_law, sd_law, sdd_law = self._law(t).tolist()
+        s_law, sd_law, sdd_law = law.tolist()
+        period = getattr(path, "period", None)
+        if period is not None and self._progress is None and abs(near.s - s_law) > 0.5 * period:
+            # the first cycle on a closed path: the measured point's arc length on the law's lap, not
+            # another lap's (s_start one lap off sent the robot once around the circle to the law's
+            # s); later cycles follow the warm start, so that a robot lagging by laps says so
+            near = ClosestPoint(near.s + period * round((s_law - near.s) / period), near.point, near.distance)
+        self._s = near.s
         lo, hi = path.s_range
         goal = min(max(s_law, lo), hi)
         d = self.direction
         if self._progress is None:  # the first cycle: the safe speed at the measured pose
             travel_m = path.derivatives(near.s, 2) * np.array([1.0, d, 1.0])[:, None]
-            self._sd_max = self._safe_speed(*self._path_rates(q_m, travel_m)[:2])
+            self._sd_max = self._safe_speed(q_m, *self._path_rates(q_m, travel_m)[:2])
         previous = near.s  # the progress is counted from where the robot is, never ahead of it
         reach = self._sd_max * elapsed
         if self._limit_s is not None and d * (goal - self._limit_s) > 0:  # a joint limit found ahead
@@ -581,7 +595,7 @@ class Controller:
         if fallback is not None and d * (fallback - start_near.s) < 0:
             fallback = start_near.s
         q_r, ratios, lam, s_c, shortened, at_limit, missed = self._reference(
-            start, start_point, start_near, s_c, q_m, v_max * dt, fallback
+            start, start_point, start_near, s_c, q_m, v_max * dt, fallback, None if rejected else q_raw
         )
         self._missed = missed
         lagging = lagging or shortened
@@ -596,7 +610,7 @@ class Controller:
         # part 4: the path's rates at q_r, in arc length along the direction of travel
         travel = path.derivatives(s_c, 2) * np.array([1.0, d, 1.0])[:, None]
         first, second, rates, null = self._path_rates(q_r, travel)
-        sd_max = self._safe_speed(first, second)
+        sd_max = self._safe_speed(q_r, first, second)
         self._sd_max = sd_max
         if held or lagging:
             toward = d * (goal - s_c)  # the direction of the remaining progress, along travel
@@ -699,7 +713,7 @@ class Controller:
             qdd_r,
         )
 
-    def _compiled_cycle(self, q_raw: np.ndarray, qd_raw, t: float, dt: float) -> Command | None:
+    def _compiled_cycle(self, q_raw: np.ndarray, qd_raw, t: float, dt: float, law: np.ndarray) -> Command | None:
         """The cycle by :func:`tracker._controller_kernel.cycle` and the hold compensation's two
         Pinocchio calls, the state updated as the general route does; None (nothing changed) where
         the cycle is not the usual case."""
@@ -707,18 +721,26 @@ class Controller:
         kinematics = self.chain.kinematics
         out = kernel.cycle(
             kinematics.tensor, kinematics.prismatic, joints, form, cfg, model, self._state, q_raw,
-            q_raw if qd_raw is None else qd_raw, qd_raw is not None, t, dt, self._law(t),
+            q_raw if qd_raw is None else qd_raw, qd_raw is not None, t, dt, law,
         )  # fmt: skip
         K, n, p = kernel, self.chain.n_joints, self.order
         if out[0] != K.DONE:
             return None
         _, s_c, lag, near_s, distance, lam, lagging, bounded, saturated, _, landed, _, _, lead, _, condition, \
             hold_ok = out[: K.HEADER].tolist()  # fmt: skip
-        q_d, qd_d, qdd_d, qd_r, qdd_r, q_r, feedback, _, _, _, start, q_h, qd_h, qdd_h = out[
-            K.HEADER : K.HEADER + K.BLOCKS * n
-        ].reshape(K.BLOCKS, n)
+        at = K.HEADER
+        q_d, qd_d, qdd_d = out[at : at + n], out[at + n : at + 2 * n], out[at + 2 * n : at + 3 * n]
+        qd_r, qdd_r = (
+            out[at + K.B_QD_R * n : at + (K.B_QD_R + 1) * n],
+            out[at + K.B_QDD_R * n : at + (K.B_QDD_R + 1) * n],
+        )
         if hold_ok and self._dynamics is not None:  # by Pinocchio: a model the compiled dynamics does not cover
-            pin, model, data = self._dynamics.pin, self._dynamics.model, self._dynamics.data
+            q_r, feedback, q_h, qd_h, qdd_h = out[at : at + K.BLOCKS * n].reshape(K.BLOCKS, n)[
+                [K.B_Q_R, K.B_FEEDBACK, K.B_Q_H, K.B_QD_H, K.B_QDD_H]
+            ]
+            import pinocchio as pin
+
+            model, data = self._dynamics.model, self._dynamics.data
             if not direct:
                 q_h, q_r = self.chain.to_pinocchio(q_h), self.chain.to_pinocchio(q_r)
             hold = pin.aba(model, data, q_r, qd_r, pin.rnea(model, data, q_h, qd_h, qdd_h))
@@ -742,8 +764,8 @@ class Controller:
                 )
             elif saturated:
                 reason = (reason + "; " if reason else "") + "the velocity was held to the velocity limits"
-        base = K.HEADER + K.BLOCKS * n
-        rates = out[base + 3 :]
+        base = at + K.BLOCKS * n
+        rates, start = out[base + 3 :], out[at + K.B_START * n : at + (K.B_START + 1) * n]
         names = self.chain.joint_names
         near = unchecked(ClosestPoint, s=near_s, point=out[base : base + 3], distance=distance)
         ratios = unchecked(
@@ -797,11 +819,11 @@ class Controller:
         try:
             raw = self.speed_law.rates(t)
             usual = type(raw) is np.ndarray and raw.dtype == np.float64 and raw.shape == (3,)
-            if usual and math.isfinite(raw[0] + raw[1] + raw[2]):  # the usual case, checked at once
-                return raw
+            if usual and raw.flags.c_contiguous and raw.flags.writeable and math.isfinite(raw[0] + raw[1] + raw[2]):
+                return raw  # the usual case, checked at once (the layout the compiled cycle is compiled for)
             if np.iscomplexobj(raw):
                 raise SpeedLawError(f"the speed law must give real (s, ṡ, s̈), got {raw!r:.120} at t = {t:g} s")
-            rates = np.asarray(raw, dtype=float)
+            rates = np.array(raw, dtype=float)  # a copy: C-contiguous and writeable, whatever the law gave
         except TrackerError:
             raise
         except Exception as e:  # a user's law: its own error, named
@@ -813,7 +835,9 @@ class Controller:
             )
         return rates
 
-    def _reference(self, q, point, near, s_c: float, q_m: np.ndarray, bound: np.ndarray, fallback=None) -> tuple:
+    def _reference(
+        self, q, point, near, s_c: float, q_m: np.ndarray, bound: np.ndarray, fallback=None, q_raw=None
+    ) -> tuple:
         """Part 3: (q_r, ratios, λ*, s_c, shortened, at_limit, missed). The progress of the step toward
         R(s_c) is shortened (halved, up to MAX_SHORTEN times, then none) until it lands within
         STEP_ACCEPT · error_limit and within ``bound`` of the measured pose q_m (the correction of
@@ -832,7 +856,8 @@ class Controller:
             landed = miss <= accept and np.all(np.isfinite(q_r))
             missed = missed or not landed
             last = attempt == (MAX_SHORTEN + 1 if tries is None else 2)
-            if landed and (last or np.all(np.abs(q_r - q_m) <= bound)):
+            within = np.all(np.abs(q_r - q_m) <= bound) and (q_raw is None or np.all(np.abs(q_r - q_raw) <= bound))
+            if landed and (last or within):
                 break
             if tries is not None:
                 s_c = tries[attempt + 1] if attempt < 2 else s_c
@@ -882,12 +907,15 @@ class Controller:
         _, sv, vt = np.linalg.svd(jac * chain.joint_scale)
         return first, second, rates, vt[sv <= RATE_RTOL * sv[0]].T
 
-    def _safe_speed(self, first: np.ndarray, second: np.ndarray) -> float:
+    def _safe_speed(self, q: np.ndarray, first: np.ndarray, second: np.ndarray) -> float:
         """ṡ_max [m/s]: the fastest progress whose joint rates keep SPEED_MARGIN of the limits
         (:func:`tracker._controller_kernel.safe_speed`)."""
         accel = self.acceleration_limits
         limits = first if accel is None else accel  # (not read without acceleration limits)
-        return kernel.safe_speed(self.velocity_limits, limits, accel is not None, first, second)
+        chain = self.chain
+        return kernel.safe_speed(
+            self.velocity_limits, limits, accel is not None, first, second, q, chain.lower_limits, chain.upper_limits
+        )
 
     def regular_rates(
         self, q: np.ndarray, jac: np.ndarray, travel: np.ndarray, sd: float, sdd: float, truncate: bool = False
@@ -931,16 +959,16 @@ class HoldCompensation:
     (Pinocchio's RNEA and CRBA of the chain's model); without them it is off."""
 
     def __init__(self, chain: Chain):
-        import pinocchio as pin
-
-        self.pin, self.chain = pin, chain
+        self.chain = chain
         self.model = chain.model
         self.data = chain.model.createData()
         masses = [self.model.inertias[i].mass for i in range(1, self.model.njoints)]
         self.available = bool(masses) and all(m > 0 for m in masses)
 
     def acceleration(self, q_r, qd_r, qdd_r, jerk, qd_d, h: float) -> np.ndarray:
-        pin, model, data, chain = self.pin, self.model, self.data, self.chain
+        import pinocchio as pin  # (not held: a controller must copy and pickle)
+
+        model, data, chain = self.model, self.data, self.chain
         q_h = q_r + qd_r * h + qdd_r * (0.5 * h * h)
         if not (np.all(np.isfinite(q_h)) and np.all(np.isfinite(jerk))):
             return qdd_r
@@ -992,6 +1020,13 @@ def _joint_limits(chain: Chain, value, name: str, unit: str, default) -> np.ndar
         )
     arr.setflags(write=False)
     return arr
+
+
+def _number(value, name: str, unit: str):
+    """``value`` unless it is text: "0.001" is not a time, even though float() reads it."""
+    if isinstance(value, (str, bytes)):
+        raise InvalidParameterError(f"{name} must be a number [{unit}], got the text {value!r:.40}", name, value)
+    return value
 
 
 def _non_negative(value, name: str, unit: str) -> float:
