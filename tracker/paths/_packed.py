@@ -50,11 +50,11 @@ LAW_SIZE = 5  # tracker.paths.frenet.LAW_SIZE (checked equal in the tests)
 
 # header slots of a FrenetPath
 _F_DEGREE, _F_KNOTS, _F_SAMPLES, _F_KFN, _F_TFN, _F_KLEN, _F_TLEN, _F_KCONST, _F_TCONST = range(3, 12)
-_F_BREAKS, _F_ORIGINS, _F_TABLES, _F_LAWS, _F_LAWOK, _F_SS, _F_SX, _F_KC, _F_TC = range(12, 21)
+_F_BREAKS, _F_ORIGINS, _F_TABLES, _F_LAWS, _F_LAWOK, _F_SS, _F_SX, _F_KC, _F_TC, _F_GAP = range(12, 22)
 # header slots of a re-parameterized path (SplinePath, ParametricPath)
 _R_TMIN, _R_TMAX, _R_HALF, _R_PANELS, _R_TABLE_ORDER, _R_PIECES, _R_SIZE, _R_SAMPLES, _R_CHECKS = range(3, 12)
 _R_CUM, _R_LEN, _R_TCHEB, _R_SCHEB, _R_VCHEB, _R_BREAKS, _R_ORIGINS, _R_COEFFS, _R_SX, _R_ST, _R_CX = range(12, 23)
-_R_TCOLS, _R_SCOLS, _R_VCOLS = range(23, 26)
+_R_TCOLS, _R_SCOLS, _R_VCOLS, _R_GAP = range(23, 27)
 
 
 # -- packing (Python) ------------------------------------------------------------------------
@@ -78,6 +78,7 @@ def _pack_frenet(path) -> np.ndarray:
     knots = len(path._origins)
     header[0], header[1], header[2] = FRENET, path.s_range[0], path.s_range[1]
     header[_F_DEGREE], header[_F_KNOTS], header[_F_SAMPLES] = path.degree, knots, len(path._samples_s)
+    header[_F_GAP] = path._sample_gap
     coefficients = []
     for slot, law in ((0, path._kappa), (1, path._tau)):
         function = isinstance(law, _Function)
@@ -110,6 +111,7 @@ def _pack_reparameterized(path, kind: float, table_order: int) -> np.ndarray:
     header[_R_PANELS], header[_R_TABLE_ORDER] = path._panels, table_order
     header[_R_PIECES], header[_R_SIZE] = coeffs.shape[0], coeffs.shape[1]
     header[_R_SAMPLES], header[_R_CHECKS] = len(path._sample_t), len(path._check_x)
+    header[_R_GAP] = path._sample_gap
     header[_R_TCOLS], header[_R_SCOLS], header[_R_VCOLS] = (
         path._t_cheb.shape[1],
         path._s_cheb.shape[1],
@@ -329,8 +331,7 @@ def _frenet_newton(breaks, origins, tables, x, s, lo, hi, point):
 def _frenet_closest(blob, x, guess, point):
     breaks, origins, pieces, _laws, _ok, samples_s, samples_x, _kc, _tc = _frenet(blob)
     lo, hi = blob[1], blob[2]
-    starts = np.empty(3)
-    count = 0
+    first = math.nan
     if not math.isnan(guess):
         status, s, distance = _frenet_newton(breaks, origins, pieces, x, guess, lo, hi, point)
         if status != OK:
@@ -338,10 +339,14 @@ def _frenet_closest(blob, x, guess, point):
         _, nearest = nearest_sample(samples_x, x)
         if not nearest < distance * (1.0 - 1e-9) - 1e-12:
             return OK, s, distance
-        starts[0] = s
-        count = 1
+        first = s
     ends = math.isfinite(lo) and math.isfinite(hi)
-    chosen = sampled_minima(samples_x, x, 2, ends)
+    chosen = sampled_minima(samples_x, x, 2, ends, blob[_F_GAP])
+    starts = np.empty(chosen.shape[0] + 1)
+    count = 0
+    if not math.isnan(first):
+        starts[0] = first
+        count = 1
     for k in range(chosen.shape[0]):
         starts[count] = samples_s[chosen[k]]
         count += 1
@@ -384,7 +389,7 @@ def _reparameterized_closest(blob, x, guess, point):
         _, nearest = nearest_sample(_part(blob, _R_CX, checks * 3).reshape((checks, 3)), x)
         search = nearest < best_d * (1.0 - 1e-9) - 1e-12
     if search:
-        chosen = sampled_minima(sample_x, x, 3, True)
+        chosen = sampled_minima(sample_x, x, 3, True, blob[_R_GAP])
         for k in range(chosen.shape[0]):
             t, d = newton_closest(breaks, origins, pieces, x, sample_t[chosen[k]], t_min, t_max, point)
             if not found or d < best_d:
