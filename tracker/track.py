@@ -51,7 +51,7 @@ from .exceptions import (
 )
 from .jets import factorials
 from .paths import ClosestPoint, Path
-from .paths._packed import packed
+from .paths._packed import PARAMETRIC, packed
 from .paths.base import check_path, check_point, check_s
 from .result import TrackResult
 from .stepping import AT_LIMIT, NO_FORWARD, joints_at, plan, predicted_error, series_at
@@ -225,7 +225,7 @@ class Tracker:
         if max_order is not None and self.order + 1 > max_order:
             return None
         blob = packed(self.path)
-        return None if blob is None or blob[0] == 5.0 else blob  # 5: _packed.PARAMETRIC
+        return None if blob is None or blob[0] == PARAMETRIC else blob
 
     def _kernel_state(self, point, near: ClosestPoint, end: float, advances=None, longest: float = 0.0):
         """The tracker, the pose's P and closest point as :mod:`tracker._track_kernel`'s state;
