@@ -24,7 +24,16 @@ import math
 import numpy as np
 
 from ._ratios_kernel import chain_parts
-from .compiled import SOLVED, njit, position, solve_pose
+from .compiled import (
+    _certified_volume,
+    _jacobian,
+    _lead_scores,
+    _prepare,
+    _solve,
+    _workspace,
+    njit,
+    position,
+)
 from .correction import corrective_coefficients
 from .paths._packed import OK, packed_closest, packed_derivatives
 from .stepping import PLANNED, joints_at, plan, predicted_error, series_at
@@ -121,7 +130,52 @@ def _path_scale(blob, s, order):
 
 
 @njit
-def _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row, at):
+def workspace(n, p):
+    """The scratch arrays of the steps of order p (the solve is of order p + 1), made once per
+    call of :func:`run_steps` and not for each step (an allocation costs about what 100
+    multiply-adds do; a step made ~40): the path's derivatives, the offset, the new closest point,
+    joint bases, then :func:`solve_pose_into`'s."""
+    size = p + 2
+    return (
+        np.empty((p + 2, 3)), np.empty(3), np.empty(3), np.empty((n, 3)),
+        np.zeros((3, n)), np.zeros(n), np.zeros((n, size)), np.zeros(size), np.zeros(size - 1), np.zeros((n, 3)),
+        np.zeros((n, 3)), np.empty((3, n)), np.zeros((3, n)), np.zeros((n, 3)), np.ones(n), np.empty(3),
+        _workspace(n, size),
+    )  # fmt: skip
+
+
+@njit
+def solve_pose_into(tensor, prismatic, scale, q0, taylor, fixed, current, switch_share, order, rtols, work):
+    """:func:`tracker.compiled.solve_pose`, the same operations on the same kernels, into the
+    scratch arrays of :func:`workspace` (each of which the kernels overwrite before they read it);
+    its results are views of them, valid until the next call."""
+    _d, _o, _nn, _u, jac, scores, a, sigma, residuals, u, du, c, mat, pinv, column_scale, tangent, solve = work
+    n = q0.shape[0]
+    _jacobian(tensor, prismatic, q0, jac, u, du)
+    certified = _certified_volume(jac, n, scale)
+    norm = np.sqrt(taylor[1, 0] ** 2 + taylor[1, 1] ** 2 + taylor[1, 2] ** 2)
+    for r in range(3):
+        tangent[r] = taylor[1, r] / norm
+    lead = fixed
+    if certified <= rtols[0]:
+        return False, jac, certified, tangent, lead, a, sigma, residuals, np.inf
+    best, decided = _lead_scores(jac, tangent, scale, rtols[1], rtols[2], scores, c)
+    if lead < 0:
+        if not decided:
+            return False, jac, certified, tangent, lead, a, sigma, residuals, np.inf
+        lead = best
+        if current >= 0 and current != best and scores[current] >= switch_share * scores[best]:
+            lead = current
+    regular, condition = _prepare(jac, taylor[1], lead, scale, rtols[3], mat, pinv, column_scale)
+    if not regular:
+        return False, jac, certified, tangent, lead, a, sigma, residuals, np.inf
+    cs, ub, w, p, powers, rhs, x = solve
+    _solve(tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, ub, w, p, powers, rhs, x)
+    return True, jac, certified, tangent, lead, a, sigma, residuals, condition
+
+
+@njit
+def _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row, at, work):
     """One step from pose q (P and the closest point in ``state``) into ``row``; False (nothing
     written, nothing changed) where the Python route must make it."""
     n = q.shape[0]
@@ -129,10 +183,9 @@ def _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row
     direction = state[DIRECTION]
     near_s, distance = state[NEAR_S], state[NEAR_D]
     limit = state[LIMIT]
-    derivatives = np.empty((p + 2, 3))
+    derivatives, offset, near_new, u = work[0], work[1], work[2], work[3]
     if packed_derivatives(blob, near_s, p + 1, derivatives) != OK:
         return False
-    offset = np.empty(3)
     for r in range(3):
         offset[r] = state[POINT + r] - state[NEAR_P + r]
     first = math.isnan(state[LAST_ARC]) and math.isnan(state[REJOIN])
@@ -143,10 +196,10 @@ def _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row
     lead_now = int(state[LEAD])
     fixed = lead_now if state[FIXED] != 0.0 and lead_now >= 0 else -1
     rtols = (constants[0], constants[1], constants[2], constants[3])
-    status, jac, certified, tangent, lead, a_next, sigma_next, residuals, condition = solve_pose(
-        tensor, prismatic, scale, q, taylor, fixed, lead_now, constants[4], p + 1, rtols
+    solved, jac, certified, tangent, lead, a_next, sigma_next, residuals, condition = solve_pose_into(
+        tensor, prismatic, scale, q, taylor, fixed, lead_now, constants[4], p + 1, rtols, work
     )
-    if status != SOLVED or n != 3 or not math.isfinite(condition):
+    if not solved or n != 3 or not math.isfinite(condition):
         return False
     last_lam = 0.0 if math.isnan(state[LAST_LAM]) else state[LAST_LAM]
     end = state[END]
@@ -158,8 +211,6 @@ def _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row
         return False
     a, sigma = a_next[:, : p + 1], sigma_next[: p + 1]
     lo, hi = blob[1], blob[2]
-    near_new = np.empty(3)
-    u = np.empty((n, 3))
     retries = 0
     while True:
         s_guess = near_s + direction * progress
@@ -208,9 +259,10 @@ def run_steps(form, constants, blob, state, q, count, rows):
     at = row_offsets(n, int(state[ORDER]))
     p = int(state[ORDER])
     direction = state[DIRECTION]
+    work = workspace(n, p)
     for k in range(count):
         row = rows[k]
-        if not _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row, at):
+        if not _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row, at, work):
             return k, FALLBACK
         s_new = row[at[R_S]]
         advance = abs(s_new - state[NEAR_S])
