@@ -31,15 +31,17 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 from collections import deque
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
+from . import _track_kernel as kernel
 from .chain import Chain
-from .checks import check_fraction, check_order, check_positive
-from .coordination import Solution, SpeedRatios, solve, speed_ratios_of
+from .checks import check_fraction, check_order, check_positive, unchecked
+from .coordination import _CONSTANTS, Solution, SpeedRatios, solve, speed_ratios_of
 from .correction import corrective_coefficients
 from .exceptions import (
     InvalidOrderError,
@@ -49,6 +51,7 @@ from .exceptions import (
 )
 from .jets import factorials
 from .paths import ClosestPoint, Path
+from .paths._packed import PARAMETRIC, packed
 from .paths.base import check_path, check_point, check_s
 from .result import TrackResult
 from .stepping import AT_LIMIT, NO_FORWARD, joints_at, plan, predicted_error, series_at
@@ -64,6 +67,10 @@ STALL_GROWTH = 2.0  # and of the path's length scale, the last not this many tim
 LARGEST_STEP = 10.0  # [rad, or length scales] the largest step or max_step accepted
 DEFAULT_MAX_STEP = 0.5  # [rad, or length scales for prismatic joints] largest motion of any joint per step
 NEAR_RTOL = 4e-9  # a ClosestPoint handed to Tracker.step is consistent to this share of the scale 1 + |P|
+CHUNK = 256  # steps of a run made in one compiled call (Ctrl-C and memory are looked at between them)
+#: steps made by the compiled kernel (tracker._track_kernel) where it applies; False: the Python
+#: route throughout (the tests compare the two)
+COMPILED_STEPS = True
 
 __all__ = ["Step", "Stop", "TrackResult", "Tracker", "track"]
 
@@ -207,6 +214,92 @@ class Tracker:
                 scale = min(scale, size ** (-1.0 / (j - 1)))
         return scale
 
+    # -- the compiled route ----------------------------------------------------------------
+    def _kernel_path(self) -> np.ndarray | None:
+        """The path packed for the compiled steps, or None where they do not apply (a path kind
+        without compiled geometry, a ParametricPath — its closest points are polished on its
+        function —, a 2-joint chain, an order past the path's derivatives)."""
+        if not COMPILED_STEPS or self.chain.n_joints != 3:
+            return None
+        max_order = self.path.max_order
+        if max_order is not None and self.order + 1 > max_order:
+            return None
+        blob = packed(self.path)
+        return None if blob is None or blob[0] == PARAMETRIC else blob
+
+    def _kernel_state(self, point, near: ClosestPoint, end: float, advances=None, longest: float = 0.0):
+        """The tracker, the pose's P and closest point as :mod:`tracker._track_kernel`'s state;
+        with ``advances`` (track's deque) the run's checks too."""
+        state = np.zeros(kernel.STATE_SIZE)
+        state[kernel.LEAD] = -1 if self.lead is None else self.lead
+        state[kernel.FIXED] = self.fixed_leading
+        state[kernel.LAST_ARC] = math.nan if self._last_arc is None else self._last_arc
+        state[kernel.LAST_LAM] = math.nan if self._last_lam is None else self._last_lam
+        state[kernel.REJOIN] = math.nan if self.rejoin_length is None else self.rejoin_length
+        state[kernel.CORRECT_AT], state[kernel.LIMIT] = self.correct_at, self.error_limit
+        state[kernel.STEP], state[kernel.MAX_STEP] = self.step_size or 0.0, self.max_step
+        state[kernel.DIRECTION], state[kernel.ORDER], state[kernel.END] = self.direction, self.order, end
+        state[kernel.NEAR_S], state[kernel.NEAR_D] = near.s, near.distance
+        state[kernel.NEAR_P : kernel.NEAR_P + 3] = near.point
+        state[kernel.POINT : kernel.POINT + 3] = point
+        state[kernel.SAFETY], state[kernel.TARGET] = SAFETY, TARGET
+        state[kernel.DECAY_STEPS], state[kernel.MIN_DECAY] = DECAY_STEPS, MIN_DECAY_OFFSETS
+        state[kernel.MAX_RETRIES] = MAX_RETRIES
+        state[kernel.STALL_STEPS], state[kernel.STALL_SHARE], state[kernel.STALL_GROWTH] = (
+            STALL_STEPS,
+            STALL_SHARE,
+            STALL_GROWTH,
+        )
+        if advances is not None:
+            state[kernel.RUN], state[kernel.LONGEST], state[kernel.ADVANCES] = 1.0, longest, len(advances)
+            recent = list(advances)[-kernel.RING :]
+            state[kernel.RING_AT : kernel.RING_AT + len(recent)] = recent
+        return state
+
+    def _from_kernel_state(self, state: np.ndarray) -> None:
+        """What a compiled step changed of the tracker: its leading joint, the last step."""
+        lead = int(state[kernel.LEAD])
+        self.lead = None if lead < 0 else lead
+        self._last_arc = None if math.isnan(state[kernel.LAST_ARC]) else float(state[kernel.LAST_ARC])
+        self._last_lam = None if math.isnan(state[kernel.LAST_LAM]) else float(state[kernel.LAST_LAM])
+
+    def _step_of_row(self, row: np.ndarray, start: np.ndarray) -> Step:
+        """The Step a compiled row describes (the same fields as the Python route's)."""
+        n, p = self.chain.n_joints, self.order
+        at = kernel.row_offsets(n, p).tolist()
+        solution = Solution(
+            row[at[kernel.R_JAC] : at[kernel.R_JAC] + 3 * n].reshape(3, n),
+            n,
+            row[at[kernel.R_TAN] : at[kernel.R_TAN] + 3],
+            int(row[at[kernel.R_LEAD]]),
+            row[at[kernel.R_A] : at[kernel.R_A] + n * (p + 2)].reshape(n, p + 2),
+            row[at[kernel.R_SIGMA] : at[kernel.R_SIGMA] + p + 2],
+            row[at[kernel.R_RES] : at[kernel.R_RES] + p + 1],
+            float(row[at[kernel.R_COND]]),
+            float(row[at[kernel.R_CERT]]),
+        )
+        near = unchecked(
+            ClosestPoint,
+            s=float(row[at[kernel.R_S]]),
+            point=row[at[kernel.R_NEAR] : at[kernel.R_NEAR] + 3],
+            distance=float(row[at[kernel.R_DIST]]),
+        )
+        return Step(
+            row[at[kernel.R_Q] : at[kernel.R_Q] + n],
+            row[at[kernel.R_POINT] : at[kernel.R_POINT] + 3],
+            near,
+            float(row[at[kernel.R_LAM]]),
+            int(row[at[kernel.R_LEAD]]),
+            float(row[at[kernel.R_MAXR]]),
+            float(row[at[kernel.R_PRED]]),
+            int(row[at[kernel.R_RETRIES]]),
+            bool(row[at[kernel.R_FIN]]),
+            solution,
+            start,
+            p,
+            self.chain,
+        )
+
     # -- one step --------------------------------------------------------------------------
     def step(self, q, point, near: ClosestPoint, end: float) -> Step | Stop:
         """One step from pose q (P = ``point``, closest point ``near`` on the path) towards arc
@@ -255,7 +348,20 @@ class Tracker:
             )
 
     def _step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float) -> Step | Stop:
-        """:meth:`step` on inputs already checked (the run of :func:`track`)."""
+        """:meth:`step` on inputs already checked (the run of :func:`track`): one compiled call
+        (:func:`tracker._track_kernel.run_steps`) where it applies, else :meth:`_python_step`."""
+        blob = self._kernel_path()
+        if blob is not None:
+            state = self._kernel_state(point, near, end)
+            rows = np.empty((1, _row_width(self.chain.n_joints, self.order)))
+            made, _ = kernel.run_steps(self.chain.kernel_form, _CONSTANTS, blob, state, q.copy(), 1, rows)
+            if made:
+                self._from_kernel_state(state)
+                return self._step_of_row(rows[0], q)
+        return self._python_step(q, point, near, end)
+
+    def _python_step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float) -> Step | Stop:
+        """:meth:`_step` by the Python route (the module docstring's five parts)."""
         chain, p = self.chain, self.order
         taylor = self.followed_coefficients(point, near)  # in σ, the arc length of R from s_k
         fixed = self.lead if self.fixed_leading and self.lead is not None else -1
@@ -440,6 +546,7 @@ def track(
     rejoin_length: float | None = None,
     correct_at: float = 0.0,
     progress=None,
+    stream=None,
 ) -> TrackResult:
     """Track ``path`` from pose ``q_start`` with order-``order`` speed ratios, every pose within
     ``error_limit`` [m] of the path.
@@ -450,8 +557,10 @@ def track(
     ``length`` [m] of arc length (default: to the end of a bounded path), from the closest point
     to P (or ``s_start``, a guess of it; on a closed curve started at its junction, the end the
     run leaves from: s_min forward, s_max backward). ``max_steps`` bounds the number of steps;
-    ``progress(s_done, s_total)`` is called after each step; the other parameters are
-    :class:`Tracker`'s.
+    ``progress(s_done, s_total)`` is called after each step; ``stream`` (a folder) writes the
+    poses and steps to ``poses.npy`` and ``steps.npy`` there as they are made (CHUNK steps in
+    memory at a time), the result's arrays then being read-only memory maps of those files; the
+    other parameters are :class:`Tracker`'s.
 
     The run stops at the end, at a joint limit, where P cannot advance, where no step keeps the
     limit, or after ``max_steps``; Ctrl-C stops it too. In every case what was computed is
@@ -505,16 +614,56 @@ def track(
     if total <= 0:
         raise InvalidParameterError(f"nothing to track: the start is at the end of the path (s = {s0:.6g} m)")
 
-    qs, points, ss, errors = [q], [point], [s0], [near.distance]
-    leads, lambdas, ratio_rows, rate_rows, max_ratios = [], [], [], [], []
+    n, p = chain.n_joints, tracker.order
+    columns = _Columns(n, p, stream)
+    columns.add_pose(q, point, near)
     warnings: list[str] = []
     advances: deque = deque(maxlen=64)
     longest = 0.0  # no step is stalled unless it is below STALL_SHARE of this
     retries = 0
     stop, message = "max steps", f"{max_steps} steps made"
+    width = _row_width(n, p)
+    made_steps = 0
     try:
-        for _ in range(max_steps):
-            made = tracker._step(q, point, near, end)
+        while made_steps < max_steps:
+            outcome = kernel.FALLBACK
+            blob = tracker._kernel_path()  # again each time: a FrenetPath may have integrated further
+            if blob is not None:  # compiled steps, CHUNK at a time (one at a time with a progress callback)
+                count = 1 if progress is not None else min(CHUNK, max_steps - made_steps)
+                state = tracker._kernel_state(point, near, end, advances, longest)
+                rows = np.empty((count, width))
+                made, outcome = kernel.run_steps(chain.kernel_form, _CONSTANTS, blob, state, q.copy(), count, rows)
+                tracker._from_kernel_state(state)
+                if made:
+                    at = columns.add_rows(rows[:made])
+                    last = rows[made - 1]
+                    q = last[at[kernel.R_Q] : at[kernel.R_Q] + n].copy()
+                    point = last[at[kernel.R_POINT] : at[kernel.R_POINT] + 3].copy()
+                    near = unchecked(
+                        ClosestPoint,
+                        s=float(last[at[kernel.R_S]]),
+                        point=last[at[kernel.R_NEAR] : at[kernel.R_NEAR] + 3].copy(),
+                        distance=float(last[at[kernel.R_DIST]]),
+                    )
+                    retries += int(rows[:made, at[kernel.R_RETRIES]].sum())
+                    made_steps += made
+                    kept = min(int(state[kernel.ADVANCES]), kernel.RING)
+                    advances.extend(state[kernel.RING_AT : kernel.RING_AT + kept].tolist()[-made:])
+                    longest = float(state[kernel.LONGEST])
+                    if progress is not None:
+                        progress(min(abs(near.s - s0), total), total)
+                if outcome == kernel.END_OF_PATH:
+                    stop, message = "end of path", ""
+                    break
+                stalled = outcome == kernel.STALLED
+                if outcome == kernel.STALL_CHECK:
+                    stalled = _stalled(advances, tracker.path_scale(near.s))
+                if stalled:
+                    stop, message = "unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
+                    break
+                if outcome != kernel.FALLBACK or made_steps >= max_steps:
+                    continue
+            made = tracker._python_step(q, point, near, end)
             if isinstance(made, Stop):
                 stop, message = made.reason, made.message
                 break
@@ -530,16 +679,9 @@ def track(
             advances.append(advance)
             longest = max(longest, advance)
             q, point, near = made.q, made.point, made.near
-            qs.append(q)
-            points.append(point)
-            ss.append(near.s)
-            errors.append(near.distance)
-            leads.append(made.lead)
-            lambdas.append(made.lam)
-            ratio_rows.append(made.solution.a[:, 1 : tracker.order + 1])  # normalized: × i! below
-            rate_rows.append(made.solution.sigma[1 : tracker.order + 1])
-            max_ratios.append(made.max_ratio)
+            columns.add_step(made)
             retries += made.retries
+            made_steps += 1
             if progress is not None:
                 progress(min(abs(near.s - s0), total), total)
             if made.finishing or (near.s - end) * tracker.direction >= -1e-12:
@@ -556,22 +698,21 @@ def track(
         stop, message = "interrupted", "stopped by the user"
     if stop == "error limit":
         warnings.append(message)
-    n = chain.n_joints
-    fact = factorials(tracker.order + 1)[1:]
+    arrays = columns.arrays()
     return TrackResult(
         joint_names=chain.joint_names,
         order=tracker.order,
         step=tracker.step_size,
         error_limit=tracker.error_limit,
-        q=np.array(qs),
-        points=np.array(points),
-        s=np.array(ss),
-        errors=np.array(errors),
-        leading=np.array(leads, dtype=int),
-        lambdas=np.array(lambdas),
-        ratios=np.array(ratio_rows).reshape(-1, n, tracker.order) * fact,
-        arc_length_rates=np.array(rate_rows).reshape(-1, tracker.order) * fact,
-        max_ratios=np.array(max_ratios),
+        q=arrays["q"],
+        points=arrays["points"],
+        s=arrays["s"],
+        errors=arrays["errors"],
+        leading=arrays["leading"],
+        lambdas=arrays["lambdas"],
+        ratios=arrays["ratios"],
+        arc_length_rates=arrays["arc_length_rates"],
+        max_ratios=arrays["max_ratios"],
         stop_reason=stop,
         message=message,
         warnings=warnings,
@@ -579,3 +720,113 @@ def track(
         chain=chain,
         path=path,
     )
+
+
+def _row_width(n: int, p: int) -> int:
+    return int(kernel.row_offsets(n, p)[kernel.R_WIDTH])
+
+
+_COLUMNS = ("q", "points", "s", "errors", "leading", "lambdas", "max_ratios", "ratios", "arc_length_rates")
+
+
+class _Columns:
+    """A run's poses and steps as they are made, in blocks (the compiled steps' rows, a Python
+    step's values), joined once at the end: per pose q, P, s and the distance; per step the
+    leading joint, λ, the largest ratio, the ratios (n, p) and arc-length rates (p,), scaled by i!.
+
+    With ``stream`` (a folder) each block is written to one .npy file per array there (q.npy,
+    points.npy, …) as it is made, and the run's arrays are read-only memory maps of those files: a
+    long run holds CHUNK steps in memory, not all of them."""
+
+    def __init__(self, n: int, p: int, stream=None):
+        self.n, self.p = n, p
+        self.at = kernel.row_offsets(n, p).tolist()
+        self.fact = factorials(p + 1)[1:]
+        self.blocks: dict = {name: [] for name in _COLUMNS}
+        self.files = None
+        if stream is not None:
+            folder = os.fspath(stream)
+            os.makedirs(folder, exist_ok=True)
+            self.files = {name: _NpyStream(os.path.join(folder, f"{name}.npy")) for name in _COLUMNS}
+
+    def _add(self, **blocks) -> None:
+        for name, block in blocks.items():
+            if self.files is None:
+                self.blocks[name].append(block)
+            else:
+                self.files[name].write(block)
+
+    def add_pose(self, q, point, near: ClosestPoint) -> None:
+        self._add(q=q[None], points=point[None], s=np.array([near.s]), errors=np.array([near.distance]))
+
+    def add_step(self, made: Step) -> None:
+        self.add_pose(made.q, made.point, made.near)
+        self._add(
+            leading=np.array([made.lead]),
+            lambdas=np.array([made.lam]),
+            max_ratios=np.array([made.max_ratio]),
+            ratios=made.solution.a[None, :, 1 : self.p + 1] * self.fact,
+            arc_length_rates=made.solution.sigma[None, 1 : self.p + 1] * self.fact,
+        )
+
+    def add_rows(self, rows: np.ndarray) -> list:
+        """Rows of :func:`tracker._track_kernel.run_steps`; returns their offsets."""
+        at, n, p = self.at, self.n, self.p
+        a = rows[:, at[kernel.R_A] : at[kernel.R_A] + n * (p + 2)].reshape(-1, n, p + 2)[:, :, 1 : p + 1]
+        self._add(
+            q=rows[:, at[kernel.R_Q] : at[kernel.R_Q] + n],
+            points=rows[:, at[kernel.R_POINT] : at[kernel.R_POINT] + 3],
+            s=rows[:, at[kernel.R_S]],
+            errors=rows[:, at[kernel.R_DIST]],
+            leading=rows[:, at[kernel.R_LEAD]].astype(int),
+            lambdas=rows[:, at[kernel.R_LAM]],
+            max_ratios=rows[:, at[kernel.R_MAXR]],
+            ratios=a * self.fact,
+            arc_length_rates=rows[:, at[kernel.R_SIGMA] + 1 : at[kernel.R_SIGMA] + p + 1] * self.fact,
+        )
+        return at
+
+    def arrays(self) -> dict:
+        n, p = self.n, self.p
+        shapes = {"q": (n,), "points": (3,), "ratios": (n, p), "arc_length_rates": (p,)}
+        out = {}
+        for name in _COLUMNS:
+            shape = shapes.get(name, ())
+            if self.files is not None:
+                out[name] = self.files[name].close(shape, int if name == "leading" else float)
+            elif self.blocks[name]:
+                out[name] = np.ascontiguousarray(np.concatenate(self.blocks[name]))
+            else:
+                out[name] = np.zeros((0, *shape), dtype=int if name == "leading" else float)
+        return out
+
+
+class _NpyStream:
+    """A .npy file appended block by block: a header of fixed size is reserved first and written
+    with the final shape on close, so that np.load reads the file as it is (memory-mapped)."""
+
+    HEADER = 128  # bytes: magic, version, length and the padded header dictionary
+
+    def __init__(self, name: str):
+        self.name = name
+        self.rows = 0
+        self.kind = None
+        self.handle = open(name, "wb")  # noqa: SIM115 (kept open for the run's blocks, closed by close())
+        self.handle.write(b"\0" * self.HEADER)
+
+    def write(self, block: np.ndarray) -> None:
+        block = np.asarray(block)
+        self.kind = "<i8" if block.dtype.kind in "iu" else "<f8"
+        self.handle.write(np.ascontiguousarray(block, dtype=self.kind).tobytes())
+        self.rows += len(block)
+
+    def close(self, shape: tuple, dtype) -> np.ndarray:
+        kind = self.kind or ("<i8" if dtype is int else "<f8")
+        text = repr({"descr": kind, "fortran_order": False, "shape": (self.rows, *shape)})
+        body = text.encode("latin1").ljust(self.HEADER - 10 - 1) + b"\n"
+        self.handle.seek(0)
+        self.handle.write(b"\x93NUMPY\x01\x00" + len(body).to_bytes(2, "little") + body)
+        self.handle.close()
+        if self.rows == 0:
+            return np.zeros((0, *shape), dtype=dtype)
+        return np.load(self.name, mmap_mode="r")
