@@ -5,7 +5,10 @@ With the joint transforms T_j(q) = Σ_b u_b(q) G_{j,b} (:mod:`tracker.kinematics
 frame placement M_1 T_1 ⋯ M_n T_n M_f is multilinear in the bases u(q_j); its origin is the
 chain's tensor C, its rotation a second tensor (column k of R is the placement applied to the
 direction e_k). Along a joint series q(λ) both jets come from the same partial products
-(:mod:`tracker.pose._kernels`), to any order.
+(:mod:`tracker.pose._kernels`, the reference route of :func:`tracker.pose.ratios.solve`), to any
+order. The same polynomial multiplied out joint by joint, as products of the transforms' series
+(:mod:`tracker.pose._step_kernels`: O(n p) 3×4 products a coefficient instead of 3^n), gives the
+placement, the Jacobian and the jets below and the compiled step; the two agree to rounding.
 
 The Jacobian is world-aligned, rows [∂P/∂q; ω] with ω the world angular velocity per unit joint
 rate: Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian (the test holds them equal).
@@ -26,7 +29,7 @@ from ..exceptions import InvalidConfigurationError
 from ..jets import factorials
 from ..kinematics import joint_basis_transforms
 from ..loading import load_chain
-from . import _kernels
+from . import _step_kernels
 
 
 def rotation_tensor(placements, axes, prismatic, tip) -> np.ndarray:
@@ -41,6 +44,21 @@ def rotation_tensor(placements, axes, prismatic, tip) -> np.ndarray:
             h = h @ placements[j] @ gs[j][b]
         out[(slice(None), slice(None), *combo)] = (h @ tip)[:3, :3].T
     return np.ascontiguousarray(out.reshape(3, 3, -1))
+
+
+def link_series_form(placements, axes, prismatic, tip) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The chain as the compiled step multiplies it (:mod:`tracker.pose._step_kernels`): ``links``
+    (n, 3, 3, 4), the top rows of M_j G_{j,b}; ``tip`` (3, 4), those of M_f; the unit joint
+    ``axes`` (n, 3) in their joint frames."""
+    n = len(placements)
+    links = np.zeros((n, 3, 3, 4))
+    units = np.zeros((n, 3))
+    for j in range(n):
+        gs = joint_basis_transforms(axes[j], prismatic[j])
+        for b in range(3):
+            links[j, b] = (placements[j] @ gs[b])[:3]
+        units[j] = np.asarray(axes[j], dtype=float) / np.linalg.norm(axes[j])
+    return links, np.ascontiguousarray(np.asarray(tip, dtype=float)[:3]), units
 
 
 class PoseChain:
@@ -58,6 +76,9 @@ class PoseChain:
         )
         self.tensor = chain.kinematics.tensor
         self.prismatic = chain.kinematics.prismatic
+        self.links, self.tip, self.axes = link_series_form(
+            placements, [j.axis for j in chain.joints], [j.kind == "prismatic" for j in chain.joints], tip
+        )
 
     # -- what the chain says -------------------------------------------------------------
     def __getattr__(self, name):  # joint_names, n_joints, check_q, limits, length_scale, ...
@@ -77,20 +98,19 @@ class PoseChain:
     def placement(self, q) -> tuple[np.ndarray, np.ndarray]:
         """(P [m], R) of the frame at joint coordinates q, by the multilinear form."""
         q = np.ascontiguousarray(self.chain.check_q(q), dtype=float)
-        point, rotation, _ = _kernels.pose_jacobian(self.tensor, self.rot, self.prismatic, q)
-        return point, rotation
+        return _step_kernels.placement(self.links, self.tip, self.prismatic, q)
 
     def jacobian(self, q) -> np.ndarray:
         """The world-aligned Jacobian (6, n), rows [∂P/∂q; ω], by the multilinear form."""
         q = np.ascontiguousarray(self.chain.check_q(q), dtype=float)
-        return _kernels.pose_jacobian(self.tensor, self.rot, self.prismatic, q)[2]
+        return _step_kernels.pose_jacobian(self.links, self.tip, self.axes, self.prismatic, q)[2]
 
     def pose_series(self, joint_series: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Normalized jets of P (..., 3, K+1) and R (..., 3, 3, K+1) along normalized joint series
         a (..., n, K+1), a[:, 0] = q0."""
         a = np.asarray(joint_series, dtype=float)
         flat = np.ascontiguousarray(a.reshape((-1, *a.shape[-2:])))
-        p, r = _kernels.pose_series(self.tensor, self.rot, self.prismatic, flat)
+        p, r = _step_kernels.chain_series(self.links, self.tip, self.prismatic, flat)
         return p.reshape(a.shape[:-2] + p.shape[-2:]), r.reshape(a.shape[:-2] + r.shape[-3:])
 
     def pose_derivatives(self, q0, joint_series, order: int) -> tuple[np.ndarray, np.ndarray]:

@@ -268,6 +268,13 @@ class PosePath:
         self.s_range = (lo, hi)
         smooth = [v for v in (getattr(self.path, "smoothness", None), self.orientation.smoothness) if v is not None]
         self.smoothness = min(smooth) if smooth else None
+        from ._series_kernels import law_form
+
+        #: (position path form, law form) for compiled loops (:mod:`._series_kernels`), or None
+        self.kernel_forms = None
+        law = law_form(self.orientation)
+        if self.path.kernel_form is not None and law is not None:
+            self.kernel_forms = (self.path.kernel_form, law)
 
     def with_start_orientation(self, rotation) -> PosePath:
         """This path, its ConstantOrientation() (no rotation given) set to ``rotation``."""

@@ -61,7 +61,7 @@ from ..jets import factorials
 from ..leading import DEAD_COLUMN_RTOL, NEAR_SINGULAR_RTOL, REGULAR_RTOL, SINGULAR_RTOL, keep_or_switch
 from ..paths import Path
 from ..paths.base import check_s
-from . import _kernels, so3
+from . import _kernels, _series_kernels, _step_kernels, so3
 from .chain import PoseChain
 from .orientation import PosePath
 
@@ -176,6 +176,32 @@ def solve(
     return PoseSolution(jac, rank, ratio, velocity, int(lead), a, sigma, residuals, condition)
 
 
+def solve_compiled(
+    pchain: PoseChain,
+    q0: np.ndarray,
+    taylor: np.ndarray,
+    rot_taylor: np.ndarray,
+    order: int,
+    fixed: int = -1,
+    current: int = -1,
+    rows: int = 6,
+) -> PoseSolution:
+    """:func:`solve` by one compiled call (:func:`tracker.pose._step_kernels.solve`: the jets by
+    transform series), and by :func:`solve` itself where that call leaves the decision to it (a
+    singular pose, no score deciding the leading joint, a dwell)."""
+    q0 = np.ascontiguousarray(q0, dtype=float)
+    taylor = np.ascontiguousarray(taylor, dtype=float)
+    rot_taylor = np.ascontiguousarray(rot_taylor, dtype=float)
+    out = _step_kernels.solve(
+        pchain.links, pchain.tip, pchain.axes, pchain.prismatic, pchain.row_scale, pchain.joint_scale,
+        pchain.length_scale, q0, taylor, rot_taylor, order, fixed, current, rows,
+    )  # fmt: skip
+    if out[0] != _step_kernels.SOLVED:
+        return solve(pchain, q0, taylor, rot_taylor, order, fixed, current, rows)
+    _, jac, rank, ratio, velocity, lead, a, sigma, residuals, condition = out
+    return PoseSolution(jac, int(rank), float(ratio), velocity, int(lead), a, sigma, residuals, float(condition))
+
+
 @dataclass(frozen=True)
 class PoseSpeedRatios(SpeedRatios):
     """The speed ratios of one pose of a pose task: :class:`tracker.SpeedRatios`' fields, with
@@ -265,13 +291,22 @@ def ratios_of(pchain: PoseChain, q0: np.ndarray, solution: PoseSolution, s: floa
     return result
 
 
-def path_coefficients(pose_path, s: float, order: int, task: str = "pose") -> tuple[np.ndarray, np.ndarray]:
+def path_coefficients(
+    pose_path, s: float, order: int, task: str = "pose", use_kernels: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
     """Normalized coefficients in arc length at s: position (order+1, 3) with a unit tangent, and
-    rotation (order+1, 3, 3) (zeros for the point task)."""
+    rotation (order+1, 3, 3) (zeros for the point task); the rotation by the law's compiled series
+    where the path and the law have kernel forms (``use_kernels``)."""
     derivatives = np.ascontiguousarray(pose_path.derivatives(s, order), dtype=float)
     taylor = compiled.taylor_coefficients(derivatives, order, True)
     if task == "point":
         return taylor, np.zeros((order + 1, 3, 3))
+    forms = getattr(pose_path, "kernel_forms", None) if use_kernels else None
+    if forms is not None:
+        form, law = forms
+        series = np.zeros((3, 3, order + 1))
+        if _series_kernels.law_series(law, form, pose_path._check(s), order, series) == _series_kernels.LAW_OK:
+            return taylor, np.ascontiguousarray(np.moveaxis(series, -1, 0))
     return taylor, np.ascontiguousarray(np.moveaxis(pose_path.rotation_series(s, order), -1, 0))
 
 
@@ -285,12 +320,16 @@ def pose_speed_ratios(
     tol: float = 1e-6,
     angle_tol: float = 1e-6,
     task: str = "pose",
+    compiled: bool = True,
 ) -> PoseSpeedRatios:
     """Speed ratios of orders 1..order at ``q0`` for the pose path ``pose_path``
     (:class:`PosePath`): the frame's origin within ``tol`` [m] of the position path at ``s``
     (default: the closest point) and its orientation within ``angle_tol`` [rad] of the path's
     there. ``leading`` names the leading joint (default: the best). ``task="point"`` solves the
     position rows alone (a 3-joint chain and any :class:`tracker.Path`): the point case.
+
+    ``compiled=False`` takes the numpy route throughout (:func:`solve`, the orientation laws'
+    numpy series): the reference the compiled one is tested against.
 
     Raises :class:`PointNotOnPathError`, :class:`OrientationNotOnPathError`,
     :class:`LeadingJointDwellError` and the input errors of the chain and the path."""
@@ -317,7 +356,7 @@ def pose_speed_ratios(
     q0 = np.array(pchain.check_q(q0, "q0", within_limits=True), dtype=float)
     point, rotation = pchain.placement(q0)
     s = pose_path.closest(point).s if s is None else check_s(s, "s")
-    taylor, rot_taylor = path_coefficients(pose_path, float(s), order, task)
+    taylor, rot_taylor = path_coefficients(pose_path, float(s), order, task, use_kernels=compiled)
     distance = float(np.linalg.norm(pose_path.derivatives(float(s), 0)[0] - point))
     if distance > tol:
         raise PointNotOnPathError(
@@ -334,5 +373,5 @@ def pose_speed_ratios(
                 angle,
             )
     lead = -1 if leading is None else pchain.chain.joint_index(leading)
-    solution = solve(pchain, q0, taylor, rot_taylor, order, lead, -1, rows)
+    solution = (solve_compiled if compiled else solve)(pchain, q0, taylor, rot_taylor, order, lead, -1, rows)
     return ratios_of(pchain, q0, solution, float(s))

@@ -51,6 +51,7 @@ from ..exceptions import (
     PointNotOnPathError,
 )
 from ..jets import factorials
+from ..paths import ClosestPoint
 from ..paths.base import check_s
 from ..result import TrackResult
 from ..stepping import AT_LIMIT, GROWTH, NO_FORWARD, joints_at, largest_step, plan, series_at
@@ -66,7 +67,7 @@ from ..track import (
     TARGET,
     _stalled,
 )
-from . import so3
+from . import _step_kernels, so3
 from .chain import PoseChain
 from .orientation import PosePath
 from .ratios import ratios_of, solve
@@ -143,6 +144,7 @@ class PoseTracker:
         fixed_leading: bool = False,
         direction: int = 1,
         rejoin_length: float | None = None,
+        compiled: bool = True,
     ):
         if not isinstance(pchain, PoseChain):
             raise InvalidParameterError(
@@ -178,6 +180,8 @@ class PoseTracker:
         self.fixed_leading = bool(fixed_leading)
         self._last_arc = None
         self._last_lam = None
+        #: the compiled step's path and law forms (None: every step by the numpy route)
+        self.kernel_forms = pose_path.kernel_forms if compiled else None
 
     # -- the pieces of a step ------------------------------------------------------------
     def _decay_length(self, distance: float, angle: float) -> float:
@@ -227,7 +231,42 @@ class PoseTracker:
     # -- one step --------------------------------------------------------------------------
     def step(self, q, point, rotation, near, angle: float, end: float):
         """One step from pose q (frame at ``point``, ``rotation``; closest point ``near`` and angle
-        error ``angle`` there) towards arc length ``end``: a :class:`PoseStep` or a :class:`Stop`."""
+        error ``angle`` there) towards arc length ``end``: a :class:`PoseStep` or a :class:`Stop`.
+
+        By the compiled step (:mod:`tracker.pose._step_kernels`) where the path has kernel forms,
+        else, or where that step falls back (singular poses, dwells, limits, stops), by
+        :meth:`reference_step` from the same state."""
+        if self.kernel_forms is None:
+            return self.reference_step(q, point, rotation, near, angle, end)
+        pchain, (form, law) = self.pchain, self.kernel_forms
+        nan = math.nan
+        made = _step_kernels.step(
+            pchain.links, pchain.tip, pchain.axes, pchain.prismatic, pchain.lower_limits, pchain.upper_limits,
+            pchain.joint_scale, pchain.row_scale, pchain.length_scale, form, law, *self.path.s_range,
+            np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(point, dtype=float),
+            np.ascontiguousarray(rotation, dtype=float), float(near.s), np.ascontiguousarray(near.point, dtype=float),
+            float(near.distance), float(angle), float(end), self.order, float(self.direction), self.error_limit,
+            self.angle_limit, -1.0 if self.step_size is None else self.step_size, self.max_step,
+            nan if self.rejoin_length is None else self.rejoin_length,
+            nan if self._last_arc is None else self._last_arc, nan if self._last_lam is None else self._last_lam,
+            -1 if self.lead is None else self.lead, self.fixed_leading,
+        )  # fmt: skip
+        status, q_new, point_new, rotation_new, near_point, floats, ints, ratios, rates = made
+        if status != _step_kernels.SOLVED:
+            return self.reference_step(q, point, rotation, near, angle, end)
+        s_new, distance, angle_new, lam, max_ratio, pred_pos, pred_ang, progress = floats.tolist()
+        lead, retries, finishing = int(ints[0]), int(ints[1]), bool(ints[2])
+        if not finishing:
+            self._last_arc, self._last_lam = abs(progress), abs(lam)
+        if not self.fixed_leading or self.lead is None:
+            self.lead = lead
+        return PoseStep(
+            q_new, point_new, rotation_new, ClosestPoint(s_new, near_point, distance), angle_new, lam, lead, max_ratio,
+            (pred_pos, pred_ang), retries, finishing, ratios, rates,
+        )  # fmt: skip
+
+    def reference_step(self, q, point, rotation, near, angle: float, end: float):
+        """:meth:`step` by the numpy route (the reference the compiled step is tested against)."""
         pchain, p = self.pchain, self.order
         taylor, rot_taylor = self.followed_coefficients(point, rotation, near, angle)
         fixed = self.lead if self.fixed_leading and self.lead is not None else -1
@@ -330,7 +369,6 @@ def _clip_near(path: PosePath, point, near):
     lo, hi = path.s_range
     if lo <= near.s <= hi:
         return near
-    from ..paths import ClosestPoint
 
     s = min(max(near.s, lo), hi)
     at = path.position(s)
@@ -355,13 +393,15 @@ def track_pose(
     max_steps: int = 100_000,
     rejoin_length: float | None = None,
     progress=None,
+    compiled: bool = True,
 ) -> PoseTrackResult:
     """Track ``pose_path`` from pose ``q_start`` with order-``order`` pose speed ratios, every pose
     within ``error_limit`` [m] of the position path and ``angle_limit`` [rad] of the orientation
     there (a :class:`PosePath`; a ConstantOrientation() without rotation takes the start pose's).
 
     The other parameters and the stop reasons are :func:`tracker.track`'s; what was computed is
-    always returned, with the reason in ``stop_reason``."""
+    always returned, with the reason in ``stop_reason``. ``compiled=False`` makes every step by
+    the numpy route (:meth:`PoseTracker.reference_step`: the same decisions, ~20× slower)."""
     if isinstance(pose_path, PosePath):
         start_rotation = pchain.placement(q_start)[1] if isinstance(pchain, PoseChain) else None
         if start_rotation is not None:
@@ -378,6 +418,7 @@ def track_pose(
         fixed_leading=fixed_leading,
         direction=direction,
         rejoin_length=rejoin_length,
+        compiled=compiled,
     )
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
         raise InvalidParameterError(f"max_steps must be a whole number >= 1, got {max_steps!r}", "max_steps", max_steps)
