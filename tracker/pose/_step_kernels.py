@@ -438,6 +438,15 @@ def followed(path_form, law, near_s, near_point, point, rotation, angle, near_di
 
 
 @njit
+def desired_angle(path_form, law, s, rotation):
+    """(status, |log3(R_d(s)ᵀ R)|) [rad]."""
+    desired = np.zeros((3, 3, 1))
+    if law_series(law, path_form, s, 0, desired) != LAW_OK:
+        return FALLBACK, 0.0
+    return SOLVED, angle_between(desired[:, :, 0].copy(), rotation)
+
+
+@njit
 def measure(links, tip, prismatic, path_form, law, s_lo, s_hi, q, guess_s):
     """PoseTracker._measure: (status, P, R, closest s, its point, distance, angle)."""
     point, rotation = placement(links, tip, prismatic, q)
@@ -449,10 +458,8 @@ def measure(links, tip, prismatic, path_form, law, s_lo, s_hi, q, guess_s):
         analytic_derivatives(path_form, s, 0, rows)
         near_point[:] = rows[0]
         distance = math.sqrt((point[0] - rows[0, 0]) ** 2 + (point[1] - rows[0, 1]) ** 2 + (point[2] - rows[0, 2]) ** 2)
-    desired = np.zeros((3, 3, 1))
-    if law_series(law, path_form, s, 0, desired) != LAW_OK:
-        return FALLBACK, point, rotation, s, near_point, distance, 0.0
-    return SOLVED, point, rotation, s, near_point, distance, angle_between(desired[:, :, 0].copy(), rotation)
+    status, angle = desired_angle(path_form, law, s, rotation)
+    return status, point, rotation, s, near_point, distance, angle
 
 
 @njit

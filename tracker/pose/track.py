@@ -375,6 +375,16 @@ def _clip_near(path: PosePath, point, near):
     return ClosestPoint(s, at, float(np.linalg.norm(point - at)))
 
 
+def _start_angle(tracker: PoseTracker, near, rotation) -> float:
+    """The geodesic angle to the path's orientation at the start's closest point: by the law's
+    compiled series where the compiled step runs, else the numpy law's."""
+    if tracker.kernel_forms is not None:
+        status, angle = _step_kernels.desired_angle(*tracker.kernel_forms, float(near.s), rotation)
+        if status == _step_kernels.SOLVED:
+            return angle
+    return so3.angle_between(tracker.path.rotation(near.s), rotation)
+
+
 def track_pose(
     pchain: PoseChain,
     q_start,
@@ -436,7 +446,7 @@ def track_pose(
             f"{tracker.error_limit:g} m); start on the path",
             near.distance,
         )
-    angle = so3.angle_between(pose_path.rotation(near.s), rotation)
+    angle = _start_angle(tracker, near, rotation)
     if angle > tracker.angle_limit:
         raise OrientationNotOnPathError(
             f"the start pose turns the frame {angle:.3g} rad from the path's orientation at s = {near.s:.6g} m "
