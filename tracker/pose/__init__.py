@@ -3,7 +3,8 @@
 The layers are those of the point case, one level up: :mod:`.so3` (rotation series),
 :mod:`.orientation` (pose paths and their orientation laws), :mod:`.chain` (six-joint chains and
 their pose jets, compiled in :mod:`._kernels`), :mod:`.ratios` (the 6×6 coordination equations)
-and :mod:`.track` (marching with the promise in position and angle).
+and :mod:`.track` (marching with the promise in position and angle), then :mod:`.timing` (a
+clock on a run, the angle kept too).
 """
 
 from .chain import PoseChain, load_pose_chain
@@ -17,6 +18,7 @@ from .orientation import (
     poses_from_csv,
 )
 from .ratios import PoseSpeedRatios, pose_speed_ratios
+from .timing import TimedPoseTrajectory, timed_pose_trajectory
 from .track import PoseTracker, PoseTrackResult, track_pose
 
 __all__ = [
@@ -29,9 +31,11 @@ __all__ = [
     "PoseSpeedRatios",
     "PoseTrackResult",
     "PoseTracker",
+    "TimedPoseTrajectory",
     "TurningOrientation",
     "load_pose_chain",
     "pose_speed_ratios",
     "poses_from_csv",
+    "timed_pose_trajectory",
     "track_pose",
 ]
