@@ -233,3 +233,30 @@ def test_the_rare_steps_fall_back_and_the_runs_still_agree(monkeypatch):
     # the stops decided in a step came from the numpy route; a stall is decided by the loop
     assert [r for r, _ in reasons] == ["joint limit", "error limit", "end of path", "unreachable"], reasons
     assert reasons[0][1] >= 1 and reasons[1][1] >= 1 and reasons[2][1] == 0, reasons
+
+
+def test_the_options_take_the_same_route(monkeypatch):
+    """A fixed step, a fixed leading joint, a given rejoin length and travel towards decreasing s,
+    each on the compiled step alone: the numpy route's run."""
+    calls = _count_reference_steps(monkeypatch)
+    pchain, q0, pose_path = _case("ur5", "frenet", 1)
+    options = [
+        {"step": 0.01},
+        {"leading": pchain.joint_names[0], "fixed_leading": True},
+        {"rejoin_length": 0.01},
+        {"direction": -1},
+    ]
+    for extra in options:
+        kwargs = {"error_limit": 1e-6, "angle_limit": 1e-5, "length": 0.05, **extra}
+        calls["reference"] = 0
+        fast = track_pose(pchain, q0, pose_path, 3, **kwargs)
+        assert calls["reference"] == 0, extra
+        ref = track_pose(pchain, q0, pose_path, 3, compiled=False, **kwargs)
+        _same_run(fast, ref)
+        assert fast.kept_limit and fast.n_steps >= 2, extra
+        if "direction" in extra:  # backwards this helix leaves the reach: the stall is the numpy route's too
+            assert fast.s[-1] < fast.s[0] - 0.01
+        else:
+            assert fast.stop_reason == "end of path", extra
+        if "fixed_leading" in extra:
+            assert set(fast.leading.tolist()) == {0}
