@@ -110,9 +110,9 @@ def test_transform_series_are_the_multilinear_jets(name):
 
 @pytest.mark.parametrize("name", ["ur5", "kinova", "panda"])
 def test_compiled_solve_is_the_numpy_solve(name):
-    """pose_speed_ratios by the compiled solve equals the numpy route's: the leading joint, every
+    """pose_speed_ratios by the compiled call equals the numpy route's: the leading joint, every
     ratio and arc-length rate of orders 1-6, the residuals and the condition number, at random
-    regular poses on helices with Frenet and key-orientation laws."""
+    regular poses on helices with Frenet and key-orientation laws; without s, at the closest point."""
     pchain = pose_chain(name)
     rng = np.random.default_rng(8)
     for law in ("frenet", "keys"):
@@ -128,6 +128,8 @@ def test_compiled_solve_is_the_numpy_solve(name):
             assert np.abs(fast.arc_length_rates - ref.arc_length_rates).max() < 1e-11 * scale
             assert np.abs(fast.residuals - ref.residuals).max() < 1e-11 * scale
             assert fast.condition == pytest.approx(ref.condition, rel=1e-9)
+            searched = pose_speed_ratios(pchain, q, pose_path, order)  # s: the closest point, found in the kernel
+            assert abs(searched.s) < 1e-9 and np.abs(searched.ratios - ref.ratios).max() < 1e-8 * scale
 
 
 def test_compiled_solve_leaves_a_singular_pose_to_the_numpy_solve():

@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from ..compiled import njit
+from ..compiled import njit, taylor_coefficients
 from ..coordination import DWELL_RTOL
 from ..correction import corrective_coefficients
 from ..leading import DEAD_COLUMN_RTOL, NEAR_SINGULAR_RTOL, REGULAR_RTOL, SINGULAR_RTOL, SWITCH_SHARE
@@ -581,3 +581,37 @@ def step(links, tip, axes, prismatic, lower, upper, joint_scale, row_scale, leng
     floats[4], floats[5], floats[6], floats[7] = ratio, pred_pos, pred_ang, progress
     ints[0], ints[1], ints[2] = new_lead, retries, 1 if finishing else 0
     return SOLVED, q_new, point_new, rotation_new, near_new, floats, ints, a[:, 1:].copy(), sigma[1:].copy()
+
+
+@njit
+def ratios_at(links, tip, axes, prismatic, row_scale, joint_scale, length_scale, path_form, law, s, q0, order, fixed):
+    """:func:`tracker.pose.pose_speed_ratios` after its checks, at arc length s (NaN: the closest
+    point's, searched without a guess), in one call: the path's coefficients (a unit tangent; the
+    law's series), the frame's distance [m] and angle [rad] from the path's pose at s, and
+    :func:`solve`. Returns solve's tuple, then s, the distance and the angle; FALLBACK where s is
+    outside the law's arc lengths or the law declines (the numpy route then decides everything)."""
+    point, rotation = placement(links, tip, prismatic, q0)
+    if math.isnan(s):
+        s, _ = analytic_closest(path_form, point, math.nan, np.zeros(3))
+    derivatives = np.zeros((order + 1, 3))
+    analytic_derivatives(path_form, s, order, derivatives)
+    taylor = taylor_coefficients(derivatives, order, True)
+    series = np.zeros((3, 3, order + 1))
+    status = law_series(law, path_form, s, order, series)
+    rot_taylor = np.zeros((order + 1, 3, 3))
+    for m in range(order + 1):
+        for i in range(3):
+            for k in range(3):
+                rot_taylor[m, i, k] = series[i, k, m]
+    gap = 0.0
+    for r in range(3):
+        gap += (derivatives[0, r] - point[r]) ** 2
+    distance = math.sqrt(gap)
+    angle = angle_between(rot_taylor[0].copy(), rotation)
+    if status != LAW_OK:
+        n = q0.shape[0]
+        return (FALLBACK, np.zeros((6, n)), 0, 0.0, np.zeros(6), -1, np.zeros((n, order + 1)), np.zeros(order + 1),
+                np.zeros((2, order)), 0.0, s, distance, angle)  # fmt: skip
+    out = solve(links, tip, axes, prismatic, row_scale, joint_scale, length_scale, q0, taylor, rot_taylor, order,
+                fixed, -1, 6)  # fmt: skip
+    return (*out, s, distance, angle)

@@ -354,8 +354,24 @@ def pose_speed_ratios(
     tol = check_positive(tol, "tol", "m")
     angle_tol = check_positive(angle_tol, "angle_tol", "rad")
     q0 = np.array(pchain.check_q(q0, "q0", within_limits=True), dtype=float)
-    point, rotation = pchain.placement(q0)
-    s = pose_path.closest(point).s if s is None else check_s(s, "s")
+    s = None if s is None else check_s(s, "s")
+    lead = -1 if leading is None else pchain.chain.joint_index(leading)
+    forms = getattr(pose_path, "kernel_forms", None) if compiled and task == "pose" else None
+    max_order = getattr(pose_path.path, "max_order", None) if forms is not None else None
+    if forms is not None and (max_order is None or order <= max_order):
+        lo, hi = pose_path.s_range
+        at = math.nan if s is None else min(max(s, lo - 1.0), hi + 1.0)  # outside: refused below, by _check
+        *out, s_used, distance, angle = _step_kernels.ratios_at(
+            pchain.links, pchain.tip, pchain.axes, pchain.prismatic, pchain.row_scale, pchain.joint_scale,
+            pchain.length_scale, *forms, at, q0, order, lead,
+        )  # fmt: skip
+        inside = lo <= s_used <= hi
+        if out[0] == _step_kernels.SOLVED and inside and distance <= tol and angle <= angle_tol:
+            _, jac, rank, ratio, velocity, lead_, a, sigma, residuals, condition = out
+            solution = PoseSolution(jac, int(rank), float(ratio), velocity, int(lead_), a, sigma, residuals, condition)
+            return ratios_of(pchain, q0, solution, float(s_used))
+    point, rotation = pchain.placement(q0)  # the numpy route, which also says what is wrong
+    s = pose_path.closest(point).s if s is None else s
     taylor, rot_taylor = path_coefficients(pose_path, float(s), order, task, use_kernels=compiled)
     distance = float(np.linalg.norm(pose_path.derivatives(float(s), 0)[0] - point))
     if distance > tol:
@@ -372,6 +388,5 @@ def pose_speed_ratios(
                 f"{angle_tol:g} rad); start from a pose with the path's orientation",
                 angle,
             )
-    lead = -1 if leading is None else pchain.chain.joint_index(leading)
     solution = (solve_compiled if compiled else solve)(pchain, q0, taylor, rot_taylor, order, lead, -1, rows)
     return ratios_of(pchain, q0, solution, float(s))
