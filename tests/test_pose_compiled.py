@@ -262,3 +262,21 @@ def test_the_options_take_the_same_route(monkeypatch):
             assert fast.stop_reason == "end of path", extra
         if "fixed_leading" in extra:
             assert set(fast.leading.tolist()) == {0}
+
+
+@pytest.mark.slow
+def test_the_pose_kernels_as_plain_python_pass_the_same_checks():
+    """The pose kernels interpreted by Python (NUMBA_DISABLE_JIT=1, for debugging) pass this file's
+    differential checks against the numpy route too: one code, two ways of running it."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    selection = "law_series or log3 or transform or compiled_solve or rare"
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", __file__, "-k", selection],
+        capture_output=True, text=True, env=env, timeout=900,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout[-3000:]
+    assert " passed" in proc.stdout and "failed" not in proc.stdout
