@@ -19,7 +19,7 @@ from problems import PAPER_Q0, random_chain_urdf, random_frame
 import tracker as tk
 import tracker._controller_kernel as kernel
 from tracker._dynamics_kernel import chain_model, forward_dynamics, rnea
-from tracker.controller import CommandStatus, Controller, RampedSpeed, _urdf_velocities
+from tracker.controller import Command, CommandStatus, Controller, RampedSpeed, _urdf_velocities
 
 DT = 1e-3
 
@@ -107,6 +107,7 @@ def _same(a, b, state_a, state_b):
         np.testing.assert_allclose(x.qdd, y.qdd, rtol=0, atol=1e-8 * scale)
         assert abs(x.s - y.s) <= 1e-12 and abs(x.lag - y.lag) <= 1e-12 and abs(x.distance - y.distance) <= 1e-12
         assert abs(x.lam - y.lam) <= 1e-9 * (1 + abs(y.lam))
+        assert abs(x.near.s - y.near.s) <= 1e-12 and np.allclose(x.near.point, y.near.point, rtol=0, atol=1e-12)
         assert (x.ratios is None) == (y.ratios is None)
         if x.ratios is not None:
             assert x.ratios.leading == y.ratios.leading
@@ -169,11 +170,11 @@ def test_a_cycle_the_kernel_leaves_changes_no_state():
     for k in range(20):
         q = controller.command(q, k * DT, DT, qd_measured=np.zeros(3)).q
     before = controller._state.copy()
-    joints, form, cfg, model, _ = controller._compiled
+    tensor, prismatic, joints, form, cfg, model = controller._compiled[:6]
     far = q + 0.5
     out = kernel.cycle(
-        chain.kinematics.tensor, chain.kinematics.prismatic, joints, form, cfg, model, controller._state, far,
-        np.zeros(3), True, 20 * DT, DT, controller._law(20 * DT),
+        tensor, prismatic, joints, form, cfg, model, controller._state, far, np.zeros(3), True, 20 * DT, DT,
+        controller._law(20 * DT),
     )  # fmt: skip
     assert out[0] == kernel.GLITCH
     assert np.array_equal(controller._state, before, equal_nan=True)
@@ -402,3 +403,24 @@ def test_the_speed_law_is_asked_once_a_cycle_whichever_route():
         q = counted.command(q, k * DT, DT, qd_measured=np.zeros(3)).q
     counted.command(q + 0.3, 10 * DT, DT, qd_measured=np.zeros(3))  # a glitch: the general route
     assert len(calls) == 11
+
+
+def test_a_compiled_command_is_a_command_in_every_way():
+    """The compiled cycle's Command makes ``near`` and ``ratios`` when first read: they are what
+    the fields hold, and it compares, prints, copies and replaces as a Command does."""
+    import dataclasses
+
+    _, controller = _regular_controller()
+    q = _drive(controller, PAPER_Q0.copy(), 30)
+    cmd = controller.command(q, 30 * DT, DT, qd_measured=np.zeros(3))
+    assert type(cmd) is not Command and isinstance(cmd, Command)
+    assert cmd.near.distance == cmd.distance and cmd.ratios.leading in controller.chain.joint_names
+    assert cmd.ratios is cmd.ratios  # made once
+    names = {f.name for f in dataclasses.fields(cmd)}
+    assert {"near", "ratios"} <= names and "near=" in repr(cmd)
+    other = dataclasses.replace(cmd, reason="changed")
+    assert other.reason == "changed" and other.near == cmd.near and other.ratios == cmd.ratios
+    assert dataclasses.asdict(cmd)["near"]["s"] == cmd.near.s
+    q_d, qd_d, qdd_d = cmd
+    assert qd_d is cmd.qd
+    assert q_d is cmd.q and qdd_d is cmd.qdd

@@ -244,6 +244,39 @@ class Command:
         return iter((self.q, self.qd, self.qdd))
 
 
+class _CompiledCommand(Command):
+    """A :class:`Command` of the compiled cycle, whose ``near`` and ``ratios`` are made when first
+    read (a control loop reads q, qd and qdd; making both every cycle cost ~3 µs of its ~30)."""
+
+    @property
+    def near(self) -> ClosestPoint:
+        made = self.__dict__
+        if "_near" not in made:
+            s, point, distance = made["_parts"][:3]
+            made["_near"] = unchecked(ClosestPoint, s=s, point=point, distance=distance)
+        return made["_near"]
+
+    @near.setter
+    def near(self, value) -> None:  # (dataclasses.replace makes one through Command's __init__)
+        self.__dict__["_near"] = value
+
+    @property
+    def ratios(self) -> SpeedRatios:
+        made = self.__dict__
+        if "_ratios" not in made:
+            _, _, _, names, lead, start, ratios, rates, residuals, condition, order = made["_parts"]
+            made["_ratios"] = unchecked(
+                SpeedRatios, joint_names=list(names), leading=names[lead], q0=start, s=0.0,
+                ratios=ratios.reshape(len(names), order), arc_length_rates=rates, residuals=residuals,
+                condition=condition, rank=len(names), warning=None,
+            )  # fmt: skip
+        return made["_ratios"]
+
+    @ratios.setter
+    def ratios(self, value) -> None:
+        self.__dict__["_ratios"] = value
+
+
 class Controller:
     """The geometric step as a feedback law, safe by contract (module docstring).
 
@@ -375,11 +408,8 @@ class Controller:
             np.isfinite(chain.lower_limits + chain.upper_limits), 0.5 * (chain.lower_limits + chain.upper_limits), 0.0
         )
         if self._compiled is not None:
-            joints, form, cfg, model, _ = self._compiled
-            kernel.cycle(
-                chain.kinematics.tensor, chain.kinematics.prismatic, joints, form, cfg, model, self._state, q, q,
-                True, 0.0, 1e-3, np.zeros(3),
-            )  # fmt: skip
+            tensor, prismatic, joints, form, cfg, model = self._compiled[:6]
+            kernel.cycle(tensor, prismatic, joints, form, cfg, model, self._state, q, q, True, 0.0, 1e-3, np.zeros(3))
         lead = self.lead
         try:  # the general route's pieces, on the path's point nearest that pose (the lead kept)
             point = chain.kinematics.positions(q)
@@ -418,7 +448,29 @@ class Controller:
         direct = chain.model.nq == chain.n_joints
         model = None if self._dynamics is None else flat_model(chain.model)
         cfg[kernel.C_DYNAMICS] = model is not None
-        return joints, self.path.kernel_form, cfg, np.zeros(1) if model is None else model, direct
+        n, p, at = chain.n_joints, self.order, kernel.HEADER
+        base = at + kernel.BLOCKS * n
+
+        def block(b: int) -> slice:
+            return slice(at + b * n, at + (b + 1) * n)
+
+        views = (
+            block(kernel.B_Q),
+            block(kernel.B_QD),
+            block(kernel.B_QDD),
+            block(kernel.B_QD_R),
+            block(kernel.B_QDD_R),
+            block(kernel.B_START),
+            slice(base, base + 3),
+            slice(base + 3, base + 3 + n * p),
+            slice(base + 3 + n * p, base + 3 + n * p + p),
+            slice(base + 3 + n * p + p, base + 3 + n * p + 2 * p),
+        )  # fmt: skip: q_d, qd_d, qdd_d, qd_r, qdd_r, the step's start, the closest point, the step's series
+        kinematics = chain.kinematics
+        return (
+            kinematics.tensor, kinematics.prismatic, joints, self.path.kernel_form, cfg,
+            np.zeros(1) if model is None else model, direct, views, tuple(chain.joint_names),
+        )  # fmt: skip
 
     #: what a controller is made with: fixed once made (the compiled cycle holds a copy of each)
     _SETTINGS = frozenset(
@@ -714,36 +766,30 @@ class Controller:
         )
 
     def _compiled_cycle(self, q_raw: np.ndarray, qd_raw, t: float, dt: float, law: np.ndarray) -> Command | None:
-        """The cycle by :func:`tracker._controller_kernel.cycle` and the hold compensation's two
-        Pinocchio calls, the state updated as the general route does; None (nothing changed) where
-        the cycle is not the usual case."""
-        joints, form, cfg, model, direct = self._compiled
-        kinematics = self.chain.kinematics
+        """The cycle by :func:`tracker._controller_kernel.cycle` (and the hold compensation's two
+        Pinocchio calls where the compiled dynamics does not cover the model), the state updated as
+        the general route does; None (nothing changed) where the cycle is not the usual case."""
+        tensor, prismatic, joints, form, cfg, model, direct, views, names = self._compiled
         out = kernel.cycle(
-            kinematics.tensor, kinematics.prismatic, joints, form, cfg, model, self._state, q_raw,
-            q_raw if qd_raw is None else qd_raw, qd_raw is not None, t, dt, law,
+            tensor, prismatic, joints, form, cfg, model, self._state, q_raw, q_raw if qd_raw is None else qd_raw,
+            qd_raw is not None, t, dt, law,
         )  # fmt: skip
-        K, n, p = kernel, self.chain.n_joints, self.order
-        if out[0] != K.DONE:
+        if out[0] != 0.0:  # kernel.DONE
             return None
         _, s_c, lag, near_s, distance, lam, lagging, bounded, saturated, _, landed, _, _, lead, _, condition, \
-            hold_ok = out[: K.HEADER].tolist()  # fmt: skip
-        at = K.HEADER
-        q_d, qd_d, qdd_d = out[at : at + n], out[at + n : at + 2 * n], out[at + 2 * n : at + 3 * n]
-        qd_r, qdd_r = (
-            out[at + K.B_QD_R * n : at + (K.B_QD_R + 1) * n],
-            out[at + K.B_QDD_R * n : at + (K.B_QDD_R + 1) * n],
-        )
+            hold_ok = out[: kernel.HEADER].tolist()  # fmt: skip
+        q_d, qd_d, qdd_d, qd_r, qdd_r, start, point, ratios, rates, residuals = (out[v] for v in views)
         if hold_ok and self._dynamics is not None:  # by Pinocchio: a model the compiled dynamics does not cover
-            q_r, feedback, q_h, qd_h, qdd_h = out[at : at + K.BLOCKS * n].reshape(K.BLOCKS, n)[
-                [K.B_Q_R, K.B_FEEDBACK, K.B_Q_H, K.B_QD_H, K.B_QDD_H]
-            ]
+            n = self.chain.n_joints
+            q_r, feedback, q_h, qd_h, qdd_h = out[kernel.HEADER : kernel.HEADER + kernel.BLOCKS * n].reshape(
+                kernel.BLOCKS, n
+            )[[kernel.B_Q_R, kernel.B_FEEDBACK, kernel.B_Q_H, kernel.B_QD_H, kernel.B_QDD_H]]
             import pinocchio as pin
 
-            model, data = self._dynamics.model, self._dynamics.data
+            dyn_model, data = self._dynamics.model, self._dynamics.data
             if not direct:
                 q_h, q_r = self.chain.to_pinocchio(q_h), self.chain.to_pinocchio(q_r)
-            hold = pin.aba(model, data, q_r, qd_r, pin.rnea(model, data, q_h, qd_h, qdd_h))
+            hold = pin.aba(dyn_model, data, q_r, qd_r, pin.rnea(dyn_model, data, q_h, qd_h, qdd_h))
             qdd_d = (hold if math.isfinite(sum(hold.tolist())) else qdd_r) + feedback
         if self.acceleration_limits is not None:
             qdd_d = np.clip(qdd_d, -self.acceleration_limits, self.acceleration_limits)
@@ -764,18 +810,10 @@ class Controller:
                 )
             elif saturated:
                 reason = (reason + "; " if reason else "") + "the velocity was held to the velocity limits"
-        base = at + K.BLOCKS * n
-        rates, start = out[base + 3 :], out[at + K.B_START * n : at + (K.B_START + 1) * n]
-        names = self.chain.joint_names
-        near = unchecked(ClosestPoint, s=near_s, point=out[base : base + 3], distance=distance)
-        ratios = unchecked(
-            SpeedRatios, joint_names=names, leading=names[int(lead)], q0=start, s=0.0,
-            ratios=rates[: n * p].reshape(n, p), arc_length_rates=rates[n * p : n * p + p],
-            residuals=rates[n * p + p :], condition=condition, rank=n, warning=None,
-        )  # fmt: skip
         return unchecked(
-            Command, q=q_d, qd=qd_d, qdd=qdd_d, s=s_c, status=status, lag=lag, distance=distance, near=near, lam=lam,
-            ratios=ratios, rates=None, reason=reason, qd_path=qd_r, qdd_path=qdd_r,
+            _CompiledCommand, q=q_d, qd=qd_d, qdd=qdd_d, s=s_c, status=status, lag=lag, distance=distance,
+            lam=lam, rates=None, reason=reason, qd_path=qd_r, qdd_path=qdd_r,
+            _parts=(near_s, point, distance, names, int(lead), start, ratios, rates, residuals, condition, self.order),
         )  # fmt: skip
 
     def _measure(self, q_m: np.ndarray, qd_m, elapsed: float) -> tuple:
@@ -818,9 +856,10 @@ class Controller:
         """[s, ṡ, s̈] of the speed law at t, each finite, or a :class:`SpeedLawError`."""
         try:
             raw = self.speed_law.rates(t)
-            usual = type(raw) is np.ndarray and raw.dtype == np.float64 and raw.shape == (3,)
-            if usual and raw.flags.c_contiguous and raw.flags.writeable and math.isfinite(raw[0] + raw[1] + raw[2]):
-                return raw  # the usual case, checked at once (the layout the compiled cycle is compiled for)
+            if type(raw) is np.ndarray and raw.dtype == np.float64 and raw.shape == (3,):
+                flags = raw.flags
+                if flags.c_contiguous and flags.writeable and math.isfinite(sum(raw.tolist())):
+                    return raw  # the usual case, checked at once (the layout the compiled cycle is compiled for)
             if np.iscomplexobj(raw):
                 raise SpeedLawError(f"the speed law must give real (s, ṡ, s̈), got {raw!r:.120} at t = {t:g} s")
             rates = np.array(raw, dtype=float)  # a copy: C-contiguous and writeable, whatever the law gave
