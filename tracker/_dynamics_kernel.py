@@ -83,6 +83,29 @@ def unflatten_model(flat, n):
 
 
 @njit
+def _transposed(rf, a, b, c):
+    """Rᵀ (a, b, c)."""
+    return (
+        rf[0, 0] * a + rf[1, 0] * b + rf[2, 0] * c,
+        rf[0, 1] * a + rf[1, 1] * b + rf[2, 1] * c,
+        rf[0, 2] * a + rf[1, 2] * b + rf[2, 2] * c,
+    )
+
+
+@njit
+def _inertia_times(m, c0, c1, c2, ic, v0, v1, v2, w0, w1, w2):
+    """The spatial inertia (mass m, centre of mass c, rotational inertia I_c) times the motion
+    (v, ω): (h, k) = (m (v − c × ω), I_c ω + c × h)."""
+    h0 = m * (v0 - (c1 * w2 - c2 * w1))
+    h1 = m * (v1 - (c2 * w0 - c0 * w2))
+    h2 = m * (v2 - (c0 * w1 - c1 * w0))
+    k0 = ic[0, 0] * w0 + ic[0, 1] * w1 + ic[0, 2] * w2 + (c1 * h2 - c2 * h1)
+    k1 = ic[1, 0] * w0 + ic[1, 1] * w1 + ic[1, 2] * w2 + (c2 * h0 - c0 * h2)
+    k2 = ic[2, 0] * w0 + ic[2, 1] * w1 + ic[2, 2] * w2 + (c0 * h1 - c1 * h0)
+    return h0, h1, h2, k0, k1, k2
+
+
+@njit
 def rnea(rot, pos, axes, prismatic, mass, lever, inertia, gravity, q, qd, qdd, with_gravity, tau, work):
     """τ = M(q) q̈ + C(q, q̇) q̇ + g(q) into ``tau`` (n,) (module docstring); ``with_gravity``
     False leaves g out. ``work`` (n, 12, 3) scratch: per joint its frame in its parent's (rows
@@ -114,18 +137,10 @@ def rnea(rot, pos, axes, prismatic, mass, lever, inertia, gravity, q, qd, qdd, w
         # the parent's motion in this frame: ω' = Rᵀω, v' = Rᵀ(v − t × ω); the same for the acceleration
         d0, d1, d2 = v0 - (t[1] * w2 - t[2] * w1), v1 - (t[2] * w0 - t[0] * w2), v2 - (t[0] * w1 - t[1] * w0)
         e0, e1, e2 = av0 - (t[1] * aw2 - t[2] * aw1), av1 - (t[2] * aw0 - t[0] * aw2), av2 - (t[0] * aw1 - t[1] * aw0)
-        nw0 = rf[0, 0] * w0 + rf[1, 0] * w1 + rf[2, 0] * w2
-        nw1 = rf[0, 1] * w0 + rf[1, 1] * w1 + rf[2, 1] * w2
-        nw2 = rf[0, 2] * w0 + rf[1, 2] * w1 + rf[2, 2] * w2
-        nv0 = rf[0, 0] * d0 + rf[1, 0] * d1 + rf[2, 0] * d2
-        nv1 = rf[0, 1] * d0 + rf[1, 1] * d1 + rf[2, 1] * d2
-        nv2 = rf[0, 2] * d0 + rf[1, 2] * d1 + rf[2, 2] * d2
-        naw0 = rf[0, 0] * aw0 + rf[1, 0] * aw1 + rf[2, 0] * aw2
-        naw1 = rf[0, 1] * aw0 + rf[1, 1] * aw1 + rf[2, 1] * aw2
-        naw2 = rf[0, 2] * aw0 + rf[1, 2] * aw1 + rf[2, 2] * aw2
-        nav0 = rf[0, 0] * e0 + rf[1, 0] * e1 + rf[2, 0] * e2
-        nav1 = rf[0, 1] * e0 + rf[1, 1] * e1 + rf[2, 1] * e2
-        nav2 = rf[0, 2] * e0 + rf[1, 2] * e1 + rf[2, 2] * e2
+        nw0, nw1, nw2 = _transposed(rf, w0, w1, w2)
+        nv0, nv1, nv2 = _transposed(rf, d0, d1, d2)
+        naw0, naw1, naw2 = _transposed(rf, aw0, aw1, aw2)
+        nav0, nav1, nav2 = _transposed(rf, e0, e1, e2)
         g, gg = qd[i], qdd[i]
         if prismatic[i]:  # + S q̇; + S q̈ + v × S q̇ = (ω × a q̇, 0)
             nv0, nv1, nv2 = nv0 + x * g, nv1 + y * g, nv2 + z * g
@@ -144,18 +159,8 @@ def rnea(rot, pos, axes, prismatic, mass, lever, inertia, gravity, q, qd, qdd, w
         av0, av1, av2, aw0, aw1, aw2 = nav0, nav1, nav2, naw0, naw1, naw2
         # f = I a + v ×* I v, with I (v, ω) = (m (v − c × ω), I_c ω + c × (m (v − c × ω)))
         m, c0, c1, c2, ic = mass[i], lever[i, 0], lever[i, 1], lever[i, 2], inertia[i]
-        h0 = m * (v0 - (c1 * w2 - c2 * w1))
-        h1 = m * (v1 - (c2 * w0 - c0 * w2))
-        h2 = m * (v2 - (c0 * w1 - c1 * w0))
-        k0 = ic[0, 0] * w0 + ic[0, 1] * w1 + ic[0, 2] * w2 + (c1 * h2 - c2 * h1)
-        k1 = ic[1, 0] * w0 + ic[1, 1] * w1 + ic[1, 2] * w2 + (c2 * h0 - c0 * h2)
-        k2 = ic[2, 0] * w0 + ic[2, 1] * w1 + ic[2, 2] * w2 + (c0 * h1 - c1 * h0)
-        f0 = m * (av0 - (c1 * aw2 - c2 * aw1))
-        f1 = m * (av1 - (c2 * aw0 - c0 * aw2))
-        f2 = m * (av2 - (c0 * aw1 - c1 * aw0))
-        n0 = ic[0, 0] * aw0 + ic[0, 1] * aw1 + ic[0, 2] * aw2 + (c1 * f2 - c2 * f1)
-        n1 = ic[1, 0] * aw0 + ic[1, 1] * aw1 + ic[1, 2] * aw2 + (c2 * f0 - c0 * f2)
-        n2 = ic[2, 0] * aw0 + ic[2, 1] * aw1 + ic[2, 2] * aw2 + (c0 * f1 - c1 * f0)
+        h0, h1, h2, k0, k1, k2 = _inertia_times(m, c0, c1, c2, ic, v0, v1, v2, w0, w1, w2)
+        f0, f1, f2, n0, n1, n2 = _inertia_times(m, c0, c1, c2, ic, av0, av1, av2, aw0, aw1, aw2)
         # v ×* h = (ω × h, ω × k + v × h)
         work[i, 4, 0] = f0 + (w1 * h2 - w2 * h1)
         work[i, 4, 1] = f1 + (w2 * h0 - w0 * h2)

@@ -79,6 +79,34 @@ def pose_jacobian(tensor, rot, prismatic, q):
 
 
 @njit
+def solve_order(pinv, mat, rhs, rows, lead, m, x, a, sigma, powers, residuals):
+    """Order m's unknowns x = M⁺ rhs (n: the chain's joints), scattered into the joint coefficients
+    a (the leading joint's left out), the path parameter's σ_m and its first power; the residual
+    |M x − rhs| of each group of three rows (position, orientation) into residuals[:, m − 1]."""
+    n = x.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for c in range(rows):
+            acc += pinv[i, c] * rhs[c]
+        x[i] = acc
+    for group in range(rows // 3):
+        res = 0.0
+        for c in range(3 * group, 3 * group + 3):
+            acc = -rhs[c]
+            for i in range(n):
+                acc += mat[c, i] * x[i]
+            res += acc * acc
+        residuals[group, m - 1] = np.sqrt(res)
+    col = 0
+    for j in range(n):
+        if j != lead:
+            a[j, m] = x[col]
+            col += 1
+    sigma[m] = x[n - 1]
+    powers[1, m] = x[n - 1]
+
+
+@njit
 def solve_task(tensor, rot, prismatic, q0, taylor, rot_taylor, lead, pinv, mat, order, rows):
     """The order-by-order solve of one pose task (``rows`` = 6: position and orientation; 3: the
     point alone). ``taylor`` (K+1, 3) are the normalized coefficients of the followed position
@@ -138,25 +166,6 @@ def solve_task(tensor, rot, prismatic, q0, taylor, rot_taylor, lead, pinv, mat, 
                     d12 += diff[i1, k] * r[i2, k, 0]
                     d21 += diff[i2, k] * r[i1, k, 0]
                 rhs[3 + c] = 0.5 * (d12 - d21)
-        for i in range(n):
-            acc = 0.0
-            for c in range(rows):
-                acc += pinv[i, c] * rhs[c]
-            x[i] = acc
-        for group in range(rows // 3):
-            res = 0.0
-            for c in range(3 * group, 3 * group + 3):
-                acc = -rhs[c]
-                for i in range(n):
-                    acc += mat[c, i] * x[i]
-                res += acc * acc
-            residuals[group, m - 1] = np.sqrt(res)
-        col = 0
-        for j in range(n):
-            if j != lead:
-                a[j, m] = x[col]
-                col += 1
-        sigma[m] = x[n - 1]
-        powers[1, m] = x[n - 1]
+        solve_order(pinv, mat, rhs, rows, lead, m, x, a, sigma, powers, residuals)
         compiled._coefficient(tensor, prismatic, a, cs, u, w, p, m, n)
     return a, sigma, residuals

@@ -43,6 +43,7 @@ from ..leading import DEAD_COLUMN_RTOL, NEAR_SINGULAR_RTOL, REGULAR_RTOL, SINGUL
 from ..paths._kernels import analytic_closest, analytic_derivatives
 from ..stepping import GROWTH, _inside, joints_at, largest_step, series_at
 from ..track import DECAY_STEPS, MAX_RETRIES, MIN_DECAY_OFFSETS, SAFETY, TARGET
+from ._kernels import solve_order
 from ._series_kernels import LAW_OK, angle_between, exp_axis_series, law_series, log3, matmul
 
 SOLVED, FALLBACK = 0, 1
@@ -344,26 +345,7 @@ def solve(
                     d12 += diff[i1, k] * f[0, i2, k]
                     d21 += diff[i2, k] * f[0, i1, k]
                 rhs[3 + c] = 0.5 * (d12 - d21)
-        for i in range(n):
-            acc = 0.0
-            for c in range(rows):
-                acc += pinv[i, c] * rhs[c]
-            x[i] = acc
-        for group in range(rows // 3):
-            res = 0.0
-            for c in range(3 * group, 3 * group + 3):
-                acc = -rhs[c]
-                for i in range(n):
-                    acc += mat[c, i] * x[i]
-                res += acc * acc
-            residuals[group, m - 1] = math.sqrt(res)
-        col = 0
-        for j in range(n):
-            if j != lead:
-                a[j, m] = x[col]
-                col += 1
-        sigma[m] = x[n - 1]
-        powers[1, m] = x[n - 1]
+        solve_order(pinv, mat, rhs, rows, lead, m, x, a, sigma, powers, residuals)
         _coefficient(links, tip, prismatic, a, cs, u, bm, wm, f, m)
     return SOLVED, jac, n, ratio, velocity, lead, a, sigma, residuals, condition
 
