@@ -155,9 +155,11 @@ def test_random_inertial_chains_take_the_same_route(tmp_path, seed):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for noise, velocity in ((0.0, True), (1e-4, True), (1e-4, False)):
-            a, ca, _ = _run(chain, path, q0, 1 + seed % 4, True, speed, noise, seed, velocity, **options)
+            a, ca, share = _run(chain, path, q0, 1 + seed % 4, True, speed, noise, seed, velocity, **options)
             b, cb, _ = _run(chain, path, q0, 1 + seed % 4, False, speed, noise, seed, velocity, **options)
             _same(a, b, ca._state, cb._state)
+            assert len(a) == len(b) == 300 and share > 0.0  # the compiled cycle made some of them
+            assert ca._compiled[4][kernel.C_DYNAMICS] == 1.0  # with the hold compensation compiled
 
 
 def test_a_cycle_the_kernel_leaves_changes_no_state():
