@@ -49,6 +49,7 @@ import argparse
 import contextlib
 import itertools
 import math
+import os
 import time
 import timeit
 from math import factorial
@@ -58,6 +59,8 @@ import pinocchio as pin
 
 import tracker as tk
 from tracker import batch, paper
+
+os.environ.setdefault("TRACKER_COMPILE", "eager")  # time the compiled routes, on a cold cache too (tracker.warm)
 
 ORDERS = (1, 2, 3, 5, 6, 8, 10, 12)  # the orders, and 6 for its 10^4x target
 RTB_GROWTH = 7.0  # measured: partial_fkine0 costs ~6-7x more per order for 3 joints

@@ -14,12 +14,15 @@ log(step): a fixed step that would break the limit stops the run early, with sto
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
 
 import tracker as tk
 from tracker import paper
+
+os.environ.setdefault("TRACKER_COMPILE", "eager")  # time the compiled routes, on a cold cache too (tracker.warm)
 
 
 def _ik(chain, target, q):

@@ -46,6 +46,7 @@ import argparse
 import itertools
 import json
 import math
+import os
 import time
 
 import numpy as np
@@ -53,6 +54,8 @@ import pinocchio as pin
 
 import tracker as tk
 from tracker.pose import FrenetOrientation, PosePath, TurningOrientation, load_pose_chain, so3, track_pose
+
+os.environ.setdefault("TRACKER_COMPILE", "eager")  # time the compiled routes, on a cold cache too (tracker.warm)
 
 ROBOTS = {  # name: (load_pose_chain's keyword arguments, start pose)
     "ur5": ({}, [0.3, -1.0, 1.2, -0.5, 1.0, 0.4]),

@@ -27,6 +27,7 @@ tracker's defaults in all three figures at once.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 import warnings
 from dataclasses import dataclass, replace
@@ -36,6 +37,8 @@ import numpy as np
 import tracker as tk
 from tracker.controller import Controller, RampedSpeed
 from tracker.simulation import PinkPolicy, Simulation, inertia_scaled_gains
+
+os.environ.setdefault("TRACKER_COMPILE", "eager")  # time the compiled routes, on a cold cache too (tracker.warm)
 
 UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
 RAMP = 1.0  # [s] the speed law's ramp from rest

@@ -88,6 +88,7 @@ from enum import Enum
 import numpy as np
 
 from . import _controller_kernel as kernel
+from . import warm
 from ._controller_kernel import (
     BANDWIDTH_SHARE,
     GLITCH_FACTOR,
@@ -400,16 +401,22 @@ class Controller:
     def _warm_up(self) -> None:
         """Load every compiled kernel a command runs (on a fresh install, compile them: tens of
         seconds, once), here rather than in the loop's first cycles: the compiled cycle (called
-        with no run yet, it returns at once), and the general route's forward kinematics, closest
-        point, step and path rates at the middle of the joints' limits (the first cycle and the
-        first fallback of a run cost 50-140 ms while they loaded)."""
+        with no run yet, it returns at once; while :func:`tracker.warm.ready` says it is being
+        compiled in the background, this controller takes the general route), and the general
+        route's forward kinematics, closest point, step and path rates at the middle of the
+        joints' limits (the first cycle and the first fallback of a run cost 50-140 ms while
+        they loaded)."""
         chain = self.chain
         q = np.where(
             np.isfinite(chain.lower_limits + chain.upper_limits), 0.5 * (chain.lower_limits + chain.upper_limits), 0.0
         )
         if self._compiled is not None:
             tensor, prismatic, joints, form, cfg, model = self._compiled[:6]
-            kernel.cycle(tensor, prismatic, joints, form, cfg, model, self._state, q, q, True, 0.0, 1e-3, np.zeros(3))
+            arguments = (tensor, prismatic, joints, form, cfg, model, self._state, q, q, True, 0.0, 1e-3, np.zeros(3))
+            if warm.ready(kernel.cycle, arguments):
+                kernel.cycle(*arguments)
+            else:  # compiling in the background: this controller's cycles take the general route
+                self._compiled = None
         lead = self.lead
         try:  # the general route's pieces, on the path's point nearest that pose (the lead kept)
             point = chain.kinematics.positions(q)

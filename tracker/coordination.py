@@ -34,7 +34,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import _ratios_kernel, compiled
+from . import _ratios_kernel, compiled, warm
 from .chain import Chain, check_order
 from .checks import MAX_ORDER
 from .exceptions import (
@@ -406,9 +406,10 @@ def speed_ratios(
     if blob is None or (path.max_order is not None and order > path.max_order):
         return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
     s_in = math.nan if s is None else check_s(s, "s")
-    status, s_at, distance, lead_used, condition, out = _ratios_kernel.speed_ratios_path(
-        chain.kernel_form, _CONSTANTS, blob, q0, s_in, order, lead
-    )
+    arguments = (chain.kernel_form, _CONSTANTS, blob, q0, s_in, order, lead)
+    if not warm.ready(_ratios_kernel.speed_ratios_path, arguments):  # compiling in the background
+        return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
+    status, s_at, distance, lead_used, condition, out = _ratios_kernel.speed_ratios_path(*arguments)
     if status == _ratios_kernel.POLISHING:  # a ParametricPath: its closest point polished on its function
         point = compiled.position_one(chain.kinematics.tensor, chain.kinematics.prismatic, q0)
         t, _ = path._polish(point, s_at)

@@ -39,6 +39,7 @@ from functools import cached_property
 import numpy as np
 
 from . import _track_kernel as kernel
+from . import warm
 from .chain import Chain
 from .checks import check_fraction, check_order, check_positive, unchecked
 from .coordination import _CONSTANTS, Solution, SpeedRatios, solve, speed_ratios_of
@@ -71,6 +72,7 @@ CHUNK = 256  # steps of a run made in one compiled call (Ctrl-C and memory are l
 #: steps made by the compiled kernel (tracker._track_kernel) where it applies; False: the Python
 #: route throughout (the tests compare the two)
 COMPILED_STEPS = True
+_STATE_TYPE, _ROWS_TYPE = np.zeros(kernel.STATE_SIZE), np.zeros((1, 1))  # run_steps' argument types, for warm.ready
 
 __all__ = ["Step", "Stop", "TrackResult", "Tracker", "track"]
 
@@ -225,7 +227,10 @@ class Tracker:
         if max_order is not None and self.order + 1 > max_order:
             return None
         blob = packed(self.path)
-        return None if blob is None or blob[0] == PARAMETRIC else blob
+        if blob is None or blob[0] == PARAMETRIC:
+            return None
+        arguments = (self.chain.kernel_form, _CONSTANTS, blob, _STATE_TYPE, _STATE_TYPE[:3], 1, _ROWS_TYPE)
+        return blob if warm.ready(kernel.run_steps, arguments) else None  # None: compiling in the background
 
     def _kernel_state(self, point, near: ClosestPoint, end: float, advances=None, longest: float = 0.0):
         """The tracker, the pose's P and closest point as :mod:`tracker._track_kernel`'s state;

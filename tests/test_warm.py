@@ -1,0 +1,151 @@
+"""tracker.warm: on a cold cache the whole-call kernels compile in a background process while the
+calls take their Python routes, with the same numbers; once cached, the calls take the kernels."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import pytest
+
+from tracker import warm
+
+# speed_ratios, a track run and a few controller commands on the paper's 3R; prints what each
+# whole-call kernel did in this process (compiled here, loaded from the cache, or not run) and
+# writes the numbers to the file given
+RUN = r"""
+import json, sys
+import numpy as np
+from numba.core import event
+from tracker import _controller_kernel, _ratios_kernel, _track_kernel, paper
+from tracker.controller import Controller
+from tracker.coordination import speed_ratios
+from tracker.speed import RampedSpeed
+from tracker.track import track
+
+compiled = []
+class Listener(event.Listener):
+    def on_start(self, e):
+        compiled.append(e.data["dispatcher"].py_func.__name__)
+    def on_end(self, e):
+        pass
+event.register("numba:compile", Listener())
+
+chain, q0 = paper.paper_chain(), paper.paper_q0()
+path = paper.paper_helix(chain)
+ratios = speed_ratios(chain, q0, path, 4)
+run = track(chain, q0, path, 3, error_limit=1e-3, length=0.3)
+controller = Controller(chain, path, 3, 1e-3, RampedSpeed(0.05))
+q, commands = q0.copy(), []
+for i in range(20):
+    command = controller.command(q, 0.01 * i, 0.01)
+    commands.append(command.q)
+    q = command.q
+np.savez(sys.argv[1], ratios=ratios.ratios, rates=ratios.arc_length_rates, q=run.q, errors=run.errors,
+         commands=np.array(commands))
+kernels = {k.py_func.__name__: {"signatures": len(k.signatures), "compiled_here": k.py_func.__name__ in compiled}
+           for k in (_ratios_kernel.speed_ratios_path, _track_kernel.run_steps, _controller_kernel.cycle)}
+print(json.dumps(kernels))
+"""
+
+
+def _run(tmp_path, name: str, cache: str, mode: str):
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, TRACKER_COMPILE=mode)
+    out = tmp_path / f"{name}.npz"
+    done = subprocess.run(
+        [sys.executable, "-c", RUN, str(out)], env=env, capture_output=True, text=True, timeout=900, check=True
+    )
+    return json.loads(done.stdout.strip().splitlines()[-1]), np.load(out), done.stderr
+
+
+def _same(a, b) -> None:
+    """Speed ratios and track runs bit for bit; the controller's commands to 1e-12 rad (its two
+    routes order a few sums differently: tests/test_controller_kernel.py)."""
+    for key in b.files:
+        if key == "commands":
+            np.testing.assert_allclose(a[key], b[key], rtol=0, atol=1e-12, err_msg=key)
+        else:
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+def _lock(cache: str) -> list[str]:
+    return [os.path.join(r, f) for r, _, fs in os.walk(cache) for f in fs if f == warm.LOCK_FILE]
+
+
+@pytest.mark.slow
+def test_a_cold_cache_takes_the_python_routes_then_the_cached_kernels_with_the_same_numbers(tmp_path):
+    cache = str(tmp_path / "cache")
+    cold, cold_numbers, said = _run(tmp_path, "cold", cache, "background")
+    assert "in the background" in said
+    for name, kernel in cold.items():  # none of the three compiled, nor ran, in the caller
+        assert kernel == {"signatures": 0, "compiled_here": False}, name
+    assert _lock(cache), "no background compile running"
+
+    eager, eager_numbers, _ = _run(tmp_path, "eager", str(tmp_path / "other-cache"), "eager")
+    for name, kernel in eager.items():
+        assert kernel == {"signatures": 1, "compiled_here": True}, name
+    _same(cold_numbers, eager_numbers)  # the Python routes give the kernels' numbers
+
+    deadline = time.monotonic() + 900
+    while _lock(cache) and time.monotonic() < deadline:
+        time.sleep(2)
+    assert not _lock(cache), "the background compile did not end in 15 min"
+    logs = [os.path.join(r, f) for r, _, fs in os.walk(cache) for f in fs if f == warm.LOG_FILE]
+    assert logs and "Error" not in Path(logs[0]).read_text()
+
+    warmed, warmed_numbers, said = _run(tmp_path, "warmed", cache, "background")
+    assert "in the background" not in said
+    for name, kernel in warmed.items():  # loaded from the cache, not compiled
+        assert kernel == {"signatures": 1, "compiled_here": False}, name
+    _same(warmed_numbers, eager_numbers)
+
+
+class _Popen:
+    started: ClassVar[list] = []
+
+    def __init__(self, argv, **kwargs):
+        self.pid = 12345
+        _Popen.started.append(argv)
+
+
+def test_one_background_compile_per_folder_and_a_stale_lock_replaced(tmp_path, monkeypatch):
+    monkeypatch.setattr(warm.subprocess, "Popen", _Popen)
+    monkeypatch.setattr(warm, "_started", set())
+    _Popen.started = []
+    fresh, stale = tmp_path / "fresh", tmp_path / "stale"
+    fresh.mkdir()
+    (fresh / warm.LOCK_FILE).write_text("")  # another process compiles here
+    assert warm._compile_in_background(str(fresh)) and not _Popen.started
+    stale.mkdir()
+    (stale / warm.LOCK_FILE).write_text("")
+    old = time.time() - 2 * warm.STALE_AFTER
+    os.utime(stale / warm.LOCK_FILE, (old, old))  # left by a killed process
+    assert warm._compile_in_background(str(stale))
+    assert _Popen.started == [[sys.executable, "-m", "tracker.warm", str(stale / warm.LOCK_FILE)]]
+    assert os.path.getmtime(stale / warm.LOCK_FILE) > old + warm.STALE_AFTER
+    assert warm._compile_in_background(str(stale)) and len(_Popen.started) == 1  # once per process
+
+
+def test_a_cache_folder_that_cannot_be_written_compiles_in_the_caller(tmp_path, monkeypatch):
+    monkeypatch.setattr(warm.subprocess, "Popen", _Popen)
+    monkeypatch.setattr(warm, "_started", set())
+    _Popen.started = []
+    blocked = tmp_path / "a-file"
+    blocked.write_text("")  # a file where the folder should be
+    assert not warm._compile_in_background(str(blocked / "cache"))
+    assert not _Popen.started
+
+
+def test_an_unknown_mode_is_said_and_read_as_the_default(monkeypatch, caplog):
+    monkeypatch.setenv("TRACKER_COMPILE", "sometimes")
+    monkeypatch.setattr(warm, "_looked", {})
+    assert warm.mode() == "background"
+    assert "TRACKER_COMPILE='sometimes'" in caplog.text and "eager" in caplog.text
+    monkeypatch.setenv("TRACKER_COMPILE", " Eager ")
+    assert warm.mode() == "eager"
