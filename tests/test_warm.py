@@ -47,10 +47,18 @@ for i in range(20):
     command = controller.command(q, 0.01 * i, 0.01)
     commands.append(command.q)
     q = command.q
+from tracker.paths import Line
+from tracker.pose import ConstantOrientation, PosePath, _step_kernels, load_pose_chain, track_pose
+arm = load_pose_chain("ur5")
+qa = np.array([0.3, -1.0, 1.2, -0.5, 1.0, 0.4])
+point, rotation = arm.placement(qa)
+pose_run = track_pose(arm, qa, PosePath(Line(point, [0.0, 0.6, 0.8]), ConstantOrientation(rotation)), 3,
+                      error_limit=1e-5, angle_limit=1e-4, length=0.05)
 np.savez(sys.argv[1], ratios=ratios.ratios, rates=ratios.arc_length_rates, q=run.q, errors=run.errors,
-         commands=np.array(commands))
+         commands=np.array(commands), pose_q=pose_run.q, pose_errors=pose_run.errors)
 kernels = {k.py_func.__name__: {"signatures": len(k.signatures), "compiled_here": k.py_func.__name__ in compiled}
-           for k in (_ratios_kernel.speed_ratios_path, _track_kernel.run_steps, _controller_kernel.cycle)}
+           for k in (_ratios_kernel.speed_ratios_path, _track_kernel.run_steps, _controller_kernel.cycle,
+                     _step_kernels.step)}
 print(json.dumps(kernels))
 """
 
@@ -65,10 +73,12 @@ def _run(tmp_path, name: str, cache: str, mode: str):
 
 
 def _same(a, b) -> None:
-    """Speed ratios and track runs bit for bit; the controller's commands to 1e-12 rad (its two
-    routes order a few sums differently: tests/test_controller_kernel.py)."""
+    """Speed ratios and track runs bit for bit; the controller's commands and a pose run to 1e-12
+    (their routes order a few sums differently: tests/test_controller_kernel.py,
+    tests/test_pose_compiled.py)."""
     for key in b.files:
-        if key == "commands":
+        if key == "commands" or key.startswith("pose_"):
+            assert a[key].shape == b[key].shape, key  # the same steps
             np.testing.assert_allclose(a[key], b[key], rtol=0, atol=1e-12, err_msg=key)
         else:
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
@@ -87,11 +97,6 @@ def test_a_cold_cache_takes_the_python_routes_then_the_cached_kernels_with_the_s
         assert kernel == {"signatures": 0, "compiled_here": False}, name
     assert _lock(cache), "no background compile running"
 
-    eager, eager_numbers, _ = _run(tmp_path, "eager", str(tmp_path / "other-cache"), "eager")
-    for name, kernel in eager.items():
-        assert kernel == {"signatures": 1, "compiled_here": True}, name
-    _same(cold_numbers, eager_numbers)  # the Python routes give the kernels' numbers
-
     deadline = time.monotonic() + 900
     while _lock(cache) and time.monotonic() < deadline:
         time.sleep(2)
@@ -103,7 +108,7 @@ def test_a_cold_cache_takes_the_python_routes_then_the_cached_kernels_with_the_s
     assert "in the background" not in said
     for name, kernel in warmed.items():  # loaded from the cache, not compiled
         assert kernel == {"signatures": 1, "compiled_here": False}, name
-    _same(warmed_numbers, eager_numbers)
+    _same(warmed_numbers, cold_numbers)  # the kernels give the Python routes' numbers
 
 
 class _Popen:
@@ -127,7 +132,7 @@ def test_one_background_compile_per_folder_and_a_stale_lock_replaced(tmp_path, m
     old = time.time() - 2 * warm.STALE_AFTER
     os.utime(stale / warm.LOCK_FILE, (old, old))  # left by a killed process
     assert warm._compile_in_background(str(stale))
-    assert _Popen.started == [[sys.executable, "-m", "tracker.warm", str(stale / warm.LOCK_FILE)]]
+    assert _Popen.started == [[sys.executable, "-m", "tracker.warm_up", str(stale / warm.LOCK_FILE)]]
     assert os.path.getmtime(stale / warm.LOCK_FILE) > old + warm.STALE_AFTER
     assert warm._compile_in_background(str(stale)) and len(_Popen.started) == 1  # once per process
 

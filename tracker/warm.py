@@ -1,17 +1,19 @@
 """Which route a call takes while numba's cache is cold, and the background process that fills it.
 
-Three calls of the API are each one compiled kernel for the whole call: :func:`speed_ratios`
+Four calls of the API are each one compiled kernel for the whole call: :func:`speed_ratios`
 (:func:`tracker._ratios_kernel.speed_ratios_path`), the loop of a :func:`track` run
-(:func:`tracker._track_kernel.run_steps`) and a :class:`Controller`'s usual cycle
-(:func:`tracker._controller_kernel.cycle`). Each has a Python route made of smaller kernels that
-gives the same numbers, bit for bit (the tests compare them), 2-10× slower per call. Compiling
-the whole-call kernels is what a fresh install waits for: `tracker demo` took 52-89 s on a cold
-cache of this 2-core machine with them, 16 s with the Python routes.
+(:func:`tracker._track_kernel.run_steps`), a :class:`Controller`'s usual cycle
+(:func:`tracker._controller_kernel.cycle`) and a :func:`tracker.pose.track_pose` step
+(:func:`tracker.pose._step_kernels.step`). Each has a route made of smaller kernels and numpy
+that gives the same numbers (bit for bit for speed_ratios and track; to rounding for the
+controller's commands and a pose run: the tests compare them), 2-20× slower per call. Compiling
+the whole-call kernels is what a fresh install waited for: `tracker demo` took 52-89 s on a cold
+cache of this 2-core machine with them, 18 s without; the README's six-joint example 64 s of CPU.
 
 So, by default, a whole-call kernel runs only once it is compiled in this process or found in
 numba's cache (:func:`ready`). Until then the call takes its Python route, and the first such call
-starts one background process, ``python -m tracker.warm``, at low priority, that compiles the
-whole-call kernels into the cache (about a minute and a half of one core) and then ends. Calls
+starts one background process, ``python -m tracker.warm_up``, at low priority, that compiles the
+whole-call kernels into the cache (about two minutes of one core) and then ends. Calls
 made after it ended take the compiled kernels, in the same process too (the cache is looked at
 again at most once a second).
 
@@ -22,7 +24,6 @@ kernels are compiled in the calling process too: a background compile would be l
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
 import os
@@ -76,7 +77,7 @@ def ready(kernel, args: tuple) -> bool:
 
 
 def _compile_in_background(folder: str) -> bool:
-    """Start ``python -m tracker.warm`` for ``folder`` unless this process did already or another
+    """Start ``python -m tracker.warm_up`` for ``folder`` unless this process did already or another
     one runs (its lock file is there and fresh); False when the folder cannot be written (then
     the caller compiles: a background compile could not be cached)."""
     if folder in _started:
@@ -97,7 +98,7 @@ def _compile_in_background(folder: str) -> bool:
     try:
         with open(os.path.join(folder, LOG_FILE), "w") as log:
             process = subprocess.Popen(
-                [sys.executable, "-m", "tracker.warm", lock],
+                [sys.executable, "-m", "tracker.warm_up", lock],
                 stdin=subprocess.DEVNULL,
                 stdout=log,
                 stderr=log,
@@ -108,42 +109,8 @@ def _compile_in_background(folder: str) -> bool:
         return False
     _started.add(folder)
     LOGGER.warning(
-        f"tracker: compiling the one-call kernels in the background (pid {process.pid}, about a minute and a half); "
+        f"tracker: compiling the one-call kernels in the background (pid {process.pid}, about two minutes); "
         f"until they are cached, calls take their Python routes (the same numbers, slower). TRACKER_COMPILE=eager "
         f"compiles them here instead"
     )
     return True
-
-
-def warm_up() -> None:
-    """Compile (or load) every whole-call kernel by calling the API on the paper's 3R and helix:
-    the kernels' argument types do not depend on the robot or the path."""
-    os.environ["TRACKER_COMPILE"] = "eager"
-    from .controller import Controller
-    from .coordination import speed_ratios
-    from .paper import paper_chain, paper_helix, paper_q0
-    from .speed import RampedSpeed
-    from .track import track
-
-    chain, q0 = paper_chain(), paper_q0()
-    path = paper_helix(chain)
-    speed_ratios(chain, q0, path, 3)
-    track(chain, q0, path, 3, error_limit=1e-3, length=0.01)
-    Controller(chain, path, 3, 1e-3, RampedSpeed(0.05))
-
-
-def main(argv: list[str]) -> int:
-    """``python -m tracker.warm [LOCK]``: :func:`warm_up` at low priority, then remove ``LOCK``."""
-    with contextlib.suppress(AttributeError, OSError):  # no os.nice on Windows
-        os.nice(10)
-    try:
-        warm_up()
-    finally:
-        if argv:
-            with contextlib.suppress(OSError):
-                os.remove(argv[0])
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main(sys.argv[1:]))

@@ -9,7 +9,7 @@ The laws (each gives the normalized rotation series (3, 3, K+1) of R_d(s + h) in
 * :class:`TurningOrientation` — a uniform turn, R_d(s) = Exp((s − s_0) ω) R_0 with a fixed world
   angular rate ω [rad/m] (a tool turning along a line);
 * :class:`FrenetOrientation` — the path's Frenet frame with a fixed offset rotation,
-  R_d(s) = [T N B](s) R_off, so a tool keeps its attitude to the seam. With T(s + h) =
+  R_d(s) = ``[T N B](s)`` R_off, so a tool keeps its attitude to the seam. With T(s + h) =
   Σ_k R^{(k+1)}(s) h^k/k!, the series follow by series arithmetic (:mod:`tracker.jets`):
   κ = (T′·T′)^{1/2}, N = T′/κ, B = T × N. It needs κ > 0 (a straight piece has no normal) and
   the position path's derivatives to order K + 2;
@@ -121,14 +121,14 @@ class TurningOrientation(OrientationLaw):
 
 
 class FrenetOrientation(OrientationLaw):
-    """R_d(s) = [T N B](s) ``offset``: the Frenet frame (columns tangent, normal, binormal) with a
+    """R_d(s) = ``[T N B](s)`` ``offset``: the Frenet frame (columns tangent, normal, binormal) with a
     fixed offset rotation (module docstring)."""
 
     def __init__(self, offset=None):
         self.offset = np.eye(3) if offset is None else check_rotation(offset, "offset")
 
     def frame_series(self, path: Path, s: float, order: int) -> np.ndarray:
-        """The series (3, 3, order+1) of [T N B](s + h)."""
+        """The series (3, 3, order+1) of ``[T N B](s + h)``."""
         d = path.derivatives(s, order + 2)
         fact = jets.factorials(order + 1)
         t = (d[1 : order + 2] / fact[:, None]).T  # (3, K+1): T(s+h)

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import warm
 from ..checks import check_order, check_positive
 from ..correction import corrective_coefficients
 from ..exceptions import (
@@ -240,7 +241,7 @@ class PoseTracker:
             return self.reference_step(q, point, rotation, near, angle, end)
         pchain, (form, law) = self.pchain, self.kernel_forms
         nan = math.nan
-        made = _step_kernels.step(
+        arguments = (
             pchain.links, pchain.tip, pchain.axes, pchain.prismatic, pchain.lower_limits, pchain.upper_limits,
             pchain.joint_scale, pchain.row_scale, pchain.length_scale, form, law, *self.path.s_range,
             np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(point, dtype=float),
@@ -251,6 +252,9 @@ class PoseTracker:
             nan if self._last_arc is None else self._last_arc, nan if self._last_lam is None else self._last_lam,
             -1 if self.lead is None else self.lead, self.fixed_leading,
         )  # fmt: skip
+        if not warm.ready(_step_kernels.step, arguments):  # compiling in the background
+            return self.reference_step(q, point, rotation, near, angle, end)
+        made = _step_kernels.step(*arguments)
         status, q_new, point_new, rotation_new, near_point, floats, ints, ratios, rates = made
         if status != _step_kernels.SOLVED:
             return self.reference_step(q, point, rotation, near, angle, end)
@@ -378,8 +382,9 @@ def _clip_near(path: PosePath, point, near):
 def _start_angle(tracker: PoseTracker, near, rotation) -> float:
     """The geodesic angle to the path's orientation at the start's closest point: by the law's
     compiled series where the compiled step runs, else the numpy law's."""
-    if tracker.kernel_forms is not None:
-        status, angle = _step_kernels.desired_angle(*tracker.kernel_forms, float(near.s), rotation)
+    arguments = (*tracker.kernel_forms, float(near.s), rotation) if tracker.kernel_forms is not None else None
+    if arguments is not None and warm.ready(_step_kernels.desired_angle, arguments):
+        status, angle = _step_kernels.desired_angle(*arguments)
         if status == _step_kernels.SOLVED:
             return angle
     return so3.angle_between(tracker.path.rotation(near.s), rotation)
