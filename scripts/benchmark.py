@@ -35,7 +35,8 @@ Jacobian + kinematic Hessian of the same chain (``computeJointJacobians``,
 2-4 µs), reported as the median and the 10th/90th percentiles of the per-round ratio: on a
 shared machine the ratio holds where the microseconds do not. The growth (``--sections
 growth``): a track step against the path's length (1 m to 1 km) and a speed-ratio call against
-the order (1 to 20), with the exponents of log-log fits, and the memory a run holds per step.
+the order (1 to 20) and against the joint count (the planar 2R, the paper's 3R, ur5's six-joint
+pose task), with the exponents of log-log fits, and the memory a run holds per step.
 
     python scripts/benchmark.py            # the full tables (several minutes)
     python scripts/benchmark.py --quick    # few repetitions, tight caps (CI)
@@ -839,6 +840,54 @@ def growth_rows(quick: bool = False) -> dict:
     for order in (1, 2, 3, 5, 8, 12, 16, 20):
         timed = beside(lambda: tk.speed_ratios(chain, q0, helix, order), reference, rounds, budget)
         out["order"].append({"order": order, **timed})
+    out["joints"] = joint_rows(quick)
+    return out
+
+
+def joint_problems():
+    """A regular pose and a path each of 2, 3 and 6 joints: the bundled planar 2R on a circle in
+    its plane, the paper's 3R on its helix, and ur5 holding its tool at a fixed angle to a helix
+    (the README's six-joint example), with the call and the step that each is tracked by."""
+    planar = tk.load_chain("planar_2r")
+    q2 = np.array([0.4, 1.1])
+    jac = planar.jacobian(q2)
+    normal = np.cross(jac[:, 0], jac[:, 1])
+    reach = np.linalg.norm(jac[:, 0])
+    circle = tk.Circle(
+        planar.position(q2) + 0.3 * reach * jac[:, 1] / np.linalg.norm(jac[:, 1]),
+        0.3 * reach,
+        normal=normal / np.linalg.norm(normal),
+    )
+    chain, q3 = paper.paper_chain(), paper.paper_q0()
+    arm = tk.load_pose_chain("ur5")
+    q6 = np.array([0.3, -1.0, 1.2, -0.5, 1.0, 0.4])
+    point, rotation = arm.placement(q6)
+    helix = tk.Helix.from_frenet(point, [-1, 0, 0], [0, 0.6, 0.8], curvature=4.0, torsion=2.0)
+    frame = tk.FrenetOrientation().frame_series(helix, 0.0, 0)[..., 0]
+    seam = tk.PosePath(helix, tk.FrenetOrientation(frame.T @ rotation))
+    return [
+        ("planar 2R, circle", planar, q2, circle, tk.speed_ratios, tk.track, {"length": np.pi * 0.3 * reach}),
+        ("paper 3R, helix", chain, q3, paper.paper_helix(chain), tk.speed_ratios, tk.track, {"length": 0.5}),
+        ("ur5, pose helix", arm, q6, seam, tk.pose_speed_ratios, tk.track_pose, {"length": 0.3, "angle_limit": 1e-5}),
+    ]
+
+
+def joint_rows(quick: bool = False) -> list[dict]:
+    """speed_ratios (pose_speed_ratios for six joints) at order 4 and a step of a run at error
+    limit 1e-6 m (half the 2R's circle, 0.5 m of the helix, the README's 0.3 m pose seam) against
+    the joint count, each beside Pinocchio's J+H of that chain."""
+    rounds, budget = (3, 0.05) if quick else (7, 0.5)
+    out = []
+    for name, chain, q0, path, ratios, track, limits in joint_problems():
+        base = getattr(chain, "chain", chain)  # a PoseChain's Chain: its Pinocchio model
+        reference = pinocchio_jh(base, q0)
+        call = beside(lambda: ratios(chain, q0, path, 4), reference, rounds, budget)
+        run = track(chain, q0, path, 4, error_limit=1e-6, **limits)
+        step = beside(
+            lambda: track(chain, q0, path, 4, error_limit=1e-6, **limits),
+            reference, rounds, budget, run.n_steps,
+        )  # fmt: skip
+        out.append({"name": name, "n": base.n_joints, "call": call, "step": step, "steps": run.n_steps})
     return out
 
 
@@ -869,6 +918,22 @@ def growth_table(rows: dict) -> str:
         f"  µs per call ~ p^{fitted_exponent(orders, [r['us'] for r in rows['order']]):.2f} over p = 1-20, "
         f"~ p^{fitted_exponent(orders[-4:], [r['us'] for r in rows['order']][-4:]):.2f} over p = 8-20"
     )
+    if rows.get("joints"):
+        lines += ["", "against the joint count (order 4; a step of a run at error_limit 1e-6 m):"]
+        body = [
+            [
+                r["name"], str(r["n"]), f"{r['call']['us']:.1f}", f"{r['call']['ratio']:.2f}", str(r["steps"]),
+                f"{r['step']['us']:.1f}", f"{r['step']['ratio']:.2f}",
+            ]
+            for r in rows["joints"]
+        ]  # fmt: skip
+        lines += aligned(["chain, path", "joints", "ratios µs", "× pin J+H", "steps", "µs/step", "× pin J+H"], body)
+        ns = [r["n"] for r in rows["joints"]]
+        lines.append(
+            f"  ratios µs ~ n^{fitted_exponent(ns, [r['call']['us'] for r in rows['joints']]):.2f}, "
+            f"µs/step ~ n^{fitted_exponent(ns, [r['step']['us'] for r in rows['joints']]):.2f} "
+            f"(n = {', '.join(map(str, ns))}; six joints solve the 6×6 pose system, fewer the point's)"
+        )
     return "\n".join(lines)
 
 

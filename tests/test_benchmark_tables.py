@@ -84,3 +84,16 @@ def test_ratios_beside_a_reference_are_per_round(monkeypatch):
     monkeypatch.setattr(benchmark, "_batch_seconds", counting)
     row = benchmark.beside(measured, reference, rounds=5, budget=1e3)
     assert row["ratio"] == 3.0 and row["p10"] < 3.0 and row["us"] == 3e6
+
+
+def test_the_joint_count_problems_are_tracked_whole_within_their_limits():
+    """The growth table's chains of 2, 3 and 6 joints start on their paths and are tracked to the
+    end of the length it times, every pose within 1e-6 m (and 1e-5 rad for the pose task)."""
+    problems = benchmark.joint_problems()
+    assert [getattr(chain, "chain", chain).n_joints for _, chain, *_ in problems] == [2, 3, 6]
+    for name, chain, q0, path, ratios, track, limits in problems:
+        assert ratios(chain, q0, path, 4).ratios.shape[-1] == 4, name
+        run = track(chain, q0, path, 4, error_limit=1e-6, **limits)
+        assert run.stop_reason == "end of path" and run.max_error <= 1e-6, (name, run.stop_reason)
+        if "angle_limit" in limits:
+            assert run.max_angle_error <= limits["angle_limit"], name
