@@ -31,6 +31,7 @@ from .compiled import (
     _prepare,
     _solve,
     _workspace,
+    keep_or_switch,
     njit,
     position,
 )
@@ -163,9 +164,7 @@ def solve_pose_into(tensor, prismatic, scale, q0, taylor, fixed, current, switch
     if lead < 0:
         if not decided:
             return False, jac, certified, tangent, lead, a, sigma, residuals, np.inf
-        lead = best
-        if current >= 0 and current != best and scores[current] >= switch_share * scores[best]:
-            lead = current
+        lead = keep_or_switch(scores, current, best, switch_share)
     regular, condition = _prepare(jac, taylor[1], lead, scale, rtols[3], mat, pinv, column_scale)
     if not regular:
         return False, jac, certified, tangent, lead, a, sigma, residuals, np.inf

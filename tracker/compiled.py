@@ -337,6 +337,16 @@ def certified_ratios(jac, scale):
 
 
 @njit
+def keep_or_switch(scores, current, best, share):
+    """The leading joint for the next step — the one rule, for every route: ``current`` (≥ 0)
+    while its score is at least ``share`` of the ``best`` one's (every first-order ratio then
+    ≤ 1/share), else ``best`` (also where a score is NaN: no comparison keeps a lead)."""
+    if current >= 0 and current != best and scores[current] >= share * scores[best]:
+        return current
+    return best
+
+
+@njit
 def _lead_scores(jac, tangent, scale, dead_rtol, regular_rtol, scores, c):
     """One pose's scores |det [J̃_others, -T]| (n,) into ``scores`` (0 for a scaled column shorter
     than dead_rtol·‖J̃‖_F); returns the best joint and whether its score counts (above
@@ -504,9 +514,7 @@ def solve_pose(tensor, prismatic, scale, q0, taylor, fixed, current, switch_shar
     if lead < 0:
         if not decided:
             return LEAD_UNDECIDED, jac, certified, tangent, lead, a, sigma, residuals, np.inf
-        lead = best
-        if current >= 0 and current != best and scores[current] >= switch_share * scores[best]:
-            lead = current
+        lead = keep_or_switch(scores, current, best, switch_share)
     mat = np.zeros((3, n))
     pinv = np.zeros((n, 3))
     regular, condition = _prepare(jac, taylor[1], lead, scale, rtols[3], mat, pinv, np.ones(n))

@@ -116,7 +116,7 @@ from .exceptions import (
 )
 from .jets import factorials
 from .kinematics import position_series as compiled_position_series
-from .leading import NEAR_SINGULAR_RTOL, SWITCH_SHARE, certified_ratio
+from .leading import NEAR_SINGULAR_RTOL, SWITCH_SHARE, certified_ratio, truncated_pinv
 from .paths import Circle, ClosestPoint, Helix, Line, Path
 from .speed import RampedSpeed, SpeedLaw, as_speed_law
 
@@ -976,12 +976,7 @@ class Controller:
         truncated at RATE_RTOL, dropping the vanishing direction for the few cycles where it is
         ill-conditioned. The position command is not affected."""
         scale = self.chain.joint_scale
-        if truncate:
-            u, sv, vt = np.linalg.svd(jac * scale)
-            inv_sv = np.where(sv > RATE_RTOL * sv[0], 1.0 / sv, 0.0)
-            inverse = scale[:, None] * (vt.T @ (inv_sv[:, None] * u.T))
-        else:
-            inverse = np.linalg.inv(jac)
+        inverse = scale[:, None] * truncated_pinv(jac * scale, RATE_RTOL) if truncate else np.linalg.inv(jac)
         first = inverse @ travel[1]
         series = np.zeros((1, self.chain.n_joints, 3))
         series[0, :, 0], series[0, :, 1] = q, first

@@ -57,6 +57,7 @@ from .leading import (
     keep_or_switch,
     lead_scores,
     singular_value_ratio,
+    truncated_pinv,
 )
 from .paths import Path
 from .paths._packed import packed
@@ -171,11 +172,7 @@ def _least_squares_inverse(mat: np.ndarray, column_scale: np.ndarray) -> np.ndar
     """Minimum-norm least-squares inverses (..., k, 3) of (..., 3, k) matrices in scaled unknowns:
     with M̃ = M D', x = D' M̃⁺ b; singular values below SINGULAR_RTOL·σ_max are dropped, the
     Jacobian's own rank tolerance (a singular pose's vanishing direction is not inverted)."""
-    ms = mat * column_scale[..., None, :]
-    u, sv, vt = np.linalg.svd(ms, full_matrices=False)
-    inv_sv = np.where(sv > sv[..., :1] * SINGULAR_RTOL, 1.0 / np.maximum(sv, 1e-300), 0.0)
-    pinv = np.swapaxes(vt, -1, -2) @ (inv_sv[..., None] * np.swapaxes(u, -1, -2))
-    return column_scale[..., :, None] * pinv
+    return column_scale[..., :, None] * truncated_pinv(mat * column_scale[..., None, :])
 
 
 def solve_coefficients(

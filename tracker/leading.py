@@ -81,6 +81,15 @@ def jacobian_rank(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarra
     return out if js.ndim > 2 else int(out)
 
 
+def truncated_pinv(m: np.ndarray, rtol: float = SINGULAR_RTOL) -> np.ndarray:
+    """The minimum-norm least-squares inverse (..., k, r) of (..., r, k) matrices M, its singular
+    values below ``rtol``·σ_max dropped: M⁺ = V Σ⁺ Uᵀ — the one truncated inverse of every route
+    (a singular pose's vanishing direction is not inverted)."""
+    u, sv, vt = np.linalg.svd(m, full_matrices=False)
+    inv = np.where(sv > sv[..., :1] * rtol, 1.0 / np.maximum(sv, 1e-300), 0.0)
+    return np.swapaxes(vt, -1, -2) @ (inv[..., None] * np.swapaxes(u, -1, -2))
+
+
 def joint_rates(
     jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None, rank: np.ndarray | int | None = None
 ) -> np.ndarray:
@@ -94,10 +103,7 @@ def joint_rates(
     full = np.asarray(rank) == n
     if n == 3 and np.all(full):
         return np.linalg.solve(js, t[..., None])[..., 0]
-    u, sv, vt = np.linalg.svd(js, full_matrices=False)
-    inv = np.where(sv > sv[..., :1] * SINGULAR_RTOL, 1.0 / np.maximum(sv, 1e-300), 0.0)
-    coeff = inv * np.einsum("...ri,...r->...i", u, t)
-    return np.einsum("...ij,...i->...j", vt, coeff)
+    return np.einsum("...ir,...r->...i", truncated_pinv(js), t)
 
 
 def lead_scores(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
@@ -132,7 +138,7 @@ def choose_leading(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | Non
 
 def keep_or_switch(scores: np.ndarray, current: int | None, best: int) -> int:
     """The leading joint for the next step: the current one while its score is at least
-    SWITCH_SHARE of the best one's (every first-order ratio then ≤ 1/SWITCH_SHARE), else ``best``."""
-    if current is None or current == best or scores[current] < SWITCH_SHARE * scores[best]:
-        return best
-    return current
+    SWITCH_SHARE of the best one's (every first-order ratio then ≤ 1/SWITCH_SHARE), else ``best``
+    (:func:`tracker.compiled.keep_or_switch`, the rule every compiled route calls)."""
+    current = -1 if current is None else int(current)
+    return int(compiled.keep_or_switch(np.asarray(scores, dtype=float), current, int(best), SWITCH_SHARE))

@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from ..compiled import njit, taylor_coefficients
+from ..compiled import keep_or_switch, njit, taylor_coefficients
 from ..coordination import DWELL_RTOL
 from ..correction import corrective_coefficients
 from ..leading import DEAD_COLUMN_RTOL, NEAR_SINGULAR_RTOL, REGULAR_RTOL, SINGULAR_RTOL, SWITCH_SHARE
@@ -284,9 +284,7 @@ def solve(
             vnorm += vs[c] * vs[c]
         if not scores[best] > REGULAR_RTOL * frob ** (n - 1) * math.sqrt(vnorm):
             return FALLBACK, empty[0], 0, 0.0, empty[1], -1, empty[2], empty[3], empty[4], 0.0
-        lead = best
-        if current >= 0 and current != best and not scores[current] < SWITCH_SHARE * scores[best]:
-            lead = current
+        lead = keep_or_switch(scores, current, best, SWITCH_SHARE)
     mat = np.zeros((rows, n))
     scaled = np.zeros((rows, n))
     column = np.zeros(n)

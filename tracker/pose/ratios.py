@@ -58,7 +58,7 @@ from ..exceptions import (
     PointNotOnPathError,
 )
 from ..jets import factorials
-from ..leading import DEAD_COLUMN_RTOL, NEAR_SINGULAR_RTOL, REGULAR_RTOL, SINGULAR_RTOL, keep_or_switch
+from ..leading import DEAD_COLUMN_RTOL, NEAR_SINGULAR_RTOL, REGULAR_RTOL, SINGULAR_RTOL, keep_or_switch, truncated_pinv
 from ..paths import Path
 from ..paths.base import check_s
 from . import _kernels, _series_kernels, _step_kernels, so3
@@ -105,15 +105,9 @@ def scores(js: np.ndarray, vs: np.ndarray) -> tuple[np.ndarray, bool]:
     return out, bool(out.max() > REGULAR_RTOL * frob ** (n - 1) * float(np.linalg.norm(vs)))
 
 
-def _truncated_pinv(m: np.ndarray) -> np.ndarray:
-    u, sv, vt = np.linalg.svd(m, full_matrices=False)
-    inv = np.where(sv > sv[0] * SINGULAR_RTOL, 1.0 / np.maximum(sv, 1e-300), 0.0)
-    return (vt.T * inv) @ u.T
-
-
 def least_squares_rates(js: np.ndarray, vs: np.ndarray) -> np.ndarray:
     """The scaled joint rates J̃⁺ Ṽ (minimum norm, truncated at SINGULAR_RTOL)."""
-    return _truncated_pinv(js) @ vs
+    return truncated_pinv(js) @ vs
 
 
 def choose_lead(js: np.ndarray, vs: np.ndarray, current: int = -1) -> tuple[int, np.ndarray]:
@@ -166,7 +160,7 @@ def solve(
         inverse = np.linalg.inv(scaled_mat)
         condition = float(sv[0] / sv[-1])
     else:
-        inverse = _truncated_pinv(scaled_mat)
+        inverse = truncated_pinv(scaled_mat)
         condition = math.inf
     pinv = np.ascontiguousarray(column[:, None] * inverse * w[None, :])
     a, sigma, residuals = _kernels.solve_task(
