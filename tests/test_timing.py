@@ -84,3 +84,66 @@ def test_eq13_gives_the_geometric_ratios(tmp_path, seed):
 def test_eq13_rejects_a_still_leading_joint():
     with pytest.raises(tk.InvalidConfigurationError, match="does not move"):
         timing.ratios_from_time_derivatives(np.array([[1.0, 0.0, 2.0]]), leading=1)
+
+
+def test_one_speed_law_type_times_a_run_as_its_function_does():
+    """timed_trajectory takes the controller's laws (RampedSpeed, OptimalSpeed) as it takes a
+    function s(t): on the ramp, through its closed-form series; past it, equal to the line it
+    becomes; a law with only s̈ refuses order 3 by name."""
+    from tracker.optimal import optimal_timing
+    from tracker.speed import RampedSpeed
+    from tracker.trajectory import smooth as smoothed
+
+    chain, q0 = paper_chain(), np.radians([10.0, 70.0, 40.0])
+    path = tk.Helix.from_frenet(chain.position(q0), *random_frame(np.random.default_rng(3))[:2], 2.0, 0.5)
+    run = tk.track(chain, q0, path, 4, error_limit=1e-4, length=0.2)
+    law = RampedSpeed(0.1, ramp_time=1.0, s0=float(run.s[0]))
+    written = lambda t: float(run.s[0]) + 0.05 * (t - np.sin(np.pi * t) / np.pi)  # noqa: E731 - the ramp
+    inside = np.linspace(0.05, 0.95, 7)
+    for smooth in (True, False):
+        a = timing.timed_trajectory(run, law, inside, order=2, smooth=smooth)
+        b = timing.timed_trajectory(run, written, inside, order=2, smooth=smooth)
+        np.testing.assert_allclose(a.derivatives, b.derivatives, rtol=1e-12, atol=1e-12)
+    a = timing.timed_trajectory(run, law, inside, order=5, smooth=False)
+    b = timing.timed_trajectory(run, written, inside, order=5, smooth=False)
+    np.testing.assert_allclose(a.derivatives, b.derivatives, rtol=1e-9, atol=1e-9)
+    past = np.linspace(1.2, 2.0, 5)
+    line = timing.timed_trajectory(run, lambda t: float(run.s[0]) + 0.1 * t - 0.05, past, order=3, smooth=False)
+    np.testing.assert_allclose(
+        timing.timed_trajectory(run, law, past, order=3, smooth=False).derivatives, line.derivatives, atol=1e-12
+    )
+    fastest = optimal_timing(chain, smoothed(run), 5.0, velocity_limits=1.0)
+    times = np.linspace(0.0, fastest.duration, 9)
+    timed = timing.timed_trajectory(run, fastest.speed, times, order=2)
+    np.testing.assert_allclose(timed.s, [fastest.speed.rates(t)[0] for t in times], atol=1e-12)
+    with pytest.raises(tk.SpeedLawError, match="first 2 time derivatives; order 3"):
+        timing.timed_trajectory(run, fastest.speed, times, order=3, smooth=False)
+
+
+def test_a_speed_law_series_is_its_derivatives():
+    """RampedSpeed.series against central differences of its own s(t) (orders 1-4)."""
+    from tracker.speed import RampedSpeed
+
+    law, t, h = RampedSpeed(0.3, ramp_time=0.7, s0=0.2), 0.31, 1e-3
+    coefficients = law.series(t, 4)
+    s = np.array([law.rates(t + k * h)[0] for k in range(-3, 4)])
+    fd = [
+        (s[4] - s[2]) / (2 * h),
+        (s[4] - 2 * s[3] + s[2]) / h**2,
+        (s[5] - 2 * s[4] + 2 * s[2] - s[1]) / (2 * h**3),
+        (s[5] - 4 * s[4] + 6 * s[3] - 4 * s[2] + s[1]) / h**4,
+    ]
+    factorials = [1, 2, 6, 24]
+    for k in range(4):
+        np.testing.assert_allclose(coefficients[k + 1] * factorials[k], fd[k], rtol=1e-4 if k < 3 else 1e-3)
+    with pytest.raises(tk.SpeedLawError, match="must return a number"):
+        timing.timed_trajectory(
+            tk.track(
+                paper_chain(),
+                np.radians([10.0, 70.0, 40.0]),
+                tk.Line(paper_chain().position(np.radians([10.0, 70.0, 40.0])), [0, 0, 1], length=0.01),
+                2,
+            ),
+            lambda t: "x",
+            [0.0],
+        )

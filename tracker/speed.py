@@ -14,20 +14,42 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .exceptions import InvalidParameterError
+from .checks import MAX_ORDER
+from .exceptions import InvalidParameterError, SpeedLawError
 from .jets import Jet, factorials
 
 __all__ = ["RampedSpeed", "SpeedLaw", "as_speed_law"]
 
 
 class SpeedLaw:
-    """A clock for the path: ``rates(t)`` → [s, ṡ, s̈] at time t [m, m/s, m/s²]."""
+    """A clock for the path: ``rates(t)`` → [s, ṡ, s̈] at time t [m, m/s, m/s²], and
+    ``series(t, order)`` → the normalized coefficients c_k = s⁽ᵏ⁾(t)/k! of s(t + δ) = Σ c_k δᵏ,
+    k = 0 … order (what timing needs past s̈), up to ``max_order``."""
+
+    max_order = 2  # the highest time derivative a law gives (rates only, unless series is written)
 
     def rates(self, t: float) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def series(self, t: float, order: int) -> np.ndarray:
+        if order > self.max_order:
+            raise SpeedLawError(
+                f"{type(self).__name__} gives s(t) and its first {self.max_order} time derivatives; order {order} "
+                f"needs more: lower the order, or pass a function s(t) (differentiated on a Taylor jet)"
+            )
+        return _finite(np.asarray(self.rates(float(t)), dtype=float)[: order + 1] / factorials(order + 1), t, order)
+
     def __call__(self, t: float) -> float:
         return float(self.rates(t)[0])
+
+
+def _finite(coefficients: np.ndarray, t: float, order: int) -> np.ndarray:
+    if coefficients.shape != (order + 1,) or not np.all(np.isfinite(coefficients)):
+        raise SpeedLawError(
+            f"the speed law s(t) and its first {order} time derivatives must be finite at t = {t:g} s, got "
+            f"{np.asarray(coefficients).tolist()}"
+        )
+    return coefficients
 
 
 class RampedSpeed(SpeedLaw):
@@ -66,10 +88,40 @@ class RampedSpeed(SpeedLaw):
             )
         return np.array([self.s0 + v * (t - 0.5 * t0), v, 0.0])
 
+    max_order = MAX_ORDER
+
+    def series(self, t: float, order: int) -> np.ndarray:
+        """On the ramp, s⁽ᵐ⁾(t) = −(v/2) w^(m−1) cos(w t + (m−1)π/2) for m ≥ 2 (w = π/T_0); off it,
+        the derivatives past ṡ vanish."""
+        t = float(t)
+        out = np.zeros(order + 1)
+        out[: min(order, 2) + 1] = self.rates(t)[: order + 1]
+        if 0.0 < t < self.ramp_time:
+            w = np.pi / self.ramp_time
+            for m in range(3, order + 1):
+                out[m] = -0.5 * self.speed * w ** (m - 1) * np.cos(w * t + (m - 1) * np.pi / 2)
+        return out / factorials(order + 1)
+
 
 class _JetSpeedLaw(SpeedLaw):
+    """A function s(t) as a law: its rates and series from one evaluation on a Taylor jet."""
+
+    max_order = MAX_ORDER
+
     def __init__(self, function: Callable):
         self.function = function
+
+    def series(self, t: float, order: int) -> np.ndarray:
+        with np.errstate(all="ignore"):  # checked finite below
+            value = self.function(Jet.variable(float(t), order))
+        if isinstance(value, Jet):
+            return _finite(np.asarray(value.c, dtype=float), t, order)
+        out = np.zeros(order + 1)
+        try:
+            out[0] = float(value)
+        except (TypeError, ValueError) as e:
+            raise SpeedLawError(f"the speed law s(t) must return a number [m], got {value!r:.80} at t = {t:g}") from e
+        return _finite(out, t, order)
 
     def rates(self, t: float) -> np.ndarray:
         value = self.function(Jet.variable(float(t), 2))

@@ -34,6 +34,7 @@ from .jets import factorials
 from .kinematics import position_series
 from .onpath import check_run_context, regular_segments
 from .paths import Path
+from .speed import SpeedLaw, as_speed_law
 
 
 @dataclass(frozen=True)
@@ -66,26 +67,10 @@ def constant_speed(speed: float, s0: float = 0.0) -> Callable:
     return lambda t: s0 + speed * t
 
 
-def _series_in_time(s_of_t: Callable, t: float, order: int) -> np.ndarray:
-    """s(t + δ) as a normalized series in δ; a law that is not finite there is refused."""
-    with np.errstate(all="ignore"):
-        value = s_of_t(jets.Jet.variable(float(t), order))
-    if isinstance(value, jets.Jet):
-        out = np.asarray(value.c, dtype=float)
-    else:
-        out = np.zeros(order + 1)
-        try:
-            out[0] = float(value)
-        except (TypeError, ValueError) as e:
-            raise InvalidParameterError(
-                f"the speed law s(t) must return a number [m], got {value!r:.80} at t = {t:g}"
-            ) from e
-    if out.shape != (order + 1,) or not np.all(np.isfinite(out)):
-        raise InvalidParameterError(
-            f"the speed law s(t) and its first {order} time derivatives must be finite at "
-            f"t = {t:g} s, got {np.asarray(out).tolist()}"
-        )
-    return out
+def _series_in_time(law: SpeedLaw, t: float, order: int) -> np.ndarray:
+    """s(t + δ) as a normalized series in δ (:meth:`tracker.speed.SpeedLaw.series`); a law that
+    is not finite there is refused."""
+    return law.series(float(t), order)
 
 
 def _poly_shift(coeffs: np.ndarray, x0: float) -> np.ndarray:
@@ -106,9 +91,11 @@ def timed_trajectory(
     """q(t) and its time derivatives up to ``order`` for a tracked run and a speed law, within the
     run's error limit of the path at every time.
 
-    ``s_of_t(t)`` [m] must increase along the run (for ``direction=-1`` runs: decrease) and be
-    written with Python arithmetic and numpy functions, so that it can be evaluated on a
-    :class:`tracker.jets.Jet` (e.g. :func:`constant_speed`, or ``lambda t: 0.5 * t**2``).
+    ``s_of_t`` is a :class:`tracker.speed.SpeedLaw` (:class:`tracker.RampedSpeed`,
+    :class:`tracker.optimal.OptimalSpeed`: the controller's laws) or a function s(t) [m] written
+    with Python arithmetic and numpy functions, so that it can be evaluated on a
+    :class:`tracker.jets.Jet` (e.g. :func:`constant_speed`, or ``lambda t: 0.5 * t**2``); it must
+    increase along the run (for ``direction=-1`` runs: decrease).
 
     With ``smooth`` (the default) and ``order`` ≤ 2 the run is sampled along its C² joint path
     q(s) through the poses (:func:`tracker.trajectory.smooth`), so q̇ and q̈ are continuous
@@ -132,6 +119,7 @@ def timed_trajectory(
     order = check_order(order)
     if not callable(s_of_t):
         raise InvalidParameterError(f"s_of_t must be a function of time t [s] giving s [m], got {s_of_t!r:.80}")
+    s_of_t = as_speed_law(s_of_t)
     times = check_finite_list(times, "times", "[s]")
     if result.n_steps == 0:
         raise InvalidParameterError("the run has no steps to time")

@@ -50,7 +50,6 @@ from .exceptions import (
     TrajectoryOffPathError,
     TrajectoryTrimmedWarning,
 )
-from .jets import Jet, factorials
 from .onpath import (
     FOLD_SHARE,
     Check,
@@ -64,6 +63,7 @@ from .onpath import (
     trim_message,
 )
 from .paths import Path
+from .speed import as_speed_law
 from .timing import TimedTrajectory
 
 __all__ = ["SmoothTrajectory", "smooth"]
@@ -213,23 +213,15 @@ class SmoothTrajectory:
 
     def timed(self, s_of_t: Callable, times) -> TimedTrajectory:
         """q, q̇, q̈ at ``times`` [s] for a speed law s(t) [m] (a function written with Python
-        arithmetic and numpy functions, as :func:`tracker.timing.constant_speed`, or an object with
-        ``rates(t)`` → (s, ṡ, s̈)). A time whose s(t) is outside the trajectory is an error."""
+        arithmetic and numpy functions, as :func:`tracker.timing.constant_speed`, or a
+        :class:`tracker.speed.SpeedLaw`). A time whose s(t) is outside the trajectory is an error."""
         times = np.atleast_1d(np.asarray(times, dtype=float))
-        rates = np.array([_rates(s_of_t, t) for t in times]).reshape(-1, 3)  # (T, 3)
+        law = as_speed_law(s_of_t)
+        rates = np.array([law.rates(float(t)) for t in times], dtype=float).reshape(-1, 3)  # (T, 3)
         d = self.derivatives(rates[:, 0], 2)
         sd, sdd = rates[:, 1:2], rates[:, 2:3]
         out = np.stack([d[0], d[1] * sd, d[2] * sd**2 + d[1] * sdd])
         return TimedTrajectory(times, rates[:, 0], out, trimmed=self.trimmed)
-
-
-def _rates(s_of_t, t: float) -> np.ndarray:
-    if hasattr(s_of_t, "rates"):
-        return np.asarray(s_of_t.rates(float(t)), dtype=float)
-    value = s_of_t(Jet.variable(float(t), 2))
-    if isinstance(value, Jet):
-        return value.c[:3] * factorials(3)
-    return np.array([float(value), 0.0, 0.0])
 
 
 def smooth(
