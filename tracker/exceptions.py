@@ -48,6 +48,15 @@ class InvalidPathError(TrackerError):
     """A desired path is described inconsistently (e.g. a non-orthonormal Frenet frame)."""
 
 
+class InvalidOrientationLawError(InvalidPathError):
+    """A pose path's orientation law (a SPEC's ``tool=``) is unknown or cannot hold on its path
+    (``tool=frenet`` on a straight line); ``value`` is what was given, ``valid`` the laws."""
+
+    def __init__(self, message: str, value=None, valid=()):
+        super().__init__(message)
+        self.value, self.valid = value, list(valid)
+
+
 class PointNotOnPathError(TrackerError):
     """The tracked point is farther from the desired path than the tolerance."""
 

@@ -13,7 +13,24 @@ line        direction [, length]                                           Line 
 parametric  x, y, z (expressions in t, numpy functions by name), t=a,b    ParametricPath
             (a, b numbers or constant expressions: ``t=0,2*pi``)
 spline      points=FILE.csv (N rows x,y,z) [, degree=1..5, smoothing=m²]   SplinePath (as given)
+poses       points=FILE.csv (header x,y,z,qx,qy,qz,qw) [, degree, smoothing] a pose path (as given)
 =========== ============================================================== ====================
+
+A six-joint chain tracks a *pose* path (:func:`build_pose`): the position path of any kind above
+and an orientation law for the tool, the key ``tool=`` (default ``constant``), every law through
+the frame's rotation R_0 at the start pose and the path's arc length s_0 there:
+
+============================ ===================================================================
+``tool=constant``            R_d(s) = R_0
+``tool=frenet``              R_d(s) = [T N B](s) [T N B](s_0)ᵀ R_0: the tool keeps its attitude
+                             to the seam (a curved path: κ > 0)
+``tool=turning(ωx,ωy,ωz)``   R_d(s) = Exp((s − s_0) ω) R_0: a turn at the world angular rate ω
+                             [rad/m] (its direction the axis, its norm the rate)
+============================ ===================================================================
+
+``poses`` gives its own orientation (the quaternions, a C² rotation spline through them:
+:func:`tracker.pose.poses_from_csv`), so it takes no ``tool=``. :func:`build` (a point's path)
+refuses a SPEC with a tool law or of kind ``poses``.
 
 Text form: ``"helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"``; each key once.
 JSON form: ``'{"kind": "helix", "tangent": [0, 1, 1], "normal": [-1, 0, 0], "curvature": 0.5,
@@ -32,11 +49,12 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path as FilePath
 
 import numpy as np
 
-from .exceptions import InvalidPathError
+from .exceptions import InvalidOrientationLawError, InvalidPathError
 from .expressions import compile_curve, compile_expression
 from .files import input_problem
 from .paths import FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
@@ -48,7 +66,11 @@ KINDS = {
     "line": ({"direction"}, {"length"}),
     "parametric": ({"x", "y", "z", "t"}, set()),
     "spline": ({"points"}, {"degree", "smoothing"}),
+    "poses": ({"points"}, {"degree", "smoothing"}),
 }
+TOOL_KEY = "tool"  # the orientation law of a pose path: optional for every kind but poses
+#: the tool laws as a SPEC writes them (:func:`tool_law`)
+TOOL_LAWS = ("constant", "frenet", "turning(ωx,ωy,ωz)")
 SCALAR_KEYS = {"length", "turns"} | {("helix", "curvature"), ("helix", "torsion"), ("circle", "curvature")}
 EXPRESSION_KEYS = {"x", "y", "z"}
 MAX_SPEC_CHARS = 20_000
@@ -167,8 +189,8 @@ def input_files(spec) -> dict:
         data = parse(spec)
     except InvalidPathError:
         return files
-    if data.get("kind") == "spline" and isinstance(data.get("points"), str):
-        files["the spline points file"] = data["points"]
+    if data.get("kind") in ("spline", "poses") and isinstance(data.get("points"), str):
+        files[f"the {data['kind']} points file"] = data["points"]
     return files
 
 
@@ -188,7 +210,7 @@ def parse(spec: str) -> dict:
                 "(an object of numbers, strings and flat lists)"
             )
     else:
-        words = text.split()
+        words = _joined_parentheses(text).split()
         if not words:
             raise InvalidPathError(f"empty path SPEC; kinds: {sorted(KINDS)}")
         data = {"kind": words[0]}
@@ -202,11 +224,19 @@ def parse(spec: str) -> dict:
     return _check_keys(data)
 
 
+def _joined_parentheses(text: str) -> str:
+    """``text`` with the spaces inside parentheses removed, so that ``tool=turning(0, 0, 2)`` is
+    one word as ``tool=turning(0,0,2)`` is."""
+    return re.sub(r"\(([^()]*)\)", lambda m: "(" + "".join(m.group(1).split()) + ")", text)
+
+
 def _check_keys(data: dict) -> dict:
     kind = data.get("kind")
     if not isinstance(kind, str) or kind not in KINDS:
         raise InvalidPathError(f"unknown path kind {kind!r:.80}; kinds: {sorted(KINDS)} (see tracker.spec)")
     required, optional = KINDS[kind]
+    if kind != "poses":
+        optional = optional | {TOOL_KEY}
     missing = required - set(data)
     unknown = set(data) - required - optional - {"kind"}
     if missing or unknown:
@@ -225,6 +255,12 @@ def build(spec: str | dict, point) -> Path:
     """The path a SPEC describes, placed through ``point`` (P at the start pose)."""
     data = _check_keys(dict(spec)) if isinstance(spec, dict) else parse(spec)
     kind = data["kind"]
+    if kind == "poses" or TOOL_KEY in data:
+        what = "is of kind 'poses'" if kind == "poses" else f"gives the tool law {TOOL_KEY}={data[TOOL_KEY]!r:.80}"
+        raise InvalidPathError(
+            f"the path SPEC {what}: a pose path, for a six-joint chain (tracker.spec.build_pose; on the command "
+            "line --joints with six names); a point's path has no tool law"
+        )
     point = np.asarray(point, dtype=float)
     if kind == "spline":  # a file name and its options: checked by _spline
         return _spline(data)
@@ -256,6 +292,72 @@ def build(spec: str | dict, point) -> Path:
     if turns is not None:  # bounded from P onwards
         helix = Helix(helix.center, helix.radius, helix.rise, axis=helix.axis, start=helix.e1, turns=turns)
     return helix
+
+
+def build_pose(spec: str | dict, point, rotation, s_start: float | None = None):
+    """The pose path (:class:`tracker.pose.PosePath`) a SPEC describes: its position path placed
+    through ``point`` as :func:`build` places it, its tool law (``tool=``, default ``constant``)
+    through ``rotation`` (3×3, the frame's at the start pose) at the start's arc length s_0 (the
+    closest point to ``point``, searched from ``s_start``); a ``poses`` SPEC as its file gives it."""
+    from .pose import PosePath, poses_from_csv
+
+    data = _check_keys(dict(spec)) if isinstance(spec, dict) else parse(spec)
+    if data["kind"] == "poses":  # the file and the options checked as a spline's
+        source = FilePath(str(data["points"]))
+        problem = input_problem(source)
+        if problem:
+            raise InvalidPathError(
+                f"poses file {str(source)!r} {problem} (give a CSV with a header x,y,z,qx,qy,qz,qw and a pose a row)"
+            )
+        if source.stat().st_size > MAX_POINTS_BYTES:
+            raise InvalidPathError(
+                f"poses file {str(source)!r} has {source.stat().st_size} bytes; at most {MAX_POINTS_BYTES}"
+            )
+        degree, smoothing = _spline_options(data)
+        return poses_from_csv(source, degree=degree, smoothing=smoothing)
+    law = data.pop(TOOL_KEY, "constant")
+    path = build(data, point)
+    s0 = path.closest(np.asarray(point, dtype=float), s_guess=s_start).s
+    return PosePath(path, tool_law(law, path, rotation, s0))
+
+
+def tool_law(text, path: Path, rotation, s0: float):
+    """The orientation law a ``tool=`` value names (:data:`TOOL_LAWS`), through ``rotation`` at
+    arc length ``s0`` of ``path`` (module docstring); else :class:`InvalidOrientationLawError`
+    listing the laws."""
+    from .pose import ConstantOrientation, FrenetOrientation, TurningOrientation
+
+    if not isinstance(text, str):
+        raise _law_error(f"path key 'tool' must be text naming a law, got {text!r:.80}", text)
+    word = _joined_parentheses(text.strip())
+    if word == "constant":
+        return ConstantOrientation(rotation)
+    if word == "frenet":
+        try:
+            frame = FrenetOrientation().frame_series(path, s0, 0)[..., 0]
+        except InvalidPathError:
+            raise _law_error(
+                f"tool=frenet needs a curved path (curvature > 0) at the start, s = {s0:.6g} m: a straight one has "
+                "no normal (give tool=constant or tool=turning(ωx,ωy,ωz) there)",
+                text,
+            ) from None
+        return FrenetOrientation(frame.T @ np.asarray(rotation, dtype=float))
+    turning = re.fullmatch(r"turning\(([^()]*)\)", word)
+    if turning:
+        try:
+            rate = _numbers(turning.group(1), "tool=turning(…)")
+        except InvalidPathError as e:
+            raise _law_error(f"{e}: turning(ωx,ωy,ωz) takes 3 numbers [rad/m]", text) from None
+        if rate.shape != (3,):
+            raise _law_error(
+                f"tool=turning(…) takes the world angular rate ωx,ωy,ωz [rad/m], 3 numbers; got {rate.size}", text
+            )
+        return TurningOrientation(rotation, rate, s0=s0)
+    raise _law_error(f"unknown tool law {text!r:.80} (e.g. tool=frenet, tool=turning(0,0,2))", text)
+
+
+def _law_error(message: str, text) -> InvalidOrientationLawError:
+    return InvalidOrientationLawError(f"{message}; laws: {', '.join(TOOL_LAWS)}", text, TOOL_LAWS)
 
 
 def _t_range(value) -> np.ndarray:
@@ -306,13 +408,20 @@ def _spline(data: dict) -> SplinePath:
     if problem:
         raise InvalidPathError(f"spline points file {str(source)!r} {problem} (give a CSV of x,y,z rows)")
     points = _read_points(source)
+    degree, smoothing = _spline_options(data)
+    return SplinePath(points, degree=degree, smoothing=smoothing)
+
+
+def _spline_options(data: dict) -> tuple[int, float]:
+    """A spline's (or poses') degree and smoothing [m²], each one number."""
+    kind = data["kind"]
     degree = _numbers(data.get("degree", 5), "degree")
     if degree.shape != (1,) or degree[0] != int(degree[0]):
-        raise InvalidPathError(f"spline key 'degree' must be one whole number 1..5, got {data.get('degree')!r}")
+        raise InvalidPathError(f"{kind} key 'degree' must be one whole number 1..5, got {data.get('degree')!r}")
     smoothing = _numbers(data.get("smoothing", 0.0), "smoothing")
     if smoothing.shape != (1,):
-        raise InvalidPathError(f"spline key 'smoothing' must be one number >= 0 [m²], got {data.get('smoothing')!r}")
-    return SplinePath(points, degree=int(degree[0]), smoothing=float(smoothing[0]))
+        raise InvalidPathError(f"{kind} key 'smoothing' must be one number >= 0 [m²], got {data.get('smoothing')!r}")
+    return int(degree[0]), float(smoothing[0])
 
 
 #: the largest spline points file [bytes] (a million points of 3 numbers is ~60 MB)
