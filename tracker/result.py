@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -18,6 +18,12 @@ _META = ("joint_names", "order", "step", "error_limit", "stop_reason", "message"
 #: every array a saved run holds (:meth:`TrackResult.save`)
 RUN_KEYS = _ARRAYS + _META
 _SAVED_BY = "a run saved by `tracker track --out` or TrackResult.save"
+
+
+def _extra_fields(cls) -> tuple[str, ...]:
+    """The fields a subclass of :class:`TrackResult` adds (saved and loaded with the others)."""
+    base = {f.name for f in fields(TrackResult)}
+    return tuple(f.name for f in fields(cls) if f.name not in base)
 
 
 @dataclass
@@ -105,13 +111,15 @@ class TrackResult:
             "retries": self.retries,
             "warnings": np.array(self.warnings, dtype=str),
         }
-        atomic_write(path, lambda handle: np.savez(handle, **arrays, **meta), "run file")
+        extras = {k: getattr(self, k) for k in _extra_fields(type(self))}  # a subclass's: a pose run's angles
+        atomic_write(path, lambda handle: np.savez(handle, **arrays, **meta, **extras), "run file")
 
     @classmethod
     def load(cls, path) -> TrackResult:
         """A run saved by :meth:`save`. A file that is missing, not a zip of arrays, truncated, or
-        without the arrays a run holds (:data:`RUN_KEYS`), or whose arrays do not fit together, is a
-        :class:`RunFileError` saying which."""
+        without the arrays a run holds (:data:`RUN_KEYS`, and a subclass's own fields: a
+        :class:`tracker.pose.PoseTrackResult`'s rotations, angle errors and angle limit), or whose
+        arrays do not fit together, is a :class:`RunFileError` saying which."""
         try:
             name = os.fspath(path)
         except TypeError:
@@ -141,6 +149,14 @@ class TrackResult:
                 f"{_SAVED_BY})",
                 name,
             )
+        extras = _extra_fields(cls)
+        lacking = [k for k in extras if k not in data.files]
+        if lacking:
+            raise RunFileError(
+                f"run file {name} lacks {lacking}: it is not a {cls.__name__} (saved by its own save, e.g. a pose "
+                "run of `tracker track` with six joints)",
+                name,
+            )
         step = float(data["step"])
         run = cls(
             joint_names=[str(n) for n in data["joint_names"]],
@@ -152,6 +168,7 @@ class TrackResult:
             message=str(data["message"]),
             warnings=[str(w) for w in data["warnings"]],
             retries=int(data["retries"]),
+            **{k: data[k].item() if data[k].ndim == 0 else data[k] for k in extras},
         )
         poses, n = len(run.q), len(run.joint_names)
         shapes = {
@@ -162,6 +179,10 @@ class TrackResult:
             "lambdas": (run.lambdas.shape, (poses - 1,)),
             "leading": (run.leading.shape, (poses - 1,)),
         }
+        for k in extras:  # a subclass's arrays: one row per pose
+            value = getattr(run, k)
+            if np.ndim(value) >= 1 and len(value) != poses:
+                shapes[k] = (np.shape(value), (poses, *np.shape(value)[1:]))
         wrong = {k: got for k, (got, want) in shapes.items() if got != want}
         if run.q.ndim != 2 or poses < 1 or wrong:
             raise RunFileError(
