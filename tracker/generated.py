@@ -118,6 +118,7 @@ def generated_paths(
     lam=None,
     tolerance: float | None = None,
     samples: int = 400,
+    ratios=None,
 ) -> dict[int, GeneratedPath]:
     """The generated path of each order in ``orders``, as :class:`GeneratedPath` by order.
 
@@ -126,7 +127,10 @@ def generated_paths(
     (default 3 % of :func:`chain_size`), stays within the series' radius of convergence
     (:func:`convergence_radius`) and within 2 chain sizes of arc length, then sampled at
     ``samples`` evenly spaced λ over that range (smooth at any zoom the camera frames).
-    All orders use the leading joint of order 1 (``leading`` when given).
+    All orders use the leading joint of order 1 (``leading`` when given). ``ratios(order,
+    leading)`` gives the speed ratios of an order (default :func:`tracker.speed_ratios` on
+    ``path``; a six-joint chain's pose ratios, :func:`tracker.pose.pose_speed_ratios`, draw where
+    its joint series carries P).
     """
     orders = sorted({check_order(p) for p in orders})
     if not orders:
@@ -134,7 +138,12 @@ def generated_paths(
     if int(samples) < 8:
         raise InvalidParameterError(f"samples must be at least 8, got {samples!r}")
     q0 = chain.check_q(q0, "q0")
-    first = speed_ratios(chain, q0, path, 1, leading=leading)
+    if ratios is None:
+
+        def ratios(order, leading):
+            return speed_ratios(chain, q0, path, order, leading=leading)
+
+    first = ratios(1, leading)
     leading = first.leading
     out = {}
     if lam is not None:
@@ -142,7 +151,7 @@ def generated_paths(
         if lam.size == 0 or not np.all(np.isfinite(lam)):
             raise InvalidParameterError(f"lam must be finite numbers [rad or m], got {lam!r}")
         for p in orders:
-            result = speed_ratios(chain, q0, path, p, leading=leading)
+            result = ratios(p, leading)
             points, s, err = _sample(chain, path, result, lam)
             out[p] = GeneratedPath(p, lam, points, s, err, result, np.inf)
         return out
@@ -151,12 +160,12 @@ def generated_paths(
     tol = TOLERANCE * size if tolerance is None else float(tolerance)
     if not np.isfinite(tol) or tol <= 0:
         raise InvalidParameterError(f"tolerance must be a positive distance [m], got {tolerance!r}")
-    long = speed_ratios(chain, q0, path, max(orders[-1] + 4, 8), leading=leading)
+    long = ratios(max(orders[-1] + 4, 8), leading)
     radius = convergence_radius(long)
     rate = max(abs(first.arc_length_rates[0]), 1e-9)  # ds/dλ at λ = 0
     lam_max = min(0.95 * radius, SPAN * size / rate)
     for p in orders:
-        result = speed_ratios(chain, q0, path, p, leading=leading)
+        result = ratios(p, leading)
         lo = _reach(chain, path, result, -lam_max, tol, samples)
         hi = _reach(chain, path, result, lam_max, tol, samples)
         lam_p = np.linspace(lo, hi, samples)

@@ -27,10 +27,12 @@ def end_frame(model, joint: int) -> str:
     return default_tip(reduced, reduced.getJointId(model.names[joint]))
 
 
-def regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
+def regional_chains(model, size: int, pose: bool = False) -> list[tuple[tuple[str, ...], str]]:
     """(joints, default tracked frame) of every ``size`` movable joints on one root-to-leaf path
     of the kinematic tree (finger joints left out) whose Jacobian at the chain's end frame
-    (:func:`end_frame`) has full rank at two random poses.
+    (:func:`end_frame`) has full rank at two random poses: the 3 rows of the frame's origin, or
+    with ``pose`` all 6 (origin and orientation, the chains :func:`tracker.pose.load_pose_chain`
+    builds: ``size`` 6).
 
     One Jacobian of the full model per end frame: a few ms per branch, not one model load per
     combination of joints.
@@ -75,7 +77,8 @@ def regional_chains(model, size: int) -> list[tuple[tuple[str, ...], str]]:
                     continue
                 fid = model.getFrameId(ends[last])
                 jacobians[last] = [
-                    pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3] for q in poses
+                    pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[: 6 if pose else 3]
+                    for q in poses
                 ]
             if last not in jacobians:
                 continue
