@@ -3,6 +3,8 @@ in Meshcat, reproduce the paper.
 
 SOURCE is a URDF file or an example-robot-data robot name; SPEC a path description
 (:mod:`tracker.spec`), e.g. ``"helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"``.
+With six joints (``--joints`` with six names) the SPEC is a pose path, its tool law in
+``tool=constant|frenet|turning(ωx,ωy,ωz)`` (:mod:`tracker.cli_pose`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from . import cli_pose
 from .exceptions import ChainLoadError, InvalidParameterError, TrackerError
 
 PAPER_PATH_SPEC = "helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"
@@ -33,9 +36,18 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _chain(args):
+    """The tracked chain: a :class:`tracker.pose.PoseChain` in pose mode (:mod:`tracker.cli_pose`)."""
+    if args.pose:
+        return cli_pose.pose_chain(args)
+    from .exceptions import JointSelectionError
     from .loading import load_chain
 
-    return load_chain(args.source, joints=args.joints, frame=args.frame, offset=args.offset)
+    try:
+        return load_chain(args.source, joints=args.joints, frame=args.frame, offset=args.offset)
+    except JointSelectionError as e:
+        if args.joints is None and f"has {cli_pose.POSE_JOINTS} movable joints" in str(e):
+            raise JointSelectionError(f"{e}; or all six for a pose path: {cli_pose.POSE_HINT}", e.valid) from e
+        raise
 
 
 def _q0(args, chain) -> np.ndarray:
@@ -48,6 +60,9 @@ def _q0(args, chain) -> np.ndarray:
 
 
 def _path(args, chain, q0):
+    """The desired path through P at q0: a :class:`tracker.pose.PosePath` in pose mode."""
+    if args.pose:
+        return cli_pose.pose_path(args, chain, q0)
     from . import spec
 
     return spec.build(args.path, chain.position(q0))
@@ -55,8 +70,13 @@ def _path(args, chain, q0):
 
 def _add_chain_args(p, path_required: bool = True) -> None:
     p.add_argument("source", help="URDF file or example-robot-data robot name")
-    p.add_argument("--joints", nargs="+", help="the 3 (or 2) joints that move; default: all when 2 or 3")
-    p.add_argument("--frame", help="frame whose origin is P (default: the chain's tip)")
+    p.add_argument(
+        "--joints",
+        nargs="+",
+        help="the 3 (or 2) joints that move, or 6 for a pose path (the SPEC's tool=); default: all when 2 or 3, "
+        "or 6 with a tool= SPEC",
+    )
+    p.add_argument("--frame", help="frame whose origin is P (with six joints: whose pose) (default: the chain's tip)")
     p.add_argument("--offset", nargs=3, type=float, metavar=("X", "Y", "Z"), help="P as a point of the frame [m]")
     p.add_argument("--q0", nargs="+", type=float, help="start pose, one number per joint, root to tip")
     p.add_argument("--degrees", action="store_true", help="--q0 angles in degrees (prismatic stay in m)")
@@ -117,7 +137,24 @@ def _cmd_inspect(args) -> int:
         )
     elif len(listed) < len(chains):
         print(f"  ... and {len(chains) - len(listed)} more (tracker inspect {args.source} --all lists them)")
+    _print_pose_chains(args, model)
     return 0
+
+
+def _print_pose_chains(args, model) -> None:
+    """The six-joint chains that move a frame's whole pose with full rank (tracker.pose), when
+    the robot has any: what --joints with six names and a SPEC with tool= track."""
+    from .inspection import regional_chains
+
+    chains = regional_chains(model, cli_pose.POSE_JOINTS, pose=True)
+    if not chains:
+        return
+    print("\nsix-joint pose chains (position and orientation: --joints with these six, a SPEC with tool=):")
+    listed = chains if args.all else chains[:_LISTED]
+    for combo, frame in listed:
+        print(f"  {' '.join(combo)}  (frame {frame})")
+    if len(listed) < len(chains):
+        print(f"  ... and {len(chains) - len(listed)} more (tracker inspect {args.source} --all lists them)")
 
 
 def _json_safe(value, where: str, reasons: dict):
@@ -188,14 +225,24 @@ def _cmd_ratios(args) -> int:
 
     chain = _chain(args)
     q0 = _q0(args, chain)
-    result = speed_ratios(chain, q0, _path(args, chain, q0), args.order, leading=args.leading)
+    path = _path(args, chain, q0)
+    if args.pose:
+        result = cli_pose.ratios(args, chain, q0, path)
+    else:
+        result = speed_ratios(chain, q0, path, args.order, leading=args.leading)
     if args.json:
         data = _ratios_json(result) | {"leading_reason": _leading_reason(args, chain, result)}
+        if args.pose:
+            data |= _json_safe(cli_pose.ratio_fields(result), "", data["null_reasons"])
+            data["tool"] = cli_pose.law_name(path)
         print(json.dumps(data, indent=2, allow_nan=False))
         return 0
+    if args.pose:
+        print(f"pose path: {type(path.path).__name__}, tool {cli_pose.law_name(path)}")
     print(f"lead: {result.leading} ({_leading_reason(args, chain, result)})")
     print(result.table())
-    print(f"\nresidual {result.residual:.1e} m, condition number {result.condition:.3g}")
+    angle = f", angle residual {result.angle_residual:.1e} rad" if args.pose else ""
+    print(f"\nresidual {result.residual:.1e} m{angle}, condition number {result.condition:.3g}")
     if result.warning:
         print(f"warning: {result.warning}")
     return 0
@@ -230,6 +277,8 @@ def _track(args, chain, q0, path):
 
     bar = None if getattr(args, "quiet", False) else _ProgressBar("tracking")
     try:
+        if args.pose:
+            return cli_pose.track(args, chain, q0, path, progress=bar.update if bar else None)
         return track(
             chain,
             q0,
@@ -255,6 +304,12 @@ def _add_track_args(p) -> None:
         help="fixed step of the leading joint [rad or m] (default: each step chosen from the error law)",
     )
     p.add_argument("--error-limit", type=float, default=1e-3, help="largest distance from the path [m]")
+    p.add_argument(
+        "--angle-limit",
+        type=float,
+        default=cli_pose.DEFAULT_ANGLE_LIMIT,
+        help=f"six joints: largest angle from the path's orientation [rad] (default {cli_pose.DEFAULT_ANGLE_LIMIT:g})",
+    )
     p.add_argument("--length", type=float, help="arc length to track [m] (default: to the path's end)")
     p.add_argument(
         "--s-start",
@@ -268,7 +323,8 @@ def _add_track_args(p) -> None:
 
 EXIT_STATUS = """exit status:
   0    done: the run (if any) covered the length asked (--length, else the path's end)
-  1    a fixed --step would have broken the error limit (stop reason "error limit"; not saved)
+  1    a fixed --step would have broken the error limit (or the angle limit, six joints) (stop
+       reason "error limit"; not saved)
   2    bad input, or any other error (one line on stderr)
   3    the run stopped short of the length asked (stop reason "joint limit", "unreachable" or
        "max steps"): it kept the error limit and is still saved (--out) or shown (view)
@@ -301,10 +357,12 @@ def _cmd_track(args) -> int:
     q0 = _q0(args, chain)
     path = _path(args, chain, q0)
     run = _track(args, chain, q0, path)
+    if args.pose:
+        print(f"pose path: {type(path.path).__name__}, tool {cli_pose.law_name(path)}")
     print(run.summary())
     for w in run.warnings[:3]:
         print(f"warning: {w}")
-    if not run.kept_limit:  # a fixed step that would have broken the error limit: never a plain success
+    if run.stop_reason == "error limit":  # a fixed step that would have broken a limit: never a plain success
         unsaved = f"; the run was not saved to {args.out}" if args.out else ""
         print(f"tracker: error: {run.message}{unsaved}", file=sys.stderr)
         return 1  # a failed run never replaces the file --out names (a good run, maybe)
@@ -352,16 +410,31 @@ def _cmd_view(args) -> int:
     path = _path(args, chain, q0)
     run = None
     if args.run:
-        run = TrackResult.load(args.run)
+        run = cli_pose.load_run(args.run) if args.pose else TrackResult.load(args.run)
+        _check_run_joints(run, chain, args.run)
         q0 = run.q[0]
+        if args.pose:  # the tool law through the run's start pose
+            path = _path(args, chain, q0)
     elif args.length:
         run = _track(args, chain, q0, path)
     short = _short_of_length(run, path, args) if run is not None and not args.run else 0
-    generated = _generated_paths(chain, q0, path, args.order, args.leading)
+    if args.pose:
+        generated = cli_pose.generated_paths(args, chain, q0, path)
+        pose_path, path, chain = path, path.path, chain.chain
+    else:
+        generated, pose_path = _generated_paths(chain, q0, path, args.order, args.leading), None
     t, n, _ = path.frenet(path.closest(chain.position(q0)).s)
     say = _progress_line("tracker view")
     scene = view.replay(
-        chain, path, q0, generated, run=run, frenet=(chain.position(q0), t, n), robot=not args.no_robot, progress=say
+        chain,
+        path,
+        q0,
+        generated,
+        run=run,
+        frenet=(chain.position(q0), t, n),
+        robot=not args.no_robot,
+        progress=say,
+        pose_path=pose_path,
     )
     if args.html:
         say(f"writing {args.html}")
@@ -379,6 +452,18 @@ def _cmd_view(args) -> int:
             time.sleep(1.0)
     except KeyboardInterrupt:
         return short
+
+
+def _check_run_joints(run, chain, file) -> None:
+    """A --run of this chain's joints (a point run shown on six joints, or another robot's, is refused)."""
+    from .exceptions import RunFileError
+
+    if list(run.joint_names) != list(chain.joint_names):
+        raise RunFileError(
+            f"--run {file} moves the joints {run.joint_names}, the chain has {chain.joint_names}: give the run's "
+            "--joints (and SOURCE)",
+            str(file),
+        )
 
 
 REPRODUCE_FILES = ("fig2_generated_paths.png", "fig3_tracking_error.png", "fig3_tracking_error.npz")
@@ -515,6 +600,8 @@ def _check_args(args) -> None:
             raise InvalidParameterError(f"--{option.replace('_', '-')} must be finite numbers, got {values}")
     _number(getattr(args, "step", None), "--step", "rad or m")
     _number(getattr(args, "error_limit", None), "--error-limit", "m")
+    _number(getattr(args, "angle_limit", None), "--angle-limit", "rad")
+    args.pose = cli_pose.is_pose(args)
     _number(getattr(args, "length", None), "--length", "m")
     _number(getattr(args, "s_start", None), "--s-start", "m", low=None)
     if args.command == "reproduce":
