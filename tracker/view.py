@@ -1,5 +1,6 @@
 """Meshcat replay: the robot's meshes, the desired path, generated paths, the Frenet trihedron
-at P and the tracked motion, in a viewer served on loopback or as a self-contained page.
+at P and the tracked motion, in a viewer served on loopback or as a self-contained page; for a
+pose path, the tool's frame as small triads along the desired path and the run.
 
 meshcat is imported here only (the ``view`` face); the robot is drawn by :class:`RobotVisuals`.
 Paths are drawn as lines plus unlit points, over the robot (no depth test), so they keep exact
@@ -50,6 +51,11 @@ DESIRED_MARGIN = 0.03  # the desired path runs on this share of the generated pa
 TRACKED_COLOR = 0x8B4513  # the tracked run's poses (brown: no order's colour, nor the trihedron's)
 TRACKED_MARKS = 40  # at most this many of its poses are marked
 TRACKED_SIZE = 2.6  # [path dots] a marked pose's size: it stands out of the desired path's line
+# the tool's frame (a pose path): axes x, y, z in red, green, blue; light along the desired path
+TOOL_COLORS = (0xFF0000, 0x00B400, 0x0000FF)
+DESIRED_TOOL_COLORS = (0xFF9090, 0x80D880, 0x9090FF)
+TRIAD_MARKS = 12  # at most this many triads along the desired path, and as many along the run
+TRIAD = 0.05  # [view heights] the length of a triad's axes (about 37 px on a 750 px page)
 
 
 def _meshcat():
@@ -134,6 +140,7 @@ class Scene:
     views: dict = field(default_factory=dict)  # camera presets: name -> (scene shift, eye)
     playable: bool = False  # an animation to play and pause
     drawn: dict = field(default_factory=dict)  # name -> the points (N, 3) of what was drawn [m, world]
+    triads: dict = field(default_factory=dict)  # name -> (points (N, 3), rotations (N, 3, 3)) drawn as triads
 
     @property
     def url(self) -> str:
@@ -181,6 +188,20 @@ class Scene:
                 continue
             seg = np.linspace(0.0, length, 24)[:, None] * np.asarray(vec)[None, :] + np.asarray(point)
             self.add_path(f"frenet_{name}", seg, color, size=size)
+
+    def add_triads(self, name: str, points, rotations, length: float, colors=TOOL_COLORS) -> None:
+        """Frames as triads: at each of ``points`` (N, 3) the axes x, y, z of ``rotations``
+        (N, 3, 3), segments of ``length`` [m] in ``colors`` (:func:`triad_segments`); kept in
+        :attr:`drawn` as ``{name}_x`` … (the segments' ends) and :attr:`triads` (the frames)."""
+        _, g, _, _ = _meshcat()
+        self.triads[name] = (np.asarray(points, dtype=float), np.asarray(rotations, dtype=float))
+        for axis, segments, color in zip("xyz", triad_segments(points, rotations, length), colors, strict=True):
+            node = self.viewer["paths"][f"{name}_{axis}"]
+            pts = np.asarray(segments, dtype=np.float32).T
+            node.set_object(
+                g.LineSegments(g.PointsGeometry(pts), g.LineBasicMaterial(color=color, linewidth=3, **ON_TOP))
+            )
+            self.drawn[f"{name}_{axis}"] = segments
 
     def add_marker(self, name: str, point, radius: float, color: int = MARKER_COLOR) -> None:
         """A sphere of ``radius`` [m] at ``point`` (P at the start pose)."""
@@ -332,6 +353,25 @@ def _points_material(size: float):
             return {**super().lower(object_data), **ON_TOP}
 
     return _OnTopPoints(size=size)
+
+
+def triad_segments(points, rotations, length: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The segments of triads: for axis k (x, y, z), (2N, 3) ends p_i, p_i + ``length`` R_i e_k,
+    R_i e_k being column k of ``rotations[i]`` (the frame's axis k in the world)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    rotations = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+    out = []
+    for k in range(3):
+        ends = np.empty((2 * len(points), 3))
+        ends[0::2] = points
+        ends[1::2] = points + length * rotations[:, :, k]
+        out.append(ends)
+    return out[0], out[1], out[2]
+
+
+def marked(count: int, most: int) -> np.ndarray:
+    """Indices of at most ``most`` of ``count`` items, evenly spread, the first and the last among them."""
+    return np.unique(np.linspace(0, count - 1, min(count, most)).astype(int))
 
 
 def _rgb(color: int) -> np.ndarray:
@@ -575,6 +615,20 @@ def _material(obj, g):
     return material
 
 
+def _add_tool_frames(scene: Scene, pose_path, run, span: tuple[float, float], length: float) -> None:
+    """The triads of the desired pose over arc lengths ``span`` [m] (within the pose path's), and
+    of the run's poses when it has their rotations (a pose run)."""
+    lo, hi = max(span[0], pose_path.s_range[0]), min(span[1], pose_path.s_range[1])
+    s = np.linspace(lo, hi, TRIAD_MARKS)
+    rotations = np.array([pose_path.rotation(float(v)) for v in s])
+    scene.add_triads("tool_desired", pose_path.path.positions(s), rotations, length, DESIRED_TOOL_COLORS)
+    scene.legend += [(f"desired tool {a}", c) for a, c in zip("xyz", DESIRED_TOOL_COLORS, strict=True)]
+    if run is not None and getattr(run, "rotations", None) is not None and len(run.rotations) == len(run.points):
+        idx = marked(len(run.points), TRIAD_MARKS)
+        scene.add_triads("tool_tracked", run.points[idx], run.rotations[idx], length, TOOL_COLORS)
+        scene.legend += [(f"tracked tool {a}", c) for a, c in zip("xyz", TOOL_COLORS, strict=True)]
+
+
 def replay(
     chain: Chain,
     path,
@@ -585,6 +639,7 @@ def replay(
     play: bool = False,
     robot: bool = True,
     progress=None,
+    pose_path=None,
 ) -> Scene:
     """A scene with the desired path, the generated paths ``generated[order]`` (a
     :class:`~tracker.generated.GeneratedPath`, or points (N, 3)), the trihedron
@@ -599,6 +654,11 @@ def replay(
     buttons switch the two and play or pause the run; it opens on the start pose, paused
     (``play=True``: playing). ``robot=False``: no meshes at all. ``progress`` (a callable
     taking one line of text) hears what is being done.
+
+    With ``pose_path`` (a :class:`tracker.pose.PosePath` whose position path is ``path``), the
+    tool's frame is drawn as triads (:meth:`Scene.add_triads`, :data:`TOOL_COLORS`): R_d(s) at
+    :data:`TRIAD_MARKS` evenly spaced s of the drawn desired path (light), and the run's own
+    rotations at as many of its poses; their size is :data:`TRIAD` of the framed view's height.
     """
     say = progress or (lambda _line: None)
     scene = open_scene(chain, q0, robot=robot, progress=say)
@@ -654,14 +714,14 @@ def replay(
         scene.add_path(f"order_{order}", pts, color, size=dot)
         scene.legend.append((f"generated path, order {order}", color))
     if run is not None:
-        poses = run.points[
-            np.unique(np.linspace(0, len(run.points) - 1, min(len(run.points), TRACKED_MARKS)).astype(int))
-        ]
+        poses = run.points[marked(len(run.points), TRACKED_MARKS)]
         scene.add_points("tracked", poses, TRACKED_COLOR, size=TRACKED_SIZE * dot)
         scene.legend.append(("tracked run (dots at its poses)", TRACKED_COLOR))
     if frenet is not None:
         scene.add_trihedron(*frenet, length=arrow, size=0.8 * dot)
         scene.legend += [("tangent T", FRAME_COLORS[0]), ("normal N", FRAME_COLORS[1]), ("binormal B", FRAME_COLORS[2])]
+    if pose_path is not None:
+        _add_tool_frames(scene, pose_path, run, (max(lo, first), min(hi, last)), TRIAD * view_height)
     scene.add_marker("P", point, radius=1.6 * dot)
     scene.legend.append(("P at the start pose", MARKER_COLOR))
     if run is not None and robot:
