@@ -110,7 +110,34 @@ def test_workspace_snippet(monkeypatch, tmp_path):
     assert total == 13**3 and 0 < good < total
 
 
+def test_pose_command_prints_what_the_readme_shows_and_saves_the_run(monkeypatch, tmp_path, capsys):
+    """The README's six-joint command, run as written from an empty folder: exit 0, the lines the
+    README shows after it (numbers to 2 significant digits), and the saved run within both limits."""
+    from tracker.pose import PoseTrackResult
+
+    monkeypatch.chdir(tmp_path)
+    found = re.search(r"^    (tracker track ur5 .*tool=frenet.*)$", README, flags=re.M)
+    argv = shlex.split(found.group(1))[1:]
+    assert cli.main(argv) == 0
+    printed = capsys.readouterr().out.strip()
+    shown = next(b for b in _blocks(README[found.end() :], "") if b.strip()).strip()
+
+    def rounded(text):
+        return re.sub(r"\d+\.\d+e[-+]\d+", lambda m: f"{float(m.group()):.2g}", text)
+
+    assert rounded(printed) == rounded(shown) and "end of path" in shown
+    run = PoseTrackResult.load(tmp_path / argv[argv.index("--out") + 1])
+    assert run.max_error <= 1e-6 and run.max_angle_error <= 1e-5 and run.arc_length == pytest.approx(0.3, abs=1e-6)
+
+
+def test_readme_says_how_many_triads_the_viewer_draws():
+    from tracker import view
+
+    assert f"at most {view.TRIAD_MARKS} each" in README
+
+
 SPECS = [shlex.split(m)[0] for m in re.findall(r"`(\"[a-z]+ [^`]*\"|'\{[^`]*\}')`", README)]
+POSE_Q0 = np.array([0.3, -1.0, 1.2, -0.5, 1.0, 0.4])  # the README's UR5 start
 
 
 def test_readme_lists_its_specs():
@@ -120,7 +147,19 @@ def test_readme_lists_its_specs():
 @pytest.mark.parametrize("text", SPECS)
 def test_every_spec_in_the_readme_is_placed_through_p_and_solves(text):
     """Each SPEC builds a path through P at the paper's pose (distance < 1e-9 m) and order-3
-    speed ratios solve there with a tiny residual."""
+    speed ratios solve there with a tiny residual; a pose SPEC (tool=) the same on the README's
+    UR5 start, its orientation through the frame's there, both residuals tiny."""
+    if "tool=" in text:
+        from tracker.pose import load_pose_chain, pose_speed_ratios, so3
+
+        arm = load_pose_chain("ur5")
+        point, rotation = arm.placement(POSE_Q0)
+        pose_path = spec.build_pose(text, point, rotation)
+        near = pose_path.closest(point)
+        assert near.distance < 1e-9 and so3.angle_between(pose_path.rotation(near.s), rotation) < 1e-12
+        result = pose_speed_ratios(arm, POSE_Q0, pose_path, 3)
+        assert result.residual < 1e-9 and result.angle_residual < 1e-9
+        return
     chain = tk.load_chain("spatial_3r")
     point = chain.position(PAPER_Q0)
     path = spec.build(text, point)
