@@ -270,3 +270,22 @@ def test_a_point_run_is_not_read_as_a_pose_run(capsys, tmp_path):
         "--html", tmp_path / "page.html",
     )  # fmt: skip
     assert code == 2 and "lacks" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    "robot, path, words",
+    [
+        (
+            "spatial_3r",
+            "line direction=1,0,0 tool=frenet",
+            "is a pose path (a tool law, tool=...), tracked by 6 joints",
+        ),
+        ("ur5", "poses points=seam.csv tool=frenet", "from the file's quaternions"),
+        ("ur5", "poses points=missing.csv", "poses file 'missing.csv' does not exist"),
+    ],
+)
+def test_pose_specs_that_cannot_be_tracked_say_why(capsys, robot, path, words):
+    """A tool law on a 3-joint robot, a tool law on measured poses, a missing poses file: exit 2,
+    one line saying why (not the point loader's words about 3 joints)."""
+    code, _, err = run_cli(capsys, "ratios", robot, "--path", path)
+    assert code == 2 and words in err and len(err.strip().splitlines()) == 1

@@ -20,16 +20,34 @@ POSE_HINT = "give the SPEC a tool law, tool=constant, tool=frenet or tool=turnin
 
 
 def spec_is_pose(text) -> bool:
-    """True when the SPEC text gives a tool law or is of kind ``poses`` (a SPEC that cannot be
-    read is not: building it reports why)."""
+    """True when the SPEC text gives a tool law or is of kind ``poses``; a SPEC that does not
+    parse is judged by its words (its first word ``poses`` or a word ``tool=…``; a JSON object's
+    keys), so that building it as a pose path reports what is wrong with it."""
     from . import spec
     from .exceptions import InvalidPathError
 
     try:
         data = spec.parse(text)
     except InvalidPathError:
-        return False
-    return data["kind"] == "poses" or spec.TOOL_KEY in data
+        data = _words(text)
+    return data.get("kind") == "poses" or spec.TOOL_KEY in data
+
+
+def _words(text) -> dict:
+    """The kind and keys a SPEC names, read loosely (no checks)."""
+    import json
+
+    if not isinstance(text, str):
+        return {}
+    text = text.strip()
+    if text.startswith("{"):
+        try:
+            data = json.loads(text)
+        except (ValueError, RecursionError):
+            return {}
+        return data if isinstance(data, dict) else {}
+    words = text.split()
+    return {"kind": words[0] if words else None} | {w.split("=", 1)[0]: w for w in words[1:] if "=" in w}
 
 
 def is_pose(args) -> bool:
@@ -48,9 +66,18 @@ def is_pose(args) -> bool:
 
 
 def pose_chain(args):
+    """The six-joint chain; without --joints, a robot of other than six joints is refused in words
+    that say why six are needed (the SPEC's tool law)."""
     from .pose import load_pose_chain
 
-    return load_pose_chain(args.source, joints=args.joints, frame=args.frame, offset=args.offset)
+    try:
+        return load_pose_chain(args.source, joints=args.joints, frame=args.frame, offset=args.offset)
+    except JointSelectionError as e:
+        if args.joints is None:
+            raise JointSelectionError(
+                f"the path SPEC is a pose path (a tool law, tool=...), tracked by {POSE_JOINTS} joints: {e}", e.valid
+            ) from e
+        raise
 
 
 def pose_path(args, pchain, q0):

@@ -237,6 +237,12 @@ def _check_keys(data: dict) -> dict:
     required, optional = KINDS[kind]
     if kind != "poses":
         optional = optional | {TOOL_KEY}
+    elif TOOL_KEY in data:
+        raise InvalidOrientationLawError(
+            "path kind 'poses' takes its orientation from the file's quaternions (qx, qy, qz, qw): leave tool= out",
+            data[TOOL_KEY],
+            TOOL_LAWS,
+        )
     missing = required - set(data)
     unknown = set(data) - required - optional - {"kind"}
     if missing or unknown:
