@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass
 from math import comb
 
 import numpy as np
@@ -35,30 +34,8 @@ from .kinematics import position_series
 from .onpath import check_run_context, regular_segments
 from .paths import Path
 from .speed import SpeedLaw, as_speed_law
-
-
-@dataclass(frozen=True)
-class TimedTrajectory:
-    """Joint motion sampled at ``times`` [s]: ``derivatives[i]`` is d^i q/dt^i, shape
-    (order+1, len(times), n); ``s`` the arc length at each time [m]; ``trimmed`` None, or why the
-    motion covers only part of the run (it folds back at its end: :mod:`tracker.onpath`)."""
-
-    times: np.ndarray
-    s: np.ndarray
-    derivatives: np.ndarray
-    trimmed: str | None = None
-
-    @property
-    def q(self) -> np.ndarray:
-        return self.derivatives[0]
-
-    @property
-    def qd(self) -> np.ndarray:
-        return self.derivatives[1]
-
-    @property
-    def qdd(self) -> np.ndarray:
-        return self.derivatives[2]
+from .trajectory import DEFAULT_SAMPLES, TimedTrajectory, series_check
+from .trajectory import smooth as smooth_path
 
 
 def constant_speed(speed: float, s0: float = 0.0) -> Callable:
@@ -113,9 +90,6 @@ def timed_trajectory(
     past that stretch are refused. Smoothing runs on every call: to sample one run many times,
     smooth it once and call :meth:`tracker.trajectory.SmoothTrajectory.timed`.
     """
-    from .trajectory import DEFAULT_SAMPLES, series_check  # trajectory builds on this module's TimedTrajectory
-    from .trajectory import smooth as smooth_path
-
     order = check_order(order)
     if not callable(s_of_t):
         raise InvalidParameterError(f"s_of_t must be a function of time t [s] giving s [m], got {s_of_t!r:.80}")

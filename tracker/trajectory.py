@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 from math import comb
 
 import numpy as np
@@ -64,9 +65,33 @@ from .onpath import (
 )
 from .paths import Path
 from .speed import as_speed_law
-from .timing import TimedTrajectory
 
-__all__ = ["SmoothTrajectory", "smooth"]
+
+@dataclass(frozen=True)
+class TimedTrajectory:
+    """Joint motion sampled at ``times`` [s]: ``derivatives[i]`` is d^i q/dt^i, shape
+    (order+1, len(times), n); ``s`` the arc length at each time [m]; ``trimmed`` None, or why the
+    motion covers only part of the run (it folds back at its end: :mod:`tracker.onpath`)."""
+
+    times: np.ndarray
+    s: np.ndarray
+    derivatives: np.ndarray
+    trimmed: str | None = None
+
+    @property
+    def q(self) -> np.ndarray:
+        return self.derivatives[0]
+
+    @property
+    def qd(self) -> np.ndarray:
+        return self.derivatives[1]
+
+    @property
+    def qdd(self) -> np.ndarray:
+        return self.derivatives[2]
+
+
+__all__ = ["SmoothTrajectory", "TimedTrajectory", "smooth"]
 
 MAX_REFINEMENTS = 6  # doublings of the knots inside a segment whose smoothed curve leaves the error limit
 DEFAULT_SAMPLES = 16  # samples per piece the bound starts from (it bisects where it needs more)
