@@ -154,3 +154,19 @@ def test_an_unknown_mode_is_said_and_read_as_the_default(monkeypatch, caplog):
     assert "TRACKER_COMPILE='sometimes'" in caplog.text and "eager" in caplog.text
     monkeypatch.setenv("TRACKER_COMPILE", " Eager ")
     assert warm.mode() == "eager"
+
+
+def test_a_part_of_the_warm_up_that_fails_is_said_and_the_other_still_runs(monkeypatch, capsys):
+    from tracker import warm_up
+
+    ran = []
+
+    def broken():
+        raise RuntimeError("no ur5 here")
+
+    monkeypatch.setattr(warm_up, "_point", broken)
+    monkeypatch.setattr(warm_up, "_pose", lambda: ran.append("pose"))
+    assert warm_up.warm_up() == 1 and ran == ["pose"]
+    assert "RuntimeError: no ur5 here" in capsys.readouterr().err
+    monkeypatch.setattr(warm_up, "_point", lambda: ran.append("point"))
+    assert warm_up.warm_up() == 0 and ran == ["pose", "point", "pose"]

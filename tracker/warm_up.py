@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+import traceback
 
 import numpy as np
 
@@ -21,14 +22,15 @@ from .speed import RampedSpeed
 from .track import track
 
 
-def warm_up() -> None:
-    """Call speed_ratios, track, a Controller and track_pose once each, compiling where needed."""
-    os.environ["TRACKER_COMPILE"] = "eager"
+def _point() -> None:
     chain, q0 = paper_chain(), paper_q0()
     path = paper_helix(chain)
     speed_ratios(chain, q0, path, 3)
     track(chain, q0, path, 3, error_limit=1e-3, length=0.01)
     Controller(chain, path, 3, 1e-3, RampedSpeed(0.05))
+
+
+def _pose() -> None:
     arm = load_pose_chain("ur5")
     q = np.array([0.3, -1.0, 1.2, -0.5, 1.0, 0.4])
     point, rotation = arm.placement(q)
@@ -36,17 +38,32 @@ def warm_up() -> None:
     track_pose(arm, q, line, 2, error_limit=1e-4, angle_limit=1e-3, length=0.01)
 
 
+def warm_up() -> int:
+    """Call speed_ratios, track and a Controller on the paper's 3R, and track_pose on ur5, once
+    each, compiling where needed; a part that fails is said on stderr (the log beside the lock)
+    and the other still runs. Returns the number of parts that failed."""
+    os.environ["TRACKER_COMPILE"] = "eager"
+    failed = 0
+    for part in (_point, _pose):
+        try:
+            part()
+        except Exception:  # said, then the next part: one failure should not leave the rest uncompiled
+            traceback.print_exc()
+            failed += 1
+    return failed
+
+
 def main(argv: list[str]) -> int:
     """:func:`warm_up` at low priority, then remove the lock file ``argv[0]`` (if given)."""
     with contextlib.suppress(AttributeError, OSError):  # no os.nice on Windows
         os.nice(10)
     try:
-        warm_up()
+        failed = warm_up()
     finally:
         if argv:
             with contextlib.suppress(OSError):
                 os.remove(argv[0])
-    return 0
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
