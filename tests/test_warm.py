@@ -159,6 +159,7 @@ def test_an_unknown_mode_is_said_and_read_as_the_default(monkeypatch, caplog):
 def test_a_part_of_the_warm_up_that_fails_is_said_and_the_other_still_runs(monkeypatch, capsys):
     from tracker import warm_up
 
+    monkeypatch.setenv("TRACKER_COMPILE", "eager")  # warm_up sets it: restored after the test
     ran = []
 
     def broken():
