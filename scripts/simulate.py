@@ -4,6 +4,7 @@
     python scripts/simulate.py                      # every scenario, both peers, the gain sweeps
     python scripts/simulate.py --quick              # the 3R's regular circle at the default gains, 1 s
     python scripts/simulate.py --plot docs/controller_pareto.png   # also the Pareto fronts
+    python scripts/simulate.py --pose-only          # the UR5 six-joint pose scenarios alone
 
 MuJoCo integrates the robot (1 kHz, RK4). Every cycle each policy gets the measured joints
 (σ = 1e-4 rad of Gaussian noise in the noisy runs, the same seed for every policy) and returns
@@ -16,6 +17,14 @@ clipped at the actuators' limits in the saturated scenarios. The peers (their wi
   tracker  Controller at its defaults, fed q_m and q̇ (tracker.controller's module docstring).
   pink     pink FrameTask at R(s(t + dt)), v = solve_ik(...), q_d = q_m + v dt, q̇_d = v,
            q̈_d = (v − v_prev)/dt; task gain 1 (the target's peer), 0.5 and 0.2 in the sweep.
+
+The six-joint pose scenarios (UR5, all six joints driven; the tool along a helix's normal, its −y
+axis along the tangent) put tracker's PoseController beside pink's FrameTask with an orientation
+cost (position_cost = orientation_cost = 1, the same wiring as above) in one table: the largest
+distance [m] of MuJoCo's tool body from the helix and the largest angle [rad] of the simulated
+tool (Pinocchio's FK of MuJoCo's joints) from the desired orientation at its closest point,
+with and without noise, the largest torque, each policy's time per call (median, p90) and the
+commands breaching the URDF's position or velocity limits or the step v_max dt.
 
 Figures of a scenario: the largest distance of the simulated point from the path without noise
 and with noise, and the largest joint torque of either run. The target: tracker at its defaults
@@ -35,6 +44,8 @@ import numpy as np
 
 import tracker as tk
 from tracker.controller import Controller, RampedSpeed
+from tracker.pose import FrenetOrientation, PoseController, PosePath, load_pose_chain
+from tracker.pose.simulation import CommandRecorder, PinkPosePolicy, pose_errors
 from tracker.simulation import PinkPolicy, Simulation, inertia_scaled_gains
 
 UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
@@ -109,6 +120,111 @@ def scenarios(quick: bool = False) -> list[Scenario]:
         where = "the URDF's effort limits" if limits == "urdf" else f"{TORQUE_3R:g} N m"
         saturated.append(replace(s, name=s.name + ", sat.", torque_limits=limits, note=f"as above, torques at {where}"))
     return base + saturated
+
+
+UR5_POSE_START = np.array([0.3, -1.0, 1.2, -0.5, 1.0, 0.4])
+POSE_LIMITS = (1e-4, 1e-3)  # [m], [rad]: the PoseController's error_limit and angle_limit
+
+
+@dataclass(frozen=True)
+class PoseScenario:
+    name: str
+    pchain: object
+    pose_path: PosePath
+    q_start: np.ndarray
+    law: object
+    duration: float
+    gains: tuple
+    note: str
+    mass_scale: float = 1.0
+    torque_limits: object = None
+
+
+def pose_scenarios(quick: bool = False) -> list[PoseScenario]:
+    """UR5, all six joints: the tool along the normal of a helix (κ = 4, τ = 2 1/m) through its
+    start pose, its −y axis along the tangent, 0.1 m/s after a 1 s ramp."""
+    arm = load_pose_chain("ur5")
+    q0 = UR5_POSE_START
+    point, rotation = arm.placement(q0)
+    helix = tk.Helix.from_frenet(point, -rotation[:, 1], rotation[:, 2], curvature=4.0, torsion=2.0)
+    frame = FrenetOrientation().frame_series(helix, 0.0, 0)[..., 0]
+    seam = PosePath(helix, FrenetOrientation(frame.T @ rotation))
+    gains = inertia_scaled_gains(arm.chain, q0, 20.0, 1.0)
+    base = PoseScenario(
+        "ur5 pose helix", arm, seam, q0, RampedSpeed(0.1, RAMP), 1.0 if quick else 2.5, gains,
+        "helix kappa = 4, tau = 2 1/m, tool z along the normal; 0.1 m/s; gains w = 20 rad/s, zeta = 1 per joint",
+    )  # fmt: skip
+    if quick:
+        return [base]
+    return [
+        base,
+        replace(base, name="ur5 pose +20% mass", mass_scale=1.2, note="as above, every simulated link 20 % heavier"),
+        replace(
+            base, name="ur5 pose, sat.", torque_limits="urdf", note="as above, torques at the URDF's effort limits"
+        ),
+    ]
+
+
+def pose_figures(scenario: PoseScenario, make_policy, velocity: bool) -> dict:
+    """Position and angle errors with and without noise, max torque, cost per call, breaches."""
+    sim = Simulation(
+        scenario.pchain.chain, 1e-3, *scenario.gains, mass_scale=scenario.mass_scale,
+        torque_limits=scenario.torque_limits,
+    )  # fmt: skip
+    out, costs, breaches, messages = {}, [], 0, []
+    for label, noise in (("", 0.0), ("noisy ", NOISE)):
+        recorder = CommandRecorder(make_policy())
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = sim.run(
+                recorder, scenario.pose_path.path, scenario.q_start, scenario.duration, noise=noise, seed=SEED,
+                velocity=velocity,
+            )  # fmt: skip
+        errors = pose_errors(scenario.pchain, scenario.pose_path, result, recorder)
+        out[label + "error"], out[label + "angle"] = errors.max_error, errors.max_angle_error
+        out[label + "torque"] = result.max_torque
+        costs.append(result.call_us)
+        breaches += errors.total_breaches
+        out["wiring"], out["fk gap"] = result.wiring, max(out.get("fk gap", 0.0), errors.fk_gap)
+        if result.message:
+            messages.append(f"{label or 'noise-free '}{result.message}")
+    us = np.concatenate(costs)[10:]  # the first cycles load the kernels' caches
+    out["median"], out["p90"] = np.percentile(us, [50, 90])
+    out["breaches"], out["message"] = breaches, "; ".join(messages)
+    return out
+
+
+def pose_table(quick: bool = False) -> list[str]:
+    """One table: each pose scenario, tracker's PoseController and pink's FrameTask (module docstring)."""
+    head = (
+        f"{'scenario':<20} {'peer':<8} {'error [m]':>9} {'angle [rad]':>11} {'noisy [m]':>9} {'noisy [rad]':>11} "
+        f"{'max tau':>8} {'µs median':>9} {'µs p90':>7} {'breaches':>8}"
+    )
+    lines = [head, "-" * len(head)]
+    wirings = {}
+    for scenario in pose_scenarios(quick):
+        error_limit, angle_limit = POSE_LIMITS
+        peers = (
+            ("tracker", lambda s=scenario: PoseController(s.pchain, s.pose_path, 3, error_limit, angle_limit, s.law),
+             True),
+            ("pink", lambda s=scenario: PinkPosePolicy(s.pchain, s.pose_path, s.law), False),
+        )  # fmt: skip
+        for name, make, velocity in peers:
+            r = pose_figures(scenario, make, velocity)
+            wirings[name] = r["wiring"]
+            torque = max(r["torque"], r["noisy torque"])
+            extra = f"  ({r['message']})" if r["message"] else ""
+            lines.append(
+                f"{scenario.name:<20} {name:<8} {r['error']:>9.2e} {r['angle']:>11.2e} {r['noisy error']:>9.2e} "
+                f"{r['noisy angle']:>11.2e} {torque:>8.3g} {r['median']:>9.0f} {r['p90']:>7.0f} {r['breaches']:>8d}"
+                f"{extra}"
+            )
+    lines.append("")
+    lines.append("pose scenarios:")
+    lines.extend(f"  {s.name}: {s.note}" for s in pose_scenarios(quick))
+    lines.append(f"  tracker: error_limit {POSE_LIMITS[0]:g} m, angle_limit {POSE_LIMITS[1]:g} rad, order 3")
+    lines.extend(f"  {name}: {wiring}" for name, wiring in wirings.items())
+    return lines
 
 
 def scaled(gains: tuple, scale: float) -> tuple:
@@ -198,7 +314,13 @@ def main(argv=None) -> None:
     parser.add_argument("--quick", action="store_true", help="the 3R's regular circle at the default gains, 1 s")
     parser.add_argument("--plot", help="write the Pareto fronts of every scenario to this PNG")
     parser.add_argument("--no-sweep", action="store_true", help="every scenario at the default gains only")
+    parser.add_argument("--pose-only", action="store_true", help="the UR5 six-joint pose scenarios alone")
     args = parser.parse_args(argv)
+
+    if args.pose_only:
+        print("UR5, all six joints, a pose path (1 kHz, the loop above; noise sigma = 1e-4 rad):")
+        print("\n".join(pose_table(args.quick)))
+        return
 
     print(f"cost per cycle on the bundled 3R (order {args.order}, circle at 0.25 m/s, 1 kHz):")
     print("\n".join(command_cost(args.order, 300 if args.quick else 2000)))
@@ -253,6 +375,9 @@ def main(argv=None) -> None:
         print("the sweep (PD gains × scale; error, noisy error [m], max torque [N m]):")
         for (name, peer, scale), r in sweep.items():
             print(f"  {name:<26} {peer:<9} ×{scale:<5g} {r['error']:.2e} {r['noisy']:.2e} {r['torque']:8.3g}")
+    print()
+    print("UR5, all six joints, a pose path (1 kHz, the same loop; noise sigma = 1e-4 rad):")
+    print("\n".join(pose_table(args.quick)))
     print()
     print("scenarios:")
     print("\n".join(notes))
