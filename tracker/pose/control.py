@@ -222,35 +222,38 @@ class PoseController(Controller):
         docstring, part 3), and κ; κ = 0 where the pose is at the target already."""
         p, d = self.order, s - near.s
         powers = d ** np.arange(p + 1)
-        fact = self._fact[: p + 1]
         taylor, desired = path_coefficients(self.path, near.s, p)  # normalized, in s
-        derivs = taylor * (fact * powers)[:, None]
-        derivs[0] = point
-        derivs[1] -= point - near.point
+        taylor = taylor * powers[:, None]  # normalized, in τ
+        taylor[0] = point
+        taylor[1] -= point - near.point
         desired = desired * powers[:, None, None]
-        theta = so3_log(desired[0].T @ rotation)
+        start = desired[0].T @ rotation  # Exp(θ_0)
+        theta = so3_log(start)
         size = float(np.linalg.norm(theta))
         rot = desired
         if size > 0.0:  # Exp((1 − τ) θ_0) = Exp(θ_0) Exp(−τ θ_0), the second about a fixed axis
             k = so3.skew(theta / size)
-            ks = np.arange(p + 1)
-            angle = (-size) ** ks / fact  # the coefficients of (−|θ_0| τ)^k / k!
-            sin = np.where(ks % 2 == 1, angle * (-1.0) ** ((ks - 1) // 2), 0.0)
-            one_minus_cos = np.where((ks % 2 == 0) & (ks > 0), -angle * (-1.0) ** (ks // 2), 0.0)
-            turn = k[None] * sin[:, None, None] + (k @ k)[None] * one_minus_cos[:, None, None]
+            sin, one_minus_cos = np.zeros(p + 1), np.zeros(p + 1)
+            term = 1.0
+            for m in range(1, p + 1):  # (−|θ_0| τ)^m / m!: odd terms of sin, even ones of 1 − cos
+                term *= -size / m
+                if m % 2:
+                    sin[m] = term if m % 4 == 1 else -term
+                else:
+                    one_minus_cos[m] = term if m % 4 == 2 else -term
+            turn = np.multiply.outer(sin, k) + np.multiply.outer(one_minus_cos, k @ k)
             turn[0] += np.eye(3)
-            start = desired[0].T @ rotation  # Exp(θ_0)
-            right = np.einsum("ij,kjl->kil", start, turn)  # Exp(θ_0) Exp(−τθ_0), (p+1, 3, 3)
+            right = start @ turn  # Exp(θ_0) Exp(−τθ_0), (p+1, 3, 3)
             rot = np.zeros_like(desired)
-            for m in range(p + 1):
-                rot[m:] += np.einsum("ij,kjl->kil", desired[m], right[: p + 1 - m])
+            for m in range(p + 1):  # the Cauchy product R_d(s_n + τΔ) · right
+                rot[m:] += desired[m] @ right[: p + 1 - m]
         omega = so3.vee(rot[1] @ rot[0].T)
-        kappa = math.sqrt(float(derivs[1] @ derivs[1]) + (self.chain.length_scale**2) * float(omega @ omega))
+        kappa = math.sqrt(float(taylor[1] @ taylor[1]) + (self.chain.length_scale**2) * float(omega @ omega))
         if kappa <= 1e-30:
             return None, None, 0.0
-        scale = kappa ** np.arange(p + 1)
-        taylor = derivs / (scale * fact)[:, None]
-        rot_taylor = rot / scale[:, None, None]
+        scale = kappa ** -np.arange(p + 1.0)
+        taylor = taylor * scale[:, None]
+        rot_taylor = rot * scale[:, None, None]
         rot_taylor[0] = rotation
         return np.ascontiguousarray(taylor), np.ascontiguousarray(rot_taylor), kappa
 
