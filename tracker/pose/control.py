@@ -160,11 +160,9 @@ class PoseController(Controller):
 
     def _warm_up(self) -> None:
         """Load the compiled pose kernels here rather than in the loop's first cycles."""
-        q = np.where(
-            np.isfinite(self.chain.lower_limits + self.chain.upper_limits),
-            0.5 * (self.chain.lower_limits + self.chain.upper_limits),
-            0.0,
-        )
+        lower, upper = self._limits()
+        bounded = np.isfinite(lower) & np.isfinite(upper)  # (continuous joints: no limits)
+        q = np.where(bounded, 0.5 * (np.where(bounded, lower, 0.0) + np.where(bounded, upper, 0.0)), 0.0)
         point, rotation = self._placement(q)
         lo, hi = self.path.s_range
         near = self._near(point, None)
