@@ -69,6 +69,7 @@ def test_with_sensor_noise_tracker_is_closer_than_pink_in_the_same_loop(setup):
     assert ours.total_breaches == 0 and pink.total_breaches == 0
 
 
+@pytest.mark.slow
 def test_simulate_script_prints_the_pose_table_for_both_peers(tmp_path):
     """scripts/simulate.py --pose-only --quick, from another folder: one row per peer with six
     numbers, the tracker row without a breach, and both wirings stated."""
