@@ -6,8 +6,9 @@ pose path's *position* path: the curve timed (the C² joint path through the pos
 step's own series) has its distance from the path bounded between samples (:mod:`tracker.onpath`)
 within ``error_limit``. The angle has no such bound yet: it is *measured*, the timed motion
 sampled every ``spacing`` [m] of path between the first and the last of the times asked for
-(Pinocchio's placement of the frame, its closest point s*, |log3(R_d(s*)ᵀ R)|), and a motion
-measured over ``angle_limit`` is refused (:class:`tracker.exceptions.TrajectoryOffPathError`).
+(Pinocchio's placement of the frame, its closest point s*, |log3(R_d(s*)ᵀ R)|), refined REFINE
+times by 8 around the largest sample (a maximum between samples is found, not skipped), and a
+motion measured over ``angle_limit`` is refused (:class:`tracker.exceptions.TrajectoryOffPathError`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from .orientation import PosePath
 
 SPACING = 2e-4  # [m] of path between the samples of the angle check
 MAX_SAMPLES = 200_000  # the angle check's samples at most
+REFINE = 3  # rounds of refinement (×8 each) around the largest angle sampled
 
 
 @dataclass(frozen=True)
@@ -115,6 +117,19 @@ def timed_pose_trajectory(
             samples += 1
             if angle > worst:
                 worst, where = angle, (float(t), meter.s)
+        step = float(dense[1] - dense[0]) if dense.size > 1 else 0.0
+        for _ in range(
+            REFINE if step > 0 and where is not None else 0
+        ):  # around the largest: a maximum between samples
+            fine = np.clip(np.linspace(where[0] - step, where[0] + step, 17), dense[0], dense[-1])
+            near = timed_trajectory(result, s_of_t, fine, 1, smooth, chain=chain, path=pose_path.path)
+            meter = _AngleMeter(chain, pose_path, where[1])
+            for t, q in zip(fine, near.q, strict=True):
+                angle, _ = meter(q)
+                samples += 1
+                if angle > worst:
+                    worst, where = angle, (float(t), meter.s)
+            step /= 8.0
     if worst > angle_limit:
         raise TrajectoryOffPathError(
             f"the timed motion turns the frame {worst:.3g} rad from the path's orientation at t = {where[0]:.6g} s "
