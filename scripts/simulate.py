@@ -194,6 +194,32 @@ def pose_figures(scenario: PoseScenario, make_policy, velocity: bool) -> dict:
     return out
 
 
+def pose_command_cost(cycles: int = 1000) -> list[str]:
+    """The time of one PoseController.command and one pink FrameTask step (position and
+    orientation) on UR5's helix [µs], both in the same loop, one after the other each cycle, from
+    the same ideal-servo pose (tracker's): their ratio holds on a machine whose load varies."""
+    scenario = pose_scenarios(quick=True)[0]
+    error_limit, angle_limit = POSE_LIMITS
+    controller = PoseController(scenario.pchain, scenario.pose_path, 3, error_limit, angle_limit, scenario.law)
+    pink = PinkPosePolicy(scenario.pchain, scenario.pose_path, scenario.law)
+    dt, q, qd = 1e-3, scenario.q_start.copy(), np.zeros(6)
+    times = {"tracker": [], "pink": []}
+    for k in range(cycles):
+        start = time.perf_counter()
+        cmd = controller.command(q, k * dt, dt, qd_measured=qd)
+        times["tracker"].append(time.perf_counter() - start)
+        start = time.perf_counter()
+        pink.command(q, k * dt, dt)
+        times["pink"].append(time.perf_counter() - start)
+        q, qd = cmd.q, cmd.qd
+    lines = []
+    for name, label in (("tracker", "tracker PoseController.command"), ("pink", "pink FrameTask step")):
+        us = np.array(times[name][cycles // 10 :]) * 1e6
+        p10, p50, p90, p99 = np.percentile(us, [10, 50, 90, 99])
+        lines.append(f"  {label:<31} median {p50:7.1f} µs  p10 {p10:7.1f}  p90 {p90:7.1f}  p99 {p99:7.1f}")
+    return lines
+
+
 def pose_table(quick: bool = False) -> list[str]:
     """One table: each pose scenario, tracker's PoseController and pink's FrameTask (module docstring)."""
     head = (
@@ -318,6 +344,8 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
 
     if args.pose_only:
+        print("cost per cycle on UR5's pose helix (order 3, both in the same loop, no simulator):")
+        print("\n".join(pose_command_cost(300 if args.quick else 1000)))
         print("UR5, all six joints, a pose path (1 kHz, the loop above; noise sigma = 1e-4 rad):")
         print("\n".join(pose_table(args.quick)))
         return
@@ -376,6 +404,8 @@ def main(argv=None) -> None:
         for (name, peer, scale), r in sweep.items():
             print(f"  {name:<26} {peer:<9} ×{scale:<5g} {r['error']:.2e} {r['noisy']:.2e} {r['torque']:8.3g}")
     print()
+    print("cost per cycle on UR5's pose helix (order 3, both in the same loop, no simulator):")
+    print("\n".join(pose_command_cost(300 if args.quick else 1000)))
     print("UR5, all six joints, a pose path (1 kHz, the same loop; noise sigma = 1e-4 rad):")
     print("\n".join(pose_table(args.quick)))
     print()
