@@ -681,36 +681,9 @@ class Controller:
             scale = self.chain.joint_scale
             qd_r = qd_r + scale * (null @ (null.T @ (qd_m / scale)))
         # part 5: feedback
-        offset = q_r - q_m
-        qd_d = qd_r.copy()
-        omega = (BANDWIDTH_SHARE / dt if self.bandwidth is None else self.bandwidth) if qd_m is not None else 0.0
-        if self.filter_time > 0:  # while the fused pose still carries a sample's noise, a softer feedback
-            omega *= min(1.0, (max(self._run_time, dt) / self.filter_time) ** 0.25)
-        feedback = self._z  # [rad/s²]: through RNEA, M(q) × this
-        if omega > 0:
-            feedback = feedback + omega**2 * offset + 2.0 * self.damping_ratio * omega * (qd_r - qd_m)
-        qdd_d = qdd_r + feedback
-        if self._dynamics is not None:
-            jerk = np.zeros_like(qdd_r) if self._qdd_r is None or held or lagging else (qdd_r - self._qdd_r) / elapsed
-            qdd_d = self._dynamics.acceleration(q_r, qd_r, qdd_r, jerk, qd_d, 0.5 * dt) + feedback
-        self._qdd_r = qdd_r
+        qd_d, qdd_d, omega, offset = self._feedback(q_r, q_m, qd_r, qdd_r, qd_m, dt, elapsed, held or lagging)
         # part 6: the contract
-        bounded = False
-        step = np.clip(q_r - q_m, -v_max * dt, v_max * dt)
-        q_d = q_m + step
-        if not rejected:  # the bound holds around the raw sample too (q_m is its fusion with the velocity)
-            q_d = np.clip(q_d, q_raw - v_max * dt, q_raw + v_max * dt)
-        q_d = np.clip(q_d, chain.lower_limits, chain.upper_limits)
-        if np.any(np.abs(q_d - q_r) > 1e-12 * (1.0 + np.abs(q_r))):
-            bounded, reason = True, reason or "the step to the path was held to the velocity limits"
-        saturated = bool(np.any(np.abs(qd_d) > v_max))  # P(q_d) is still on the path: noted, not a status
-        if saturated:
-            qd_d = np.clip(qd_d, -v_max, v_max)
-        if self.acceleration_limits is not None:
-            qdd_d = np.clip(qdd_d, -self.acceleration_limits, self.acceleration_limits)
-        if not (np.all(np.isfinite(qd_d)) and np.all(np.isfinite(qdd_d))):  # cannot happen by the clips above
-            qd_d, qdd_d, bounded = np.zeros_like(q_d), np.zeros_like(q_d), True
-            reason = reason or "non-finite rates at the reference pose: holding still"
+        q_d, qd_d, qdd_d, bounded, saturated, reason = self._bound(q_r, q_m, q_raw, rejected, qd_d, qdd_d, dt, reason)
         if not (bounded or saturated or rejected) and omega > 0 and self.integral > 0:
             self._z = self._z + self.integral * omega**3 * offset * min(elapsed, dt)
         if self._t is not None:
@@ -764,6 +737,48 @@ class Controller:
             qd_r,
             qdd_r,
         )
+
+    def _feedback(self, q_r, q_m, qd_r, qdd_r, qd_m, dt: float, elapsed: float, unsteady: bool) -> tuple:
+        """Part 5: (q̇_d, q̈_d, ω, q_r − q_m) — the path's rates at q_r, the hold-compensated
+        acceleration (no jerk term where ``unsteady``: held or lagging) plus the feedback
+        ω²(q_r − q_m) + 2ζω(q̇_r − q̇_m) + z, ω ramped over the first filter_time."""
+        offset = q_r - q_m
+        qd_d = qd_r.copy()
+        omega = (BANDWIDTH_SHARE / dt if self.bandwidth is None else self.bandwidth) if qd_m is not None else 0.0
+        if self.filter_time > 0:  # while the fused pose still carries a sample's noise, a softer feedback
+            omega *= min(1.0, (max(self._run_time, dt) / self.filter_time) ** 0.25)
+        feedback = self._z  # [rad/s²]: through RNEA, M(q) × this
+        if omega > 0:
+            feedback = feedback + omega**2 * offset + 2.0 * self.damping_ratio * omega * (qd_r - qd_m)
+        qdd_d = qdd_r + feedback
+        if self._dynamics is not None:
+            jerk = np.zeros_like(qdd_r) if self._qdd_r is None or unsteady else (qdd_r - self._qdd_r) / elapsed
+            qdd_d = self._dynamics.acceleration(q_r, qd_r, qdd_r, jerk, qd_d, 0.5 * dt) + feedback
+        self._qdd_r = qdd_r
+        return qd_d, qdd_d, omega, offset
+
+    def _bound(self, q_r, q_m, q_raw, rejected: bool, qd_d, qdd_d, dt: float, reason: str) -> tuple:
+        """Part 6: (q_d, q̇_d, q̈_d, bounded, saturated, reason) — the step within ±v_max dt of the
+        measured pose (and of the raw sample), q_d inside the joints' limits, |q̇_d| ≤ v_max,
+        |q̈_d| ≤ a_max; every value finite."""
+        v_max, chain = self.velocity_limits, self.chain
+        bounded = False
+        step = np.clip(q_r - q_m, -v_max * dt, v_max * dt)
+        q_d = q_m + step
+        if not rejected:  # the bound holds around the raw sample too (q_m is its fusion with the velocity)
+            q_d = np.clip(q_d, q_raw - v_max * dt, q_raw + v_max * dt)
+        q_d = np.clip(q_d, chain.lower_limits, chain.upper_limits)
+        if np.any(np.abs(q_d - q_r) > 1e-12 * (1.0 + np.abs(q_r))):
+            bounded, reason = True, reason or "the step to the path was held to the velocity limits"
+        saturated = bool(np.any(np.abs(qd_d) > v_max))  # P(q_d) is still on the path: noted, not a status
+        if saturated:
+            qd_d = np.clip(qd_d, -v_max, v_max)
+        if self.acceleration_limits is not None:
+            qdd_d = np.clip(qdd_d, -self.acceleration_limits, self.acceleration_limits)
+        if not (np.all(np.isfinite(qd_d)) and np.all(np.isfinite(qdd_d))):  # cannot happen by the clips above
+            qd_d, qdd_d, bounded = np.zeros_like(q_d), np.zeros_like(q_d), True
+            reason = reason or "non-finite rates at the reference pose: holding still"
+        return q_d, qd_d, qdd_d, bounded, saturated, reason
 
     def _compiled_cycle(self, q_raw: np.ndarray, qd_raw, t: float, dt: float, law: np.ndarray) -> Command | None:
         """The cycle by :func:`tracker._controller_kernel.cycle` (and the hold compensation's two

@@ -425,21 +425,8 @@ class PoseController(Controller):
         sd, sdd = d * sd_travel, d * sdd_travel  # in s
         qd_r = first * sd
         qdd_r = second * sd**2 + first * sdd
-        # part 5: feedback (the point controller's)
-        offset = q_r - q_m
-        qd_d = qd_r.copy()
-        omega = (BANDWIDTH_SHARE / dt if self.bandwidth is None else self.bandwidth) if qd_m is not None else 0.0
-        if self.filter_time > 0:
-            omega *= min(1.0, (max(self._run_time, dt) / self.filter_time) ** 0.25)
-        feedback = self._z
-        if omega > 0:
-            feedback = feedback + omega**2 * offset + 2.0 * self.damping_ratio * omega * (qd_r - qd_m)
-        qdd_d = qdd_r + feedback
-        if self._dynamics is not None:
-            jerk = np.zeros_like(qdd_r) if self._qdd_r is None or held or lagging else (qdd_r - self._qdd_r) / elapsed
-            qdd_d = self._dynamics.acceleration(q_r, qd_r, qdd_r, jerk, qd_d, 0.5 * dt) + feedback
-        self._qdd_r = qdd_r
-        # part 6: the contract
+        # parts 5 and 6: the point controller's feedback and bounds
+        qd_d, qdd_d, omega, offset = self._feedback(q_r, q_m, qd_r, qdd_r, qd_m, dt, elapsed, held or lagging)
         q_d, qd_d, qdd_d, bounded, saturated, reason = self._bound(q_r, q_m, q_raw, rejected, qd_d, qdd_d, dt, reason)
         if not (bounded or saturated or rejected) and omega > 0 and self.integral > 0:
             self._z = self._z + self.integral * omega**3 * offset * min(elapsed, dt)
@@ -478,27 +465,6 @@ class PoseController(Controller):
 
     def _limits(self) -> tuple[np.ndarray, np.ndarray]:
         return self.chain.lower_limits, self.chain.upper_limits
-
-    def _bound(self, q_r, q_m, q_raw, rejected: bool, qd_d, qdd_d, dt: float, reason: str) -> tuple:
-        """Part 6: the step within ±v_max dt of the measured (and raw) pose, q_d inside the joints'
-        limits, |q̇_d| ≤ v_max, |q̈_d| ≤ a_max; every value finite."""
-        v_max, (lower, upper) = self.velocity_limits, self._limits()
-        q_d = q_m + np.clip(q_r - q_m, -v_max * dt, v_max * dt)
-        if not rejected:
-            q_d = np.clip(q_d, q_raw - v_max * dt, q_raw + v_max * dt)
-        q_d = np.clip(q_d, lower, upper)
-        bounded = bool(np.any(np.abs(q_d - q_r) > 1e-12 * (1.0 + np.abs(q_r))))
-        if bounded:
-            reason = reason or "the step to the path was held to the velocity limits"
-        saturated = bool(np.any(np.abs(qd_d) > v_max))
-        if saturated:
-            qd_d = np.clip(qd_d, -v_max, v_max)
-        if self.acceleration_limits is not None:
-            qdd_d = np.clip(qdd_d, -self.acceleration_limits, self.acceleration_limits)
-        if not (np.all(np.isfinite(qd_d)) and np.all(np.isfinite(qdd_d))):
-            qd_d, qdd_d, bounded = np.zeros_like(q_d), np.zeros_like(q_d), True
-            reason = reason or "non-finite rates at the reference pose: holding still"
-        return q_d, qd_d, qdd_d, bounded, saturated, reason
 
     def _status(self, rejected, bounded, held, lagging, at_limit, near, angle, elapsed, lag, reason) -> tuple:
         if rejected:
