@@ -142,6 +142,7 @@ class PoseController(Controller):
                 angle_recovery_limit,
             )
         self._last_on_path = None  # the last on-path command's q (the chord check)
+        self._landing = None  # (q, s, distance, angle) of the last step's landing, measured
         super().__init__(pchain.chain, pose_path, order, error_limit, speed_law, **settings)
 
     def __setattr__(self, name: str, value) -> None:
@@ -285,6 +286,7 @@ class PoseController(Controller):
             if not np.all(np.isfinite(q_new)):
                 return q, 0.0, math.inf, math.inf
             miss, angle_miss = self._off(q_new, s)
+            self._landing = (q_new, s, miss, angle_miss)  # the command's own check reuses it
             if miss <= STEP_TOLERANCE and angle_miss <= ANGLE_STEP_TOLERANCE:
                 return q_new, lam, miss, angle_miss
             half = kernel.invert(tau, 0.5)
@@ -435,7 +437,12 @@ class PoseController(Controller):
         self._progress, self._t = s_c, t
         lag = d * (s_law - s_c)
         status, reason = self._status(rejected, bounded, held, lagging, at_limit, near, angle, elapsed, lag, reason)
-        landed, landed_angle = self._off(q_d, s_c)
+        landing = self.__dict__.get("_landing")
+        if landing is not None and landing[1] == s_c and np.array_equal(landing[0], q_d):
+            landed, landed_angle = landing[2], landing[3]  # measured where the step landed
+        else:
+            landed, landed_angle = self._off(q_d, s_c)
+        self._landing = None
         chord = chord_angle = 0.0
         if status.on_path:  # the claim is measured: the command and the motion to it
             if not (landed <= self.error_limit and landed_angle <= self.angle_limit):
