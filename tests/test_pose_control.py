@@ -256,3 +256,28 @@ def test_copies_run_on_their_own(seam):
     a = twin.command(q, 20 * DT, DT, qd_measured=records[-1][1].qd)
     b = controller.command(q, 20 * DT, DT, qd_measured=records[-1][1].qd)
     assert np.array_equal(a.q, b.q) and a.s == b.s
+
+
+def test_a_joint_motion_that_leaves_the_path_between_commands_is_said():
+    """Long cycles (20 ms at 0.2 m/s on a tight helix, error_limit 2e-6 m, no fusion): the straight
+    joint motion between two commands on the path bows off the helix by more than the limit. Those
+    commands say "recovering" (the joint motion leaves the path), and the bow is real: measured
+    independently (Pinocchio, 0.5 of the way), it is over the limit for each of them and within it
+    for every command left "on path"."""
+    pchain = pose_chain("ur5")
+    rng = np.random.default_rng(0)
+    q0 = np.array([0.3, -1.0, 1.2, -0.5, 1.0, 0.4])
+    pose_path = helix_pose_path(pchain, q0, rng, curvature=4.0, torsion=2.0)
+    dt, error_limit = 0.02, 2e-6
+    controller = PoseController(pchain, pose_path, 3, error_limit, 1e-3, RampedSpeed(0.2, 0.1), filter_time=None)
+    q, qd, last, said = q0.copy(), np.zeros(6), None, 0
+    for k in range(40):
+        cmd = controller.command(q, k * dt, dt, qd_measured=qd)
+        between = "leaves the path by" in cmd.reason
+        if last is not None and (cmd.status.on_path or between):
+            bow = measured_off(pchain, pose_path, 0.5 * (last + cmd.q), cmd.s)[0]
+            assert bow > error_limit if between else bow <= error_limit
+            said += between
+        last = cmd.q if cmd.status.on_path else None  # the controller checks from its last on-path command
+        q, qd = cmd.q, cmd.qd
+    assert said >= 5
