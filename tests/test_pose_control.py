@@ -281,3 +281,20 @@ def test_a_joint_motion_that_leaves_the_path_between_commands_is_said():
         last = cmd.q if cmd.status.on_path else None  # the controller checks from its last on-path command
         q, qd = cmd.q, cmd.qd
     assert said >= 5
+
+
+def test_near_the_aligned_wrist_noise_does_not_throw_the_frame_off_the_path():
+    """UR5 with the wrist 1 mrad from aligned (a singular pose), σ = 1e-5 rad of joint noise: the
+    step back onto the path is many cycles' motion there. Shortened as a whole (not joint by joint,
+    which turned it away and lost the path in 9 cycles) it keeps the contract, and the frame measured
+    by Pinocchio stays within both limits of the path over 300 cycles, progressing along it."""
+    pchain = pose_chain("ur5")
+    rng = np.random.default_rng(0)
+    q0 = np.array([0.3, -1.0, 1.2, -0.5, 1e-3, 0.4])
+    pose_path = helix_pose_path(pchain, q0, rng, curvature=2.0, torsion=1.0)
+    controller = PoseController(pchain, pose_path, 3, 1e-4, 1e-3, RampedSpeed(0.1, 0.2))
+    records = run_loop(controller, q0, 300, rng, noise=1e-5)
+    check_contract(controller, records)
+    worst = max(measured_off(pchain, pose_path, q_m, c.s)[:2] for q_m, c in records[1:])
+    assert worst[0] <= 1e-4 and worst[1] <= 1e-3
+    assert records[-1][1].s > 1e-4

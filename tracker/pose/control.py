@@ -427,9 +427,12 @@ class PoseController(Controller):
         sd, sdd = d * sd_travel, d * sdd_travel  # in s
         qd_r = first * sd
         qdd_r = second * sd**2 + first * sdd
-        # parts 5 and 6: the point controller's feedback and bounds
+        # parts 5 and 6: the point controller's feedback and bounds, on a step shortened as a whole
+        q_r, shrunk = self._shrink(q_r, q_m, None if rejected else q_raw, self.velocity_limits * dt)
         qd_d, qdd_d, omega, offset = self._feedback(q_r, q_m, qd_r, qdd_r, qd_m, dt, elapsed, held or lagging)
         q_d, qd_d, qdd_d, bounded, saturated, reason = self._bound(q_r, q_m, q_raw, rejected, qd_d, qdd_d, dt, reason)
+        if shrunk:
+            bounded, reason = True, reason or "the step to the path was shortened to the velocity limits"
         if not (bounded or saturated or rejected) and omega > 0 and self.integral > 0:
             self._z = self._z + self.integral * omega**3 * offset * min(elapsed, dt)
         if self._t is not None:
@@ -472,6 +475,27 @@ class PoseController(Controller):
 
     def _limits(self) -> tuple[np.ndarray, np.ndarray]:
         return self.chain.lower_limits, self.chain.upper_limits
+
+    @staticmethod
+    def _shrink(q_r, q_m, q_raw, bound) -> tuple[np.ndarray, bool]:
+        """(q_m + α (q_r − q_m), α < 1): the step scaled as a whole, the largest α ≤ 1 with the step
+        within ``bound`` of q_m (and of the raw sample). Near a singular pose the step back onto the
+        path can be many cycles' motion; clipped joint by joint it turns away from J⁻¹e and can move
+        the frame farther off (measured: UR5 with the wrist 1 mrad from aligned, σ = 1e-5 rad, lost
+        the path in 9 cycles), scaled it keeps its direction, whose first-order effect is α e."""
+        step = q_r - q_m
+        room = np.full_like(step, np.inf)
+        moving = np.abs(step) > 0
+        room[moving] = bound[moving] / np.abs(step[moving])
+        if q_raw is not None:  # the raw sample: |q_m + α step − q_raw| ≤ bound
+            offset = q_m - q_raw
+            for j in np.flatnonzero(moving):
+                edge = bound[j] - offset[j] if step[j] > 0 else bound[j] + offset[j]
+                room[j] = min(room[j], max(edge, 0.0) / abs(step[j]))
+        alpha = float(min(1.0, room.min(initial=1.0)))
+        if alpha >= 1.0:
+            return q_r, False
+        return q_m + alpha * step, True
 
     def _status(self, rejected, bounded, held, lagging, at_limit, near, angle, elapsed, lag, reason) -> tuple:
         if rejected:
