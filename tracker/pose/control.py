@@ -35,9 +35,15 @@ on-path command to this one stays within both too (its midpoint measured: the ch
 from the path is largest there to first order). A measured frame farther than ``recovery_limit``
 or ``angle_recovery_limit`` is a :class:`PointNotOnPathError` / :class:`OrientationNotOnPathError`.
 
+A step back onto the path longer than v_max dt allows is first shortened as a whole,
+q_m + α(q_r − q_m) (:meth:`PoseController._shrink`), then bounded: near a singular pose a step
+clipped joint by joint turns away from J⁻¹e and can throw the frame off the path.
+
 **Cost.** No compiled cycle: each one is two compiled pose solves (the step at order p and the
-rates at order 2), 3–5 compiled placements and closest points, and the numpy glue — about
-0.2–0.4 ms on UR5 (``scripts/simulate.py`` measures it beside pink's step).
+rates at order 2), 4–6 compiled placements, 2–3 closest points and the numpy glue — about 0.9 ms
+on UR5 (a 2-core machine, idle), about twice pink's FrameTask step measured in the same loop
+(``scripts/simulate.py --pose-only`` prints both). A step that must be shortened or bisected to a
+joint limit costs one more solve per try.
 """
 
 from __future__ import annotations
