@@ -75,7 +75,8 @@ def check_contract(controller, records):
 @pytest.mark.parametrize("seed", range(6))
 def test_on_path_commands_are_within_both_limits_between_commands_too(seed):
     """Random robot (ur5, kinova, panda), random regular pose, a random helix with the tool on its
-    Frenet frame, order 2-4, noise 0 or 1e-4 rad, forwards or backwards: the contract holds on every command, and every
+    Frenet frame or turning through key orientations (a C² rotation spline), order 2-4, noise 0 or
+    1e-4 rad, forwards or backwards: the contract holds on every command, and every
     command whose status says "on the path" puts the frame (Pinocchio's FK) within error_limit and
     angle_limit of the path, at its own s and at 4 points of the straight joint motion from the
     last such command."""
@@ -83,12 +84,14 @@ def test_on_path_commands_are_within_both_limits_between_commands_too(seed):
     robot = ("ur5", "kinova", "panda")[seed % 3]
     pchain = pose_chain(robot)
     q0 = regular_pose(pchain, rng, min_ratio=5e-2)
-    pose_path = helix_pose_path(pchain, q0, rng, curvature=float(rng.uniform(1.0, 4.0)), torsion=1.0)
+    law_kind = "keys" if seed in (1, 2) else "frenet"  # a C² spline through key orientations, or the seam's
+    pose_path = helix_pose_path(pchain, q0, rng, curvature=float(rng.uniform(1.0, 4.0)), torsion=1.0, law=law_kind)
     error_limit, angle_limit = 1e-4, 1e-3
     speed = float(rng.uniform(0.05, 0.3))
     direction = -1 if seed >= 4 else 1  # backwards along s too
     law = RampedSpeed(direction * speed, 0.2)
-    controller = PoseController(pchain, pose_path, 2 + seed % 3, error_limit, angle_limit, law, direction=direction)
+    order = 2 if law_kind == "keys" else 2 + seed % 3  # the spline is C²
+    controller = PoseController(pchain, pose_path, order, error_limit, angle_limit, law, direction=direction)
     records = run_loop(controller, q0, 300, rng, noise=1e-4 if seed % 2 else 0.0)
     check_contract(controller, records)
     on_path = [(q_m, c) for q_m, c in records if c.status.on_path]
