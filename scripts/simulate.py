@@ -44,7 +44,7 @@ import numpy as np
 
 import tracker as tk
 from tracker.controller import Controller, RampedSpeed
-from tracker.pose import FrenetOrientation, PoseController, PosePath, load_pose_chain
+from tracker.pose import FrenetOrientation, PoseController, PosePath, load_pose_chain, optimal_pose_timing, track_pose
 from tracker.pose.simulation import CommandRecorder, PinkPosePolicy, pose_errors
 from tracker.simulation import PinkPolicy, Simulation, inertia_scaled_gains
 
@@ -162,7 +162,24 @@ def pose_scenarios(quick: bool = False) -> list[PoseScenario]:
         replace(
             base, name="ur5 pose, sat.", torque_limits="urdf", note="as above, torques at the URDF's effort limits"
         ),
+        optimal_scenario(base),
     ]
+
+
+OPTIMAL_ACCELERATION = 4.0  # [rad/s²] every joint's limit in the optimal timing
+
+
+def optimal_scenario(base: PoseScenario) -> PoseScenario:
+    """The helix's first 0.25 m at toppra's fastest timing of its pose run (order 4, 1e-5 m,
+    1e-4 rad; the URDF's velocity limits, 4 rad/s² per joint), the curve checked in both bounds."""
+    run = track_pose(base.pchain, base.q_start, base.pose_path, 4, error_limit=1e-5, angle_limit=1e-4, length=0.25)
+    optimal = optimal_pose_timing(run, OPTIMAL_ACCELERATION)
+    return replace(
+        base, name="ur5 pose optimal", law=optimal.speed, duration=round(optimal.duration + 0.3, 3),
+        note=f"the first 0.25 m at toppra's fastest timing ({optimal.duration:.3f} s; URDF velocity limits, "
+        f"{OPTIMAL_ACCELERATION:g} rad/s^2), then at rest; the timed curve within {optimal.check.distance:.2g} m "
+        f"and {optimal.check.angle:.2g} rad of the path",
+    )  # fmt: skip
 
 
 def pose_figures(scenario: PoseScenario, make_policy, velocity: bool) -> dict:
