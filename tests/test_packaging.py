@@ -8,6 +8,8 @@ import zipfile
 import pytest
 from problems import ROOT
 
+import tracker as tk
+
 
 @pytest.mark.slow
 def test_wheel_ships_the_robots_and_loads_them_by_name_from_any_folder(tmp_path):
@@ -28,6 +30,7 @@ def test_wheel_ships_the_robots_and_loads_them_by_name_from_any_folder(tmp_path)
         timeout=600,
     )
     (wheel,) = (tmp_path / "dist").glob("tracker-*.whl")
+    assert wheel.name.startswith(f"tracker-{tk.__version__}-")  # the version is written once, in tracker/__init__.py
     names = zipfile.ZipFile(wheel).namelist()
     assert {"tracker/robots/spatial_3r.urdf", "tracker/robots/planar_2r.urdf", "tracker/py.typed"} <= set(names)
     zipfile.ZipFile(wheel).extractall(tmp_path / "site")

@@ -117,6 +117,6 @@ __all__ = [
     "track",
     "track_pose",
 ]
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 announce_compiles()  # a line on stderr whenever numba compiles tracker's kernels (first uses only)
