@@ -34,7 +34,11 @@ plugins:
             merge_init_into_class: true
 nav:
   - Home: index.md
-  - Robots that work: robots.md
+  - Guide:
+      - Full pose: pose.md
+      - Speed: speed.md
+      - In a loop: control.md
+      - Robots that work: robots.md
   - API reference:
       - Chains: reference/chains.md
       - Paths: reference/paths.md

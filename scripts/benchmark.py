@@ -41,7 +41,7 @@ pose task), with the exponents of log-log fits, and the memory a run holds per s
     python scripts/benchmark.py            # the full tables (several minutes)
     python scripts/benchmark.py --quick    # few repetitions, tight caps (CI)
     python scripts/benchmark.py --sections geometry pink   # the path tables alone
-    python scripts/benchmark.py --readme README.md         # rewrite the README's marked tables
+    python scripts/benchmark.py --readme docs/speed.md     # rewrite the speed page's marked tables
 """
 
 from __future__ import annotations
@@ -937,7 +937,7 @@ def growth_table(rows: dict) -> str:
     return "\n".join(lines)
 
 
-# -- the README's tables, regenerated --------------------------------------------------------
+# -- the speed page's tables (docs/speed.md), regenerated ----------------------------------------
 
 README_BLOCKS = ("engine", "geometry", "floor", "growth")
 
@@ -949,7 +949,7 @@ def rewrite_readme(text: str, blocks: dict) -> str:
     for name, body in blocks.items():
         start, end = f"<!-- benchmark:{name} -->", f"<!-- /benchmark:{name} -->"
         if text.count(start) != 1 or text.count(end) != 1 or text.index(start) > text.index(end):
-            raise ValueError(f"the README has no single {start} ... {end} block")
+            raise ValueError(f"the file has no single {start} ... {end} block")
         head, rest = text.split(start)
         _, tail = rest.split(end)
         text = f"{head}{start}\n```\n{body.rstrip()}\n```\n{end}{tail}"
@@ -969,12 +969,12 @@ def main(argv=None) -> None:
         default=None,
         help="the parts to run: engine (derivatives, ratios, batch), geometry (path kinds), floor (each call "
         "beside Pinocchio's J+H), growth (against length and order), pink (tracking beside pink), steps "
-        "(adaptive against fixed steps); default all (with --readme: the README's tables)",
+        "(adaptive against fixed steps); default all (with --readme: the speed page's tables)",
     )
     parser.add_argument(
         "--readme",
         metavar="FILE",
-        help="rewrite the <!-- benchmark:NAME --> blocks of FILE (the README) with the tables just measured",
+        help="rewrite the <!-- benchmark:NAME --> blocks of FILE (docs/speed.md) with the tables just measured",
     )
     args = parser.parse_args(argv)
     sections = args.sections or (list(README_BLOCKS) if args.readme else list(SECTIONS))

@@ -50,8 +50,8 @@ def test_readme_blocks_are_rewritten_in_place():
 
 
 def test_the_readme_has_every_block_the_script_writes():
-    """Each table --readme writes has its one pair of markers in the README, holding a code block."""
-    text = (ROOT / "README.md").read_text()
+    """Each table --readme writes has its one pair of markers in the speed page, holding a code block."""
+    text = (ROOT / "docs" / "speed.md").read_text()
     for name in benchmark.README_BLOCKS:
         start, end = f"<!-- benchmark:{name} -->", f"<!-- /benchmark:{name} -->"
         assert text.count(start) == text.count(end) == 1, name

@@ -1,5 +1,5 @@
-"""The README runs as written: every python snippet executes from an empty folder (not the
-checkout) and prints what the README says; every SPEC it shows builds a path the bundled 3R can
+"""The README (and the guide pages in docs/ it links to) runs as written: every python snippet
+executes from an empty folder (not the checkout) and prints what the README says; every SPEC it shows builds a path the bundled 3R can
 follow; the main command prints the paper's table."""
 
 import contextlib
@@ -15,6 +15,8 @@ import tracker as tk
 from tracker import cli, spec
 
 README = (ROOT / "README.md").read_text()
+# the README and the guide pages it links to, README first (its snippets keep their places)
+GUIDE = "\n".join([README, *((ROOT / "docs" / page).read_text() for page in ("pose.md", "speed.md", "control.md"))])
 
 
 def _blocks(text: str, lang: str) -> list[str]:
@@ -40,7 +42,7 @@ def _run(code: str, namespace: dict | None = None) -> str:
     return out.getvalue()
 
 
-SNIPPETS = _blocks(README, "python")
+SNIPPETS = _blocks(GUIDE, "python")
 
 
 def test_readme_has_the_snippets_this_test_knows():
@@ -136,7 +138,7 @@ def test_readme_says_how_many_triads_the_viewer_draws():
     assert f"at most {view.TRIAD_MARKS} each" in README
 
 
-SPECS = [shlex.split(m)[0] for m in re.findall(r"`(\"[a-z]+ [^`]*\"|'\{[^`]*\}')`", README)]
+SPECS = [shlex.split(m)[0] for m in re.findall(r"`(\"[a-z]+ [^`]*\"|'\{[^`]*\}')`", GUIDE)]
 POSE_Q0 = np.array([0.3, -1.0, 1.2, -0.5, 1.0, 0.4])  # the README's UR5 start
 
 
