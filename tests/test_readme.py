@@ -1,6 +1,6 @@
 """The README (and the guide pages in docs/ it links to) runs as written: every python snippet
-executes from an empty folder (not the checkout) and prints what the README says; every SPEC it shows builds a path the bundled 3R can
-follow; the main command prints the paper's table."""
+executes from an empty folder (not the checkout) and prints what the README says; every SPEC it
+shows builds a path the bundled 3R can follow; the main command prints the paper's table."""
 
 import contextlib
 import io
