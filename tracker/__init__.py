@@ -48,7 +48,7 @@ from .pose import (
     poses_from_csv,
     track_pose,
 )
-from .result import TrackResult
+from .result import StopReason, TrackResult
 from .speed import RampedSpeed, SpeedLaw
 from .track import Step, Stop, Tracker, track
 
@@ -97,6 +97,7 @@ __all__ = [
     "SplinePath",
     "Step",
     "Stop",
+    "StopReason",
     "TimingInfeasibleError",
     "TrackResult",
     "Tracker",

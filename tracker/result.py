@@ -5,14 +5,33 @@ from __future__ import annotations
 import os
 import zipfile
 from dataclasses import dataclass, field
-from typing import Any
+from enum import Enum
+from typing import Any, Literal
 
 import numpy as np
 
-from .exceptions import RunFileError
+from .exceptions import InvalidParameterError, RunFileError
 from .files import atomic_write
 
-STOP_REASONS = ("end of path", "joint limit", "unreachable", "error limit", "max steps", "interrupted")
+
+class StopReason(str, Enum):
+    """Why a tracked run stopped (:attr:`TrackResult.stop_reason`). A ``str``, so that it prints,
+    compares and is saved as its words: ``run.stop_reason == "end of path"`` holds, and a run file
+    written before the enum loads back with the same member."""
+
+    END_OF_PATH = "end of path"  # the length asked, or the end of a bounded path, was reached
+    JOINT_LIMIT = "joint limit"  # the next step would take a joint past its limit
+    UNREACHABLE = "unreachable"  # P cannot advance: the edge of the workspace, a dwell, a singular pose
+    ERROR_LIMIT = "error limit"  # a (fixed) step would break the error limit; steps from the error law go on
+    MAX_STEPS = "max steps"  # max_steps steps were made
+    INTERRUPTED = "interrupted"  # Ctrl-C
+
+    def __str__(self) -> str:
+        return self.value
+
+
+#: the stop reasons' words, in :class:`StopReason`'s order (members: equal to their words)
+STOP_REASONS: tuple[StopReason, ...] = tuple(StopReason)
 _ARRAYS = ("q", "points", "s", "errors", "leading", "lambdas", "ratios", "arc_length_rates", "max_ratios")
 _META = ("joint_names", "order", "step", "error_limit", "stop_reason", "message", "retries", "warnings")
 #: every array a saved run holds (:meth:`TrackResult.save`)
@@ -33,7 +52,8 @@ class TrackResult:
     the steps were chosen from the error law; ``retries`` counts the halvings of the run's kept
     steps: each time a step from the error law was measured over the limit (or not ahead along
     the path) and halved (a step halved 3 times counts 3; 0 when every predicted step kept the
-    limit as it was). ``stop_reason`` is one of :data:`STOP_REASONS`; ``message`` says more.
+    limit as it was). ``stop_reason`` is a :class:`StopReason` (its words, given as a ``str``, are
+    made the member; ``""`` for a result no run has set); ``message`` says more.
 
     ``chain`` and ``path`` are the chain and desired path the run was tracked with (set by
     :func:`tracker.track`): what smoothing and timing check their curves against. They are not
@@ -53,12 +73,15 @@ class TrackResult:
     ratios: np.ndarray
     arc_length_rates: np.ndarray
     max_ratios: np.ndarray
-    stop_reason: str = ""
+    stop_reason: StopReason | Literal[""] = ""
     message: str = ""
     warnings: list[str] = field(default_factory=list)
     retries: int = 0
     chain: Any = field(default=None, repr=False, compare=False)
     path: Any = field(default=None, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        self.stop_reason = stop_reason_of(self.stop_reason)
 
     @property
     def n_steps(self) -> int:
@@ -80,7 +103,7 @@ class TrackResult:
     @property
     def kept_limit(self) -> bool:
         """True unless the run stopped because a step would have broken the error limit."""
-        return self.stop_reason != "error limit"
+        return self.stop_reason != StopReason.ERROR_LIMIT
 
     def summary(self) -> str:
         mode = "adaptive steps" if self.step is None else f"fixed step {self.step:g}"
@@ -100,7 +123,7 @@ class TrackResult:
             "order": self.order,
             "step": np.nan if self.step is None else self.step,
             "error_limit": self.error_limit,
-            "stop_reason": self.stop_reason,
+            "stop_reason": str(self.stop_reason),  # its words: the file loads without the enum's pickle
             "message": self.message,
             "retries": self.retries,
             "warnings": np.array(self.warnings, dtype=str),
@@ -142,13 +165,17 @@ class TrackResult:
                 name,
             )
         step = float(data["step"])
+        try:
+            reason = stop_reason_of(str(data["stop_reason"]))
+        except InvalidParameterError as e:
+            raise RunFileError(f"run file {name}: {e}", name) from e
         run = cls(
             joint_names=[str(n) for n in data["joint_names"]],
             order=int(data["order"]),
             step=None if np.isnan(step) else step,
             error_limit=float(data["error_limit"]),
             **{k: data[k] for k in _ARRAYS},
-            stop_reason=str(data["stop_reason"]),
+            stop_reason=reason,
             message=str(data["message"]),
             warnings=[str(w) for w in data["warnings"]],
             retries=int(data["retries"]),
@@ -171,3 +198,22 @@ class TrackResult:
                 name,
             )
         return run
+
+
+def stop_reason_of(reason: object) -> StopReason | Literal[""]:
+    """``reason`` as a :class:`StopReason`: a member, or its words (a run file's, a caller's
+    ``dataclasses.replace(run, stop_reason="error limit")``); ``""`` stays ``""`` (no run set it).
+    Other words are an :class:`InvalidParameterError` listing the valid ones."""
+    if isinstance(reason, StopReason):
+        return reason
+    if reason == "":
+        return ""
+    try:
+        return StopReason(reason)
+    except ValueError:
+        raise InvalidParameterError(
+            f"stop_reason must be one of {[r.value for r in StopReason]} (or '' where no run set it), "
+            f"got {reason!r:.80}",
+            "stop_reason",
+            reason,
+        ) from None

@@ -53,7 +53,7 @@ from .jets import factorials
 from .paths import ClosestPoint, Path
 from .paths._packed import PARAMETRIC, packed
 from .paths.base import check_path, check_point, check_s
-from .result import TrackResult
+from .result import StopReason, TrackResult
 from .stepping import AT_LIMIT, NO_FORWARD, joints_at, plan, predicted_error, series_at
 
 SAFETY = 0.25  # a step may add at most this share of error_limit to the distance (predicted)
@@ -72,7 +72,7 @@ CHUNK = 256  # steps of a run made in one compiled call (Ctrl-C and memory are l
 #: route throughout (the tests compare the two)
 COMPILED_STEPS = True
 
-__all__ = ["Step", "Stop", "TrackResult", "Tracker", "track"]
+__all__ = ["Step", "Stop", "StopReason", "TrackResult", "Tracker", "track"]
 
 
 @dataclass(frozen=True)
@@ -108,9 +108,9 @@ class Step:
 @dataclass(frozen=True)
 class Stop:
     """Why :meth:`Tracker.step` could not make a step: ``reason`` (one of the TrackResult stop
-    reasons) and a ``message`` that says where and what to do."""
+    reasons, a :class:`StopReason`) and a ``message`` that says where and what to do."""
 
-    reason: str
+    reason: StopReason
     message: str
 
 
@@ -372,7 +372,7 @@ class Tracker:
             try:  # a dwell (a fixed leading joint's), a singular pose, a 2-joint chain's path leaving its surface
                 speed_ratios_of(chain, q, solution, 0.0)
             except LeadingJointDwellError as e:
-                return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
+                return Stop(StopReason.UNREACHABLE, f"at s = {near.s:.6g} m: {e}")
         a, sigma = solution.a[:, : p + 1], solution.sigma[: p + 1]  # the order-p series, normalized
         kin = chain.kinematics
         status, lam, finishing, max_ratio, coefficients, q_new, progress, point_new = plan(
@@ -382,14 +382,14 @@ class Tracker:
         )  # fmt: skip
         if status == NO_FORWARD:
             return Stop(
-                "unreachable",
+                StopReason.UNREACHABLE,
                 f"P cannot move forward along the path at s = {near.s:.6g} m (a dwell of "
                 f"every joint, or the edge of the workspace; Jacobian rank {rank})",
             )
         if status == AT_LIMIT:
             beyond = (q_new < chain.lower_limits) | (q_new > chain.upper_limits)
             names = [chain.joint_names[j] for j in np.flatnonzero(beyond)]
-            return Stop("joint limit", f"{names} at their limits at s = {near.s:.6g} m")
+            return Stop(StopReason.JOINT_LIMIT, f"{names} at their limits at s = {near.s:.6g} m")
         retries = 0
         lo, hi = self.path.s_range
         while True:
@@ -432,7 +432,7 @@ class Tracker:
         stops the run: "error limit" where steps from the error law carry P on from here (the step
         is too long), else what stops those (:meth:`_probe`): P does not stop for a step's size."""
         first, stop = self._probe(q, point, near, end)
-        if stop is not None and (first is None or stop.reason == "unreachable"):
+        if stop is not None and (first is None or stop.reason == StopReason.UNREACHABLE):
             return stop  # no step from the error law either: its reason is the run's
         where = f"at s = {near.s:.6g} m"
         if missed.distance > self.error_limit:
@@ -440,7 +440,7 @@ class Tracker:
         else:
             what = f"move P back along the path {where} (its closest point at s = {missed.s:.6g} m)"
         return Stop(
-            "error limit",
+            StopReason.ERROR_LIMIT,
             f"the fixed step {self.step_size:g} would {what}; steps from the error law go on from here (the "
             f"first {first:.3g}): use step=None or a smaller step",
         )
@@ -465,25 +465,25 @@ class Tracker:
             if made.finishing or abs(near.s - start) >= yardstick:
                 break
             if _stalled(advances) and _stalled(advances, probe.path_scale(near.s)):
-                return first, Stop("unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})")
+                return first, Stop(StopReason.UNREACHABLE, f"P stopped advancing at s = {near.s:.6g} m ({EDGE})")
         return first, None
 
     def _refusal(self, near: ClosestPoint, advanced: bool, rank: int, retries: int) -> Stop:
         where = f"at s = {near.s:.6g} m"
         if not advanced:
             return Stop(
-                "unreachable",
+                StopReason.UNREACHABLE,
                 f"P cannot advance along the path {where} (the edge of the workspace or a "
                 f"singular pose; Jacobian rank {rank})",
             )
         if rank < self.chain.n_joints:
             return Stop(
-                "unreachable",
+                StopReason.UNREACHABLE,
                 f"no step keeps P within {self.error_limit:g} m of the path {where} at a "
                 f"singular pose (Jacobian rank {rank}): the path leaves the workspace",
             )
         return Stop(
-            "error limit",
+            StopReason.ERROR_LIMIT,
             f"no step keeps P within {self.error_limit:g} m of the path {where} "
             f"({retries} retries; distance {near.distance:.3g} m)",
         )
@@ -621,7 +621,7 @@ def track(
     advances: deque = deque(maxlen=64)
     longest = 0.0  # no step is stalled unless it is below STALL_SHARE of this
     retries = 0
-    stop, message = "max steps", f"{max_steps} steps made"
+    stop, message = StopReason.MAX_STEPS, f"{max_steps} steps made"
     width = _row_width(n, p)
     made_steps = 0
     try:
@@ -653,13 +653,13 @@ def track(
                     if progress is not None:
                         progress(min(abs(near.s - s0), total), total)
                 if outcome == kernel.END_OF_PATH:
-                    stop, message = "end of path", ""
+                    stop, message = StopReason.END_OF_PATH, ""
                     break
                 stalled = outcome == kernel.STALLED
                 if outcome == kernel.STALL_CHECK:
                     stalled = _stalled(advances, tracker.path_scale(near.s))
                 if stalled:
-                    stop, message = "unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
+                    stop, message = StopReason.UNREACHABLE, f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
                     break
                 if outcome != kernel.FALLBACK or made_steps >= max_steps:
                     continue
@@ -685,18 +685,18 @@ def track(
             if progress is not None:
                 progress(min(abs(near.s - s0), total), total)
             if made.finishing or (near.s - end) * tracker.direction >= -1e-12:
-                stop, message = "end of path", ""
+                stop, message = StopReason.END_OF_PATH, ""
                 break
             if (
                 advance < STALL_SHARE * longest
                 and _stalled(advances)
                 and _stalled(advances, tracker.path_scale(near.s))
             ):
-                stop, message = "unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
+                stop, message = StopReason.UNREACHABLE, f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
                 break
     except KeyboardInterrupt:
-        stop, message = "interrupted", "stopped by the user"
-    if stop == "error limit":
+        stop, message = StopReason.INTERRUPTED, "stopped by the user"
+    if stop == StopReason.ERROR_LIMIT:
         warnings.append(message)
     arrays = columns.arrays()
     return TrackResult(

@@ -53,7 +53,7 @@ from ..exceptions import (
 from ..jets import factorials
 from ..paths import ClosestPoint
 from ..paths.base import check_s
-from ..result import TrackResult
+from ..result import StopReason, TrackResult
 from ..stepping import AT_LIMIT, GROWTH, NO_FORWARD, joints_at, largest_step, plan, series_at
 from ..track import (
     DECAY_STEPS,
@@ -122,7 +122,7 @@ class PoseStep:
 
 @dataclass(frozen=True)
 class Stop:
-    reason: str
+    reason: StopReason
     message: str
 
 
@@ -275,7 +275,7 @@ class PoseTracker:
         try:
             ratios_of(pchain, q, solution, 0.0)
         except LeadingJointDwellError as e:
-            return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
+            return Stop(StopReason.UNREACHABLE, f"at s = {near.s:.6g} m: {e}")
         lead, a_next, sigma_next, res = solution.lead, solution.a, solution.sigma, solution.residuals
         jac, velocity = solution.jac, solution.velocity
         tangent, omega = velocity[:3], velocity[3:]
@@ -305,14 +305,14 @@ class PoseTracker:
         )  # fmt: skip
         if status == NO_FORWARD:
             return Stop(
-                "unreachable",
+                StopReason.UNREACHABLE,
                 f"the frame cannot move forward along the path at s = {near.s:.6g} m (a dwell of every joint, or the "
                 f"edge of the workspace; Jacobian rank {solution.rank})",
             )
         if status == AT_LIMIT:
             beyond = (q_new < pchain.lower_limits) | (q_new > pchain.upper_limits)
             names = [pchain.joint_names[j] for j in np.flatnonzero(beyond)]
-            return Stop("joint limit", f"{names} at their limits at s = {near.s:.6g} m")
+            return Stop(StopReason.JOINT_LIMIT, f"{names} at their limits at s = {near.s:.6g} m")
         a, sigma = a_next[:, : p + 1], sigma_next[: p + 1]
         retries = 0
         while True:
@@ -327,16 +327,16 @@ class PoseTracker:
                     else "move the frame back along the path"
                 )
                 return Stop(
-                    "error limit",
+                    StopReason.ERROR_LIMIT,
                     f"the fixed step {self.step_size:g} would {what} at s = {near.s:.6g} m (limits "
                     f"{self.error_limit:g} m, {self.angle_limit:g} rad): use step=None or a smaller step",
                 )
             if retries >= MAX_RETRIES:
                 if not advanced:
                     where = f"at s = {near.s:.6g} m"
-                    return Stop("unreachable", f"the frame cannot advance along the path {where} ({EDGE})")
+                    return Stop(StopReason.UNREACHABLE, f"the frame cannot advance along the path {where} ({EDGE})")
                 return Stop(
-                    "unreachable" if solution.rank < pchain.n_joints else "error limit",
+                    StopReason.UNREACHABLE if solution.rank < pchain.n_joints else StopReason.ERROR_LIMIT,
                     f"no step keeps the frame within {self.error_limit:g} m and {self.angle_limit:g} rad of the path "
                     f"at s = {near.s:.6g} m ({retries} retries; Jacobian rank {solution.rank})",
                 )
@@ -469,7 +469,7 @@ def track_pose(
     warnings: list[str] = []
     advances: deque = deque(maxlen=64)
     longest, retries = 0.0, 0
-    stop, message = "max steps", f"{max_steps} steps made"
+    stop, message = StopReason.MAX_STEPS, f"{max_steps} steps made"
     try:
         for _ in range(max_steps):
             made = tracker.step(q, point, rotation, near, angle, end)
@@ -499,14 +499,14 @@ def track_pose(
             if progress is not None:
                 progress(min(abs(near.s - s0), total), total)
             if made.finishing or (near.s - end) * tracker.direction >= -1e-12:
-                stop, message = "end of path", ""
+                stop, message = StopReason.END_OF_PATH, ""
                 break
             if advance < STALL_SHARE * longest and _stalled(advances):
-                stop, message = "unreachable", f"the frame stopped advancing at s = {near.s:.6g} m ({EDGE})"
+                stop, message = StopReason.UNREACHABLE, f"the frame stopped advancing at s = {near.s:.6g} m ({EDGE})"
                 break
     except KeyboardInterrupt:
-        stop, message = "interrupted", "stopped by the user"
-    if stop == "error limit":
+        stop, message = StopReason.INTERRUPTED, "stopped by the user"
+    if stop == StopReason.ERROR_LIMIT:
         warnings.append(message)
     n = pchain.n_joints
     fact = factorials(tracker.order + 1)[1:]
