@@ -53,7 +53,7 @@ def cases(quick: bool):
 
 def run(chain, q0, path, order, step, limit, length):
     t0 = time.perf_counter()
-    result = tk.track(chain, q0, path, order, step, limit, length=length, max_steps=200_000)
+    result = tk.track(chain, q0, path, order, step=step, error_limit=limit, length=length, max_steps=200_000)
     return result, time.perf_counter() - t0
 
 

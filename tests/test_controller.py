@@ -97,7 +97,7 @@ def test_a_lagging_robot_is_brought_back_at_the_fastest_safe_progress():
     circle = _circle(chain)
     law = RampedSpeed(0.25, 0.5)
     controller = Controller(chain, circle, 4, 1e-2, law)
-    run = tk.track(chain, Q0, circle, 4, None, 1e-9, length=law(1.0) - 0.01)
+    run = tk.track(chain, Q0, circle, 4, error_limit=1e-9, length=law(1.0) - 0.01)
     cmd = controller.command(run.q[-1], 1.0, DT)
     near = circle.closest(chain.position(cmd.q), s_guess=cmd.s)
     assert cmd.near.s == pytest.approx(law(1.0) - 0.01, abs=1e-8)
@@ -167,7 +167,7 @@ def test_with_the_measured_rates_the_straight_elbow_is_passed_through():
     p_s = chain.position(STRAIGHT)
     normal = np.array([-np.sin(STRAIGHT[0]), np.cos(STRAIGHT[0]), 0.0])
     circle = tk.Circle(0.6 * p_s, 1.0, normal=normal, start=p_s / np.linalg.norm(p_s))
-    back = tk.track(chain, STRAIGHT, circle, 3, None, 1e-9, length=0.05, direction=-1)
+    back = tk.track(chain, STRAIGHT, circle, 3, error_limit=1e-9, length=0.05, direction=-1)
     # reaches the straight elbow at t ≈ 0.3 s, between two commands as a measured robot does (a
     # command landing exactly on the straight pose has two equally valid rates, ±, and may bounce)
     law = RampedSpeed(0.25, 0.2, s0=back.s[-1] + 1e-4)

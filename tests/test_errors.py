@@ -364,7 +364,7 @@ def test_parametric_path_with_numpy_functions_still_works():
 @pytest.fixture(scope="module")
 def short_run():
     chain = paper_chain()
-    return tk.track(chain, PAPER_Q0, paper_helix(chain), 3, 0.02, 1e-3, length=0.3)
+    return tk.track(chain, PAPER_Q0, paper_helix(chain), 3, step=0.02, error_limit=1e-3, length=0.3)
 
 
 @pytest.mark.parametrize(

@@ -69,7 +69,7 @@ def chain():
 
 @pytest.fixture(scope="module")
 def run(chain):
-    return tk.track(chain, PAPER_Q0, paper_helix(chain), 3, 0.02, 1e-3, length=0.3)
+    return tk.track(chain, PAPER_Q0, paper_helix(chain), 3, step=0.02, error_limit=1e-3, length=0.3)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -276,8 +276,8 @@ def test_track_parameters(chain, direction, max_steps, rejoin_length, step, erro
             PAPER_Q0,
             paper_helix(chain),
             2,
-            step,
-            error_limit,
+            step=step,
+            error_limit=error_limit,
             length=length,
             direction=direction,
             max_steps=max_steps,

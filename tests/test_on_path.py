@@ -36,7 +36,7 @@ def _random_run(tmp_path, seed: int):
     length = None if kind == "parametric" else float(rng.uniform(0.2, 1.2))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # singular or dwell warnings of the run itself
-        run = tk.track(chain, q0, path, order, None, limit, length=length, max_steps=150)
+        run = tk.track(chain, q0, path, order, error_limit=limit, length=length, max_steps=150)
     return chain, path, run
 
 
@@ -103,7 +103,7 @@ def test_a_curve_over_the_limit_between_samples_is_caught():
     bound sees the gap and refines the curve until it holds at 400 samples too."""
     chain = paper_chain()
     circle = tk.Circle(chain.position(PAPER_Q0) + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
-    run = tk.track(chain, PAPER_Q0, circle, 2, None, 1e-4, length=0.6)
+    run = tk.track(chain, PAPER_Q0, circle, 2, error_limit=1e-4, length=0.6)
     first = smooth(run)
     sampled = first.max_error(chain, circle, samples_per_segment=8)
     dense = first.max_error(chain, circle, samples_per_segment=400)
@@ -140,7 +140,7 @@ def test_a_step_just_short_of_a_fold_ends_the_curve(tmp_path):
     order, limit = int(rng.integers(1, 7)), float(10 ** rng.uniform(-6, -2))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        run = tk.track(chain, q0, path, order, None, limit, max_steps=300)
+        run = tk.track(chain, q0, path, order, error_limit=limit, max_steps=300)
     assert (order, run.stop_reason) == (3, "unreachable")
     with pytest.warns(tk.TrajectoryTrimmedWarning, match="in step 4 .* nearly a fold"):
         trajectory = smooth(run)

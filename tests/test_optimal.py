@@ -20,7 +20,7 @@ TOLERANCE = 1.0  # between toppra's grid points too (it alone reached 1.0007 her
 def case():
     chain = paper_chain()
     circle = tk.Circle(chain.position(PAPER_Q0) + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
-    run = tk.track(chain, PAPER_Q0, circle, 3, None, 1e-4, length=1.0)
+    run = tk.track(chain, PAPER_Q0, circle, 3, error_limit=1e-4, length=1.0)
     return chain, circle, smooth(run, chain, circle)
 
 
@@ -123,7 +123,7 @@ def _robot_case(name: str):
         if sv[-1] > 0.3 * sv[0]:
             break
     circle = tk.Circle(chain.position(q0) + np.array([0, 0, -0.1]), 0.1, normal=(1, 0, 0), start=(0, 0, 1))
-    run = tk.track(chain, q0, circle, 4, None, 1e-5, length=0.5)
+    run = tk.track(chain, q0, circle, 4, error_limit=1e-5, length=0.5)
     return chain, smooth(run)
 
 

@@ -116,7 +116,14 @@ def test_every_pose_is_within_the_limit(tmp_path_factory, seed, kind, order, lim
     step = 0.02 if fixed else None
     try:
         run = tk.track(
-            chain, q0, path, order, step, limit, length=0.5 * reach if kind != "parametric" else None, max_steps=3000
+            chain,
+            q0,
+            path,
+            order,
+            step=step,
+            error_limit=limit,
+            length=0.5 * reach if kind != "parametric" else None,
+            max_steps=3000,
         )
     except tk.LeadingJointDwellError:
         return
@@ -202,7 +209,7 @@ def test_a_fixed_step_over_the_limit_stops_before_the_breach(capsys):
     the breach with stop reason "error limit", a warning, and the CLI exits non-zero."""
     chain = paper_chain()
     circle = _arm_plane_circle(chain)
-    run = tk.track(chain, PAPER_Q0, circle, 1, 0.01, 1e-3, length=2 * np.pi * 0.3)
+    run = tk.track(chain, PAPER_Q0, circle, 1, step=0.01, error_limit=1e-3, length=2 * np.pi * 0.3)
     assert run.stop_reason == "error limit" and not run.kept_limit
     assert run.warnings and "fixed step" in run.warnings[-1]
     assert_promise(chain, circle, run)
@@ -236,7 +243,7 @@ def test_order_one_on_a_workspace_helix():
     chain = paper_chain()
     helix, q0 = workspace_helix_start(chain)
     for step in (0.005, None):
-        run = tk.track(chain, q0, helix, 1, step, 1e-3, length=2 * np.pi / helix.omega)
+        run = tk.track(chain, q0, helix, 1, step=step, error_limit=1e-3, length=2 * np.pi / helix.omega)
         assert_promise(chain, helix, run)
 
 
@@ -248,7 +255,7 @@ def test_panda_line_out_of_reach_stops_at_once():
     q0 = np.radians([0.0, 30.0, -10.0])
     line = tk.Line(chain.position(q0), [0, 0, 1])
     for step in (None, 0.01):
-        run = tk.track(chain, q0, line, 3, step, 1e-3, length=1.0)
+        run = tk.track(chain, q0, line, 3, step=step, error_limit=1e-3, length=1.0)
         assert run.stop_reason == "unreachable" and run.n_steps <= 10, run.summary()
         assert f"s = {run.s[-1]:.3g}"[:8] in run.message or "s = " in run.message
         assert_promise(chain, line, run)

@@ -70,7 +70,7 @@ def test_tracking_starts_from_a_singular_pose():
     line with a warning in the result and an error far below the limit."""
     chain = paper_chain()
     line = tk.Line(chain.position(STRAIGHT), _mixed_tangent(chain), length=0.3)
-    run = tk.track(chain, STRAIGHT, line, 3, 0.005, 1e-3)
+    run = tk.track(chain, STRAIGHT, line, 3, step=0.005, error_limit=1e-3)
     assert run.stop_reason == "end of path" and run.max_error < 1e-6
     assert run.warnings and "singular pose" in run.warnings[0]
 
@@ -81,5 +81,5 @@ def test_planar_singular_pose():
     q0 = np.array([0.3, 0.0])
     point = chain.position(q0)
     line = tk.Line(point, -point / np.linalg.norm(point), length=0.5)
-    run = tk.track(chain, q0, line, 3, 0.005, 1e-3)
+    run = tk.track(chain, q0, line, 3, step=0.005, error_limit=1e-3)
     assert run.stop_reason == "end of path" and run.max_error < 1e-3

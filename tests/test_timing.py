@@ -12,7 +12,7 @@ from tracker import timing
 def run():
     chain = paper_chain()
     helix, q0 = workspace_helix_start(chain)
-    return tk.track(chain, q0, helix, 3, 0.005, 1e-3, length=1.0)
+    return tk.track(chain, q0, helix, 3, step=0.005, error_limit=1e-3, length=1.0)
 
 
 def _laws():

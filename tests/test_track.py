@@ -27,7 +27,12 @@ def helix_runs():
     chain = paper_chain()
     helix, q0 = workspace_helix_start(chain)
     turn = 2 * np.pi / helix.omega
-    return chain, helix, q0, {p: tk.track(chain, q0, helix, p, STEP, LIMIT, length=turn) for p in (1, 2, 3, 4)}
+    return (
+        chain,
+        helix,
+        q0,
+        {p: tk.track(chain, q0, helix, p, step=STEP, error_limit=LIMIT, length=turn) for p in (1, 2, 3, 4)},
+    )
 
 
 @pytest.mark.lowest
@@ -93,7 +98,7 @@ def test_varying_curvature_and_torsion_under_the_limit():
     q0 = inverse_kinematics(chain, path.position(0.0), np.radians([20, 10, 60]))
     steps = []
     for p in (1, 2, 3, 4):
-        fixed = tk.track(chain, q0, path, p, 0.0025, 2e-3)
+        fixed = tk.track(chain, q0, path, p, step=0.0025, error_limit=2e-3)
         assert fixed.stop_reason == "end of path" and fixed.max_error < 2e-3, (p, fixed.summary())
         run = tk.track(chain, q0, path, p, error_limit=2e-3)
         assert run.stop_reason == "end of path" and run.max_error < 2e-3, (p, run.summary())
@@ -145,7 +150,7 @@ def test_paper_helix_stops_at_the_edge_of_the_workspace():
     """The paper's helix leaves the 3R's reach (|P| = a2 + a3): the run stops, unreachable, with
     the elbow nearly straight, and keeps every pose computed."""
     chain = paper_chain()
-    run = tk.track(chain, PAPER_Q0, paper_helix(chain), 3, 0.02, 1e-3, length=5.0)
+    run = tk.track(chain, PAPER_Q0, paper_helix(chain), 3, step=0.02, error_limit=1e-3, length=5.0)
     assert run.stop_reason == "unreachable"
     assert run.n_steps > 10 and len(run.q) == run.n_steps + 1
     assert abs(run.q[-1][2]) < np.radians(5)
@@ -166,7 +171,7 @@ def test_planar_chains_track_circles_in_their_plane():
         point = chain.position(q0)
         reach = np.linalg.norm(jac[:, 0])
         circle = tk.Circle(point + 0.3 * reach * jac[:, 1] / np.linalg.norm(jac[:, 1]), 0.3 * reach, normal=normal)
-        run = tk.track(chain, q0, circle, 3, 0.005, 1e-3 * reach, length=np.pi * 0.3 * reach)
+        run = tk.track(chain, q0, circle, 3, step=0.005, error_limit=1e-3 * reach, length=np.pi * 0.3 * reach)
         assert run.stop_reason in ("end of path", "unreachable", "joint limit"), run.summary()
         assert run.n_steps > 20 and run.max_error < 1e-3 * reach
 
@@ -179,25 +184,25 @@ class TestBadInput:
     @pytest.mark.parametrize("step", [0, -0.01, np.nan, "x"])
     def test_bad_step(self, step):
         with pytest.raises(tk.InvalidParameterError, match="step"):
-            tk.track(self.chain, PAPER_Q0, self.helix, 2, step, 1e-3, length=0.1)
+            tk.track(self.chain, PAPER_Q0, self.helix, 2, step=step, error_limit=1e-3, length=0.1)
 
     @pytest.mark.parametrize("limit", [0, -1e-3, np.inf])
     def test_bad_error_limit(self, limit):
         with pytest.raises(tk.InvalidParameterError, match="error_limit"):
-            tk.track(self.chain, PAPER_Q0, self.helix, 2, 0.01, limit, length=0.1)
+            tk.track(self.chain, PAPER_Q0, self.helix, 2, step=0.01, error_limit=limit, length=0.1)
 
     def test_start_off_the_path(self):
         with pytest.raises(tk.PointNotOnPathError, match="start pose"):
-            tk.track(self.chain, PAPER_Q0 + 0.1, self.helix, 2, 0.01, 1e-3, length=0.1)
+            tk.track(self.chain, PAPER_Q0 + 0.1, self.helix, 2, step=0.01, error_limit=1e-3, length=0.1)
 
     def test_unbounded_path_needs_a_length(self):
         with pytest.raises(tk.InvalidParameterError, match="length="):
-            tk.track(self.chain, PAPER_Q0, self.helix, 2, 0.01, 1e-3)
+            tk.track(self.chain, PAPER_Q0, self.helix, 2, step=0.01, error_limit=1e-3)
 
     def test_path_shorter_than_one_step_ends_exactly_at_its_end(self):
         point = self.chain.position(PAPER_Q0)
         line = tk.Line(point, [0, 1, 1], length=0.001)
-        run = tk.track(self.chain, PAPER_Q0, line, 3, 0.05, 1e-3)
+        run = tk.track(self.chain, PAPER_Q0, line, 3, step=0.05, error_limit=1e-3)
         assert run.stop_reason == "end of path" and run.n_steps == 1
         assert run.s[-1] == pytest.approx(0.001, abs=1e-9)
 
@@ -212,7 +217,7 @@ class TestBadInput:
         path = tmp_path / "limited.urdf"
         path.write_text(urdf)
         chain = tk.load_chain(path)
-        run = tk.track(chain, PAPER_Q0, paper_helix(chain), 3, 0.02, 1e-3, length=1.0)
+        run = tk.track(chain, PAPER_Q0, paper_helix(chain), 3, step=0.02, error_limit=1e-3, length=1.0)
         assert run.stop_reason == "joint limit" and "joint2" in run.message
         assert run.n_steps > 0 and np.all(run.q[:, 1] <= 0.3)
 
@@ -224,7 +229,7 @@ class TestBadInput:
             if len(calls) == 5:
                 raise KeyboardInterrupt
 
-        run = tk.track(self.chain, PAPER_Q0, self.helix, 2, 0.005, 1e-3, length=0.3, progress=progress)
+        run = tk.track(self.chain, PAPER_Q0, self.helix, 2, step=0.005, error_limit=1e-3, length=0.3, progress=progress)
         assert run.stop_reason == "interrupted" and run.n_steps == 5 and len(run.q) == 6
 
 

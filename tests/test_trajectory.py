@@ -19,7 +19,7 @@ SPEED = 0.25  # [m/s]
 def case(request):
     chain = paper_chain()
     circle = tk.Circle(chain.position(PAPER_Q0) + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
-    run = tk.track(chain, PAPER_Q0, circle, request.param, None, 1e-4, length=0.6)
+    run = tk.track(chain, PAPER_Q0, circle, request.param, error_limit=1e-4, length=0.6)
     return chain, circle, run
 
 
@@ -145,7 +145,7 @@ def test_runs_stopping_at_the_edge_of_the_reach_are_smoothed_on_their_regular_st
     series route refuses past it in the same words."""
     chain = tk.load_chain("spatial_3r")
     path = tk.Helix.from_frenet(chain.position(PAPER_Q0), PAPER_T, PAPER_N, 0.5, 0.5)
-    run = tk.track(chain, PAPER_Q0, path, order, None, limit, length=3.0)
+    run = tk.track(chain, PAPER_Q0, path, order, error_limit=limit, length=3.0)
     assert run.stop_reason == "unreachable"
     with pytest.warns(tk.TrajectoryTrimmedWarning):
         trajectory = smooth(run)
@@ -256,7 +256,7 @@ def test_runs_in_the_negative_direction(kind):
         path = tk.Circle(chain.position(PAPER_Q0) + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
     else:
         path = tk.Helix.from_frenet(chain.position(PAPER_Q0), PAPER_T, PAPER_N, 0.5, 0.5)
-    run = tk.track(chain, PAPER_Q0, path, 3, None, 1e-4, length=0.6 if kind == "circle" else 3.0, direction=-1)
+    run = tk.track(chain, PAPER_Q0, path, 3, error_limit=1e-4, length=0.6 if kind == "circle" else 3.0, direction=-1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", tk.TrajectoryTrimmedWarning)
         trajectory = smooth(run)

@@ -533,9 +533,9 @@ def track(
     q_start,
     path: Path,
     order: int,
-    step: float | None = None,
-    error_limit: float = 1e-3,
     *,
+    error_limit: float = 1e-3,
+    step: float | None = None,
     length: float | None = None,
     max_step: float = DEFAULT_MAX_STEP,
     leading: str | None = None,
@@ -551,7 +551,10 @@ def track(
     """Track ``path`` from pose ``q_start`` with order-``order`` speed ratios, every pose within
     ``error_limit`` [m] of the path.
 
-    ``step`` None (default) chooses each step from the error law; a number fixes it [rad or m
+    Everything after ``order`` is given by name (``error_limit=1e-3``, ``step=0.01``): two floats
+    side by side were easy to swap, ``track(chain, q, path, 3, 1e-3)`` once ran fixed steps of
+    1e-3 rad, and a call written for that order now raises a TypeError instead of meaning another
+    thing. ``step`` None (default) chooses each step from the error law; a number fixes it [rad or m
     of the leading joint] (a fixed step that would break the limit stops the run, with stop
     reason "error limit", where steps from the error law go on from there). The run covers
     ``length`` [m] of arc length (default: to the end of a bounded path), from the closest point
