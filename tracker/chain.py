@@ -162,8 +162,9 @@ class Chain:
         naming the joint, its value and its limits. The array returned is float64, C-contiguous and
         writeable (the caller's own when it already is)."""
         usual = type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._shape
-        flags = q.flags if usual else None
-        usual = usual and flags.c_contiguous and flags.writeable  # the one layout the kernels are compiled for
+        if usual:
+            flags = q.flags
+            usual = flags.c_contiguous and flags.writeable  # the one layout the kernels are compiled for
         if usual:  # (a sum of floats overflowing to inf takes the long way, which accepts it)
             values = q.tolist()
             if within_limits:  # inside finite limits a value is finite too: no separate test then

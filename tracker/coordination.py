@@ -60,6 +60,7 @@ from .leading import (
 )
 from .paths import Path
 from .paths._packed import packed
+from .paths.arclength import ReparameterizedPath
 from .paths.base import check_path, check_s
 
 DWELL_RTOL = 1e-9  # σ_min/σ_max of the coordination matrix below this is a dwell
@@ -409,7 +410,9 @@ def speed_ratios(
     status, s_at, distance, lead_used, condition, out = _ratios_kernel.speed_ratios_path(
         chain.kernel_form, _CONSTANTS, blob, q0, s_in, order, lead
     )
-    if status == _ratios_kernel.POLISHING:  # a ParametricPath: its closest point polished on its function
+    # a ParametricPath (the one kind the kernel says it of): its closest point polished on its function; any
+    # other path goes the general route below
+    if status == _ratios_kernel.POLISHING and isinstance(path, ReparameterizedPath):
         point = compiled.position_one(chain.kinematics.tensor, chain.kinematics.prismatic, q0)
         t, _ = path._polish(point, s_at)
         status, s_at, distance, lead_used, condition, out = _ratios_kernel.speed_ratios_path(

@@ -66,7 +66,8 @@ class MultilinearChain:
             h = np.eye(4)
             for j, b in enumerate(combo):
                 h = h @ placements[j] @ gs[j][b]
-            tensor[(slice(None), *combo)] = (h @ tip @ origin)[:3]
+            index: tuple[slice | int, ...] = (slice(None), *combo)
+            tensor[index] = (h @ tip @ origin)[:3]
         return cls(tensor.reshape(3, -1), np.asarray(prismatic, dtype=bool))
 
     @property

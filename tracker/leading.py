@@ -52,8 +52,8 @@ def _batch(jac: np.ndarray, scale: np.ndarray | None) -> tuple[np.ndarray, np.nd
     return flat, np.ones(n) if scale is None else np.ascontiguousarray(scale, dtype=float)
 
 
-def certified_ratio(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
-    """|det(J D)| / ‖J D‖_F^n (n = 3; |c_1 × c_2| / ‖·‖_F² for n = 2), (...,): a lower bound of
+def certified_ratio(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray | float:
+    """|det(J D)| / ‖J D‖_F^n (n = 3; |c_1 × c_2| / ‖·‖_F² for n = 2), (...,) (a float for one): a lower bound of
     σ_min/σ_max (module docstring), zero exactly when the scaled Jacobian is singular."""
     flat, d = _batch(jac, scale)
     out = compiled.certified_ratios(flat, d)
@@ -66,8 +66,8 @@ def singular_value_ratio(jac: np.ndarray, scale: np.ndarray | None = None) -> np
     return sv[..., -1] / np.maximum(sv[..., 0], 1e-300)
 
 
-def jacobian_rank(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
-    """Rank of (..., 3, n) Jacobians (n = 2 or 3) in scaled units: singular values above
+def jacobian_rank(jac: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray | int:
+    """Rank of (..., 3, n) Jacobians (n = 2 or 3) in scaled units (an int for one): singular values above
     SINGULAR_RTOL·σ_max (see the module docstring for the certificate that skips the SVD)."""
     jac = np.asarray(jac, dtype=float)
     n = jac.shape[-1]
@@ -114,8 +114,10 @@ def _scores(jac, tangent, scale):
     return scores.reshape((*shape, -1)), best.reshape(shape), decided.reshape(shape)
 
 
-def choose_leading(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None, rank=None) -> np.ndarray:
-    """Index of the best leading joint (...,): the largest score, or, where no coordination
+def choose_leading(
+    jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None = None, rank: np.ndarray | int | None = None
+) -> np.ndarray | int:
+    """Index of the best leading joint (...,) (an int for one): the largest score, or, where no coordination
     matrix is regular, the largest least-squares rate (never a dead column)."""
     _, best, decided = _scores(jac, tangent, scale)
     if np.all(decided):

@@ -117,8 +117,8 @@ class TrackResult:
         """Write to a .npz file atomically (:func:`tracker.files.atomic_write`): a temporary file in
         the same folder, then a rename, so an interrupted write never leaves a half-written file,
         and never replaces a folder or a device."""
-        arrays = {k: getattr(self, k) for k in _ARRAYS}
-        meta = {
+        arrays: dict[str, Any] = {k: getattr(self, k) for k in _ARRAYS}
+        meta: dict[str, Any] = {
             "joint_names": np.array(self.joint_names),
             "order": self.order,
             "step": np.nan if self.step is None else self.step,

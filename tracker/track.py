@@ -171,8 +171,8 @@ class Tracker:
         self.correct_at = check_fraction(correct_at, "correct_at")
         self.lead = None if leading is None else chain.joint_index(leading)
         self.fixed_leading = bool(fixed_leading)
-        self._last_arc = None  # arc length of the last full step [m]
-        self._last_lam = None  # |λ| of the last full step
+        self._last_arc: float | None = None  # arc length of the last full step [m]
+        self._last_lam: float | None = None  # |λ| of the last full step
 
     # -- the pieces of a step ------------------------------------------------------------
     def _decay_length(self, distance: float) -> float:
@@ -813,7 +813,7 @@ class _NpyStream:
     def __init__(self, name: str):
         self.name = name
         self.rows = 0
-        self.kind = None
+        self.kind: str | None = None
         self.handle = open(name, "wb")  # noqa: SIM115 (kept open for the run's blocks, closed by close())
         self.handle.write(b"\0" * self.HEADER)
 

@@ -28,6 +28,9 @@ CHECK_SAMPLES = 512
 #: |x'| in each are below this share of the curve's size (of the largest speed), up to MAX_PANELS
 TAIL_TOLERANCE = 1e-9
 MAX_PANELS = 4096
+#: x(t) as a piecewise power series: breaks (pieces+1,), origins (pieces,), coefficients
+#: (pieces, degree+1, 3) (:mod:`._kernels`)
+Pieces = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def arc_length_derivatives(x: np.ndarray, order: int) -> np.ndarray:
@@ -77,7 +80,7 @@ class ReparameterizedPath(Path):
     #: spline's, C^(degree-1) at its knots, need not: it sets its panels by its knots)
     REFINE = False
     #: x(t) as a piecewise power series for closest points (None: from the table's nodes)
-    _curve = None
+    _curve: Pieces | None = None
     _curve_exact = False
 
     def __init__(self, t_range, panels: int = 64):
@@ -147,10 +150,10 @@ class ReparameterizedPath(Path):
         dense = np.array([cheb.chebval(fine, c) for c in self._speed_cheb])
         top = float(np.max(speeds))
         if not top > 0 or float(np.min(dense)) <= 1e-6 * top or float(np.min(speeds)) <= 1e-6 * top:
-            i, j = np.unravel_index(int(np.argmin(dense)), dense.shape)
-            where = self._edges[i] + self._half * (fine[j] + 1)
+            worst = np.unravel_index(int(np.argmin(dense)), dense.shape)
+            where = self._edges[worst[0]] + self._half * (fine[worst[1]] + 1)
             raise InvalidPathError(
-                f"the curve is not regular: its speed |x'(t)| falls to {max(dense[i, j], 0.0):.3g} near t = "
+                f"the curve is not regular: its speed |x'(t)| falls to {max(dense[worst], 0.0):.3g} near t = "
                 f"{where:.6g} (largest {top:.3g}); a zero-speed point has no tangent. Give a curve with "
                 f"x'(t) != 0 on t_range, or split it there"
             )
@@ -257,36 +260,44 @@ class ReparameterizedPath(Path):
         polished on the curve: Newton steps with x(t) exact and x', x'' from the series until one is
         below 1e-7 (the error left is of the order of its square times the series' error)."""
         t_min, t_max = self.t_range
-        breaks, origins, pieces = self._curve
+        breaks, origins, pieces = self._pieces()
         point = np.empty(3)
         starts = []
-        best_t, best_d, best_p = None, math.inf, None
+        best: tuple[float, float, np.ndarray] | None = None  # t, distance, x(t)
         if s_guess is not None:
             start = self._parameter(min(max(s_guess, self.s_range[0]), self.s_range[1]))
-            best_t, best_d = _kernels.newton_closest(breaks, origins, pieces, x, start, t_min, t_max, point)
-            best_p = point.copy()
+            t, d = _kernels.newton_closest(breaks, origins, pieces, x, start, t_min, t_max, point)
+            best = t, d, point.copy()
             _, nearest = _kernels.nearest_sample(self._check_x, x)
-            if nearest < best_d * (1.0 - 1e-9) - 1e-12:
+            if nearest < d * (1.0 - 1e-9) - 1e-12:
                 starts = self._search_starts(x)
         else:
             starts = self._search_starts(x)
         for start in starts:
             t, d = _kernels.newton_closest(breaks, origins, pieces, x, float(start), t_min, t_max, point)
-            if best_t is None or d < best_d:  # the first start counts even at d = inf (a point ~1e300 m off)
-                best_t, best_d, best_p = t, d, point.copy()
-        t = best_t
+            if best is None or d < best[1]:  # the first start counts even at d = inf (a point ~1e300 m off)
+                best = t, d, point.copy()
+        if best is None:  # no guess and no start: sampled_starts always gives one (the nearest sample)
+            raise InvalidPathError(f"no closest point found for {x!r} (the curve has no samples)")
+        t, best_d, best_p = best
         if not self._curve_exact:
             t, best_p = self._polish(x, t)
             d = best_p - x
             best_d = math.sqrt(float(d @ d))
         return ClosestPoint(self._arc_length(t), best_p, best_d)
 
+    def _pieces(self) -> Pieces:
+        """``_curve``: the subclass's, or the table's (:meth:`_build_map` sets it when None)."""
+        if self._curve is None:
+            raise InvalidPathError(f"{type(self).__name__} has no arc-length table: its __init__ calls _build_map()")
+        return self._curve
+
     def _search_starts(self, x: np.ndarray) -> list:
         return sampled_starts(self._sample_x, self._sample_t, x, 3, True, self._sample_gap)
 
     def _polish(self, x: np.ndarray, t: float) -> tuple[float, np.ndarray]:
         t_min, t_max = self.t_range
-        breaks, origins, pieces = self._curve
+        breaks, origins, pieces = self._pieces()
         point = np.empty(3)
         for _ in range(8):
             t, done = _kernels.polish_step(breaks, origins, pieces, x, t, self._exact_position(t), t_min, t_max, point)

@@ -190,7 +190,7 @@ class FrenetPath(Path):
         self._knots = [0.0]
         first, laws = self._table(0.0, self.point, self.tangent, self.normal, np.cross(self.tangent, self.normal))
         self._tables, self._laws = [first], [laws]
-        self._law_verdicts = {}  # knot → its laws' series agree with jets at its piece's ends
+        self._law_verdicts: dict[float, bool] = {}  # knot → its laws' series agree with jets at its piece's ends
         self._steps = [self._step(first)]
         self._powers = np.arange(self.degree + 1)
         self._samples_s = np.zeros(0)
@@ -393,12 +393,8 @@ class FrenetPath(Path):
             starts.append(near.s)
         ends = math.isfinite(lo) and math.isfinite(hi)
         starts.extend(sampled_starts(self._samples_x, self._samples_s, x, 2, ends, self._sample_gap))
-        best = None
-        for start in starts:
-            near = self._newton(x, float(start), lo, hi)
-            if best is None or near.distance < best.distance:
-                best = near
-        return best
+        # the nearest of the Newton answers (the first of equals); sampled_starts is never empty
+        return min((self._newton(x, float(start), lo, hi) for start in starts), key=lambda near: near.distance)
 
     def _newton(self, x, s, lo, hi) -> ClosestPoint:
         """The local minimum of |R(s) - X|² reached by Newton from s, on the integrated knots;

@@ -125,9 +125,10 @@ class ParametricPath(ReparameterizedPath):
     def taylor(self, t: float, order: int) -> np.ndarray:
         """Normalized Taylor coefficients of x at t, shape (3, order+1): from the knots' series up to
         TABLE_ORDER, else from a jet at t."""
-        if order > TABLE_ORDER or not self._tabled:
+        curve = self._curve  # the knots' series where tabled (else the arc-length table's nodes')
+        if order > TABLE_ORDER or not self._tabled or curve is None:
             return jet_values(self.function, t, order, 3)
-        breaks, origins, coeffs = self._curve
+        breaks, origins, coeffs = curve
         i = _kernels.locate(breaks, t)
         out = np.empty((3, order + 1))
         _kernels.shifted_series(coeffs, i, t - origins[i], order + 1, out)

@@ -99,7 +99,7 @@ class SplinePath(ReparameterizedPath):
     def taylor(self, t: float, order: int) -> np.ndarray:
         """Normalized Taylor coefficients of x at u = t, shape (3, order+1) (zero past the degree):
         the local polynomial of t's interval, shifted (:func:`._kernels.shifted_series`)."""
-        breaks, origins, local = self._curve
+        breaks, origins, local = self._pieces()
         i = _kernels.locate(breaks, t)
         out = np.empty((3, order + 1))
         _kernels.shifted_series(local, i, t - origins[i], order + 1, out)

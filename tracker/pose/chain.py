@@ -42,7 +42,8 @@ def rotation_tensor(placements, axes, prismatic, tip) -> np.ndarray:
         h = np.eye(4)
         for j, b in enumerate(combo):
             h = h @ placements[j] @ gs[j][b]
-        out[(slice(None), slice(None), *combo)] = (h @ tip)[:3, :3].T
+        index: tuple[slice | int, ...] = (slice(None), slice(None), *combo)
+        out[index] = (h @ tip)[:3, :3].T
     return np.ascontiguousarray(out.reshape(3, 3, -1))
 
 

@@ -133,7 +133,7 @@ class FrenetOrientation(OrientationLaw):
         fact = jets.factorials(order + 1)
         t = (d[1 : order + 2] / fact[:, None]).T  # (3, K+1): T(s+h)
         dt = (d[2 : order + 3] / fact[:, None]).T  # T'(s+h)
-        kappa2 = sum(jets.mul(dt[i], dt[i]) for i in range(3))
+        kappa2 = jets.mul(dt[0], dt[0]) + jets.mul(dt[1], dt[1]) + jets.mul(dt[2], dt[2])
         if not kappa2[0] > MIN_CURVATURE**2:
             raise InvalidPathError(
                 f"the Frenet frame needs a curved path: the curvature at s = {s:.6g} m is {math.sqrt(kappa2[0]):.3g} "

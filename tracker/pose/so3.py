@@ -87,7 +87,7 @@ def exp_series(v: np.ndarray) -> np.ndarray:
     """Exp of a vector series v (3, K+1): the rotation series (3, 3, K+1) (module docstring)."""
     v = np.asarray(v, dtype=float)
     size = v.shape[-1]
-    x = sum(jets.mul(v[i], v[i]) for i in range(3))
+    x = jets.mul(v[0], v[0]) + jets.mul(v[1], v[1]) + jets.mul(v[2], v[2])
     n = _terms(float(x[0]))
     a, b = _horner(_A[:n], x), _horner(_B[:n], x)
     out = np.zeros((3, 3, size))

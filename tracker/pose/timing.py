@@ -105,7 +105,9 @@ def timed_pose_trajectory(
         angles.append(angle)
         rotations.append(rotation)
     worst, samples = max(angles, default=0.0), len(angles)
-    where = (float(times[int(np.argmax(angles))]), float(timed.s[int(np.argmax(angles))])) if angles else None
+    # (t, s) of the worst angle; no sample: no angle over the limit, nothing to say where
+    first = int(np.argmax(angles)) if angles else -1
+    where = (float(times[first]), float(timed.s[first])) if angles else (math.nan, math.nan)
     if times.size > 1:
         dense = _dense_times(s_of_t, times, spacing)
         along = timed_trajectory(result, s_of_t, dense, 1, smooth, chain=chain, path=pose_path.path)
