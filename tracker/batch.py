@@ -9,6 +9,7 @@ near a dwell of the best leading joint or a singular pose) and the size of the r
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numba
@@ -47,10 +48,12 @@ class BatchRatios:
         return np.abs(self.ratios).max(axis=(1, 2))
 
 
-def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) -> BatchRatios:
+def speed_ratios_batch(
+    chain: Chain, q0, derivatives, order: int, leading: str | int | Sequence[int] | np.ndarray | None = None
+) -> BatchRatios:
     """Speed ratios for poses ``q0`` (N, n) with path derivatives ``derivatives`` in arc length at
     each P: shape (N, order+1, 3) (rows R, R', R'', …; row 0 unused), or (order+1, 3) shared by
-    all poses. ``leading``: None (best joint per pose), a joint name, or (N,) indices.
+    all poses. ``leading``: None (best joint per pose), a joint name or index (every pose), or (N,) indices.
 
     No distance check and no errors for singular poses (least-squares, minimum-norm, as
     speed_ratios): inspect ``rank``, ``condition`` and ``residuals``.
@@ -97,6 +100,8 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
         if leading not in chain.joint_names:
             raise JointSelectionError(f"leading joint {leading[:80]!r} is not one of {chain.joint_names}")
         lead = np.full(q0.shape[0], chain.joint_names.index(leading))
+    elif isinstance(leading, (int, np.integer)) and not isinstance(leading, bool):
+        lead = np.full(q0.shape[0], chain.joint_index(leading))  # an index out of 0..n-1: JointSelectionError
     else:
         try:
             lead = np.asarray(leading)
@@ -104,7 +109,7 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
             lead = np.array([None])
         if lead.dtype.kind not in "iu" or lead.shape != (q0.shape[0],) or np.any(lead < 0) or np.any(lead >= n):
             raise JointSelectionError(
-                f"leading must be None, a joint name of {chain.joint_names}, or {q0.shape[0]} "
+                f"leading must be None, a joint name of {chain.joint_names} or index, or {q0.shape[0]} "
                 f"joint indices in 0..{n - 1}; got {leading!r:.80}"
             )
         lead = lead.astype(int)
@@ -138,7 +143,14 @@ def speed_ratios_batch(chain: Chain, q0, derivatives, order: int, leading=None) 
 
 
 def workspace_map(
-    chain: Chain, q0, tangent, normal=None, curvature=0.0, torsion=0.0, order: int = 2, leading=None
+    chain: Chain,
+    q0,
+    tangent,
+    normal=None,
+    curvature=0.0,
+    torsion=0.0,
+    order: int = 2,
+    leading: str | int | Sequence[int] | np.ndarray | None = None,
 ) -> BatchRatios:
     """How well the chain tracks the direction ``tangent`` (with optional ``normal``, κ and τ: the
     same local path geometry at every pose) over the poses ``q0`` (N, n), e.g. a grid."""

@@ -232,7 +232,7 @@ class Chain:
     def _inside(self, values: list[float]) -> bool:
         return all(lo <= v <= hi for v, (lo, hi) in zip(values, self._bounds, strict=True))
 
-    def joint_index(self, joint) -> int:
+    def joint_index(self, joint: str | int) -> int:
         """The index of ``joint``, given by name or by index (0 = the root's); a
         :class:`JointSelectionError` naming the valid ones otherwise."""
         n = self.n_joints

@@ -269,7 +269,7 @@ def solve_local(
     q0: np.ndarray,
     derivatives: np.ndarray,
     order: int,
-    leading=None,
+    leading: str | int | None = None,
     s: float = 0.0,
     *,
     arc_length: bool = True,
@@ -363,11 +363,17 @@ def speed_ratios_of(
 
 
 def speed_ratios(
-    chain: Chain, q0, path: Path, order: int, leading: str | None = None, s: float | None = None, tol: float = 1e-6
+    chain: Chain,
+    q0,
+    path: Path,
+    order: int,
+    leading: str | int | None = None,
+    s: float | None = None,
+    tol: float = 1e-6,
 ) -> SpeedRatios:
     """Speed ratios of orders 1..order at pose ``q0`` for the desired ``path``.
 
-    ``leading`` names the leading joint (default: the one farthest from a dwell). ``s`` is
+    ``leading`` names (or indexes) the leading joint (default: the one farthest from a dwell). ``s`` is
     the path's arc length at P (default: the closest point; P must lie within ``tol`` [m]
     of the path). At a singular pose the result carries a ``warning`` (see SpeedRatios).
 

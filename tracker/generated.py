@@ -114,7 +114,7 @@ def generated_paths(
     q0,
     path: Path,
     orders=(1, 2, 3),
-    leading: str | None = None,
+    leading: str | int | None = None,
     lam=None,
     tolerance: float | None = None,
     samples: int = 400,

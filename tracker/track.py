@@ -120,7 +120,7 @@ class Tracker:
     ``error_limit`` [m] is the largest distance from the path any pose may have. ``step``
     [rad or m of the leading joint]: None (default) chooses every step from the error law;
     a number fixes it. ``max_step`` bounds the motion of every joint in one step (default
-    0.5 rad; prismatic joints in units of the chain's length scale). ``leading`` names the
+    0.5 rad; prismatic joints in units of the chain's length scale). ``leading`` names (or indexes) the
     first leading joint (default: the best), kept throughout if ``fixed_leading``.
     ``direction`` is +1 (s increasing) or -1. ``rejoin_length`` [m] fixes the corrective
     path's decay length ℓ (default: two steps, at least 20 offsets); ``correct_at`` is the
@@ -136,7 +136,7 @@ class Tracker:
         *,
         step: float | None = None,
         max_step: float = DEFAULT_MAX_STEP,
-        leading: str | None = None,
+        leading: str | int | None = None,
         fixed_leading: bool = False,
         direction: int = 1,
         rejoin_length: float | None = None,
@@ -538,7 +538,7 @@ def track(
     step: float | None = None,
     length: float | None = None,
     max_step: float = DEFAULT_MAX_STEP,
-    leading: str | None = None,
+    leading: str | int | None = None,
     fixed_leading: bool = False,
     direction: int = 1,
     s_start: float | None = None,

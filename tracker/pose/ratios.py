@@ -315,7 +315,7 @@ def pose_speed_ratios(
     q0,
     pose_path,
     order: int,
-    leading=None,
+    leading: str | int | None = None,
     s: float | None = None,
     tol: float = 1e-6,
     angle_tol: float = 1e-6,
@@ -325,7 +325,7 @@ def pose_speed_ratios(
     """Speed ratios of orders 1..order at ``q0`` for the pose path ``pose_path``
     (:class:`PosePath`): the frame's origin within ``tol`` [m] of the position path at ``s``
     (default: the closest point) and its orientation within ``angle_tol`` [rad] of the path's
-    there. ``leading`` names the leading joint (default: the best). ``task="point"`` solves the
+    there. ``leading`` names (or indexes) the leading joint (default: the best). ``task="point"`` solves the
     position rows alone (a 3-joint chain and any :class:`tracker.Path`): the point case.
 
     ``compiled=False`` takes the numpy route throughout (:func:`solve`, the orientation laws'
