@@ -20,12 +20,14 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+from typing import Any
 
 LOOPBACK = "127.0.0.1"
 LEGEND_COMMAND = b"tracker_legend"  # zmq command: data is msgpack {"html": the legend's HTML}
 
 
 def main() -> None:
+    import tornado.httpserver
     import tornado.ioloop
     import tornado.web
     import umsgpack
@@ -53,24 +55,23 @@ def main() -> None:
             self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
             self.write(page)
 
+    class LoopbackApplication(tornado.web.Application):
+        """tornado's application whose ``listen`` binds 127.0.0.1 only, whatever address it is given."""
+
+        def listen(self, port: int, address: str | None = None, **kwargs: Any) -> tornado.httpserver.HTTPServer:
+            return super().listen(port, LOOPBACK, **kwargs)
+
     class LoopbackBridge(ZMQWebSocketBridge):
         legend_html = ""
 
         def make_app(self):
-            app = tornado.web.Application(
+            app = LoopbackApplication(
                 [
                     (r"/static/(index\.html)?", PageWithLegend, {"bridge": self}),
                     (r"/static/(.*)", StaticFileHandlerNoCache, {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
                     (r"/", WebSocketHandler, {"bridge": self}),
                 ]
             )
-            listen = app.listen
-
-            def listen_on_loopback(port, **kwargs):
-                kwargs["address"] = LOOPBACK
-                return listen(port, **kwargs)
-
-            app.listen = listen_on_loopback
             return app
 
         def handle_zmq(self, frames):

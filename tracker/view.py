@@ -393,7 +393,7 @@ def start_server() -> tuple[subprocess.Popen, str, str]:
     urls: dict[str, str] = {}
 
     def read_urls():
-        for raw in proc.stdout:
+        for raw in proc.stdout or ():  # a pipe (stdout=PIPE above): never None
             key, _, value = raw.decode("utf-8", "replace").strip().partition("=")
             if key in ("zmq_url", "web_url"):
                 urls[key] = value
