@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _ratios_kernel
 from .chain import Chain, check_order
@@ -49,7 +50,11 @@ class BatchRatios:
 
 
 def speed_ratios_batch(
-    chain: Chain, q0, derivatives, order: int, leading: str | int | Sequence[int] | np.ndarray | None = None
+    chain: Chain,
+    q0: ArrayLike,
+    derivatives: ArrayLike,
+    order: int,
+    leading: str | int | Sequence[int] | np.ndarray | None = None,
 ) -> BatchRatios:
     """Speed ratios for poses ``q0`` (N, n) with path derivatives ``derivatives`` in arc length at
     each P: shape (N, order+1, 3) (rows R, R', R'', …; row 0 unused), or (order+1, 3) shared by
@@ -144,11 +149,11 @@ def speed_ratios_batch(
 
 def workspace_map(
     chain: Chain,
-    q0,
-    tangent,
-    normal=None,
-    curvature=0.0,
-    torsion=0.0,
+    q0: ArrayLike,
+    tangent: ArrayLike,
+    normal: ArrayLike | None = None,
+    curvature: float | Sequence[float] | np.ndarray = 0.0,
+    torsion: float | Sequence[float] | np.ndarray = 0.0,
     order: int = 2,
     leading: str | int | Sequence[int] | np.ndarray | None = None,
 ) -> BatchRatios:

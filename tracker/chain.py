@@ -22,6 +22,7 @@ from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .checks import check_order  # re-exported: tracker.chain.check_order
 from .exceptions import (
@@ -49,7 +50,7 @@ class Joint:
     upper: float
 
 
-def _read_only(values) -> np.ndarray:
+def _read_only(values: ArrayLike) -> np.ndarray:
     arr = np.array(values, dtype=float)
     arr.flags.writeable = False
     return arr
@@ -156,21 +157,21 @@ class Chain:
         return f"Chain({self.source!r}, joints=[{kinds}], frame={self.frame_name!r})"
 
     # -- validation ----------------------------------------------------------------------
-    def check_q(self, q, name: str = "q", within_limits: bool = False) -> np.ndarray:
+    def check_q(self, q: ArrayLike, name: str = "q", within_limits: bool = False) -> np.ndarray:
         """A joint vector of this chain: n finite numbers, root to tip; with ``within_limits``, each
         inside its joint's [lower, upper] (to :data:`LIMIT_TOLERANCE`), else :class:`JointLimitError`
         naming the joint, its value and its limits. The array returned is float64, C-contiguous and
         writeable (the caller's own when it already is)."""
-        usual = type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._shape
-        if usual:
+        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._shape:
             flags = q.flags
-            usual = flags.c_contiguous and flags.writeable  # the one layout the kernels are compiled for
-        if usual:  # (a sum of floats overflowing to inf takes the long way, which accepts it)
-            values = q.tolist()
-            if within_limits:  # inside finite limits a value is finite too: no separate test then
-                usual = self._inside(values) and (self._bounded or math.isfinite(sum(values)))
-            if usual and (within_limits or math.isfinite(sum(values))):
-                return q  # the usual case, checked at once
+            if flags.c_contiguous and flags.writeable:  # the one layout the kernels are compiled for
+                # (a sum of floats overflowing to inf takes the long way, which accepts it)
+                values = q.tolist()
+                usual = True
+                if within_limits:  # inside finite limits a value is finite too: no separate test then
+                    usual = self._inside(values) and (self._bounded or math.isfinite(sum(values)))
+                if usual and (within_limits or math.isfinite(sum(values))):
+                    return q  # the usual case, checked at once
         try:
             raw = np.asarray(q)
             if raw.dtype.kind not in "iufO":  # booleans, complex numbers, strings are no coordinates
@@ -245,7 +246,7 @@ class Chain:
             self.joint_names,
         )
 
-    def to_pinocchio(self, q) -> np.ndarray:
+    def to_pinocchio(self, q: ArrayLike) -> np.ndarray:
         """Pinocchio's configuration vector of the reduced model for joint coordinates q."""
         q = self.check_q(q)
         out = np.zeros(self.model.nq)
@@ -256,7 +257,7 @@ class Chain:
                 out[idx] = q[j]
         return out
 
-    def full_configuration(self, q) -> np.ndarray:
+    def full_configuration(self, q: ArrayLike) -> np.ndarray:
         """The full robot's Pinocchio configuration: the locked joints at their reference, the
         chain's joints at q (for display)."""
         q = self.check_q(q)
@@ -279,26 +280,26 @@ class Chain:
         return out
 
     # -- kinematics ----------------------------------------------------------------------
-    def position(self, q) -> np.ndarray:
+    def position(self, q: ArrayLike) -> np.ndarray:
         """P in the world frame [m] at joint coordinates q (Pinocchio forward kinematics)."""
         pin.framesForwardKinematics(self.model, self.data, self.to_pinocchio(q))
         return self.data.oMf[self.frame_id].translation.copy()
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: ArrayLike) -> np.ndarray:
         """∂P/∂q (3, n), world-aligned (Pinocchio's frame Jacobian)."""
         jac = pin.computeFrameJacobian(
             self.model, self.data, self.to_pinocchio(q), self.frame_id, pin.LOCAL_WORLD_ALIGNED
         )
         return jac[:3].copy()
 
-    def _raw_hessian(self, q) -> np.ndarray:
+    def _raw_hessian(self, q: ArrayLike) -> np.ndarray:
         pq = self.to_pinocchio(q)
         pin.computeJointJacobians(self.model, self.data, pq)
         pin.computeJointKinematicHessians(self.model, self.data, pq)
         pin.updateFramePlacements(self.model, self.data)
         return np.asarray(pin.getFrameKinematicHessian(self.model, self.data, self.frame_id, pin.LOCAL_WORLD_ALIGNED))
 
-    def hessian(self, q) -> np.ndarray:
+    def hessian(self, q: ArrayLike) -> np.ndarray:
         """∂²P/∂q_i∂q_j (3, n, n) from Pinocchio's kinematic Hessian.
 
         pin 4.1.0 returns the (6, nv, nv) tensor with the wrong memory order (re-reading the
@@ -312,7 +313,7 @@ class Chain:
         return raw[:3].copy()
 
     def position_derivatives(
-        self, q0, joint_series, order: int, method: str = "jet", layout: str | None = None
+        self, q0: ArrayLike, joint_series: object, order: int, method: str = "jet", layout: str | None = None
     ) -> np.ndarray:
         """d^i P/dλ^i at λ = 0, i = 1..order, shape (order, 3), for
         q(λ) = q0 + Σ_i q^{(i)} λ^i / i!.
@@ -451,7 +452,7 @@ def _unknown_frame_message(model: pin.Model, name: str, source: str) -> str:
     )
 
 
-def find_frame(model: pin.Model, name, source: str) -> int:
+def find_frame(model: pin.Model, name: object, source: str) -> int:
     """The id of frame ``name``. Several frames may share a name (a link and the fixed joint into
     it, e.g. z1's ``gripperStator``): when their placements coincide the link (BODY) frame is
     taken; otherwise the name is ambiguous and refused."""

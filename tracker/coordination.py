@@ -33,6 +33,7 @@ from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _ratios_kernel, compiled
 from .chain import Chain, check_order
@@ -133,16 +134,16 @@ class SpeedRatios:
         """d^order q_joint / dλ^order."""
         return float(self.ratios[self.joint_names.index(joint), order - 1])
 
-    def joint_positions(self, lam) -> np.ndarray:
+    def joint_positions(self, lam: ArrayLike) -> np.ndarray:
         """q(λ) = q0 + Σ_i ratios[:, i-1] λ^i / i!, for an array of λ [rad or m of the leading
         joint]; shape (len(λ), n) (or (n,) for a scalar λ)."""
         return self.q0 + self._powers(lam) @ self.ratios.T
 
-    def arc_length(self, lam) -> np.ndarray:
+    def arc_length(self, lam: ArrayLike) -> np.ndarray:
         """s(λ) = s0 + Σ_i s^{(i)} λ^i / i!."""
         return self.s + self._powers(lam) @ self.arc_length_rates
 
-    def _powers(self, lam) -> np.ndarray:
+    def _powers(self, lam: ArrayLike) -> np.ndarray:
         lam = np.asarray(lam, dtype=float)
         return lam[..., None] ** np.arange(1, self.order + 1) / factorials(self.order + 1)[1:]
 
@@ -187,7 +188,7 @@ def solve_coefficients(
     order: int,
     jac: np.ndarray | None = None,
     rank: np.ndarray | None = None,
-):
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The order-by-order solve for a batch of poses (shape (N, n) q0, (N, order+1, 3) path
     coefficients ρ_k = R^{(k)}(s0)/k!, (N,) leading-joint indices, -1 for "the best one"; the
     Jacobian (N, 3, n) and its rank (N,) if already known).
@@ -364,7 +365,7 @@ def speed_ratios_of(
 
 def speed_ratios(
     chain: Chain,
-    q0,
+    q0: ArrayLike,
     path: Path,
     order: int,
     leading: str | int | None = None,
@@ -388,11 +389,11 @@ def speed_ratios(
     (:func:`_speed_ratios_general`), which is also what says why a pose is refused.
     """
     order = check_order(order)
-    usual = type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == chain._shape
-    if usual:  # finite and inside the limits: checked in the compiled call (BAD_Q below)
-        flags = q0.flags
-        usual = flags.c_contiguous and flags.writeable
-    if not usual:
+    if type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == chain._shape:
+        flags = q0.flags  # finite and inside the limits: checked in the compiled call (BAD_Q below)
+        if not (flags.c_contiguous and flags.writeable):
+            q0 = chain.check_q(q0, "q0", within_limits=True)
+    else:
         q0 = chain.check_q(q0, "q0", within_limits=True)
     path = check_path(path)
     if not (type(tol) is float and 0.0 < tol < math.inf):  # the usual case, a positive float, at once
@@ -432,7 +433,16 @@ def speed_ratios(
     return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
 
 
-def _speed_ratios_general(chain: Chain, q0, path: Path, order: int, leading, s, tol: float, lead: int) -> SpeedRatios:
+def _speed_ratios_general(
+    chain: Chain,
+    q0: np.ndarray,
+    path: Path,
+    order: int,
+    leading: str | int | None,
+    s: float | None,
+    tol: float,
+    lead: int,
+) -> SpeedRatios:
     """:func:`speed_ratios` after its checks, by the Python route: the closest point and the
     derivatives by the path's methods, one compiled solve, and :func:`solve_local` wherever the
     pose is not regular (its warnings and errors)."""
@@ -463,7 +473,16 @@ _POSE_TOLS = np.array([*_RTOLS, SWITCH_SHARE])  # compiled.speed_ratios_pose's t
 _CONSTANTS = np.concatenate([_POSE_TOLS, [NEAR_SINGULAR_RTOL, NEAR_DWELL_CONDITION, 0.0], factorials(MAX_ORDER + 3)])
 
 
-def _regular_ratios(chain, q0, s, lead, ratios, rates, residuals, condition) -> SpeedRatios:
+def _regular_ratios(
+    chain: Chain,
+    q0: np.ndarray,
+    s: float,
+    lead: int,
+    ratios: np.ndarray,
+    rates: np.ndarray,
+    residuals: np.ndarray,
+    condition: float,
+) -> SpeedRatios:
     """The SpeedRatios of a regular 3-joint pose with no warning, made without the frozen
     dataclass's field-by-field __init__ (the same fields, values and types as speed_ratios_of's)."""
     result = object.__new__(SpeedRatios)

@@ -24,11 +24,15 @@ tracker measures the distance after every step anyway.
 
 from __future__ import annotations
 
+import numpy as np
+
 from .compiled import njit
 
 
 @njit
-def corrective_coefficients(derivatives, offset, decay_length, direction):
+def corrective_coefficients(
+    derivatives: np.ndarray, offset: np.ndarray, decay_length: float, direction: float
+) -> np.ndarray:
     """Normalized coefficients ρ_j = C^{(j)}(0)/j! (order+1, 3) in σ at σ = 0 of
     C(σ) = R(s + dσ) + exp(−σ/ℓ)·offset, from R's arc-length derivatives at s (rows 0..order):
     C^{(j)}(0) = d^j R^{(j)}(s) + offset (−1/ℓ)^j. A zero offset gives R itself, in the

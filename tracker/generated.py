@@ -23,10 +23,12 @@ paper's Figs. 2 and 3 do) and reports each point's distance from the desired pat
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .chain import Chain
 from .checks import check_order
@@ -53,7 +55,7 @@ class GeneratedPath:
     radius: float
 
 
-def chain_size(chain: Chain, q=None) -> float:
+def chain_size(chain: Chain, q: ArrayLike | None = None) -> float:
     """A length scale of the chain [m]: the sum of the distances from joint to joint and from
     the last joint to P (an upper bound on the reach from the first joint), at ``q`` (default
     the reference pose). Scales tolerances, markers and the camera."""
@@ -95,13 +97,15 @@ def distances(path: Path, points: np.ndarray, s_guess: np.ndarray) -> tuple[np.n
     return s, d
 
 
-def _sample(chain, path, result, lam) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _sample(
+    chain: Chain, path: Path, result: SpeedRatios, lam: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     points = chain.kinematics.positions(result.joint_positions(lam))
     s, err = distances(path, points, result.arc_length(lam))
     return points, s, err
 
 
-def _reach(chain, path, result, lam_max: float, tol: float, samples: int) -> float:
+def _reach(chain: Chain, path: Path, result: SpeedRatios, lam_max: float, tol: float, samples: int) -> float:
     """The largest |λ| ≤ lam_max (signed like lam_max) before the path leaves by ``tol``."""
     lam = np.linspace(0.0, lam_max, samples)
     _, _, err = _sample(chain, path, result, lam)
@@ -111,11 +115,11 @@ def _reach(chain, path, result, lam_max: float, tol: float, samples: int) -> flo
 
 def generated_paths(
     chain: Chain,
-    q0,
+    q0: ArrayLike,
     path: Path,
-    orders=(1, 2, 3),
+    orders: Sequence[int] = (1, 2, 3),
     leading: str | int | None = None,
-    lam=None,
+    lam: ArrayLike | None = None,
     tolerance: float | None = None,
     samples: int = 400,
 ) -> dict[int, GeneratedPath]:

@@ -19,6 +19,7 @@ coefficient.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,7 +56,9 @@ class MultilinearChain:
     prismatic: np.ndarray  # (n,) bool
 
     @classmethod
-    def from_placements(cls, placements, axes, prismatic, tip) -> MultilinearChain:
+    def from_placements(
+        cls, placements: Sequence[np.ndarray], axes: Sequence[np.ndarray], prismatic: Sequence[bool], tip: np.ndarray
+    ) -> MultilinearChain:
         """Build C from the joint placements M_j (4×4, parent joint to joint j), the joint
         axes (in joint frames), the joint kinds, and the tip M_f (4×4, last joint to frame)."""
         n = len(placements)

@@ -29,6 +29,7 @@ happens before the ratios grow, not after.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import compiled
 
@@ -106,7 +107,7 @@ def lead_scores(jac: np.ndarray, tangent: np.ndarray, scale: np.ndarray | None =
     return _scores(jac, tangent, scale)[0]
 
 
-def _scores(jac, tangent, scale):
+def _scores(jac: np.ndarray, tangent: ArrayLike, scale: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     flat, d = _batch(jac, scale)
     t = np.ascontiguousarray(np.broadcast_to(np.asarray(tangent, dtype=float), (*np.shape(jac)[:-2], 3)))
     scores, best, decided = compiled.lead_scores(flat, t.reshape(-1, 3), d, DEAD_COLUMN_RTOL, REGULAR_RTOL)

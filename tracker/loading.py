@@ -9,12 +9,13 @@ import os
 import re
 import sys
 import xml.etree.ElementTree as ElementTree
-from collections.abc import Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from .bundled import bundled_names, bundled_urdf
 from .chain import Chain, Joint, find_frame
@@ -77,7 +78,7 @@ def _diagnose_urdf(path: str) -> str:
     return "Pinocchio rejected it"
 
 
-def resolve_source(source) -> tuple[str, str, list[str]]:
+def resolve_source(source: str | os.PathLike[str]) -> tuple[str, str, list[str]]:
     """(name, URDF file, package folders) of a URDF path, a bundled robot's name
     (:mod:`tracker.bundled`, e.g. ``"spatial_3r"``) or an example-robot-data name."""
     text = os.fspath(source)
@@ -128,7 +129,7 @@ def _urdf_mimics(urdf: str) -> dict[str, tuple[str, float, float]]:
     return out
 
 
-def joint_kind(joint_model) -> str | None:
+def joint_kind(joint_model: pin.JointModel) -> str | None:
     short = joint_model.shortname()
     if short in _REVOLUTE:
         return "revolute"
@@ -174,7 +175,7 @@ TOOL_WORDS = ("tool", "tcp", "ee", "eef", "effector", "hand", "gripper", "flange
 SENSOR_WORDS = ("range", "accelerometer", "sensor", "lidar", "sonar")
 
 
-def _has_word(name: str, words) -> bool:
+def _has_word(name: str, words: Iterable[str]) -> bool:
     low = name.lower()
     return any(re.search(rf"(^|[^a-z]){w}(\d*)($|[^a-z])", low) if len(w) <= 3 else w in low for w in words)
 
@@ -214,7 +215,15 @@ def default_tip(model: pin.Model, last_joint: int) -> str:
     return model.frames[max(candidates, key=rank)].name
 
 
-def load_chain(source, joints=None, frame=None, locked=None, offset=None, *, pose: bool = False) -> Chain:
+def load_chain(
+    source: str | os.PathLike[str],
+    joints: Sequence[str] | None = None,
+    frame: str | None = None,
+    locked: Mapping[str, float] | None = None,
+    offset: ArrayLike | None = None,
+    *,
+    pose: bool = False,
+) -> Chain:
     """Load a tracked chain.
 
     Parameters
@@ -474,7 +483,7 @@ def reduce_model(model: pin.Model, to_lock: list[int], reference: np.ndarray) ->
     return reduced
 
 
-def _suggested_joints(full: pin.Model, frame, name: str) -> list[str] | None:
+def _suggested_joints(full: pin.Model, frame: str | None, name: str) -> list[str] | None:
     """The first chain `tracker inspect` lists (:func:`tracker.inspection.regional_chains`) whose
     joints all move ``frame`` (any chain when ``frame`` is None or unknown), or None."""
     from .inspection import regional_chains
@@ -490,7 +499,7 @@ def _suggested_joints(full: pin.Model, frame, name: str) -> list[str] | None:
     return list(chains[0][0]) if chains else None
 
 
-def _full_ancestors(model: pin.Model, frame) -> list[str]:
+def _full_ancestors(model: pin.Model, frame: pin.Frame) -> list[str]:
     names, j = [], frame.parentJoint
     while j > 0:
         names.append(model.names[j])
@@ -499,7 +508,7 @@ def _full_ancestors(model: pin.Model, frame) -> list[str]:
 
 
 class _Captured:
-    def __init__(self):
+    def __init__(self) -> None:
         self.saved = ""
 
     def text(self) -> str:
@@ -507,7 +516,7 @@ class _Captured:
 
 
 @contextmanager
-def _captured_stderr():
+def _captured_stderr() -> Iterator[_Captured]:
     """Capture what C++ libraries print on file descriptor 2 (urdfdom's "Error: ..." lines)."""
     import tempfile
 

@@ -113,7 +113,7 @@ class TrackResult:
             + (f" ({self.message})" if self.message else "")
         )
 
-    def save(self, path) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write to a .npz file atomically (:func:`tracker.files.atomic_write`): a temporary file in
         the same folder, then a rename, so an interrupted write never leaves a half-written file,
         and never replaces a folder or a device."""
@@ -131,7 +131,7 @@ class TrackResult:
         atomic_write(path, lambda handle: np.savez(handle, **arrays, **meta), "run file")
 
     @classmethod
-    def load(cls, path) -> TrackResult:
+    def load(cls, path: str | os.PathLike[str]) -> TrackResult:
         """A run saved by :meth:`save`. A file that is missing, not a zip of arrays, truncated, or
         without the arrays a run holds (:data:`RUN_KEYS`), or whose arrays do not fit together, is a
         :class:`RunFileError` saying which."""
@@ -156,7 +156,7 @@ class TrackResult:
             ) from e
 
     @classmethod
-    def _from_arrays(cls, name: str, data) -> TrackResult:
+    def _from_arrays(cls, name: str, data: np.lib.npyio.NpzFile) -> TrackResult:
         missing = [k for k in RUN_KEYS if k not in data.files]
         if missing:
             raise RunFileError(

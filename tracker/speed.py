@@ -78,7 +78,7 @@ class _JetSpeedLaw(SpeedLaw):
         return np.array([float(value), 0.0, 0.0])
 
 
-def as_speed_law(law) -> SpeedLaw:
+def as_speed_law(law: SpeedLaw | Callable[[Jet], Jet]) -> SpeedLaw:
     """A :class:`SpeedLaw` as is, or a function s(t) written with Python arithmetic and numpy
     functions (as :func:`tracker.timing.constant_speed`), differentiated on a Taylor jet."""
     if isinstance(law, SpeedLaw):

@@ -8,8 +8,10 @@ on the helix angle, never by sampling.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidParameterError, InvalidPathError
 from ._kernels import HELIX, LINE, analytic_closest, helix_closest
@@ -26,7 +28,7 @@ _TWO_PI = 2.0 * math.pi
 class Line(Path):
     """R(s) = point + s d, with d the unit direction; ``length`` bounds s to [0, length]."""
 
-    def __init__(self, point, direction, length: float | None = None):
+    def __init__(self, point: ArrayLike, direction: ArrayLike, length: float | None = None) -> None:
         self.point = vector(point, "point")
         self.direction = unit(direction, "direction")
         self._p = self.point.tolist()
@@ -43,7 +45,7 @@ class Line(Path):
             out[1] = self._d
         return out
 
-    def _closest(self, x, s_guess) -> ClosestPoint:
+    def _closest(self, x: np.ndarray, s_guess: float | None) -> ClosestPoint:
         # the compiled closed form (s = (X - p)·d clamped to the range, the distance by hypot, no
         # overflow of x²): the one the compiled loops use, so both routes agree to the last bit
         point = np.empty(3)
@@ -66,8 +68,14 @@ class Helix(Path):
     """
 
     def __init__(
-        self, center, radius: float, rise: float = 0.0, axis=(0.0, 0.0, 1.0), start=None, turns: float | None = None
-    ):
+        self,
+        center: ArrayLike,
+        radius: float,
+        rise: float = 0.0,
+        axis: ArrayLike = (0.0, 0.0, 1.0),
+        start: ArrayLike | None = None,
+        turns: float | None = None,
+    ) -> None:
         radius = positive(radius, "radius", " [m]")
         rise = real(rise, "rise", " [m per radian]")
         if not MIN_RADIUS <= radius <= MAX_SIZE or abs(rise) > MAX_SIZE:
@@ -110,7 +118,9 @@ class Helix(Path):
         )
 
     @classmethod
-    def from_frenet(cls, point, tangent, normal, curvature: float, torsion: float, **kwargs) -> Helix:
+    def from_frenet(
+        cls, point: ArrayLike, tangent: ArrayLike, normal: ArrayLike, curvature: float, torsion: float, **kwargs: Any
+    ) -> Helix:
         """The helix through ``point`` with the given Frenet frame, κ > 0 and τ, at s = 0."""
         t, n = check_frame(tangent, normal)
         curvature = positive(curvature, "curvature", " [1/m] (a helix has κ > 0)")
@@ -167,7 +177,7 @@ class Helix(Path):
             out[1] = out[1] + self.rise * self.omega * self.axis
         return out
 
-    def positions(self, s) -> np.ndarray:
+    def positions(self, s: ArrayLike) -> np.ndarray:
         s = np.ravel(np.asarray(s, dtype=float))
         if len(s):  # inside s_range, as Path.positions checks each
             self._check_in_range(float(np.min(s)))
@@ -198,7 +208,7 @@ class Helix(Path):
 
     # -- closest point, on the angle θ -----------------------------------------------------
 
-    def _local_coordinates(self, x) -> tuple[float, float, float]:
+    def _local_coordinates(self, x: np.ndarray) -> tuple[float, float, float]:
         """X - c in (e_1, e_2, a)."""
         x0, x1, x2 = x.tolist()
         c0, c1, c2 = self._c
@@ -206,7 +216,7 @@ class Helix(Path):
         (e10, e11, e12), (e20, e21, e22), (a0, a1, a2) = self._e1, self._e2, self._a
         return (r0 * e10 + r1 * e11 + r2 * e12, r0 * e20 + r1 * e21 + r2 * e22, r0 * a0 + r1 * a1 + r2 * a2)
 
-    def _closest(self, x, s_guess) -> ClosestPoint:
+    def _closest(self, x: np.ndarray, s_guess: float | None) -> ClosestPoint:
         u, v, z = self._local_coordinates(x)
         w = self.omega
         lo, hi = self.s_range[0] * w, self.s_range[1] * w
@@ -219,5 +229,7 @@ class Helix(Path):
 class Circle(Helix):
     """A circle: ``center``, ``radius``, plane ``normal`` (right-handed sense), ``start`` direction."""
 
-    def __init__(self, center, radius: float, normal=(0.0, 0.0, 1.0), start=None):
+    def __init__(
+        self, center: ArrayLike, radius: float, normal: ArrayLike = (0.0, 0.0, 1.0), start: ArrayLike | None = None
+    ) -> None:
         super().__init__(center, radius, 0.0, axis=normal, start=start)

@@ -83,7 +83,7 @@ class ReparameterizedPath(Path):
     _curve: Pieces | None = None
     _curve_exact = False
 
-    def __init__(self, t_range, panels: int = 64):
+    def __init__(self, t_range: tuple[float, float], panels: int = 64) -> None:
         if isinstance(t_range, (str, bytes)):
             raise InvalidPathError(f"t_range must be two finite numbers (t_min, t_max), got {t_range!r}")
         try:
@@ -196,7 +196,7 @@ class ReparameterizedPath(Path):
         i = self._panel(t)
         return i, (t - self._edges[i]) / self._half - 1.0
 
-    def _check_t(self, t) -> float:
+    def _check_t(self, t: object) -> float:
         lo, hi = self.t_range
         if (
             isinstance(t, (bool, str, bytes))
@@ -252,7 +252,7 @@ class ReparameterizedPath(Path):
         """x(t) on the curve itself (not the table)."""
         return self.taylor(t, 0)[:, 0]
 
-    def _closest(self, x, s_guess) -> ClosestPoint:
+    def _closest(self, x: np.ndarray, s_guess: float | None) -> ClosestPoint:
         """Newton on |x(t) - X|² over the piecewise series of x(t) (:func:`._kernels.newton_closest`):
         from the guess, kept unless a sample of the curve lies nearer to X than the point reached
         (the guess was in another basin); else, and without a guess, from the sampled distance's

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..checks import check_order
 from ..exceptions import InvalidOrderError, InvalidParameterError, InvalidPathError
@@ -35,7 +36,7 @@ class ClosestPoint:
     point: np.ndarray
     distance: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         point, distance = self.point, self.distance
         usual = type(point) is np.ndarray and point.shape == (3,) and point.dtype == np.float64
         if not (usual and math.isfinite(point[0] + point[1] + point[2])):
@@ -66,7 +67,7 @@ class ClosestPoint:
             )
 
 
-def real(value, name: str, unit: str = "") -> float:
+def real(value: object, name: str, unit: str = "") -> float:
     """A finite real number (not a string, not a bool); else :class:`InvalidPathError`."""
     if isinstance(value, (bool, str, bytes)) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InvalidPathError(
@@ -78,7 +79,7 @@ def real(value, name: str, unit: str = "") -> float:
     return out
 
 
-def positive(value, name: str, unit: str = "") -> float:
+def positive(value: object, name: str, unit: str = "") -> float:
     """A finite real number > 0; else :class:`InvalidPathError`."""
     out = real(value, name, unit)
     if not out > 0:
@@ -86,7 +87,7 @@ def positive(value, name: str, unit: str = "") -> float:
     return out
 
 
-def real_array(values, name: str, shape: str) -> np.ndarray:
+def real_array(values: object, name: str, shape: str) -> np.ndarray:
     """``values`` as a float64 array, refusing what a cast would change silently: complex numbers
     (their imaginary part dropped), booleans and strings (numeric ones converted), as a chain's
     joint vector does; ``shape`` says what is valid, for the message."""
@@ -106,7 +107,7 @@ def real_array(values, name: str, shape: str) -> np.ndarray:
         raise InvalidPathError(f"{name} must be {shape} (real numbers), got {values!r:.80}") from e
 
 
-def vector(v, name: str) -> np.ndarray:
+def vector(v: ArrayLike, name: str) -> np.ndarray:
     """Three finite numbers as a float array (3,)."""
     arr = real_array(v, name, "3 finite numbers").reshape(-1)
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
@@ -114,7 +115,7 @@ def vector(v, name: str) -> np.ndarray:
     return arr
 
 
-def unit(v, name: str) -> np.ndarray:
+def unit(v: ArrayLike, name: str) -> np.ndarray:
     arr = vector(v, name)
     norm = math.sqrt(float(arr @ arr))
     if norm < 1e-12:
@@ -129,7 +130,7 @@ def perpendicular(v: np.ndarray) -> np.ndarray:
     return w / np.linalg.norm(w)
 
 
-def check_frame(tangent, normal) -> tuple[np.ndarray, np.ndarray]:
+def check_frame(tangent: ArrayLike, normal: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """A unit tangent T and unit normal N with T·N = 0 (to :data:`_UNIT_TOL`)."""
     t = vector(tangent, "tangent")
     n = vector(normal, "normal")
@@ -141,7 +142,7 @@ def check_frame(tangent, normal) -> tuple[np.ndarray, np.ndarray]:
     return t / np.linalg.norm(t), n / np.linalg.norm(n)
 
 
-def check_s(s, name: str = "s") -> float:
+def check_s(s: object, name: str = "s") -> float:
     """An arc length: a finite real number [m]."""
     if type(s) is float and math.isfinite(s):  # the usual case, without the general checks
         return s
@@ -153,7 +154,7 @@ def check_s(s, name: str = "s") -> float:
     return out
 
 
-def check_derivative_order(order) -> int:
+def check_derivative_order(order: object) -> int:
     """0 (the position alone) or a coordination order (:func:`tracker.checks.check_order`)."""
     if type(order) is int and order >= 0:
         return order
@@ -162,7 +163,7 @@ def check_derivative_order(order) -> int:
     return check_order(order)
 
 
-def check_path(path, name: str = "path") -> Path:
+def check_path(path: object, name: str = "path") -> Path:
     """A desired path: an instance of :class:`Path` (Helix, Line, FrenetPath, ...). A SPEC text or
     dict is refused with the way to build one (:func:`tracker.spec.build`)."""
     if isinstance(path, Path):
@@ -179,9 +180,13 @@ def check_path(path, name: str = "path") -> Path:
     )
 
 
-def check_point(point) -> np.ndarray:
-    fast = type(point) is np.ndarray and point.shape == (3,) and point.dtype == np.float64
-    if fast and math.isfinite(point[0] + point[1] + point[2]):
+def check_point(point: ArrayLike) -> np.ndarray:
+    if (
+        type(point) is np.ndarray
+        and point.shape == (3,)
+        and point.dtype == np.float64
+        and math.isfinite(point[0] + point[1] + point[2])
+    ):
         return point
     return vector(point, "point")
 
@@ -223,7 +228,7 @@ class Path:
             )
         return s
 
-    def closest(self, point, s_guess: float | None = None) -> ClosestPoint:
+    def closest(self, point: ArrayLike, s_guess: float | None = None) -> ClosestPoint:
         """The point of the path nearest to ``point``; ``s_guess`` (an arc length near the answer,
         e.g. the previous one while tracking) starts a local Newton there, kept unless the path is
         known to come nearer elsewhere (a sample of it nearer than the answer; for a helix, a turn
@@ -242,7 +247,7 @@ class Path:
     def position(self, s: float) -> np.ndarray:
         return self._derivatives(self._check_in_range(check_s(s)), 0)[0]
 
-    def positions(self, s) -> np.ndarray:
+    def positions(self, s: ArrayLike) -> np.ndarray:
         """R at each arc length of an array, shape (len, 3)."""
         return np.array([self.position(float(v)) for v in np.ravel(s)]).reshape(-1, 3)
 

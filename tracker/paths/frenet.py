@@ -23,15 +23,21 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidParameterError, InvalidPathError
 from . import _kernels
 from .base import ClosestPoint, Path, check_frame, perpendicular, sampled_starts, unit, vector
 from .userfunc import check_follows_jet, jet_values
 
+#: a curvature or torsion law: κ, [κ, κ′, …] at s = 0, or a function of s written with numpy
+#: functions (differentiated on a Taylor jet)
+Derivatives = float | Sequence[float] | np.ndarray
+Law = Derivatives | Callable[[Any], Any]
 #: the largest |κ|, |τ| and their derivatives a FrenetPath takes [1/m]: beyond, the step of the
 #: integrator (about 1/κ) is below the rounding of the arc length
 MAX_CURVATURE = 1e6
@@ -56,7 +62,7 @@ SAMPLES_PER_KNOT = 8
 LAW_SIZE = 5
 
 
-def _series(values, size: int) -> list:
+def _series(values: Sequence[float], size: int) -> list:
     """Derivatives [f, f', f'', …] → normalized Taylor coefficients, padded with zeros to ``size``."""
     out = [0.0] * size
     fact = 1.0
@@ -66,7 +72,9 @@ def _series(values, size: int) -> list:
     return out
 
 
-def frenet_derivatives(tangent, normal, curvature, torsion, order: int) -> np.ndarray:
+def frenet_derivatives(
+    tangent: ArrayLike, normal: ArrayLike, curvature: Derivatives, torsion: Derivatives, order: int
+) -> np.ndarray:
     """R^{(k)}(0), k = 1..order, shape (order, 3), from the Frenet-Serret formulas (eq. 1).
 
     Writing R^{(k)} = α T + β N + γ B with α, β, γ functions of s, differentiation gives
@@ -79,7 +87,7 @@ def frenet_derivatives(tangent, normal, curvature, torsion, order: int) -> np.nd
     return _frame_derivatives(t, n, np.cross(t, n), _series(kappa, order), _series(tau, order), order)
 
 
-def _frame_derivatives(t, n, b, kappa: list, tau: list, order: int) -> np.ndarray:
+def _frame_derivatives(t: np.ndarray, n: np.ndarray, b: np.ndarray, kappa: list, tau: list, order: int) -> np.ndarray:
     """The recursion of :func:`frenet_derivatives` (the compiled one of the FrenetPath's knots,
     :func:`tracker.paths._kernels.frenet_rows`, on the frame alone)."""
     if not order:
@@ -90,7 +98,7 @@ def _frame_derivatives(t, n, b, kappa: list, tau: list, order: int) -> np.ndarra
     return out[1:]
 
 
-def _derivative_list(values, name: str) -> list:
+def _derivative_list(values: object, name: str) -> list:
     """The arc-length derivatives [f, f', …] at s = 0: one or more finite numbers of moderate size."""
     if isinstance(values, (str, bytes)):
         raise InvalidPathError(f"{name} must be numbers [f, f', f'', …] (a list), got the string {values!r}")
@@ -150,14 +158,14 @@ class FrenetPath(Path):
 
     def __init__(
         self,
-        point,
-        tangent,
-        normal=None,
-        curvature=(0.0,),
-        torsion=(0.0,),
+        point: ArrayLike,
+        tangent: ArrayLike,
+        normal: ArrayLike | None = None,
+        curvature: Law = (0.0,),
+        torsion: Law = (0.0,),
         degree: int = 24,
         s_range: tuple[float, float] | None = None,
-    ):
+    ) -> None:
         self.point = vector(point, "point")
         if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 8 <= degree <= 40:
             raise InvalidPathError(
@@ -204,7 +212,7 @@ class FrenetPath(Path):
             (math.inf if math.isfinite(lo) else INITIAL_KNOTS, math.inf if math.isfinite(hi) else INITIAL_KNOTS),
         )
 
-    def _law(self, law, name: str):
+    def _law(self, law: Law, name: str) -> _Function | _Polynomial:
         if callable(law):
             check_follows_jet(law, (0.0, 0.37, -0.61), 1, 1.0)
             return _Function(law)
@@ -212,7 +220,9 @@ class FrenetPath(Path):
 
     # -- the Taylor integrator -------------------------------------------------------------
 
-    def _table(self, s: float, r, t, n, b) -> tuple[np.ndarray, np.ndarray]:
+    def _table(
+        self, s: float, r: np.ndarray, t: np.ndarray, n: np.ndarray, b: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The series (degree+1, 12) of R, T, N, B at s from the frame there, and those of κ, τ
         (2, degree+1)."""
         size = self.degree + 1
@@ -378,7 +388,7 @@ class FrenetPath(Path):
         _kernels.taylor_shift(self._law_series[i, which], delta, size, out)
         return out
 
-    def _closest(self, x, s_guess) -> ClosestPoint:
+    def _closest(self, x: np.ndarray, s_guess: float | None) -> ClosestPoint:
         """Newton from ``s_guess`` (:func:`._kernels.newton_closest` on the knots' series), kept
         unless a sample of the curve lies nearer to X than the point it reached (then the guess was
         in another basin: the search below, with the point reached among its starts). Without a
@@ -396,7 +406,7 @@ class FrenetPath(Path):
         # the nearest of the Newton answers (the first of equals); sampled_starts is never empty
         return min((self._newton(x, float(start), lo, hi) for start in starts), key=lambda near: near.distance)
 
-    def _newton(self, x, s, lo, hi) -> ClosestPoint:
+    def _newton(self, x: np.ndarray, s: float, lo: float, hi: float) -> ClosestPoint:
         """The local minimum of |R(s) - X|² reached by Newton from s, on the integrated knots;
         a minimum at the end of what is integrated (inside ``s_range``) integrates further on."""
         point = np.empty(3)

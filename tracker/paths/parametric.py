@@ -146,5 +146,5 @@ class ParametricPath(ReparameterizedPath):
             return jet_values(self.function, t, 0, 3)[:, 0]  # the checked route names what is wrong
         return value
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"ParametricPath({function_name(self.function)}, t_range={self.t_range})"

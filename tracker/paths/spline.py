@@ -23,6 +23,7 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidPathError
 from . import _kernels
@@ -39,7 +40,7 @@ class SplinePath(ReparameterizedPath):
     points distinct; ``smoothing`` ≥ 0 is scipy's bound on Σ |x(u_i) - p_i|² [m²] (0: through every
     point; for points with noise σ about N σ²)."""
 
-    def __init__(self, points, degree: int = 5, smoothing: float = 0.0, panels: int | None = None):
+    def __init__(self, points: ArrayLike, degree: int = 5, smoothing: float = 0.0, panels: int | None = None) -> None:
         from scipy.interpolate import PPoly, splprep
 
         if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 1 <= degree <= 5:

@@ -5,7 +5,7 @@ jet's value and returns a constant: its Taylor coefficients would silently be ze
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -129,7 +129,7 @@ def follow_step(rows: np.ndarray, longest: float) -> float:
     return h
 
 
-def check_follows_jet(function: Callable, samples, count: int, scale: float) -> None:
+def check_follows_jet(function: Callable, samples: Sequence[float] | np.ndarray, count: int, scale: float) -> None:
     """At each sample t, the jet's derivative must agree with a central difference quotient of the
     function's values, to what rounding and truncation allow at that argument (:func:`follow_tolerance`):
     a function that ignores the Taylor variable (``math.sin``, ``float(t)``) gives a zero derivative
