@@ -5,10 +5,13 @@ paths, chains, the solve, tracking and timing validate the same way, in the same
 from __future__ import annotations
 
 import math
+from typing import Any, TypeVar
 
 import numpy as np
 
 from .exceptions import InvalidOrderError, InvalidParameterError
+
+T = TypeVar("T")
 
 MAX_ORDER = 40
 """The largest supported derivative or coordination order. Measured on the bundled 3R and the
@@ -17,7 +20,7 @@ paper's helix: the ratios stay finite to order 60 (size ~1e73) with relative coo
 result; 40 keeps a margin below that and far below 171, where p! overflows float64."""
 
 
-def check_order(order) -> int:
+def check_order(order: object) -> int:
     """A derivative or coordination order: a whole number in 1..:data:`MAX_ORDER`."""
     if type(order) is int and 1 <= order <= MAX_ORDER:  # the usual case, at once
         return order
@@ -30,7 +33,7 @@ def check_order(order) -> int:
     return int(order)
 
 
-def check_positive(value, name: str, unit: str) -> float:
+def check_positive(value: float, name: str, unit: str) -> float:
     """A finite number > 0 [unit], or an InvalidParameterError naming ``name``."""
     try:
         v = float(value)
@@ -41,7 +44,7 @@ def check_positive(value, name: str, unit: str) -> float:
     return v
 
 
-def check_fraction(value, name: str) -> float:
+def check_fraction(value: float, name: str) -> float:
     """A finite number in [0, 1), or an InvalidParameterError naming ``name``."""
     try:
         v = float(value)
@@ -52,7 +55,7 @@ def check_fraction(value, name: str) -> float:
     return v
 
 
-def check_finite(value, name: str, unit: str) -> float:
+def check_finite(value: float, name: str, unit: str) -> float:
     """A finite number [unit] (not a bool), or an InvalidParameterError naming ``name``."""
     try:
         v = float(value)
@@ -63,7 +66,7 @@ def check_finite(value, name: str, unit: str) -> float:
     return v
 
 
-def check_finite_list(values, name: str, unit: str) -> np.ndarray:
+def check_finite_list(values: object, name: str, unit: str) -> np.ndarray:
     """A flat array of finite numbers [unit], or an InvalidParameterError naming ``name``."""
     try:
         out = np.atleast_1d(np.asarray(values, dtype=float))
@@ -76,7 +79,7 @@ def check_finite_list(values, name: str, unit: str) -> np.ndarray:
     return out
 
 
-def unchecked(cls, **fields):
+def unchecked(cls: type[T], **fields: Any) -> T:
     """An instance of the dataclass ``cls`` with ``fields`` (all of them, defaults included), made
     without its ``__init__`` and checks: for results a compiled kernel made from checked inputs,
     where building a frozen dataclass field by field costs more than the kernel's arithmetic."""

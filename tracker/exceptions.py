@@ -6,6 +6,8 @@ wrapping a library (Pinocchio, yourdfpy) chain the original with ``raise ... fro
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 
 class TrackerError(Exception):
     """Root of every error that tracker raises on purpose; ``value`` the input refused and ``valid``
@@ -23,7 +25,7 @@ class JointSelectionError(TrackerError):
     """The joints asked for do not form a tracked chain (unknown, wrong count, off the chain);
     ``valid`` lists the joints that could have been named."""
 
-    def __init__(self, message: str, valid=()):
+    def __init__(self, message: str, valid: Iterable[str] = ()) -> None:
         super().__init__(message)
         self.valid = list(valid)
 
@@ -31,7 +33,7 @@ class JointSelectionError(TrackerError):
 class FrameNotFoundError(TrackerError):
     """The tracked frame is not a frame of the robot; ``valid`` lists the robot's frames."""
 
-    def __init__(self, message: str, valid=()):
+    def __init__(self, message: str, valid: Iterable[str] = ()) -> None:
         super().__init__(message)
         self.valid = list(valid)
 
@@ -60,7 +62,7 @@ class LeadingJointDwellError(TrackerError):
     """The leading joint ``joint`` is at a dwell: its rate vanishes for the desired tangent;
     ``valid`` lists the joints that could lead there."""
 
-    def __init__(self, message: str, joint: str = "", valid=()):
+    def __init__(self, message: str, joint: str = "", valid: Iterable[str] = ()) -> None:
         super().__init__(message)
         self.joint, self.valid = joint, list(valid)
 
@@ -73,7 +75,7 @@ class InvalidParameterError(TrackerError):
     """A tracking or timing parameter is out of its valid range (step, error limit, length...):
     ``name`` is the parameter, ``value`` what was given."""
 
-    def __init__(self, message: str, name: str = "", value=None):
+    def __init__(self, message: str, name: str = "", value: object = None) -> None:
         super().__init__(message)
         self.name, self.value = name, value
 
@@ -135,7 +137,9 @@ class TrajectoryOffPathError(TrajectoryError):
     """No curve through the run's poses could be kept within ``limit`` [m] of the path: ``distance``
     [m] is how far the best one went, at arc length ``s`` [m]."""
 
-    def __init__(self, message: str, distance: float = float("nan"), limit: float = float("nan"), s=None):
+    def __init__(
+        self, message: str, distance: float = float("nan"), limit: float = float("nan"), s: float | None = None
+    ) -> None:
         super().__init__(message)
         self.distance, self.limit, self.s = distance, limit, s
 
@@ -144,7 +148,7 @@ class IrregularRunError(TrajectoryError):
     """The run has no regular stretch to time: the path variable folds back (ds/dλ changes sign)
     from its first step; ``s`` is where [m]."""
 
-    def __init__(self, message: str, s=None):
+    def __init__(self, message: str, s: float | None = None) -> None:
         super().__init__(message)
         self.s = s
 

@@ -23,11 +23,14 @@ import errno
 import os
 import stat
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import BinaryIO
 
 from .exceptions import OutputFileError
+
+#: a file name: text, or a path object (pathlib.Path, os.PathLike)
+PathInput = str | os.PathLike[str]
 
 
 def _umask() -> int:
@@ -36,10 +39,10 @@ def _umask() -> int:
     return mask
 
 
-def _text(path) -> str:
+def _text(path: object) -> str:
     try:
-        text = os.fspath(path)
-    except TypeError:
+        text = os.fspath(path) if isinstance(path, (str, os.PathLike)) else None
+    except TypeError:  # a __fspath__ that fails
         text = None
     if not isinstance(text, str):
         raise OutputFileError(
@@ -48,7 +51,7 @@ def _text(path) -> str:
     return text
 
 
-def check_output_path(path, what: str = "output file") -> Path:
+def check_output_path(path: PathInput, what: str = "output file") -> Path:
     """The target of ``what`` if it can be written: a name that is not empty, in a folder that
     exists and is writable, and either absent or a regular file (not a folder, a device such as
     /dev/full, a pipe or a socket). Raises :class:`OutputFileError` otherwise."""
@@ -90,7 +93,7 @@ def check_output_path(path, what: str = "output file") -> Path:
     return target
 
 
-def check_output_folder(path, what: str = "output folder") -> Path:
+def check_output_folder(path: PathInput, what: str = "output folder") -> Path:
     """A folder that exists and is writable, or can be created (its nearest existing ancestor is a
     writable folder). Nothing is created here."""
     text = _text(path)
@@ -112,7 +115,7 @@ def check_output_folder(path, what: str = "output folder") -> Path:
     return folder
 
 
-def check_not_input(path, inputs: dict, what: str = "output file") -> None:
+def check_not_input(path: PathInput, inputs: dict, what: str = "output file") -> None:
     """Refuse an output ``path`` that is one of ``inputs`` ({description: path}; None or a missing
     file is skipped): the same file, by name, through a link, or as a hard link. An
     :class:`OutputFileError` names the input."""
@@ -131,7 +134,7 @@ def check_not_input(path, inputs: dict, what: str = "output file") -> None:
             )
 
 
-def input_problem(path) -> str | None:
+def input_problem(path: PathInput) -> str | None:
     """Why ``path`` cannot be read as an input file, in words ("does not exist", "is a folder",
     "is a pipe (FIFO)", ...), or None for a regular file (also through a link). Checked before
     opening: opening a FIFO waits for a writer for ever."""
@@ -162,7 +165,7 @@ def _new_mode(target: Path) -> int:
         return 0o666 & ~_umask()
 
 
-def _write_temporary(target: Path, write: Callable[[BinaryIO], None], what: str) -> str:
+def _write_temporary(target: Path, write: Callable[[BinaryIO], object], what: str) -> str:
     """A temporary file next to ``target``, filled by ``write``, flushed, synced and given the
     final permissions; its name. Removed again if anything fails."""
     folder = str(target.parent)
@@ -185,7 +188,7 @@ def _write_temporary(target: Path, write: Callable[[BinaryIO], None], what: str)
     return tmp
 
 
-def atomic_write(path, write: Callable[[BinaryIO], object], what: str = "output file") -> Path:
+def atomic_write(path: PathInput, write: Callable[[BinaryIO], object], what: str = "output file") -> Path:
     """Write a file atomically: ``write(handle)`` fills a binary temporary file in the same folder,
     which is flushed, fsynced and renamed over ``path``. On any failure (including
     KeyboardInterrupt) the temporary file is removed and ``path`` is left as it was; OS errors
@@ -193,7 +196,9 @@ def atomic_write(path, write: Callable[[BinaryIO], object], what: str = "output 
     return atomic_write_all([(path, write)], what)[0]
 
 
-def atomic_write_all(files, what: str = "output file") -> list[Path]:
+def atomic_write_all(
+    files: Sequence[tuple[PathInput, Callable[[BinaryIO], object]]], what: str = "output file"
+) -> list[Path]:
     """Write several files as one: ``files`` is a list of (path, write); every target is checked
     (:func:`check_output_path`), every temporary file written and synced, and only then is each
     renamed over its target. A failure before the renames (a full disk, an error in a ``write``,
@@ -224,7 +229,7 @@ def atomic_write_all(files, what: str = "output file") -> list[Path]:
     return targets
 
 
-def atomic_write_text(path, text: str, what: str = "output file") -> Path:
+def atomic_write_text(path: PathInput, text: str, what: str = "output file") -> Path:
     """:func:`atomic_write` of a UTF-8 text."""
     data = text.encode("utf-8")
     return atomic_write(path, lambda handle: handle.write(data), what)

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from math import comb
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import jets
 from .chain import Chain
@@ -34,6 +35,7 @@ from .jets import factorials
 from .kinematics import position_series
 from .onpath import check_run_context, regular_segments
 from .paths import Path
+from .result import TrackResult
 
 
 @dataclass(frozen=True)
@@ -101,7 +103,14 @@ def _poly_shift(coeffs: np.ndarray, x0: float) -> np.ndarray:
 
 
 def timed_trajectory(
-    result, s_of_t: Callable, times, order: int = 2, smooth: bool = True, *, chain=None, path=None
+    result: TrackResult,
+    s_of_t: Callable,
+    times: ArrayLike,
+    order: int = 2,
+    smooth: bool = True,
+    *,
+    chain: Chain | None = None,
+    path: Path | None = None,
 ) -> TimedTrajectory:
     """q(t) and its time derivatives up to ``order`` for a tracked run and a speed law, within the
     run's error limit of the path at every time.
@@ -176,7 +185,7 @@ def timed_trajectory(
     return TimedTrajectory(times, s_out, out, trimmed=trimmed)
 
 
-def _check_on_run(result, t: float, s_now: float) -> float:
+def _check_on_run(result: TrackResult, t: float, s_now: float) -> float:
     """The progress along the run of the speed law's s(t), or an error if s(t) is off the run
     (the motion is known along the run only: no extrapolation)."""
     s_first, s_last = float(result.s[0]), float(result.s[-1])
@@ -192,7 +201,17 @@ def _check_on_run(result, t: float, s_now: float) -> float:
     return progress
 
 
-def _fill_samples(result, segments, trimmed, s_of_t, times, order, out, s_out, direction) -> None:
+def _fill_samples(
+    result: TrackResult,
+    segments: list,
+    trimmed: str | None,
+    s_of_t: Callable,
+    times: np.ndarray,
+    order: int,
+    out: np.ndarray,
+    s_out: np.ndarray,
+    direction: float,
+) -> None:
     s_first = float(result.s[0])
     ends = np.array([seg.u1 for seg in segments])
     slack = 1e-9 * max(1.0, float(ends[-1]))
@@ -244,7 +263,7 @@ def _fill_samples(result, segments, trimmed, s_of_t, times, order, out, s_out, d
         s_out[idx] = s_now
 
 
-def ratios_from_time_derivatives(time_derivatives, leading: int) -> np.ndarray:
+def ratios_from_time_derivatives(time_derivatives: ArrayLike, leading: int) -> np.ndarray:
     """Speed ratios from time derivatives of the joints: the paper's eq. (13).
 
     ``time_derivatives[i-1]`` = d^i q/dt^i at t = 0 (shape (p, n)); the leading joint's
@@ -277,7 +296,7 @@ def ratios_from_time_derivatives(time_derivatives, leading: int) -> np.ndarray:
     return ratio_coeffs[:, 1:] * fact[1:]
 
 
-def time_derivatives(chain: Chain, q0, path: Path, s_rates, s: float | None = None) -> np.ndarray:
+def time_derivatives(chain: Chain, q0: ArrayLike, path: Path, s_rates: ArrayLike, s: float | None = None) -> np.ndarray:
     """Joint time derivatives d^i q/dt^i, i = 1..p, that move P along ``path`` with the arc-length
     time derivatives ``s_rates`` = (ṡ, s̈, …): the time-based inverse kinematics of eq. (11),
     J q^{(p)} = r^{(p)} − [known terms], solved order by order (non-singular poses)."""

@@ -33,10 +33,12 @@ import copy
 import math
 import os
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _track_kernel as kernel
 from .chain import Chain
@@ -227,7 +229,9 @@ class Tracker:
         blob = packed(self.path)
         return None if blob is None or blob[0] == PARAMETRIC else blob
 
-    def _kernel_state(self, point, near: ClosestPoint, end: float, advances=None, longest: float = 0.0):
+    def _kernel_state(
+        self, point: np.ndarray, near: ClosestPoint, end: float, advances: deque | None = None, longest: float = 0.0
+    ) -> np.ndarray:
         """The tracker, the pose's P and closest point as :mod:`tracker._track_kernel`'s state;
         with ``advances`` (track's deque) the run's checks too."""
         state = np.zeros(kernel.STATE_SIZE)
@@ -301,7 +305,7 @@ class Tracker:
         )
 
     # -- one step --------------------------------------------------------------------------
-    def step(self, q, point, near: ClosestPoint, end: float) -> Step | Stop:
+    def step(self, q: ArrayLike, point: ArrayLike, near: ClosestPoint, end: float) -> Step | Stop:
         """One step from pose q (P = ``point``, closest point ``near`` on the path) towards arc
         length ``end`` [m]; the inputs are checked (q: the chain's joint vector inside its limits,
         ``point`` P at q, ``near`` a :class:`ClosestPoint`, ``end`` a finite arc length)."""
@@ -427,7 +431,9 @@ class Tracker:
             chain,
         )
 
-    def _fixed_refusal(self, q, point, near: ClosestPoint, missed: ClosestPoint, end: float) -> Stop:
+    def _fixed_refusal(
+        self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, missed: ClosestPoint, end: float
+    ) -> Stop:
         """Why a fixed step that missed (P over the limit, or its closest point not ahead of s_k)
         stops the run: "error limit" where steps from the error law carry P on from here (the step
         is too long), else what stops those (:meth:`_probe`): P does not stop for a step's size."""
@@ -445,7 +451,9 @@ class Tracker:
             f"first {first:.3g}): use step=None or a smaller step",
         )
 
-    def _probe(self, q, point, near: ClosestPoint, end: float) -> tuple[float | None, Stop | None]:
+    def _probe(
+        self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float
+    ) -> tuple[float | None, Stop | None]:
         """Steps from the error law from this pose, none of them kept: up to PROBE_STEPS, until they
         have covered the last step's arc length (one step, before any) or reached ``end``. Returns
         the first step's |λ| (None if there was none) and the Stop they met (None if they went on;
@@ -530,7 +538,7 @@ def _start_of_a_closed_curve(path: Path, point: np.ndarray, near: ClosestPoint, 
 
 def track(
     chain: Chain,
-    q_start,
+    q_start: ArrayLike,
     path: Path,
     order: int,
     *,
@@ -545,8 +553,8 @@ def track(
     max_steps: int = 100_000,
     rejoin_length: float | None = None,
     correct_at: float = 0.0,
-    progress=None,
-    stream=None,
+    progress: Callable[[float, float], object] | None = None,
+    stream: str | os.PathLike[str] | None = None,
 ) -> TrackResult:
     """Track ``path`` from pose ``q_start`` with order-``order`` speed ratios, every pose within
     ``error_limit`` [m] of the path.
@@ -741,7 +749,7 @@ class _Columns:
     points.npy, …) as it is made, and the run's arrays are read-only memory maps of those files: a
     long run holds CHUNK steps in memory, not all of them."""
 
-    def __init__(self, n: int, p: int, stream=None):
+    def __init__(self, n: int, p: int, stream: str | os.PathLike[str] | None = None) -> None:
         self.n, self.p = n, p
         self.at = kernel.row_offsets(n, p).tolist()
         self.fact = factorials(p + 1)[1:]
@@ -752,14 +760,14 @@ class _Columns:
             os.makedirs(folder, exist_ok=True)
             self.files = {name: _NpyStream(os.path.join(folder, f"{name}.npy")) for name in _COLUMNS}
 
-    def _add(self, **blocks) -> None:
+    def _add(self, **blocks: np.ndarray) -> None:
         for name, block in blocks.items():
             if self.files is None:
                 self.blocks[name].append(block)
             else:
                 self.files[name].write(block)
 
-    def add_pose(self, q, point, near: ClosestPoint) -> None:
+    def add_pose(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint) -> None:
         self._add(q=q[None], points=point[None], s=np.array([near.s]), errors=np.array([near.distance]))
 
     def add_step(self, made: Step) -> None:
@@ -823,7 +831,7 @@ class _NpyStream:
         self.handle.write(np.ascontiguousarray(block, dtype=self.kind).tobytes())
         self.rows += len(block)
 
-    def close(self, shape: tuple, dtype) -> np.ndarray:
+    def close(self, shape: tuple, dtype: type) -> np.ndarray:
         kind = self.kind or ("<i8" if dtype is int else "<f8")
         text = repr({"descr": kind, "fortran_order": False, "shape": (self.rows, *shape)})
         body = text.encode("latin1").ljust(self.HEADER - 10 - 1) + b"\n"

@@ -19,10 +19,14 @@ the *scaled* Jacobian is W J D with W = diag(1/L, 1/L, 1/L, 1, 1, 1) and D the j
 from __future__ import annotations
 
 import itertools
+import os
+from collections.abc import Mapping, Sequence
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..chain import Chain, check_order
 from ..exceptions import InvalidConfigurationError
@@ -32,7 +36,9 @@ from ..loading import load_chain
 from . import _step_kernels
 
 
-def rotation_tensor(placements, axes, prismatic, tip) -> np.ndarray:
+def rotation_tensor(
+    placements: Sequence[np.ndarray], axes: Sequence[np.ndarray], prismatic: Sequence[bool], tip: np.ndarray
+) -> np.ndarray:
     """The tensor (3, 3, 3^n) of the frame's rotation: rot[k, i, (b_1…b_n)] is entry (i, k) of
     M_1 G_{1,b_1} ⋯ M_n G_{n,b_n} M_f (the same product as the origin's tensor)."""
     n = len(placements)
@@ -47,7 +53,9 @@ def rotation_tensor(placements, axes, prismatic, tip) -> np.ndarray:
     return np.ascontiguousarray(out.reshape(3, 3, -1))
 
 
-def link_series_form(placements, axes, prismatic, tip) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def link_series_form(
+    placements: Sequence[np.ndarray], axes: Sequence[np.ndarray], prismatic: Sequence[bool], tip: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The chain as the compiled step multiplies it (:mod:`tracker.pose._step_kernels`): ``links``
     (n, 3, 3, 4), the top rows of M_j G_{j,b}; ``tip`` (3, 4), those of M_f; the unit joint
     ``axes`` (n, 3) in their joint frames."""
@@ -82,7 +90,7 @@ class PoseChain:
         )
 
     # -- what the chain says -------------------------------------------------------------
-    def __getattr__(self, name):  # joint_names, n_joints, check_q, limits, length_scale, ...
+    def __getattr__(self, name: str) -> Any:  # joint_names, n_joints, check_q, limits, length_scale, ...
         if name == "chain":
             raise AttributeError(name)
         return getattr(self.chain, name)
@@ -96,12 +104,12 @@ class PoseChain:
         return np.array([1.0 / self.chain.length_scale] * 3 + [1.0] * 3)
 
     # -- kinematics (multilinear) --------------------------------------------------------
-    def placement(self, q) -> tuple[np.ndarray, np.ndarray]:
+    def placement(self, q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(P [m], R) of the frame at joint coordinates q, by the multilinear form."""
         q = np.ascontiguousarray(self.chain.check_q(q), dtype=float)
         return _step_kernels.placement(self.links, self.tip, self.prismatic, q)
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: ArrayLike) -> np.ndarray:
         """The world-aligned Jacobian (6, n), rows [∂P/∂q; ω], by the multilinear form."""
         q = np.ascontiguousarray(self.chain.check_q(q), dtype=float)
         return _step_kernels.pose_jacobian(self.links, self.tip, self.axes, self.prismatic, q)[2]
@@ -114,7 +122,7 @@ class PoseChain:
         p, r = _step_kernels.chain_series(self.links, self.tip, self.prismatic, flat)
         return p.reshape(a.shape[:-2] + p.shape[-2:]), r.reshape(a.shape[:-2] + r.shape[-3:])
 
-    def pose_derivatives(self, q0, joint_series, order: int) -> tuple[np.ndarray, np.ndarray]:
+    def pose_derivatives(self, q0: ArrayLike, joint_series: ArrayLike, order: int) -> tuple[np.ndarray, np.ndarray]:
         """d^i P/dλ^i (order, 3) and d^i R/dλ^i (order, 3, 3), i = 1..order, at λ = 0 along
         q(λ) = q0 + Σ_i q^{(i)} λ^i / i!; ``joint_series`` (n, k): column i-1 = d^i q/dλ^i (n
         numbers: the first derivatives)."""
@@ -138,20 +146,20 @@ class PoseChain:
         return (p[:, 1:] * fact[1:]).T, np.moveaxis(r[..., 1:] * fact[1:], -1, 0)
 
     # -- Pinocchio's, for reference ------------------------------------------------------
-    def pinocchio_placement(self, q) -> pin.SE3:
+    def pinocchio_placement(self, q: ArrayLike) -> pin.SE3:
         """The frame's placement by Pinocchio's forward kinematics."""
         chain = self.chain
         pin.framesForwardKinematics(chain.model, chain.data, chain.to_pinocchio(q))
         return pin.SE3(chain.data.oMf[chain.frame_id])
 
-    def pinocchio_jacobian(self, q) -> np.ndarray:
+    def pinocchio_jacobian(self, q: ArrayLike) -> np.ndarray:
         """Pinocchio's LOCAL_WORLD_ALIGNED frame Jacobian (6, n), rows [v; ω]."""
         chain = self.chain
         return pin.computeFrameJacobian(
             chain.model, chain.data, chain.to_pinocchio(q), chain.frame_id, pin.LOCAL_WORLD_ALIGNED
         ).copy()
 
-    def pinocchio_hessian(self, q) -> np.ndarray:
+    def pinocchio_hessian(self, q: ArrayLike) -> np.ndarray:
         """Pinocchio's kinematic Hessian (6, n, n), H[:, col, var] = ∂J[:, col]/∂q_var, LOCAL_WORLD_ALIGNED,
         its memory order repaired as :meth:`tracker.Chain.hessian` decides (pin 4.1.0's is wrong)."""
         from ..chain import _hessian_layout_is_transposed
@@ -162,7 +170,13 @@ class PoseChain:
         return raw.copy()
 
 
-def load_pose_chain(source, joints=None, frame=None, locked=None, offset=None) -> PoseChain:
+def load_pose_chain(
+    source: str | os.PathLike[str],
+    joints: Sequence[str] | None = None,
+    frame: str | None = None,
+    locked: Mapping[str, float] | None = None,
+    offset: ArrayLike | None = None,
+) -> PoseChain:
     """A :class:`PoseChain` of 6 joints of a URDF or example-robot-data robot (``"ur5"``, ``"ur10"``
     whole; ``"panda"``, ``"iiwa"``, ``"kinova"`` with one joint in ``locked``); the arguments are
     :func:`tracker.load_chain`'s. The frame's origin and axes are tracked."""

@@ -32,13 +32,16 @@ from __future__ import annotations
 import csv
 import math
 import os
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import jets
 from ..checks import check_order
 from ..exceptions import InvalidParameterError, InvalidPathError
-from ..paths import Path, SplinePath
+from ..paths import ClosestPoint, Path, SplinePath
 from ..paths.base import check_path, check_s
 from . import so3
 
@@ -47,7 +50,7 @@ MIN_CURVATURE = 1e-9  # [1/m] the Frenet law needs κ above this
 SPLINE_FIT_TOL = 1e-9  # [rad] the cubic read back from scipy's spline must reproduce it to this
 
 
-def check_rotation(rotation, name: str = "rotation") -> np.ndarray:
+def check_rotation(rotation: object, name: str = "rotation") -> np.ndarray:
     """A rotation matrix (3, 3) from a 3×3 array, a scipy Rotation or a pin.SE3's rotation;
     else :class:`InvalidPathError` saying what a rotation is."""
     if hasattr(rotation, "as_matrix"):
@@ -86,7 +89,7 @@ class OrientationLaw:
 class ConstantOrientation(OrientationLaw):
     """R_d(s) = ``rotation`` everywhere; None: the start pose's (set by the tracker)."""
 
-    def __init__(self, rotation=None):
+    def __init__(self, rotation: ArrayLike | None = None) -> None:
         self.rotation0 = None if rotation is None else check_rotation(rotation)
 
     def series(self, path: Path, s: float, order: int) -> np.ndarray:
@@ -102,7 +105,7 @@ class TurningOrientation(OrientationLaw):
     """R_d(s) = Exp((s − ``s0``) ``rate``) ``rotation``: a turn at the fixed world angular rate
     ``rate`` (3,) [rad/m] about a fixed axis, through ``rotation`` at ``s0``."""
 
-    def __init__(self, rotation, rate, s0: float = 0.0):
+    def __init__(self, rotation: ArrayLike, rate: ArrayLike, s0: float = 0.0) -> None:
         self.rotation0 = check_rotation(rotation)
         try:
             self.rate = np.array(rate, dtype=float).reshape(3)
@@ -124,7 +127,7 @@ class FrenetOrientation(OrientationLaw):
     """R_d(s) = [T N B](s) ``offset``: the Frenet frame (columns tangent, normal, binormal) with a
     fixed offset rotation (module docstring)."""
 
-    def __init__(self, offset=None):
+    def __init__(self, offset: ArrayLike | None = None) -> None:
         self.offset = np.eye(3) if offset is None else check_rotation(offset, "offset")
 
     def frame_series(self, path: Path, s: float, order: int) -> np.ndarray:
@@ -150,7 +153,7 @@ class FrenetOrientation(OrientationLaw):
         return np.einsum("ijk,jl->ilk", self.frame_series(path, s, order), self.offset)
 
 
-def _as_matrices(rotations, count_name: str) -> np.ndarray:
+def _as_matrices(rotations: Any, count_name: str) -> np.ndarray:
     if hasattr(rotations, "as_matrix"):
         rotations = rotations.as_matrix()
     try:
@@ -168,7 +171,7 @@ class KeyOrientations(OrientationLaw):
 
     smoothness = 2
 
-    def __init__(self, s, rotations):
+    def __init__(self, s: ArrayLike, rotations: Any) -> None:
         from scipy.spatial.transform import Rotation, RotationSpline
 
         try:
@@ -194,7 +197,7 @@ class KeyOrientations(OrientationLaw):
         spline = RotationSpline(knots, Rotation.from_matrix(mats))
         self.cubics = np.array([self._read_cubic(spline, i) for i in range(len(knots) - 1)])  # (pieces, 4, 3)
 
-    def _read_cubic(self, spline, i: int) -> np.ndarray:
+    def _read_cubic(self, spline: Callable[[np.ndarray], Any], i: int) -> np.ndarray:
         """θ_i's coefficients (4, 3) in δ = s − s_i, from the spline's values in piece i (module
         docstring), checked at other points of the piece."""
         from scipy.spatial.transform import Rotation
@@ -202,7 +205,7 @@ class KeyOrientations(OrientationLaw):
         lo, width = self.knots[i], self.knots[i + 1] - self.knots[i]
         base = Rotation.from_matrix(self.rotations[i]).inv()
 
-        def theta(fractions):
+        def theta(fractions: ArrayLike) -> np.ndarray:
             return (base * spline(lo + width * np.asarray(fractions))).as_rotvec()
 
         fit = np.array([1.0 / 3.0, 2.0 / 3.0, 1.0])
@@ -237,7 +240,7 @@ class KeyOrientations(OrientationLaw):
         return np.einsum("ij,jkl->ikl", self.rotations[i], so3.exp_series(shifted))
 
 
-def _law(orientation) -> OrientationLaw:
+def _law(orientation: OrientationLaw | ArrayLike | None) -> OrientationLaw:
     if orientation is None:
         return ConstantOrientation()
     if isinstance(orientation, OrientationLaw):
@@ -255,7 +258,7 @@ class PosePath:
     rotation of the tracked frame (an :class:`OrientationLaw`, ``"constant"``, ``"frenet"``, a
     3×3 rotation for a constant one, or None: the start pose's)."""
 
-    def __init__(self, path, orientation=None):
+    def __init__(self, path: Path | str | dict, orientation: OrientationLaw | ArrayLike | None = None) -> None:
         self.path = check_path(path)
         self.orientation = _law(orientation)
         lo = max(self.path.s_range[0], self.orientation.s_range[0])
@@ -276,14 +279,14 @@ class PosePath:
         if self.path.kernel_form is not None and law is not None:
             self.kernel_forms = (self.path.kernel_form, law)
 
-    def with_start_orientation(self, rotation) -> PosePath:
+    def with_start_orientation(self, rotation: np.ndarray) -> PosePath:
         """This path, its ConstantOrientation() (no rotation given) set to ``rotation``."""
         law = self.orientation
         if isinstance(law, ConstantOrientation) and law.rotation0 is None:
             return PosePath(self.path, ConstantOrientation(rotation))
         return self
 
-    def _check(self, s) -> float:
+    def _check(self, s: object) -> float:
         s = check_s(s)
         lo, hi = self.s_range
         slack = 1e-9 * (1.0 + max((abs(v) for v in (lo, hi) if math.isfinite(v)), default=0.0))
@@ -314,7 +317,7 @@ class PosePath:
     def position(self, s: float) -> np.ndarray:
         return self.path.position(self._check(s))
 
-    def closest(self, point, s_guess=None):
+    def closest(self, point: ArrayLike, s_guess: float | None = None) -> ClosestPoint:
         """The closest point of the position path (the pose's arc length is the position's)."""
         return self.path.closest(point, s_guess)
 
@@ -325,7 +328,7 @@ class PosePath:
 _QUATERNION = ("qx", "qy", "qz", "qw")
 
 
-def poses_from_csv(file, degree: int = 5, smoothing: float = 0.0) -> PosePath:
+def poses_from_csv(file: str | os.PathLike[str], degree: int = 5, smoothing: float = 0.0) -> PosePath:
     """A pose path through measured poses: a CSV with a header naming the columns x, y, z [m] and
     qx, qy, qz, qw (a unit quaternion, scalar qw; any column order, other columns ignored), one
     pose a row. The position is a :class:`SplinePath` of ``degree`` through the points, the

@@ -46,6 +46,7 @@ from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import compiled
 from ..checks import check_order, check_positive
@@ -86,7 +87,9 @@ class PoseSolution(NamedTuple):
     condition: float
 
 
-def _scaled(pchain: PoseChain, jac: np.ndarray, velocity: np.ndarray, rows: int):
+def _scaled(
+    pchain: PoseChain, jac: np.ndarray, velocity: np.ndarray, rows: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     w = pchain.row_scale[:rows] if rows == 6 else np.full(3, 1.0 / pchain.length_scale)
     d = pchain.joint_scale
     return w, d, jac * w[:, None] * d[None, :], velocity * w * pchain.length_scale
@@ -228,7 +231,9 @@ class PoseSpeedRatios(SpeedRatios):
         return bool(self.residual <= tol and self.angle_residual <= tol)
 
 
-def ratios_of(pchain: PoseChain, q0: np.ndarray, solution: PoseSolution, s: float = 0.0, order=None) -> PoseSpeedRatios:
+def ratios_of(
+    pchain: PoseChain, q0: np.ndarray, solution: PoseSolution, s: float = 0.0, order: int | None = None
+) -> PoseSpeedRatios:
     """The :class:`PoseSpeedRatios` of orders 1..``order`` of a :class:`PoseSolution`, with what it
     says of the pose: LeadingJointDwellError where a (fixed) leading joint dwells at a regular
     pose, a warning near or at a singular pose or near a dwell."""
@@ -292,7 +297,7 @@ def ratios_of(pchain: PoseChain, q0: np.ndarray, solution: PoseSolution, s: floa
 
 
 def path_coefficients(
-    pose_path, s: float, order: int, task: str = "pose", use_kernels: bool = True
+    pose_path: PosePath | Path, s: float, order: int, task: str = "pose", use_kernels: bool = True
 ) -> tuple[np.ndarray, np.ndarray]:
     """Normalized coefficients in arc length at s: position (order+1, 3) with a unit tangent, and
     rotation (order+1, 3, 3) (zeros for the point task); the rotation by the law's compiled series
@@ -301,6 +306,8 @@ def path_coefficients(
     taylor = compiled.taylor_coefficients(derivatives, order, True)
     if task == "point":
         return taylor, np.zeros((order + 1, 3, 3))
+    if not isinstance(pose_path, PosePath):
+        raise InvalidPathError(f"the pose task takes a PosePath, got {type(pose_path).__name__}")
     forms = getattr(pose_path, "kernel_forms", None) if use_kernels else None
     if forms is not None:
         form, law = forms
@@ -312,8 +319,8 @@ def path_coefficients(
 
 def pose_speed_ratios(
     pchain: PoseChain,
-    q0,
-    pose_path,
+    q0: ArrayLike,
+    pose_path: PosePath | Path,
     order: int,
     leading: str | int | None = None,
     s: float | None = None,
@@ -357,7 +364,9 @@ def pose_speed_ratios(
     s = None if s is None else check_s(s, "s")
     lead = -1 if leading is None else pchain.chain.joint_index(leading)
     forms = getattr(pose_path, "kernel_forms", None) if compiled and task == "pose" else None
-    max_order = getattr(pose_path.path, "max_order", None) if forms is not None else None
+    max_order = (
+        getattr(pose_path.path, "max_order", None) if forms is not None and isinstance(pose_path, PosePath) else None
+    )
     if forms is not None and (max_order is None or order <= max_order):
         lo, hi = pose_path.s_range
         at = math.nan if s is None else min(max(s, lo - 1.0), hi + 1.0)  # outside: refused below, by _check

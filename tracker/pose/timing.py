@@ -18,11 +18,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
+from ..chain import Chain
 from ..checks import check_finite_list, check_positive
 from ..exceptions import InvalidParameterError, TrajectoryOffPathError, UncheckedRunError
+from ..result import TrackResult
 from ..timing import TimedTrajectory, timed_trajectory
 from . import _step_kernels, so3
+from .chain import PoseChain
 from .orientation import PosePath
 
 SPACING = 2e-4  # [m] of path between the samples of the angle check
@@ -56,11 +60,11 @@ def _dense_times(s_of_t: Callable, times: np.ndarray, spacing: float) -> np.ndar
 class _AngleMeter:
     """|log3(R_d(s*)ᵀ R)| of the frame at joint coordinates, R by Pinocchio, s* searched from the last."""
 
-    def __init__(self, chain, pose_path: PosePath, s0: float):
+    def __init__(self, chain: Chain, pose_path: PosePath, s0: float) -> None:
         self.chain, self.path, self.s = chain, pose_path, s0
         self.data = chain.model.createData()
 
-    def __call__(self, q) -> tuple[float, np.ndarray]:
+    def __call__(self, q: np.ndarray) -> tuple[float, np.ndarray]:
         chain = self.chain
         pin.framesForwardKinematics(chain.model, self.data, chain.to_pinocchio(q))
         placement = self.data.oMf[chain.frame_id]
@@ -77,15 +81,18 @@ class _AngleMeter:
 
 
 def timed_pose_trajectory(
-    result, s_of_t: Callable, times, order: int = 2, smooth: bool = True, *, chain=None, pose_path=None,
-    spacing: float = SPACING,
+    result: TrackResult, s_of_t: Callable, times: ArrayLike, order: int = 2, smooth: bool = True, *,
+    chain: Chain | PoseChain | None = None, pose_path: PosePath | None = None, spacing: float = SPACING,
 ) -> TimedPoseTrajectory:  # fmt: skip
     """q(t) and its time derivatives up to ``order`` for a pose run (:func:`tracker.pose.track_pose`)
     and a speed law s(t), within the run's error limit of the position path at every time (bounded)
     and within its angle limit of the orientation (measured every ``spacing`` [m]: module docstring).
     The arguments are :func:`tracker.timing.timed_trajectory`'s; ``chain`` (a PoseChain or its
     Chain) and ``pose_path`` default to the run's own."""
-    chain = getattr(result, "chain", None) if chain is None else getattr(chain, "chain", chain)
+    if chain is None:
+        chain = getattr(result, "chain", None)
+    elif isinstance(chain, PoseChain):
+        chain = chain.chain
     pose_path = getattr(result, "path", None) if pose_path is None else pose_path
     if not isinstance(pose_path, PosePath) or chain is None:
         raise UncheckedRunError(

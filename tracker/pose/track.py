@@ -36,9 +36,11 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..checks import check_order, check_positive
 from ..correction import corrective_coefficients
@@ -107,7 +109,7 @@ class PoseStep:
     q: np.ndarray
     point: np.ndarray
     rotation: np.ndarray
-    near: object
+    near: ClosestPoint
     angle: float
     lam: float
     lead: int
@@ -190,7 +192,9 @@ class PoseTracker:
         offsets = MIN_DECAY_OFFSETS * max(distance, angle * self.pchain.length_scale)
         return max(DECAY_STEPS * (self._last_arc or 0.0), offsets)
 
-    def followed_coefficients(self, point, rotation, near, angle: float) -> tuple[np.ndarray, np.ndarray]:
+    def followed_coefficients(
+        self, point: np.ndarray, rotation: np.ndarray, near: ClosestPoint, angle: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Normalized coefficients (order+2, 3) and (order+2, 3, 3) in σ of the followed pose path
         from the frame's pose (module docstring, step 1)."""
         size = self.order + 2
@@ -221,7 +225,7 @@ class PoseTracker:
             rho = math.exp(-self._last_arc / max(self._decay_length(distance, angle), 1e-300))
         return max(min(SAFETY * limit, TARGET * limit - rho * error), 0.02 * limit)
 
-    def _measure(self, q, point_guess_s):
+    def _measure(self, q: np.ndarray, point_guess_s: float) -> tuple[np.ndarray, np.ndarray, ClosestPoint, float]:
         point, rotation = self.pchain.placement(q)
         lo, hi = self.path.s_range
         near = self.path.closest(point, s_guess=min(max(point_guess_s, lo), hi))
@@ -229,7 +233,9 @@ class PoseTracker:
         return point, rotation, near, so3.angle_between(self.path.rotation(near.s), rotation)
 
     # -- one step --------------------------------------------------------------------------
-    def step(self, q, point, rotation, near, angle: float, end: float):
+    def step(
+        self, q: np.ndarray, point: np.ndarray, rotation: np.ndarray, near: ClosestPoint, angle: float, end: float
+    ) -> PoseStep | Stop:
         """One step from pose q (frame at ``point``, ``rotation``; closest point ``near`` and angle
         error ``angle`` there) towards arc length ``end``: a :class:`PoseStep` or a :class:`Stop`.
 
@@ -265,7 +271,9 @@ class PoseTracker:
             (pred_pos, pred_ang), retries, finishing, ratios, rates,
         )  # fmt: skip
 
-    def reference_step(self, q, point, rotation, near, angle: float, end: float):
+    def reference_step(
+        self, q: np.ndarray, point: np.ndarray, rotation: np.ndarray, near: ClosestPoint, angle: float, end: float
+    ) -> PoseStep | Stop:
         """:meth:`step` by the numpy route (the reference the compiled step is tested against)."""
         pchain, p = self.pchain, self.order
         taylor, rot_taylor = self.followed_coefficients(point, rotation, near, angle)
@@ -364,7 +372,7 @@ def _log3(rotation: np.ndarray) -> np.ndarray:
     return np.asarray(pin.log3(so3.project(rotation)), dtype=float)
 
 
-def _clip_near(path: PosePath, point, near):
+def _clip_near(path: PosePath, point: np.ndarray, near: ClosestPoint) -> ClosestPoint:
     """The closest point within the pose path's arc lengths (the position path may be longer)."""
     lo, hi = path.s_range
     if lo <= near.s <= hi:
@@ -375,7 +383,7 @@ def _clip_near(path: PosePath, point, near):
     return ClosestPoint(s, at, float(np.linalg.norm(point - at)))
 
 
-def _start_angle(tracker: PoseTracker, near, rotation) -> float:
+def _start_angle(tracker: PoseTracker, near: ClosestPoint, rotation: np.ndarray) -> float:
     """The geodesic angle to the path's orientation at the start's closest point: by the law's
     compiled series where the compiled step runs, else the numpy law's."""
     if tracker.kernel_forms is not None:
@@ -387,7 +395,7 @@ def _start_angle(tracker: PoseTracker, near, rotation) -> float:
 
 def track_pose(
     pchain: PoseChain,
-    q_start,
+    q_start: ArrayLike,
     pose_path: PosePath,
     order: int,
     *,
@@ -402,7 +410,7 @@ def track_pose(
     s_start: float | None = None,
     max_steps: int = 100_000,
     rejoin_length: float | None = None,
-    progress=None,
+    progress: Callable[[float, float], object] | None = None,
     compiled: bool = True,
 ) -> PoseTrackResult:
     """Track ``pose_path`` from pose ``q_start`` with order-``order`` pose speed ratios, every pose
