@@ -82,10 +82,12 @@ acceleration *away* from the path, ∝ e_0 ṡ²/ℓ² (measured: 1 cm off withi
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _controller_kernel as kernel
 from ._controller_kernel import (
@@ -240,7 +242,7 @@ class Command:
     qd_path: np.ndarray | None = None
     qdd_path: np.ndarray | None = None
 
-    def __iter__(self):  # q, qd, qdd = controller.command(...)
+    def __iter__(self) -> Iterator[np.ndarray]:  # q, qd, qdd = controller.command(...)
         return iter((self.q, self.qd, self.qdd))
 
 
@@ -322,21 +324,21 @@ class Controller:
         path: Path,
         order: int,
         error_limit: float,
-        speed_law,
+        speed_law: SpeedLaw | Callable,
         *,
         leading: str | int | None = None,
         fixed_leading: bool = False,
         direction: int = 1,
         s_start: float | None = None,
-        velocity_limits=None,
-        acceleration_limits=None,
+        velocity_limits: ArrayLike | None = None,
+        acceleration_limits: ArrayLike | None = None,
         bandwidth: float | None = None,
         damping_ratio: float = DEFAULT_DAMPING_RATIO,
         integral: float = DEFAULT_INTEGRAL,
         filter_time: float | None = DEFAULT_FILTER_TIME,
         hold_compensation: bool = True,
         recovery_limit: float | None = None,
-    ):
+    ) -> None:
         self.chain, self.path = chain, path
         self._state = np.zeros(kernel.SCALARS + kernel.VECTORS * chain.n_joints)
         self.order = check_order(order)
@@ -545,7 +547,15 @@ class Controller:
             self.lead = solution.lead
         return speed_ratios_of(chain, q, solution), scale
 
-    def step(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, s: float, target, splits: int = MAX_SPLITS):
+    def step(
+        self,
+        q: np.ndarray,
+        point: np.ndarray,
+        near: ClosestPoint,
+        s: float,
+        target: np.ndarray,
+        splits: int = MAX_SPLITS,
+    ) -> tuple[np.ndarray, SpeedRatios | None, float, float]:
         """The pose whose P is ``target`` = R(s), by the step along C from q (module docstring), and
         (ratios, λ*, miss): ``miss`` [m] is the measured distance of the landing point from the
         target. Where it misses by more than STEP_TOLERANCE (a step across a nearly singular pose,
@@ -579,7 +589,7 @@ class Controller:
         return q_new, ratios, lam, miss
 
     # -- one cycle -------------------------------------------------------------------------
-    def command(self, q_measured, t: float, dt: float, qd_measured=None) -> Command:
+    def command(self, q_measured: ArrayLike, t: float, dt: float, qd_measured: ArrayLike | None = None) -> Command:
         """The command (q_d, q̇_d, q̈_d) for the instant t, from the joints ``q_measured`` measured
         then (and their velocities ``qd_measured``, when given: the velocities at t, as a servo
         drive reports them — a backward difference (q(t) − q(t − dt))/dt lags by half a cycle and
