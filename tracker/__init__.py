@@ -49,7 +49,7 @@ from .pose import (
     poses_from_csv,
     track_pose,
 )
-from .result import TrackResult
+from .result import StopReason, TrackResult
 from .speed import RampedSpeed, SpeedLaw
 from .track import Step, Stop, Tracker, track
 
@@ -99,6 +99,7 @@ __all__ = [
     "SplinePath",
     "Step",
     "Stop",
+    "StopReason",
     "TimingInfeasibleError",
     "TrackResult",
     "Tracker",

@@ -46,7 +46,7 @@ def _chain(args):
         return load_chain(args.source, joints=args.joints, frame=args.frame, offset=args.offset)
     except JointSelectionError as e:
         if args.joints is None and f"has {cli_pose.POSE_JOINTS} movable joints" in str(e):
-            raise JointSelectionError(f"{e}; or all six for a pose path: {cli_pose.POSE_HINT}", e.valid) from e
+            raise JointSelectionError(f"{e}; or all six for a pose path: {cli_pose.POSE_HINT}", list(e.valid)) from e
         raise
 
 
@@ -284,8 +284,8 @@ def _track(args, chain, q0, path):
             q0,
             path,
             args.order,
-            args.step,
-            args.error_limit,
+            step=args.step,
+            error_limit=args.error_limit,
             length=args.length,
             leading=args.leading,
             s_start=args.s_start,

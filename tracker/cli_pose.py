@@ -75,7 +75,8 @@ def pose_chain(args):
     except JointSelectionError as e:
         if args.joints is None:
             raise JointSelectionError(
-                f"the path SPEC is a pose path (a tool law, tool=...), tracked by {POSE_JOINTS} joints: {e}", e.valid
+                f"the path SPEC is a pose path (a tool law, tool=...), tracked by {POSE_JOINTS} joints: {e}",
+                list(e.valid),
             ) from e
         raise
 
@@ -111,9 +112,9 @@ def track(args, pchain, q0, path, progress=None):
         q0,
         path,
         args.order,
-        args.step,
-        args.error_limit,
-        args.angle_limit,
+        step=args.step,
+        error_limit=args.error_limit,
+        angle_limit=args.angle_limit,
         length=args.length,
         leading=args.leading,
         s_start=args.s_start,

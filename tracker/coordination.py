@@ -33,6 +33,7 @@ from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _ratios_kernel, compiled, warm
 from .chain import Chain, check_order
@@ -61,6 +62,7 @@ from .leading import (
 )
 from .paths import Path
 from .paths._packed import packed
+from .paths.arclength import ReparameterizedPath
 from .paths.base import check_path, check_s
 
 DWELL_RTOL = 1e-9  # σ_min/σ_max of the coordination matrix below this is a dwell
@@ -133,16 +135,16 @@ class SpeedRatios:
         """d^order q_joint / dλ^order."""
         return float(self.ratios[self.joint_names.index(joint), order - 1])
 
-    def joint_positions(self, lam) -> np.ndarray:
+    def joint_positions(self, lam: ArrayLike) -> np.ndarray:
         """q(λ) = q0 + Σ_i ratios[:, i-1] λ^i / i!, for an array of λ [rad or m of the leading
         joint]; shape (len(λ), n) (or (n,) for a scalar λ)."""
         return self.q0 + self._powers(lam) @ self.ratios.T
 
-    def arc_length(self, lam) -> np.ndarray:
+    def arc_length(self, lam: ArrayLike) -> np.ndarray:
         """s(λ) = s0 + Σ_i s^{(i)} λ^i / i!."""
         return self.s + self._powers(lam) @ self.arc_length_rates
 
-    def _powers(self, lam) -> np.ndarray:
+    def _powers(self, lam: ArrayLike) -> np.ndarray:
         lam = np.asarray(lam, dtype=float)
         return lam[..., None] ** np.arange(1, self.order + 1) / factorials(self.order + 1)[1:]
 
@@ -183,7 +185,7 @@ def solve_coefficients(
     order: int,
     jac: np.ndarray | None = None,
     rank: np.ndarray | None = None,
-):
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The order-by-order solve for a batch of poses (shape (N, n) q0, (N, order+1, 3) path
     coefficients ρ_k = R^{(k)}(s0)/k!, (N,) leading-joint indices, -1 for "the best one"; the
     Jacobian (N, 3, n) and its rank (N,) if already known).
@@ -265,7 +267,7 @@ def solve_local(
     q0: np.ndarray,
     derivatives: np.ndarray,
     order: int,
-    leading=None,
+    leading: str | int | None = None,
     s: float = 0.0,
     *,
     arc_length: bool = True,
@@ -359,11 +361,17 @@ def speed_ratios_of(
 
 
 def speed_ratios(
-    chain: Chain, q0, path: Path, order: int, leading: str | None = None, s: float | None = None, tol: float = 1e-6
+    chain: Chain,
+    q0: ArrayLike,
+    path: Path,
+    order: int,
+    leading: str | int | None = None,
+    s: float | None = None,
+    tol: float = 1e-6,
 ) -> SpeedRatios:
     """Speed ratios of orders 1..order at pose ``q0`` for the desired ``path``.
 
-    ``leading`` names the leading joint (default: the one farthest from a dwell). ``s`` is
+    ``leading`` names (or indexes) the leading joint (default: the one farthest from a dwell). ``s`` is
     the path's arc length at P (default: the closest point; P must lie within ``tol`` [m]
     of the path). At a singular pose the result carries a ``warning`` (see SpeedRatios).
 
@@ -378,11 +386,11 @@ def speed_ratios(
     (:func:`_speed_ratios_general`), which is also what says why a pose is refused.
     """
     order = check_order(order)
-    usual = type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == chain._shape
-    if usual:  # finite and inside the limits: checked in the compiled call (BAD_Q below)
-        flags = q0.flags
-        usual = flags.c_contiguous and flags.writeable
-    if not usual:
+    if type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == chain._shape:
+        flags = q0.flags  # finite and inside the limits: checked in the compiled call (BAD_Q below)
+        if not (flags.c_contiguous and flags.writeable):
+            q0 = chain.check_q(q0, "q0", within_limits=True)
+    else:
         q0 = chain.check_q(q0, "q0", within_limits=True)
     path = check_path(path)
     if not (type(tol) is float and 0.0 < tol < math.inf):  # the usual case, a positive float, at once
@@ -407,7 +415,9 @@ def speed_ratios(
     if not warm.ready(_ratios_kernel.speed_ratios_path, arguments):  # compiling in the background
         return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
     status, s_at, distance, lead_used, condition, out = _ratios_kernel.speed_ratios_path(*arguments)
-    if status == _ratios_kernel.POLISHING:  # a ParametricPath: its closest point polished on its function
+    # a ParametricPath (the one kind the kernel says it of): its closest point polished on its function; any
+    # other path goes the general route below
+    if status == _ratios_kernel.POLISHING and isinstance(path, ReparameterizedPath):
         point = compiled.position_one(chain.kinematics.tensor, chain.kinematics.prismatic, q0)
         t, _ = path._polish(point, s_at)
         status, s_at, distance, lead_used, condition, out = _ratios_kernel.speed_ratios_path(
@@ -421,7 +431,16 @@ def speed_ratios(
     return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
 
 
-def _speed_ratios_general(chain: Chain, q0, path: Path, order: int, leading, s, tol: float, lead: int) -> SpeedRatios:
+def _speed_ratios_general(
+    chain: Chain,
+    q0: np.ndarray,
+    path: Path,
+    order: int,
+    leading: str | int | None,
+    s: float | None,
+    tol: float,
+    lead: int,
+) -> SpeedRatios:
     """:func:`speed_ratios` after its checks, by the Python route: the closest point and the
     derivatives by the path's methods, one compiled solve, and :func:`solve_local` wherever the
     pose is not regular (its warnings and errors)."""
@@ -452,7 +471,16 @@ _POSE_TOLS = np.array([*_RTOLS, SWITCH_SHARE])  # compiled.speed_ratios_pose's t
 _CONSTANTS = np.concatenate([_POSE_TOLS, [NEAR_SINGULAR_RTOL, NEAR_DWELL_CONDITION, 0.0], factorials(MAX_ORDER + 3)])
 
 
-def _regular_ratios(chain, q0, s, lead, ratios, rates, residuals, condition) -> SpeedRatios:
+def _regular_ratios(
+    chain: Chain,
+    q0: np.ndarray,
+    s: float,
+    lead: int,
+    ratios: np.ndarray,
+    rates: np.ndarray,
+    residuals: np.ndarray,
+    condition: float,
+) -> SpeedRatios:
     """The SpeedRatios of a regular 3-joint pose with no warning, made without the frozen
     dataclass's field-by-field __init__ (the same fields, values and types as speed_ratios_of's)."""
     result = object.__new__(SpeedRatios)

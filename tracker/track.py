@@ -33,10 +33,12 @@ import copy
 import math
 import os
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _track_kernel as kernel
 from . import warm
@@ -54,7 +56,7 @@ from .jets import factorials
 from .paths import ClosestPoint, Path
 from .paths._packed import PARAMETRIC, packed
 from .paths.base import check_path, check_point, check_s
-from .result import TrackResult
+from .result import StopReason, TrackResult
 from .stepping import AT_LIMIT, NO_FORWARD, joints_at, plan, predicted_error, series_at
 
 SAFETY = 0.25  # a step may add at most this share of error_limit to the distance (predicted)
@@ -74,7 +76,7 @@ CHUNK = 256  # steps of a run made in one compiled call (Ctrl-C and memory are l
 COMPILED_STEPS = True
 _STATE_TYPE, _ROWS_TYPE = np.zeros(kernel.STATE_SIZE), np.zeros((1, 1))  # run_steps' argument types, for warm.ready
 
-__all__ = ["Step", "Stop", "TrackResult", "Tracker", "track"]
+__all__ = ["Step", "Stop", "StopReason", "TrackResult", "Tracker", "track"]
 
 
 @dataclass(frozen=True)
@@ -110,9 +112,9 @@ class Step:
 @dataclass(frozen=True)
 class Stop:
     """Why :meth:`Tracker.step` could not make a step: ``reason`` (one of the TrackResult stop
-    reasons) and a ``message`` that says where and what to do."""
+    reasons, a :class:`StopReason`) and a ``message`` that says where and what to do."""
 
-    reason: str
+    reason: StopReason
     message: str
 
 
@@ -122,7 +124,7 @@ class Tracker:
     ``error_limit`` [m] is the largest distance from the path any pose may have. ``step``
     [rad or m of the leading joint]: None (default) chooses every step from the error law;
     a number fixes it. ``max_step`` bounds the motion of every joint in one step (default
-    0.5 rad; prismatic joints in units of the chain's length scale). ``leading`` names the
+    0.5 rad; prismatic joints in units of the chain's length scale). ``leading`` names (or indexes) the
     first leading joint (default: the best), kept throughout if ``fixed_leading``.
     ``direction`` is +1 (s increasing) or -1. ``rejoin_length`` [m] fixes the corrective
     path's decay length ℓ (default: two steps, at least 20 offsets); ``correct_at`` is the
@@ -138,7 +140,7 @@ class Tracker:
         *,
         step: float | None = None,
         max_step: float = DEFAULT_MAX_STEP,
-        leading: str | None = None,
+        leading: str | int | None = None,
         fixed_leading: bool = False,
         direction: int = 1,
         rejoin_length: float | None = None,
@@ -173,8 +175,8 @@ class Tracker:
         self.correct_at = check_fraction(correct_at, "correct_at")
         self.lead = None if leading is None else chain.joint_index(leading)
         self.fixed_leading = bool(fixed_leading)
-        self._last_arc = None  # arc length of the last full step [m]
-        self._last_lam = None  # |λ| of the last full step
+        self._last_arc: float | None = None  # arc length of the last full step [m]
+        self._last_lam: float | None = None  # |λ| of the last full step
 
     # -- the pieces of a step ------------------------------------------------------------
     def _decay_length(self, distance: float) -> float:
@@ -232,7 +234,9 @@ class Tracker:
         arguments = (self.chain.kernel_form, _CONSTANTS, blob, _STATE_TYPE, _STATE_TYPE[:3], 1, _ROWS_TYPE)
         return blob if warm.ready(kernel.run_steps, arguments) else None  # None: compiling in the background
 
-    def _kernel_state(self, point, near: ClosestPoint, end: float, advances=None, longest: float = 0.0):
+    def _kernel_state(
+        self, point: np.ndarray, near: ClosestPoint, end: float, advances: deque | None = None, longest: float = 0.0
+    ) -> np.ndarray:
         """The tracker, the pose's P and closest point as :mod:`tracker._track_kernel`'s state;
         with ``advances`` (track's deque) the run's checks too."""
         state = np.zeros(kernel.STATE_SIZE)
@@ -306,7 +310,7 @@ class Tracker:
         )
 
     # -- one step --------------------------------------------------------------------------
-    def step(self, q, point, near: ClosestPoint, end: float) -> Step | Stop:
+    def step(self, q: ArrayLike, point: ArrayLike, near: ClosestPoint, end: float) -> Step | Stop:
         """One step from pose q (P = ``point``, closest point ``near`` on the path) towards arc
         length ``end`` [m]; the inputs are checked (q: the chain's joint vector inside its limits,
         ``point`` P at q, ``near`` a :class:`ClosestPoint`, ``end`` a finite arc length)."""
@@ -377,7 +381,7 @@ class Tracker:
             try:  # a dwell (a fixed leading joint's), a singular pose, a 2-joint chain's path leaving its surface
                 speed_ratios_of(chain, q, solution, 0.0)
             except LeadingJointDwellError as e:
-                return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
+                return Stop(StopReason.UNREACHABLE, f"at s = {near.s:.6g} m: {e}")
         a, sigma = solution.a[:, : p + 1], solution.sigma[: p + 1]  # the order-p series, normalized
         kin = chain.kinematics
         status, lam, finishing, max_ratio, coefficients, q_new, progress, point_new = plan(
@@ -387,14 +391,14 @@ class Tracker:
         )  # fmt: skip
         if status == NO_FORWARD:
             return Stop(
-                "unreachable",
+                StopReason.UNREACHABLE,
                 f"P cannot move forward along the path at s = {near.s:.6g} m (a dwell of "
                 f"every joint, or the edge of the workspace; Jacobian rank {rank})",
             )
         if status == AT_LIMIT:
             beyond = (q_new < chain.lower_limits) | (q_new > chain.upper_limits)
             names = [chain.joint_names[j] for j in np.flatnonzero(beyond)]
-            return Stop("joint limit", f"{names} at their limits at s = {near.s:.6g} m")
+            return Stop(StopReason.JOINT_LIMIT, f"{names} at their limits at s = {near.s:.6g} m")
         retries = 0
         lo, hi = self.path.s_range
         while True:
@@ -432,12 +436,14 @@ class Tracker:
             chain,
         )
 
-    def _fixed_refusal(self, q, point, near: ClosestPoint, missed: ClosestPoint, end: float) -> Stop:
+    def _fixed_refusal(
+        self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, missed: ClosestPoint, end: float
+    ) -> Stop:
         """Why a fixed step that missed (P over the limit, or its closest point not ahead of s_k)
         stops the run: "error limit" where steps from the error law carry P on from here (the step
         is too long), else what stops those (:meth:`_probe`): P does not stop for a step's size."""
         first, stop = self._probe(q, point, near, end)
-        if stop is not None and (first is None or stop.reason == "unreachable"):
+        if stop is not None and (first is None or stop.reason == StopReason.UNREACHABLE):
             return stop  # no step from the error law either: its reason is the run's
         where = f"at s = {near.s:.6g} m"
         if missed.distance > self.error_limit:
@@ -445,12 +451,14 @@ class Tracker:
         else:
             what = f"move P back along the path {where} (its closest point at s = {missed.s:.6g} m)"
         return Stop(
-            "error limit",
+            StopReason.ERROR_LIMIT,
             f"the fixed step {self.step_size:g} would {what}; steps from the error law go on from here (the "
             f"first {first:.3g}): use step=None or a smaller step",
         )
 
-    def _probe(self, q, point, near: ClosestPoint, end: float) -> tuple[float | None, Stop | None]:
+    def _probe(
+        self, q: np.ndarray, point: np.ndarray, near: ClosestPoint, end: float
+    ) -> tuple[float | None, Stop | None]:
         """Steps from the error law from this pose, none of them kept: up to PROBE_STEPS, until they
         have covered the last step's arc length (one step, before any) or reached ``end``. Returns
         the first step's |λ| (None if there was none) and the Stop they met (None if they went on;
@@ -470,25 +478,25 @@ class Tracker:
             if made.finishing or abs(near.s - start) >= yardstick:
                 break
             if _stalled(advances) and _stalled(advances, probe.path_scale(near.s)):
-                return first, Stop("unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})")
+                return first, Stop(StopReason.UNREACHABLE, f"P stopped advancing at s = {near.s:.6g} m ({EDGE})")
         return first, None
 
     def _refusal(self, near: ClosestPoint, advanced: bool, rank: int, retries: int) -> Stop:
         where = f"at s = {near.s:.6g} m"
         if not advanced:
             return Stop(
-                "unreachable",
+                StopReason.UNREACHABLE,
                 f"P cannot advance along the path {where} (the edge of the workspace or a "
                 f"singular pose; Jacobian rank {rank})",
             )
         if rank < self.chain.n_joints:
             return Stop(
-                "unreachable",
+                StopReason.UNREACHABLE,
                 f"no step keeps P within {self.error_limit:g} m of the path {where} at a "
                 f"singular pose (Jacobian rank {rank}): the path leaves the workspace",
             )
         return Stop(
-            "error limit",
+            StopReason.ERROR_LIMIT,
             f"no step keeps P within {self.error_limit:g} m of the path {where} "
             f"({retries} retries; distance {near.distance:.3g} m)",
         )
@@ -535,28 +543,31 @@ def _start_of_a_closed_curve(path: Path, point: np.ndarray, near: ClosestPoint, 
 
 def track(
     chain: Chain,
-    q_start,
+    q_start: ArrayLike,
     path: Path,
     order: int,
-    step: float | None = None,
-    error_limit: float = 1e-3,
     *,
+    error_limit: float = 1e-3,
+    step: float | None = None,
     length: float | None = None,
     max_step: float = DEFAULT_MAX_STEP,
-    leading: str | None = None,
+    leading: str | int | None = None,
     fixed_leading: bool = False,
     direction: int = 1,
     s_start: float | None = None,
     max_steps: int = 100_000,
     rejoin_length: float | None = None,
     correct_at: float = 0.0,
-    progress=None,
-    stream=None,
+    progress: Callable[[float, float], object] | None = None,
+    stream: str | os.PathLike[str] | None = None,
 ) -> TrackResult:
     """Track ``path`` from pose ``q_start`` with order-``order`` speed ratios, every pose within
     ``error_limit`` [m] of the path.
 
-    ``step`` None (default) chooses each step from the error law; a number fixes it [rad or m
+    Everything after ``order`` is given by name (``error_limit=1e-3``, ``step=0.01``): two floats
+    side by side were easy to swap, ``track(chain, q, path, 3, 1e-3)`` once ran fixed steps of
+    1e-3 rad, and a call written for that order now raises a TypeError instead of meaning another
+    thing. ``step`` None (default) chooses each step from the error law; a number fixes it [rad or m
     of the leading joint] (a fixed step that would break the limit stops the run, with stop
     reason "error limit", where steps from the error law go on from there). The run covers
     ``length`` [m] of arc length (default: to the end of a bounded path), from the closest point
@@ -626,7 +637,7 @@ def track(
     advances: deque = deque(maxlen=64)
     longest = 0.0  # no step is stalled unless it is below STALL_SHARE of this
     retries = 0
-    stop, message = "max steps", f"{max_steps} steps made"
+    stop, message = StopReason.MAX_STEPS, f"{max_steps} steps made"
     width = _row_width(n, p)
     made_steps = 0
     try:
@@ -658,13 +669,13 @@ def track(
                     if progress is not None:
                         progress(min(abs(near.s - s0), total), total)
                 if outcome == kernel.END_OF_PATH:
-                    stop, message = "end of path", ""
+                    stop, message = StopReason.END_OF_PATH, ""
                     break
                 stalled = outcome == kernel.STALLED
                 if outcome == kernel.STALL_CHECK:
                     stalled = _stalled(advances, tracker.path_scale(near.s))
                 if stalled:
-                    stop, message = "unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
+                    stop, message = StopReason.UNREACHABLE, f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
                     break
                 if outcome != kernel.FALLBACK or made_steps >= max_steps:
                     continue
@@ -690,18 +701,18 @@ def track(
             if progress is not None:
                 progress(min(abs(near.s - s0), total), total)
             if made.finishing or (near.s - end) * tracker.direction >= -1e-12:
-                stop, message = "end of path", ""
+                stop, message = StopReason.END_OF_PATH, ""
                 break
             if (
                 advance < STALL_SHARE * longest
                 and _stalled(advances)
                 and _stalled(advances, tracker.path_scale(near.s))
             ):
-                stop, message = "unreachable", f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
+                stop, message = StopReason.UNREACHABLE, f"P stopped advancing at s = {near.s:.6g} m ({EDGE})"
                 break
     except KeyboardInterrupt:
-        stop, message = "interrupted", "stopped by the user"
-    if stop == "error limit":
+        stop, message = StopReason.INTERRUPTED, "stopped by the user"
+    if stop == StopReason.ERROR_LIMIT:
         warnings.append(message)
     arrays = columns.arrays()
     return TrackResult(
@@ -743,7 +754,7 @@ class _Columns:
     points.npy, …) as it is made, and the run's arrays are read-only memory maps of those files: a
     long run holds CHUNK steps in memory, not all of them."""
 
-    def __init__(self, n: int, p: int, stream=None):
+    def __init__(self, n: int, p: int, stream: str | os.PathLike[str] | None = None) -> None:
         self.n, self.p = n, p
         self.at = kernel.row_offsets(n, p).tolist()
         self.fact = factorials(p + 1)[1:]
@@ -754,14 +765,14 @@ class _Columns:
             os.makedirs(folder, exist_ok=True)
             self.files = {name: _NpyStream(os.path.join(folder, f"{name}.npy")) for name in _COLUMNS}
 
-    def _add(self, **blocks) -> None:
+    def _add(self, **blocks: np.ndarray) -> None:
         for name, block in blocks.items():
             if self.files is None:
                 self.blocks[name].append(block)
             else:
                 self.files[name].write(block)
 
-    def add_pose(self, q, point, near: ClosestPoint) -> None:
+    def add_pose(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint) -> None:
         self._add(q=q[None], points=point[None], s=np.array([near.s]), errors=np.array([near.distance]))
 
     def add_step(self, made: Step) -> None:
@@ -815,7 +826,7 @@ class _NpyStream:
     def __init__(self, name: str):
         self.name = name
         self.rows = 0
-        self.kind = None
+        self.kind: str | None = None
         self.handle = open(name, "wb")  # noqa: SIM115 (kept open for the run's blocks, closed by close())
         self.handle.write(b"\0" * self.HEADER)
 
@@ -825,7 +836,7 @@ class _NpyStream:
         self.handle.write(np.ascontiguousarray(block, dtype=self.kind).tobytes())
         self.rows += len(block)
 
-    def close(self, shape: tuple, dtype) -> np.ndarray:
+    def close(self, shape: tuple, dtype: type) -> np.ndarray:
         kind = self.kind or ("<i8" if dtype is int else "<f8")
         text = repr({"descr": kind, "fortran_order": False, "shape": (self.rows, *shape)})
         body = text.encode("latin1").ljust(self.HEADER - 10 - 1) + b"\n"

@@ -23,6 +23,7 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidPathError
 from . import _kernels
@@ -39,7 +40,7 @@ class SplinePath(ReparameterizedPath):
     points distinct; ``smoothing`` ≥ 0 is scipy's bound on Σ |x(u_i) - p_i|² [m²] (0: through every
     point; for points with noise σ about N σ²)."""
 
-    def __init__(self, points, degree: int = 5, smoothing: float = 0.0, panels: int | None = None):
+    def __init__(self, points: ArrayLike, degree: int = 5, smoothing: float = 0.0, panels: int | None = None) -> None:
         from scipy.interpolate import PPoly, splprep
 
         if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 1 <= degree <= 5:
@@ -99,7 +100,7 @@ class SplinePath(ReparameterizedPath):
     def taylor(self, t: float, order: int) -> np.ndarray:
         """Normalized Taylor coefficients of x at u = t, shape (3, order+1) (zero past the degree):
         the local polynomial of t's interval, shifted (:func:`._kernels.shifted_series`)."""
-        breaks, origins, local = self._curve
+        breaks, origins, local = self._pieces()
         i = _kernels.locate(breaks, t)
         out = np.empty((3, order + 1))
         _kernels.shifted_series(local, i, t - origins[i], order + 1, out)

@@ -106,6 +106,8 @@ class PoseController(Controller):
     ``angle_limit`` [rad] beside ``error_limit`` [m] and ``angle_recovery_limit`` [rad]
     (default: 10 angle limits, at least 0.05 rad)."""
 
+    path: PosePath  # type: ignore[assignment]  # the point controller's Path, here a pose path
+
     _POSE_SETTINGS = frozenset(("pchain", "angle_limit", "angle_recovery_limit"))
 
     def __init__(
@@ -148,8 +150,10 @@ class PoseController(Controller):
                 angle_recovery_limit,
             )
         self._last_on_path = None  # the last on-path command's q (the chord check)
-        self._landing = None  # (q, s, distance, angle) of the last step's landing, measured
-        super().__init__(pchain.chain, pose_path, order, error_limit, speed_law, **settings)
+        self._landing: tuple | None = None  # (q, s, distance, angle) of the last step's landing, measured
+        # a PosePath where the point controller takes a Path: the methods it calls on it (closest,
+        # position, derivatives, s_range) are a Path's; one task type for both is issue 20's item 6
+        super().__init__(pchain.chain, pose_path, order, error_limit, speed_law, **settings)  # type: ignore[arg-type]
 
     def __setattr__(self, name: str, value) -> None:
         if name in PoseController._POSE_SETTINGS and self.__dict__.get("_made", False):
@@ -303,7 +307,7 @@ class PoseController(Controller):
             near = self._near(point, near.s)
         return q_new, lam, miss, angle_miss
 
-    def _path_rates(self, q: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
+    def _path_rates(self, q: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[override]
         """(q', q'') [in s] of the pose path at q, R(s) (module docstring, part 4); zeros where no
         joint can lead along it (a dwell)."""
         taylor, rot_taylor = path_coefficients(self.path, s, 2)
@@ -319,7 +323,9 @@ class PoseController(Controller):
             return np.zeros_like(q), np.zeros_like(q)
         return first, second
 
-    def _reference(self, q, near: ClosestPoint, s_c: float, q_m: np.ndarray, bound: np.ndarray, q_raw) -> tuple:
+    def _reference(  # type: ignore[override]  # the pose step's own reference (its caller is this class's)
+        self, q, near: ClosestPoint, s_c: float, q_m: np.ndarray, bound: np.ndarray, q_raw
+    ) -> tuple:
         """Part 3: (q_r, λ*, s_c, shortened, at_limit) — the progress halved (up to MAX_SHORTEN
         times, then none) until the step lands within STEP_ACCEPT of both limits and within
         ``bound`` of the measured pose; where the landing pose passes a joint limit, the progress

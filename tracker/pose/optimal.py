@@ -82,7 +82,7 @@ class _PoseMeter:
     def __init__(self, chain, pose_path: PosePath):
         self.chain, self.path = chain, pose_path
         self.data = chain.model.createData()
-        self.s = None
+        self.s: float | None = None
 
     def __call__(self, q) -> tuple[float, float]:
         chain = self.chain

@@ -36,9 +36,11 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import warm
 from ..checks import check_order, check_positive
@@ -54,7 +56,7 @@ from ..exceptions import (
 from ..jets import factorials
 from ..paths import ClosestPoint
 from ..paths.base import check_s
-from ..result import TrackResult
+from ..result import StopReason, TrackResult
 from ..stepping import AT_LIMIT, GROWTH, NO_FORWARD, joints_at, largest_step, plan, series_at
 from ..track import (
     DECAY_STEPS,
@@ -108,7 +110,7 @@ class PoseStep:
     q: np.ndarray
     point: np.ndarray
     rotation: np.ndarray
-    near: object
+    near: ClosestPoint
     angle: float
     lam: float
     lead: int
@@ -123,7 +125,7 @@ class PoseStep:
 
 @dataclass(frozen=True)
 class Stop:
-    reason: str
+    reason: StopReason
     message: str
 
 
@@ -141,7 +143,7 @@ class PoseTracker:
         *,
         step: float | None = None,
         max_step: float = DEFAULT_MAX_STEP,
-        leading=None,
+        leading: str | int | None = None,
         fixed_leading: bool = False,
         direction: int = 1,
         rejoin_length: float | None = None,
@@ -191,7 +193,9 @@ class PoseTracker:
         offsets = MIN_DECAY_OFFSETS * max(distance, angle * self.pchain.length_scale)
         return max(DECAY_STEPS * (self._last_arc or 0.0), offsets)
 
-    def followed_coefficients(self, point, rotation, near, angle: float) -> tuple[np.ndarray, np.ndarray]:
+    def followed_coefficients(
+        self, point: np.ndarray, rotation: np.ndarray, near: ClosestPoint, angle: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Normalized coefficients (order+2, 3) and (order+2, 3, 3) in σ of the followed pose path
         from the frame's pose (module docstring, step 1)."""
         size = self.order + 2
@@ -222,7 +226,7 @@ class PoseTracker:
             rho = math.exp(-self._last_arc / max(self._decay_length(distance, angle), 1e-300))
         return max(min(SAFETY * limit, TARGET * limit - rho * error), 0.02 * limit)
 
-    def _measure(self, q, point_guess_s):
+    def _measure(self, q: np.ndarray, point_guess_s: float) -> tuple[np.ndarray, np.ndarray, ClosestPoint, float]:
         point, rotation = self.pchain.placement(q)
         lo, hi = self.path.s_range
         near = self.path.closest(point, s_guess=min(max(point_guess_s, lo), hi))
@@ -230,7 +234,9 @@ class PoseTracker:
         return point, rotation, near, so3.angle_between(self.path.rotation(near.s), rotation)
 
     # -- one step --------------------------------------------------------------------------
-    def step(self, q, point, rotation, near, angle: float, end: float):
+    def step(
+        self, q: np.ndarray, point: np.ndarray, rotation: np.ndarray, near: ClosestPoint, angle: float, end: float
+    ) -> PoseStep | Stop:
         """One step from pose q (frame at ``point``, ``rotation``; closest point ``near`` and angle
         error ``angle`` there) towards arc length ``end``: a :class:`PoseStep` or a :class:`Stop`.
 
@@ -269,7 +275,9 @@ class PoseTracker:
             (pred_pos, pred_ang), retries, finishing, ratios, rates,
         )  # fmt: skip
 
-    def reference_step(self, q, point, rotation, near, angle: float, end: float):
+    def reference_step(
+        self, q: np.ndarray, point: np.ndarray, rotation: np.ndarray, near: ClosestPoint, angle: float, end: float
+    ) -> PoseStep | Stop:
         """:meth:`step` by the numpy route (the reference the compiled step is tested against)."""
         pchain, p = self.pchain, self.order
         taylor, rot_taylor = self.followed_coefficients(point, rotation, near, angle)
@@ -279,7 +287,7 @@ class PoseTracker:
         try:
             ratios_of(pchain, q, solution, 0.0)
         except LeadingJointDwellError as e:
-            return Stop("unreachable", f"at s = {near.s:.6g} m: {e}")
+            return Stop(StopReason.UNREACHABLE, f"at s = {near.s:.6g} m: {e}")
         lead, a_next, sigma_next, res = solution.lead, solution.a, solution.sigma, solution.residuals
         jac, velocity = solution.jac, solution.velocity
         tangent, omega = velocity[:3], velocity[3:]
@@ -309,14 +317,14 @@ class PoseTracker:
         )  # fmt: skip
         if status == NO_FORWARD:
             return Stop(
-                "unreachable",
+                StopReason.UNREACHABLE,
                 f"the frame cannot move forward along the path at s = {near.s:.6g} m (a dwell of every joint, or the "
                 f"edge of the workspace; Jacobian rank {solution.rank})",
             )
         if status == AT_LIMIT:
             beyond = (q_new < pchain.lower_limits) | (q_new > pchain.upper_limits)
             names = [pchain.joint_names[j] for j in np.flatnonzero(beyond)]
-            return Stop("joint limit", f"{names} at their limits at s = {near.s:.6g} m")
+            return Stop(StopReason.JOINT_LIMIT, f"{names} at their limits at s = {near.s:.6g} m")
         a, sigma = a_next[:, : p + 1], sigma_next[: p + 1]
         retries = 0
         while True:
@@ -331,16 +339,16 @@ class PoseTracker:
                     else "move the frame back along the path"
                 )
                 return Stop(
-                    "error limit",
+                    StopReason.ERROR_LIMIT,
                     f"the fixed step {self.step_size:g} would {what} at s = {near.s:.6g} m (limits "
                     f"{self.error_limit:g} m, {self.angle_limit:g} rad): use step=None or a smaller step",
                 )
             if retries >= MAX_RETRIES:
                 if not advanced:
                     where = f"at s = {near.s:.6g} m"
-                    return Stop("unreachable", f"the frame cannot advance along the path {where} ({EDGE})")
+                    return Stop(StopReason.UNREACHABLE, f"the frame cannot advance along the path {where} ({EDGE})")
                 return Stop(
-                    "unreachable" if solution.rank < pchain.n_joints else "error limit",
+                    StopReason.UNREACHABLE if solution.rank < pchain.n_joints else StopReason.ERROR_LIMIT,
                     f"no step keeps the frame within {self.error_limit:g} m and {self.angle_limit:g} rad of the path "
                     f"at s = {near.s:.6g} m ({retries} retries; Jacobian rank {solution.rank})",
                 )
@@ -368,7 +376,7 @@ def _log3(rotation: np.ndarray) -> np.ndarray:
     return np.asarray(pin.log3(so3.project(rotation)), dtype=float)
 
 
-def _clip_near(path: PosePath, point, near):
+def _clip_near(path: PosePath, point: np.ndarray, near: ClosestPoint) -> ClosestPoint:
     """The closest point within the pose path's arc lengths (the position path may be longer)."""
     lo, hi = path.s_range
     if lo <= near.s <= hi:
@@ -379,7 +387,7 @@ def _clip_near(path: PosePath, point, near):
     return ClosestPoint(s, at, float(np.linalg.norm(point - at)))
 
 
-def _start_angle(tracker: PoseTracker, near, rotation) -> float:
+def _start_angle(tracker: PoseTracker, near: ClosestPoint, rotation: np.ndarray) -> float:
     """The geodesic angle to the path's orientation at the start's closest point: by the law's
     compiled series where the compiled step runs, else the numpy law's."""
     arguments = (*tracker.kernel_forms, float(near.s), rotation) if tracker.kernel_forms is not None else None
@@ -392,22 +400,22 @@ def _start_angle(tracker: PoseTracker, near, rotation) -> float:
 
 def track_pose(
     pchain: PoseChain,
-    q_start,
+    q_start: ArrayLike,
     pose_path: PosePath,
     order: int,
-    step: float | None = None,
+    *,
     error_limit: float = 1e-3,
     angle_limit: float = 1e-2,
-    *,
+    step: float | None = None,
     length: float | None = None,
     max_step: float = DEFAULT_MAX_STEP,
-    leading=None,
+    leading: str | int | None = None,
     fixed_leading: bool = False,
     direction: int = 1,
     s_start: float | None = None,
     max_steps: int = 100_000,
     rejoin_length: float | None = None,
-    progress=None,
+    progress: Callable[[float, float], object] | None = None,
     compiled: bool = True,
 ) -> PoseTrackResult:
     """Track ``pose_path`` from pose ``q_start`` with order-``order`` pose speed ratios, every pose
@@ -474,7 +482,7 @@ def track_pose(
     warnings: list[str] = []
     advances: deque = deque(maxlen=64)
     longest, retries = 0.0, 0
-    stop, message = "max steps", f"{max_steps} steps made"
+    stop, message = StopReason.MAX_STEPS, f"{max_steps} steps made"
     try:
         for _ in range(max_steps):
             made = tracker.step(q, point, rotation, near, angle, end)
@@ -504,14 +512,14 @@ def track_pose(
             if progress is not None:
                 progress(min(abs(near.s - s0), total), total)
             if made.finishing or (near.s - end) * tracker.direction >= -1e-12:
-                stop, message = "end of path", ""
+                stop, message = StopReason.END_OF_PATH, ""
                 break
             if advance < STALL_SHARE * longest and _stalled(advances):
-                stop, message = "unreachable", f"the frame stopped advancing at s = {near.s:.6g} m ({EDGE})"
+                stop, message = StopReason.UNREACHABLE, f"the frame stopped advancing at s = {near.s:.6g} m ({EDGE})"
                 break
     except KeyboardInterrupt:
-        stop, message = "interrupted", "stopped by the user"
-    if stop == "error limit":
+        stop, message = StopReason.INTERRUPTED, "stopped by the user"
+    if stop == StopReason.ERROR_LIMIT:
         warnings.append(message)
     n = pchain.n_joints
     fact = factorials(tracker.order + 1)[1:]
