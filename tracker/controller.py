@@ -488,10 +488,11 @@ class Controller:
     )  # fmt: skip
 
     def __setattr__(self, name: str, value) -> None:
-        if name in Controller._SETTINGS and self.__dict__.get("_made", False):
+        if name in type(self)._SETTINGS and self.__dict__.get("_made", False):
+            kind = type(self).__name__
             raise InvalidParameterError(
-                f"Controller.{name} is fixed when the controller is made (its compiled cycle holds a copy): make a "
-                f"new Controller(..., {name}=...) instead",
+                f"{kind}.{name} is fixed when the controller is made (its compiled cycle holds a copy): make a "
+                f"new {kind}(..., {name}=...) instead",
                 name,
                 value,
             )

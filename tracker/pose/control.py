@@ -78,6 +78,7 @@ from . import _step_kernels, so3
 from .chain import PoseChain
 from .orientation import PosePath
 from .ratios import path_coefficients, solve_compiled
+from .track import check_pose_task
 
 ANGLE_STEP_TOLERANCE = 1e-9  # [rad] a step landing farther than this from R_d(s_c) is made in halves
 
@@ -108,7 +109,7 @@ class PoseController(Controller):
 
     path: PosePath  # type: ignore[assignment]  # the point controller's Path, here a pose path
 
-    _POSE_SETTINGS = frozenset(("pchain", "angle_limit", "angle_recovery_limit"))
+    _SETTINGS = Controller._SETTINGS | {"pchain", "angle_limit", "angle_recovery_limit"}
 
     def __init__(
         self,
@@ -122,16 +123,7 @@ class PoseController(Controller):
         angle_recovery_limit: float | None = None,
         **settings,
     ):
-        if not isinstance(pchain, PoseChain):
-            raise InvalidParameterError(
-                f"pchain must be a PoseChain (tracker.pose.load_pose_chain), got {type(pchain).__name__}", "pchain"
-            )
-        if pchain.n_joints != 6:
-            raise InvalidParameterError(f"a pose path needs 6 joints, the chain has {pchain.n_joints}", "pchain")
-        if not isinstance(pose_path, PosePath):
-            raise InvalidPathError(
-                f"pose_path must be a PosePath (a position path and an orientation law), got {type(pose_path).__name__}"
-            )
+        check_pose_task(pchain, pose_path)
         if getattr(pose_path.orientation, "rotation0", 0) is None:
             raise InvalidPathError(
                 "the pose path's ConstantOrientation() has no rotation: give it one "
@@ -154,16 +146,6 @@ class PoseController(Controller):
         # a PosePath where the point controller takes a Path: the methods it calls on it (closest,
         # position, derivatives, s_range) are a Path's; one task type for both is issue 20's item 6
         super().__init__(pchain.chain, pose_path, order, error_limit, speed_law, **settings)  # type: ignore[arg-type]
-
-    def __setattr__(self, name: str, value) -> None:
-        if name in PoseController._POSE_SETTINGS and self.__dict__.get("_made", False):
-            raise InvalidParameterError(
-                f"PoseController.{name} is fixed when the controller is made: make a new PoseController(..., "
-                f"{name}=...) instead",
-                name,
-                value,
-            )
-        super().__setattr__(name, value)
 
     def reset(self) -> None:
         super().reset()

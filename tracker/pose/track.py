@@ -129,6 +129,21 @@ class Stop:
     message: str
 
 
+def check_pose_task(pchain: object, pose_path: object) -> None:
+    """A :class:`PoseChain` of six joints and a :class:`PosePath`, or the error that says which is
+    not (the pose tracker's and the pose controller's first check)."""
+    if not isinstance(pchain, PoseChain):
+        raise InvalidParameterError(
+            f"pchain must be a PoseChain (tracker.pose.load_pose_chain), got {type(pchain).__name__}", "pchain"
+        )
+    if pchain.n_joints != 6:
+        raise InvalidParameterError(f"a pose path needs 6 joints, the chain has {pchain.n_joints}", "pchain")
+    if not isinstance(pose_path, PosePath):
+        raise InvalidPathError(
+            f"pose_path must be a PosePath (a position path and an orientation law), got {type(pose_path).__name__}"
+        )
+
+
 class PoseTracker:
     """Step-by-step tracking of ``pose_path`` with order-``order`` pose speed ratios (module
     docstring); the parameters are :class:`tracker.Tracker`'s, with ``angle_limit`` [rad]."""
@@ -149,16 +164,7 @@ class PoseTracker:
         rejoin_length: float | None = None,
         compiled: bool = True,
     ):
-        if not isinstance(pchain, PoseChain):
-            raise InvalidParameterError(
-                f"pchain must be a PoseChain (tracker.pose.load_pose_chain), got {type(pchain).__name__}", "pchain"
-            )
-        if pchain.n_joints != 6:
-            raise InvalidParameterError(f"a pose path needs 6 joints, the chain has {pchain.n_joints}", "pchain")
-        if not isinstance(pose_path, PosePath):
-            raise InvalidPathError(
-                f"pose_path must be a PosePath (a position path and an orientation law), got {type(pose_path).__name__}"
-            )
+        check_pose_task(pchain, pose_path)
         self.pchain, self.path = pchain, pose_path
         self.order = check_order(order)
         if pose_path.smoothness is not None and self.order > pose_path.smoothness:
