@@ -136,6 +136,9 @@ def test_a_speed_law_series_is_its_derivatives():
     factorials = [1, 2, 6, 24]
     for k in range(4):
         np.testing.assert_allclose(coefficients[k + 1] * factorials[k], fd[k], rtol=1e-4 if k < 3 else 1e-3)
+    for t_bad in (np.nan, np.inf):  # a time that is not finite is refused, not a series of NaN
+        with pytest.raises(tk.SpeedLawError, match="must be finite"):
+            law.series(t_bad, 3)
     with pytest.raises(tk.SpeedLawError, match="must return a number"):
         timing.timed_trajectory(
             tk.track(

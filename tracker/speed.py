@@ -100,7 +100,7 @@ class RampedSpeed(SpeedLaw):
             w = np.pi / self.ramp_time
             for m in range(3, order + 1):
                 out[m] = -0.5 * self.speed * w ** (m - 1) * np.cos(w * t + (m - 1) * np.pi / 2)
-        return out / factorials(order + 1)
+        return _finite(out / factorials(order + 1), t, order)
 
 
 class _JetSpeedLaw(SpeedLaw):
