@@ -59,9 +59,12 @@ import numpy as np
 import pinocchio as pin
 
 import tracker as tk
-from tracker import batch, paper
+from tracker import paper
+from tracker.tracking import batch
 
-os.environ.setdefault("TRACKER_COMPILE", "eager")  # time the compiled routes, on a cold cache too (tracker.warm)
+os.environ.setdefault(
+    "TRACKER_COMPILE", "eager"
+)  # time the compiled routes, on a cold cache too (tracker.compiling.warm)
 
 ORDERS = (1, 2, 3, 5, 6, 8, 10, 12)  # the orders, and 6 for its 10^4x target
 RTB_GROWTH = 7.0  # measured: partial_fkine0 costs ~6-7x more per order for 3 joints

@@ -22,7 +22,9 @@ import numpy as np
 import tracker as tk
 from tracker import paper
 
-os.environ.setdefault("TRACKER_COMPILE", "eager")  # time the compiled routes, on a cold cache too (tracker.warm)
+os.environ.setdefault(
+    "TRACKER_COMPILE", "eager"
+)  # time the compiled routes, on a cold cache too (tracker.compiling.warm)
 
 
 def _ik(chain, target, q):

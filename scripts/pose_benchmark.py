@@ -55,7 +55,9 @@ import pinocchio as pin
 import tracker as tk
 from tracker.pose import FrenetOrientation, PosePath, TurningOrientation, load_pose_chain, so3, track_pose
 
-os.environ.setdefault("TRACKER_COMPILE", "eager")  # time the compiled routes, on a cold cache too (tracker.warm)
+os.environ.setdefault(
+    "TRACKER_COMPILE", "eager"
+)  # time the compiled routes, on a cold cache too (tracker.compiling.warm)
 
 ROBOTS = {  # name: (load_pose_chain's keyword arguments, start pose)
     "ur5": ({}, [0.3, -1.0, 1.2, -0.5, 1.0, 0.4]),

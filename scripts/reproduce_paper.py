@@ -7,7 +7,7 @@ Figs. 2 and 3 as PNG files (with the data of Fig. 3 beside them).
 
 import argparse
 
-from tracker import cli
+from tracker.cli import commands as cli
 
 
 def main(argv=None) -> None:

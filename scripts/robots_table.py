@@ -86,8 +86,8 @@ def choose_chain(robot: str, row: Row) -> None:
     import pinocchio as pin
 
     import tracker as tk
-    from tracker.inspection import regional_chains
-    from tracker.loading import resolve_source
+    from tracker.kinematics.inspection import regional_chains
+    from tracker.kinematics.loading import resolve_source
 
     _, urdf, _ = resolve_source(robot)
     model = pin.buildModelFromUrdf(urdf)
@@ -234,7 +234,7 @@ def main(argv=None) -> None:
     parser.add_argument("--timeout", type=float, default=300.0, help="per command [s] (default 300)")
     args = parser.parse_args(argv)
 
-    from tracker.loading import _example_robot_names
+    from tracker.kinematics.loading import _example_robot_names
 
     robots = args.robots or _example_robot_names()
     unknown = sorted(set(robots) - set(_example_robot_names()))

@@ -14,7 +14,7 @@ MuJoCo integrates the robot (1 kHz, RK4). Every cycle each policy gets the measu
 
 clipped at the actuators' limits in the saturated scenarios. The peers (their wiring is printed):
 
-  tracker  Controller at its defaults, fed q_m and q̇ (tracker.controller's module docstring).
+  tracker  Controller at its defaults, fed q_m and q̇ (tracker.control.controller's module docstring).
   pink     pink FrameTask at R(s(t + dt)), v = solve_ik(...), q_d = q_m + v dt, q̇_d = v,
            q̈_d = (v − v_prev)/dt; task gain 1 (the target's peer), 0.5 and 0.2 in the sweep.
 
@@ -44,12 +44,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 import tracker as tk
-from tracker.controller import Controller, RampedSpeed
+from tracker.control.controller import Controller, RampedSpeed
+from tracker.control.simulation import PinkPolicy, Simulation, inertia_scaled_gains
 from tracker.pose import FrenetOrientation, PoseController, PosePath, load_pose_chain, optimal_pose_timing, track_pose
 from tracker.pose.simulation import CommandRecorder, PinkPosePolicy, pose_errors
-from tracker.simulation import PinkPolicy, Simulation, inertia_scaled_gains
 
-os.environ.setdefault("TRACKER_COMPILE", "eager")  # time the compiled routes, on a cold cache too (tracker.warm)
+os.environ.setdefault(
+    "TRACKER_COMPILE", "eager"
+)  # time the compiled routes, on a cold cache too (tracker.compiling.warm)
 
 UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"]
 RAMP = 1.0  # [s] the speed law's ramp from rest

@@ -9,8 +9,8 @@ import argparse
 import numpy as np
 
 import tracker as tk
-from tracker import timing
-from tracker.trajectory import smooth
+from tracker.timing import timed as timing
+from tracker.timing.trajectory import smooth
 
 
 def main(argv=None) -> None:

@@ -11,8 +11,8 @@ import time
 import numpy as np
 
 import tracker as tk
-from tracker import view
-from tracker.generated import generated_paths
+from tracker.tracking.generated import generated_paths
+from tracker.viewer import view
 
 
 def main(argv=None) -> None:

@@ -86,8 +86,8 @@ def random_frame(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
 
 def well_conditioned_pose(chain: tk.Chain, rng: np.random.Generator, tangent_fn, max_condition=30.0, tries=200):
     """A random pose whose coordination matrix (best leading joint) is well conditioned."""
-    from tracker.coordination import coordination_matrix
-    from tracker.leading import choose_leading
+    from tracker.tracking.coordination import coordination_matrix
+    from tracker.tracking.leading import choose_leading
 
     for _ in range(tries):
         q0 = rng.uniform(-np.pi, np.pi, size=chain.n_joints)

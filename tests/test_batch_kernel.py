@@ -1,16 +1,16 @@
-"""speed_ratios_batch's compiled parallel solve (tracker._ratios_kernel.batch_solve) against the
-general route it stands in for on regular poses (tracker.coordination.solve_coefficients on every
-pose, the Jacobian's rank by tracker.leading.jacobian_rank): the same numbers, bit for bit, on
+"""speed_ratios_batch's compiled parallel solve (tracker.tracking._ratios_kernel.batch_solve) against the
+general route it stands in for on regular poses (tracker.tracking.coordination.solve_coefficients on every
+pose, the Jacobian's rank by tracker.tracking.leading.jacobian_rank): the same numbers, bit for bit, on
 regular, singular and dwell poses mixed in one batch, shared and per-pose geometry."""
 
 import numpy as np
 import pytest
 from problems import PAPER_N, PAPER_T, paper_chain
 
-from tracker import batch
-from tracker.coordination import jacobian_rank, solve_coefficients
-from tracker.jets import factorials
+from tracker.kinematics.jets import factorials
 from tracker.paths import frenet_derivatives
+from tracker.tracking import batch
+from tracker.tracking.coordination import jacobian_rank, solve_coefficients
 
 
 def _general(chain, q0, derivs, order, lead):

@@ -15,9 +15,11 @@ import numpy as np
 import pytest
 
 import tracker as tk
-from tracker import camera, cli, spec, view
-from tracker.generated import generated_paths
-from tracker.view import DESIRED_COLOR, ORDER_COLORS, TRACKED_COLOR
+from tracker.cli import commands as cli
+from tracker.cli import spec
+from tracker.tracking.generated import generated_paths
+from tracker.viewer import camera, view
+from tracker.viewer.view import DESIRED_COLOR, ORDER_COLORS, TRACKED_COLOR
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 if CHROMIUM is None:
@@ -237,7 +239,7 @@ def test_robot_preset_button_zooms_out_and_play_is_offered(tmp_path):
 def test_generated_paths_stay_near_the_desired_path_and_are_smooth():
     """Each drawn order stays within 3 % of the chain's size of the desired path, and its polyline
     turns by less than 10 degrees from one segment to the next (smooth, not a jagged tangle)."""
-    from tracker.generated import TOLERANCE, chain_size
+    from tracker.tracking.generated import TOLERANCE, chain_size
 
     for name, (source, joints, q_deg, path_spec, _) in ROBOTS.items():
         chain = tk.load_chain(source, joints=joints)

@@ -9,7 +9,7 @@ import pytest
 from problems import PAPER_Q0, ROOT, SPATIAL_3R, paper_chain, paper_helix
 
 import tracker as tk
-from tracker import cli
+from tracker.cli import commands as cli
 
 PAPER = ["--q0", "40", "10", "70", "--degrees", "--path", cli.PAPER_PATH_SPEC, "--leading", "joint2"]
 
@@ -140,7 +140,7 @@ def test_default_frame_prefers_the_tool_to_sensors_on_the_hand(capsys):
     """baxter: inspect proposed left_hand_range_link (a range sensor on the hand) and left_w0_fixed
     (a visual's frame on the elbow); every listed chain now tracks the gripper frame, and so does
     load_chain. "ee" is a tool word as a word (ee_link), not inside another (knee)."""
-    from tracker.loading import TOOL_WORDS, _has_word
+    from tracker.kinematics.loading import TOOL_WORDS, _has_word
 
     code, out, _ = run_cli(capsys, "inspect", "baxter", "--all")
     rows = out.split("regional chains")[1].splitlines()[1:]

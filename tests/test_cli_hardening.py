@@ -12,7 +12,7 @@ import pytest
 from problems import SPATIAL_3R
 
 import tracker as tk
-from tracker import cli
+from tracker.cli import commands as cli
 
 LINE = ["--path", "line direction=0,1,1"]
 
@@ -136,7 +136,7 @@ def test_a_failed_run_never_replaces_a_good_run_file(capsys, tmp_path, monkeypat
     names stays as it was, and the error line says so."""
     import dataclasses
 
-    track_module = sys.modules["tracker.track"]  # the module (tracker.track is the function)
+    track_module = sys.modules["tracker.tracking.track"]  # the module (tracker.track is the function)
     good, before = _good_run_file(capsys, tmp_path)
     tracked = track_module.track
 

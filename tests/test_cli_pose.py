@@ -11,7 +11,8 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 import tracker as tk
-from tracker import cli, spec
+from tracker.cli import commands as cli
+from tracker.cli import spec
 from tracker.pose import PoseTrackResult, load_pose_chain
 
 Q0 = [0.3, -1.0, 1.2, -0.5, 1.0, 0.4]

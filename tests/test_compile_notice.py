@@ -1,5 +1,5 @@
 """Compile waits are said: a line on stderr whenever numba compiles one of tracker's kernels,
-not only on the very first run (tracker.compile_notice)."""
+not only on the very first run (tracker.compiling.notice)."""
 
 import logging
 import os
@@ -11,7 +11,7 @@ import numba
 import pytest
 
 import tracker  # noqa: F401 (registers the listener)
-from tracker import compile_notice
+from tracker.compiling import notice as compile_notice
 
 
 def _kernel(module: str):
@@ -48,7 +48,7 @@ def test_a_long_wait_says_how_long_it_has_lasted(caplog, monkeypatch):
     monkeypatch.setitem(compile_notice._STATE, "last_end", now)  # a compile just ended: the same wait
     monkeypatch.setitem(compile_notice._STATE, "last_line", now - 2 * compile_notice.REMINDER)
     monkeypatch.setitem(compile_notice._STATE, "wait_start", now - 12.0)
-    _kernel("tracker.stepping")(1.0)
+    _kernel("tracker.tracking.stepping")(1.0)
     lines = [r.getMessage() for r in caplog.records if r.name == "tracker"]
     assert len(lines) == 1 and "still compiling" in lines[0] and "tracking steps" in lines[0]
     assert "12 s so far" in lines[0]
@@ -65,7 +65,9 @@ def test_a_later_first_use_in_a_new_process_is_said(tmp_path):
         "import numpy as np, tracker as tk; c = tk.load_chain('spatial_3r'); q = np.radians([40, 10, 70]);"
         "tk.speed_ratios(c, q, tk.Line(c.position(q), [0, 1, 0]), 2)"
     )
-    batch = ratios + "; from tracker.batch import workspace_map; workspace_map(c, np.tile(q, (3, 1)), [0, 1, 0])"
+    batch = (
+        ratios + "; from tracker.tracking.batch import workspace_map; workspace_map(c, np.tile(q, (3, 1)), [0, 1, 0])"
+    )
     runs = [
         subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
         for code in (ratios, batch, batch)

@@ -6,8 +6,8 @@ import pytest
 from problems import paper_chain
 
 import tracker as tk
-from tracker import timing
-from tracker.controller import CommandStatus, Controller, RampedSpeed, as_speed_law
+from tracker.control.controller import CommandStatus, Controller, RampedSpeed, as_speed_law
+from tracker.timing import timed as timing
 
 Q0 = np.radians([40.0, 10.0, 70.0])
 STRAIGHT = np.radians([40.0, 10.0, 0.0])
@@ -61,7 +61,7 @@ def test_velocity_and_acceleration_are_the_derivatives_of_the_commanded_poses():
 
 def test_rates_match_the_time_based_inverse_kinematics():
     """At a commanded pose, q̇ and q̈ equal eq. (11)'s time derivatives for the same (ṡ, s̈)
-    (tracker.timing.time_derivatives, a separate solve), and q̇ = J⁻¹ R' ṡ with Pinocchio's J."""
+    (tracker.timing.timed.time_derivatives, a separate solve), and q̇ = J⁻¹ R' ṡ with Pinocchio's J."""
     chain = paper_chain()
     circle = _circle(chain)
     law = RampedSpeed(0.25, 1.0)
@@ -217,7 +217,7 @@ def test_the_hold_compensation_commands_the_torque_of_mid_cycle(robot):
     (Pinocchio's RNEA, an independent route from the forward dynamics the compensation uses)."""
     import pinocchio as pin
 
-    from tracker.controller import HoldCompensation
+    from tracker.control.controller import HoldCompensation
 
     joints = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint"] if robot == "ur5" else None
     chain = tk.load_chain(robot, joints=joints)

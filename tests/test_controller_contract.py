@@ -12,7 +12,7 @@ import pytest
 from problems import curve_through, paper_chain, random_frame, write_random_chain
 
 import tracker as tk
-from tracker.controller import MAX_REJECTED, CommandStatus, Controller, RampedSpeed, SpeedLaw
+from tracker.control.controller import MAX_REJECTED, CommandStatus, Controller, RampedSpeed, SpeedLaw
 
 Q0 = np.radians([40.0, 10.0, 70.0])
 DT = 1e-3
@@ -263,7 +263,7 @@ def test_held_at_the_edge_of_the_reach_a_cycle_costs_a_few_solves(monkeypatch):
     progress, then halved it 8 times, each try a step of up to 9 solves (75 ms a cycle, measured on a
     loaded machine); now a cycle past a missed step tries one solve beyond and the last progress:
     at most 4 solves a cycle, and the command says why it lags."""
-    import tracker.controller as controller_module
+    import tracker.control.controller as controller_module
 
     chain = paper_chain()
     helix = tk.Helix.from_frenet(chain.position(Q0), np.array([0, 1, 1]) / np.sqrt(2), [-1, 0, 0], 0.5, 0.5)

@@ -1,4 +1,4 @@
-"""The controller's compiled cycle (tracker._controller_kernel) against its general route, and the
+"""The controller's compiled cycle (tracker.control._controller_kernel) against its general route, and the
 compiled dynamics against Pinocchio's RNEA and ABA.
 
 The compiled cycle is an implementation of the same six parts; where it applies, every field of
@@ -17,9 +17,9 @@ import pytest
 from problems import PAPER_Q0, random_chain_urdf, random_frame
 
 import tracker as tk
-import tracker._controller_kernel as kernel
-from tracker._dynamics_kernel import chain_model, forward_dynamics, rnea
-from tracker.controller import Command, CommandStatus, Controller, RampedSpeed, _urdf_velocities
+import tracker.control._controller_kernel as kernel
+from tracker.control._dynamics_kernel import chain_model, forward_dynamics, rnea
+from tracker.control.controller import Command, CommandStatus, Controller, RampedSpeed, _urdf_velocities
 
 DT = 1e-3
 
@@ -258,8 +258,8 @@ def test_making_the_controller_loads_its_compiled_cycle():
 
     code = (
         "import numpy as np, tracker as tk\n"
-        "import tracker._controller_kernel as kernel\n"
-        "from tracker.controller import Controller, RampedSpeed\n"
+        "import tracker.control._controller_kernel as kernel\n"
+        "from tracker.control.controller import Controller, RampedSpeed\n"
         "chain = tk.load_chain('spatial_3r')\n"
         "line = tk.Line(chain.position(np.array([0.7, 0.2, 1.2])), [0.0, 0.0, 1.0])\n"
         "assert not kernel.cycle.signatures\n"

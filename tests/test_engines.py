@@ -11,7 +11,7 @@ import pytest
 from problems import ROOT, SPATIAL_3R, random_frame, write_random_chain
 
 import tracker as tk
-from tracker import batch
+from tracker.tracking import batch
 
 _PROBE = """
 import json, sys
@@ -109,11 +109,11 @@ def test_workspace_map_flags_dwells_and_singular_poses():
 def test_the_one_call_solve_equals_the_general_route(tmp_path):
     """coordination.solve's compiled regular case (Jacobian, certificate, leading joint, matrix and
     solve in one call) gives what the general route gives — the batch solve with the leading joint
-    chosen by tracker.leading (kept or switched from a current one) — on random chains, poses,
+    chosen by tracker.tracking.leading (kept or switched from a current one) — on random chains, poses,
     paths and current leaders, including prismatic joints and 2-joint planar chains."""
-    from tracker.coordination import solve, solve_coefficients
-    from tracker.jets import factorials
-    from tracker.leading import choose_leading, keep_or_switch, lead_scores
+    from tracker.kinematics.jets import factorials
+    from tracker.tracking.coordination import solve, solve_coefficients
+    from tracker.tracking.leading import choose_leading, keep_or_switch, lead_scores
 
     rng = np.random.default_rng(11)
     kinds = (None, ["prismatic", "revolute", "continuous"], ["revolute", "prismatic"], ["revolute", "revolute"])
@@ -150,7 +150,7 @@ def test_speed_ratios_one_call_equals_the_general_route_field_by_field(monkeypat
     """speed_ratios' one compiled call (regular 3-joint poses) gives what the general route
     (solve_local → speed_ratios_of) gives, bit for bit, for every path kind, leading joint and
     order; and the result is its own (editing it, or q0, changes no later call)."""
-    from tracker.coordination import solve_local
+    from tracker.tracking.coordination import solve_local
 
     chain = tk.load_chain(SPATIAL_3R)
     rng = np.random.default_rng(22)
@@ -170,7 +170,7 @@ def test_speed_ratios_one_call_equals_the_general_route_field_by_field(monkeypat
             for name in ("q0", "ratios", "arc_length_rates", "residuals"):
                 assert np.array_equal(getattr(fast, name), getattr(general, name)), name
             with monkeypatch.context() as patch:  # the one call made it: no general route taken
-                patch.setattr("tracker.coordination.solve_local", None)
+                patch.setattr("tracker.tracking.coordination.solve_local", None)
                 try:
                     again = tk.speed_ratios(chain, q0, path, order, leading=leading)
                     fast_calls += bool(np.array_equal(again.ratios, fast.ratios))

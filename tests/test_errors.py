@@ -294,7 +294,7 @@ def test_q_outside_the_joint_limits():
 def test_hessian_layout_is_decided_by_finite_differences():
     """The verdict exists after one call, and the returned Hessian matches a central difference of
     the Jacobian whatever the verdict."""
-    from tracker import chain as chain_module
+    from tracker.kinematics import chain as chain_module
 
     chain = paper_chain()
     q, h = np.array([0.3, -0.7, 1.1]), 1e-6
@@ -379,7 +379,7 @@ def short_run():
     ],
 )
 def test_timing_never_returns_nan_or_extrapolates(short_run, law, times, words):
-    from tracker import timing
+    from tracker.timing import timed as timing
 
     laws = {
         "constant": lambda: timing.constant_speed(0.1),
@@ -392,7 +392,7 @@ def test_timing_never_returns_nan_or_extrapolates(short_run, law, times, words):
 
 
 def test_timing_at_the_end_of_the_run_is_finite(short_run):
-    from tracker import timing
+    from tracker.timing import timed as timing
 
     end = (short_run.s[-1] - short_run.s[0]) / 0.1
     traj = timing.timed_trajectory(short_run, timing.constant_speed(0.1, short_run.s[0]), [0.0, end], order=2)
@@ -402,7 +402,7 @@ def test_timing_at_the_end_of_the_run_is_finite(short_run):
 
 @pytest.mark.parametrize("tangent", [[0.0, 0.0, 0.0], [np.nan, 1.0, 0.0]])
 def test_batch_refuses_nan_or_zero_tangents(tangent):
-    from tracker.batch import speed_ratios_batch
+    from tracker.tracking.batch import speed_ratios_batch
 
     derivs = np.zeros((3, 3))
     derivs[1] = tangent
@@ -415,8 +415,8 @@ def test_integer_powers_of_a_jet_are_fast_and_exact():
     r times)."""
     import time
 
-    from tracker import jets
-    from tracker.jets import Jet
+    from tracker.kinematics import jets
+    from tracker.kinematics.jets import Jet
 
     t = Jet.variable(0.7, 6)
     for r in (0, 1, 2, 5, 13):

@@ -17,7 +17,7 @@ import pytest
 from problems import SPATIAL_3R
 
 import tracker as tk
-from tracker import cli
+from tracker.cli import commands as cli
 from tracker.exceptions import OutputFileError
 from tracker.files import atomic_write, atomic_write_text, check_output_folder, check_output_path
 
@@ -113,7 +113,7 @@ def test_track_out_is_checked_before_the_run(capsys, out, monkeypatch):
     """The bad --out is refused in one line, exit 2, and tracking never starts."""
     import sys
 
-    track_module = sys.modules["tracker.track"]
+    track_module = sys.modules["tracker.tracking.track"]
 
     def never(*args, **kwargs):
         raise AssertionError("tracking started")
@@ -138,7 +138,7 @@ def test_view_html_and_reproduce_out_are_checked(capsys, tmp_path):
 
 def test_save_html_is_atomic_text(tmp_path):
     """save_html goes through atomic_write: the page is complete and alone in its folder."""
-    from tracker.view import Scene
+    from tracker.viewer.view import Scene
 
     class FakeViewer:
         def static_html(self):

@@ -23,8 +23,10 @@ from hypothesis import strategies as st
 from problems import PAPER_Q0, ROOT, SPATIAL_3R, paper_chain, paper_helix
 
 import tracker as tk
-from tracker import cli, spec, timing
-from tracker.batch import speed_ratios_batch
+from tracker.cli import commands as cli
+from tracker.cli import spec
+from tracker.timing import timed as timing
+from tracker.tracking.batch import speed_ratios_batch
 
 PLANAR_2R = ROOT / "robots" / "planar_2r.urdf"
 # TRACKER_FUZZ_EXAMPLES=500 TRACKER_FUZZ_RANDOM=1 for a longer, fresh hunt; CI runs the fixed short one
@@ -191,7 +193,7 @@ def _parse_only(text: str) -> dict:
     data = spec.parse(text)
     for key, value in data.items():
         if key in ("x", "y", "z") and data["kind"] == "parametric":
-            from tracker.expressions import compile_expression
+            from tracker.cli.expressions import compile_expression
 
             compile_expression(value)
         elif key != "kind":
@@ -215,7 +217,7 @@ def test_spec_parsing(text):
 @given(expr=expressions, t=small_floats)
 def test_expressions_compile_or_refuse(expr, t):
     """A compiled expression returns a float64 (perhaps inf/nan, which callers refuse) or is refused."""
-    from tracker.expressions import compile_curve
+    from tracker.cli.expressions import compile_curve
 
     try:
         curve = compile_curve([expr, "0", "0"])

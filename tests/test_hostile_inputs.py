@@ -11,8 +11,8 @@ import pytest
 from problems import PAPER_N, PAPER_Q0, PAPER_T, paper_chain, paper_helix
 
 import tracker as tk
-from tracker import spec as tk_spec
-from tracker.jets import Jet
+from tracker.cli import spec as tk_spec
+from tracker.kinematics.jets import Jet
 
 
 @pytest.fixture(scope="module")
@@ -237,10 +237,10 @@ def test_a_309_digit_expression_number_is_a_path_error():
 @pytest.mark.parametrize("path", ["line direction=0,1,1", {"kind": "line", "direction": [0, 1, 1]}, None, 3.0])
 def test_speed_ratios_refuse_what_is_not_a_path(chain, path):
     """A SPEC given where a path belongs (it was an AttributeError: 'str' object has no attribute
-    'closest') is an InvalidPathError naming the kinds and, for a SPEC, tracker.spec.build."""
+    'closest') is an InvalidPathError naming the kinds and, for a SPEC, tracker.cli.spec.build."""
     with pytest.raises(tk.InvalidPathError, match="must be a tracker path") as caught:
         tk.speed_ratios(chain, PAPER_Q0, path, 2)
-    assert ("tracker.spec.build" in str(caught.value)) == isinstance(path, (str, dict))
+    assert ("tracker.cli.spec.build" in str(caught.value)) == isinstance(path, (str, dict))
 
 
 @pytest.mark.parametrize("name", [b"run.npz", 7, None])

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from tracker import jets
+from tracker.kinematics import jets
 
 SAMPLES = 128
 Z = np.exp(2j * np.pi * np.arange(SAMPLES) / SAMPLES) * 0.5  # circle |λ| = 1/2

@@ -1,4 +1,4 @@
-"""The leading joint and the rank, in length-scaled units (tracker.leading), against numpy's SVD
+"""The leading joint and the rank, in length-scaled units (tracker.tracking.leading), against numpy's SVD
 and solve as independent routes."""
 
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 from problems import SPATIAL_3R, write_random_chain
 
 import tracker as tk
-from tracker.leading import (
+from tracker.tracking.leading import (
     DEAD_COLUMN_RTOL,
     SINGULAR_RTOL,
     SWITCH_SHARE,

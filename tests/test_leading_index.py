@@ -6,8 +6,8 @@ import pytest
 from problems import PAPER_Q0, PAPER_T, paper_chain, paper_helix
 
 import tracker as tk
-from tracker.batch import speed_ratios_batch, workspace_map
 from tracker.exceptions import JointSelectionError
+from tracker.tracking.batch import speed_ratios_batch, workspace_map
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
 """Timed trajectories on the path: on random robots, paths and orders, every curve that smoothing or
 timing returns is within the run's error limit at every point — checked here by an independent
 sampling 200 points per piece, distance by the path's own closest point with no guess (a global
-search) — whatever the run's stop reason; and the bound that makes it so (tracker.onpath) bounds."""
+search) — whatever the run's stop reason; and the bound that makes it so (tracker.timing.onpath) bounds."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import pytest
 from problems import PAPER_Q0, curve_through, paper_chain, random_frame, well_conditioned_pose, write_random_chain
 
 import tracker as tk
-from tracker import timing
-from tracker.trajectory import smooth
+from tracker.timing import timed as timing
+from tracker.timing.trajectory import smooth
 
 KINDS = ["helix", "varying", "inflection", "line", "parametric", "helix"]
 RUNS = 36

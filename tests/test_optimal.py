@@ -7,10 +7,10 @@ import pytest
 from problems import PAPER_Q0, paper_chain
 
 import tracker as tk
-from tracker.trajectory import smooth
+from tracker.timing.trajectory import smooth
 
 pytest.importorskip("toppra")
-from tracker.optimal import TimingInfeasibleError, optimal_timing
+from tracker.timing.optimal import TimingInfeasibleError, optimal_timing
 
 ACCELERATION = 2.0  # [rad/s²]
 TOLERANCE = 1.0  # between toppra's grid points too (it alone reached 1.0007 here: re-solved with a margin)

@@ -37,7 +37,7 @@ def test_wheel_ships_the_robots_and_loads_them_by_name_from_any_folder(tmp_path)
     empty = tmp_path / "empty"
     empty.mkdir()
     code = (
-        "import tracker as tk, tracker.bundled as b; from tracker import paper; "
+        "import tracker as tk, tracker.kinematics.bundled as b; from tracker import paper; "
         "print(tk.__file__); print(b.robots_dir()); "
         "print(tk.load_chain('spatial_3r').joint_names); print(paper.paper_ratios(3).ratio('joint3', 1))"
     )

@@ -1,5 +1,5 @@
 """The paths packed into one array (tracker.paths._packed) and the speed ratios in one compiled call
-(tracker._ratios_kernel) against the routes they replace: the paths' own closest() and
+(tracker.tracking._ratios_kernel) against the routes they replace: the paths' own closest() and
 derivatives(), and speed_ratios' general route.
 
 They do the same operations on the same kernels, so wherever they answer they must give the
@@ -13,9 +13,9 @@ import pytest
 from problems import PAPER_N, PAPER_T, paper_chain, random_frame
 
 import tracker as tk
-from tracker import _ratios_kernel, coordination
 from tracker.paths import _packed, frenet
 from tracker.paths._packed import FALLBACK, OK, POLISH, packed, packed_closest, packed_derivatives
+from tracker.tracking import _ratios_kernel, coordination
 
 
 def _paths(point, t, n):

@@ -98,7 +98,8 @@ def test_figure2_labels_sit_clear_of_the_other_arrows(monkeypatch, tmp_path):
     arrows (the B label once sat on the N arrow)."""
     from mpl_toolkits.mplot3d import proj3d
 
-    from tracker import paper, plots
+    from tracker import paper
+    from tracker.paper import figures as plots
 
     kept = {}
     monkeypatch.setattr(plots, "_save", lambda plt, fig, file, what: kept.setdefault("fig", fig))

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import tracker as tk
+from tracker.cli.spec import build
 from tracker.exceptions import InvalidOrderError, InvalidParameterError, InvalidPathError
-from tracker.jets import Jet
-from tracker.spec import build
+from tracker.kinematics.jets import Jet
 
 T, N = np.array([0.0, 1.0, 0.0]), np.array([1.0, 0.0, 0.0])
 

@@ -9,7 +9,7 @@ from problems import PAPER_Q0, paper_chain, paper_helix, random_frame
 from scipy.integrate import quad
 
 import tracker as tk
-from tracker import spec
+from tracker.cli import spec
 from tracker.exceptions import InvalidOrderError
 from tracker.paths import SplinePath
 
@@ -169,8 +169,8 @@ def test_spline_spec_from_a_csv_file(tmp_path):
 @pytest.mark.parametrize("order", [1, 2, 3, 5, 8])
 def test_arc_length_derivatives_equal_series_reversion(order):
     """R^(k)(s) by d/ds = (1/|x'|) d/dt equals the route by reverting σ(τ) = ∫|x'| dτ and
-    composing (tracker.jets), for random Taylor coefficients."""
-    from tracker import jets
+    composing (tracker.kinematics.jets), for random Taylor coefficients."""
+    from tracker.kinematics import jets
     from tracker.paths import arc_length_derivatives
 
     x = np.random.default_rng(order).normal(size=(3, order + 2))

@@ -15,7 +15,7 @@ import pytest
 from pose_problems import helix_pose_path, pose_chain, regular_pose
 
 import tracker as tk
-from tracker.controller import CommandStatus, RampedSpeed
+from tracker.control.controller import CommandStatus, RampedSpeed
 from tracker.exceptions import (
     InvalidConfigurationError,
     InvalidParameterError,

@@ -13,7 +13,7 @@ import pytest
 from pose_problems import helix_pose_path, pose_chain
 
 import tracker as tk
-from tracker.controller import CommandStatus
+from tracker.control.controller import CommandStatus
 from tracker.exceptions import InvalidParameterError, TrajectoryOffPathError, UncheckedRunError
 from tracker.pose import PoseController, optimal_pose_timing, track_pose
 

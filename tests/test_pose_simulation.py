@@ -17,10 +17,10 @@ pytest.importorskip("mujoco")
 pytest.importorskip("pink")
 
 import tracker as tk
-from tracker.controller import RampedSpeed
+from tracker.control.controller import RampedSpeed
+from tracker.control.simulation import Simulation, inertia_scaled_gains
 from tracker.pose import FrenetOrientation, PoseController, PosePath, load_pose_chain
 from tracker.pose.simulation import CommandRecorder, PinkPosePolicy, pose_errors
-from tracker.simulation import Simulation, inertia_scaled_gains
 
 ROOT = Path(__file__).resolve().parents[1]
 Q0 = np.array([0.3, -1.0, 1.2, -0.5, 1.0, 0.4])

@@ -1,5 +1,5 @@
 """A clock on a pose run: timed_pose_trajectory keeps the run's position limit (bounded, by
-tracker.timing) and its angle limit (measured densely), and refuses what it cannot keep."""
+tracker.timing.timed) and its angle limit (measured densely), and refuses what it cannot keep."""
 
 import numpy as np
 import pinocchio as pin
@@ -9,7 +9,7 @@ from pose_problems import pose_chain
 import tracker as tk
 from tracker.exceptions import InvalidParameterError, TrajectoryOffPathError
 from tracker.pose import FrenetOrientation, PosePath, so3, timed_pose_trajectory, track_pose
-from tracker.timing import constant_speed
+from tracker.timing.timed import constant_speed
 
 SPEED = 0.1  # [m/s]
 

@@ -11,7 +11,7 @@ from scipy.optimize import brentq
 import tracker as tk
 from tracker.exceptions import InvalidOrderError, OrientationNotOnPathError, PointNotOnPathError
 from tracker.pose import ConstantOrientation, PosePath, TurningOrientation, track_pose
-from tracker.result import STOP_REASONS
+from tracker.tracking.result import STOP_REASONS
 
 
 def independent_errors(pchain, pose_path, result, grid=2e-4):

@@ -20,10 +20,10 @@ from problems import (
 )
 
 import tracker as tk
-from tracker import cli
-from tracker.coordination import solve_local
-from tracker.leading import joint_rates
-from tracker.stepping import error_coefficients, largest_step, predicted_error
+from tracker.cli import commands as cli
+from tracker.tracking.coordination import solve_local
+from tracker.tracking.leading import joint_rates
+from tracker.tracking.stepping import error_coefficients, largest_step, predicted_error
 
 STOPS = {"end of path", "joint limit", "unreachable", "error limit", "max steps"}
 

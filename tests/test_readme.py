@@ -12,7 +12,8 @@ import pytest
 from problems import PAPER_Q0, PAPER_RATIOS, ROOT
 
 import tracker as tk
-from tracker import cli, spec
+from tracker.cli import commands as cli
+from tracker.cli import spec
 
 README = (ROOT / "README.md").read_text()
 # the README and the guide pages it links to, README first (its snippets keep their places)
@@ -133,7 +134,7 @@ def test_pose_command_prints_what_the_readme_shows_and_saves_the_run(monkeypatch
 
 
 def test_readme_says_how_many_triads_the_viewer_draws():
-    from tracker import view
+    from tracker.viewer import view
 
     assert f"at most {view.TRIAD_MARKS} each" in README
 

@@ -6,10 +6,10 @@ import pytest
 from problems import paper_chain
 
 import tracker as tk
-from tracker.controller import Controller, RampedSpeed
+from tracker.control.controller import Controller, RampedSpeed
 
 pytest.importorskip("mujoco")
-from tracker.simulation import Simulation, SimulationError, mujoco_urdf
+from tracker.control.simulation import Simulation, SimulationError, mujoco_urdf
 
 Q0 = np.radians([40.0, 10.0, 70.0])
 
@@ -67,7 +67,7 @@ def test_tracker_beats_pink_under_sensor_noise(setup):
     differenced acceleration feed the noise through) leaves the path at least 3× farther than
     tracker's controller in the same loop (measured: 23×)."""
     pytest.importorskip("pink")
-    from tracker.simulation import PinkPolicy
+    from tracker.control.simulation import PinkPolicy
 
     chain, circle, sim = setup
     law = RampedSpeed(0.25, 0.5)

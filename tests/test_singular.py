@@ -5,7 +5,7 @@ import pytest
 from problems import error_slope, paper_chain
 
 import tracker as tk
-from tracker.baseline import resolved_rate
+from tracker.tracking.baseline import resolved_rate
 
 STRAIGHT = np.radians([40.0, 10.0, 0.0])  # the 3R's elbow straight: Jacobian rank 2
 

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import tracker as tk
-from tracker import spec
-from tracker.expressions import MAX_CHARS, compile_expression
-from tracker.jets import Jet
+from tracker.cli import spec
+from tracker.cli.expressions import MAX_CHARS, compile_expression
+from tracker.kinematics.jets import Jet
 
 ESCAPE = (
     '[c for c in ().__class__.__base__.__subclasses__() if c.__name__ == "_wrap_close"][0]'

@@ -13,7 +13,7 @@ from problems import PAPER_Q0, paper_chain, paper_helix
 import tracker as tk
 from tracker.exceptions import InvalidParameterError, RunFileError
 from tracker.pose import ConstantOrientation, PosePath, track_pose
-from tracker.result import STOP_REASONS, StopReason
+from tracker.tracking.result import STOP_REASONS, StopReason
 
 # the words each stop reason had as a bare string, before the enum: saved runs hold these
 WORDS = ("end of path", "joint limit", "unreachable", "error limit", "max steps", "interrupted")

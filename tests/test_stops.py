@@ -11,8 +11,8 @@ from problems import PAPER_N, PAPER_Q0, PAPER_T, SPATIAL_3R, paper_chain, paper_
 from test_promise import assert_promise, independent_distances
 
 import tracker as tk
-from tracker import cli
-from tracker.track import _stalled
+from tracker.cli import commands as cli
+from tracker.tracking.track import _stalled
 
 README_HELIX = "helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"
 
@@ -191,7 +191,7 @@ def test_view_takes_s_start_for_the_run_it_tracks(monkeypatch):
         seen.update(kwargs)
         raise KeyboardInterrupt  # stop there: the view itself is not under test
 
-    monkeypatch.setattr(importlib.import_module("tracker.track"), "track", fake_track)
+    monkeypatch.setattr(importlib.import_module("tracker.tracking.track"), "track", fake_track)
     args = ["view", str(SPATIAL_3R), "--q0", "40", "10", "70", "--degrees", "--path", README_HELIX]
     assert cli.main([*args, "--length", "0.2", "--s-start", "0.05", "--quiet"]) == 130
     assert seen["s_start"] == 0.05 and seen["length"] == 0.2

@@ -5,7 +5,7 @@ import pytest
 from problems import paper_chain, random_frame, well_conditioned_pose, workspace_helix_start, write_random_chain
 
 import tracker as tk
-from tracker import timing
+from tracker.timing import timed as timing
 
 
 @pytest.fixture(scope="module")
@@ -90,9 +90,9 @@ def test_one_speed_law_type_times_a_run_as_its_function_does():
     """timed_trajectory takes the controller's laws (RampedSpeed, OptimalSpeed) as it takes a
     function s(t): on the ramp, through its closed-form series; past it, equal to the line it
     becomes; a law with only s̈ refuses order 3 by name."""
-    from tracker.optimal import optimal_timing
-    from tracker.speed import RampedSpeed
-    from tracker.trajectory import smooth as smoothed
+    from tracker.timing.optimal import optimal_timing
+    from tracker.timing.speed import RampedSpeed
+    from tracker.timing.trajectory import smooth as smoothed
 
     chain, q0 = paper_chain(), np.radians([10.0, 70.0, 40.0])
     path = tk.Helix.from_frenet(chain.position(q0), *random_frame(np.random.default_rng(3))[:2], 2.0, 0.5)
@@ -122,7 +122,7 @@ def test_one_speed_law_type_times_a_run_as_its_function_does():
 
 def test_a_speed_law_series_is_its_derivatives():
     """RampedSpeed.series against central differences of its own s(t) (orders 1-4)."""
-    from tracker.speed import RampedSpeed
+    from tracker.timing.speed import RampedSpeed
 
     law, t, h = RampedSpeed(0.3, ramp_time=0.7, s0=0.2), 0.31, 1e-3
     coefficients = law.series(t, 4)

@@ -15,8 +15,8 @@ from problems import (
 )
 
 import tracker as tk
-from tracker.baseline import resolved_rate
-from tracker.leading import joint_rates
+from tracker.tracking.baseline import resolved_rate
+from tracker.tracking.leading import joint_rates
 
 STEP = 0.002  # [rad]
 LIMIT = 1e-3  # [m]
@@ -297,7 +297,7 @@ def test_a_step_takes_any_joint_vector_and_refuses_a_wrong_one():
     point = chain.position(q0)
     near = path.closest(point)
     made = tracker.step(list(q0), list(point), near, near.s + 0.1)
-    from tracker.track import Step
+    from tracker.tracking.track import Step
 
     assert isinstance(made, Step) and made.near.distance <= 1e-4
     for bad in ([0.1, 0.2], ["a", 0.1, 0.2], np.full(3, np.nan)):
@@ -318,7 +318,7 @@ def test_a_path_that_is_no_path_is_an_invalid_path_error(path):
         with pytest.raises(tk.InvalidPathError, match="Helix, Circle, Line") as info:
             call()
         if isinstance(path, (str, dict)):
-            assert "tracker.spec.build" in str(info.value)
+            assert "tracker.cli.spec.build" in str(info.value)
 
 
 def test_a_step_refuses_a_closest_point_that_does_not_match_the_path_or_p():
@@ -326,7 +326,7 @@ def test_a_step_refuses_a_closest_point_that_does_not_match_the_path_or_p():
     path at its s, or its distance not |P - point|, is an InvalidParameterError that says which
     and by how much; rounding (1e-12 m) is accepted, a distance off by 1e-6 m is not."""
     from tracker.paths import ClosestPoint
-    from tracker.track import Step
+    from tracker.tracking.track import Step
 
     chain = paper_chain()
     path, q0 = workspace_helix_start(chain)

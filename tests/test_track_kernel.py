@@ -1,4 +1,4 @@
-"""The compiled tracking steps (tracker._track_kernel) against the Python route of Tracker._step
+"""The compiled tracking steps (tracker.tracking._track_kernel) against the Python route of Tracker._step
 and track's loop.
 
 The kernel makes the same operations in the same order, so where it applies a whole run must be
@@ -15,10 +15,10 @@ import pytest
 from problems import PAPER_N, PAPER_T, paper_chain, random_frame, workspace_helix_start
 
 import tracker as tk
-import tracker._track_kernel as kernel
+import tracker.tracking._track_kernel as kernel
 from tracker.paths.frenet import LAW_SIZE
 
-track_module = importlib.import_module("tracker.track")
+track_module = importlib.import_module("tracker.tracking.track")
 FIELDS = ("q", "points", "s", "errors", "leading", "lambdas", "ratios", "arc_length_rates", "max_ratios")
 
 

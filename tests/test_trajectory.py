@@ -9,8 +9,8 @@ import pytest
 from problems import PAPER_N, PAPER_Q0, PAPER_T, paper_chain
 
 import tracker as tk
-from tracker import timing
-from tracker.trajectory import smooth
+from tracker.timing import timed as timing
+from tracker.timing.trajectory import smooth
 
 SPEED = 0.25  # [m/s]
 

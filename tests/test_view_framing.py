@@ -5,7 +5,7 @@ long link broadside."""
 import numpy as np
 import pytest
 
-from tracker import camera
+from tracker.viewer import camera
 
 RNG = np.random.default_rng(7)
 

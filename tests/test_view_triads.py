@@ -8,8 +8,9 @@ import pinocchio as pin
 import pytest
 
 import tracker as tk
-from tracker import camera, cli, view
+from tracker.cli import commands as cli
 from tracker.pose import PoseTrackResult, load_pose_chain
+from tracker.viewer import camera, view
 
 Q0 = [0.3, -1.0, 1.2, -0.5, 1.0, 0.4]
 SPEC = "helix tangent=-1,0,0 normal=0,0.6,0.8 curvature=4 torsion=2 tool=frenet"

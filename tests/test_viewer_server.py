@@ -98,7 +98,7 @@ def test_server_ends_with_the_viewer(sig):
 
 def test_a_missing_mesh_is_a_viewer_error_and_stops_the_server(tmp_path):
     import tracker as tk
-    from tracker import view
+    from tracker.viewer import view
 
     text = SPATIAL_3R.read_text()
     cylinder = '<geometry><cylinder radius="0.25" length="0.2"/></geometry>'  # the base
@@ -126,8 +126,10 @@ def test_live_page_carries_the_legend():
     import numpy as np
 
     import tracker as tk
-    from tracker import cli, spec, view
-    from tracker.generated import generated_paths
+    from tracker.cli import commands as cli
+    from tracker.cli import spec
+    from tracker.tracking.generated import generated_paths
+    from tracker.viewer import view
 
     chain = tk.load_chain(SPATIAL_3R)
     q0 = np.radians([40, 10, 70])
@@ -153,7 +155,7 @@ def test_live_page_carries_the_legend():
 def test_live_page_without_a_legend_is_meshcats_own():
     """A scene with no legend serves meshcat's page unchanged (no overlay)."""
     import tracker as tk
-    from tracker import view
+    from tracker.viewer import view
 
     scene = view.open_scene(tk.load_chain(SPATIAL_3R))
     try:

@@ -1,4 +1,4 @@
-"""tracker.warm: on a cold cache the whole-call kernels compile in a background process while the
+"""tracker.compiling.warm: on a cold cache the whole-call kernels compile in a background process while the
 calls take their Python routes, with the same numbers; once cached, the calls take the kernels."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
-from tracker import warm
+from tracker.compiling import warm
 
 # speed_ratios, a track run and a few controller commands on the paper's 3R; prints what each
 # whole-call kernel did in this process (compiled here, loaded from the cache, or not run) and
@@ -24,9 +24,9 @@ import json, sys
 import numpy as np
 from numba.core import event
 from tracker import _controller_kernel, _ratios_kernel, _track_kernel, paper
-from tracker.controller import Controller
-from tracker.coordination import speed_ratios
-from tracker.speed import RampedSpeed
+from tracker.control.controller import Controller
+from tracker.tracking.coordination import speed_ratios
+from tracker.timing.speed import RampedSpeed
 from tracker.track import track
 
 compiled = []
@@ -132,7 +132,7 @@ def test_one_background_compile_per_folder_and_a_stale_lock_replaced(tmp_path, m
     old = time.time() - 2 * warm.STALE_AFTER
     os.utime(stale / warm.LOCK_FILE, (old, old))  # left by a killed process
     assert warm._compile_in_background(str(stale))
-    assert _Popen.started == [[sys.executable, "-m", "tracker.warm_up", str(stale / warm.LOCK_FILE)]]
+    assert _Popen.started == [[sys.executable, "-m", "tracker.cli.warm_up", str(stale / warm.LOCK_FILE)]]
     assert os.path.getmtime(stale / warm.LOCK_FILE) > old + warm.STALE_AFTER
     assert warm._compile_in_background(str(stale)) and len(_Popen.started) == 1  # once per process
 
@@ -157,7 +157,7 @@ def test_an_unknown_mode_is_said_and_read_as_the_default(monkeypatch, caplog):
 
 
 def test_a_part_of_the_warm_up_that_fails_is_said_and_the_other_still_runs(monkeypatch, capsys):
-    from tracker import warm_up
+    from tracker.cli import warm_up
 
     monkeypatch.setenv("TRACKER_COMPILE", "eager")  # warm_up sets it: restored after the test
     ran = []

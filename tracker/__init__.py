@@ -1,9 +1,7 @@
 """tracker: geometric path tracking with non-redundant manipulators by speed-ratio control."""
 
-from .chain import Chain, Joint
-from .compile_notice import announce_compiles
-from .controller import Command, CommandStatus, Controller
-from .coordination import SpeedRatios, speed_ratios
+from .compiling.notice import announce_compiles
+from .control.controller import Command, CommandStatus, Controller
 from .exceptions import (
     ChainLoadError,
     FrameNotFoundError,
@@ -33,7 +31,8 @@ from .exceptions import (
     UncheckedRunError,
     ViewerError,
 )
-from .loading import load_chain
+from .kinematics.chain import Chain, Joint
+from .kinematics.loading import load_chain
 from .paths import Circle, ClosestPoint, FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
 from .pose import (
     ConstantOrientation,
@@ -49,9 +48,10 @@ from .pose import (
     poses_from_csv,
     track_pose,
 )
-from .result import StopReason, TrackResult
-from .speed import RampedSpeed, SpeedLaw
-from .track import Step, Stop, Tracker, track
+from .timing.speed import RampedSpeed, SpeedLaw
+from .tracking.coordination import SpeedRatios, speed_ratios
+from .tracking.result import StopReason, TrackResult
+from .tracking.track import Step, Stop, Tracker, track
 
 __all__ = [
     "Chain",

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from ..compiled import njit
+from ..compiling.jit import njit
 
 MAX_STARTS = 32  # the most Newton starts a closest point without a guess takes from the samples
 

@@ -1,6 +1,6 @@
 """Every path kind with compiled geometry as one float64 array, and its closest point and
 derivatives as compiled functions of that array: what a compiled loop needs of a path (the
-speed ratios in one call, a tracking step in one call, :mod:`tracker._ratios_kernel`).
+speed ratios in one call, a tracking step in one call, :mod:`tracker.tracking._ratios_kernel`).
 
 A Python call into compiled code costs ~0.2 µs for each array it is handed; a path held as a
 dozen arrays (a FrenetPath's knots, breaks, tables, samples, laws) would cost more to hand over
@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from ..compiled import njit
+from ..compiling.jit import njit
 from ._kernels import (
     HELIX,
     analytic_closest,

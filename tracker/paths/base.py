@@ -165,12 +165,12 @@ def check_derivative_order(order: object) -> int:
 
 def check_path(path: object, name: str = "path") -> Path:
     """A desired path: an instance of :class:`Path` (Helix, Line, FrenetPath, ...). A SPEC text or
-    dict is refused with the way to build one (:func:`tracker.spec.build`)."""
+    dict is refused with the way to build one (:func:`tracker.cli.spec.build`)."""
     if isinstance(path, Path):
         return path
     hint = (
         f"; a SPEC {'text' if isinstance(path, str) else 'dict'} is built into one by "
-        "tracker.spec.build(spec, point), point = chain.position(q0)"
+        "tracker.cli.spec.build(spec, point), point = chain.position(q0)"
         if isinstance(path, (str, dict))
         else ""
     )

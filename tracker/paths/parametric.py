@@ -1,6 +1,6 @@
 """A user's curve x(t) in any regular parameter, written with numpy functions.
 
-The function is evaluated on jets (:class:`tracker.jets.Jet`) once, when the path is built: at
+The function is evaluated on jets (:class:`tracker.kinematics.jets.Jet`) once, when the path is built: at
 knots t_i it gives the Taylor series of x to degree :data:`TABLE_DEGREE`, and between knots
 
 .. math::  x(t_i + Δ + τ) = \\sum_m b_m τ^m,\\qquad b_m = \\sum_{j \\ge m} \\binom{j}{m} c_{i,j} Δ^{j-m}
@@ -40,7 +40,7 @@ class ParametricPath(ReparameterizedPath):
 
     ``function(t)`` returns 3 coordinates and must be written with Python arithmetic and numpy
     functions (``np.sin``, ``np.cos``, ``np.exp``, ``np.sqrt``, ...): it is evaluated on a
-    :class:`tracker.jets.Jet` to get its Taylor coefficients in t, of any order; arc length
+    :class:`tracker.kinematics.jets.Jet` to get its Taylor coefficients in t, of any order; arc length
     comes from a table built once and series reversion (:class:`ReparameterizedPath`), so it
     need not be given.
 

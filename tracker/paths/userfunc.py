@@ -9,8 +9,8 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from .. import jets
 from ..exceptions import InvalidPathError, TrackerError
+from ..kinematics import jets
 
 
 def function_name(function: Callable) -> str:

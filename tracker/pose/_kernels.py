@@ -1,14 +1,14 @@
 """Compiled kernels (numba) of six-joint pose tasks: the jets of the frame's position *and*
 rotation along a joint series, its 6×n Jacobian, and the order-by-order pose solve.
 
-They extend the multilinear jets of :mod:`tracker.compiled` rather than repeat them: the
+They extend the multilinear jets of :mod:`tracker.kinematics._kernels` rather than repeat them: the
 frame's rotation matrix is multilinear in the same joint bases u(q) = (1, cos q, sin q) as its
 origin (each column R e_k is the transform applied to the direction e_k), so it is a second
 tensor ``rot`` (3 columns k, 3 rows i, 3^n) contracted with the *same* partial products w that
-:func:`tracker.compiled._coefficient` builds for P. One coefficient of the pose costs what one
+:func:`tracker.kinematics._kernels._coefficient` builds for P. One coefficient of the pose costs what one
 coefficient of P costs, plus 9·3^n products.
 
-Layout per pose: as in :mod:`tracker.compiled` (a, cs, u, w, p), and ``r`` (3, 3, K+1): the
+Layout per pose: as in :mod:`tracker.kinematics._kernels` (a, cs, u, w, p), and ``r`` (3, 3, K+1): the
 normalized rotation series, r[i, k, m] = [R_{ik}]_m.
 """
 
@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import compiled
-from ..compiled import njit
+from ..compiling.jit import njit
+from ..kinematics import _kernels as kinematic_kernels
 
 
 @njit
@@ -43,10 +43,10 @@ def pose_series(tensor, rot, prismatic, series):
     w = np.zeros((n, 3**n, size))
     for b in range(batch):
         a = series[b].copy()
-        compiled._start(tensor, prismatic, a[:, 0], np.zeros((n, size)), cs, u, w, out_p[b], n)
+        kinematic_kernels._start(tensor, prismatic, a[:, 0], np.zeros((n, size)), cs, u, w, out_p[b], n)
         _contract(rot, w, out_r[b], 0, n)
         for m in range(1, size):
-            compiled._coefficient(tensor, prismatic, a, cs, u, w, out_p[b], m, n)
+            kinematic_kernels._coefficient(tensor, prismatic, a, cs, u, w, out_p[b], m, n)
             _contract(rot, w, out_r[b], m, n)
     return out_p, out_r
 
@@ -64,13 +64,13 @@ def pose_jacobian(tensor, rot, prismatic, q):
     du = np.zeros((n, 3))
     part = np.zeros((3, n))
     col = np.zeros(3)
-    compiled._jacobian(tensor, prismatic, q, part, u, du)
+    kinematic_kernels._jacobian(tensor, prismatic, q, part, u, du)
     jac[:3, :] = part
-    compiled.position(tensor, prismatic, q, u, point)
+    kinematic_kernels.position(tensor, prismatic, q, u, point)
     for k in range(3):
-        compiled.position(rot[k], prismatic, q, u, col)
+        kinematic_kernels.position(rot[k], prismatic, q, u, col)
         rotation[:, k] = col
-        compiled._jacobian(rot[k], prismatic, q, part, u, du)
+        kinematic_kernels._jacobian(rot[k], prismatic, q, part, u, du)
         for j in range(n):
             jac[3, j] += 0.5 * (col[1] * part[2, j] - col[2] * part[1, j])
             jac[4, j] += 0.5 * (col[2] * part[0, j] - col[0] * part[2, j])
@@ -134,11 +134,11 @@ def solve_task(tensor, rot, prismatic, q0, taylor, rot_taylor, lead, pinv, mat, 
     sigma = np.zeros(size)
     residuals = np.zeros((2, order))
     diff = np.zeros((3, 3))
-    compiled._start(tensor, prismatic, q0, a, cs, u, w, p, n)
+    kinematic_kernels._start(tensor, prismatic, q0, a, cs, u, w, p, n)
     _contract(rot, w, r, 0, n)
     a[lead, 1] = 1.0
     for m in range(1, size):
-        compiled._coefficient(tensor, prismatic, a, cs, u, w, p, m, n)
+        kinematic_kernels._coefficient(tensor, prismatic, a, cs, u, w, p, m, n)
         for j in range(2, m + 1):  # [σ^j]_m = Σ_k σ_k [σ^(j-1)]_(m-k)
             acc = 0.0
             for k in range(1, m - j + 2):
@@ -167,5 +167,5 @@ def solve_task(tensor, rot, prismatic, q0, taylor, rot_taylor, lead, pinv, mat, 
                     d21 += diff[i2, k] * r[i1, k, 0]
                 rhs[3 + c] = 0.5 * (d12 - d21)
         solve_order(pinv, mat, rhs, rows, lead, m, x, a, sigma, powers, residuals)
-        compiled._coefficient(tensor, prismatic, a, cs, u, w, p, m, n)
+        kinematic_kernels._coefficient(tensor, prismatic, a, cs, u, w, p, m, n)
     return a, sigma, residuals

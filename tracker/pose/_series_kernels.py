@@ -1,5 +1,5 @@
 """Compiled kernels (numba) of the rotation series a pose step needs: the series arithmetic of
-:mod:`tracker.jets`, Exp of a vector series and about a fixed axis (:mod:`tracker.pose.so3`),
+:mod:`tracker.kinematics.jets`, Exp of a vector series and about a fixed axis (:mod:`tracker.pose.so3`),
 Pinocchio's log3, and the orientation laws of :mod:`tracker.pose.orientation` written as one
 array (a *law form*) so that a compiled step can evaluate R_d(s + h) without Python.
 
@@ -15,7 +15,7 @@ A law form is ``[kind, ...]``:
 * KEYS — N, the knots (N), the key rotations (9 N), the cubics θ_i (12 (N − 1): 4 powers × 3).
 
 Series are normalized (coefficient k = derivative k / k!), last axis the order, as in
-:mod:`tracker.jets`; rotation series are (3, 3, K+1).
+:mod:`tracker.kinematics.jets`; rotation series are (3, 3, K+1).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from ..compiled import njit
+from ..compiling.jit import njit
 from ..paths._kernels import analytic_derivatives
 from .so3 import _A, _B, TERMS
 
@@ -38,7 +38,7 @@ _EPS = float(np.finfo(float).eps)
 _COMB = np.array([[float(math.comb(p, m)) for m in range(4)] for p in range(4)])
 
 
-# -- series arithmetic (tracker.jets) -------------------------------------------------------------
+# -- series arithmetic (tracker.kinematics.jets) -------------------------------------------------------------
 @njit
 def mul(a, b, out):
     """out = a·b (Cauchy product, c_m = Σ_{i ≤ m} a_i b_{m−i}) over out's length."""

@@ -4,7 +4,7 @@ and the whole of :meth:`tracker.pose.PoseTracker.step` in its usual case.
 
 **Pose jets by transform series.** The frame's placement is the product
 H(q) = B_1(q_1) ⋯ B_n(q_n) M_f with B_j(q) = M_j G_{j,0} + u_1(q) M_j G_{j,1} + u_2(q) M_j G_{j,2}
-(:mod:`tracker.kinematics`: u = (cos q, sin q), or (q, 0) for a prismatic joint). Along a joint
+(:mod:`tracker.kinematics.forward`: u = (cos q, sin q), or (q, 0) for a prismatic joint). Along a joint
 series each B_j is a series of 4×4 matrices and so are the partial products W_j = W_{j−1} B_j:
 
 .. math::  [W_j]_m = \\sum_{i \\le m} [W_{j-1}]_i\\,[B_j]_{m-i},
@@ -36,13 +36,14 @@ import math
 
 import numpy as np
 
-from ..compiled import keep_or_switch, njit, taylor_coefficients
-from ..coordination import DWELL_RTOL
-from ..correction import corrective_coefficients
-from ..leading import DEAD_COLUMN_RTOL, NEAR_SINGULAR_RTOL, REGULAR_RTOL, SINGULAR_RTOL, SWITCH_SHARE
+from ..compiling.jit import njit
 from ..paths._kernels import analytic_closest, analytic_derivatives
-from ..stepping import GROWTH, _inside, joints_at, largest_step, series_at
-from ..track import DECAY_STEPS, MAX_RETRIES, MIN_DECAY_OFFSETS, SAFETY, TARGET
+from ..tracking._solve_kernels import keep_or_switch, taylor_coefficients
+from ..tracking.coordination import DWELL_RTOL
+from ..tracking.correction import corrective_coefficients
+from ..tracking.leading import DEAD_COLUMN_RTOL, NEAR_SINGULAR_RTOL, REGULAR_RTOL, SINGULAR_RTOL, SWITCH_SHARE
+from ..tracking.stepping import GROWTH, _inside, joints_at, largest_step, series_at
+from ..tracking.track import DECAY_STEPS, MAX_RETRIES, MIN_DECAY_OFFSETS, SAFETY, TARGET
 from ._kernels import solve_order
 from ._series_kernels import LAW_OK, angle_between, exp_axis_series, law_series, log3, matmul
 

@@ -1,7 +1,7 @@
 """Six-joint chains moving a frame's pose: :class:`PoseChain` wraps a :class:`tracker.Chain` of 6
 joints (:func:`load_pose_chain`) and adds the frame's rotation to its multilinear kinematics.
 
-With the joint transforms T_j(q) = Σ_b u_b(q) G_{j,b} (:mod:`tracker.kinematics`), the whole
+With the joint transforms T_j(q) = Σ_b u_b(q) G_{j,b} (:mod:`tracker.kinematics.forward`), the whole
 frame placement M_1 T_1 ⋯ M_n T_n M_f is multilinear in the bases u(q_j); its origin is the
 chain's tensor C, its rotation a second tensor (column k of R is the placement applied to the
 direction e_k). Along a joint series q(λ) both jets come from the same partial products
@@ -28,11 +28,11 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..chain import Chain, check_order
 from ..exceptions import InvalidConfigurationError
-from ..jets import factorials
-from ..kinematics import joint_basis_transforms
-from ..loading import load_chain
+from ..kinematics.chain import Chain, check_order
+from ..kinematics.forward import joint_basis_transforms
+from ..kinematics.jets import factorials
+from ..kinematics.loading import load_chain
 from . import _step_kernels
 
 
@@ -162,7 +162,7 @@ class PoseChain:
     def pinocchio_hessian(self, q: ArrayLike) -> np.ndarray:
         """Pinocchio's kinematic Hessian (6, n, n), H[:, col, var] = ∂J[:, col]/∂q_var, LOCAL_WORLD_ALIGNED,
         its memory order repaired as :meth:`tracker.Chain.hessian` decides (pin 4.1.0's is wrong)."""
-        from ..chain import _hessian_layout_is_transposed
+        from ..kinematics.chain import _hessian_layout_is_transposed
 
         raw = self.chain._raw_hessian(q)
         if _hessian_layout_is_transposed(self.chain):

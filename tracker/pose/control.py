@@ -1,7 +1,7 @@
 """A path-following controller for pose paths: six joints, the frame's position *and* orientation
 re-solved from the measured pose every cycle, inside the robot's limits by contract.
 
-:class:`PoseController` is :class:`tracker.controller.Controller` one level up. It keeps that
+:class:`PoseController` is :class:`tracker.control.controller.Controller` one level up. It keeps that
 controller's contract code — the measurement's checks, fusion and glitch rejection (part 1), the
 speed law's checks, the safe progress ṡ_max with braking before joint limits, the feedback with
 its integral action and hold compensation, the settings fixed once made — and replaces what is
@@ -53,10 +53,10 @@ import math
 
 import numpy as np
 
-from .. import _controller_kernel as kernel
-from .._controller_kernel import BANDWIDTH_SHARE, MAX_SPLITS, STEP_ACCEPT, STEP_TOLERANCE
 from ..checks import check_finite, check_positive
-from ..controller import (
+from ..control import _controller_kernel as kernel
+from ..control._controller_kernel import BANDWIDTH_SHARE, MAX_SPLITS, STEP_ACCEPT, STEP_TOLERANCE
+from ..control.controller import (
     LIMIT_BISECTIONS,
     MAX_SHORTEN,
     MIN_DT,
@@ -86,7 +86,7 @@ __all__ = ["PoseCommand", "PoseController"]
 
 
 class PoseCommand(Command):
-    """A :class:`tracker.controller.Command` of a pose path, with ``angle`` the measured frame's
+    """A :class:`tracker.control.controller.Command` of a pose path, with ``angle`` the measured frame's
     geodesic angle from R_d at its closest point [rad], ``landed`` and ``landed_angle`` the
     commanded pose's distance [m] and angle [rad] from (R(s), R_d(s)), and ``chord``/``chord_angle``
     those of the midpoint of the joint motion from the last on-path command (0 on the first)."""
@@ -102,7 +102,7 @@ class PoseCommand(Command):
 
 class PoseController(Controller):
     """The pose step as a feedback law, safe by contract (module docstring). The arguments are
-    :class:`tracker.controller.Controller`'s, with a :class:`PoseChain` of 6 joints, a
+    :class:`tracker.control.controller.Controller`'s, with a :class:`PoseChain` of 6 joints, a
     :class:`PosePath` (a ConstantOrientation() without rotation is refused: give the rotation),
     ``angle_limit`` [rad] beside ``error_limit`` [m] and ``angle_recovery_limit`` [rad]
     (default: 10 angle limits, at least 0.05 rad)."""
@@ -343,7 +343,7 @@ class PoseController(Controller):
     # -- one cycle -------------------------------------------------------------------------
     def command(self, q_measured, t: float, dt: float, qd_measured=None) -> PoseCommand:
         """The command (q_d, q̇_d, q̈_d) for the instant t from the joints measured then (module
-        docstring; the arguments are :meth:`tracker.controller.Controller.command`'s)."""
+        docstring; the arguments are :meth:`tracker.control.controller.Controller.command`'s)."""
         chain, path = self.chain, self.path
         q_m = _measured_vector(chain, q_measured, "q_measured")
         t = check_finite(_number(t, "t", "s"), "t", "s")

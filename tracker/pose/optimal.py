@@ -2,8 +2,8 @@
 frame kept within both of the run's bounds along the whole motion.
 
 A pose run (:func:`tracker.pose.track_pose`) is first made a C² joint path q(s)
-(:func:`tracker.trajectory.smooth` on the pose path's *position* path: its distance from the
-path bounded within ``error_limit`` at every s). :func:`tracker.optimal.optimal_timing` then finds
+(:func:`tracker.timing.trajectory.smooth` on the pose path's *position* path: its distance from the
+path bounded within ``error_limit`` at every s). :func:`tracker.timing.optimal.optimal_timing` then finds
 the fastest s(t) with every |q̇_i| ≤ v_i, |q̈_i| ≤ a_i (and |τ_i| ≤ τ̄_i) at every point of the
 path, between toppra's grid points too (checked densely, re-solved with tightened limits).
 
@@ -27,8 +27,8 @@ import pinocchio as pin
 
 from ..checks import check_positive
 from ..exceptions import InvalidParameterError, TrajectoryOffPathError, UncheckedRunError
-from ..optimal import OptimalTiming, optimal_timing
-from ..trajectory import SmoothTrajectory, smooth
+from ..timing.optimal import OptimalTiming, optimal_timing
+from ..timing.trajectory import SmoothTrajectory, smooth
 from .orientation import PosePath
 
 SPACING = 2e-4  # [m] of arc length between the samples of the check
@@ -51,7 +51,7 @@ class PoseCurveCheck:
 
 @dataclass(frozen=True)
 class OptimalPoseTiming:
-    """The fastest timing of a pose run: ``timing`` (:class:`tracker.optimal.OptimalTiming`:
+    """The fastest timing of a pose run: ``timing`` (:class:`tracker.timing.optimal.OptimalTiming`:
     its speed law, duration, shares of the limits) and ``check`` (:class:`PoseCurveCheck` of the
     curve timed, both bounds), with the run's ``error_limit`` [m] and ``angle_limit`` [rad]."""
 
@@ -143,7 +143,7 @@ def optimal_pose_timing(
 ) -> OptimalPoseTiming:
     """The fastest timing of a pose run (module docstring) within ``acceleration_limits``
     [rad/s²], ``velocity_limits`` [rad/s] (default: the URDF's) and ``torque_limits``
-    (:func:`tracker.optimal.optimal_timing`'s), its curve checked in position and angle. ``chain``
+    (:func:`tracker.timing.optimal.optimal_timing`'s), its curve checked in position and angle. ``chain``
     (a PoseChain or its Chain) and ``pose_path`` default to the run's own."""
     chain = getattr(result, "chain", None) if chain is None else getattr(chain, "chain", chain)
     pose_path = getattr(result, "path", None) if pose_path is None else pose_path

@@ -10,7 +10,7 @@ The laws (each gives the normalized rotation series (3, 3, K+1) of R_d(s + h) in
   angular rate ω [rad/m] (a tool turning along a line);
 * :class:`FrenetOrientation` — the path's Frenet frame with a fixed offset rotation,
   R_d(s) = ``[T N B](s)`` R_off, so a tool keeps its attitude to the seam. With T(s + h) =
-  Σ_k R^{(k+1)}(s) h^k/k!, the series follow by series arithmetic (:mod:`tracker.jets`):
+  Σ_k R^{(k+1)}(s) h^k/k!, the series follow by series arithmetic (:mod:`tracker.kinematics.jets`):
   κ = (T′·T′)^{1/2}, N = T′/κ, B = T × N. It needs κ > 0 (a straight piece has no normal) and
   the position path's derivatives to order K + 2;
 * :class:`KeyOrientations` — a C² rotation spline through key orientations at given arc
@@ -38,9 +38,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import jets
 from ..checks import check_order
 from ..exceptions import InvalidParameterError, InvalidPathError
+from ..kinematics import jets
 from ..paths import ClosestPoint, Path, SplinePath
 from ..paths.base import check_path, check_s
 from . import so3

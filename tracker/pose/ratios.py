@@ -4,7 +4,7 @@ With λ the leading joint and the others following q(λ) = q0 + Σ_i q^{(i)} λ^
 coordination asks the frame's pose to match the pose path's to order p for some arc-length
 function s(λ): P(q(λ)) − C(s(λ)) = O(λ^{p+1}) and R(q(λ)) R_d(s(λ))ᵀ = I + O(λ^{p+1}).
 
-**Position rows** are those of :mod:`tracker.coordination`: P_p = P̃_p + J_v a_p and
+**Position rows** are those of :mod:`tracker.tracking.coordination`: P_p = P̃_p + J_v a_p and
 C_p = C̃_p + T σ_p (normalized coefficients; only the Jacobian meets the newest joint
 coefficient a_p, only the tangent the newest σ_p).
 
@@ -24,9 +24,9 @@ and with the position rows, order p is the square system
              \\end{bmatrix}, \\qquad V = \\begin{bmatrix} T \\\\ \\omega \\end{bmatrix},
 
 the same matrix at every order. With the position rows alone and 3 joints it *is*
-:mod:`tracker.coordination`'s system (``task="point"``; the numbers agree to rounding).
+:mod:`tracker.tracking.coordination`'s system (``task="point"``; the numbers agree to rounding).
 
-**Scaling, rank and the leading joint** (:mod:`tracker.leading`, one level up): rows and unknowns
+**Scaling, rank and the leading joint** (:mod:`tracker.tracking.leading`, one level up): rows and unknowns
 are made comparable by the chain's length scale L, J̃ = W J D with W = diag(1/L·I, I), the
 σ column scaled by L (Ṽ = [T; L ω]). The rank of J̃ is counted by its singular values above
 SINGULAR_RTOL·σ_max; the certificate |det J̃| / ‖J̃‖_F^n ≤ σ_min/σ_max skips the SVD where it
@@ -48,9 +48,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import compiled
 from ..checks import check_order, check_positive
-from ..coordination import DWELL_RTOL, NEAR_DWELL_CONDITION, RESIDUAL_RTOL, SpeedRatios
 from ..exceptions import (
     InvalidParameterError,
     InvalidPathError,
@@ -58,10 +56,19 @@ from ..exceptions import (
     OrientationNotOnPathError,
     PointNotOnPathError,
 )
-from ..jets import factorials
-from ..leading import DEAD_COLUMN_RTOL, NEAR_SINGULAR_RTOL, REGULAR_RTOL, SINGULAR_RTOL, keep_or_switch, truncated_pinv
+from ..kinematics.jets import factorials
 from ..paths import Path
 from ..paths.base import check_s
+from ..tracking import _solve_kernels
+from ..tracking.coordination import DWELL_RTOL, NEAR_DWELL_CONDITION, RESIDUAL_RTOL, SpeedRatios
+from ..tracking.leading import (
+    DEAD_COLUMN_RTOL,
+    NEAR_SINGULAR_RTOL,
+    REGULAR_RTOL,
+    SINGULAR_RTOL,
+    keep_or_switch,
+    truncated_pinv,
+)
 from . import _kernels, _series_kernels, _step_kernels, so3
 from .chain import PoseChain
 from .orientation import PosePath
@@ -297,7 +304,7 @@ def path_coefficients(
     rotation (order+1, 3, 3) (zeros for the point task); the rotation by the law's compiled series
     where the path and the law have kernel forms (``use_kernels``)."""
     derivatives = np.ascontiguousarray(pose_path.derivatives(s, order), dtype=float)
-    taylor = compiled.taylor_coefficients(derivatives, order, True)
+    taylor = _solve_kernels.taylor_coefficients(derivatives, order, True)
     if task == "point":
         return taylor, np.zeros((order + 1, 3, 3))
     if not isinstance(pose_path, PosePath):

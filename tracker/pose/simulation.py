@@ -1,7 +1,7 @@
-"""Pose paths in the simulated loop (:mod:`tracker.simulation`): the time-based peer with an
+"""Pose paths in the simulated loop (:mod:`tracker.control.simulation`): the time-based peer with an
 orientation cost, and the pose errors and limit breaches of a simulated run.
 
-The loop is :class:`tracker.simulation.Simulation`'s, unchanged (τ = RNEA(q_d, q̇_d, q̈_d) +
+The loop is :class:`tracker.control.simulation.Simulation`'s, unchanged (τ = RNEA(q_d, q̇_d, q̈_d) +
 K_p (q_d − q_m) + K_d (q̇_d − q̇), MuJoCo at the cycle). Its run records the simulated joints q
 and the distance of MuJoCo's tracked body from the position path at its closest point s; the
 angle error is the simulated frame's, |log3(R_d(s)ᵀ R(q))| with R(q) by Pinocchio's forward
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..speed import as_speed_law
+from ..timing.speed import as_speed_law
 from .chain import PoseChain
 from .orientation import PosePath
 
@@ -28,7 +28,7 @@ class PinkPosePolicy:
     cost 1, solved every cycle from the measured pose (wiring in :attr:`wiring`): target
     (R(s(t + dt)), R_d(s(t + dt))) of the same speed law, v = pink.solve_ik(conf(q_m), [task], dt)
     (daqp; pink's default configuration and velocity limits of the URDF), command q_d = q_m + v dt,
-    q̇_d = v, q̈_d = (v − v_previous)/dt — :class:`tracker.simulation.PinkPolicy` with an orientation."""
+    q̇_d = v, q̈_d = (v − v_previous)/dt — :class:`tracker.control.simulation.PinkPolicy` with an orientation."""
 
     def __init__(
         self,
@@ -40,7 +40,7 @@ class PinkPosePolicy:
         solver: str = "daqp",
         damping: float = 1e-12,
     ):
-        from ..simulation import _pink
+        from ..control.simulation import _pink
 
         self.pink = _pink()
         self.chain, self.path = pchain.chain, pose_path
@@ -107,7 +107,7 @@ class PoseRunErrors:
 
 
 def pose_errors(pchain: PoseChain, pose_path: PosePath, result, recorder: CommandRecorder | None = None, dt=1e-3):
-    """The :class:`PoseRunErrors` of a :class:`tracker.simulation.SimulationResult` of ``pose_path``
+    """The :class:`PoseRunErrors` of a :class:`tracker.control.simulation.SimulationResult` of ``pose_path``
     (its ``s``: closest points on the position path), the commands from ``recorder``."""
     chain = pchain.chain
     data = chain.model.createData()

@@ -1,7 +1,7 @@
 """Rotations as truncated Taylor series: the SO(3) arithmetic of pose paths and pose jets.
 
 A *rotation series* is an array (3, 3, K+1) of normalized coefficients (last axis, as in
-:mod:`tracker.jets`): :math:`R(h) = \\sum_k R_k h^k`, ``R[..., k] * k!`` the k-th derivative.
+:mod:`tracker.kinematics.jets`): :math:`R(h) = \\sum_k R_k h^k`, ``R[..., k] * k!`` the k-th derivative.
 This module owns the few operations pose paths and the pose solve need:
 
 * products of matrix series (Cauchy products entry by entry, :func:`matmul`);
@@ -16,7 +16,7 @@ This module owns the few operations pose paths and the pose solve need:
   summed by Horner's scheme on the series x(h) itself, with as many terms N as make the first
   neglected one, max(x_0, 1)^N/(2N)!, below 1e-22 (at most :data:`TERMS`: θ ≤ 2π);
 * about a fixed axis u, Exp(α(h) u) = I + sin α [u]× + (1 − cos α)[u]×², with the series of
-  sin α and cos α by their recurrences (:func:`tracker.jets.sincos`): the correction's
+  sin α and cos α by their recurrences (:func:`tracker.kinematics.jets.sincos`): the correction's
   Exp(e^{-σ/ℓ} θ_0), O(K²);
 * the angular rate ω = vee(R′ Rᵀ) (world frame) and the geodesic angle |log(Aᵀ B)|.
 """
@@ -28,7 +28,7 @@ from math import factorial
 import numpy as np
 import pinocchio as pin
 
-from .. import jets
+from ..kinematics import jets
 
 TERMS = 34  # terms of a(x), b(x) summed (module docstring)
 _A = np.array([(-1.0) ** k / factorial(2 * k + 1) for k in range(TERMS)])

@@ -1,9 +1,9 @@
-"""Timed trajectories of pose runs: :func:`tracker.timing.timed_trajectory`'s joint motion, with the
+"""Timed trajectories of pose runs: :func:`tracker.timing.timed.timed_trajectory`'s joint motion, with the
 frame's orientation kept within the run's angle limit too.
 
-The position is what :func:`tracker.timing.timed_trajectory` certifies for a point run, on the
+The position is what :func:`tracker.timing.timed.timed_trajectory` certifies for a point run, on the
 pose path's *position* path: the curve timed (the C² joint path through the poses, or each
-step's own series) has its distance from the path bounded between samples (:mod:`tracker.onpath`)
+step's own series) has its distance from the path bounded between samples (:mod:`tracker.timing.onpath`)
 within ``error_limit``. The angle has no such bound yet: it is *measured*, the timed motion
 sampled every ``spacing`` [m] of path between the first and the last of the times asked for
 (Pinocchio's placement of the frame, its closest point s*, |log3(R_d(s*)ᵀ R)|), refined REFINE
@@ -21,11 +21,11 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..chain import Chain
 from ..checks import check_finite_list, check_positive
 from ..exceptions import InvalidParameterError, TrajectoryOffPathError, UncheckedRunError
-from ..result import TrackResult
-from ..timing import TimedTrajectory, timed_trajectory
+from ..kinematics.chain import Chain
+from ..timing.timed import TimedTrajectory, timed_trajectory
+from ..tracking.result import TrackResult
 from . import _step_kernels, so3
 from .chain import PoseChain
 from .orientation import PosePath
@@ -37,7 +37,7 @@ REFINE = 3  # rounds of refinement (×8 each) around the largest angle sampled
 
 @dataclass(frozen=True)
 class TimedPoseTrajectory(TimedTrajectory):
-    """:class:`tracker.timing.TimedTrajectory` of a pose run, with the frame's ``rotations`` (len(times),
+    """:class:`tracker.timing.timed.TimedTrajectory` of a pose run, with the frame's ``rotations`` (len(times),
     3, 3) and ``angle_errors`` [rad] at the times, and ``max_angle_error`` [rad], the largest angle
     measured along the motion between the first and the last time (``samples`` of it)."""
 
@@ -89,7 +89,7 @@ def timed_pose_trajectory(
     """q(t) and its time derivatives up to ``order`` for a pose run (:func:`tracker.pose.track_pose`)
     and a speed law s(t), within the run's error limit of the position path at every time (bounded)
     and within its angle limit of the orientation (measured every ``spacing`` [m]: module docstring).
-    The arguments are :func:`tracker.timing.timed_trajectory`'s; ``chain`` (a PoseChain or its
+    The arguments are :func:`tracker.timing.timed.timed_trajectory`'s; ``chain`` (a PoseChain or its
     Chain) and ``pose_path`` default to the run's own."""
     if chain is None:
         chain = getattr(result, "chain", None)

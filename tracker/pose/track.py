@@ -5,7 +5,7 @@ position path (closest point s_k) and at geodesic angle α_k = |log(R_d(s_k)ᵀ 
 orientation there — the pose's error is measured at the closest point of its origin:
 
 1. **geometry** — from the frame's pose the followed path is the corrective pose path, in R's
-   arc length σ from s_k: C(σ) = R(s_k + dσ) + e^{-σ/ℓ} e_0 (:mod:`tracker.correction`) and
+   arc length σ from s_k: C(σ) = R(s_k + dσ) + e^{-σ/ℓ} e_0 (:mod:`tracker.tracking.correction`) and
    R_c(σ) = R_d(s_k + dσ) Exp(e^{-σ/ℓ} θ_0), θ_0 = log(R_d(s_k)ᵀ R): it starts at the frame's
    pose and rejoins the path in both position and orientation (at d_k = α_k = 0 it is the path);
 2. **speed ratios** of order p + 1 (:func:`tracker.pose.ratios.solve`): the motion uses orders
@@ -19,11 +19,11 @@ orientation there — the pose's error is measured at the closest point of its o
               - \\omega\\,(T \\cdot J_v a_{p+1})|\\,|\\lambda|^{p+1},
 
    plus the residuals r_m |λ|^m of orders the least-squares solve could not match (singular
-   poses), as in :mod:`tracker.stepping`;
+   poses), as in :mod:`tracker.tracking.stepping`;
 3. **step size** — the largest |λ| with both predictions within their budgets (a share of
    ``error_limit`` [m] and ``angle_limit`` [rad], less where the pose is already off), under
    ``max_step`` on every joint, twice the last step, the end of the path and the joint limits
-   (:func:`tracker.stepping.plan` with that step);
+   (:func:`tracker.tracking.stepping.plan` with that step);
 4. **measure** — the frame's pose at q(λ), its closest point s* and both errors; a step over
    either limit, or not ahead along the path, is halved and retried (a fixed step is not: the run
    stops before the breach, with "error limit").
@@ -42,9 +42,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import warm
 from ..checks import check_order, check_positive
-from ..correction import corrective_coefficients
+from ..compiling import warm
 from ..exceptions import (
     InvalidOrderError,
     InvalidParameterError,
@@ -53,12 +52,13 @@ from ..exceptions import (
     OrientationNotOnPathError,
     PointNotOnPathError,
 )
-from ..jets import factorials
+from ..kinematics.jets import factorials
 from ..paths import ClosestPoint
 from ..paths.base import check_s
-from ..result import StopReason, TrackResult
-from ..stepping import AT_LIMIT, GROWTH, NO_FORWARD, joints_at, largest_step, plan, series_at
-from ..track import (
+from ..tracking.correction import corrective_coefficients
+from ..tracking.result import StopReason, TrackResult
+from ..tracking.stepping import AT_LIMIT, GROWTH, NO_FORWARD, joints_at, largest_step, plan, series_at
+from ..tracking.track import (
     DECAY_STEPS,
     DEFAULT_MAX_STEP,
     EDGE,
