@@ -199,7 +199,7 @@ def pose_figures(scenario: PoseScenario, make_policy, velocity: bool) -> dict:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             result = sim.run(
-                recorder, scenario.pose_path.path, scenario.q_start, scenario.duration, noise=noise, seed=SEED,
+                scenario.q_start, scenario.pose_path.path, recorder, scenario.duration, noise=noise, seed=SEED,
                 velocity=velocity,
             )  # fmt: skip
         errors = pose_errors(scenario.pchain, scenario.pose_path, result, recorder)
@@ -288,7 +288,7 @@ def figures(scenario: Scenario, gains: tuple, make_policy, velocity: bool) -> di
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # singular-pose warnings of the straight elbow, every cycle
             result = sim.run(
-                make_policy(), scenario.path, scenario.q_start, scenario.duration,
+                scenario.q_start, scenario.path, make_policy(), scenario.duration,
                 noise=noise, seed=SEED, velocity=velocity, push=scenario.push,
             )  # fmt: skip
         out[label] = result.max_error

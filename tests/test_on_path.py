@@ -105,13 +105,13 @@ def test_a_curve_over_the_limit_between_samples_is_caught():
     circle = tk.Circle(chain.position(PAPER_Q0) + np.array([0.0, 0.0, -0.5]), 0.5, normal=(1, 0, 0), start=(0, 0, 1))
     run = tk.track(chain, PAPER_Q0, circle, 2, error_limit=1e-4, length=0.6)
     first = smooth(run)
-    sampled = first.max_error(chain, circle, samples_per_segment=8)
-    dense = first.max_error(chain, circle, samples_per_segment=400)
+    sampled = first.sampled_max_error(chain, circle, samples_per_segment=8)
+    dense = first.sampled_max_error(chain, circle, samples_per_segment=400)
     assert dense > 1.0001 * sampled  # the curve's worst point is between the 8 samples
     limit = 0.5 * (sampled + dense)
     assert first.check(chain, circle, limit).ok is False
     refined = smooth(run, error_limit=limit)
-    assert refined.max_error(chain, circle, samples_per_segment=400) <= limit
+    assert refined.sampled_max_error(chain, circle, samples_per_segment=400) <= limit
     assert len(refined.knots) > len(first.knots)
 
 

@@ -88,7 +88,7 @@ def test_the_workspace_edge_is_where_figure3_turns_back():
     chain = paper_chain()
     run = tk.track(chain, PAPER_Q0, paper_helix(chain), 3, error_limit=1e-6, length=1.0)
     assert run.stop_reason == "unreachable" and abs(run.q[-1][2]) < np.radians(0.05)
-    data = paper.generated_paths(orders=(3,), step_degrees=0.05)
+    data = paper.figure_data(orders=(3,), step_degrees=0.05)
     top = int(np.argmax(data["s_3"]))
     assert edge - 0.01 < data["s_3"][top] < edge + 2e-3 and top < len(data["s_3"]) - 1
 
@@ -105,7 +105,7 @@ def test_figure2_labels_sit_clear_of_the_other_arrows(monkeypatch, tmp_path):
     monkeypatch.setattr(plots, "_save", lambda plt, fig, file, what: kept.setdefault("fig", fig))
     chain = paper_chain()
     helix = paper_helix(chain)
-    plots.figure2(paper.generated_paths(step_degrees=0.5), helix, tmp_path / "f.png")
+    plots.figure2(paper.figure_data(step_degrees=0.5), helix, tmp_path / "f.png")
     fig = kept["fig"]
     ax = fig.axes[0]
     fig.canvas.draw()

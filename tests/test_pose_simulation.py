@@ -40,7 +40,7 @@ def setup():
 def run(setup, policy, noise, velocity):
     arm, seam, sim = setup
     recorder = CommandRecorder(policy)
-    result = sim.run(recorder, seam.path, Q0, 1.2, noise=noise, seed=7, velocity=velocity)
+    result = sim.run(Q0, seam.path, recorder, 1.2, noise=noise, seed=7, velocity=velocity)
     assert result.message == ""
     return pose_errors(arm, seam, result, recorder)
 

@@ -42,8 +42,8 @@ def test_controller_keeps_the_simulated_point_on_the_path(setup):
     (measured: 1.0e-5 and 3.1e-5; the PD's stiffness, not the command, sets the first: the exact
     commanded trajectory fed open loop gives the same figure)."""
     chain, circle, sim = setup
-    clean = sim.run(_controller(chain, circle), circle, Q0, 1.0)
-    noisy = sim.run(_controller(chain, circle), circle, Q0, 1.0, noise=1e-4, seed=3)
+    clean = sim.run(Q0, circle, _controller(chain, circle), 1.0)
+    noisy = sim.run(Q0, circle, _controller(chain, circle), 1.0, noise=1e-4, seed=3)
     assert clean.message == "" and noisy.message == ""
     assert clean.s[-1] == pytest.approx(RampedSpeed(0.25, 0.5)(1.0), abs=1e-3)  # it did move along the path
     assert clean.max_error < 2e-5
@@ -54,9 +54,9 @@ def test_controller_keeps_the_simulated_point_on_the_path(setup):
 def test_runs_are_reproducible(setup):
     """The same seed gives the same numbers, bit for bit; another seed gives other noise."""
     chain, circle, sim = setup
-    a = sim.run(_controller(chain, circle), circle, Q0, 0.3, noise=1e-4, seed=5)
-    b = sim.run(_controller(chain, circle), circle, Q0, 0.3, noise=1e-4, seed=5)
-    c = sim.run(_controller(chain, circle), circle, Q0, 0.3, noise=1e-4, seed=6)
+    a = sim.run(Q0, circle, _controller(chain, circle), 0.3, noise=1e-4, seed=5)
+    b = sim.run(Q0, circle, _controller(chain, circle), 0.3, noise=1e-4, seed=5)
+    c = sim.run(Q0, circle, _controller(chain, circle), 0.3, noise=1e-4, seed=6)
     assert np.array_equal(a.errors, b.errors) and np.array_equal(a.torques, b.torques)
     assert not np.array_equal(a.errors, c.errors)
 
@@ -71,8 +71,8 @@ def test_tracker_beats_pink_under_sensor_noise(setup):
 
     chain, circle, sim = setup
     law = RampedSpeed(0.25, 0.5)
-    pink = sim.run(PinkPolicy(chain, circle, law), circle, Q0, 0.6, noise=1e-4, seed=3)
-    ours = sim.run(Controller(chain, circle, 3, 0.05, law), circle, Q0, 0.6, noise=1e-4, seed=3, velocity=True)
+    pink = sim.run(Q0, circle, PinkPolicy(chain, circle, law), 0.6, noise=1e-4, seed=3)
+    ours = sim.run(Q0, circle, Controller(chain, circle, 3, 0.05, law), 0.6, noise=1e-4, seed=3, velocity=True)
     assert 3 * ours.max_error < pink.max_error
 
 
@@ -81,7 +81,7 @@ def test_a_lost_path_stops_the_run_with_its_reason(setup):
     stops at once and says why."""
     chain, circle, sim = setup
     controller = Controller(chain, circle, 3, 1e-3, RampedSpeed(0.25, 0.5))
-    result = sim.run(controller, circle, Q0 + 0.01, 0.1)
+    result = sim.run(Q0 + 0.01, circle, controller, 0.1)
     assert "lost the path" in result.message and len(result.times) == 1
 
 
@@ -91,9 +91,11 @@ def test_bad_input(setup, tmp_path):
     with pytest.raises(tk.InvalidParameterError, match="kp"):
         Simulation(chain, 1e-3, kp=-1.0)
     with pytest.raises(tk.InvalidParameterError, match="duration"):
-        sim.run(_controller(chain, circle), circle, Q0, -1.0)
+        sim.run(Q0, circle, _controller(chain, circle), -1.0)
     with pytest.raises(tk.InvalidParameterError, match="noise"):
-        sim.run(_controller(chain, circle), circle, Q0, 0.1, noise=-1.0)
+        sim.run(Q0, circle, _controller(chain, circle), 0.1, noise=-1.0)
+    with pytest.raises(tk.InvalidParameterError, match=r"run\(q_start, path, policy, duration\)"):
+        sim.run(_controller(chain, circle), circle, Q0, 0.1)  # the order of 0.2: a policy where q_start goes
     bare = tmp_path / "bare.urdf"  # the 3R without its inertias
     bare.write_text(mujoco_urdf(chain.urdf_path).replace("<inertial>", "<!--").replace("</inertial>", "-->"))
     with pytest.raises(SimulationError, match="inertial"):
@@ -141,7 +143,7 @@ def test_the_robot_brakes_into_a_joint_limit_instead_of_hitting_it(tmp_path):
     p0 = limited.position(q0)
     circle = tk.Circle(np.array([0.0, 0.0, p0[2]]), float(np.hypot(p0[0], p0[1])), start=[*p0[:2].tolist(), 0.0])
     controller = Controller(limited, circle, 3, 1e-3, RampedSpeed(1.0, 0.1))
-    run = Simulation(limited, 1e-3).run(controller, circle, q0, 1.0, velocity=True)
+    run = Simulation(limited, 1e-3).run(q0, circle, controller, 1.0, velocity=True)
     assert run.message == ""
     assert run.q[:, 0].max() <= 0.75 + 3e-4
     assert run.q[-1, 0] == pytest.approx(0.75, abs=1e-3)  # it got there

@@ -72,10 +72,10 @@ def test_smoothed_path_error_is_measured_and_kept_under_the_limit(case):
     limit just above the run's own error, knots from the series are added until it holds; below
     the run's error it cannot hold and says so."""
     chain, circle, run = case
-    assert smooth(run, chain, circle).max_error(chain, circle) <= run.error_limit
+    assert smooth(run, chain, circle).sampled_max_error(chain, circle) <= run.error_limit
     tight = 1.01 * run.max_error
     refined = smooth(run, chain, circle, tight)
-    assert refined.max_error(chain, circle) <= tight and len(refined.knots) >= len(run.s)
+    assert refined.sampled_max_error(chain, circle) <= tight and len(refined.knots) >= len(run.s)
     with pytest.raises(tk.TrajectoryOffPathError, match="smaller error_limit") as err:
         smooth(run, chain, circle, 0.5 * run.max_error)
     assert err.value.distance > err.value.limit == 0.5 * run.max_error

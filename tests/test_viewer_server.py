@@ -98,17 +98,17 @@ def test_server_ends_with_the_viewer(sig):
 
 def test_a_missing_mesh_is_a_viewer_error_and_stops_the_server(tmp_path):
     import tracker as tk
-    from tracker.viewer import view
+    from tracker.viewer import server, view
 
     text = SPATIAL_3R.read_text()
     cylinder = '<geometry><cylinder radius="0.25" length="0.2"/></geometry>'  # the base
     assert cylinder in text
     file = tmp_path / "missing_mesh.urdf"
     file.write_text(text.replace(cylinder, '<geometry><mesh filename="package://nowhere/missing.stl"/></geometry>'))
-    before = list(view._SERVERS)  # scenes other tests left open in this process
+    before = list(server._SERVERS)  # scenes other tests left open in this process
     with pytest.raises(tk.TrackerError, match=r"missing\.stl"):
         view.open_scene(tk.load_chain(file))
-    assert before == view._SERVERS
+    assert before == server._SERVERS
 
 
 def _fetch(url: str) -> str:

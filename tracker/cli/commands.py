@@ -93,40 +93,30 @@ _LISTED = 40  # chains (and frames) shown without --all
 
 
 def _cmd_inspect(args) -> int:
-    """Joints and frames as the URDF states them (yourdfpy), then the joint triples (or pairs)
-    on one branch of the kinematic tree that make a full-rank chain for its end (Pinocchio)."""
-    import pinocchio as pin
-    import yourdfpy
+    """Joints and frames as the URDF states them, then the joint triples (or pairs) on one branch
+    of the kinematic tree that make a full-rank chain for its end
+    (:func:`tracker.kinematics.inspection.inspect_robot` reads them)."""
+    from ..kinematics.inspection import inspect_robot
 
-    from ..kinematics.loading import resolve_source
-
-    name, urdf, _ = resolve_source(args.source)
-    try:
-        robot = yourdfpy.URDF.load(urdf, build_scene_graph=False, load_meshes=False)
-        model = pin.buildModelFromUrdf(urdf)
-    except Exception as e:  # yourdfpy and Pinocchio raise many kinds; report their words
-        raise ChainLoadError(f"could not read URDF {urdf}: {e}") from e
-    print(f"{name}: {urdf}")
+    robot = inspect_robot(args.source)
+    print(f"{robot.name}: {robot.urdf}")
     rows = []
-    for joint in robot.robot.joints:
-        axis = "" if joint.type == "fixed" else np.array2string(np.asarray(joint.axis, dtype=float), precision=3)
+    for joint in robot.joints:
+        axis = "" if joint.axis is None else np.array2string(joint.axis, precision=3)
         lim = ""
-        if joint.limit is not None and joint.type in ("revolute", "prismatic"):
-            lo, hi = joint.limit.lower, joint.limit.upper
-            if lo is not None and hi is not None:
-                lim = f"[{lo:.4g}, {hi:.4g}]" + (" (none)" if lo >= hi else "")
-        rows.append((joint.name, joint.type, axis, lim, f"{joint.parent} -> {joint.child}"))
+        if joint.limits is not None:
+            lo, hi = joint.limits
+            lim = f"[{lo:.4g}, {hi:.4g}]" + (" (none)" if lo >= hi else "")
+        rows.append((joint.name, joint.kind, axis, lim, f"{joint.parent} -> {joint.child}"))
     header = ("joint", "type", "axis", "limits", "parent -> child")
     widths = [max(len(r[c]) for r in [*rows, header]) + 2 for c in range(4)]
     for row in [header, *rows]:
         print("".join(f"{cell:<{w}}" for cell, w in zip(row[:4], widths, strict=False)) + row[4])
-    links = [link.name for link in robot.robot.links]
+    links = robot.links
     shown = links if args.all or len(links) <= _LISTED else links[:_LISTED]
     more = f", ... and {len(links) - len(shown)} more (--all lists them)" if len(shown) < len(links) else ""
     print(f"\nlinks (frames): {', '.join(shown)}{more}")
-    from ..kinematics.inspection import regional_chains
-
-    chains = regional_chains(model, 3) or regional_chains(model, 2)
+    chains = robot.chains
     print("\nnon-redundant regional chains (joints -> default tracked frame):")
     listed = chains if args.all else chains[:_LISTED]
     width = max((len(", ".join(c)) for c, _ in listed), default=0)
@@ -139,24 +129,15 @@ def _cmd_inspect(args) -> int:
         )
     elif len(listed) < len(chains):
         print(f"  ... and {len(chains) - len(listed)} more (tracker inspect {args.source} --all lists them)")
-    _print_pose_chains(args, model)
+    if robot.pose_chains:  # what --joints with six names and a SPEC with tool= track (tracker.pose)
+        print("\nsix-joint pose chains (position and orientation: --joints with these six, a SPEC with tool=):")
+        listed = robot.pose_chains if args.all else robot.pose_chains[:_LISTED]
+        for combo, frame in listed:
+            print(f"  {' '.join(combo)}  (frame {frame})")
+        if len(listed) < len(robot.pose_chains):
+            rest = len(robot.pose_chains) - len(listed)
+            print(f"  ... and {rest} more (tracker inspect {args.source} --all lists them)")
     return 0
-
-
-def _print_pose_chains(args, model) -> None:
-    """The six-joint chains that move a frame's whole pose with full rank (tracker.pose), when
-    the robot has any: what --joints with six names and a SPEC with tool= track."""
-    from ..kinematics.inspection import regional_chains
-
-    chains = regional_chains(model, cli_pose.POSE_JOINTS, pose=True)
-    if not chains:
-        return
-    print("\nsix-joint pose chains (position and orientation: --joints with these six, a SPEC with tool=):")
-    listed = chains if args.all else chains[:_LISTED]
-    for combo, frame in listed:
-        print(f"  {' '.join(combo)}  (frame {frame})")
-    if len(listed) < len(chains):
-        print(f"  ... and {len(chains) - len(listed)} more (tracker inspect {args.source} --all lists them)")
 
 
 def _json_safe(value, where: str, reasons: dict):
@@ -421,7 +402,7 @@ def _cmd_view(args) -> int:
         run = _track(args, chain, q0, path)
     short = _short_of_length(run, path, args) if run is not None and not args.run else 0
     if args.pose:
-        generated = cli_pose.generated_paths(args, chain, q0, path)
+        generated = cli_pose.pose_generated_paths(args, chain, q0, path)
         pose_path, path, chain = path, path.path, chain.chain
     else:
         generated, pose_path = _generated_paths(chain, q0, path, args.order, args.leading), None
@@ -481,7 +462,7 @@ def _cmd_reproduce(args) -> int:
 
     out = FilePath(args.out)
     print(paper.comparison_table(paper.paper_ratios(args.order)))
-    data = paper.generated_paths(step_degrees=args.step_degrees)
+    data = paper.figure_data(step_degrees=args.step_degrees)
     data["edge_s"] = paper.workspace_edge()  # where the helix leaves the 3R's reach (Fig. 3)
     helix = paper.paper_helix(paper.paper_chain())
     arrays = {k: v for k, v in data.items() if not k.startswith("points")}

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import JointSelectionError
+from ..kinematics.inspection import POSE_JOINTS
 
-POSE_JOINTS = 6
 DEFAULT_ANGLE_LIMIT = 1e-2  # [rad] as tracker.pose.track_pose's
 POSE_HINT = "give the SPEC a tool law, tool=constant, tool=frenet or tool=turning(ωx,ωy,ωz) [rad/m]"
 
@@ -122,7 +122,7 @@ def track(args, pchain, q0, path, progress=None):
     )
 
 
-def generated_paths(args, pchain, q0, path) -> dict:
+def pose_generated_paths(args, pchain, q0, path) -> dict:
     """The generated paths of orders 1..--order: where the pose ratios' joint series carry P
     (:func:`tracker.tracking.generated.generated_paths` on the position path)."""
     from ..pose import pose_speed_ratios

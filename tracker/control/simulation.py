@@ -202,7 +202,7 @@ def inertia_scaled_gains(chain: Chain, q, frequency: float = 20.0, damping_ratio
     [rad/s] and damping ratio ζ about the pose q: K_p,i = ω² M_ii, K_d,i = 2ζω M_ii (M: Pinocchio's
     mass matrix). Light joints (a UR5's wrist) would be unstable at 1 kHz with the 3R's gains."""
     full = chain.full_model
-    mass = pin.crba(full, full.createData(), Simulation.full_q_of(chain, q))
+    mass = pin.crba(full, full.createData(), chain.full_configuration(q))
     diag = np.diag(mass).copy()
     return frequency**2 * diag, 2.0 * damping_ratio * frequency * diag
 
@@ -273,12 +273,9 @@ class Simulation:
             self.torque_limits = _gains(torque_limits, "torque_limits", full.nv)
 
     def full_q(self, q_chain) -> np.ndarray:
-        """The whole robot's coordinates: the chain's joints at q_chain, the others at the reference."""
-        return Simulation.full_q_of(self.chain, q_chain)
-
-    @staticmethod
-    def full_q_of(chain: Chain, q_chain) -> np.ndarray:
-        return chain.full_configuration(q_chain)
+        """The whole robot's coordinates: the chain's joints at q_chain, the others at the reference
+        (:meth:`Chain.full_configuration`)."""
+        return self.chain.full_configuration(q_chain)
 
     def simulated_point(self) -> np.ndarray:
         """P of the simulated robot [m] (MuJoCo's body of the tracked frame)."""
@@ -287,9 +284,9 @@ class Simulation:
 
     def run(
         self,
-        policy,
-        path: Path,
         q_start,
+        path: Path,
+        policy,
         duration: float,
         *,
         noise: float = 0.0,
@@ -305,6 +302,11 @@ class Simulation:
         body (at its centre of mass) over that window. With the simulation's ``torque_limits`` the
         joint torques saturate there (the recorded torques are the applied ones)."""
         mujoco, m, d, chain = self.mujoco, self.model, self.data, self.chain
+        if not callable(getattr(policy, "command", None)):
+            raise InvalidParameterError(
+                f"policy must have a command(q_measured, t, dt) method, got {type(policy).__name__} "
+                "(the arguments are run(q_start, path, policy, duration), in track's order)"
+            )
         q_start = chain.check_q(q_start, "q_start")
         if not (np.isfinite(duration) and duration > 0):
             raise InvalidParameterError(f"duration must be a finite time > 0 [s], got {duration!r}")
@@ -385,9 +387,9 @@ class Simulation:
 
 def simulate(
     chain: Chain,
+    q_start,
     path: Path,
     policy,
-    q_start,
     duration: float,
     *,
     dt: float = 1e-3,
@@ -400,5 +402,5 @@ def simulate(
 ) -> SimulationResult:
     """One simulated run (see :class:`Simulation` and the module docstring)."""
     return Simulation(chain, dt, kp, kd).run(
-        policy, path, q_start, duration, noise=noise, seed=seed, name=name, velocity=velocity
+        q_start, path, policy, duration, noise=noise, seed=seed, name=name, velocity=velocity
     )

@@ -1,15 +1,83 @@
-"""Which joints of a robot can track: the non-redundant regional chains of its kinematic tree
-(what ``tracker inspect`` lists), found from the tree and a few Jacobians, without loading a
-reduced model per combination of joints."""
+"""Which joints of a robot can track: the robot's joints and links as its URDF states them, and
+the non-redundant regional chains of its kinematic tree (what ``tracker inspect`` lists), found
+from the tree and a few Jacobians, without loading a reduced model per combination of joints."""
 
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from .loading import NOT_A_TIP, default_tip, joint_kind, reduce_model, rename_shadowed_joint_frames
+from ..exceptions import ChainLoadError
+from .loading import (
+    NOT_A_TIP,
+    default_tip,
+    joint_kind,
+    reduce_model,
+    rename_shadowed_joint_frames,
+    resolve_source,
+)
+
+POSE_JOINTS = 6  # the joints of a pose chain (position and orientation)
+
+
+@dataclass(frozen=True)
+class UrdfJoint:
+    """A joint as the URDF states it: ``axis`` None for a fixed joint, ``limits`` (lower, upper)
+    for a revolute or prismatic joint that states both."""
+
+    name: str
+    kind: str
+    axis: np.ndarray | None
+    limits: tuple[float, float] | None
+    parent: str
+    child: str
+
+
+@dataclass(frozen=True)
+class RobotInspection:
+    """A robot's joints and links (yourdfpy) and the joints that can track (Pinocchio): the
+    regional chains of 3 joints (or, when none, 2) with their default tracked frames, and the
+    six-joint pose chains."""
+
+    name: str
+    urdf: str
+    joints: list[UrdfJoint]
+    links: list[str]
+    chains: list[tuple[tuple[str, ...], str]]
+    pose_chains: list[tuple[tuple[str, ...], str]]
+
+
+def inspect_robot(source: str) -> RobotInspection:
+    """Read robot ``source`` (a URDF path, a bundled or an example-robot-data name) without
+    loading a chain: what ``tracker inspect`` prints."""
+    import yourdfpy
+
+    name, urdf, _ = resolve_source(source)
+    try:
+        robot = yourdfpy.URDF.load(urdf, build_scene_graph=False, load_meshes=False)
+        model = pin.buildModelFromUrdf(urdf)
+    except Exception as e:  # yourdfpy and Pinocchio raise many kinds; report their words
+        raise ChainLoadError(f"could not read URDF {urdf}: {e}") from e
+    joints = []
+    for joint in robot.robot.joints:
+        axis = None if joint.type == "fixed" else np.asarray(joint.axis, dtype=float)
+        limits = None
+        if joint.limit is not None and joint.type in ("revolute", "prismatic"):
+            lo, hi = joint.limit.lower, joint.limit.upper
+            if lo is not None and hi is not None:
+                limits = (float(lo), float(hi))
+        joints.append(UrdfJoint(joint.name, joint.type, axis, limits, joint.parent, joint.child))
+    return RobotInspection(
+        name,
+        str(urdf),
+        joints,
+        [link.name for link in robot.robot.links],
+        regional_chains(model, 3) or regional_chains(model, 2),
+        regional_chains(model, POSE_JOINTS, pose=True),
+    )
 
 
 def end_frame(model, joint: int) -> str:

@@ -15,7 +15,7 @@ from ..kinematics.chain import Chain
 from ..kinematics.loading import load_chain
 from ..paths import Helix
 from ..tracking.coordination import SpeedRatios, speed_ratios
-from ..tracking.generated import generated_paths as sample_generated_paths
+from ..tracking.generated import generated_paths
 
 Q0_DEGREES = (40.0, 10.0, 70.0)  # ν0 (joint1), λ0 (joint2), μ0 (joint3)
 TANGENT = np.array([0.0, 1.0, 1.0]) / np.sqrt(2.0)
@@ -83,7 +83,7 @@ def workspace_edge() -> float:
     return float(run.s[-1])
 
 
-def generated_paths(orders=(1, 2, 3), lam_degrees=(-60.0, 50.0), step_degrees: float = 1e-3):
+def figure_data(orders=(1, 2, 3), lam_degrees=(-60.0, 50.0), step_degrees: float = 1e-3):
     """The paper's Figs. 2 and 3: for each order, λ sampled every ``step_degrees`` over
     ``lam_degrees`` (the paper's range, not the meaningful range :mod:`tracker.tracking.generated` picks),
     the generated points P(q(λ)) and their distance from the helix.
@@ -95,6 +95,6 @@ def generated_paths(orders=(1, 2, 3), lam_degrees=(-60.0, 50.0), step_degrees: f
     lo, hi = lam_degrees
     lam = np.radians(np.arange(lo, hi + step_degrees / 2, step_degrees))
     out = {"lam": lam}
-    for p, g in sample_generated_paths(chain, paper_q0(), paper_helix(chain), orders, leading=LEADING, lam=lam).items():
+    for p, g in generated_paths(chain, paper_q0(), paper_helix(chain), orders, leading=LEADING, lam=lam).items():
         out[f"points_{p}"], out[f"s_{p}"], out[f"error_{p}"] = g.points, g.s, g.error
     return out

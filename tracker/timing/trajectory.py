@@ -233,7 +233,10 @@ class SmoothTrajectory:
         distances = np.array([path.closest(p, s_guess=float(si)).distance for p, si in zip(points, s, strict=False)])
         return s, distances
 
-    def max_error(self, chain: Chain, path: Path, samples_per_segment: int = 8) -> float:
+    def sampled_max_error(self, chain: Chain, path: Path, samples_per_segment: int = 8) -> float:
+        """The largest distance [m] of the curve's point from ``path`` over
+        :meth:`path_errors`' samples (a measure of a chain and a path, hence a method; a result's
+        ``max_error`` is a property)."""
         return float(self.path_errors(chain, path, samples_per_segment)[1].max())
 
     def timed(self, s_of_t: Callable, times) -> TimedTrajectory:

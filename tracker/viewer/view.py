@@ -17,16 +17,12 @@ projection.
 
 from __future__ import annotations
 
-import atexit
 import contextlib
 import html
 import io
 import json
 import os
-import signal
 import subprocess
-import sys
-import threading
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any
@@ -39,6 +35,7 @@ from ..kinematics.chain import Chain
 from ..tracking.generated import GeneratedPath, chain_size
 from . import camera
 from ._loopback_server import LEGEND_COMMAND
+from .server import start_server, stop_server
 
 # colours (0xRRGGBB): desired path, generated paths of orders 1.., trihedron T, N, B, P marker
 DESIRED_COLOR = 0x000000
@@ -319,7 +316,7 @@ class Scene:
     def close(self) -> None:
         """Stop this scene's Meshcat server (also done at exit, on SIGTERM and on Ctrl-C)."""
         if self.server is not None:
-            _stop_server(self.server)
+            stop_server(self.server)
 
 
 class _NoGeometry:
@@ -378,80 +375,6 @@ def _rgb(color: int) -> np.ndarray:
     return np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255], dtype=np.float32) / 255.0
 
 
-# -- the Meshcat server: our own child process, on 127.0.0.1, ended with us ---------------------
-
-_SERVERS: list[subprocess.Popen] = []
-_SERVER_SCRIPT = FilePath(__file__).with_name("_loopback_server.py")
-SERVER_START_TIMEOUT = 60.0  # [s] for the server to print its URLs
-
-
-def _stop_server(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.terminate()
-        try:
-            proc.wait(timeout=3)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    if proc in _SERVERS:
-        _SERVERS.remove(proc)
-
-
-def _stop_all_servers() -> None:
-    for proc in list(_SERVERS):
-        _stop_server(proc)
-
-
-def _on_sigterm(signum, frame):
-    """End the servers, then die of SIGTERM as if it had not been caught."""
-    _stop_all_servers()
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    os.kill(os.getpid(), signal.SIGTERM)
-
-
-def _install_cleanup() -> None:
-    atexit.register(_stop_all_servers)  # normal exit, sys.exit, KeyboardInterrupt (SIGINT)
-    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) in (
-        signal.SIG_DFL,
-        None,
-    ):
-        signal.signal(signal.SIGTERM, _on_sigterm)
-
-
-def start_server() -> tuple[subprocess.Popen, str, str]:
-    """Start meshcat's server on 127.0.0.1 (web and zmq) as a child process; returns it with its
-    zmq and web URLs. It is ended at exit, on SIGTERM, and by itself if this process dies."""
-    proc = subprocess.Popen(
-        [sys.executable, "-u", str(_SERVER_SCRIPT), str(os.getpid())],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        stdin=subprocess.DEVNULL,
-        start_new_session=True,
-    )  # a Ctrl-C reaches us, and we end it
-    _SERVERS.append(proc)
-    _install_cleanup()
-    urls: dict[str, str] = {}
-
-    def read_urls():
-        for raw in proc.stdout or ():  # a pipe (stdout=PIPE above): never None
-            key, _, value = raw.decode("utf-8", "replace").strip().partition("=")
-            if key in ("zmq_url", "web_url"):
-                urls[key] = value
-            if len(urls) == 2:
-                return
-
-    reader = threading.Thread(target=read_urls, daemon=True)
-    reader.start()
-    reader.join(SERVER_START_TIMEOUT)
-    if len(urls) != 2:
-        _stop_server(proc)
-        raise ViewerError(
-            f"the Meshcat server did not start within {SERVER_START_TIMEOUT:g} s "
-            f"(exit code {proc.poll()}); try `python -m meshcat.servers.zmqserver` to see why"
-        )
-    return proc, urls["zmq_url"], urls["web_url"]
-
-
 def open_scene(chain: Chain, q=None, grid: bool = False, robot: bool = True, progress=None) -> Scene:
     """Start a Meshcat server on 127.0.0.1 and load the robot's visual meshes, light
     (:func:`load_robot`); with ``robot=False`` no mesh at all (the paths alone). ``progress``
@@ -466,7 +389,7 @@ def open_scene(chain: Chain, q=None, grid: bool = False, robot: bool = True, pro
         try:
             visualizer = load_robot(viewer, chain, say)
         except ViewerError:
-            _stop_server(server)
+            stop_server(server)
             raise
     viewer["/Grid"].set_property("visible", grid)
     viewer["/Axes"].set_property("visible", grid)
