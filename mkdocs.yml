@@ -40,6 +40,7 @@ nav:
       - In a loop: control.md
       - Robots that work: robots.md
   - API reference:
+      - Packages: reference/packages.md
       - Chains: reference/chains.md
       - Paths: reference/paths.md
       - Speed ratios: reference/ratios.md
