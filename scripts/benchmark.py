@@ -752,7 +752,8 @@ def batch_peak_mb(size: int, quick: bool) -> float:
 
     code = (
         "import numpy as np\n"
-        "from tracker import batch, paper\n"
+        "from tracker import paper\n"
+        "from tracker.tracking import batch\n"
         "def status(key):\n"
         "    for line in open('/proc/self/status'):\n"
         "        if line.startswith(key):\n"

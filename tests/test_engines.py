@@ -33,8 +33,8 @@ for urdf, seed in {cases!r}:
                 "jacobian": chain.kinematics.jacobian(q0).tolist(), "ratios": ratios.ratios.tolist(),
                 "rates": ratios.arc_length_rates.tolist(), "leading": ratios.leading}})
 import types
-from tracker import compiled
-print(json.dumps({{"interpreted": isinstance(compiled.solve_batch, types.FunctionType), "cases": out}}))
+from tracker.tracking import _solve_kernels
+print(json.dumps({{"interpreted": isinstance(_solve_kernels.solve_batch, types.FunctionType), "cases": out}}))
 """
 
 

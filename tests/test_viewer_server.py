@@ -16,7 +16,7 @@ pytest.importorskip("meshcat")
 VIEWER = textwrap.dedent(f"""
     import time
     import tracker as tk
-    from tracker import view
+    from tracker.viewer import view
     scene = view.open_scene(tk.load_chain({str(SPATIAL_3R)!r}))
     print(scene.server.pid, flush=True)
     time.sleep(120)

@@ -23,11 +23,13 @@ RUN = r"""
 import json, sys
 import numpy as np
 from numba.core import event
-from tracker import _controller_kernel, _ratios_kernel, _track_kernel, paper
+from tracker import paper
+from tracker.control import _controller_kernel
+from tracker.tracking import _ratios_kernel, _track_kernel
 from tracker.control.controller import Controller
 from tracker.tracking.coordination import speed_ratios
 from tracker.timing.speed import RampedSpeed
-from tracker.track import track
+from tracker.tracking.track import track
 
 compiled = []
 class Listener(event.Listener):
