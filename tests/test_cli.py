@@ -178,6 +178,26 @@ def test_track_saves_a_run(capsys, tmp_path):
 SHORT_LINE = ["--q0", "40", "10", "70", "--degrees", "--path", "line direction=1,0,0", "--quiet"]
 
 
+def test_track_streams_a_run_to_a_folder(capsys, tmp_path):
+    """--stream FOLDER: the poses and steps are in .npy files there, the same as the saved run's
+    (the run saved from the streamed arrays), every pose within the limit; a folder that is a file
+    is refused before the run, in one line, exit status 2; six joints are refused in words."""
+    folder, target = tmp_path / "steps", tmp_path / "run.npz"
+    argv = ("track", SPATIAL_3R, *PAPER, "--order", 3, "--length", 0.5, "--error-limit", 1e-5, "--quiet")
+    code, out, _ = run_cli(capsys, *argv, "--stream", folder, "--out", target)
+    assert code == 0 and "end of path" in out
+    run = tk.TrackResult.load(target)
+    q, errors = np.load(folder / "q.npy"), np.load(folder / "errors.npy")
+    assert len(q) == len(run.q) > 10 and np.array_equal(q, run.q) and np.array_equal(errors, run.errors)
+    assert np.load(folder / "ratios.npy").shape == (len(q) - 1, 3, 3) and errors.max() <= 1e-5
+    (tmp_path / "a_file").write_text("")
+    code, _, err = run_cli(capsys, *argv, "--stream", tmp_path / "a_file")
+    assert code == 2 and "--stream folder" in err and "not a folder" in err and len(err.strip().splitlines()) == 1
+    pose = ("track", "ur5", "--path", "line direction=1,0,0 tool=constant", "--length", 0.01, "--quiet")
+    code, _, err = run_cli(capsys, *pose, "--stream", folder)
+    assert code == 2 and "--stream" in err and "six-joint" in err
+
+
 def test_a_run_that_stops_short_exits_3_and_is_saved(capsys, tmp_path):
     """2 m asked of a line the 3R leaves at 0.74 m (unreachable): exit status 3, one stderr line
     with the length covered and asked; the run, which kept its limit, is saved. The same run

@@ -273,6 +273,7 @@ def _track(args, chain, q0, path):
             leading=args.leading,
             s_start=args.s_start,
             progress=bar.update if bar else None,
+            stream=getattr(args, "stream", None),
         )
     finally:
         if bar is not None:
@@ -522,6 +523,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_chain_args(p)
     _add_track_args(p)
     p.add_argument("--out", help="save the run (.npz, written atomically)")
+    p.add_argument(
+        "--stream",
+        metavar="FOLDER",
+        help="write the run's poses and steps to .npy files in FOLDER as they are made (q.npy, points.npy, ...): "
+        "a long run holds a few thousand steps in memory, not all of them",
+    )
     p.set_defaults(handler=_cmd_track)
 
     view_help = "replay in Meshcat (or --html FILE for a self-contained page)"
@@ -598,6 +605,15 @@ def _check_args(args) -> None:
     if args.command == "track" and args.out is not None:
         check_output_path(args.out, "--out file")
         check_not_input(args.out, inputs, "--out file")
+    if args.command == "track" and args.stream is not None:
+        if args.pose:
+            raise InvalidParameterError("--stream writes a point run's steps; a six-joint run is held in memory")
+        from ..tracking.track import STREAM_FILES
+
+        folder = check_output_folder(args.stream, "--stream folder")
+        for name in STREAM_FILES:  # no link, device, pipe or read-only file among them, nor an input
+            check_output_path(folder / name, "--stream file")
+            check_not_input(folder / name, inputs, "--stream file")
     if args.command == "view":
         if args.html is not None:
             check_output_path(args.html, "--html page")

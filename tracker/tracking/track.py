@@ -738,6 +738,7 @@ def _row_width(n: int, p: int) -> int:
 
 
 _COLUMNS = ("q", "points", "s", "errors", "leading", "lambdas", "max_ratios", "ratios", "arc_length_rates")
+STREAM_FILES = tuple(f"{name}.npy" for name in _COLUMNS)  # what track(..., stream=folder) writes there
 
 
 class _Columns:
