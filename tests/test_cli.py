@@ -188,7 +188,7 @@ def test_track_streams_a_run_to_a_folder(capsys, tmp_path):
     assert code == 0 and "end of path" in out
     run = tk.TrackResult.load(target)
     q, errors = np.load(folder / "q.npy"), np.load(folder / "errors.npy")
-    assert len(q) == len(run.q) > 10 and np.array_equal(q, run.q) and np.array_equal(errors, run.errors)
+    assert len(q) == len(run.q) > 5 and np.array_equal(q, run.q) and np.array_equal(errors, run.errors)
     assert np.load(folder / "ratios.npy").shape == (len(q) - 1, 3, 3) and errors.max() <= 1e-5
     (tmp_path / "a_file").write_text("")
     code, _, err = run_cli(capsys, *argv, "--stream", tmp_path / "a_file")

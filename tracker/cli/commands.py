@@ -611,7 +611,7 @@ def _check_args(args) -> None:
         from ..tracking.track import STREAM_FILES
 
         folder = check_output_folder(args.stream, "--stream folder")
-        for name in STREAM_FILES:  # no link, device, pipe or read-only file among them, nor an input
+        for name in STREAM_FILES if folder.is_dir() else ():  # no link, device, pipe, read-only file or input
             check_output_path(folder / name, "--stream file")
             check_not_input(folder / name, inputs, "--stream file")
     if args.command == "view":
