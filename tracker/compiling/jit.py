@@ -45,7 +45,7 @@ def fresh_cache(dispatcher) -> None:
     """Drop the kernels cached in ``dispatcher``'s cache folder when any of tracker's kernel
     modules changed since they were cached. numba checks a cached kernel against its own
     module's file only, not against the kernels it calls from other modules: after a change to
-    tracker.compiled, tracker.stepping's cached kernels still ran the old code (a git pull that
+    tracker.tracking._solve_kernels, tracker.tracking.stepping's cached kernels still ran the old code (a git pull that
     leaves a module untouched keeps its cache; measured: runs that must be equal differed by
     5e-13, until the cache was cleared). Checked once per folder, before any kernel there loads
     (kernels load at their first call); a folder that cannot be written is left as it is."""

@@ -1,5 +1,5 @@
 """Compiled kernels (numba) of the forward kinematics: P, its Jacobian and its Taylor jet along a
-joint series, from the multilinear form of :mod:`tracker.kinematics.forward`.
+joint series, from the multilinear form of :mod:`tracker.kinematics.forward.forward`.
 
 They are the one implementation of these recurrences: loops, because numpy's per-call overhead
 dominates for 3-joint chains (a few hundred numbers per order). The tests compare them with

@@ -1,5 +1,5 @@
 """Chains: a robot reduced to the 2 or 3 joints that move, and the point P they track
-(:class:`Chain`; :func:`tracker.kinematics.loading.load_chain` builds one from a URDF).
+(:class:`Chain`; :func:`tracker.kinematics.forward.loading.load_chain` builds one from a URDF).
 
 Coordinates are one number per joint, root to tip: an angle [rad] for revolute and
 continuous joints (Pinocchio's continuous joints carry (cos q, sin q); the conversion is
@@ -10,7 +10,7 @@ q(λ) = q0 + Σ_i q^{(i)} λ^i / i!:
 
 * ``method="pinocchio"`` (orders 1, 2): the frame Jacobian and kinematic Hessian,
   :math:`P_\\lambda = J q'`, :math:`P_{\\lambda\\lambda} = J q'' + H(q', q')`;
-* ``method="jet"`` (any order): the multilinear form of :mod:`tracker.kinematics.forward`, built from
+* ``method="jet"`` (any order): the multilinear form of :mod:`tracker.kinematics.forward.forward`, built from
   the reduced model's joint placements and axes.
 """
 
@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..checks import check_order  # re-exported: tracker.chain.check_order
+from ..checks import check_order  # re-exported: tracker.kinematics.chain.check_order
 from ..exceptions import (
     ChainLoadError,
     FrameNotFoundError,

@@ -2,7 +2,7 @@
 leading joint's scores and the one keep-or-switch rule, the coordination matrix and its
 pseudo-inverse, and the order-by-order solve, for one pose or a batch.
 
-At order m the known part of P's coefficient (the jet of :mod:`tracker.kinematics._kernels`
+At order m the known part of P's coefficient (the jet of :mod:`tracker.kinematics.forward._kernels`
 with a_m = 0) is matched to the path's Taylor coefficient: one linear solve per order, x = M⁺
 (R̃_m − P̃_m). Linear algebra of singular poses (their SVDs) stays in numpy, batched, outside
 the kernels. The tests compare these kernels with the paper's closed forms, the time-based
@@ -113,7 +113,7 @@ def _scaled(m, k, scale, c):
 def _certified_volume(m, k, scale):
     """|det| (k = 3) or |c_1 × c_2| (k = 2) of the 3×k matrix m with its columns scaled by
     ``scale``, over ‖·‖_F^k: a lower bound of σ_min/σ_max up to a constant (σ_min ≥ |det|/σ_1^(k-1),
-    σ_1 ≤ ‖·‖_F), so a vanishing column counts as singular (see tracker.leading)."""
+    σ_1 ≤ ‖·‖_F), so a vanishing column counts as singular (see tracker.tracking.leading)."""
     c = np.empty((3, k))
     frob = _scaled(m, k, scale, c)
     x = c[1, 0] * c[2, 1] - c[2, 0] * c[1, 1]
@@ -127,7 +127,7 @@ def _certified_volume(m, k, scale):
 @njit
 def certified_ratios(jac, scale):
     """|det(J D)| / ‖J D‖_F^n (n = 3; |c_1 × c_2| / ‖·‖_F² for n = 2) of B Jacobians (B, 3, n)
-    with columns scaled by ``scale`` (n,): a lower bound of σ_min/σ_max (tracker.leading)."""
+    with columns scaled by ``scale`` (n,): a lower bound of σ_min/σ_max (tracker.tracking.leading)."""
     batch, _, n = jac.shape
     out = np.zeros(batch)
     for b in range(batch):
@@ -180,7 +180,7 @@ def _lead_scores(jac, tangent, scale, dead_rtol, regular_rtol, scores, c):
 @njit
 def lead_scores(jac, tangent, scale, dead_rtol, regular_rtol):
     """For B Jacobians (B, 3, n) and unit tangents (B, 3): the score of each leading joint (B, n),
-    the best joint (B,) and whether any score counts (B,) (tracker.leading)."""
+    the best joint (B,) and whether any score counts (B,) (tracker.tracking.leading)."""
     batch, _, n = jac.shape
     scores = np.zeros((batch, n))
     best = np.zeros(batch, dtype=np.int64)
@@ -286,8 +286,8 @@ def solve_pose(tensor, prismatic, scale, q0, taylor, fixed, current, switch_shar
     ``taylor`` (K+1, 3) are the path coefficients (row 1 the tangent, of any length);
     ``fixed`` ≥ 0 is the leading joint to use, else it is chosen from the scores: the
     ``current`` one (≥ 0) while its score is at least ``switch_share`` of the best's, else the
-    best (tracker.leading.keep_or_switch). ``rtols`` = (singular, dead column, regular score,
-    dwell) tolerances of tracker.leading / tracker.coordination.
+    best (tracker.tracking.leading.keep_or_switch). ``rtols`` = (singular, dead column, regular score,
+    dwell) tolerances of tracker.tracking.leading / tracker.tracking.coordination.
 
     Returns (status, jac (3, n), certified ratio, unit tangent (3,), lead,
     a (n, K+1), σ (K+1,), residuals (K,), condition). status is SOLVED, or the first test that failed and leaves the
@@ -326,7 +326,7 @@ def solve_pose(tensor, prismatic, scale, q0, taylor, fixed, current, switch_shar
 
 @njit
 def speed_ratios_pose(tensor, prismatic, scale, q0, derivatives, point, fixed, order, tols, fact):
-    """:func:`tracker.coordination.speed_ratios` after its checks, closest point and derivatives, in
+    """:func:`tracker.tracking.coordination.speed_ratios` after its checks, closest point and derivatives, in
     one call: the distance |R(s) − P|, the Taylor coefficients (unit tangent), :func:`solve_pose`
     (``tols`` = singular, dead column, regular score, dwell tolerances and the switch share) and the
     scaling by ``fact`` = [0!, …, order!] of what SpeedRatios holds. Returns (status, distance,
