@@ -38,6 +38,7 @@ STALE_AFTER = 900.0  # [s] a background compile's lock older than this was left 
 LOCK_FILE, LOG_FILE = "tracker-warming.lock", "tracker-warming.log"  # in numba's cache folder
 _looked: dict = {}  # kernel -> monotonic time of its last look in the cache
 _started: set = set()  # cache folders whose background compile this process started or saw running
+_compiled: set = set()  # kernels found compiled in this process (ready for good)
 
 
 def mode() -> str:
@@ -56,7 +57,10 @@ def ready(kernel, args: tuple) -> bool:
     """True when ``kernel`` (a numba dispatcher) runs ``args`` without compiling now: compiled in
     this process, found in numba's cache (then loaded), or in eager mode. False starts the
     background compile (once per process) — unless numba cannot cache, which is True."""
+    if kernel in _compiled:  # a set look-up: numba's ``signatures`` builds its list anew, ~3 µs a call
+        return True
     if getattr(kernel, "signatures", True):  # compiled here already (or NUMBA_DISABLE_JIT: a plain function)
+        _compiled.add(kernel)  # compiled stays compiled
         return True
     if mode() == "eager":
         return True
