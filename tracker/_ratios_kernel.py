@@ -18,6 +18,7 @@ import math
 import numba
 import numpy as np
 
+from . import _fast_solve
 from .compiled import (
     SOLVED,
     _certified_volume,
@@ -32,6 +33,8 @@ from .compiled import (
 )
 from .paths._packed import OK, POLISH, packed_closest, packed_derivatives
 
+# the kernels the calls below repeat, bit for bit, with fewer products (tracker._fast_solve)
+SAME_AS = (speed_ratios_pose, _solve)
 REGULAR, BAD_Q, GENERAL, POLISHING = 0, 1, 2, 3  # status of speed_ratios_path
 TOLS = 8  # constants: 5 tolerances of speed_ratios_pose, near-singular, near-dwell, spare; then i!
 
@@ -88,9 +91,11 @@ def speed_ratios_path(form, constants, blob, q0, s_given, order, lead):
     derivatives = np.empty((order + 1, 3))
     if packed_derivatives(blob, s, order, derivatives) != OK:
         return GENERAL, s, 0.0, lead, math.inf, empty
-    status, distance, certified, used, condition, out = speed_ratios_pose(
-        tensor, prismatic, scale, q0, derivatives, point, lead, order, constants[:5], constants[TOLS : TOLS + order + 1]
-    )
+    plan = _fast_solve.product_plan(tensor, prismatic, n)  # speed_ratios_pose's numbers, fewer products
+    status, distance, certified, used, condition, out = _fast_solve.speed_ratios_pose(
+        tensor, prismatic, scale, q0, derivatives, point, lead, order, constants[:5],
+        constants[TOLS : TOLS + order + 1], plan,
+    )  # fmt: skip
     regular = status == SOLVED and certified >= constants[5] and condition <= constants[6]
     if regular and lead >= -1 and n == 3:
         return REGULAR, s, distance, used, condition, out
@@ -121,6 +126,7 @@ def batch_solve(tensor, prismatic, scale, q0, taylor, lead, order, constants, fa
     # ``blocks`` of poses (a few per thread), each with its scratch arrays: an allocation per pose
     # costs more than the pose's arithmetic when the threads share the allocator
     blocks = max(1, min(batch, blocks))
+    plan = _fast_solve.product_plan(tensor, prismatic, n)  # _solve's numbers with fewer products, shared
     for block in numba.prange(blocks):
         ones = np.ones(n)
         jac = np.zeros((3, n))
@@ -146,9 +152,9 @@ def batch_solve(tensor, prismatic, scale, q0, taylor, lead, order, constants, fa
             if not regular:
                 general[b] = True
                 continue
-            _solve(
+            _fast_solve.solve(
                 tensor, prismatic, q0[b], path, chosen, pinv, mat, order, a, sigma, residuals, cs, u, w, p, powers,
-                rhs, x,
+                rhs, x, plan,
             )  # fmt: skip
             for i in range(order):
                 f = fact[i + 1]

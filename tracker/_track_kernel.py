@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from . import _fast_solve
 from ._ratios_kernel import chain_parts
 from .compiled import (
     _certified_volume,
@@ -38,6 +39,8 @@ from .compiled import (
 from .correction import corrective_coefficients
 from .paths._packed import OK, packed_closest, packed_derivatives
 from .stepping import PLANNED, joints_at, plan, predicted_error, series_at
+
+SAME_AS = _solve  # the kernel solve_pose_into repeats, bit for bit, with fewer products (tracker._fast_solve)
 
 # state slots
 (
@@ -146,7 +149,7 @@ def workspace(n, p):
 
 
 @njit
-def solve_pose_into(tensor, prismatic, scale, q0, taylor, fixed, current, switch_share, order, rtols, work):
+def solve_pose_into(tensor, prismatic, scale, q0, taylor, fixed, current, switch_share, order, rtols, work, products):
     """:func:`tracker.compiled.solve_pose`, the same operations on the same kernels, into the
     scratch arrays of :func:`workspace` (each of which the kernels overwrite before they read it);
     its results are views of them, valid until the next call."""
@@ -169,12 +172,16 @@ def solve_pose_into(tensor, prismatic, scale, q0, taylor, fixed, current, switch
     if not regular:
         return False, jac, certified, tangent, lead, a, sigma, residuals, np.inf
     cs, ub, w, p, powers, rhs, x = solve
-    _solve(tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, ub, w, p, powers, rhs, x)
+    # _solve's numbers, with the products of the chain's plan (tracker._fast_solve)
+    _fast_solve.solve(
+        tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, ub, w, p, powers, rhs, x,
+        products,
+    )  # fmt: skip
     return True, jac, certified, tangent, lead, a, sigma, residuals, condition
 
 
 @njit
-def _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row, at, work):
+def _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row, at, work, products):
     """One step from pose q (P and the closest point in ``state``) into ``row``; False (nothing
     written, nothing changed) where the Python route must make it."""
     n = q.shape[0]
@@ -196,7 +203,7 @@ def _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row
     fixed = lead_now if state[FIXED] != 0.0 and lead_now >= 0 else -1
     rtols = (constants[0], constants[1], constants[2], constants[3])
     solved, jac, certified, tangent, lead, a_next, sigma_next, residuals, condition = solve_pose_into(
-        tensor, prismatic, scale, q, taylor, fixed, lead_now, constants[4], p + 1, rtols, work
+        tensor, prismatic, scale, q, taylor, fixed, lead_now, constants[4], p + 1, rtols, work, products
     )
     if not solved or n != 3 or not math.isfinite(condition):
         return False
@@ -259,9 +266,10 @@ def run_steps(form, constants, blob, state, q, count, rows):
     p = int(state[ORDER])
     direction = state[DIRECTION]
     work = workspace(n, p)
+    products = _fast_solve.product_plan(tensor, prismatic, n)
     for k in range(count):
         row = rows[k]
-        if not _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row, at, work):
+        if not _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row, at, work, products):
             return k, FALLBACK
         s_new = row[at[R_S]]
         advance = abs(s_new - state[NEAR_S])
