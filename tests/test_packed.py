@@ -138,13 +138,20 @@ def test_speed_ratios_compiled_call_is_the_general_route(order, monkeypatch):
     point = chain.position(q0)
     taken = []
     original = _ratios_kernel.speed_ratios_path
+    polished = _ratios_kernel.polished_path  # a ParametricPath's polish steps, the last making the ratios
 
     def spy(*args):
         out = original(*args)
         taken.append(out[0])
         return out
 
+    def polish_spy(*args):
+        out = polished(*args)
+        taken.append(out[0])
+        return out
+
     monkeypatch.setattr(_ratios_kernel, "speed_ratios_path", spy)
+    monkeypatch.setattr(_ratios_kernel, "polished_path", polish_spy)
     for name, path in _paths(point, PAPER_T, PAPER_N).items():
         if path.max_order is not None and order > path.max_order:
             continue

@@ -31,7 +31,7 @@ from .compiled import (
     position,
     speed_ratios_pose,
 )
-from .paths._packed import OK, POLISH, packed_closest, packed_derivatives
+from .paths._packed import OK, POLISH, packed_closest, packed_derivatives, packed_polish
 
 # the kernels the calls below repeat, bit for bit, with fewer products (tracker._fast_solve)
 SAME_AS = (speed_ratios_pose, _solve)
@@ -100,6 +100,22 @@ def speed_ratios_path(form, constants, blob, q0, s_given, order, lead):
     if regular and lead >= -1 and n == 3:
         return REGULAR, s, distance, used, condition, out
     return GENERAL, s, distance, used, condition, out
+
+
+@njit
+def polished_path(form, constants, blob, q0, t, exact, order, lead):
+    """:func:`speed_ratios_path` for a ParametricPath whose closest point it left at parameter t
+    (POLISHING): one step of the polish on the user's function (``exact`` = x(t), from Python),
+    then, once it is done, speed_ratios_path at its arc length (the same returns), the calls
+    :func:`tracker.coordination.speed_ratios` made in between (P, the polish step, s(t)) in this
+    one; until it is done POLISHING with the next t in place of s."""
+    n, tensor, prismatic, _scale, _lower, _upper, _tolerance = chain_parts(form)
+    point = np.empty(3)
+    position(tensor, prismatic, q0, np.empty((n, 3)), point)
+    t_new, done, s = packed_polish(blob, point, t, exact)
+    if not done:
+        return POLISHING, t_new, 0.0, lead, math.inf, np.zeros((n + 2, order))
+    return speed_ratios_path(form, constants, blob, q0, s, order, lead)
 
 
 @numba.njit(cache=True, parallel=True)

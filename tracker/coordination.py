@@ -418,17 +418,40 @@ def speed_ratios(
     # a ParametricPath (the one kind the kernel says it of): its closest point polished on its function; any
     # other path goes the general route below
     if status == _ratios_kernel.POLISHING and isinstance(path, ReparameterizedPath):
-        point = compiled.position_one(chain.kinematics.tensor, chain.kinematics.prismatic, q0)
-        t, _ = path._polish(point, s_at)
-        status, s_at, distance, lead_used, condition, out = _ratios_kernel.speed_ratios_path(
-            chain.kernel_form, _CONSTANTS, blob, q0, path._arc_length(t), order, lead
-        )
+        status, s_at, distance, lead_used, condition, out = _polished(chain, q0, path, blob, s_at, order, lead)
     if status == _ratios_kernel.REGULAR and distance <= tol:
         n = chain.n_joints
         return _regular_ratios(chain, q0, s_at, int(lead_used), out[:n], out[n], out[n + 1], condition)
     if status == _ratios_kernel.BAD_Q:
         q0 = chain.check_q(q0, "q0", within_limits=True)  # says what is wrong
     return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
+
+
+_POLISH_STEPS = 8  # ReparameterizedPath._polish's Newton steps at most
+_POINT_TYPE = np.zeros(3)  # polished_path's argument types, for warm.ready
+
+
+def _polished(
+    chain: Chain, q0: np.ndarray, path: ReparameterizedPath, blob: np.ndarray, t: float, order: int, lead: int
+) -> tuple:
+    """speed_ratios_path at the arc length of a ParametricPath's closest point polished on its
+    function from parameter t (what ``path._polish`` then ``path._arc_length`` give): each polish
+    step one compiled call (:func:`tracker._ratios_kernel.polished_path`) after one call of the
+    user's function, the last one making the ratios too."""
+    form = chain.kernel_form
+    if not warm.ready(_ratios_kernel.polished_path, (form, _CONSTANTS, blob, q0, t, _POINT_TYPE, order, lead)):
+        point = compiled.position_one(chain.kinematics.tensor, chain.kinematics.prismatic, q0)  # compiling elsewhere
+        t, _ = path._polish(point, t)
+        return _ratios_kernel.speed_ratios_path(form, _CONSTANTS, blob, q0, path._arc_length(t), order, lead)
+    for _ in range(_POLISH_STEPS):
+        exact = path._exact_position(t)
+        if not exact.flags.c_contiguous:  # the checked (jet) route's column
+            exact = np.ascontiguousarray(exact)
+        result = _ratios_kernel.polished_path(form, _CONSTANTS, blob, q0, t, exact, order, lead)
+        if result[0] != _ratios_kernel.POLISHING:
+            return result
+        t = result[1]
+    return _ratios_kernel.speed_ratios_path(form, _CONSTANTS, blob, q0, path._arc_length(t), order, lead)
 
 
 def _speed_ratios_general(

@@ -16,7 +16,7 @@ import numpy as np
 from .controller import Controller
 from .coordination import speed_ratios
 from .paper import paper_chain, paper_helix, paper_q0
-from .paths import Line
+from .paths import Line, ParametricPath
 from .pose import ConstantOrientation, PosePath, load_pose_chain, track_pose
 from .speed import RampedSpeed
 from .track import track
@@ -26,6 +26,9 @@ def _point() -> None:
     chain, q0 = paper_chain(), paper_q0()
     path = paper_helix(chain)
     speed_ratios(chain, q0, path, 3)
+    point, tangent = chain.position(q0), path.derivatives(path.closest(chain.position(q0)).s, 1)[1]
+    line = ParametricPath(lambda t: [point[i] + t * tangent[i] for i in range(3)], (-0.5, 0.5))
+    speed_ratios(chain, q0, line, 3)  # a ParametricPath's polish (tracker._ratios_kernel.polished_path)
     track(chain, q0, path, 3, error_limit=1e-3, length=0.01)
     Controller(chain, path, 3, 1e-3, RampedSpeed(0.05))
 

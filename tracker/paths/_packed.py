@@ -38,6 +38,7 @@ from ._kernels import (
     nearest_sample,
     newton_closest,
     parameter,
+    polish_step,
     sampled_minima,
     shifted_series,
     taylor_shift,
@@ -425,3 +426,17 @@ def packed_closest_derivatives(blob, x, guess, order, point, out):
     if status != OK:
         return status, s, distance
     return packed_derivatives(blob, s, order, out), s, distance
+
+
+@njit
+def packed_polish(blob, x, t, exact):
+    """One step of ReparameterizedPath._polish of a ParametricPath's closest point to x at parameter
+    t, with ``exact`` = x(t) from the user's function: (t_new, done), and, once done, the arc
+    length s(t_new) (else NaN) — what the method's loop and ``_arc_length`` compute."""
+    breaks, origins, pieces = _curve(blob)
+    t_min, t_max = blob[_R_TMIN], blob[_R_TMAX]
+    t_new, done = polish_step(breaks, origins, pieces, x, t, exact, t_min, t_max, np.empty(3))
+    if not done:
+        return t_new, False, math.nan
+    cumulative, _lengths, _tc, s_cheb, _vc = _arc_map(blob)
+    return t_new, True, arc_length(t_new, t_min, blob[_R_HALF], cumulative, s_cheb)
