@@ -20,9 +20,12 @@ import numpy as np
 
 from ..compiling.jit import njit
 from ..kinematics._kernels import _jacobian, position
-from ..paths._packed import OK, POLISH, packed_closest, packed_derivatives
+from ..paths._packed import OK, POLISH, packed_closest, packed_derivatives, packed_polish
+from . import _fast_solve
 from ._solve_kernels import SOLVED, _certified_volume, _lead_scores, _prepare, _solve, _workspace, speed_ratios_pose
 
+# the kernels the calls below repeat, bit for bit, with fewer products (tracker.tracking._fast_solve)
+SAME_AS = (speed_ratios_pose, _solve)
 REGULAR, BAD_Q, GENERAL, POLISHING = 0, 1, 2, 3  # status of speed_ratios_path
 TOLS = 8  # constants: 5 tolerances of speed_ratios_pose, near-singular, near-dwell, spare; then i!
 
@@ -79,13 +82,31 @@ def speed_ratios_path(form, constants, blob, q0, s_given, order, lead):
     derivatives = np.empty((order + 1, 3))
     if packed_derivatives(blob, s, order, derivatives) != OK:
         return GENERAL, s, 0.0, lead, math.inf, empty
-    status, distance, certified, used, condition, out = speed_ratios_pose(
-        tensor, prismatic, scale, q0, derivatives, point, lead, order, constants[:5], constants[TOLS : TOLS + order + 1]
-    )
+    plan = _fast_solve.product_plan(tensor, prismatic, n)  # speed_ratios_pose's numbers, fewer products
+    status, distance, certified, used, condition, out = _fast_solve.speed_ratios_pose(
+        tensor, prismatic, scale, q0, derivatives, point, lead, order, constants[:5],
+        constants[TOLS : TOLS + order + 1], plan,
+    )  # fmt: skip
     regular = status == SOLVED and certified >= constants[5] and condition <= constants[6]
     if regular and lead >= -1 and n == 3:
         return REGULAR, s, distance, used, condition, out
     return GENERAL, s, distance, used, condition, out
+
+
+@njit
+def polished_path(form, constants, blob, q0, t, exact, order, lead):
+    """:func:`speed_ratios_path` for a ParametricPath whose closest point it left at parameter t
+    (POLISHING): one step of the polish on the user's function (``exact`` = x(t), from Python),
+    then, once it is done, speed_ratios_path at its arc length (the same returns), the calls
+    :func:`tracker.coordination.speed_ratios` made in between (P, the polish step, s(t)) in this
+    one; until it is done POLISHING with the next t in place of s."""
+    n, tensor, prismatic, _scale, _lower, _upper, _tolerance = chain_parts(form)
+    point = np.empty(3)
+    position(tensor, prismatic, q0, np.empty((n, 3)), point)
+    t_new, done, s = packed_polish(blob, point, t, exact)
+    if not done:
+        return POLISHING, t_new, 0.0, lead, math.inf, np.zeros((n + 2, order))
+    return speed_ratios_path(form, constants, blob, q0, s, order, lead)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -112,6 +133,7 @@ def batch_solve(tensor, prismatic, scale, q0, taylor, lead, order, constants, fa
     # ``blocks`` of poses (a few per thread), each with its scratch arrays: an allocation per pose
     # costs more than the pose's arithmetic when the threads share the allocator
     blocks = max(1, min(batch, blocks))
+    plan = _fast_solve.product_plan(tensor, prismatic, n)  # _solve's numbers with fewer products, shared
     for block in numba.prange(blocks):
         ones = np.ones(n)
         jac = np.zeros((3, n))
@@ -137,9 +159,9 @@ def batch_solve(tensor, prismatic, scale, q0, taylor, lead, order, constants, fa
             if not regular:
                 general[b] = True
                 continue
-            _solve(
+            _fast_solve.solve(
                 tensor, prismatic, q0[b], path, chosen, pinv, mat, order, a, sigma, residuals, cs, u, w, p, powers,
-                rhs, x,
+                rhs, x, plan,
             )  # fmt: skip
             for i in range(order):
                 f = fact[i + 1]
