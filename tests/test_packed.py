@@ -150,6 +150,9 @@ def test_speed_ratios_compiled_call_is_the_general_route(order, monkeypatch):
         taken.append(out[0])
         return out
 
+    for path in _paths(point, PAPER_T, PAPER_N).values():  # the kernels compiled before the spies stand in:
+        if path.max_order is None or order <= path.max_order:  # polished_path calls speed_ratios_path, and
+            tk.speed_ratios(chain, q0, path, order)  # numba compiles the module global it finds then
     monkeypatch.setattr(_ratios_kernel, "speed_ratios_path", spy)
     monkeypatch.setattr(_ratios_kernel, "polished_path", polish_spy)
     for name, path in _paths(point, PAPER_T, PAPER_N).items():
