@@ -83,7 +83,7 @@ def speed_ratios_path(form, constants, blob, q0, s_given, order, lead):
         tensor, prismatic, scale, q0, derivatives, point, lead, order, constants[:5], constants[TOLS : TOLS + order + 1]
     )
     regular = status == SOLVED and certified >= constants[5] and condition <= constants[6]
-    if regular and lead >= -1 and n == 3:
+    if regular and lead >= -1:
         return REGULAR, s, distance, used, condition, out
     return GENERAL, s, distance, used, condition, out
 

@@ -110,18 +110,34 @@ def _scaled(m, k, scale, c):
 
 
 @njit
+def _wedge(b0, b1, b2, grade, x0, x1, x2):
+    """The blade b ∧ x in R³ and its grade. A blade of grade g ≤ 3 is held in three numbers by
+    its Hodge dual: a vector (g = 1), the vector b with b·y = det[…, y] (g = 2: the cross product
+    of its two factors), a number in b0 (g = 3: the determinant), so that its norm, the volume
+    its factors span, is the length of the three numbers whatever g (grade 0: b is ignored).
+    The task's three rows are what this knows; the joint count is only the number of factors."""
+    if grade == 0:
+        return x0, x1, x2, 1
+    if grade == 1:
+        return b1 * x2 - b2 * x1, b2 * x0 - b0 * x2, b0 * x1 - b1 * x0, 2
+    return b0 * x0 + b1 * x1 + b2 * x2, 0.0, 0.0, grade + 1
+
+
+@njit
 def _certified_volume(m, k, scale):
-    """|det| (k = 3) or |c_1 × c_2| (k = 2) of the 3×k matrix m with its columns scaled by
-    ``scale``, over ‖·‖_F^k: a lower bound of σ_min/σ_max up to a constant (σ_min ≥ |det|/σ_1^(k-1),
-    σ_1 ≤ ‖·‖_F), so a vanishing column counts as singular (see tracker.leading)."""
+    """‖c_1 ∧ … ∧ c_k‖ (|det| for k = 3, |c_1 × c_2| for k = 2) of the 3×k matrix m with its
+    columns scaled by ``scale``, over ‖·‖_F^k: a lower bound of σ_min/σ_max up to a constant
+    (σ_min ≥ vol/σ_1^(k-1), σ_1 ≤ ‖·‖_F), so a vanishing column counts as singular (see
+    tracker.leading)."""
     c = np.empty((3, k))
     frob = _scaled(m, k, scale, c)
-    x = c[1, 0] * c[2, 1] - c[2, 0] * c[1, 1]
-    y = c[2, 0] * c[0, 1] - c[0, 0] * c[2, 1]
-    z = c[0, 0] * c[1, 1] - c[1, 0] * c[0, 1]
-    if k == 2:
-        return np.sqrt(x * x + y * y + z * z) / max(frob * frob, 1e-300)
-    return abs(x * c[0, 2] + y * c[1, 2] + z * c[2, 2]) / max(frob * frob * frob, 1e-300)
+    b0 = b1 = b2 = 0.0
+    grade = 0
+    power = 1.0
+    for i in range(k):
+        b0, b1, b2, grade = _wedge(b0, b1, b2, grade, c[0, i], c[1, i], c[2, i])
+        power *= frob
+    return np.sqrt(b0 * b0 + b1 * b1 + b2 * b2) / max(power, 1e-300)
 
 
 @njit
@@ -158,18 +174,13 @@ def _lead_scores(jac, tangent, scale, dead_rtol, regular_rtol, scores, c):
         norm = np.sqrt(c[0, j] ** 2 + c[1, j] ** 2 + c[2, j] ** 2)
         if norm <= dead_rtol * frob:
             continue
-        if n == 3:
-            i, k = (j + 1) % 3, (j + 2) % 3
-            x = c[1, i] * c[2, k] - c[2, i] * c[1, k]
-            y = c[2, i] * c[0, k] - c[0, i] * c[2, k]
-            z = c[0, i] * c[1, k] - c[1, i] * c[0, k]
-            scores[j] = abs(x * t0 + y * t1 + z * t2)
-        else:
-            o = 1 - j
-            x = c[1, o] * t2 - c[2, o] * t1
-            y = c[2, o] * t0 - c[0, o] * t2
-            z = c[0, o] * t1 - c[1, o] * t0
-            scores[j] = np.sqrt(x * x + y * y + z * z)
+        b0 = b1 = b2 = 0.0  # |det [J̃_others, -T]| = ‖c_(j+1) ∧ … ∧ c_(j+n-1) ∧ T‖ (cyclic order)
+        grade = 0
+        for i in range(1, n):
+            o = (j + i) % n
+            b0, b1, b2, grade = _wedge(b0, b1, b2, grade, c[0, o], c[1, o], c[2, o])
+        b0, b1, b2, grade = _wedge(b0, b1, b2, grade, t0, t1, t2)
+        scores[j] = np.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
     top = 0
     for j in range(1, n):
         if scores[j] > scores[top]:
@@ -194,10 +205,10 @@ def lead_scores(jac, tangent, scale, dead_rtol, regular_rtol):
 @njit
 def _prepare(jac, tangent, lead, scale, dwell_rtol, mat, pinv, column_scale):
     """The coordination matrix [J_others, -T] (3, n) of one pose for leading joint ``lead`` into
-    ``mat`` and, where it is regular, its inverse (n, 3) into ``pinv`` (adjugate for n = 3,
-    normal equations for n = 2). Returns (regular, Frobenius condition number): not regular
-    (pinv zero, condition inf) where the certified volume in scaled units (``scale`` (n,) per
-    joint) is at most ``dwell_rtol``."""
+    ``mat`` and, where it is regular, its pseudo-inverse (n, 3) into ``pinv`` (the inverse for
+    n = 3, the least-squares one for n = 2, by the same operations). Returns (regular, Frobenius
+    condition number): not regular (pinv zero, condition inf) where the certified volume in scaled
+    units (``scale`` (n,) per joint) is at most ``dwell_rtol``."""
     n = jac.shape[1]
     col = 0
     for j in range(n):
@@ -212,24 +223,25 @@ def _prepare(jac, tangent, lead, scale, dwell_rtol, mat, pinv, column_scale):
     pinv[:, :] = 0.0
     if _certified_volume(mat, n, column_scale) <= dwell_rtol:
         return False, np.inf
-    if n == 3:
-        # rows of the inverse: (c2 × c3, c3 × c1, c1 × c2) / det
-        for row, (i1, i2) in enumerate(((1, 2), (2, 0), (0, 1))):
-            pinv[row, 0] = mat[1, i1] * mat[2, i2] - mat[2, i1] * mat[1, i2]
-            pinv[row, 1] = mat[2, i1] * mat[0, i2] - mat[0, i1] * mat[2, i2]
-            pinv[row, 2] = mat[0, i1] * mat[1, i2] - mat[1, i1] * mat[0, i2]
-        det = mat[0, 0] * pinv[0, 0] + mat[1, 0] * pinv[0, 1] + mat[2, 0] * pinv[0, 2]
-        for i in range(3):
-            for r in range(3):
-                pinv[i, r] /= det
-    else:
-        g00 = mat[0, 0] ** 2 + mat[1, 0] ** 2 + mat[2, 0] ** 2
-        g11 = mat[0, 1] ** 2 + mat[1, 1] ** 2 + mat[2, 1] ** 2
-        g01 = mat[0, 0] * mat[0, 1] + mat[1, 0] * mat[1, 1] + mat[2, 0] * mat[2, 1]
-        det = g00 * g11 - g01 * g01
+    # M⁺ (full column rank) is the first n rows of the inverse of M completed to a 3×3 matrix by
+    # the wedge of its columns (n = 2: c3 = c1 × c2, orthogonal to them); that inverse's rows are
+    # (c2 × c3, c3 × c1, c1 × c2) / det, and its row 3 gives the out-of-range part M⁺ discards
+    square = np.empty((3, 3))
+    square[:, :n] = mat
+    for col in range(n, 3):  # n = 2: c1 ∧ c2 (n = 1 is no chain)
+        square[0, col], square[1, col], square[2, col], _ = _wedge(
+            square[0, col - 2], square[1, col - 2], square[2, col - 2], 1,
+            square[0, col - 1], square[1, col - 1], square[2, col - 1],
+        )  # fmt: skip
+    for row in range(n):
+        i1, i2 = (row + 1) % 3, (row + 2) % 3
+        pinv[row, 0] = square[1, i1] * square[2, i2] - square[2, i1] * square[1, i2]
+        pinv[row, 1] = square[2, i1] * square[0, i2] - square[0, i1] * square[2, i2]
+        pinv[row, 2] = square[0, i1] * square[1, i2] - square[1, i1] * square[0, i2]
+    det = square[0, 0] * pinv[0, 0] + square[1, 0] * pinv[0, 1] + square[2, 0] * pinv[0, 2]
+    for i in range(n):
         for r in range(3):
-            pinv[0, r] = (g11 * mat[r, 0] - g01 * mat[r, 1]) / det
-            pinv[1, r] = (g00 * mat[r, 1] - g01 * mat[r, 0]) / det
+            pinv[i, r] /= det
     norm_m = 0.0
     norm_p = 0.0
     for i in range(n):
@@ -275,7 +287,32 @@ def taylor_coefficients(derivatives, order, unit_tangent):
     return out
 
 
-SOLVED, RANK_UNCERTAIN, LEAD_UNDECIDED, DWELL = 0, 1, 2, 3  # solve_pose's status
+SOLVED, RANK_UNCERTAIN, LEAD_UNDECIDED, DWELL, UNMATCHED = 0, 1, 2, 3, 4  # solve_pose's status (UNMATCHED:
+# speed_ratios_pose's, a solve whose equations do not hold)
+RESIDUAL_RTOL = 1e-9  # a coordination equation holds when its residual is below this (relative)
+
+
+@njit
+def equations_hold(a, sigma, residuals, fact, order):
+    """Whether the coordination equations of orders 1..order all hold (SpeedRatios.matched_order
+    == order), from the normalized coefficients a (n, > order), σ and residuals (≥ order) and
+    ``fact`` = [0!, 1!, …]: every residual at most RESIDUAL_RTOL·max(1, |ratios|, |rates|), in the
+    same operations as the general route's test. With as many joints as the task has rows they
+    hold wherever the solve is regular; with fewer (a 2-joint chain: 3 equations in 2 unknowns)
+    they hold only where the path stays on the surface the chain reaches (a planar chain: its
+    plane), and a path leaving it is the general route's to refuse (PathNotTrackableError)."""
+    n = a.shape[0]
+    scale = 1.0
+    for i in range(1, order + 1):
+        f = fact[i]
+        for j in range(n):
+            scale = max(scale, abs(a[j, i] * f))
+        scale = max(scale, abs(sigma[i] * f))
+    limit = RESIDUAL_RTOL * scale
+    for i in range(order):  # noqa: SIM110 (a loop: compiled)
+        if residuals[i] * fact[i + 1] > limit:
+            return False
+    return True
 
 
 @njit
@@ -332,7 +369,7 @@ def speed_ratios_pose(tensor, prismatic, scale, q0, derivatives, point, fixed, o
     scaling by ``fact`` = [0!, …, order!] of what SpeedRatios holds. Returns (status, distance,
     certified ratio, lead, condition, out): ``out`` (n + 2, order) holds the ratios (rows 0..n-1),
     the arc-length rates (row n) and the residuals (row n+1); anything but SOLVED is left to the
-    general route."""
+    general route (UNMATCHED: a solve whose equations do not hold, :func:`equations_hold`)."""
     gap = 0.0
     for r in range(3):
         gap += (derivatives[0, r] - point[r]) ** 2
@@ -340,6 +377,8 @@ def speed_ratios_pose(tensor, prismatic, scale, q0, derivatives, point, fixed, o
     status, _jac, certified, _tangent, lead, a, sigma, residuals, condition = solve_pose(
         tensor, prismatic, scale, q0, taylor, fixed, -1, tols[4], order, (tols[0], tols[1], tols[2], tols[3])
     )
+    if status == SOLVED and not equations_hold(a, sigma, residuals, fact, order):
+        status = UNMATCHED
     n = q0.shape[0]
     out = np.empty((n + 2, order))  # one array out (each array returned costs a boxing)
     for i in range(order):

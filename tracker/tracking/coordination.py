@@ -69,7 +69,7 @@ from .leading import (
 
 DWELL_RTOL = 1e-9  # σ_min/σ_max of the coordination matrix below this is a dwell
 NEAR_DWELL_CONDITION = 1e6  # a regular pose's coordination matrix above this condition number: a warning
-RESIDUAL_RTOL = 1e-9  # a coordination equation holds when its residual is below this (relative)
+RESIDUAL_RTOL = _solve_kernels.RESIDUAL_RTOL  # an equation holds below this residual (relative; compiled too)
 
 
 @dataclass(frozen=True)
@@ -461,7 +461,7 @@ def _speed_ratios_general(
             distance,
         )
     regular = status == _solve_kernels.SOLVED and certified >= NEAR_SINGULAR_RTOL and condition <= NEAR_DWELL_CONDITION
-    if regular and lead >= -1 and chain.n_joints == 3:  # nothing to say: what speed_ratios_of would make
+    if regular and lead >= -1:  # nothing to say (the equations hold: UNMATCHED is not SOLVED): speed_ratios_of's
         n = chain.n_joints
         return _regular_ratios(chain, q0, float(s), int(lead_used), out[:n], out[n], out[n + 1], condition)
     return solve_local(chain, q0, derivatives, order, leading, float(s))
@@ -496,7 +496,7 @@ def _regular_ratios(
         arc_length_rates=rates,
         residuals=residuals,
         condition=condition,
-        rank=3,
+        rank=chain.n_joints,
         warning=None,
     )
     return result

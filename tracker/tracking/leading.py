@@ -102,7 +102,7 @@ def joint_rates(
     if rank is None:
         rank = jacobian_rank(js)
     full = np.asarray(rank) == n
-    if n == 3 and np.all(full):
+    if n == js.shape[-2] and np.all(full):  # a square Jacobian of full rank: its inverse
         return np.linalg.solve(js, t[..., None])[..., 0]
     return np.einsum("...ir,...r->...i", truncated_pinv(js), t)
 

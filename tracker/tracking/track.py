@@ -49,6 +49,7 @@ from ..paths import ClosestPoint, Path
 from ..paths._packed import PARAMETRIC, packed
 from ..paths.base import check_path, check_point, check_s
 from . import _track_kernel as kernel
+from ._solve_kernels import equations_hold
 from .coordination import _CONSTANTS, Solution, SpeedRatios, solve, speed_ratios_of
 from .correction import corrective_coefficients
 from .result import StopReason, TrackResult
@@ -218,7 +219,7 @@ class Tracker:
         """The path packed for the compiled steps, or None where they do not apply (a path kind
         without compiled geometry, a ParametricPath — its closest points are polished on its
         function —, a 2-joint chain, an order past the path's derivatives)."""
-        if not COMPILED_STEPS or self.chain.n_joints != 3:
+        if not COMPILED_STEPS:
             return None
         max_order = self.path.max_order
         if max_order is not None and self.order + 1 > max_order:
@@ -372,7 +373,8 @@ class Tracker:
         current = -1 if self.lead is None else self.lead
         solution = solve(chain, q, taylor, p + 1, fixed, current)
         rank, lead = solution.rank, solution.lead
-        if not (rank == chain.n_joints == 3 and math.isfinite(solution.condition)):  # a regular 3-joint pose
+        regular = rank == chain.n_joints and math.isfinite(solution.condition)
+        if not (regular and equations_hold(solution.a, solution.sigma, solution.residuals, factorials(p + 2), p + 1)):
             try:  # a dwell (a fixed leading joint's), a singular pose, a 2-joint chain's path leaving its surface
                 speed_ratios_of(chain, q, solution, 0.0)
             except LeadingJointDwellError as e:
