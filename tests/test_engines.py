@@ -33,7 +33,7 @@ for urdf, seed in {cases!r}:
                 "jacobian": chain.kinematics.jacobian(q0).tolist(), "ratios": ratios.ratios.tolist(),
                 "rates": ratios.arc_length_rates.tolist(), "leading": ratios.leading}})
 import types
-from tracker import compiled
+from tracker.tracking import _solve_kernels as compiled
 print(json.dumps({{"interpreted": isinstance(compiled.solve_batch, types.FunctionType), "cases": out}}))
 """
 

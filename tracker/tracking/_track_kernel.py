@@ -26,16 +26,9 @@ import numpy as np
 from ..compiling.jit import njit
 from ..kinematics._kernels import _jacobian, position
 from ..paths._packed import OK, packed_closest, packed_derivatives
+from . import _solve_kernels
 from ._ratios_kernel import TOLS, chain_parts
-from ._solve_kernels import (
-    _certified_volume,
-    _lead_scores,
-    _prepare,
-    _solve,
-    _workspace,
-    equations_hold,
-    keep_or_switch,
-)
+from ._solve_kernels import _certified_volume, _lead_scores, _prepare, _solve, _workspace, keep_or_switch
 from .correction import corrective_coefficients
 from .stepping import PLANNED, joints_at, plan, predicted_error, series_at
 
@@ -200,7 +193,7 @@ def _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row
     )
     if not solved or not math.isfinite(condition):
         return False
-    if not equations_hold(a_next, sigma_next, residuals, constants[TOLS:], p + 1):  # a 2-joint chain off its surface
+    if not _solve_kernels.equations_hold(a_next, sigma_next, residuals, constants[TOLS:], p + 1):  # 2 joints: off-plane
         return False
     last_lam = 0.0 if math.isnan(state[LAST_LAM]) else state[LAST_LAM]
     end = state[END]

@@ -33,7 +33,7 @@ from ..compiling.jit import njit
 def corrective_coefficients(
     derivatives: np.ndarray, offset: np.ndarray, decay_length: float, direction: float
 ) -> np.ndarray:
-    """Normalized coefficients ρ_j = C^{(j)}(0)/j! (order+1, 3) in σ at σ = 0 of
+    """Normalized coefficients ρ_j = C^{(j)}(0)/j! (order+1, d) in σ at σ = 0 of
     C(σ) = R(s + dσ) + exp(−σ/ℓ)·offset, from R's arc-length derivatives at s (rows 0..order):
     C^{(j)}(0) = d^j R^{(j)}(s) + offset (−1/ℓ)^j. A zero offset gives R itself, in the
     direction of travel d = ±1.
@@ -49,6 +49,6 @@ def corrective_coefficients(
             sign *= direction
             decay *= -1.0 / decay_length
             factorial *= j
-        for r in range(3):
+        for r in range(derivatives.shape[1]):  # the task's dimension (3: a point)
             out[j, r] = (sign * derivatives[j, r] + offset[r] * decay) / factorial
     return out

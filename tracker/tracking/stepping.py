@@ -34,13 +34,16 @@ def error_coefficients(jac, tangent, next_joint_coefficient, residuals):
     ``next_joint_coefficient`` is a_{p+1} (n,), the normalized order-(p+1) joint coefficient
     (the leading joint's is 0); ``residuals`` (p+1,) the normalized residuals of orders 1..p+1."""
     c = residuals.astype(np.float64).copy()
-    mismatch = np.zeros(3)  # J a_{p+1}
-    for r in range(3):
+    rows = jac.shape[0]  # the task's dimension: jac (d, n), tangent (d,)
+    mismatch = np.zeros(rows)  # J a_{p+1}
+    for r in range(rows):
         for j in range(jac.shape[1]):
             mismatch[r] += jac[r, j] * next_joint_coefficient[j]
-    along = mismatch[0] * tangent[0] + mismatch[1] * tangent[1] + mismatch[2] * tangent[2]
+    along = 0.0
+    for r in range(rows):
+        along += mismatch[r] * tangent[r]
     normal = 0.0
-    for r in range(3):
+    for r in range(rows):
         normal += (mismatch[r] - along * tangent[r]) ** 2
     c[-1] += np.sqrt(normal)
     return c
