@@ -129,7 +129,12 @@ def _certified_volume(m, k, scale):
     columns scaled by ``scale``, over ‖·‖_F^k: a lower bound of σ_min/σ_max up to a constant
     (σ_min ≥ vol/σ_1^(k-1), σ_1 ≤ ‖·‖_F), so a vanishing column counts as singular (see
     tracker.leading)."""
-    c = np.empty((3, k))
+    return _volume(m, k, scale, np.empty((3, k)))
+
+
+@njit
+def _volume(m, k, scale, c):
+    """:func:`_certified_volume` with the scaled columns in the scratch ``c`` (3, ≥ k)."""
     frob = _scaled(m, k, scale, c)
     b0 = b1 = b2 = 0.0
     grade = 0
@@ -221,12 +226,12 @@ def _prepare(jac, tangent, lead, scale, dwell_rtol, mat, pinv, column_scale):
         mat[r, n - 1] = -tangent[r]
     column_scale[n - 1] = 1.0
     pinv[:, :] = 0.0
-    if _certified_volume(mat, n, column_scale) <= dwell_rtol:
+    square = np.empty((3, 3))  # the scaled columns, then the completed matrix (one scratch, as before)
+    if _volume(mat, n, column_scale, square) <= dwell_rtol:
         return False, np.inf
     # M⁺ (full column rank) is the first n rows of the inverse of M completed to a 3×3 matrix by
     # the wedge of its columns (n = 2: c3 = c1 × c2, orthogonal to them); that inverse's rows are
     # (c2 × c3, c3 × c1, c1 × c2) / det, and its row 3 gives the out-of-range part M⁺ discards
-    square = np.empty((3, 3))
     square[:, :n] = mat
     for col in range(n, 3):  # n = 2: c1 ∧ c2 (n = 1 is no chain)
         square[0, col], square[1, col], square[2, col], _ = _wedge(
