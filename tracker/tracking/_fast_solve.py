@@ -31,10 +31,12 @@ from ._solve_kernels import (
     LEAD_UNDECIDED,
     RANK_UNCERTAIN,
     SOLVED,
+    UNMATCHED,
     _certified_volume,
     _lead_scores,
     _prepare,
     _solve,
+    equations_hold,
     keep_or_switch,
 )
 from ._solve_kernels import taylor_coefficients as _taylor_coefficients
@@ -284,6 +286,8 @@ def speed_ratios_pose(tensor, prismatic, scale, q0, derivatives, point, fixed, o
     status, _jac, certified, _tangent, lead, a, sigma, residuals, condition = solve_pose(
         tensor, prismatic, scale, q0, taylor, fixed, -1, tols[4], order, (tols[0], tols[1], tols[2], tols[3]), plan
     )
+    if status == SOLVED and not equations_hold(a, sigma, residuals, fact, order):
+        status = UNMATCHED
     n = q0.shape[0]
     out = np.empty((n + 2, order))  # one array out (each array returned costs a boxing)
     for i in range(order):

@@ -26,8 +26,8 @@ import numpy as np
 from ..compiling.jit import njit
 from ..kinematics._kernels import _jacobian, position
 from ..paths._packed import OK, packed_closest, packed_derivatives
-from . import _fast_solve
-from ._ratios_kernel import chain_parts
+from . import _fast_solve, _solve_kernels
+from ._ratios_kernel import TOLS, chain_parts
 from ._solve_kernels import _certified_volume, _lead_scores, _prepare, _solve, _workspace, keep_or_switch
 from .correction import corrective_coefficients
 from .stepping import PLANNED, joints_at, plan, predicted_error, series_at
@@ -197,7 +197,9 @@ def _step(tensor, prismatic, scale, lower, upper, constants, blob, state, q, row
     solved, jac, certified, tangent, lead, a_next, sigma_next, residuals, condition = solve_pose_into(
         tensor, prismatic, scale, q, taylor, fixed, lead_now, constants[4], p + 1, rtols, work, products
     )
-    if not solved or n != 3 or not math.isfinite(condition):
+    if not solved or not math.isfinite(condition):
+        return False
+    if not _solve_kernels.equations_hold(a_next, sigma_next, residuals, constants[TOLS:], p + 1):  # 2 joints: off-plane
         return False
     last_lam = 0.0 if math.isnan(state[LAST_LAM]) else state[LAST_LAM]
     end = state[END]
