@@ -462,7 +462,7 @@ def _cmd_reproduce(args) -> int:
 
     out = FilePath(args.out)
     print(paper.comparison_table(paper.paper_ratios(args.order)))
-    data = paper.figure_data(step_degrees=args.step_degrees)
+    data: dict[str, Any] = paper.figure_data(step_degrees=args.step_degrees)  # its arrays, and edge_s (a float)
     data["edge_s"] = paper.workspace_edge()  # where the helix leaves the 3R's reach (Fig. 3)
     helix = paper.paper_helix(paper.paper_chain())
     arrays = {k: v for k, v in data.items() if not k.startswith("points")}

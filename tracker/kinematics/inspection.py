@@ -80,7 +80,7 @@ def inspect_robot(source: str) -> RobotInspection:
     )
 
 
-def end_frame(model, joint: int) -> str:
+def end_frame(model: pin.Model, joint: int) -> str:
     """The frame ``load_chain`` tracks by default when ``joint`` is the chain's last joint:
     :func:`tracker.kinematics.loading.default_tip` on the model with the joints after it locked (the joints
     before it do not change the frames below it)."""
@@ -95,7 +95,7 @@ def end_frame(model, joint: int) -> str:
     return default_tip(reduced, reduced.getJointId(model.names[joint]))
 
 
-def regional_chains(model, size: int, pose: bool = False) -> list[tuple[tuple[str, ...], str]]:
+def regional_chains(model: pin.Model, size: int, pose: bool = False) -> list[tuple[tuple[str, ...], str]]:
     """(joints, default tracked frame) of every ``size`` movable joints on one root-to-leaf path
     of the kinematic tree (finger joints left out) whose Jacobian at the chain's end frame
     (:func:`end_frame`) has full rank at two random poses: the 3 rows of the frame's origin, or

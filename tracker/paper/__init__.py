@@ -5,6 +5,7 @@ tracking a helix with κ = τ = 1/2; its table, and its figures as PNG files
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -83,7 +84,9 @@ def workspace_edge() -> float:
     return float(run.s[-1])
 
 
-def figure_data(orders=(1, 2, 3), lam_degrees=(-60.0, 50.0), step_degrees: float = 1e-3):
+def figure_data(
+    orders: Sequence[int] = (1, 2, 3), lam_degrees: tuple[float, float] = (-60.0, 50.0), step_degrees: float = 1e-3
+) -> dict[str, np.ndarray]:
     """The paper's Figs. 2 and 3: for each order, λ sampled every ``step_degrees`` over
     ``lam_degrees`` (the paper's range, not the meaningful range :mod:`tracker.tracking.generated` picks),
     the generated points P(q(λ)) and their distance from the helix.

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..kinematics.chain import Chain
 from ..paths import Path
@@ -32,7 +33,7 @@ class BaselineResult:
 
 
 def resolved_rate(
-    chain: Chain, q_start, path: Path, n_steps: int, length: float, feedback: float = 1.0, direction: int = 1
+    chain: Chain, q_start: ArrayLike, path: Path, n_steps: int, length: float, feedback: float = 1.0, direction: int = 1
 ) -> BaselineResult:
     """Resolved-rate tracking of ``length`` [m] of ``path`` in ``n_steps`` equal arc-length steps."""
     q = chain.check_q(q_start, "q_start")
