@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import hashlib
 import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numba
 
 
-def njit(fn):
+def njit(fn: Callable[..., Any]) -> Any:  # numba's dispatcher (numba has no types: Any)
     """Compiled with numba (cached on disk); run as plain Python under NUMBA_DISABLE_JIT=1, for
     debugging: the same code either way."""
     dispatcher = numba.njit(cache=True, fastmath=False)(fn)
@@ -41,7 +43,7 @@ def kernel_stamp() -> str:
     return _stamp[0]
 
 
-def fresh_cache(dispatcher) -> None:
+def fresh_cache(dispatcher: Any) -> None:
     """Drop the kernels cached in ``dispatcher``'s cache folder when any of tracker's kernel
     modules changed since they were cached. numba checks a cached kernel against its own
     module's file only, not against the kernels it calls from other modules: after a change to

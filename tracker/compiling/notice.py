@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 import time
+from typing import Any
 
 LOGGER = logging.getLogger("tracker")
 QUIET_SPELL = 2.0  # [s] a compile starting this long after the last one ended starts a new wait
@@ -43,11 +44,11 @@ def notice(module: str, name: str, waited: float | None) -> str:
     return f"tracker: still compiling numba kernels, now for {family(module)} ({name}), {waited:.0f} s so far"
 
 
-def _listener():
+def _listener() -> object:
     import numba.core.event as ev
 
     class _CompileNotice(ev.Listener):
-        def on_start(self, event) -> None:
+        def on_start(self, event: Any) -> None:
             _STATE["depth"] += 1
             if _STATE["depth"] > 1:  # a kernel called by the one being compiled
                 return
@@ -64,7 +65,7 @@ def _listener():
                 LOGGER.warning(notice(module, name, now - _STATE["wait_start"]))
             _STATE["last_end"] = float("inf")  # compiling now: no quiet spell until it ends
 
-        def on_end(self, event) -> None:
+        def on_end(self, event: Any) -> None:
             _STATE["depth"] = max(0, _STATE["depth"] - 1)
             if _STATE["depth"] == 0 and _STATE["last_end"] == float("inf"):
                 _STATE["last_end"] = time.monotonic()

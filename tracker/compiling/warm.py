@@ -30,6 +30,7 @@ import os
 import subprocess
 import sys
 import time
+from typing import Any
 
 LOGGER = logging.getLogger("tracker")
 MODES = ("background", "eager")
@@ -52,7 +53,7 @@ def mode() -> str:
     return value
 
 
-def ready(kernel, args: tuple) -> bool:
+def ready(kernel: Any, args: tuple) -> bool:
     """True when ``kernel`` (a numba dispatcher) runs ``args`` without compiling now: compiled in
     this process, found in numba's cache (then loaded), or in eager mode. False starts the
     background compile (once per process) — unless numba cannot cache, which is True."""

@@ -41,19 +41,25 @@ the edge) is dropped too. The rest of the run cannot be timed.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import IrregularRunError, UncheckedRunError
+from ..kinematics.chain import Chain
 from ..kinematics.forward import position_series
 from ..kinematics.jets import factorials
+from ..paths import Path
+from ..tracking.result import TrackResult
 from ..tracking.track import STALL_SHARE
 
 SAFETY = 2.0  # on the chord corrections of the bound (module docstring)
 MAX_ROUNDS = 24  # bisections of an interval whose bound is over the limit while its samples are not
 MAX_SAMPLES = 400_000  # total samples of one check
 FOLD_SHARE = 0.5  # a folding step is kept up to where ds/dλ has fallen to this share of its start value
+Sampler = Callable[[np.ndarray, np.ndarray], np.ndarray]  # (pieces, t) -> values at each (piece, t)
 
 
 @dataclass(frozen=True)
@@ -73,7 +79,9 @@ class Check:
         return self.bad.size == 0
 
 
-def _measure(evaluate, s_guess, chain, path, piece, t):
+def _measure(
+    evaluate: Sampler, s_guess: Sampler, chain: Chain, path: Path, piece: np.ndarray, t: np.ndarray
+) -> np.ndarray:
     derivs = evaluate(piece, t)  # (4, N, n): q, q', q'', q''' in t
     a = np.ascontiguousarray(np.stack([derivs[0], derivs[1], derivs[2] / 2.0, derivs[3] / 6.0], axis=-1))
     jets = position_series(chain.kinematics, a)  # (N, 3, 4), normalized
@@ -97,7 +105,16 @@ def _measure(evaluate, s_guess, chain, path, piece, t):
     return np.stack([d, s, p2, p3, k2, k3])  # (6, N)
 
 
-def certify(evaluate, s_guess, starts, ends, chain, path, limit: float, per_piece: int) -> Check:
+def certify(
+    evaluate: Sampler,
+    s_guess: Sampler,
+    starts: ArrayLike,
+    ends: ArrayLike,
+    chain: Chain,
+    path: Path,
+    limit: float,
+    per_piece: int,
+) -> Check:
     """Check a piecewise joint curve against ``limit`` [m] by the bound of the module docstring.
 
     Piece j runs over the parameter interval [starts[j], ends[j]]; ``evaluate(pieces, t)`` gives
@@ -152,21 +169,21 @@ class Segment:
     u1: float
     scale: float
 
-    def joint_derivatives(self, lam, count: int = 4) -> np.ndarray:
+    def joint_derivatives(self, lam: ArrayLike, count: int = 4) -> np.ndarray:
         """d^i q/dλ^i, i = 0..count−1, at each λ: shape (count, N, n)."""
         coeffs = np.concatenate([np.asarray(self.q0, dtype=float)[:, None], self.ratios], axis=1)
         return _series_derivatives(coeffs, lam, count)
 
-    def sigma_derivatives(self, lam, count: int = 3) -> np.ndarray:
+    def sigma_derivatives(self, lam: ArrayLike, count: int = 3) -> np.ndarray:
         """d^i σ/dλ^i, i = 0..count−1, at each λ: shape (count, N)."""
         coeffs = np.concatenate([[0.0], self.rates])[None, :]
         return _series_derivatives(coeffs, lam, count)[:, :, 0]
 
-    def sigma(self, lam) -> float:
+    def sigma(self, lam: float) -> float:
         return float(self.sigma_derivatives(lam, 1)[0, 0])
 
 
-def _series_derivatives(coeffs: np.ndarray, lam, count: int) -> np.ndarray:
+def _series_derivatives(coeffs: np.ndarray, lam: ArrayLike, count: int) -> np.ndarray:
     """d^ν/dλ^ν of Σ_i coeffs[:, i] λ^i/i! (coeffs: derivatives at 0), ν < count: (count, N, rows)."""
     lam = np.atleast_1d(np.asarray(lam, dtype=float))
     p = coeffs.shape[1] - 1
@@ -195,14 +212,14 @@ def fmt(x: float) -> str:
 _MU = np.linspace(0.0, 1.0, 2001)
 
 
-def fold_share(result, k: int) -> float:
+def fold_share(result: TrackResult, k: int) -> float:
     """The smallest ds/dλ of step k over the step, as a share of its value at the step's start
     (≤ 0: the path variable folds back within the step; small: it nearly does)."""
     rate = _progress_rate(result.arc_length_rates[k], float(result.lambdas[k]), _MU)
     return float(rate.min() / rate[0]) if rate[0] > 0 else -np.inf
 
 
-def fold_cut(result, chain, path, k: int) -> Segment | None:
+def fold_cut(result: TrackResult, chain: Chain, path: Path, k: int) -> Segment | None:
     """The part of step k up to where its ds/dλ has fallen to :data:`FOLD_SHARE` of its value at
     the step's start, as a segment ending at the measured closest point of its end (None if
     nothing of the step is left)."""
@@ -235,7 +252,7 @@ def fold_cut(result, chain, path, k: int) -> Segment | None:
     return Segment(k, q0, ratios, rates, cut, u[k], u_cut, (u_cut - u[k]) / sigma_cut)
 
 
-def trim_message(result, segments: list[Segment], why: str, cut: bool) -> str:
+def trim_message(result: TrackResult, segments: list[Segment], why: str, cut: bool) -> str:
     """Why the curve ends where it does; IrregularRunError if nothing is left."""
     s = np.asarray(result.s, dtype=float)
     direction = 1.0 if s[-1] >= s[0] else -1.0
@@ -253,7 +270,7 @@ def trim_message(result, segments: list[Segment], why: str, cut: bool) -> str:
     )
 
 
-def regular_segments(result, chain, path) -> tuple[list[Segment], str | None]:
+def regular_segments(result: TrackResult, chain: Chain, path: Path) -> tuple[list[Segment], str | None]:
     """The run's segments up to its regular end (module docstring), and None or a message saying
     where the kept stretch ends and why. A run with no regular stretch is an IrregularRunError.
 
@@ -297,7 +314,7 @@ def regular_segments(result, chain, path) -> tuple[list[Segment], str | None]:
     return segments, trim_message(result, segments, why, False)
 
 
-def check_run_context(result, chain, path):
+def check_run_context(result: TrackResult, chain: Chain | None, path: Path | None) -> tuple[Chain, Path]:
     """The chain and path to check a run's curves against: given, or the run's own (set by
     :func:`tracker.track`); refused if missing (a loaded run) or if they are not the run's (the
     poses' P must be the chain's, within the limit of the path)."""

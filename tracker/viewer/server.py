@@ -12,6 +12,7 @@ import subprocess
 import sys
 import threading
 from pathlib import Path as FilePath
+from types import FrameType
 
 from ..exceptions import ViewerError
 
@@ -37,7 +38,7 @@ def _stop_all_servers() -> None:
         stop_server(proc)
 
 
-def _on_sigterm(signum, frame):
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:
     """End the servers, then die of SIGTERM as if it had not been caught."""
     _stop_all_servers()
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
@@ -67,7 +68,7 @@ def start_server() -> tuple[subprocess.Popen, str, str]:
     _install_cleanup()
     urls: dict[str, str] = {}
 
-    def read_urls():
+    def read_urls() -> None:
         for raw in proc.stdout or ():  # a pipe (stdout=PIPE above): never None
             key, _, value = raw.decode("utf-8", "replace").strip().partition("=")
             if key in ("zmq_url", "web_url"):
