@@ -33,27 +33,31 @@ motion are ``OptimalTiming.shares`` (every one ≤ 1 − SLACK), the scales ``Op
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..checks import check_finite
 from ..exceptions import InvalidParameterError, TimingInfeasibleError
 from ..kinematics.chain import Chain
 from .speed import SpeedLaw
-from .trajectory import SmoothTrajectory
+from .trajectory import SmoothTrajectory, TimedTrajectory
 
 DEFAULT_GRID = 400  # grid points along the path
 DENSE = 32  # samples of every grid interval in the check between grid points
 MAX_RESOLVES = 8  # solves with tightened limits after the first
 MARGIN = 1e-3  # extra tightening of a limit found reached or exceeded between grid points
 SLACK = 1e-4  # a motion is accepted with every dense share <= 1 - SLACK (what 33 samples cannot resolve)
+InverseDynamics = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]  # τ(q, q̇, q̈)
 
 __all__ = ["OptimalSpeed", "OptimalTiming", "TimingInfeasibleError", "optimal_timing"]
 
 
-def _toppra():
+def _toppra() -> ModuleType:
     try:
         import toppra
         import toppra.algorithm
@@ -116,12 +120,12 @@ class OptimalTiming:
     def duration(self) -> float:
         return self.speed.duration
 
-    def sample(self, times):
+    def sample(self, times: ArrayLike) -> TimedTrajectory:
         """q, q̇, q̈ at ``times`` (:meth:`SmoothTrajectory.timed` with the optimal speed law)."""
         return self.trajectory.timed(self.speed, times)
 
 
-def _limits(value, name: str, n: int, unit: str) -> np.ndarray:
+def _limits(value: object, name: str, n: int, unit: str) -> np.ndarray:
     try:
         arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
     except (TypeError, ValueError) as e:
@@ -138,7 +142,7 @@ class _ToppraPath:
         self.trajectory = trajectory
         self.length = trajectory.length
 
-    def __call__(self, u, order: int = 0):
+    def __call__(self, u: ArrayLike, order: int = 0) -> np.ndarray:
         tr = self.trajectory
         scalar = np.isscalar(u)
         s = tr.s0 + tr.direction * np.atleast_1d(np.asarray(u, dtype=float))
@@ -150,30 +154,30 @@ class _ToppraPath:
         return self.trajectory.n_joints
 
     @property
-    def path_interval(self):
+    def path_interval(self) -> np.ndarray:
         return np.array([0.0, self.length])
 
     @property
-    def waypoints(self):
+    def waypoints(self) -> None:
         return None
 
-    def eval(self, u):
+    def eval(self, u: ArrayLike) -> np.ndarray:
         return self(u, 0)
 
-    def evald(self, u):
+    def evald(self, u: ArrayLike) -> np.ndarray:
         return self(u, 1)
 
-    def evaldd(self, u):
+    def evaldd(self, u: ArrayLike) -> np.ndarray:
         return self(u, 2)
 
 
 def optimal_timing(
     chain: Chain,
     trajectory: SmoothTrajectory,
-    acceleration_limits,
+    acceleration_limits: ArrayLike,
     *,
-    velocity_limits=None,
-    torque_limits=None,
+    velocity_limits: ArrayLike | None = None,
+    torque_limits: ArrayLike | str | None = None,
     grid: int = DEFAULT_GRID,
     start_speed: float = 0.0,
     end_speed: float = 0.0,
@@ -229,7 +233,7 @@ def optimal_timing(
             raise InvalidParameterError("torque_limits need the URDF's inertias; this chain has no mass")
         data = model.createData()
 
-        def inverse_dynamics(q, qd, qdd):
+        def inverse_dynamics(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
             return pin.rnea(model, data, chain.to_pinocchio(q), qd, qdd).copy()
 
     gridpoints = np.linspace(0.0, path.length, int(grid))
@@ -294,7 +298,7 @@ def dense_shares(
     trajectory: SmoothTrajectory,
     speed: OptimalSpeed,
     limits: dict,
-    inverse_dynamics=None,
+    inverse_dynamics: InverseDynamics | None = None,
     dense: int = DENSE,
 ) -> dict:
     """Each joint's largest |q̇|, |q̈| (and |τ|) as a share of its limit, over ``dense`` + 1 points of
@@ -319,6 +323,7 @@ def dense_shares(
         "acceleration": np.abs(qdd).max(axis=0) / limits["acceleration"],
     }
     if "torque" in limits:
-        tau = np.array([inverse_dynamics(a, b, c) for a, b, c in zip(q, qd, qdd, strict=True)])
+        # limits with "torque" come with their inverse dynamics (optimal_timing passes both): not None here
+        tau = np.array([inverse_dynamics(a, b, c) for a, b, c in zip(q, qd, qdd, strict=True)])  # type: ignore[misc]
         out["torque"] = np.abs(tau).max(axis=0) / limits["torque"]
     return out

@@ -34,11 +34,13 @@ A speed law s(t) then gives q̇ = q'(s) ṡ and q̈ = q''(s) ṡ² + q'(s) s̈ (
 from __future__ import annotations
 
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from math import comb
+from typing import TypeVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.interpolate import BPoly
 
 from ..checks import check_positive
@@ -52,6 +54,7 @@ from ..exceptions import (
 )
 from ..kinematics.chain import Chain
 from ..paths import Path
+from ..tracking.result import TrackResult
 from .onpath import (
     FOLD_SHARE,
     Check,
@@ -96,9 +99,10 @@ __all__ = ["SmoothTrajectory", "TimedTrajectory", "smooth"]
 MAX_REFINEMENTS = 6  # doublings of the knots inside a segment whose smoothed curve leaves the error limit
 DEFAULT_SAMPLES = 16  # samples per piece the bound starts from (it bisects where it needs more)
 MAX_DERIVATIVE = 5  # a quintic: derivatives of order > 5 vanish
+U = TypeVar("U", float, np.ndarray)  # progress along the curve: one value or an array of them
 
 
-def check_samples(value, name: str = "samples_per_segment") -> int:
+def check_samples(value: object, name: str = "samples_per_segment") -> int:
     """A whole number of samples >= 1 (0, None or a float would switch a check off or crash)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise InvalidParameterError(
@@ -157,10 +161,10 @@ class SmoothTrajectory:
         lo, hi = self._s(self.knots[0]), self._s(self.knots[-1])
         return (min(lo, hi), max(lo, hi))
 
-    def _s(self, u):
+    def _s(self, u: U) -> U:
         return self._s0 + self.direction * u
 
-    def _u(self, s) -> np.ndarray:
+    def _u(self, s: ArrayLike) -> np.ndarray:
         try:
             s = np.asarray(s, dtype=float)
         except (TypeError, ValueError) as e:
@@ -182,11 +186,11 @@ class SmoothTrajectory:
             )
         return np.clip(u, self.knots[0], self.knots[-1])
 
-    def q(self, s) -> np.ndarray:
+    def q(self, s: ArrayLike) -> np.ndarray:
         """q(s), shape (len(s), n) (or (n,))."""
         return self._poly(self._u(s))
 
-    def derivatives(self, s, order: int = 2) -> np.ndarray:
+    def derivatives(self, s: ArrayLike, order: int = 2) -> np.ndarray:
         """d^i q/ds^i, i = 0..order (order a whole number in 0..5), shape (order+1, len(s), n), in the
         path's arc length s."""
         if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 0 <= order <= MAX_DERIVATIVE:
@@ -239,7 +243,7 @@ class SmoothTrajectory:
         ``max_error`` is a property)."""
         return float(self.path_errors(chain, path, samples_per_segment)[1].max())
 
-    def timed(self, s_of_t: Callable, times) -> TimedTrajectory:
+    def timed(self, s_of_t: Callable, times: ArrayLike) -> TimedTrajectory:
         """q, q̇, q̈ at ``times`` [s] for a speed law s(t) [m] (a function written with Python
         arithmetic and numpy functions, as :func:`tracker.timing.timed.constant_speed`, or a
         :class:`tracker.timing.speed.SpeedLaw`). A time whose s(t) is outside the trajectory is an error."""
@@ -253,7 +257,7 @@ class SmoothTrajectory:
 
 
 def smooth(
-    result,
+    result: TrackResult,
     chain: Chain | None = None,
     path: Path | None = None,
     error_limit: float | None = None,
@@ -357,12 +361,21 @@ def smooth(
     )
 
 
-def series_check(segments, chain, path, limit, s0, direction, per, only=None) -> Check:
+def series_check(
+    segments: list[Segment],
+    chain: Chain,
+    path: Path,
+    limit: float,
+    s0: float,
+    direction: float,
+    per: int,
+    only: Iterable[int] | None = None,
+) -> Check:
     """The bound of the run's own series q_k(λ) over its segments (all, or those listed in
     ``only``) against ``limit`` [m]: each segment in μ = λ/λ_k ∈ [0, 1], d^ν q/dμ^ν = λ_k^ν d^ν q/dλ^ν."""
     chosen = [segments[i] for i in (range(len(segments)) if only is None else only)]
 
-    def evaluate(pieces, mu):
+    def evaluate(pieces: np.ndarray, mu: np.ndarray) -> np.ndarray:
         out = np.zeros((4, len(mu), len(chosen[0].q0)))
         for j in np.unique(pieces):
             at = pieces == j
@@ -370,7 +383,7 @@ def series_check(segments, chain, path, limit, s0, direction, per, only=None) ->
             out[:, at] = seg.joint_derivatives(mu[at] * seg.lam, 4) * (seg.lam ** np.arange(4))[:, None, None]
         return out
 
-    def s_guess(pieces, mu):
+    def s_guess(pieces: np.ndarray, mu: np.ndarray) -> np.ndarray:
         out = np.zeros(len(mu))
         for j in np.unique(pieces):
             at = pieces == j
@@ -381,13 +394,15 @@ def series_check(segments, chain, path, limit, s0, direction, per, only=None) ->
     return certify(evaluate, s_guess, np.zeros(len(chosen)), np.ones(len(chosen)), chain, path, limit, per)
 
 
-def _end_pose(result, segments: list[Segment]):
+def _end_pose(result: TrackResult, segments: list[Segment]) -> np.ndarray | None:
     """The run's pose where the last kept segment ends, or None if it ends inside its step."""
     last = segments[-1]
     return np.asarray(result.q[last.index + 1], dtype=float) if last.lam == result.lambdas[last.index] else None
 
 
-def _build(segments: list[Segment], pieces: np.ndarray, direction: float, s0: float, end_q=None):
+def _build(
+    segments: list[Segment], pieces: np.ndarray, direction: float, s0: float, end_q: np.ndarray | None = None
+) -> tuple[SmoothTrajectory, np.ndarray]:
     """The quintic Hermite curve through the segments' poses (and ``pieces`` − 1 knots inside each,
     from its own series), ending at ``end_q`` (default: the last series' end), and the segment each
     piece of it belongs to."""
