@@ -24,11 +24,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..checks import check_positive
 from ..exceptions import InvalidParameterError, TrajectoryOffPathError, UncheckedRunError
-from ..timing.optimal import OptimalTiming, optimal_timing
-from ..timing.trajectory import SmoothTrajectory, smooth
+from ..kinematics.chain import Chain
+from ..timing.optimal import OptimalSpeed, OptimalTiming, optimal_timing
+from ..timing.trajectory import SmoothTrajectory, TimedTrajectory, smooth
+from ..tracking.result import TrackResult
+from .chain import PoseChain
 from .orientation import PosePath
 
 SPACING = 2e-4  # [m] of arc length between the samples of the check
@@ -65,26 +69,26 @@ class OptimalPoseTiming:
         return self.timing.duration
 
     @property
-    def speed(self):
+    def speed(self) -> OptimalSpeed:
         return self.timing.speed
 
     @property
     def trajectory(self) -> SmoothTrajectory:
         return self.timing.trajectory
 
-    def sample(self, times):
+    def sample(self, times: ArrayLike) -> TimedTrajectory:
         return self.timing.sample(times)
 
 
 class _PoseMeter:
     """(distance [m], angle [rad]) of the frame at q from the pose path at its closest point."""
 
-    def __init__(self, chain, pose_path: PosePath):
+    def __init__(self, chain: Chain, pose_path: PosePath) -> None:
         self.chain, self.path = chain, pose_path
         self.data = chain.model.createData()
         self.s: float | None = None
 
-    def __call__(self, q) -> tuple[float, float]:
+    def __call__(self, q: np.ndarray) -> tuple[float, float]:
         chain = self.chain
         pin.framesForwardKinematics(chain.model, self.data, chain.to_pinocchio(q))
         placement = self.data.oMf[chain.frame_id]
@@ -97,7 +101,9 @@ class _PoseMeter:
         return distance, angle
 
 
-def check_pose_curve(chain, pose_path: PosePath, trajectory: SmoothTrajectory, spacing: float = SPACING):
+def check_pose_curve(
+    chain: Chain, pose_path: PosePath, trajectory: SmoothTrajectory, spacing: float = SPACING
+) -> PoseCurveCheck:
     """The largest distance and angle of the frame along the joint curve ``trajectory`` from
     ``pose_path`` (module docstring): a :class:`PoseCurveCheck`."""
     spacing = check_positive(spacing, "spacing", "m")
@@ -131,13 +137,13 @@ def check_pose_curve(chain, pose_path: PosePath, trajectory: SmoothTrajectory, s
 
 
 def optimal_pose_timing(
-    result,
-    acceleration_limits,
+    result: TrackResult,
+    acceleration_limits: ArrayLike,
     *,
-    velocity_limits=None,
-    torque_limits=None,
+    velocity_limits: ArrayLike | None = None,
+    torque_limits: ArrayLike | str | None = None,
     grid: int | None = None,
-    chain=None,
+    chain: Chain | PoseChain | None = None,
     pose_path: PosePath | None = None,
     spacing: float = SPACING,
 ) -> OptimalPoseTiming:
@@ -155,8 +161,10 @@ def optimal_pose_timing(
     angle_limit = float(getattr(result, "angle_limit", math.inf))
     if not math.isfinite(angle_limit):
         raise InvalidParameterError("the run has no angle limit: time a pose run (tracker.pose.track_pose)")
-    trajectory = smooth(result, chain, pose_path.path)
-    check = check_pose_curve(chain, pose_path, trajectory, spacing)
+    # the ignores below: chain is a Chain here (a PoseChain unwrapped to its .chain above), which mypy cannot
+    # read through getattr (Any | Chain | PoseChain)
+    trajectory = smooth(result, chain, pose_path.path)  # type: ignore[arg-type]
+    check = check_pose_curve(chain, pose_path, trajectory, spacing)  # type: ignore[arg-type]
     error_limit = float(result.error_limit)
     for what, value, limit, s, unit in (
         ("puts the frame", check.distance, error_limit, check.s_distance, "m from the path"),
@@ -172,6 +180,11 @@ def optimal_pose_timing(
             )
     kwargs = {} if grid is None else {"grid": grid}
     timing = optimal_timing(
-        chain, trajectory, acceleration_limits, velocity_limits=velocity_limits, torque_limits=torque_limits, **kwargs
+        chain,  # type: ignore[arg-type]
+        trajectory,
+        acceleration_limits,
+        velocity_limits=velocity_limits,
+        torque_limits=torque_limits,
+        **kwargs,
     )
     return OptimalPoseTiming(timing, check, error_limit, angle_limit)

@@ -11,14 +11,21 @@ kinematics of the simulated joints (the same URDF: Pinocchio's P agrees with MuJ
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
-from ..timing.speed import as_speed_law
+from ..kinematics.jets import Jet
+from ..timing.speed import SpeedLaw, as_speed_law
 from .chain import PoseChain
 from .orientation import PosePath
+
+if TYPE_CHECKING:  # imported where it runs, as before (the loop and pink's policy are optional)
+    from ..control.simulation import SimulationResult
 
 __all__ = ["CommandRecorder", "PinkPosePolicy", "PoseRunErrors", "pose_errors"]
 
@@ -34,12 +41,12 @@ class PinkPosePolicy:
         self,
         pchain: PoseChain,
         pose_path: PosePath,
-        speed_law,
+        speed_law: SpeedLaw | Callable[[Jet], Jet],
         gain: float = 1.0,
         orientation_cost: float = 1.0,
         solver: str = "daqp",
         damping: float = 1e-12,
-    ):
+    ) -> None:
         from ..control.simulation import _pink
 
         self.pink = _pink()
@@ -55,7 +62,7 @@ class PinkPosePolicy:
         )
         self._v = None
 
-    def command(self, q_measured, t: float, dt: float):
+    def command(self, q_measured: ArrayLike, t: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         s = float(self.speed_law(float(t) + float(dt)))
         lo, hi = self.path.s_range
         s = min(max(s, lo), hi)
@@ -71,12 +78,16 @@ class PinkPosePolicy:
 class CommandRecorder:
     """A policy whose every command is kept: ``measured`` q_m, ``q``, ``qd`` (lists of (n,))."""
 
-    def __init__(self, policy):
+    measured: list[np.ndarray]
+    q: list[np.ndarray]
+    qd: list[np.ndarray]
+
+    def __init__(self, policy: Any) -> None:  # any policy: an object with command(q_measured, t, dt, ...)
         self.policy = policy
         self.wiring = getattr(policy, "wiring", "")
         self.measured, self.q, self.qd = [], [], []
 
-    def command(self, q_measured, t: float, dt: float, **measured):
+    def command(self, q_measured: ArrayLike, t: float, dt: float, **measured: Any) -> tuple[Any, Any, Any]:
         q_d, qd_d, qdd_d = self.policy.command(q_measured, t, dt, **measured)
         self.measured.append(np.array(q_measured, dtype=float))
         self.q.append(np.array(q_d, dtype=float))
@@ -106,7 +117,13 @@ class PoseRunErrors:
         return int(sum(self.breaches.values()))
 
 
-def pose_errors(pchain: PoseChain, pose_path: PosePath, result, recorder: CommandRecorder | None = None, dt=1e-3):
+def pose_errors(
+    pchain: PoseChain,
+    pose_path: PosePath,
+    result: SimulationResult,
+    recorder: CommandRecorder | None = None,
+    dt: float = 1e-3,
+) -> PoseRunErrors:
     """The :class:`PoseRunErrors` of a :class:`tracker.control.simulation.SimulationResult` of ``pose_path``
     (its ``s``: closest points on the position path), the commands from ``recorder``."""
     chain = pchain.chain
