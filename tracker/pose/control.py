@@ -50,8 +50,11 @@ from __future__ import annotations
 
 import contextlib
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..checks import check_finite, check_positive
 from ..control import _controller_kernel as kernel
@@ -74,6 +77,7 @@ from ..exceptions import (
     TrackerError,
 )
 from ..paths import ClosestPoint
+from ..timing.speed import SpeedLaw
 from . import _step_kernels, so3
 from .chain import PoseChain
 from .orientation import PosePath
@@ -91,7 +95,16 @@ class PoseCommand(Command):
     commanded pose's distance [m] and angle [rad] from (R(s), R_d(s)), and ``chord``/``chord_angle``
     those of the midpoint of the joint motion from the last on-path command (0 on the first)."""
 
-    def __init__(self, *args, angle=0.0, landed=0.0, landed_angle=0.0, chord=0.0, chord_angle=0.0, **kwargs):
+    def __init__(
+        self,
+        *args: Any,
+        angle: float = 0.0,
+        landed: float = 0.0,
+        landed_angle: float = 0.0,
+        chord: float = 0.0,
+        chord_angle: float = 0.0,
+        **kwargs: Any,
+    ) -> None:
         super().__init__(*args, **kwargs)
         object.__setattr__(self, "angle", float(angle))
         object.__setattr__(self, "landed", float(landed))
@@ -118,11 +131,11 @@ class PoseController(Controller):
         order: int,
         error_limit: float,
         angle_limit: float,
-        speed_law,
+        speed_law: SpeedLaw | Callable,
         *,
         angle_recovery_limit: float | None = None,
-        **settings,
-    ):
+        **settings: Any,
+    ) -> None:
         check_pose_task(pchain, pose_path)
         if getattr(pose_path.orientation, "rotation0", 0) is None:
             raise InvalidPathError(
@@ -178,7 +191,7 @@ class PoseController(Controller):
         pc = self.pchain
         return _step_kernels.placement(pc.links, pc.tip, pc.prismatic, np.ascontiguousarray(q, dtype=float))
 
-    def _near(self, point: np.ndarray, guess) -> ClosestPoint:
+    def _near(self, point: np.ndarray, guess: float | None) -> ClosestPoint:
         """The closest point of the position path, within the pose path's arc lengths."""
         lo, hi = self.path.s_range
         near = self.path.closest(point, s_guess=None if guess is None else min(max(guess, lo), hi))
@@ -208,7 +221,7 @@ class PoseController(Controller):
         near = self._near(point, guess)
         return near.distance, self._angle(near.s, rotation)
 
-    def step_coefficients(self, point, rotation, near: ClosestPoint, s: float) -> tuple:
+    def step_coefficients(self, point: np.ndarray, rotation: np.ndarray, near: ClosestPoint, s: float) -> tuple:
         """Normalized coefficients (p+1, 3) and (p+1, 3, 3) of (C, R_c) in u = κτ (module
         docstring, part 3), and κ; κ = 0 where the pose is at the target already."""
         p, d = self.order, s - near.s
@@ -248,7 +261,9 @@ class PoseController(Controller):
         rot_taylor[0] = rotation
         return np.ascontiguousarray(taylor), np.ascontiguousarray(rot_taylor), kappa
 
-    def pose_step(self, q: np.ndarray, s: float, near: ClosestPoint | None = None, splits: int = MAX_SPLITS):
+    def pose_step(
+        self, q: np.ndarray, s: float, near: ClosestPoint | None = None, splits: int = MAX_SPLITS
+    ) -> tuple[np.ndarray, float, float, float]:
         """The pose at (R(s), R_d(s)) by the step along (C, R_c) from q, and (λ*, miss, angle miss);
         a step that misses by more than STEP_TOLERANCE / ANGLE_STEP_TOLERANCE is made in halves."""
         p = self.order
@@ -306,7 +321,13 @@ class PoseController(Controller):
         return first, second
 
     def _reference(  # type: ignore[override]  # the pose step's own reference (its caller is this class's)
-        self, q, near: ClosestPoint, s_c: float, q_m: np.ndarray, bound: np.ndarray, q_raw
+        self,
+        q: np.ndarray,
+        near: ClosestPoint,
+        s_c: float,
+        q_m: np.ndarray,
+        bound: np.ndarray,
+        q_raw: np.ndarray | None,
     ) -> tuple:
         """Part 3: (q_r, λ*, s_c, shortened, at_limit) — the progress halved (up to MAX_SHORTEN
         times, then none) until the step lands within STEP_ACCEPT of both limits and within
@@ -341,7 +362,7 @@ class PoseController(Controller):
         return best[0], best[1], best[2], shortened, True
 
     # -- one cycle -------------------------------------------------------------------------
-    def command(self, q_measured, t: float, dt: float, qd_measured=None) -> PoseCommand:
+    def command(self, q_measured: ArrayLike, t: float, dt: float, qd_measured: ArrayLike | None = None) -> PoseCommand:
         """The command (q_d, q̇_d, q̈_d) for the instant t from the joints measured then (module
         docstring; the arguments are :meth:`tracker.control.controller.Controller.command`'s)."""
         chain, path = self.chain, self.path
@@ -471,7 +492,9 @@ class PoseController(Controller):
         return self.chain.lower_limits, self.chain.upper_limits
 
     @staticmethod
-    def _shrink(q_r, q_m, q_raw, bound) -> tuple[np.ndarray, bool]:
+    def _shrink(
+        q_r: np.ndarray, q_m: np.ndarray, q_raw: np.ndarray | None, bound: np.ndarray
+    ) -> tuple[np.ndarray, bool]:
         """(q_m + α (q_r − q_m), α < 1): the step scaled as a whole, the largest α ≤ 1 with the step
         within ``bound`` of q_m (and of the raw sample). Near a singular pose the step back onto the
         path can be many cycles' motion; clipped joint by joint it turns away from J⁻¹e and can move
@@ -491,7 +514,19 @@ class PoseController(Controller):
             return q_r, False
         return q_m + alpha * step, True
 
-    def _status(self, rejected, bounded, held, lagging, at_limit, near, angle, elapsed, lag, reason) -> tuple:
+    def _status(
+        self,
+        rejected: bool,
+        bounded: bool,
+        held: bool,
+        lagging: bool,
+        at_limit: bool,
+        near: ClosestPoint,
+        angle: float,
+        elapsed: float,
+        lag: float,
+        reason: str,
+    ) -> tuple:
         if rejected:
             return (
                 CommandStatus.REJECTED,
