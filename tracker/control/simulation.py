@@ -24,15 +24,19 @@ from __future__ import annotations
 
 import time
 import xml.etree.ElementTree as ET
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidParameterError, SimulationError, TrackerError
 from ..kinematics.chain import Chain
 from ..paths import Path
-from ..timing.speed import as_speed_law
+from ..timing.speed import SpeedLaw, as_speed_law
 
 DEFAULT_KP = 400.0  # [N m/rad] joint stiffness of the PD
 DEFAULT_KD = 40.0  # [N m s/rad] joint damping of the PD
@@ -48,7 +52,7 @@ __all__ = [
 ]
 
 
-def _mujoco():
+def _mujoco() -> ModuleType:
     try:
         import mujoco
     except ImportError as e:  # pragma: no cover - depends on the installation
@@ -56,7 +60,7 @@ def _mujoco():
     return mujoco
 
 
-def _pink():
+def _pink() -> ModuleType:
     try:
         import pink
     except ImportError as e:  # pragma: no cover - depends on the installation
@@ -84,7 +88,7 @@ def mujoco_urdf(urdf_path: str) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def mujoco_model(chain: Chain, dt: float, integrator: str = "RK4"):
+def mujoco_model(chain: Chain, dt: float, integrator: str = "RK4") -> tuple[Any, Any]:  # mujoco has no types
     """(MjModel, MjData) of the chain's whole robot, time step ``dt`` [s], no contacts."""
     mujoco = _mujoco()
     if chain.urdf_path is None:
@@ -148,8 +152,14 @@ class PinkPolicy:
     )
 
     def __init__(
-        self, chain: Chain, path: Path, speed_law, gain: float = 1.0, solver: str = "daqp", damping: float = 1e-12
-    ):
+        self,
+        chain: Chain,
+        path: Path,
+        speed_law: SpeedLaw | Callable,
+        gain: float = 1.0,
+        solver: str = "daqp",
+        damping: float = 1e-12,
+    ) -> None:
 
         self.pink = _pink()
         self.chain, self.path = chain, path
@@ -158,7 +168,7 @@ class PinkPolicy:
         self.solver, self.damping = solver, damping
         self._v = None
 
-    def command(self, q_measured, t: float, dt: float):
+    def command(self, q_measured: ArrayLike, t: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         chain = self.chain
         target = self.path.position(float(self.speed_law(float(t) + float(dt))))
         self.task.set_target(pin.SE3(np.eye(3), target))
@@ -175,16 +185,16 @@ class StepVelocity:
     position error, as a stiffness K_d/dt — stiff against model and discretization errors,
     and as sensitive to noise in q_m. The acceleration is the policy's own."""
 
-    def __init__(self, policy):
+    def __init__(self, policy: Any) -> None:  # any policy: an object with command(q_measured, t, dt, ...)
         self.policy = policy
         self.wiring = getattr(policy, "wiring", "") + "; qd_d replaced by (q_d - q_m)/dt"
 
-    def command(self, q_measured, t: float, dt: float, **measured):
+    def command(self, q_measured: ArrayLike, t: float, dt: float, **measured: Any) -> tuple[Any, np.ndarray, Any]:
         q_d, _, qdd_d = self.policy.command(q_measured, t, dt, **measured)
         return q_d, (np.asarray(q_d) - np.asarray(q_measured)) / dt, qdd_d
 
 
-def _gains(value, name: str, nv: int) -> np.ndarray:
+def _gains(value: object, name: str, nv: int) -> np.ndarray:
     """A gain per joint of the whole robot (nv,), from one number or nv numbers, each > 0."""
     try:
         arr = np.broadcast_to(np.asarray(value, dtype=float), (nv,)).copy()
@@ -197,7 +207,9 @@ def _gains(value, name: str, nv: int) -> np.ndarray:
     return arr
 
 
-def inertia_scaled_gains(chain: Chain, q, frequency: float = 20.0, damping_ratio: float = 1.0):
+def inertia_scaled_gains(
+    chain: Chain, q: ArrayLike, frequency: float = 20.0, damping_ratio: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Joint gains (kp, kd) of the whole robot that give every joint the same natural frequency ω
     [rad/s] and damping ratio ζ about the pose q: K_p,i = ω² M_ii, K_d,i = 2ζω M_ii (M: Pinocchio's
     mass matrix). Light joints (a UR5's wrist) would be unstable at 1 kHz with the 3R's gains."""
@@ -217,14 +229,14 @@ class Simulation:
         self,
         chain: Chain,
         dt: float = 1e-3,
-        kp: float = DEFAULT_KP,
-        kd: float = DEFAULT_KD,
+        kp: ArrayLike = DEFAULT_KP,
+        kd: ArrayLike = DEFAULT_KD,
         substeps: int = 1,
         integrator: str = "RK4",
         *,
         mass_scale: float = 1.0,
-        torque_limits=None,
-    ):
+        torque_limits: ArrayLike | str | None = None,
+    ) -> None:
         if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
             raise InvalidParameterError(f"dt must be a finite time > 0 [s], got {dt!r}")
         self.chain, self.dt = chain, float(dt)
@@ -272,7 +284,7 @@ class Simulation:
         else:
             self.torque_limits = _gains(torque_limits, "torque_limits", full.nv)
 
-    def full_q(self, q_chain) -> np.ndarray:
+    def full_q(self, q_chain: ArrayLike) -> np.ndarray:
         """The whole robot's coordinates: the chain's joints at q_chain, the others at the reference
         (:meth:`Chain.full_configuration`)."""
         return self.chain.full_configuration(q_chain)
@@ -284,9 +296,9 @@ class Simulation:
 
     def run(
         self,
-        q_start,
+        q_start: ArrayLike,
         path: Path,
-        policy,
+        policy: Any,
         duration: float,
         *,
         noise: float = 0.0,
@@ -387,14 +399,14 @@ class Simulation:
 
 def simulate(
     chain: Chain,
-    q_start,
+    q_start: ArrayLike,
     path: Path,
-    policy,
+    policy: Any,
     duration: float,
     *,
     dt: float = 1e-3,
-    kp=DEFAULT_KP,
-    kd=DEFAULT_KD,
+    kp: ArrayLike = DEFAULT_KP,
+    kd: ArrayLike = DEFAULT_KD,
     noise: float = 0.0,
     seed: int = 0,
     name: str = "",
