@@ -14,7 +14,15 @@ import warnings
 import numpy as np
 import pinocchio as pin
 import pytest
-from problems import PAPER_Q0, random_chain_urdf, random_frame
+from problems import (
+    PAPER_Q0,
+    in_plane_paths,
+    off_plane_paths,
+    planar_chain,
+    random_chain_urdf,
+    random_frame,
+    regular_pose,
+)
 
 import tracker as tk
 import tracker.control._controller_kernel as kernel
@@ -160,6 +168,56 @@ def test_random_inertial_chains_take_the_same_route(tmp_path, seed):
             _same(a, b, ca._state, cb._state)
             assert len(a) == len(b) == 300 and share > 0.0  # the compiled cycle made some of them
             assert ca._compiled[4][kernel.C_DYNAMICS] == 1.0  # with the hold compensation compiled
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_planar_2r_takes_the_compiled_cycle_with_the_general_routes_commands(tmp_path, seed):
+    """A 2-joint chain is an instance of the same cycle: random planar 2Rs (and the bundled one) on
+    a line and a circle in their plane, orders 1–4, from rest on a ramp (the first cycles advance
+    by 1e-8 m, where the rounding of the offset from the path leaves the plane by 1e-8 relative),
+    with and without noise: the compiled cycle made most commands, and they are the general
+    route's, state included. q' and q'' are the least-squares inverse's (three rows, two
+    joints)."""
+    rng = np.random.default_rng(900 + seed)
+    chain = tk.load_chain("planar_2r") if seed == 0 else planar_chain(tmp_path, rng, seed)
+    q0, normal, point = regular_pose(chain, rng)
+    paths = in_plane_paths(point, normal, rng)
+    for name in ("line", "circle"):
+        order = 1 + (seed + len(name)) % 4
+        speed = 0.1 * chain.length_scale * float(np.min(_urdf_velocities(chain)))
+        for noise in (0.0, 1e-4):
+            a, ca, share = _run(chain, paths[name], q0, order, True, speed, noise, seed)
+            b, cb, _ = _run(chain, paths[name], q0, order, False, speed, noise, seed)
+            _same(a, b, ca._state, cb._state)
+            assert share > 0.9, (name, share)
+            assert sum(c.status == CommandStatus.ON_PATH for c in a) > 250, name
+
+
+def test_a_planar_2r_on_a_path_leaving_its_plane_never_claims_to_be_on_it(tmp_path):
+    """Where the path leaves the plane P moves in, the controller can follow it only while it is
+    within the error limit of the plane: every ON_PATH command's P is within the limit of the path
+    (measured here), the rest say why, and no cycle raises. The compiled cycle gives the general
+    route's commands there too (its range check of R' and R'' − H sends it to the general
+    route where they leave J's range)."""
+    rng = np.random.default_rng(950)
+    for i in range(3):
+        chain = planar_chain(tmp_path, rng, 10 + i)
+        q0, normal, point = regular_pose(chain, rng)
+        for name, path in off_plane_paths(point, normal, rng).items():
+            speed = 0.1 * chain.length_scale * float(np.min(_urdf_velocities(chain)))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                a, ca, _ = _run(chain, path, q0, 3, True, speed, 0.0, i)
+                b, cb, _ = _run(chain, path, q0, 3, False, speed, 0.0, i)
+            _same(a, b, ca._state, cb._state)
+            statuses = collections.Counter(c.status for c in a)
+            if name == "tilted circle":  # it leaves the plane at order 2: by 1e-3 m within the run
+                assert statuses[CommandStatus.ON_PATH] < len(a), statuses
+            for c in a:
+                if c.status == CommandStatus.ON_PATH:
+                    assert path.closest(chain.position(c.q)).distance <= 1e-3 * (1 + 1e-9), name
+                else:
+                    assert c.reason, (name, c.status)
 
 
 def test_a_cycle_the_kernel_leaves_changes_no_state():

@@ -12,82 +12,13 @@ import collections
 
 import numpy as np
 import pytest
+from problems import in_plane_paths, off_plane_paths, planar_chain, regular_pose
 
 import tracker as tk
 from tracker.exceptions import PathNotTrackableError
 from tracker.tracking import _track_kernel as kernel
 from tracker.tracking import coordination
 from tracker.tracking import track as track_module
-
-
-def planar_chain(tmp_path, rng, i: int) -> tk.Chain:
-    """A planar 2R of random link offsets about a random common axis (P moves in a plane normal to it)."""
-    axis = rng.normal(size=3)
-    axis /= np.linalg.norm(axis)
-    a = " ".join(f"{v:.12g}" for v in axis)
-
-    def offset():  # a link of 0.2-0.6 m across the axis, and some along it (which moves the plane)
-        v = rng.normal(size=3)
-        v -= (v @ axis) * axis
-        v *= rng.uniform(0.2, 0.6) / np.linalg.norm(v)
-        return " ".join(f"{x:.12g}" for x in v + rng.uniform(-0.3, 0.3) * axis)
-
-    links, joints, parent = ["<link name='base'/>"], [], "base"
-    for j in range(2):
-        xyz = offset()
-        links.append(f"<link name='l{j}'/>")
-        joints.append(
-            f"<joint name='j{j}' type='revolute'><parent link='{parent}'/><child link='l{j}'/>"
-            f"<origin xyz='{xyz}' rpy='0 0 0'/><axis xyz='{a}'/>"
-            "<limit lower='-10' upper='10' effort='1' velocity='1'/></joint>"
-        )
-        parent = f"l{j}"
-    tip = offset()
-    links.append("<link name='tip'/>")
-    joints.append(
-        f"<joint name='tip_fixed' type='fixed'><parent link='{parent}'/><child link='tip'/>"
-        f"<origin xyz='{tip}' rpy='0 0 0'/></joint>"
-    )
-    path = tmp_path / f"planar_{i}.urdf"
-    path.write_text("<robot name='planar'>" + "".join(links) + "".join(joints) + "</robot>")
-    return tk.load_chain(path)
-
-
-def regular_pose(chain, rng):
-    """A pose whose Jacobian is well conditioned, its plane's unit normal, and P."""
-    for _ in range(200):
-        q = rng.uniform(-2.0, 2.0, 2)
-        jac = chain.jacobian(q)
-        sv = np.linalg.svd(jac, compute_uv=False)
-        if sv[1] > 0.2 * sv[0] and sv[1] > 0.05:
-            normal = np.cross(jac[:, 0], jac[:, 1])
-            return q, normal / np.linalg.norm(normal), chain.position(q)
-    raise AssertionError("no regular pose")
-
-
-def in_plane_paths(point, normal, rng):
-    t = np.cross(normal, rng.normal(size=3))
-    t /= np.linalg.norm(t)
-    inward = np.cross(normal, t)
-    radius = rng.uniform(0.2, 0.6)
-    return {
-        "line": tk.Line(point, t, length=0.3),
-        "circle": tk.Circle(point - radius * inward, radius, normal=normal, start=inward),
-        "frenet": tk.FrenetPath(point, t, inward, [1.0 / radius, 0.3], [0.0]),
-    }
-
-
-def off_plane_paths(point, normal, rng):
-    """Paths through P tangent to the plane that leave it: at order 2 (a circle tilted about its
-    tangent) and at order 3 (a helix about the plane's normal: its torsion)."""
-    t = np.cross(normal, rng.normal(size=3))
-    t /= np.linalg.norm(t)
-    inward = np.cross(normal, t)
-    tilted = np.cos(0.4) * inward + np.sin(0.4) * normal
-    return {
-        "tilted circle": tk.Circle(point - 0.4 * tilted, 0.4, normal=np.cross(t, tilted), start=tilted),
-        "helix": tk.Helix.from_frenet(point, t, inward, 2.0, 0.8),
-    }
 
 
 def general(chain, q0, path, order):

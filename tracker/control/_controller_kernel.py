@@ -29,10 +29,11 @@ import numpy as np
 from ..compiling.jit import njit
 from ..kinematics._kernels import _jacobian, position, position_series
 from ..paths._kernels import analytic_closest, analytic_derivatives
-from ..tracking._solve_kernels import SOLVED, _certified_volume, solve_pose
+from ..tracking._solve_kernels import SOLVED, _certified_volume, left_inverse, solve_pose
 from ._dynamics_kernel import forward_dynamics, rnea, unflatten_model
 
 # the controller's constants (tracker.control.controller uses these: one definition)
+RANGE_RTOL = 1e-9  # J q' = R' holds to this, relative (a 2-joint chain: R' on the surface P reaches)
 RATE_RTOL = 1e-3  # certified σ_min/σ_max of J̃ at the reference pose below this: near a singular pose (rates)
 STEP_TOLERANCE = 1e-9  # [m] a step landing farther than this from R(s_c) is made in halves
 STEP_ACCEPT = 0.25  # share of error_limit a landing may miss R(s_c) by; farther, the progress is shortened
@@ -157,45 +158,51 @@ def safe_speed(v_max, a_max, has_accel, first, second, q, lower, upper):
 
 @njit
 def regular_rates(tensor, prismatic, q, jac, travel, first, second):
-    """q' = J⁻¹R' and q'' = J⁻¹(R'' − H(q', q')) into ``first``, ``second`` at a regular pose
-    (H(v, v) = 2 × the λ² coefficient of P(q + vλ)); ``travel`` rows R, R', R'' in arc length
-    along the direction of travel. False where J⁻¹ or the rates are not finite."""
+    """q' = J⁺R' and q'' = J⁺(R'' − H(q', q')) into ``first``, ``second`` at a regular pose
+    (H(v, v) = 2 × the λ² coefficient of P(q + vλ); J⁺ = J⁻¹ for three joints, the least-squares
+    inverse for two, :func:`tracker.tracking._solve_kernels.left_inverse`); ``travel`` rows R, R',
+    R'' in arc length along the direction of travel. False where J⁺ or the rates are not finite,
+    or where J q' = R' or J q'' = R'' − H does not hold to RANGE_RTOL (two joints: a path off the
+    surface P can reach)."""
     n = q.shape[0]
-    inverse = np.empty((3, 3))
-    if not inverse_3x3(jac, inverse):
+    inverse = np.empty((n, 3))
+    det = left_inverse(jac, n, np.empty((3, 3)), inverse)
+    if not (det != 0.0 and math.isfinite(det)):
         return False
-    for i in range(3):
-        first[i] = inverse[i, 0] * travel[1, 0] + inverse[i, 1] * travel[1, 1] + inverse[i, 2] * travel[1, 2]
+    _apply(inverse, travel[1], first)
     series = np.zeros((1, n, 3))
     series[0, :, 0] = q
     series[0, :, 1] = first
     jet = position_series(tensor, prismatic, series)
-    r0, r1, r2 = travel[2, 0] - 2.0 * jet[0, 0, 2], travel[2, 1] - 2.0 * jet[0, 1, 2], travel[2, 2] - 2.0 * jet[0, 2, 2]
-    finite = True
-    for i in range(3):
-        second[i] = inverse[i, 0] * r0 + inverse[i, 1] * r1 + inverse[i, 2] * r2
-        finite = finite and math.isfinite(first[i]) and math.isfinite(second[i])
-    return finite
+    rhs = np.empty(3)
+    for r in range(3):
+        rhs[r] = travel[2, r] - 2.0 * jet[0, r, 2]
+    _apply(inverse, rhs, second)
+    return _reaches(jac, first, travel[1]) and _reaches(jac, second, rhs)
 
 
 @njit
-def inverse_3x3(m, out):
-    """m⁻¹ into ``out`` by the adjugate (m is certified well conditioned where this is used:
-    σ_min/σ_max > RATE_RTOL); False where the determinant is 0 or not a number."""
-    c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
-    c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
-    c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
-    det = m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02
-    if not (det != 0.0 and math.isfinite(det)):
-        return False
-    out[0, 0], out[1, 0], out[2, 0] = c00 / det, c01 / det, c02 / det
-    out[0, 1] = (m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2]) / det
-    out[0, 2] = (m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]) / det
-    out[1, 1] = (m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]) / det
-    out[1, 2] = (m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]) / det
-    out[2, 1] = (m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]) / det
-    out[2, 2] = (m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]) / det
-    return True
+def _apply(inverse, v, out):
+    """out = inverse @ v for inverse (n, 3)."""
+    for i in range(inverse.shape[0]):
+        out[i] = inverse[i, 0] * v[0] + inverse[i, 1] * v[1] + inverse[i, 2] * v[2]
+
+
+@njit
+def _reaches(jac, x, v):
+    """Whether x is finite and |J x − v| ≤ RANGE_RTOL · max(1, |v|)."""
+    miss = 0.0
+    size = 0.0
+    for r in range(3):
+        acc = -v[r]
+        for j in range(x.shape[0]):
+            acc += jac[r, j] * x[j]
+        miss += acc * acc
+        size += v[r] * v[r]
+    for j in range(x.shape[0]):
+        if not math.isfinite(x[j]):
+            return False
+    return math.sqrt(miss) <= RANGE_RTOL * max(1.0, math.sqrt(size))
 
 
 @njit
@@ -379,7 +386,7 @@ def cycle(tensor, prismatic, joints, form, cfg, model, state, q_raw, qd_raw, has
         travel[1, r] *= d
     jac = np.zeros((3, n))
     _jacobian(tensor, prismatic, q_r, jac, u, np.zeros((n, 3)))
-    if n != 3 or not _certified_volume(jac, n, scale) > RATE_RTOL:
+    if not _certified_volume(jac, n, scale) > RATE_RTOL:
         out[H_CODE] = RATES
         return out
     first, second = np.zeros(n), np.zeros(n)

@@ -116,6 +116,7 @@ from ._controller_kernel import (
     MAX_DT,
     MAX_REJECTED,
     MAX_SPLITS,
+    RANGE_RTOL,
     RATE_RTOL,
     STEP_ACCEPT,
     STEP_TOLERANCE,
@@ -434,9 +435,9 @@ class Controller:
 
     def _compiled_setup(self):
         """What the compiled cycle (:mod:`tracker.control._controller_kernel`) needs, or None where it does
-        not apply: a 3-joint chain on an analytic path (Line, Circle, Helix)."""
+        not apply: a path that is not analytic (Line, Circle, Helix)."""
         chain = self.chain
-        if chain.n_joints != 3 or type(self.path) not in (Line, Circle, Helix):
+        if type(self.path) not in (Line, Circle, Helix):
             return None
         accel = self.acceleration_limits
         joints = np.vstack(
@@ -553,7 +554,7 @@ class Controller:
             solution = solve(chain, q, taylor, order)  # take the best joint
         if not self.fixed_leading or self.lead is None:
             self.lead = solution.lead
-        return speed_ratios_of(chain, q, solution), scale
+        return speed_ratios_of(chain, q, solution, on_surface=False), scale
 
     def step(
         self,
@@ -963,9 +964,11 @@ class Controller:
         inverse dropped (None where none was)."""
         chain = self.chain
         jac = chain.kinematics.jacobian(q)
-        if chain.n_joints == 3 and certified_ratio(jac, chain.joint_scale) > RATE_RTOL:
+        if certified_ratio(jac, chain.joint_scale) > RATE_RTOL:
             first, second = self.regular_rates(q, jac, travel, 1.0, 0.0)
-            return first, second, None, None
+            if np.all(np.isfinite(first) & np.isfinite(second)):
+                return first, second, None, None
+            # a 2-joint chain off the surface P reaches: R' or R'' − H out of J's range
         try:
             rates, _ = self.solve(q, travel, 2)  # at or near a singular pose: where its matrix is regular
         except LeadingJointDwellError:  # no joint can lead along R here: no rates to move by
@@ -993,22 +996,38 @@ class Controller:
         self, q: np.ndarray, jac: np.ndarray, travel: np.ndarray, sd: float, sdd: float, truncate: bool = False
     ) -> tuple:
         """q̇, q̈ at a regular pose from the order-2 speed ratios written out in arc length:
-        q' = J⁻¹R' and q'' = J⁻¹(R'' − H(q', q')) (H(v, v) = 2 × the λ² coefficient of P(q + vλ)),
-        then q̇ = q' ṡ and q̈ = q'' ṡ² + q' s̈ (with ṡ = 1, s̈ = 0: q' and q'').
+        q' = J⁺R' and q'' = J⁺(R'' − H(q', q')) (H(v, v) = 2 × the λ² coefficient of P(q + vλ); J⁺
+        is J⁻¹ for three joints, the least-squares inverse for two), then q̇ = q' ṡ and
+        q̈ = q'' ṡ² + q' s̈ (with ṡ = 1, s̈ = 0: q' and q''). Where J q' = R' or J q'' = R'' − H does
+        not hold to RANGE_RTOL (two joints: R off the surface P reaches) the rates are NaN.
 
         ``truncate``: close to a singular pose where the tangent is one the Jacobian can produce
         (a 3R's elbow passing straight), q'' = J⁻¹(…) is a 0/0 limit that J⁻¹ turns into noise
         (q̈ ~ 1e6 rad/s² a cycle from the straight pose, measured); there q'' uses the pseudo-inverse
         truncated at RATE_RTOL, dropping the vanishing direction for the few cycles where it is
-        ill-conditioned. The position command is not affected."""
+        ill-conditioned, and is not checked against R (what it drops is what it misses). The position
+        command is not affected."""
         scale = self.chain.joint_scale
-        inverse = scale[:, None] * truncated_pinv(jac * scale, RATE_RTOL) if truncate else np.linalg.inv(jac)
+        if truncate:
+            inverse = scale[:, None] * truncated_pinv(jac * scale, RATE_RTOL)
+        elif jac.shape[0] == jac.shape[1]:
+            inverse = np.linalg.inv(jac)
+        else:
+            inverse = truncated_pinv(jac, 0.0)
         first = inverse @ travel[1]
         series = np.zeros((1, self.chain.n_joints, 3))
         series[0, :, 0], series[0, :, 1] = q, first
         hessian_term = 2.0 * compiled_position_series(self.chain.kinematics, series)[0, :, 2]
-        second = inverse @ (travel[2] - hessian_term)
+        rhs = travel[2] - hessian_term
+        second = inverse @ rhs
+        if not truncate and not (_reaches(jac, first, travel[1]) and _reaches(jac, second, rhs)):
+            first, second = np.full_like(first, np.nan), np.full_like(second, np.nan)
         return first * sd, second * sd**2 + first * sdd
+
+
+def _reaches(jac: np.ndarray, x: np.ndarray, v: np.ndarray) -> bool:
+    """|J x − v| ≤ RANGE_RTOL · max(1, |v|) (:func:`tracker.control._controller_kernel._reaches`)."""
+    return bool(np.linalg.norm(jac @ x - v) <= RANGE_RTOL * max(1.0, float(np.linalg.norm(v))))
 
 
 class HoldCompensation:

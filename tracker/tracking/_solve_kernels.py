@@ -208,6 +208,31 @@ def lead_scores(jac, tangent, scale, dead_rtol, regular_rtol):
 
 
 @njit
+def left_inverse(mat, n, square, out):
+    """M⁺ (n, 3) of the 3×n matrix M (n = 2 or 3) of full column rank into ``out``: the first n rows
+    of the inverse of M completed to a 3×3 matrix by the wedge of its columns (n = 2: c3 = c1 × c2,
+    orthogonal to them, so that those rows are the least-squares inverse (MᵀM)⁻¹Mᵀ; n = 3: M⁻¹).
+    The inverse's rows are (c2 × c3, c3 × c1, c1 × c2) / det; ``square`` is a 3×3 scratch.
+    Returns det (0 or not finite: M is not of full rank, ``out`` then not finite)."""
+    square[:, :n] = mat[:, :n]
+    for col in range(n, 3):  # n = 2: c1 ∧ c2 (n = 1 is no chain)
+        square[0, col], square[1, col], square[2, col], _ = _wedge(
+            square[0, col - 2], square[1, col - 2], square[2, col - 2], 1,
+            square[0, col - 1], square[1, col - 1], square[2, col - 1],
+        )  # fmt: skip
+    for row in range(n):
+        i1, i2 = (row + 1) % 3, (row + 2) % 3
+        out[row, 0] = square[1, i1] * square[2, i2] - square[2, i1] * square[1, i2]
+        out[row, 1] = square[2, i1] * square[0, i2] - square[0, i1] * square[2, i2]
+        out[row, 2] = square[0, i1] * square[1, i2] - square[1, i1] * square[0, i2]
+    det = square[0, 0] * out[0, 0] + square[1, 0] * out[0, 1] + square[2, 0] * out[0, 2]
+    for i in range(n):
+        for r in range(3):
+            out[i, r] /= det
+    return det
+
+
+@njit
 def _prepare(jac, tangent, lead, scale, dwell_rtol, mat, pinv, column_scale):
     """The coordination matrix [J_others, -T] (3, n) of one pose for leading joint ``lead`` into
     ``mat`` and, where it is regular, its pseudo-inverse (n, 3) into ``pinv`` (the inverse for
@@ -229,24 +254,7 @@ def _prepare(jac, tangent, lead, scale, dwell_rtol, mat, pinv, column_scale):
     square = np.empty((3, 3))  # the scaled columns, then the completed matrix (one scratch, as before)
     if _volume(mat, n, column_scale, square) <= dwell_rtol:
         return False, np.inf
-    # M⁺ (full column rank) is the first n rows of the inverse of M completed to a 3×3 matrix by
-    # the wedge of its columns (n = 2: c3 = c1 × c2, orthogonal to them); that inverse's rows are
-    # (c2 × c3, c3 × c1, c1 × c2) / det, and its row 3 gives the out-of-range part M⁺ discards
-    square[:, :n] = mat
-    for col in range(n, 3):  # n = 2: c1 ∧ c2 (n = 1 is no chain)
-        square[0, col], square[1, col], square[2, col], _ = _wedge(
-            square[0, col - 2], square[1, col - 2], square[2, col - 2], 1,
-            square[0, col - 1], square[1, col - 1], square[2, col - 1],
-        )  # fmt: skip
-    for row in range(n):
-        i1, i2 = (row + 1) % 3, (row + 2) % 3
-        pinv[row, 0] = square[1, i1] * square[2, i2] - square[2, i1] * square[1, i2]
-        pinv[row, 1] = square[2, i1] * square[0, i2] - square[0, i1] * square[2, i2]
-        pinv[row, 2] = square[0, i1] * square[1, i2] - square[1, i1] * square[0, i2]
-    det = square[0, 0] * pinv[0, 0] + square[1, 0] * pinv[0, 1] + square[2, 0] * pinv[0, 2]
-    for i in range(n):
-        for r in range(3):
-            pinv[i, r] /= det
+    left_inverse(mat, n, square, pinv)
     norm_m = 0.0
     norm_p = 0.0
     for i in range(n):

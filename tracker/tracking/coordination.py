@@ -291,12 +291,24 @@ def solve_local(
 
 
 def speed_ratios_of(
-    chain: Chain, q0: np.ndarray, solution: Solution, s: float = 0.0, order: int | None = None
+    chain: Chain,
+    q0: np.ndarray,
+    solution: Solution,
+    s: float = 0.0,
+    order: int | None = None,
+    on_surface: bool = True,
 ) -> SpeedRatios:
     """The :class:`SpeedRatios` of orders 1..``order`` (default: all) of a :class:`Solution`, with
     what it says about the pose: a LeadingJointDwellError where the leading joint cannot move P
     along the tangent at a regular pose, a warning near or at a singular pose, a
-    PathNotTrackableError where a 2-joint chain's path leaves the surface it can reach."""
+    PathNotTrackableError where a 2-joint chain's path leaves the surface it can reach.
+
+    ``on_surface=False``: the caller measures where the ratios land and judges the step by that
+    (the controller): a 2-joint chain's least-squares ratios are returned whatever their residual.
+    A controller's step from a measured point e₀ off the path, C(τ) = R(s + τΔ) + (1 − τ) e₀, has
+    C'(0) = Δ R' − e₀: the rounding of e₀ (~1e-16 m out of a planar chain's plane) over an advance
+    Δ of 1e-8 m (the first cycle of a ramp) leaves the plane by 1e-8, relative, and fails the
+    residual test of a path that is in it."""
     n, rank, jac, lead = chain.n_joints, solution.rank, solution.jac, solution.lead
     if order is None:
         order = solution.residuals.shape[0]
@@ -353,7 +365,7 @@ def speed_ratios_of(
                 f"the path is matched to order {result.geometric_order} (0: position only, 1: tangent, 2: curvature, …)"
             ),
         )
-    if result.matched_order < order:
+    if on_surface and result.matched_order < order:
         first = result.matched_order + 1
         raise PathNotTrackableError(
             f"a {n}-joint chain moves P on a surface; the path leaves it at order {first} (residual "
