@@ -943,7 +943,7 @@ def growth_table(rows: dict) -> str:
 
 # -- the speed page's tables (docs/speed.md), regenerated ----------------------------------------
 
-README_BLOCKS = ("engine", "geometry", "floor", "growth")
+README_BLOCKS = ("engine", "geometry", "floor", "growth", "pink", "steps")
 
 
 def rewrite_readme(text: str, blocks: dict) -> str:
@@ -1010,16 +1010,15 @@ def main(argv=None) -> None:
         blocks["floor"] = floor_table(floor_rows(quick=args.quick))
     if "growth" in sections:
         blocks["growth"] = growth_table(growth_rows(quick=args.quick))
-    for text in blocks.values():
-        print(text)
-        print()
     if "pink" in sections:
-        print(pink_table(pink_rows(quick=args.quick)))
-        print()
+        blocks["pink"] = pink_table(pink_rows(quick=args.quick))
     if "steps" in sections:
         import benchmark_steps  # scripts/ is on the path when this file runs as a script
 
-        benchmark_steps.main(["--quick"] if args.quick else [])
+        blocks["steps"] = benchmark_steps.steps_table(args.quick)
+    for text in blocks.values():
+        print(text)
+        print()
     if args.readme:
         from pathlib import Path
 

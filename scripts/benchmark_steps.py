@@ -76,19 +76,17 @@ def best_fixed_step(chain, q0, path, order, limit, length, iterations: int = 10)
     return ok
 
 
-def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="fewer robots, orders and limits")
-    args = parser.parse_args(argv)
-    orders = (1, 3, 6) if not args.quick else (3,)
-    limits = (1e-3, 1e-5, 1e-7) if not args.quick else (1e-3, 1e-5)
-    print("steps to cover a path: steps from the error law (adaptive) beside the best fixed step")
-    print(
+def steps_table(quick: bool = False) -> str:
+    """The table of steps from the error law beside the best fixed step, as text."""
+    orders = (1, 3, 6) if not quick else (3,)
+    limits = (1e-3, 1e-5, 1e-7) if not quick else (1e-3, 1e-5)
+    lines = [
+        "steps to cover a path: steps from the error law (adaptive) beside the best fixed step",
         f"  {'robot':<11}{'path':<14}{'p':>2}{'limit':>8}  {'adaptive':>9}{'ms':>9}{'max err':>10}"
-        f"  {'best step':>10}{'steps':>8}{'ms':>9}  {'steps ratio':>11}"
-    )
+        f"  {'best step':>10}{'steps':>8}{'ms':>9}  {'steps ratio':>11}",
+    ]
     worst = 0.0
-    for robot, name, chain, q0, path, length in cases(args.quick):
+    for robot, name, chain, q0, path, length in cases(quick):
         for order in orders:
             for limit in limits:
                 adaptive, seconds = run(chain, q0, path, order, None, limit, length)
@@ -102,11 +100,19 @@ def main(argv=None) -> None:
                     fixed_text = f"{step:>10.3g}{result.n_steps:>8}{1e3 * fixed_seconds:>9.1f}"
                     ratio = f"{adaptive.n_steps / result.n_steps:.2f}"
                 end = "" if adaptive.stop_reason == "end of path" else f"  ({adaptive.stop_reason})"
-                print(
+                lines.append(
                     f"  {robot:<11}{name:<14}{order:>2}{limit:>8.0e}  {adaptive.n_steps:>9}{1e3 * seconds:>9.1f}"
                     f"{adaptive.max_error:>10.2e}  {fixed_text}  {ratio:>11}{end}"
                 )
-    print(f"largest error over every run, as a share of its limit: {worst:.3f}")
+    lines.append(f"largest error over every run, as a share of its limit: {worst:.3f}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="fewer robots, orders and limits")
+    args = parser.parse_args(argv)
+    print(steps_table(args.quick))
 
 
 if __name__ == "__main__":
