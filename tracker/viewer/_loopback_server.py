@@ -42,10 +42,10 @@ def main() -> None:
     class PageWithLegend(tornado.web.RequestHandler):
         """meshcat's index.html with the legend the viewer last handed over."""
 
-        def initialize(self, bridge):
+        def initialize(self, bridge: Any) -> None:
             self.bridge = bridge
 
-        def get(self, _name=None):
+        def get(self, _name: str | None = None) -> None:
             with open(os.path.join(VIEWER_ROOT, VIEWER_HTML), encoding="utf-8") as f:
                 page = f.read()
             at = page.rfind("</body>")
@@ -64,7 +64,7 @@ def main() -> None:
     class LoopbackBridge(ZMQWebSocketBridge):
         legend_html = ""
 
-        def make_app(self):
+        def make_app(self) -> tornado.web.Application:
             app = LoopbackApplication(
                 [
                     (r"/static/(index\.html)?", PageWithLegend, {"bridge": self}),
@@ -74,7 +74,7 @@ def main() -> None:
             )
             return app
 
-        def handle_zmq(self, frames):
+        def handle_zmq(self, frames: list[bytes]) -> None:
             if frames[0] == LEGEND_COMMAND:
                 try:
                     self.legend_html = str(umsgpack.unpackb(frames[-1])["html"])
@@ -90,7 +90,7 @@ def main() -> None:
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
 
-    def stop_when_orphaned():
+    def stop_when_orphaned() -> None:
         if os.getppid() != parent:
             tornado.ioloop.IOLoop.current().stop()
 

@@ -12,7 +12,11 @@ default (:func:`project`).
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping, Sequence, Set
+from typing import Any
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..kinematics.chain import Chain
 
@@ -56,7 +60,7 @@ def project(points: np.ndarray, eye: np.ndarray, aspect: float) -> np.ndarray:
 
 def frame_camera(
     points: np.ndarray,
-    direction=VIEW_DIRECTION,
+    direction: ArrayLike = VIEW_DIRECTION,
     fill: float = FILL,
     aspect: float = PAGE_ASPECT,
     fill_top: float = FILL_TOP,
@@ -123,7 +127,9 @@ def view_directions() -> np.ndarray:
     return np.vstack([VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION), grid])
 
 
-def _silhouettes(parts, target, eye, aspect: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
+def _silhouettes(
+    parts: Iterable[ArrayLike], target: np.ndarray, eye: np.ndarray, aspect: float
+) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
     """Per part (world points (N, 3)) seen from ``eye`` looking at ``target``: the facet
     equations (n, b) of the convex hull of its projected points (inside: n·c + b ≤ 0), their
     lower and upper corners, and the depth of its nearest point. Parts seen edge-on are left
@@ -153,7 +159,7 @@ def _inside(equations: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     ).reshape(x.shape)
 
 
-def robot_share(parts, target, eye, aspect: float = PAGE_ASPECT) -> float:
+def robot_share(parts: Iterable[ArrayLike], target: np.ndarray, eye: np.ndarray, aspect: float = PAGE_ASPECT) -> float:
     """An estimate of the share of the page the robot covers, seen from ``eye`` looking at
     ``target``: the union of the convex hulls of each part's projected points (``parts``:
     world points (N, 3) per visual geometry), rasterized on a SHARE_GRID of the page (a cell
@@ -172,7 +178,9 @@ def robot_share(parts, target, eye, aspect: float = PAGE_ASPECT) -> float:
     return float(covered.mean())
 
 
-def hidden_share(points, parts, target, eye, aspect: float = PAGE_ASPECT) -> float:
+def hidden_share(
+    points: ArrayLike, parts: Iterable[ArrayLike], target: np.ndarray, eye: np.ndarray, aspect: float = PAGE_ASPECT
+) -> float:
     """The share of ``points`` (N, 3) the robot may hide, seen from ``eye`` looking at
     ``target``: those inside a part's silhouette and farther than that part's nearest point
     (a conservative test: a point beside a part but in front of its far side counts)."""
@@ -190,7 +198,7 @@ def hidden_share(points, parts, target, eye, aspect: float = PAGE_ASPECT) -> flo
     return float(hidden.mean())
 
 
-def _hull_points(points) -> np.ndarray:
+def _hull_points(points: ArrayLike) -> np.ndarray:
     """The vertices of the convex hull of ``points`` (N, 3), or all of them when they are
     too few or flat for one. Framing and silhouettes depend on these alone: a point inside
     the hull projects inside the hull of the projected vertices."""
@@ -205,7 +213,9 @@ def _hull_points(points) -> np.ndarray:
         return points
 
 
-def best_view(parts, framed: np.ndarray, paths=None, aspect: float = PAGE_ASPECT) -> tuple[np.ndarray, np.ndarray]:
+def best_view(
+    parts: Iterable[ArrayLike], framed: ArrayLike, paths: ArrayLike | None = None, aspect: float = PAGE_ASPECT
+) -> tuple[np.ndarray, np.ndarray]:
     """``(target, eye)`` of the candidate direction (:func:`view_directions`) that shows the
     robot (its ``parts``, framed with every point of ``framed``) largest and the ``paths``
     (points (N, 3)) unhidden: the one of largest :func:`robot_share` × (1 − :func:`hidden_share`).
@@ -224,13 +234,19 @@ def best_view(parts, framed: np.ndarray, paths=None, aspect: float = PAGE_ASPECT
     return frame_camera(framed, best_direction, aspect=aspect)
 
 
-def robot_points(chain: Chain, q, visual=None) -> np.ndarray:
+def robot_points(chain: Chain, q: ArrayLike, visual: Any = None) -> np.ndarray:
     """Points on the robot's visual geometry at chain coordinates ``q`` (N, 3) [m], world
     frame: its extent, for framing (:func:`robot_parts`, stacked)."""
     return np.vstack(robot_parts(chain, q, visual))
 
 
-def robot_parts(chain: Chain, q, visual=None, mesh_points=None, joints=None) -> list[np.ndarray]:
+def robot_parts(
+    chain: Chain,
+    q: ArrayLike,
+    visual: Any = None,
+    mesh_points: Mapping[str, np.ndarray] | None = None,
+    joints: Set[int] | None = None,
+) -> list[np.ndarray]:
     """Points on each of the robot's visual geometries at chain coordinates ``q``, world frame
     [m], one (N, 3) array per geometry. ``visual`` is its Pinocchio visual GeometryModel
     (built from the URDF when not given); without one, the origins of the robot's frames.
@@ -287,7 +303,7 @@ MESH_STRIDE = 4  # every 4th vertex of a mesh frames the robot (its outline, not
 _CIRCLE = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
 
 
-def _surface_points(geometry) -> np.ndarray:
+def _surface_points(geometry: Any) -> np.ndarray:
     """Points on (or, for unknown shapes, around) a coal geometry, in its own frame (N, 3)."""
     import coal
 
@@ -319,7 +335,7 @@ NEAR_LINK_POINTS = 12  # the links' points nearest the paths framed with them in
 LINE_FLATNESS = 1e-3  # a path whose second spread is below this share of its first is a line
 
 
-def plane_normal(points) -> np.ndarray | None:
+def plane_normal(points: ArrayLike) -> np.ndarray | None:
     """The unit normal of the best-fit plane of ``points`` (N, 3) (the least principal axis), or
     None when they lie on a line (no plane to face)."""
     points = np.asarray(points, dtype=float)
@@ -330,12 +346,12 @@ def plane_normal(points) -> np.ndarray | None:
     return axes[2] / np.linalg.norm(axes[2])
 
 
-def principal_axis(points) -> np.ndarray:
+def principal_axis(points: np.ndarray | Sequence[Sequence[float]]) -> np.ndarray:
     centred = np.asarray(points, dtype=float) - np.mean(points, axis=0)
     return np.linalg.svd(centred, full_matrices=False)[2][0]
 
 
-def path_directions(desired) -> np.ndarray:
+def path_directions(desired: np.ndarray | Sequence[Sequence[float]]) -> np.ndarray:
     """Candidate viewing directions (unit, from the scene towards the eye) for the desired
     path: its plane normal, either way, and directions tilted from it by MAX_TILT / 2 and
     MAX_TILT at eight azimuths; for a line, the directions perpendicular to it. None higher
@@ -374,7 +390,7 @@ def path_directions(desired) -> np.ndarray:
     return views[keep]
 
 
-def extent_share(points, target, eye, aspect: float = PAGE_ASPECT) -> float:
+def extent_share(points: ArrayLike, target: np.ndarray, eye: np.ndarray, aspect: float = PAGE_ASPECT) -> float:
     """The larger of the width and height the ``points`` span in the view, as a share of the
     page's smaller side (its height when ``aspect`` >= 1)."""
     ndc = project(np.asarray(points, dtype=float) - target, eye, aspect)
@@ -385,7 +401,7 @@ def extent_share(points, target, eye, aspect: float = PAGE_ASPECT) -> float:
     return float(max(width, height) / min(1.0, aspect))
 
 
-def _links_in_view(links, target, eye, aspect: float) -> float:
+def _links_in_view(links: Sequence[ArrayLike], target: np.ndarray, eye: np.ndarray, aspect: float) -> float:
     """The share of the chain's links (points (N, 3) each) with a point inside the view (in
     front of the eye): a view from inside the robot, its hip behind the camera, scores low."""
     if not links:
@@ -397,7 +413,13 @@ def _links_in_view(links, target, eye, aspect: float) -> float:
     return float(np.mean(seen))
 
 
-def path_views(desired, paths, links=(), robot=(), aspect: float = PAGE_ASPECT) -> dict:
+def path_views(
+    desired: ArrayLike,
+    paths: ArrayLike,
+    links: Iterable[ArrayLike] = (),
+    robot: Iterable[ArrayLike] = (),
+    aspect: float = PAGE_ASPECT,
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The camera presets of the replay, ``{"paths": (target, eye), "robot": (target, eye)}``,
     both from one direction: the candidate of :func:`path_directions` (within MAX_TILT of the
     desired path's plane normal) from which the robot's parts hide the least of the paths and

@@ -12,14 +12,20 @@ whole page.
 
 from __future__ import annotations
 
+from collections.abc import Hashable, Mapping, Set
+from typing import Any, TypeVar
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 CHAIN_FACES = 30_000  # [triangles] at most, per mesh of a link the chain moves
 CONTEXT_FACES = 120_000  # [triangles] shared by the meshes of the other links
+K = TypeVar("K", bound=Hashable)  # a mesh's key
+
 MIN_FACES = 300  # [triangles] no context mesh is cut below this (a small part stays recognisable)
 
 
-def read(filename: str, scale) -> tuple[np.ndarray, np.ndarray]:
+def read(filename: str, scale: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (N, 3) [m, scaled] and faces (M, 3) of a mesh file, read by coal (assimp: STL,
     COLLADA, OBJ, ... as Pinocchio reads them)."""
     import coal
@@ -27,7 +33,7 @@ def read(filename: str, scale) -> tuple[np.ndarray, np.ndarray]:
     return triangles(coal.MeshLoader(coal.BV_KDOP16).load(filename, np.asarray(scale, dtype=float)))
 
 
-def triangles(geometry) -> tuple[np.ndarray, np.ndarray]:
+def triangles(geometry: Any) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (N, 3) and faces (M, 3) of a coal BVH mesh, in its own frame (scaled as loaded)."""
     vertices = np.asarray(geometry.vertices(), dtype=float)
     get = geometry.tri_indices
@@ -63,7 +69,7 @@ def decimate(vertices: np.ndarray, faces: np.ndarray, target: int) -> tuple[np.n
     return best if best is not None else _cluster(vertices, faces, lo, large)
 
 
-def _cluster(vertices, faces, lo, cell) -> tuple[np.ndarray, np.ndarray]:
+def _cluster(vertices: np.ndarray, faces: np.ndarray, lo: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
     cells = np.floor((vertices - lo) / cell).astype(np.int64)
     span = cells.max(axis=0) + 1
     keys = cells[:, 0] + span[0] * (cells[:, 1] + span[1] * cells[:, 2])  # one integer per cell
@@ -97,7 +103,7 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
 
 
-def budgets(face_counts: dict, chain_keys: set) -> dict:
+def budgets(face_counts: Mapping[K, int], chain_keys: Set[K]) -> dict[K, int]:
     """The face budget per mesh key: CHAIN_FACES for the chain's, CONTEXT_FACES shared by the
     others in proportion to their counts (at least MIN_FACES each, never more than they have)."""
     context = {k: n for k, n in face_counts.items() if k not in chain_keys}
@@ -109,17 +115,17 @@ def budgets(face_counts: dict, chain_keys: set) -> dict:
     return out
 
 
-def mesh_geometry(vertices: np.ndarray, faces: np.ndarray):
+def mesh_geometry(vertices: np.ndarray, faces: np.ndarray) -> Any:
     """A Meshcat geometry of the mesh with its vertex normals (so it is shaded smoothly), in
     binary arrays."""
     import meshcat.geometry as g
 
     class _MeshWithNormals(g.TriangularMeshGeometry):
-        def __init__(self, vertices, faces, normals):
+        def __init__(self, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray) -> None:
             super().__init__(vertices, faces)
             self.normals = normals
 
-        def lower(self, object_data):
+        def lower(self, object_data: Any) -> dict[str, Any]:
             data = super().lower(object_data)
             data["data"]["attributes"]["normal"] = g.pack_numpy_array(self.normals.T)
             return data

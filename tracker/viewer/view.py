@@ -23,19 +23,26 @@ import io
 import json
 import os
 import subprocess
+from collections.abc import Callable, Mapping, Sequence, Set
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import ViewerError
-from ..files import atomic_write_text
+from ..files import PathInput, atomic_write_text
 from ..kinematics.chain import Chain
 from ..tracking.generated import GeneratedPath, chain_size
 from . import camera
 from ._loopback_server import LEGEND_COMMAND
 from .server import start_server, stop_server
+
+if TYPE_CHECKING:  # for the annotations only
+    from ..paths.base import Path
+    from ..pose.orientation import PosePath
+    from ..tracking.result import TrackResult
 
 # colours (0xRRGGBB): desired path, generated paths of orders 1.., trihedron T, N, B, P marker
 DESIRED_COLOR = 0x000000
@@ -55,7 +62,7 @@ TRIAD_MARKS = 12  # at most this many triads along the desired path, and as many
 TRIAD = 0.05  # [view heights] the length of a triad's axes (about 37 px on a 750 px page)
 
 
-def _meshcat():
+def _meshcat() -> tuple[Any, Any, Any, type[RobotVisuals]]:
     try:
         import meshcat
         import meshcat.geometry as g
@@ -74,17 +81,17 @@ class RobotVisuals:
     ``pinocchio.visualize``, whose other viewers import trimesh: 2.2 s). ``viewer`` may be
     swapped for an animation frame, which then records the placements."""
 
-    def __init__(self, viewer, model, visual_model):
+    def __init__(self, viewer: Any, model: Any, visual_model: Any) -> None:
         self.viewer, self.model, self.visual_model = viewer, model, visual_model
         self.data, self.visual_data = model.createData(), visual_model.createData()
         self.extra: dict = {}  # geometry name -> a transform after its placement (meshcat's Y-up cylinders)
         self.mesh_points: dict = {}  # geometry name -> its mesh's points in its own frame
 
     @staticmethod
-    def node(obj) -> str:
+    def node(obj: Any) -> str:
         return f"robot/visuals/{obj.name}"
 
-    def add_primitive(self, obj, g) -> None:
+    def add_primitive(self, obj: Any, g: Any) -> None:
         """A box, cylinder, capsule (drawn as its cylinder and two spheres) or sphere of the URDF."""
         import coal
 
@@ -104,7 +111,7 @@ class RobotVisuals:
             turn[1:3, 1:3] = [[0.0, -1.0], [1.0, 0.0]]
             self.extra[obj.name] = turn
 
-    def display(self, q_full) -> None:
+    def display(self, q_full: ArrayLike) -> None:
         import pinocchio as pin
 
         pin.forwardKinematics(self.model, self.data, q_full)
@@ -116,7 +123,7 @@ class RobotVisuals:
             self.viewer[self.node(obj)].set_transform(transform)
 
 
-def _translation(vector) -> np.ndarray:
+def _translation(vector: ArrayLike) -> np.ndarray:
     transform = np.eye(4)
     transform[:3, 3] = vector
     return transform
@@ -143,11 +150,11 @@ class Scene:
     def url(self) -> str:
         return self.viewer.url()
 
-    def display(self, q) -> None:
+    def display(self, q: ArrayLike) -> None:
         if self.robot is not None:  # None: a scene of the paths alone (no meshes loaded)
             self.robot.display(self.chain.full_configuration(q))
 
-    def robot_parts(self, q, joints=None) -> list[np.ndarray]:
+    def robot_parts(self, q: ArrayLike, joints: Set[int] | None = None) -> list[np.ndarray]:
         """Points on each of the robot's visuals at chain coordinates ``q`` (world frame), as
         loaded in this scene (only those ``joints`` carry, when given); the origins of the
         robot's frames when no mesh is loaded."""
@@ -176,7 +183,9 @@ class Scene:
             g.Points(g.PointsGeometry(pts, color=np.tile(_rgb(color), (pts.shape[1], 1)).T), _points_material(size))
         )
 
-    def add_trihedron(self, point, tangent, normal, length: float = 0.3, size: float = POINT_SIZE) -> None:
+    def add_trihedron(
+        self, point: ArrayLike, tangent: np.ndarray, normal: np.ndarray, length: float = 0.3, size: float = POINT_SIZE
+    ) -> None:
         """The Frenet trihedron T, N, B at P: three segments of ``length`` [m], drawn with
         points of ``size`` [m] (over the paths, so none hides under them)."""
         binormal = np.cross(tangent, normal)
@@ -186,7 +195,9 @@ class Scene:
             seg = np.linspace(0.0, length, 24)[:, None] * np.asarray(vec)[None, :] + np.asarray(point)
             self.add_path(f"frenet_{name}", seg, color, size=size)
 
-    def add_triads(self, name: str, points, rotations, length: float, colors=TOOL_COLORS) -> None:
+    def add_triads(
+        self, name: str, points: ArrayLike, rotations: ArrayLike, length: float, colors: Sequence[int] = TOOL_COLORS
+    ) -> None:
         """Frames as triads: at each of ``points`` (N, 3) the axes x, y, z of ``rotations``
         (N, 3, 3), segments of ``length`` [m] in ``colors`` (:func:`triad_segments`); kept in
         :attr:`drawn` as ``{name}_x`` … (the segments' ends) and :attr:`triads` (the frames)."""
@@ -200,7 +211,7 @@ class Scene:
             )
             self.drawn[f"{name}_{axis}"] = segments
 
-    def add_marker(self, name: str, point, radius: float, color: int = MARKER_COLOR) -> None:
+    def add_marker(self, name: str, point: ArrayLike, radius: float, color: int = MARKER_COLOR) -> None:
         """A sphere of ``radius`` [m] at ``point`` (P at the start pose)."""
         _, g, _, _ = _meshcat()
         node = self.viewer["paths"][name]
@@ -226,7 +237,7 @@ class Scene:
         self.display(q_path[0])
         self.viewer.set_animation(anim, play=bool(play), repetitions=0)
 
-    def look_from(self, eye) -> None:
+    def look_from(self, eye: ArrayLike) -> None:
         """Camera at ``eye`` (scene coordinates, Z up), looking at the scene's origin (meshcat's
         orbit controls always target it)."""
         eye = np.asarray(eye, dtype=float)
@@ -236,7 +247,7 @@ class Scene:
             "position", [float(eye[0]), float(eye[2]), float(-eye[1])]
         )
 
-    def move_scene(self, shift) -> None:
+    def move_scene(self, shift: ArrayLike) -> None:
         """Translate the robot and the paths by ``shift`` [m] (world -> scene coordinates)."""
         self.shift = np.asarray(shift, dtype=float)
         transform = np.eye(4)
@@ -244,7 +255,7 @@ class Scene:
         for node in ("robot", "paths"):
             self.viewer[node].set_transform(transform)
 
-    def project(self, points, aspect: float = 1.0) -> np.ndarray:
+    def project(self, points: ArrayLike, aspect: float = 1.0) -> np.ndarray:
         """Where world ``points`` (N, 3) appear in the view: (N, 2) normalized device
         coordinates, x right and y up, each in [-1, 1] inside the picture; ``aspect`` is the
         page's width / height. NaN for points behind the camera."""
@@ -308,7 +319,7 @@ class Scene:
         at = page.rfind("</body>")
         return page[:at] + overlay + page[at:] if at >= 0 else page + overlay
 
-    def save_html(self, file) -> FilePath:
+    def save_html(self, file: PathInput) -> FilePath:
         """Write the scene as one self-contained page (works offline, no server needed), atomically:
         a full disk or a Ctrl-C leaves no half-written page (:func:`tracker.files.atomic_write`)."""
         return atomic_write_text(file, self.static_html(), "HTML page")
@@ -333,7 +344,7 @@ class _LegendCommand:
 
     html: str
 
-    def lower(self) -> dict:
+    def lower(self) -> dict[str, str]:
         return {"type": LEGEND_COMMAND.decode(), "path": "", "html": self.html}
 
 
@@ -342,17 +353,17 @@ class _LegendCommand:
 ON_TOP = {"depthTest": False, "transparent": True}
 
 
-def _points_material(size: float):
+def _points_material(size: float) -> Any:
     _, g, _, _ = _meshcat()
 
     class _OnTopPoints(g.PointsMaterial):  # type: ignore[name-defined]  # meshcat's, imported here
-        def lower(self, object_data):
+        def lower(self, object_data: Any) -> dict[str, Any]:
             return {**super().lower(object_data), **ON_TOP}
 
     return _OnTopPoints(size=size)
 
 
-def triad_segments(points, rotations, length: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def triad_segments(points: ArrayLike, rotations: ArrayLike, length: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The segments of triads: for axis k (x, y, z), (2N, 3) ends p_i, p_i + ``length`` R_i e_k,
     R_i e_k being column k of ``rotations[i]`` (the frame's axis k in the world)."""
     points = np.asarray(points, dtype=float).reshape(-1, 3)
@@ -375,7 +386,13 @@ def _rgb(color: int) -> np.ndarray:
     return np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255], dtype=np.float32) / 255.0
 
 
-def open_scene(chain: Chain, q=None, grid: bool = False, robot: bool = True, progress=None) -> Scene:
+def open_scene(
+    chain: Chain,
+    q: ArrayLike | None = None,
+    grid: bool = False,
+    robot: bool = True,
+    progress: Callable[[str], object] | None = None,
+) -> Scene:
     """Start a Meshcat server on 127.0.0.1 and load the robot's visual meshes, light
     (:func:`load_robot`); with ``robot=False`` no mesh at all (the paths alone). ``progress``
     (a callable taking one line of text) hears what is being done."""
@@ -401,7 +418,7 @@ def open_scene(chain: Chain, q=None, grid: bool = False, robot: bool = True, pro
 MESH_STAND_IN = 1e-6  # [m] the box that stands for a mesh in the geometry Pinocchio builds
 
 
-def visual_model(chain: Chain):
+def visual_model(chain: Chain) -> tuple[Any, dict[str, tuple[str, np.ndarray]]]:
     """The robot's visual geometry (Pinocchio's GeometryModel: placements, colours, boxes,
     cylinders and spheres) with every mesh replaced by a tiny box, and ``{geometry name: (mesh
     file, scale)}``: the meshes are read later, once per file (:func:`load_robot`), not once
@@ -459,7 +476,7 @@ def _mesh_file(filename: str, chain: Chain) -> str:
     return os.path.normpath(path)
 
 
-def chain_links(chain: Chain, model) -> set[int]:
+def chain_links(chain: Chain, model: Any) -> set[int]:
     """The joints of the full model whose links the chain moves: its joints and every joint
     below them."""
     joints = {model.getJointId(name) for name in chain.joint_names if model.existJointName(name)}
@@ -473,7 +490,7 @@ def chain_links(chain: Chain, model) -> set[int]:
     return moved
 
 
-def load_robot(viewer, chain: Chain, say=lambda _line: None) -> RobotVisuals:
+def load_robot(viewer: Any, chain: Chain, say: Callable[[str], object] = lambda _line: None) -> RobotVisuals:
     """The robot's visuals (:class:`RobotVisuals`, no collision geometry), each mesh file read
     once however many links use it and sent as binary triangles decimated by
     :mod:`tracker.viewer.meshes`: the chain's links in detail, the rest as context."""
@@ -485,7 +502,7 @@ def load_robot(viewer, chain: Chain, say=lambda _line: None) -> RobotVisuals:
     moved = chain_links(chain, chain.full_model)
     objects = list(visual.geometryObjects)
 
-    def key(obj):
+    def key(obj: Any) -> tuple[str, tuple[float, ...], bool]:
         file, scale = mesh_files[obj.name]
         return file, tuple(np.round(scale, 12)), obj.parentJoint in moved
 
@@ -519,11 +536,11 @@ def load_robot(viewer, chain: Chain, say=lambda _line: None) -> RobotVisuals:
     return robot
 
 
-def _material(obj, g):
+def _material(obj: Any, g: Any) -> Any:
     """The URDF's colour of a geometry as Pinocchio's own loader gives it."""
     import pinocchio as pin
 
-    def to_int(rgba) -> int:
+    def to_int(rgba: Any) -> int:
         return int(rgba[0] * 255) * 256**2 + int(rgba[1] * 255) * 256 + int(rgba[2] * 255)
 
     rgba = obj.meshColor
@@ -538,7 +555,7 @@ def _material(obj, g):
     return material
 
 
-def _add_tool_frames(scene: Scene, pose_path, run, span: tuple[float, float], length: float) -> None:
+def _add_tool_frames(scene: Scene, pose_path: PosePath, run: Any, span: tuple[float, float], length: float) -> None:
     """The triads of the desired pose over arc lengths ``span`` [m] (within the pose path's), and
     of the run's poses when it has their rotations (a pose run)."""
     lo, hi = max(span[0], pose_path.s_range[0]), min(span[1], pose_path.s_range[1])
@@ -554,15 +571,15 @@ def _add_tool_frames(scene: Scene, pose_path, run, span: tuple[float, float], le
 
 def replay(
     chain: Chain,
-    path,
-    q0,
-    generated: dict,
-    run=None,
+    path: Path,
+    q0: ArrayLike,
+    generated: Mapping[int, GeneratedPath | ArrayLike],
+    run: TrackResult | None = None,
     frenet: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     play: bool = False,
     robot: bool = True,
-    progress=None,
-    pose_path=None,
+    progress: Callable[[str], object] | None = None,
+    pose_path: PosePath | None = None,
 ) -> Scene:
     """A scene with the desired path, the generated paths ``generated[order]`` (a
     :class:`~tracker.tracking.generated.GeneratedPath`, or points (N, 3)), the trihedron
