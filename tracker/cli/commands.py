@@ -16,26 +16,41 @@ import os
 import signal
 import sys
 import warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path as FilePath
-from typing import Any
+from types import FrameType
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import ChainLoadError, InvalidParameterError, TrackerError
 from . import pose as cli_pose
+
+if TYPE_CHECKING:  # for the annotations only (imported where they are used)
+    from ..kinematics.chain import Chain
+    from ..paths.base import Path
+    from ..tracking.coordination import SpeedRatios
+    from ..tracking.generated import GeneratedPath
+    from ..tracking.result import TrackResult
+
+# a command's chain and path: a Chain and a Path, or a PoseChain and a PosePath in pose mode (args.pose,
+# which mypy cannot follow)
+AnyChain = Any
+AnyPath = Any
 
 PAPER_PATH_SPEC = "helix tangent=0,1,1 normal=-1,0,0 curvature=0.5 torsion=0.5"
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, no usage dump
+    def error(self, message: str) -> NoReturn:  # one line, no usage dump
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 # -- shared helpers ----------------------------------------------------------------------
 
 
-def _chain(args):
+def _chain(args: argparse.Namespace) -> AnyChain:
     """The tracked chain: a :class:`tracker.pose.PoseChain` in pose mode (:mod:`tracker.cli.pose`)."""
     if args.pose:
         return cli_pose.pose_chain(args)
@@ -50,7 +65,7 @@ def _chain(args):
         raise
 
 
-def _q0(args, chain) -> np.ndarray:
+def _q0(args: argparse.Namespace, chain: AnyChain) -> np.ndarray:
     if args.q0 is None:
         return chain.reference_coordinates()
     q = np.asarray(args.q0, dtype=float)
@@ -59,7 +74,7 @@ def _q0(args, chain) -> np.ndarray:
     return chain.check_q(q, "--q0")
 
 
-def _path(args, chain, q0):
+def _path(args: argparse.Namespace, chain: AnyChain, q0: ArrayLike) -> AnyPath:
     """The desired path through P at q0: a :class:`tracker.pose.PosePath` in pose mode."""
     if args.pose:
         return cli_pose.pose_path(args, chain, q0)
@@ -68,7 +83,7 @@ def _path(args, chain, q0):
     return spec.build(args.path, chain.position(q0))
 
 
-def _add_chain_args(p, path_required: bool = True) -> None:
+def _add_chain_args(p: argparse.ArgumentParser, path_required: bool = True) -> None:
     p.add_argument("source", help="URDF file or example-robot-data robot name")
     p.add_argument(
         "--joints",
@@ -92,7 +107,7 @@ def _add_chain_args(p, path_required: bool = True) -> None:
 _LISTED = 40  # chains (and frames) shown without --all
 
 
-def _cmd_inspect(args) -> int:
+def _cmd_inspect(args: argparse.Namespace) -> int:
     """Joints and frames as the URDF states them, then the joint triples (or pairs) on one branch
     of the kinematic tree that make a full-rank chain for its end
     (:func:`tracker.kinematics.inspection.inspect_robot` reads them)."""
@@ -140,7 +155,7 @@ def _cmd_inspect(args) -> int:
     return 0
 
 
-def _json_safe(value, where: str, reasons: dict):
+def _json_safe(value: object, where: str, reasons: dict[str, str]) -> Any:
     """``value`` with every non-finite number replaced by None (JSON has no Infinity or NaN: a
     strict parser refuses them), and why recorded in ``reasons[where]``."""
     if isinstance(value, dict):
@@ -156,7 +171,7 @@ def _json_safe(value, where: str, reasons: dict):
 _NON_FINITE = {"condition": "the coordination matrix is singular at this pose (see warning)"}
 
 
-def _ratios_json(result) -> dict:
+def _ratios_json(result: SpeedRatios) -> dict[str, Any]:
     """The ratios as strict JSON: a non-finite number is null, its reason under "null_reasons"."""
     reasons: dict = {}
     data = _json_safe(_ratios_fields(result), "", reasons)
@@ -164,7 +179,7 @@ def _ratios_json(result) -> dict:
     return data
 
 
-def _ratios_fields(result) -> dict:
+def _ratios_fields(result: SpeedRatios) -> dict[str, Any]:
     return {
         "joint_names": result.joint_names,
         "leading": result.leading,
@@ -180,7 +195,7 @@ def _ratios_fields(result) -> dict:
     }
 
 
-def _leading_reason(args, chain, result) -> str:
+def _leading_reason(args: argparse.Namespace, chain: AnyChain, result: SpeedRatios) -> str:
     """Why ``result.leading`` leads: --leading, or the default choice (:mod:`tracker.tracking.leading`), and
     how to lead with another; on the paper's robot, which joint its table (and `tracker demo`) uses."""
     from .. import paper
@@ -203,12 +218,13 @@ def _leading_reason(args, chain, result) -> str:
     return why + how
 
 
-def _cmd_ratios(args) -> int:
+def _cmd_ratios(args: argparse.Namespace) -> int:
     from ..tracking.coordination import speed_ratios
 
     chain = _chain(args)
     q0 = _q0(args, chain)
     path = _path(args, chain, q0)
+    result: Any  # a SpeedRatios; a PoseSpeedRatios (its angle residuals) in pose mode
     if args.pose:
         result = cli_pose.ratios(args, chain, q0, path)
     else:
@@ -234,7 +250,7 @@ def _cmd_ratios(args) -> int:
 class _ProgressBar:
     """A tqdm bar on stderr, opened at the first update (so bad input prints no empty bar)."""
 
-    def __init__(self, label: str):
+    def __init__(self, label: str) -> None:
         self.label = label
         self.bar: Any = None  # tqdm's, once opened
 
@@ -255,7 +271,7 @@ class _ProgressBar:
             self.bar.close()
 
 
-def _track(args, chain, q0, path):
+def _track(args: argparse.Namespace, chain: AnyChain, q0: ArrayLike, path: AnyPath) -> TrackResult:
     from ..tracking.track import track
 
     bar = None if getattr(args, "quiet", False) else _ProgressBar("tracking")
@@ -280,7 +296,7 @@ def _track(args, chain, q0, path):
             bar.close()
 
 
-def _add_track_args(p) -> None:
+def _add_track_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--step",
         type=float,
@@ -317,7 +333,7 @@ EXIT_STATUS = """exit status:
 SHORT = 3  # exit status of a run that stopped short of the length asked
 
 
-def _short_of_length(run, path, args) -> int:
+def _short_of_length(run: TrackResult, path: AnyPath, args: argparse.Namespace) -> int:
     """0 when ``run`` reached the length asked; else one line on stderr saying how far it got and
     why, and the exit status: :data:`SHORT`, or 130 when Ctrl-C stopped it."""
     if run.stop_reason in ("end of path", "error limit"):
@@ -336,7 +352,7 @@ def _short_of_length(run, path, args) -> int:
     return 130 if run.stop_reason == "interrupted" else SHORT
 
 
-def _cmd_track(args) -> int:
+def _cmd_track(args: argparse.Namespace) -> int:
     chain = _chain(args)
     q0 = _q0(args, chain)
     path = _path(args, chain, q0)
@@ -356,20 +372,22 @@ def _cmd_track(args) -> int:
     return _short_of_length(run, path, args)
 
 
-def _generated_paths(chain, q0, path, order, leading) -> dict:
+def _generated_paths(
+    chain: Chain, q0: ArrayLike, path: Path, order: int, leading: str | int | None
+) -> dict[int, GeneratedPath]:
     """The generated paths of orders 1..order over their meaningful λ range (tracker.tracking.generated)."""
     from ..tracking.generated import generated_paths
 
     return generated_paths(chain, q0, path, range(1, order + 1), leading=leading)
 
 
-def _progress_line(label: str):
+def _progress_line(label: str) -> Callable[[str | None], None]:
     """A callable that shows one line of progress on stderr (rewritten in place on a terminal,
     one line per step in a log); ``None`` ends it."""
     tty = sys.stderr.isatty()
     state = {"open": False}
 
-    def say(text) -> None:
+    def say(text: str | None) -> None:
         if text is None:
             if state["open"] and tty:
                 print("\r\033[K", end="", file=sys.stderr, flush=True)
@@ -385,7 +403,7 @@ def _progress_line(label: str):
     return say
 
 
-def _cmd_view(args) -> int:
+def _cmd_view(args: argparse.Namespace) -> int:
     from ..tracking.track import TrackResult
     from ..viewer import view
 
@@ -438,7 +456,7 @@ def _cmd_view(args) -> int:
         return short
 
 
-def _check_run_joints(run, chain, file) -> None:
+def _check_run_joints(run: TrackResult, chain: AnyChain, file: object) -> None:
     """A --run of this chain's joints (a point run shown on six joints, or another robot's, is refused)."""
     from ..exceptions import RunFileError
 
@@ -453,7 +471,7 @@ def _check_run_joints(run, chain, file) -> None:
 REPRODUCE_FILES = ("fig2_generated_paths.png", "fig3_tracking_error.png", "fig3_tracking_error.npz")
 
 
-def _cmd_reproduce(args) -> int:
+def _cmd_reproduce(args: argparse.Namespace) -> int:
     """The table, then the three files, written together (:func:`tracker.files.atomic_write_all`):
     each atomically, and none replaced unless all could be written."""
     from .. import paper
@@ -483,7 +501,7 @@ def _cmd_reproduce(args) -> int:
     return 0
 
 
-def _cmd_demo(args) -> int:
+def _cmd_demo(args: argparse.Namespace) -> int:
     from .. import paper
     from ..tracking.track import track
 
@@ -558,7 +576,7 @@ STEP_DEGREES_RANGE = (1e-4, 10.0)  # [deg] reproduce's λ sampling: 1.1 million 
 
 
 def _number(
-    value, option: str, unit: str, low: float | None = 0.0, high: float | None = None, open_low: bool = True
+    value: Any, option: str, unit: str, low: float | None = 0.0, high: float | None = None, open_low: bool = True
 ) -> None:
     if value is None:
         return
@@ -572,7 +590,7 @@ def _number(
         raise err
 
 
-def _check_args(args) -> None:
+def _check_args(args: argparse.Namespace) -> None:
     """Every number and output path checked before a chain is loaded or a run computed, so a bad
     argument costs nothing and a finished run is never lost to an unwritable file."""
     from ..checks import check_order
@@ -622,7 +640,7 @@ def _check_args(args) -> None:
             _check_run_file(args.run)
 
 
-def _input_files(args) -> dict:
+def _input_files(args: argparse.Namespace) -> dict[str, str]:
     """The files a command reads, {description: name}: SOURCE (a URDF file), the SPEC's .json file
     and spline points file, and view's --run."""
     from .spec import input_files
@@ -687,7 +705,7 @@ def _stdout_gone() -> int:
     return 141  # 128 + SIGPIPE
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (:data:`EXIT_STATUS`): 0, 1 for a fixed step
     over the error limit, 2 for bad input or any TrackerError (one line on stderr), 3 for a run
     that stopped short of the length asked, 130 on Ctrl-C, 141 when stdout is closed early."""
@@ -721,7 +739,7 @@ def main(argv=None) -> int:
         return 130
 
 
-def _ignore_sigint():
+def _ignore_sigint() -> Callable[[int, FrameType | None], Any] | int | None:
     try:
         return signal.signal(signal.SIGINT, signal.SIG_IGN)
     except ValueError:  # not in the main thread

@@ -22,7 +22,8 @@ names other than ``t`` and ``pi``, strings — is an :class:`InvalidPathError` n
 from __future__ import annotations
 
 import ast
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -67,17 +68,17 @@ def _constant(fn: Callable) -> float | None:
     return getattr(fn, "constant", None)
 
 
-def _const(value) -> Callable:
+def _const(value: float) -> Callable:
     value = np.float64(value)
 
-    def fn(t):
+    def fn(t: object) -> float:
         return value
 
     fn.constant = value  # type: ignore[attr-defined]  # what _constant reads
     return fn
 
 
-def compile_expression(text) -> Callable:
+def compile_expression(text: object) -> Callable:
     """A closure ``f(t)`` computing the expression ``text`` (see the module's grammar).
 
     Raises :class:`InvalidPathError` for text outside the grammar or its bounds.
@@ -172,14 +173,14 @@ def _compile(text: str, node: ast.AST) -> Callable:
     raise _fail(text, node, f"{what} is not allowed")
 
 
-def compile_curve(expressions) -> Callable:
+def compile_curve(expressions: Sequence[object]) -> Callable:
     """A curve ``f(t) -> [x, y, z]`` from three expression texts; numpy's floating-point warnings
     are silenced inside it (non-finite values are for the caller to check and report)."""
     if isinstance(expressions, str) or len(expressions) != 3:
         raise InvalidPathError(f"a curve needs 3 expressions x, y, z; got {expressions!r:.80}")
     parts = [compile_expression(e) for e in expressions]
 
-    def curve(t):
+    def curve(t: Any) -> list[Any]:
         if not hasattr(t, "c"):  # a float: compute in float64 (division by zero → inf, not an exception)
             t = np.float64(t)
         with np.errstate(all="ignore"):

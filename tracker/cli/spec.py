@@ -51,13 +51,18 @@ import json
 import math
 import re
 from pathlib import Path as FilePath
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import InvalidOrientationLawError, InvalidPathError
 from ..files import input_problem
 from ..paths import FrenetPath, Helix, Line, ParametricPath, Path, SplinePath
 from .expressions import compile_curve, compile_expression
+
+if TYPE_CHECKING:  # for the annotations only (imported where they are used)
+    from ..pose import OrientationLaw, PosePath
 
 KINDS = {
     "frenet": ({"tangent", "normal"}, {"curvature", "torsion"}),
@@ -94,7 +99,7 @@ def _json_int(text: str) -> int:
     return int(text)
 
 
-def _numbers(value, key: str) -> np.ndarray:
+def _numbers(value: object, key: str) -> np.ndarray:
     """A flat list of finite numbers from ``"1,2,3"``, a number, or a JSON list of numbers."""
     if isinstance(value, (tuple, np.ndarray)):
         value = np.asarray(value).tolist()
@@ -124,21 +129,21 @@ def _numbers(value, key: str) -> np.ndarray:
     return arr
 
 
-def _scalar(value, key: str) -> float:
+def _scalar(value: object, key: str) -> float:
     arr = _numbers(value, key)
     if arr.shape != (1,):
         raise InvalidPathError(f"path key {key!r} takes one number, got {arr.size}: {value!r:.80}")
     return float(arr[0])
 
 
-def _unit(value, key: str) -> np.ndarray:
+def _unit(value: object, key: str) -> np.ndarray:
     v = _numbers(value, key)
     if v.shape != (3,) or not np.linalg.norm(v) > 1e-12 or not np.isfinite(np.linalg.norm(v)):
         raise InvalidPathError(f"path key {key!r} must be a non-zero 3-vector, got {value!r:.80}")
     return v / np.linalg.norm(v)
 
 
-def _depth(value) -> int:
+def _depth(value: object) -> int:
     if isinstance(value, dict):
         return 1 + max((_depth(v) for v in value.values()), default=0)
     if isinstance(value, list):
@@ -146,7 +151,7 @@ def _depth(value) -> int:
     return 0
 
 
-def _read_text(spec) -> str:
+def _read_text(spec: object) -> str:
     if not isinstance(spec, str):
         raise InvalidPathError(f"a path SPEC must be text, got {type(spec).__name__}")
     text = spec.strip()
@@ -176,7 +181,7 @@ def _names_json_file(text: str) -> bool:
     return text.lower().endswith(".json") and not text.startswith("{")
 
 
-def input_files(spec) -> dict:
+def input_files(spec: object) -> dict[str, str]:
     """The files a SPEC reads, {description: name}: its .json file and a spline's points file
     (for a command that must not write over its own inputs). A SPEC that cannot be read gives
     what it names so far (building it reports the error)."""
@@ -194,7 +199,7 @@ def input_files(spec) -> dict:
     return files
 
 
-def parse(spec: str) -> dict:
+def parse(spec: object) -> dict:
     """A SPEC string (text form, JSON object, or .json file name) → a dict with "kind"."""
     text = _read_text(spec)
     if text.startswith("{"):
@@ -257,7 +262,7 @@ def _is_scalar(kind: str, key: str) -> bool:
     return key in SCALAR_KEYS or (kind, key) in SCALAR_KEYS
 
 
-def build(spec: str | dict, point) -> Path:
+def build(spec: str | dict, point: ArrayLike) -> Path:
     """The path a SPEC describes, placed through ``point`` (P at the start pose)."""
     data = _check_keys(dict(spec)) if isinstance(spec, dict) else parse(spec)
     kind = data["kind"]
@@ -300,7 +305,7 @@ def build(spec: str | dict, point) -> Path:
     return helix
 
 
-def build_pose(spec: str | dict, point, rotation, s_start: float | None = None):
+def build_pose(spec: str | dict, point: ArrayLike, rotation: ArrayLike, s_start: float | None = None) -> PosePath:
     """The pose path (:class:`tracker.pose.PosePath`) a SPEC describes: its position path placed
     through ``point`` as :func:`build` places it, its tool law (``tool=``, default ``constant``)
     through ``rotation`` (3×3, the frame's at the start pose) at the start's arc length s_0 (the
@@ -327,7 +332,7 @@ def build_pose(spec: str | dict, point, rotation, s_start: float | None = None):
     return PosePath(path, tool_law(law, path, rotation, s0))
 
 
-def tool_law(text, path: Path, rotation, s0: float):
+def tool_law(text: object, path: Path, rotation: ArrayLike, s0: float) -> OrientationLaw:
     """The orientation law a ``tool=`` value names (:data:`TOOL_LAWS`), through ``rotation`` at
     arc length ``s0`` of ``path`` (module docstring); else :class:`InvalidOrientationLawError`
     listing the laws."""
@@ -362,11 +367,11 @@ def tool_law(text, path: Path, rotation, s0: float):
     raise _law_error(f"unknown tool law {text!r:.80} (e.g. tool=frenet, tool=turning(0,0,2))", text)
 
 
-def _law_error(message: str, text) -> InvalidOrientationLawError:
+def _law_error(message: str, text: object) -> InvalidOrientationLawError:
     return InvalidOrientationLawError(f"{message}; laws: {', '.join(TOOL_LAWS)}", text, TOOL_LAWS)
 
 
-def _t_range(value) -> np.ndarray:
+def _t_range(value: object) -> np.ndarray:
     """t=a,b: two numbers, or constant expressions of the same language (``t=0,2*pi``)."""
     if not isinstance(value, str):
         return _numbers(value, "t")
@@ -401,7 +406,7 @@ def _parametric(data: dict, point: np.ndarray) -> ParametricPath:
             )
     shift = point - np.array([float(v) for v in curve(float(t_range[0]))])
 
-    def placed(t):
+    def placed(t: Any) -> list[Any]:
         return [v + d for v, d in zip(curve(t), shift, strict=True)]
 
     return ParametricPath(placed, (float(t_range[0]), float(t_range[1])))
