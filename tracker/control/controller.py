@@ -85,6 +85,7 @@ import math
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from enum import Enum
+from typing import Any, Generic, TypeVar, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -135,14 +136,32 @@ __all__ = ["Command", "CommandStatus", "Controller", "RampedSpeed", "SpeedLaw", 
 
 
 # -- the controller's state, in one array shared with the compiled cycle -----------------------
-class _Scalar:
+_T = TypeVar("_T", bound=float)
+_V = TypeVar("_V", bound="float | None")  # what a _Scalar reads as (int and bool are floats to mypy)
+_W = TypeVar("_W", bound="np.ndarray | None")  # what a _Vector reads as
+
+
+class _Scalar(Generic[_V]):
     """A state variable held at ``state[index]``: a float, or None where ``none`` (NaN or −1)
     marks it; ``cast`` gives its Python type (the general route reads and writes it as before)."""
 
-    def __init__(self, index: int, cast=float, none: float | None = None):
+    # what it reads as: a float, cast's type, either or None where ``none`` is given
+    @overload
+    def __init__(self: _Scalar[float], index: int) -> None: ...
+    @overload
+    def __init__(self: _Scalar[float | None], index: int, *, none: float) -> None: ...
+    @overload
+    def __init__(self: _Scalar[_T], index: int, cast: Callable[[float], _T]) -> None: ...
+    @overload
+    def __init__(self: _Scalar[_T | None], index: int, cast: Callable[[float], _T], none: float) -> None: ...
+    def __init__(self, index: int, cast: Callable[[float], object] = float, none: float | None = None) -> None:
         self.index, self.cast, self.none = index, cast, none
 
-    def __get__(self, obj, objtype=None):
+    @overload
+    def __get__(self, obj: None, objtype: type | None = None) -> _Scalar[_V]: ...
+    @overload
+    def __get__(self, obj: Controller, objtype: type | None = None) -> _V: ...
+    def __get__(self, obj: Controller | None, objtype: type | None = None) -> Any:
         if obj is None:
             return self
         value = float(obj._state[self.index])
@@ -150,30 +169,38 @@ class _Scalar:
             return None
         return self.cast(value)
 
-    def __set__(self, obj, value) -> None:
+    def __set__(self, obj: Controller, value: _V) -> None:
         obj._state[self.index] = self.none if value is None else value
 
 
-class _Vector:
+class _Vector(Generic[_W]):
     """A joint vector held in block ``block`` of the state (a copy when read), optional where
     ``flag`` (a scalar's index) says whether it is held."""
 
-    def __init__(self, block: int, flag: int | None = None):
+    @overload
+    def __init__(self: _Vector[np.ndarray], block: int) -> None: ...
+    @overload
+    def __init__(self: _Vector[np.ndarray | None], block: int, flag: int) -> None: ...
+    def __init__(self, block: int, flag: int | None = None) -> None:
         self.block, self.flag = block, flag
 
-    def _slice(self, obj) -> slice:
+    def _slice(self, obj: Controller) -> slice:
         n = obj.chain.n_joints
         start = kernel.SCALARS + self.block * n
         return slice(start, start + n)
 
-    def __get__(self, obj, objtype=None):
+    @overload
+    def __get__(self, obj: None, objtype: type | None = None) -> _Vector[_W]: ...
+    @overload
+    def __get__(self, obj: Controller, objtype: type | None = None) -> _W: ...
+    def __get__(self, obj: Controller | None, objtype: type | None = None) -> Any:
         if obj is None:
             return self
         if self.flag is not None and not obj._state[self.flag]:
             return None
         return obj._state[self._slice(obj)].copy()
 
-    def __set__(self, obj, value) -> None:
+    def __set__(self, obj: Controller, value: ArrayLike | None) -> None:  # None: zeros (and not held)
         if self.flag is not None:
             obj._state[self.flag] = value is not None
         obj._state[self._slice(obj)] = 0.0 if value is None else value
@@ -182,7 +209,11 @@ class _Vector:
 class _Measured:
     """The last accepted measurement (q, q̇ or None), or None, in the state."""
 
-    def __get__(self, obj, objtype=None):
+    @overload
+    def __get__(self, obj: None, objtype: type | None = None) -> _Measured: ...
+    @overload
+    def __get__(self, obj: Controller, objtype: type | None = None) -> tuple[np.ndarray, np.ndarray | None] | None: ...
+    def __get__(self, obj: Controller | None, objtype: type | None = None) -> Any:
         if obj is None:
             return self
         state = obj._state
@@ -191,7 +222,7 @@ class _Measured:
         q = _Vector(kernel.V_LAST_Q).__get__(obj)
         return q, _Vector(kernel.V_LAST_QD, kernel.S_HAS_LAST_QD).__get__(obj)
 
-    def __set__(self, obj, value) -> None:
+    def __set__(self, obj: Controller, value: tuple[ArrayLike, ArrayLike | None] | None) -> None:
         obj._state[kernel.S_MEASURED] = value is not None
         q, qd = (None, None) if value is None else value
         _Vector(kernel.V_LAST_Q).__set__(obj, q)
@@ -260,7 +291,7 @@ class _CompiledCommand(Command):
         return made["_near"]
 
     @near.setter
-    def near(self, value) -> None:  # (dataclasses.replace makes one through Command's __init__)
+    def near(self, value: ClosestPoint) -> None:  # (dataclasses.replace makes one through Command's __init__)
         self.__dict__["_near"] = value
 
     @property
@@ -276,7 +307,7 @@ class _CompiledCommand(Command):
         return made["_ratios"]
 
     @ratios.setter
-    def ratios(self, value) -> None:
+    def ratios(self, value: SpeedRatios | None) -> None:
         self.__dict__["_ratios"] = value
 
 
@@ -384,7 +415,7 @@ class Controller:
         if recovery_limit is None:
             recovery_limit = max(10.0 * self.error_limit, 0.02 * chain.length_scale)
         self.recovery_limit = check_positive(recovery_limit, "recovery_limit", "m")
-        self._compiled = self._compiled_setup()
+        self._compiled: Any = self._compiled_setup()  # a tuple, or None (unpacked only where it is not)
         if self.recovery_limit < self.error_limit:
             raise InvalidParameterError(
                 f"recovery_limit must be at least error_limit = {self.error_limit:g} m (a P within the error limit "
@@ -432,7 +463,7 @@ class Controller:
         finally:
             self.lead = lead
 
-    def _compiled_setup(self):
+    def _compiled_setup(self) -> tuple[Any, ...] | None:
         """What the compiled cycle (:mod:`tracker.control._controller_kernel`) needs, or None where it does
         not apply: a 3-joint chain on an analytic path (Line, Circle, Helix)."""
         chain = self.chain
@@ -487,7 +518,7 @@ class Controller:
          "acceleration_limits", "bandwidth", "damping_ratio", "integral", "filter_time", "recovery_limit")
     )  # fmt: skip
 
-    def __setattr__(self, name: str, value) -> None:
+    def __setattr__(self, name: str, value: Any) -> None:
         if name in type(self)._SETTINGS and self.__dict__.get("_made", False):
             kind = type(self).__name__
             raise InvalidParameterError(
@@ -756,7 +787,17 @@ class Controller:
             qdd_r,
         )
 
-    def _feedback(self, q_r, q_m, qd_r, qdd_r, qd_m, dt: float, elapsed: float, unsteady: bool) -> tuple:
+    def _feedback(
+        self,
+        q_r: np.ndarray,
+        q_m: np.ndarray,
+        qd_r: np.ndarray,
+        qdd_r: np.ndarray,
+        qd_m: np.ndarray | None,
+        dt: float,
+        elapsed: float,
+        unsteady: bool,
+    ) -> tuple:
         """Part 5: (q̇_d, q̈_d, ω, q_r − q_m) — the path's rates at q_r, the hold-compensated
         acceleration (no jerk term where ``unsteady``: held or lagging) plus the feedback
         ω²(q_r − q_m) + 2ζω(q̇_r − q̇_m) + z, ω ramped over the first filter_time."""
@@ -775,7 +816,17 @@ class Controller:
         self._qdd_r = qdd_r
         return qd_d, qdd_d, omega, offset
 
-    def _bound(self, q_r, q_m, q_raw, rejected: bool, qd_d, qdd_d, dt: float, reason: str) -> tuple:
+    def _bound(
+        self,
+        q_r: np.ndarray,
+        q_m: np.ndarray,
+        q_raw: np.ndarray,
+        rejected: bool,
+        qd_d: np.ndarray,
+        qdd_d: np.ndarray,
+        dt: float,
+        reason: str,
+    ) -> tuple:
         """Part 6: (q_d, q̇_d, q̈_d, bounded, saturated, reason) — the step within ±v_max dt of the
         measured pose (and of the raw sample), q_d inside the joints' limits, |q̇_d| ≤ v_max,
         |q̈_d| ≤ a_max; every value finite."""
@@ -798,7 +849,9 @@ class Controller:
             reason = reason or "non-finite rates at the reference pose: holding still"
         return q_d, qd_d, qdd_d, bounded, saturated, reason
 
-    def _compiled_cycle(self, q_raw: np.ndarray, qd_raw, t: float, dt: float, law: np.ndarray) -> Command | None:
+    def _compiled_cycle(
+        self, q_raw: np.ndarray, qd_raw: np.ndarray | None, t: float, dt: float, law: np.ndarray
+    ) -> Command | None:
         """The cycle by :func:`tracker.control._controller_kernel.cycle` (and the hold compensation's two
         Pinocchio calls where the compiled dynamics does not cover the model), the state updated as
         the general route does; None (nothing changed) where the cycle is not the usual case."""
@@ -849,7 +902,7 @@ class Controller:
             _parts=(near_s, point, distance, names, int(lead), start, ratios, rates, residuals, condition, self.order),
         )  # fmt: skip
 
-    def _measure(self, q_m: np.ndarray, qd_m, elapsed: float) -> tuple:
+    def _measure(self, q_m: np.ndarray, qd_m: np.ndarray | None, elapsed: float) -> tuple:
         """Part 1: (q, q̇, rejected) — the measurement checked against the limits and the last one."""
         chain, v_max = self.chain, self.velocity_limits
         slack = GLITCH_FACTOR * v_max * elapsed
@@ -908,7 +961,15 @@ class Controller:
         return rates
 
     def _reference(
-        self, q, point, near, s_c: float, q_m: np.ndarray, bound: np.ndarray, fallback=None, q_raw=None
+        self,
+        q: np.ndarray,
+        point: np.ndarray,
+        near: ClosestPoint,
+        s_c: float,
+        q_m: np.ndarray,
+        bound: np.ndarray,
+        fallback: float | None = None,
+        q_raw: np.ndarray | None = None,
     ) -> tuple:
         """Part 3: (q_r, ratios, λ*, s_c, shortened, at_limit, missed). The progress of the step toward
         R(s_c) is shortened (halved, up to MAX_SHORTEN times, then none) until it lands within
@@ -1032,7 +1093,15 @@ class HoldCompensation:
         masses = [self.model.inertias[i].mass for i in range(1, self.model.njoints)]
         self.available = bool(masses) and all(m > 0 for m in masses)
 
-    def acceleration(self, q_r, qd_r, qdd_r, jerk, qd_d, h: float) -> np.ndarray:
+    def acceleration(
+        self,
+        q_r: np.ndarray,
+        qd_r: np.ndarray,
+        qdd_r: np.ndarray,
+        jerk: np.ndarray,
+        qd_d: np.ndarray,
+        h: float,
+    ) -> np.ndarray:
         import pinocchio as pin  # (not held: a controller must copy and pickle)
 
         model, data, chain = self.model, self.data, self.chain
@@ -1045,7 +1114,7 @@ class HoldCompensation:
         return out if np.all(np.isfinite(out)) else qdd_r
 
 
-def _measured_vector(chain: Chain, value, name: str) -> np.ndarray:
+def _measured_vector(chain: Chain, value: ArrayLike, name: str) -> np.ndarray:
     """A measured joint vector (or velocity) checked as a joint vector; anything that cannot even be
     read as numbers (an object whose float() raises, say) is a :class:`MeasurementError` too."""
     try:
@@ -1065,12 +1134,14 @@ def _urdf_velocities(chain: Chain) -> np.ndarray:
     return np.array([float(model.velocityLimit[model.joints[i + 1].idx_v]) for i in range(chain.n_joints)])
 
 
-def _joint_limits(chain: Chain, value, name: str, unit: str, default) -> np.ndarray:
+def _joint_limits(
+    chain: Chain, value: ArrayLike | None, name: str, unit: str, default: Callable[[Chain], ArrayLike] | None
+) -> np.ndarray:
     """One limit > 0 per joint (n,), from one number, n numbers or (``value`` None) the URDF's."""
     n = chain.n_joints
     from_urdf = value is None
     if from_urdf:
-        value = default(chain)
+        value = default(chain)  # type: ignore[misc]  # given wherever value may be None (velocity_limits)
     try:
         arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
     except (TypeError, ValueError) as e:
@@ -1089,14 +1160,14 @@ def _joint_limits(chain: Chain, value, name: str, unit: str, default) -> np.ndar
     return arr
 
 
-def _number(value, name: str, unit: str):
+def _number(value: float, name: str, unit: str) -> float:
     """``value`` unless it is text: "0.001" is not a time, even though float() reads it."""
     if isinstance(value, (str, bytes)):
         raise InvalidParameterError(f"{name} must be a number [{unit}], got the text {value!r:.40}", name, value)
     return value
 
 
-def _non_negative(value, name: str, unit: str) -> float:
+def _non_negative(value: float, name: str, unit: str) -> float:
     try:
         v = float(value)
     except (TypeError, ValueError) as e:
