@@ -18,9 +18,10 @@ from __future__ import annotations
 
 from functools import lru_cache
 from math import factorial
-from typing import ClassVar
+from typing import Any, ClassVar, NoReturn
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..exceptions import JetOperationError
 
@@ -194,7 +195,7 @@ class Jet:
 
     __array_priority__ = 1000
 
-    def __init__(self, coefficients):
+    def __init__(self, coefficients: ArrayLike) -> None:
         self.c = np.asarray(coefficients, dtype=float)
 
     @classmethod
@@ -205,99 +206,99 @@ class Jet:
             c[1] = 1.0
         return cls(c)
 
-    def _lift(self, other) -> Jet:
+    def _lift(self, other: Jet | float) -> Jet:
         if isinstance(other, Jet):
             return other
         c = np.zeros(self.c.shape)
         c[0] = float(other)
         return Jet(c)
 
-    def __add__(self, other):
+    def __add__(self, other: Jet | float) -> Jet:
         return Jet(self.c + self._lift(other).c)
 
     __radd__ = __add__
 
-    def __sub__(self, other):
+    def __sub__(self, other: Jet | float) -> Jet:
         return Jet(self.c - self._lift(other).c)
 
-    def __rsub__(self, other):
+    def __rsub__(self, other: Jet | float) -> Jet:
         return Jet(self._lift(other).c - self.c)
 
-    def __neg__(self):
+    def __neg__(self) -> Jet:
         return Jet(-self.c)
 
-    def __pos__(self):
+    def __pos__(self) -> Jet:
         return self
 
-    def __mul__(self, other):
+    def __mul__(self, other: Jet | float) -> Jet:
         if not isinstance(other, Jet):
             return Jet(self.c * float(other))
         return Jet(mul(self.c, other.c))
 
     __rmul__ = __mul__
 
-    def __truediv__(self, other):
+    def __truediv__(self, other: Jet | float) -> Jet:
         if not isinstance(other, Jet):
             return Jet(self.c / float(other))
         return Jet(div(self.c, other.c))
 
-    def __rtruediv__(self, other):
+    def __rtruediv__(self, other: Jet | float) -> Jet:
         return Jet(div(self._lift(other).c, self.c))
 
-    def __pow__(self, r):
+    def __pow__(self, r: Jet | float) -> Jet:
         if isinstance(r, Jet):
             return Jet(exp(mul(r.c, log(self.c))))
         return Jet(power(self.c, float(r)))
 
-    def __rpow__(self, base):
+    def __rpow__(self, base: float) -> Jet:
         return Jet(exp(self.c * np.log(float(base))))
 
-    def _refuse(self, what: str):
+    def _refuse(self, what: str) -> NoReturn:
         raise JetOperationError(
             f"{what} on a Taylor jet would keep its value and drop its derivatives; write the function with "
             f"+ - * / ** and numpy functions ({', '.join(f'np.{n}' for n in self.SUPPORTED)}) instead of math.* "
             "functions, float(), comparisons or branches"
         )
 
-    def __float__(self):
+    def __float__(self) -> NoReturn:
         self._refuse("float() (also called by math.sin, math.exp, ...)")
 
-    def __int__(self):
+    def __int__(self) -> NoReturn:
         self._refuse("int()")
 
-    def __index__(self):
+    def __index__(self) -> NoReturn:
         self._refuse("use as an index")
 
-    def __complex__(self):
+    def __complex__(self) -> NoReturn:
         self._refuse("complex()")
 
-    def __bool__(self):
+    def __bool__(self) -> NoReturn:
         self._refuse("a truth test (if/and/or/while)")
 
-    def __lt__(self, other):
+    def __lt__(self, other: object) -> NoReturn:
         self._refuse("a comparison (<)")
 
-    def __le__(self, other):
+    def __le__(self, other: object) -> NoReturn:
         self._refuse("a comparison (<=)")
 
-    def __gt__(self, other):
+    def __gt__(self, other: object) -> NoReturn:
         self._refuse("a comparison (>)")
 
-    def __ge__(self, other):
+    def __ge__(self, other: object) -> NoReturn:
         self._refuse("a comparison (>=)")
 
-    def __eq__(self, other):
+    def __eq__(self, other: object) -> NoReturn:
         self._refuse("a comparison (==)")
 
-    def __ne__(self, other):
+    def __ne__(self, other: object) -> NoReturn:
         self._refuse("a comparison (!=)")
 
     __hash__ = object.__hash__
 
-    def __round__(self, ndigits=None):
+    def __round__(self, ndigits: int | None = None) -> NoReturn:
         self._refuse("round()")
 
-    def __abs__(self):
+    def __abs__(self) -> NoReturn:
         self._refuse("abs()")
 
     _UFUNCS: ClassVar[dict] = {
@@ -313,7 +314,7 @@ class Jet:
     }
     SUPPORTED = ("sin", "cos", "tan", "exp", "log", "sqrt")
 
-    def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
+    def __array_ufunc__(self, ufunc: np.ufunc, method: str, *inputs: Any, **kwargs: Any) -> Jet:
         if method != "__call__" or kwargs:
             self._refuse(
                 f"np.{ufunc.__name__}.{method}"
@@ -337,5 +338,5 @@ class Jet:
             return getattr(Jet(np.zeros(y.c.shape)) + x, binary[ufunc.__name__])(y)
         self._refuse(f"np.{ufunc.__name__} (not one of the functions a jet carries)")
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"Jet({self.c.tolist()})"
