@@ -169,7 +169,8 @@ class _Scalar(Generic[_V]):
             return None
         return self.cast(value)
 
-    def __set__(self, obj: Controller, value: _V) -> None:
+    # a str for lead only: a joint's name, which Controller.__setattr__ turns into its index first
+    def __set__(self, obj: Controller, value: _V | str) -> None:
         obj._state[self.index] = self.none if value is None else value
 
 
