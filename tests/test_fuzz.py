@@ -474,3 +474,13 @@ def test_demo_into_a_closed_pipe():
     )
     assert done.stdout.startswith("The paper's example") and "Traceback" not in done.stderr, done.stderr
     assert "BrokenPipe" not in done.stderr
+
+
+@pytest.mark.parametrize("value", [5, None, 1.5, "t", b"xyz", ["t", "t"], ("t", "0", "0", "0"), object()])
+def test_a_curve_that_is_not_three_expressions_is_refused_by_name(value):
+    """compile_curve of anything but three expression texts is an InvalidPathError that says so
+    (a number or None was a TypeError from len())."""
+    from tracker.cli.expressions import compile_curve
+
+    with pytest.raises(tk.InvalidPathError, match="a curve needs 3 expressions"):
+        compile_curve(value)

@@ -176,7 +176,7 @@ def _compile(text: str, node: ast.AST) -> Callable:
 def compile_curve(expressions: Sequence[object]) -> Callable:
     """A curve ``f(t) -> [x, y, z]`` from three expression texts; numpy's floating-point warnings
     are silenced inside it (non-finite values are for the caller to check and report)."""
-    if isinstance(expressions, str) or len(expressions) != 3:
+    if isinstance(expressions, (str, bytes)) or not hasattr(expressions, "__len__") or len(expressions) != 3:
         raise InvalidPathError(f"a curve needs 3 expressions x, y, z; got {expressions!r:.80}")
     parts = [compile_expression(e) for e in expressions]
 

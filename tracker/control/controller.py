@@ -297,7 +297,7 @@ class _CompiledCommand(Command):
         self.__dict__["_near"] = value
 
     @property
-    def ratios(self) -> SpeedRatios:
+    def ratios(self) -> SpeedRatios | None:  # (None once replaced by dataclasses.replace(..., ratios=None))
         made = self.__dict__
         if "_ratios" not in made:
             _, _, _, names, lead, start, ratios, rates, residuals, condition, order = made["_parts"]
