@@ -357,11 +357,15 @@ class _Unreadable:
         ({"dt": 1e160}, tk.InvalidParameterError, "dt must be from"),
         ({"q_measured": [_Unreadable(), 0.1, 0.2]}, tk.MeasurementError, "q_measured"),
         ({"qd_measured": [_Unreadable(), 0.1, 0.2]}, tk.MeasurementError, "qd_measured"),
+        ({"q_measured": [math.nan, 0.1, 0.2]}, tk.MeasurementError, "q_measured must be finite"),
+        ({"q_measured": [math.inf, 0.1, 0.2]}, tk.MeasurementError, "q_measured must be finite"),
+        ({"q_measured": [0.1, 0.2]}, tk.MeasurementError, "q_measured must have 3 entries"),
     ],
 )
 def test_unreadable_measurements_and_absurd_cycles_are_named_errors(kwargs, error, match):
     """dt = 1e160 s was reported as 'q must be finite, got [nan, nan, nan]'; a measurement whose
-    float() raises escaped as its own RuntimeError."""
+    float() raises escaped as its own RuntimeError; a NaN in q_measured was the base class
+    InvalidConfigurationError, which ``except MeasurementError`` missed."""
     chain = paper_chain()
     controller = Controller(chain, _circle(chain), 3, 1e-3, RampedSpeed(0.25, 0.2))
     call = {"q_measured": Q0, "t": 0.0, "dt": DT, "qd_measured": None, **kwargs}
@@ -383,3 +387,75 @@ def test_a_start_guess_a_lap_off_on_a_circle_is_the_same_point(laps):
     assert cmd.status == CommandStatus.ON_PATH and abs(cmd.lag) < 1e-9
     assert cmd.s == pytest.approx(RampedSpeed(0.25, 0.2).rates(299 * DT)[0], abs=1e-9)
     assert circle.period == pytest.approx(2 * math.pi * 0.5) and tk.Helix([0, 0, 0], 0.5, 0.1).period is None
+
+
+@pytest.mark.parametrize("robot", ["planar_2r", "spatial_3r"])
+def test_an_offset_within_the_recovery_limit_is_recovered_with_tight_velocity_limits(robot):
+    """Started off the path by up to 0.75 of the recovery limit, in random directions (in the
+    plane, for the 2R), with velocity limits that bound the correction for tens of cycles, the
+    controller brings P back within error_limit and keeps the contract on the way, never losing
+    the path. With the step clipped joint by joint (not scaled as a whole) the 2R's correction,
+    made mostly by its elbow, turned along the path: lost from 5 mm, at cycle 76."""
+    rng = np.random.default_rng(11)
+    chain = tk.load_chain(robot)
+    q0 = np.array([0.3, 1.2]) if robot == "planar_2r" else Q0
+    point = chain.position(q0)
+    jac = chain.jacobian(q0)
+    for trial in range(6):
+        direction = jac @ rng.normal(size=chain.n_joints)  # reachable to first order: in the 2R's plane
+        tangent = np.cross(direction, jac[:, 0]) if robot == "spatial_3r" else jac[:, 0] - jac[:, 1]
+        line = tk.Line(point, tangent / np.linalg.norm(tangent))
+        for v_max in (0.5, 2.0):
+            controller = Controller(chain, line, 3, 1e-3, RampedSpeed(0.1, 0.05), velocity_limits=v_max)
+            offset = rng.uniform(0.2, 0.75) * controller.recovery_limit
+            away = direction - (direction @ line.direction) * line.direction
+            target = point + offset * away / np.linalg.norm(away)
+            q = q0.copy()
+            for _ in range(40):  # the pose whose P is the offset point
+                q = q + np.linalg.lstsq(chain.jacobian(q), target - chain.position(q), rcond=None)[0]
+            qd, distance = np.zeros(chain.n_joints), math.inf
+            for k in range(400):
+                cmd = controller.command(q, k * DT, DT, qd_measured=qd if trial % 2 else None)
+                distance = check_contract(chain, line, controller, cmd, q, DT)
+                qd, q = (cmd.q - q) / DT, cmd.q
+            assert distance <= controller.error_limit, (trial, v_max, offset, distance)
+            assert cmd.status == CommandStatus.ON_PATH, (trial, v_max, cmd.status, cmd.reason)
+
+
+def test_a_hold_where_no_step_lands_stops_the_robot_and_says_why():
+    """At 1 m/s into the edge of a planar 2R's reach (a line along its first column, which leaves the
+    reach at s ≈ 0.27 m), with the measured velocity: where no step lands the command holds the
+    measured sample, so an ideal servo stops there (the fused pose it held before was carried on by
+    the measured velocity: P coasted 2.4 mm off the path, over twice error_limit); every command
+    keeps the contract and the hold's reason names the chain's surface."""
+    chain = tk.load_chain("planar_2r")
+    q = np.array([0.2, 0.3])
+    jac = chain.jacobian(q)
+    line = tk.Line(chain.position(q), jac[:, 0] / np.linalg.norm(jac[:, 0]))
+    controller = Controller(chain, line, 3, 1e-3, RampedSpeed(1.0, 0.05))
+    qd, held, worst = np.zeros(2), [], 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for k in range(600):
+            cmd = controller.command(q, k * DT, DT, qd_measured=qd)
+            worst = max(worst, check_contract(chain, line, controller, cmd, q, DT))
+            if cmd.status == CommandStatus.HOLDING:
+                held.append(cmd.q.copy())
+                assert "2-joint chain" in cmd.reason, cmd.reason
+            qd, q = (cmd.q - q) / DT, cmd.q
+    assert len(held) > 200 and worst <= controller.error_limit, (len(held), worst)
+    moved = np.abs(np.diff(held, axis=0)).max(axis=1) > 0  # a retry that lands now and then, not a coast
+    assert moved.sum() <= 0.05 * len(held), moved.sum()
+
+
+def test_making_a_controller_on_a_chain_with_a_continuous_joint_warns_nothing(tmp_path):
+    """The warm-up pose is the middle of each joint's limits, 0 for a continuous joint (limits ±inf:
+    their sum warned 'invalid value encountered in add')."""
+    rng = np.random.default_rng(5)
+    chain = write_random_chain(tmp_path, rng, kinds=["continuous", "revolute", "revolute"])
+    assert not np.all(np.isfinite(chain.lower_limits))
+    q0 = np.array([0.3, 0.4, 0.5])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        line = tk.Line(chain.position(q0), [0.0, 0.0, 1.0])
+        Controller(chain, line, 3, 1e-3, RampedSpeed(0.1, 0.05), velocity_limits=1.0)

@@ -455,9 +455,18 @@ def cycle(tensor, prismatic, joints, form, cfg, model, state, q_raw, qd_raw, has
     # part 6: the contract
     q_d = blk[B_Q]
     bounded = saturated = False
+    share = 1.0  # the step scaled as a whole (tracker.control.controller.step_share)
+    for j in range(n):
+        step = q_r[j] - q_m[j]
+        if step != 0.0:
+            size = abs(step)
+            bound = v_max[j] * dt
+            offset = q_m[j] - q_raw[j]
+            edge = bound - offset if step > 0 else bound + offset
+            share = min(share, bound / size, max(edge, 0.0) / size)
     for j in range(n):
         bound = v_max[j] * dt
-        value = q_m[j] + min(max(q_r[j] - q_m[j], -bound), bound)
+        value = q_m[j] + min(max(share * (q_r[j] - q_m[j]), -bound), bound)
         value = min(max(value, q_raw[j] - bound), q_raw[j] + bound)
         q_d[j] = min(max(value, lower[j]), upper[j])
         if abs(q_d[j] - q_r[j]) > 1e-12 * (1.0 + abs(q_r[j])):

@@ -49,7 +49,7 @@ torque over the cycle [t, t + dt], here (:mod:`tracker.control.simulation`)
    Noise in q_m enters the command once, through ω² (1 − α), never through a difference
    quotient of measurements;
 6. **the contract** — the step q_d − q_m is held within ±v_max dt (around the pose that stood in
-   for a rejected sample), q_d inside the joints' limits,
+   for a rejected sample; scaled as a whole, so that it keeps its direction), q_d inside the joints' limits,
    q̇_d within ±v_max and q̈_d within ±a_max (when given); every value is finite. A command that
    had to be held to a bound says so (status ``recovering``), and z is frozen meanwhile.
 
@@ -442,9 +442,9 @@ class Controller:
         joints' limits (the first cycle and the first fallback of a run cost 50-140 ms while
         they loaded)."""
         chain = self.chain
-        q = np.where(
-            np.isfinite(chain.lower_limits + chain.upper_limits), 0.5 * (chain.lower_limits + chain.upper_limits), 0.0
-        )
+        lower, upper = chain.lower_limits, chain.upper_limits
+        bounded = np.isfinite(lower) & np.isfinite(upper)  # (a continuous joint's are ±inf: −inf + inf warned)
+        q = np.where(bounded, 0.5 * (np.where(bounded, lower, 0.0) + np.where(bounded, upper, 0.0)), 0.0)
         if self._compiled is not None:
             tensor, prismatic, joints, form, cfg, model = self._compiled[:6]
             arguments = (tensor, prismatic, joints, form, cfg, model, self._state, q, q, True, 0.0, 1e-3, np.zeros(3))
@@ -559,6 +559,13 @@ class Controller:
         )
 
     # -- pieces --------------------------------------------------------------------------
+    @property
+    def _beyond(self) -> str:
+        """Why a step may not land, in words for this chain."""
+        if self.chain.n_joints < 3:
+            return f"the path may leave the reach, or the surface a {self.chain.n_joints}-joint chain moves P on"
+        return "the path may leave the reach"
+
     def closest(self, point: np.ndarray) -> ClosestPoint:
         """The closest point of the path to ``point``, warm-started from the last one (the path's
         own Newton from a guess; the first time, its search)."""
@@ -707,9 +714,10 @@ class Controller:
             self._limit_s = s_c
         held = held or at_limit
         reason = ""
-        if q_r is None:  # no step lands: hold the measured pose
-            q_r, s_c, held = q_m.copy(), near.s, True
-            reason = "the step from the measured pose does not converge; holding"
+        if q_r is None:  # no step lands: hold where the robot is (the sample, not the fused pose, which the
+            # measured velocity carries on: held there, an ideal servo coasted 2-7 mm off the path)
+            q_r, s_c, held = np.clip(q_m if rejected else q_raw, chain.lower_limits, chain.upper_limits), near.s, True
+            reason = f"no step from the measured pose lands on the path ({self._beyond}); holding"
         # part 4: the path's rates at q_r, in arc length along the direction of travel
         travel = path.derivatives(s_c, 2) * np.array([1.0, d, 1.0])[:, None]
         first, second, rates, null = self._path_rates(q_r, travel)
@@ -755,8 +763,7 @@ class Controller:
         elif lagging:
             status = CommandStatus.LAGGING
             reason = (
-                f"the step does not land beyond s = {s_c:.6g} m (the path may leave the reach): {lag:.3g} m behind "
-                "the speed law"
+                f"the step does not land beyond s = {s_c:.6g} m ({self._beyond}): {lag:.3g} m behind the speed law"
                 if missed
                 else f"the joints cannot follow the speed law: {lag:.3g} m behind it"
             )
@@ -831,11 +838,13 @@ class Controller:
     ) -> tuple:
         """Part 6: (q_d, q̇_d, q̈_d, bounded, saturated, reason) — the step within ±v_max dt of the
         measured pose (and of the raw sample), q_d inside the joints' limits, |q̇_d| ≤ v_max,
-        |q̈_d| ≤ a_max; every value finite."""
+        |q̈_d| ≤ a_max; every value finite. A step over the bound is scaled as a whole
+        (:func:`step_share`), not clipped joint by joint."""
         v_max, chain = self.velocity_limits, self.chain
         bounded = False
-        step = np.clip(q_r - q_m, -v_max * dt, v_max * dt)
-        q_d = q_m + step
+        step, bound = q_r - q_m, v_max * dt
+        share = step_share(step, bound, None if rejected else q_m - q_raw)
+        q_d = q_m + np.clip(share * step, -bound, bound)  # (the clip: share · |step| may round past the bound)
         if not rejected:  # the bound holds around the raw sample too (q_m is its fusion with the velocity)
             q_d = np.clip(q_d, q_raw - v_max * dt, q_raw + v_max * dt)
         q_d = np.clip(q_d, chain.lower_limits, chain.upper_limits)
@@ -1134,15 +1143,34 @@ class HoldCompensation:
         return out if np.all(np.isfinite(out)) else qdd_r
 
 
+def step_share(step: np.ndarray, bound: np.ndarray, offset: np.ndarray | None = None) -> float:
+    """α ≤ 1, the largest share of the step Δq = q_r − q_m with |α Δq_j| ≤ bound_j for every joint
+    and, given ``offset`` = q_m − q_raw, |q_m + α Δq − q_raw| ≤ bound too (0 where the raw sample
+    is already farther than that). The step is scaled as a whole, not clipped joint by joint:
+    clipping turns it away from J⁻¹e, and a correction toward the path made mostly by one joint
+    then moves P along the path instead (measured: a planar 2R's elbow correction lost the path
+    from a 5 mm offset; the 3R with 0.5 rad/s limits from 0.75 of its recovery limit; UR5 with the
+    wrist 1 mrad from aligned in 9 cycles), whereas scaled, its first-order effect is α e."""
+    alpha = 1.0
+    for j in np.flatnonzero(step):
+        size = abs(float(step[j]))
+        room = float(bound[j]) / size
+        if offset is not None:
+            edge = float(bound[j]) - float(offset[j]) if step[j] > 0 else float(bound[j]) + float(offset[j])
+            room = min(room, max(edge, 0.0) / size)
+        alpha = min(alpha, room)
+    return alpha
+
+
 def _measured_vector(chain: Chain, value: ArrayLike, name: str) -> np.ndarray:
     """A measured joint vector (or velocity) checked as a joint vector; anything that cannot even be
     read as numbers (an object whose float() raises, say) is a :class:`MeasurementError` too."""
     try:
         return chain.check_q(value, name)
-    except InvalidConfigurationError as e:
-        if name == "q_measured":
+    except InvalidConfigurationError as e:  # (check_q's words already name q_measured)
+        if isinstance(e, MeasurementError):
             raise
-        raise MeasurementError(f"{name}: {e}") from e
+        raise MeasurementError(str(e) if name == "q_measured" else f"{name}: {e}") from e
     except TrackerError:
         raise
     except Exception as e:

@@ -68,6 +68,7 @@ from ..control.controller import (
     Controller,
     _measured_vector,
     _number,
+    step_share,
 )
 from ..exceptions import (
     InvalidParameterError,
@@ -495,21 +496,10 @@ class PoseController(Controller):
     def _shrink(
         q_r: np.ndarray, q_m: np.ndarray, q_raw: np.ndarray | None, bound: np.ndarray
     ) -> tuple[np.ndarray, bool]:
-        """(q_m + α (q_r − q_m), α < 1): the step scaled as a whole, the largest α ≤ 1 with the step
-        within ``bound`` of q_m (and of the raw sample). Near a singular pose the step back onto the
-        path can be many cycles' motion; clipped joint by joint it turns away from J⁻¹e and can move
-        the frame farther off (measured: UR5 with the wrist 1 mrad from aligned, σ = 1e-5 rad, lost
-        the path in 9 cycles), scaled it keeps its direction, whose first-order effect is α e."""
+        """(q_m + α (q_r − q_m), α < 1): the step scaled as a whole, α by
+        :func:`tracker.control.controller.step_share` (within ``bound`` of q_m and of the raw sample)."""
         step = q_r - q_m
-        room = np.full_like(step, np.inf)
-        moving = np.abs(step) > 0
-        room[moving] = bound[moving] / np.abs(step[moving])
-        if q_raw is not None:  # the raw sample: |q_m + α step − q_raw| ≤ bound
-            offset = q_m - q_raw
-            for j in np.flatnonzero(moving):
-                edge = bound[j] - offset[j] if step[j] > 0 else bound[j] + offset[j]
-                room[j] = min(room[j], max(edge, 0.0) / abs(step[j]))
-        alpha = float(min(1.0, room.min(initial=1.0)))
+        alpha = step_share(step, bound, None if q_raw is None else q_m - q_raw)
         if alpha >= 1.0:
             return q_r, False
         return q_m + alpha * step, True
