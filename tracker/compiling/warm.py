@@ -40,6 +40,7 @@ LOCK_FILE, LOG_FILE = "tracker-warming.lock", "tracker-warming.log"  # in numba'
 _looked: dict = {}  # kernel -> monotonic time of its last look in the cache
 _started: set = set()  # cache folders whose background compile this process started or saw running
 _compiled: set = set()  # kernels found compiled in this process (ready for good)
+_entries: dict = {}  # kernel -> its compiled entry point (entry)
 
 
 def mode() -> str:
@@ -79,6 +80,28 @@ def ready(kernel: Any, args: tuple) -> bool:
         kernel.compile(signature)  # loads it from the cache (no compile)
         return True
     return not _compile_in_background(folder)
+
+
+def entry(kernel: Any, args: tuple) -> Any:
+    """``kernel``'s compiled function for the types of ``args``, called without numba's dispatch
+    (the type of every argument looked up at each call: ~1 µs of a call's ~1.7), once
+    :func:`ready`; None while it is not. The same machine code as ``kernel(*args)``, so for a
+    caller whose checks give every argument the same type at each call (float64 C arrays,
+    floats, ints): it is kept for the first call's types, and no later call's are looked at. A
+    kernel without compiled overloads (NUMBA_DISABLE_JIT, a test's stand-in) is itself."""
+    found = _entries.get(kernel)
+    if found is not None:
+        return found
+    if not ready(kernel, args):
+        return None
+    try:
+        found = kernel.overloads[tuple(kernel.typeof_pyval(a) for a in args)].entry_point
+    except AttributeError:  # a plain function
+        found = kernel
+    except KeyError:  # compiled, but not (yet) for these types: numba's dispatch compiles them
+        return kernel
+    _entries[kernel] = found
+    return found
 
 
 def _compile_in_background(folder: str) -> bool:

@@ -388,7 +388,7 @@ def speed_ratios(
     (:func:`_speed_ratios_general`), which is also what says why a pose is refused.
     """
     order = check_order(order)
-    if type(q0) is np.ndarray and q0.dtype == np.float64 and q0.shape == chain._shape:
+    if type(q0) is np.ndarray and q0.dtype is _FLOAT64 and q0.shape == chain._shape:
         flags = q0.flags  # finite and inside the limits: checked in the compiled call (BAD_Q below)
         if not (flags.c_contiguous and flags.writeable):
             q0 = chain.check_q(q0, "q0", within_limits=True)
@@ -414,16 +414,20 @@ def speed_ratios(
         return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
     s_in = math.nan if s is None else check_s(s, "s")
     arguments = (chain.kernel_form, _CONSTANTS, blob, q0, s_in, order, lead)
-    if not warm.ready(_ratios_kernel.speed_ratios_path, arguments):  # compiling in the background
+    # every argument's type fixed by the checks above (float64 C arrays, a float, ints): the kernel's
+    # compiled entry, without numba's look at each type (warm.entry)
+    kernel = warm.entry(_ratios_kernel.speed_ratios_path, arguments)
+    if kernel is None:  # compiling in the background
         return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
-    status, s_at, distance, lead_used, condition, out = _ratios_kernel.speed_ratios_path(*arguments)
+    status, s_at, distance, lead_used, condition, out = kernel(*arguments)
+    if status == 0 and distance <= tol:  # _ratios_kernel.REGULAR, the usual case, first
+        return _regular_ratios(chain, q0, s_at, lead_used, out, condition)
     # a ParametricPath (the one kind the kernel says it of): its closest point polished on its function; any
     # other path goes the general route below
     if status == _ratios_kernel.POLISHING and isinstance(path, ReparameterizedPath):
         status, s_at, distance, lead_used, condition, out = _polished(chain, q0, path, blob, s_at, order, lead)
     if status == _ratios_kernel.REGULAR and distance <= tol:
-        n = chain.n_joints
-        return _regular_ratios(chain, q0, s_at, int(lead_used), out[:n], out[n], out[n + 1], condition)
+        return _regular_ratios(chain, q0, s_at, lead_used, out, condition)
     if status == _ratios_kernel.BAD_Q:
         q0 = chain.check_q(q0, "q0", within_limits=True)  # says what is wrong
     return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
@@ -487,8 +491,7 @@ def _speed_ratios_general(
         )
     regular = status == _solve_kernels.SOLVED and certified >= NEAR_SINGULAR_RTOL and condition <= NEAR_DWELL_CONDITION
     if regular and lead >= -1:  # nothing to say (the equations hold: UNMATCHED is not SOLVED): speed_ratios_of's
-        n = chain.n_joints
-        return _regular_ratios(chain, q0, float(s), int(lead_used), out[:n], out[n], out[n + 1], condition)
+        return _regular_ratios(chain, q0, float(s), int(lead_used), out, condition)
     return solve_local(chain, q0, derivatives, order, leading, float(s))
 
 
@@ -499,29 +502,28 @@ _CONSTANTS = np.concatenate([_POSE_TOLS, [NEAR_SINGULAR_RTOL, NEAR_DWELL_CONDITI
 
 
 def _regular_ratios(
-    chain: Chain,
-    q0: np.ndarray,
-    s: float,
-    lead: int,
-    ratios: np.ndarray,
-    rates: np.ndarray,
-    residuals: np.ndarray,
-    condition: float,
+    chain: Chain, q0: np.ndarray, s: float, lead: int, out: np.ndarray, condition: float
 ) -> SpeedRatios:
-    """The SpeedRatios of a regular 3-joint pose with no warning, made without the frozen
-    dataclass's field-by-field __init__ (the same fields, values and types as speed_ratios_of's)."""
-    result = object.__new__(SpeedRatios)
-    names = chain.joint_names  # a new list: the result's own
+    """The SpeedRatios of a regular 3-joint pose with no warning from a kernel's ``out`` (n + 2,
+    order: the ratios, the arc-length rates, the residuals), made without the frozen dataclass's
+    field-by-field __init__ (the same fields, values and types as speed_ratios_of's)."""
+    result = _new(SpeedRatios)
+    names = list(chain._names)  # a new list: the result's own (as chain.joint_names gives)
+    n = len(names)
     result.__dict__.update(
         joint_names=names,
         leading=names[lead],
         q0=q0.copy(),  # a copy: the caller's array may be edited in place afterwards
         s=s,
-        ratios=ratios,
-        arc_length_rates=rates,
-        residuals=residuals,
+        ratios=out[:n],
+        arc_length_rates=out[n],
+        residuals=out[n + 1],
         condition=condition,
-        rank=chain.n_joints,
+        rank=n,
         warning=None,
     )
     return result
+
+
+_new = object.__new__
+_FLOAT64 = np.dtype(np.float64)  # numpy's one native float64 dtype (an array's is it, or another byte order)
