@@ -35,6 +35,8 @@ def check_order(order: object) -> int:
 
 def check_positive(value: float, name: str, unit: str) -> float:
     """A finite number > 0 [unit], or an InvalidParameterError naming ``name``."""
+    if type(value) is float and 0.0 < value < math.inf:  # the usual case, at once
+        return value
     try:
         v = float(value)
     except (TypeError, ValueError, OverflowError) as e:
@@ -46,6 +48,8 @@ def check_positive(value: float, name: str, unit: str) -> float:
 
 def check_fraction(value: float, name: str) -> float:
     """A finite number in [0, 1), or an InvalidParameterError naming ``name``."""
+    if type(value) is float and 0.0 <= value < 1.0:  # the usual case, at once
+        return value
     try:
         v = float(value)
     except (TypeError, ValueError) as e:

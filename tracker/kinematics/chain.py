@@ -56,6 +56,9 @@ def _read_only(values: ArrayLike) -> np.ndarray:
     return arr
 
 
+_FLOAT64 = np.dtype(np.float64)  # an array's dtype is this one object, or another byte order / a foreign copy
+
+
 class Chain:
     """A non-redundant regional chain: n = 2 or 3 joints moving the origin P of one frame."""
 
@@ -162,7 +165,7 @@ class Chain:
         inside its joint's [lower, upper] (to :data:`LIMIT_TOLERANCE`), else :class:`JointLimitError`
         naming the joint, its value and its limits. The array returned is float64, C-contiguous and
         writeable (the caller's own when it already is)."""
-        if type(q) is np.ndarray and q.dtype == np.float64 and q.shape == self._shape:
+        if type(q) is np.ndarray and q.dtype is _FLOAT64 and q.shape == self._shape:  # numpy's native float64
             flags = q.flags
             if flags.c_contiguous and flags.writeable:  # the one layout the kernels are compiled for
                 # (a sum of floats overflowing to inf takes the long way, which accepts it)

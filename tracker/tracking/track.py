@@ -43,6 +43,7 @@ from numpy.typing import ArrayLike
 from ..checks import check_fraction, check_order, check_positive, unchecked
 from ..compiling import warm
 from ..exceptions import InvalidOrderError, InvalidParameterError, LeadingJointDwellError, PointNotOnPathError
+from ..kinematics import _kernels as kinematic_kernels
 from ..kinematics.chain import Chain
 from ..kinematics.jets import factorials
 from ..paths import ClosestPoint, Path
@@ -235,31 +236,45 @@ class Tracker:
     ) -> np.ndarray:
         """The tracker, the pose's P and closest point as :mod:`tracker.tracking._track_kernel`'s state;
         with ``advances`` (track's deque) the run's checks too."""
-        state = np.zeros(kernel.STATE_SIZE)
-        state[kernel.LEAD] = -1 if self.lead is None else self.lead
-        state[kernel.FIXED] = self.fixed_leading
-        state[kernel.LAST_ARC] = math.nan if self._last_arc is None else self._last_arc
-        state[kernel.LAST_LAM] = math.nan if self._last_lam is None else self._last_lam
-        state[kernel.REJOIN] = math.nan if self.rejoin_length is None else self.rejoin_length
-        state[kernel.CORRECT_AT], state[kernel.LIMIT] = self.correct_at, self.error_limit
-        state[kernel.STEP], state[kernel.MAX_STEP] = self.step_size or 0.0, self.max_step
-        state[kernel.DIRECTION], state[kernel.ORDER], state[kernel.END] = self.direction, self.order, end
-        state[kernel.NEAR_S], state[kernel.NEAR_D] = near.s, near.distance
-        state[kernel.NEAR_P : kernel.NEAR_P + 3] = near.point
-        state[kernel.POINT : kernel.POINT + 3] = point
-        state[kernel.SAFETY], state[kernel.TARGET] = SAFETY, TARGET
-        state[kernel.DECAY_STEPS], state[kernel.MIN_DECAY] = DECAY_STEPS, MIN_DECAY_OFFSETS
-        state[kernel.MAX_RETRIES] = MAX_RETRIES
-        state[kernel.STALL_STEPS], state[kernel.STALL_SHARE], state[kernel.STALL_GROWTH] = (
+        # the slots in order (_STATE_SLOTS checks the kernel's layout), made as one array from a list: each
+        # item set in a numpy array costs what the whole list does
+        near_point = near.point
+        values = [
+            -1 if self.lead is None else self.lead,
+            self.fixed_leading,
+            math.nan if self._last_arc is None else self._last_arc,
+            math.nan if self._last_lam is None else self._last_lam,
+            math.nan if self.rejoin_length is None else self.rejoin_length,
+            self.correct_at,
+            self.error_limit,
+            self.step_size or 0.0,
+            self.max_step,
+            self.direction,
+            self.order,
+            end,
+            near.s,
+            near.distance,
+            near_point[0],
+            near_point[1],
+            near_point[2],
+            point[0],
+            point[1],
+            point[2],
+            SAFETY,
+            TARGET,
+            DECAY_STEPS,
+            MIN_DECAY_OFFSETS,
+            MAX_RETRIES,
             STALL_STEPS,
             STALL_SHARE,
             STALL_GROWTH,
-        )
-        if advances is not None:
-            state[kernel.RUN], state[kernel.LONGEST], state[kernel.ADVANCES] = 1.0, longest, len(advances)
+        ]
+        if advances is None:
+            values += _STATE_TAIL
+        else:
             recent = list(advances)[-kernel.RING :]
-            state[kernel.RING_AT : kernel.RING_AT + len(recent)] = recent
-        return state
+            values += [1.0, longest, len(advances), 0.0, *recent, *_STATE_TAIL[: kernel.RING - len(recent)]]
+        return np.array(values, dtype=float)
 
     def _from_kernel_state(self, state: np.ndarray) -> None:
         """What a compiled step changed of the tracker: its leading joint, the last step."""
@@ -606,7 +621,8 @@ def track(
             raise InvalidParameterError(
                 f"s_start must be a finite arc length [m] in {path.s_range}, got {s_start!r}", "s_start", s_start
             )
-    point = chain.kinematics.positions(q)
+    kin = chain.kinematics
+    point = kinematic_kernels.position_one(kin.tensor, kin.prismatic, q)  # positions(q)'s kernel, for one pose
     near = path.closest(point, s_guess=s_start)
     if s_start is None:
         near = _start_of_a_closed_curve(path, point, near, tracker.direction)
@@ -622,7 +638,8 @@ def track(
         if not np.isfinite(end):
             raise InvalidParameterError("the path is unbounded: give length= (the arc length to track, in m)")
     else:
-        end = float(np.clip(s0 + tracker.direction * check_positive(length, "length", "m"), lo, hi))
+        # np.clip's value on floats (NaN passes through both), without its ~3 µs on a scalar
+        end = float(min(max(s0 + tracker.direction * check_positive(length, "length", "m"), lo), hi))
     total = abs(end - s0)
     if total <= 0:
         raise InvalidParameterError(f"nothing to track: the start is at the end of the path (s = {s0:.6g} m)")
@@ -658,7 +675,7 @@ def track(
                         point=last[at[kernel.R_NEAR] : at[kernel.R_NEAR] + 3].copy(),
                         distance=float(last[at[kernel.R_DIST]]),
                     )
-                    retries += int(rows[:made, at[kernel.R_RETRIES]].sum())
+                    retries += int(sum(rows[:made, at[kernel.R_RETRIES]].tolist()))  # whole numbers: exact
                     made_steps += made
                     kept = min(int(state[kernel.ADVANCES]), kernel.RING)
                     advances.extend(state[kernel.RING_AT : kernel.RING_AT + kept].tolist()[-made:])
@@ -736,7 +753,31 @@ def track(
 
 
 def _row_width(n: int, p: int) -> int:
-    return int(kernel.row_offsets(n, p)[kernel.R_WIDTH])
+    return _offsets(n, p)[0][kernel.R_WIDTH]
+
+
+# Tracker._kernel_state's list, slot by slot: the kernel's slots 0..27, then RUN, LONGEST, ADVANCES, a spare
+# and the ring of advances (its tail: zeros)
+_STATE_SLOTS = (
+    kernel.LEAD, kernel.FIXED, kernel.LAST_ARC, kernel.LAST_LAM, kernel.REJOIN, kernel.CORRECT_AT, kernel.LIMIT,
+    kernel.STEP, kernel.MAX_STEP, kernel.DIRECTION, kernel.ORDER, kernel.END, kernel.NEAR_S, kernel.NEAR_D,
+    kernel.NEAR_P, kernel.NEAR_P + 1, kernel.NEAR_P + 2, kernel.POINT, kernel.POINT + 1, kernel.POINT + 2,
+    kernel.SAFETY, kernel.TARGET, kernel.DECAY_STEPS, kernel.MIN_DECAY, kernel.MAX_RETRIES, kernel.STALL_STEPS,
+    kernel.STALL_SHARE, kernel.STALL_GROWTH, kernel.RUN, kernel.LONGEST, kernel.ADVANCES,
+)  # fmt: skip
+if tuple(range(len(_STATE_SLOTS))) != _STATE_SLOTS or len(_STATE_SLOTS) + 1 != kernel.RING_AT:
+    raise ImportError("tracker.tracking._track_kernel's state slots moved: Tracker._kernel_state lays them in order")
+_STATE_TAIL = [0.0] * (kernel.STATE_SIZE - kernel.RUN)  # RUN, LONGEST, ADVANCES, the spare and the ring: zeros
+_OFFSETS: dict = {}  # (n, p) -> row_offsets(n, p) as a list, and i! for i = 1..p: _offsets
+
+
+def _offsets(n: int, p: int) -> tuple[list, np.ndarray]:
+    """:func:`tracker.tracking._track_kernel.row_offsets` (n, p) as a list and ``factorials(p + 1)[1:]``
+    (read-only), made once per (n, p): a run asked for each twice, ~3 µs of its fixed cost."""
+    found = _OFFSETS.get((n, p))
+    if found is None:
+        found = _OFFSETS[n, p] = (kernel.row_offsets(n, p).tolist(), factorials(p + 1)[1:])
+    return found
 
 
 _COLUMNS = ("q", "points", "s", "errors", "leading", "lambdas", "max_ratios", "ratios", "arc_length_rates")
@@ -754,8 +795,7 @@ class _Columns:
 
     def __init__(self, n: int, p: int, stream: str | os.PathLike[str] | None = None) -> None:
         self.n, self.p = n, p
-        self.at = kernel.row_offsets(n, p).tolist()
-        self.fact = factorials(p + 1)[1:]
+        self.at, self.fact = _offsets(n, p)
         self.blocks: dict = {name: [] for name in _COLUMNS}
         self.files = None
         if stream is not None:
@@ -808,11 +848,18 @@ class _Columns:
             shape = shapes.get(name, ())
             if self.files is not None:
                 out[name] = self.files[name].close(shape, int if name == "leading" else float)
+            elif len(self.blocks[name]) == 1 and _owned(self.blocks[name][0]):  # a product made for it (the ratios,
+                out[name] = self.blocks[name][0]  # the rates, the leading joints): what concatenate would copy
             elif self.blocks[name]:
-                out[name] = np.ascontiguousarray(np.concatenate(self.blocks[name]))
+                out[name] = np.concatenate(self.blocks[name])  # a new C-contiguous array
             else:
                 out[name] = np.zeros((0, *shape), dtype=int if name == "leading" else float)
         return out
+
+
+def _owned(block: np.ndarray) -> bool:
+    """A C-contiguous array holding its own memory (no view of a kernel's rows)."""
+    return block.base is None and block.flags.c_contiguous
 
 
 class _NpyStream:
