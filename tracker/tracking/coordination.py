@@ -387,7 +387,8 @@ def speed_ratios(
     polished on its function between two); anything else takes the general route
     (:func:`_speed_ratios_general`), which is also what says why a pose is refused.
     """
-    order = check_order(order)
+    if not (type(order) is int and 1 <= order <= MAX_ORDER):  # the usual case passes check_order at once
+        order = check_order(order)
     if type(q0) is np.ndarray and q0.dtype is _FLOAT64 and q0.shape == chain._shape:
         flags = q0.flags  # finite and inside the limits: checked in the compiled call (BAD_Q below)
         if not (flags.c_contiguous and flags.writeable):
