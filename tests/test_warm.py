@@ -173,3 +173,32 @@ def test_a_part_of_the_warm_up_that_fails_is_said_and_the_other_still_runs(monke
     assert "RuntimeError: no ur5 here" in capsys.readouterr().err
     monkeypatch.setattr(warm_up, "_point", lambda: ran.append("point"))
     assert warm_up.warm_up() == 0 and ran == ["pose", "point", "pose"]
+
+
+def test_entry_is_the_compiled_function_for_the_first_call_types_and_a_stand_in_is_itself():
+    """warm.entry: the kernel's compiled entry for its arguments' types (the same numbers as numba's
+    dispatch), kept once found; a kernel not compiled for them yet is the dispatcher (which compiles
+    them); a plain function (a test's stand-in, NUMBA_DISABLE_JIT) is itself."""
+    import math
+
+    from tracker import paper
+    from tracker.paths import Line
+    from tracker.paths._packed import packed
+    from tracker.tracking import _ratios_kernel
+    from tracker.tracking.coordination import _CONSTANTS
+
+    chain, q0 = paper.paper_chain(), paper.paper_q0()
+    blob = packed(Line(chain.position(q0), paper.TANGENT))
+    arguments = (chain.kernel_form, _CONSTANTS, blob, q0, math.nan, 3, -1)
+    kernel = _ratios_kernel.speed_ratios_path
+    expected = kernel(*arguments)
+    found = warm.entry(kernel, arguments)
+    got = found(*arguments)
+    assert got[:5] == expected[:5] and np.array_equal(got[5], expected[5])
+    if getattr(kernel, "overloads", None):  # compiled (not NUMBA_DISABLE_JIT)
+        assert found is not kernel and warm.entry(kernel, arguments) is found
+
+    def stand_in(*args):
+        return args
+
+    assert warm.entry(stand_in, (1,)) is stand_in
