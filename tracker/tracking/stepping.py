@@ -28,7 +28,9 @@ PLANNED, NO_FORWARD, AT_LIMIT = 0, 1, 2  # plan's status
 
 
 @njit
-def error_coefficients(jac, tangent, next_joint_coefficient, residuals):
+def error_coefficients(
+    jac: np.ndarray, tangent: np.ndarray, next_joint_coefficient: np.ndarray, residuals: np.ndarray
+) -> np.ndarray:
     """c_1..c_{p+1} [m per unit λ^m] of ε(λ) = Σ c_m |λ|^m (module docstring).
 
     ``next_joint_coefficient`` is a_{p+1} (n,), the normalized order-(p+1) joint coefficient
@@ -50,7 +52,7 @@ def error_coefficients(jac, tangent, next_joint_coefficient, residuals):
 
 
 @njit
-def predicted_error(coefficients, lam):
+def predicted_error(coefficients: np.ndarray, lam: float) -> float:
     """ε(λ) = Σ_m c_m |λ|^m [m]."""
     x = abs(lam)
     out = 0.0
@@ -60,7 +62,7 @@ def predicted_error(coefficients, lam):
 
 
 @njit
-def largest_step(coefficients, budget, cap):
+def largest_step(coefficients: np.ndarray, budget: float, cap: float) -> float:
     """The largest |λ| ≤ ``cap`` with ε(λ) ≤ ``budget`` (ε is increasing in |λ|: Newton from the
     right, where each term alone reaches the budget, converges from above)."""
     if predicted_error(coefficients, cap) <= budget:
@@ -85,7 +87,7 @@ def largest_step(coefficients, budget, cap):
 
 
 @njit
-def series_at(coefficients, lam):
+def series_at(coefficients: np.ndarray, lam: float) -> float:
     """Σ_m c_m λ^m of a normalized series c (K+1,), by Horner."""
     out = 0.0
     for m in range(coefficients.shape[0] - 1, -1, -1):
@@ -94,7 +96,7 @@ def series_at(coefficients, lam):
 
 
 @njit
-def joints_at(a, lam):
+def joints_at(a: np.ndarray, lam: float) -> np.ndarray:
     """q(λ) = Σ_m a[:, m] λ^m (n,) of normalized joint series a (n, K+1)."""
     q = np.empty(a.shape[0])
     for j in range(a.shape[0]):
@@ -103,7 +105,7 @@ def joints_at(a, lam):
 
 
 @njit
-def _inside(a, lower, upper, lam):
+def _inside(a: np.ndarray, lower: np.ndarray, upper: np.ndarray, lam: float) -> bool:
     for j in range(a.shape[0]):  # noqa: SIM110 (numba compiles no all() of a generator)
         if not lower[j] <= series_at(a[j], lam) <= upper[j]:
             return False
@@ -112,23 +114,23 @@ def _inside(a, lower, upper, lam):
 
 @njit
 def plan(
-    a_next,
-    sigma_next,
-    residuals,
-    jac,
-    tangent,
-    lead,
-    scale,
-    max_step,
-    last_lam,
-    budget,
-    fixed_step,
-    to_end,
-    lower,
-    upper,
-    tensor,
-    prismatic,
-):
+    a_next: np.ndarray,
+    sigma_next: np.ndarray,
+    residuals: np.ndarray,
+    jac: np.ndarray,
+    tangent: np.ndarray,
+    lead: int,
+    scale: np.ndarray,
+    max_step: float,
+    last_lam: float,
+    budget: float,
+    fixed_step: float,
+    to_end: float,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    tensor: np.ndarray,
+    prismatic: np.ndarray,
+) -> tuple[int, float, bool, float, np.ndarray, np.ndarray, float, np.ndarray]:
     """The signed step λ of the leading joint ``lead`` from the order-(p+1) solve at the zero
     position: normalized joint coefficients ``a_next`` (n, p+2), path-parameter coefficients
     ``sigma_next`` (p+2,) and residuals (p+1,), with the Jacobian and unit tangent there. The
