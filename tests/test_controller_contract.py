@@ -459,3 +459,41 @@ def test_making_a_controller_on_a_chain_with_a_continuous_joint_warns_nothing(tm
         warnings.simplefilter("error")
         line = tk.Line(chain.position(q0), [0.0, 0.0, 1.0])
         Controller(chain, line, 3, 1e-3, RampedSpeed(0.1, 0.05), velocity_limits=1.0)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize("robot", ["tight 2R", "spatial_3r"])
+def test_a_robot_started_at_a_limit_the_path_needs_it_to_pass_says_which(tmp_path, robot, compiled):
+    """Joint 1 at its upper limit, the path along its column (it needs joint 1 to increase): the
+    progress cannot start, and the lag's reason names the joint and its limit, on the compiled
+    cycle and the general route alike (both said 'the joints cannot follow the speed law')."""
+    if robot == "tight 2R":
+        urdf = tmp_path / "tight.urdf"
+        joint = "<joint name='j{i}' type='revolute'><parent link='{a}'/><child link='{b}'/><origin xyz='{x} 0 0'/>"
+        joint += "<axis xyz='0 0 1'/><limit lower='-0.5' upper='0.5' effort='1' velocity='2'/></joint>"
+        urdf.write_text(
+            "<robot name='t'><link name='base'/><link name='l0'/><link name='l1'/><link name='tip'/>"
+            + joint.format(i=0, a="base", b="l0", x=0)
+            + joint.format(i=1, a="l0", b="l1", x=1)
+            + "<joint name='f' type='fixed'><parent link='l1'/><child link='tip'/><origin xyz='0.8 0 0'/></joint>"
+            + "</robot>"
+        )
+        chain, q = tk.load_chain(urdf), np.array([0.5, 0.3])
+    else:
+        chain = paper_chain()
+        q = np.array([chain.upper_limits[0], 0.3, 0.8])
+    jac = chain.jacobian(q)
+    line = tk.Line(chain.position(q), jac[:, 0] / np.linalg.norm(jac[:, 0]))
+    controller = Controller(chain, line, 3, 1e-3, RampedSpeed(0.1, 0.05))
+    if not compiled:
+        controller._compiled = None
+    qd = np.zeros(chain.n_joints)
+    reasons = []
+    for k in range(100):
+        cmd = controller.command(q, k * DT, DT, qd_measured=qd)
+        check_contract(chain, line, controller, cmd, q, DT)
+        if cmd.status == CommandStatus.LAGGING:
+            reasons.append(cmd.reason)
+        qd, q = (cmd.q - q) / DT, cmd.q
+    name = chain.joint_names[0]
+    assert len(reasons) >= 90 and all(f"joint {name!r} is at its upper limit" in r for r in reasons), reasons[:3]

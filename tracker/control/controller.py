@@ -112,6 +112,7 @@ from ..tracking.leading import NEAR_SINGULAR_RTOL, SWITCH_SHARE, certified_ratio
 from . import _controller_kernel as kernel
 from ._controller_kernel import (
     BANDWIDTH_SHARE,
+    BRAKING_TIME,
     GLITCH_FACTOR,
     GLITCH_FLOOR,
     MAX_DT,
@@ -119,6 +120,7 @@ from ._controller_kernel import (
     MAX_SPLITS,
     RANGE_RTOL,
     RATE_RTOL,
+    SPEED_MARGIN,
     STEP_ACCEPT,
     STEP_TOLERANCE,
 )
@@ -765,7 +767,7 @@ class Controller:
             reason = (
                 f"the step does not land beyond s = {s_c:.6g} m ({self._beyond}): {lag:.3g} m behind the speed law"
                 if missed
-                else f"the joints cannot follow the speed law: {lag:.3g} m behind it"
+                else self._lag_reason(q_r, lag, s_c, first, second)
             )
         else:
             status = CommandStatus.ON_PATH
@@ -897,7 +899,8 @@ class Controller:
             status = CommandStatus.RECOVERING
             reason = f"the measured P is {distance:.3g} m from the path (error_limit {error_limit:g} m)"
         elif lagging:
-            status, reason = CommandStatus.LAGGING, f"the joints cannot follow the speed law: {lag:.3g} m behind it"
+            q_r = out[kernel.HEADER + kernel.B_Q_R * len(names) : kernel.HEADER + (kernel.B_Q_R + 1) * len(names)]
+            status, reason = CommandStatus.LAGGING, self._lag_reason(q_r, lag, s_c)
         if status is not CommandStatus.RECOVERING:  # on the path: measured where P(q_d) lands
             if not landed <= error_limit:
                 status = CommandStatus.RECOVERING
@@ -912,6 +915,48 @@ class Controller:
             lam=lam, rates=None, reason=reason, qd_path=qd_r, qdd_path=qdd_r,
             _parts=(near_s, point, distance, names, int(lead), start, ratios, rates, residuals, condition, self.order),
         )  # fmt: skip
+
+    def _lag_reason(
+        self,
+        q_r: np.ndarray,
+        lag: float,
+        s_c: float,
+        first: np.ndarray | None = None,
+        second: np.ndarray | None = None,
+    ) -> str:
+        """Why the progress lags the speed law: a joint braking for its limit where that is what
+        bounds ṡ_max (part 2's √(2 b m)/|q'_i| the smallest of its terms; without it, a robot started
+        at a limit the path needs it to pass read 'the joints cannot follow the speed law' for
+        good), else the joints' speed. The path's rates ``first``, ``second`` at q_r (q', q'') are
+        made here when not given, only where a joint is close enough to a limit for its braking to
+        bind."""
+        chain, v_max, accel = self.chain, self.velocity_limits, self.acceleration_limits
+        braking = v_max / BRAKING_TIME if accel is None else SPEED_MARGIN * accel
+        reach = (SPEED_MARGIN * v_max) ** 2 / (2.0 * braking)  # closer than this, braking can bind
+        upper, lower = chain.upper_limits - q_r, q_r - chain.lower_limits
+        if np.any((upper < reach) | (lower < reach)):
+            if first is None or second is None:
+                travel = self.path.derivatives(s_c, 2) * np.array([1.0, self.direction, 1.0])[:, None]
+                first, second, _, _ = self._path_rates(q_r, travel)
+            size = np.abs(first)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                speed = np.where(size > 0, SPEED_MARGIN * v_max / size, np.inf)
+                margin = np.where(first > 0, upper, lower)
+                brake = np.where(size > 0, np.sqrt(2.0 * braking * np.maximum(margin, 0.0)) / size, np.inf)
+                if accel is not None:
+                    speed = np.minimum(
+                        speed, np.where(second != 0, np.sqrt(SPEED_MARGIN * accel / np.abs(second)), np.inf)
+                    )
+            j = int(np.argmin(brake))
+            if np.isfinite(brake[j]) and brake[j] <= np.min(speed):
+                side = "upper" if first[j] > 0 else "lower"
+                limit = chain.upper_limits[j] if first[j] > 0 else chain.lower_limits[j]
+                where = "at" if margin[j] <= 1e-9 else f"{margin[j]:.3g} rad from"
+                return (
+                    f"joint {chain.joint_names[j]!r} is {where} its {side} limit ({limit:.6g} rad) and the path "
+                    f"needs it to go on, so the progress brakes: {lag:.3g} m behind the speed law"
+                )
+        return f"the joints cannot follow the speed law: {lag:.3g} m behind it"
 
     def _measure(self, q_m: np.ndarray, qd_m: np.ndarray | None, elapsed: float) -> tuple:
         """Part 1: (q, q̇, rejected) — the measurement checked against the limits and the last one."""
