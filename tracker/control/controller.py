@@ -19,8 +19,9 @@ torque over the cycle [t, t + dt], here (:mod:`tracker.control.simulation`)
    acceleration limits also √(SPEED_MARGIN · a_i / |q''_i|)), and slow enough that a joint
    heading for its limit, m_i from it, can still brake: |q'_i| ṡ ≤ √(2 a_i m_i) (a_i the
    acceleration limit, or v_i / BRAKING_TIME without one); it reports the lag s(t) − s_c(t)
-   (status ``lagging``). Past an end of the path, or where a joint would pass its limit, it
-   stops (status ``holding``);
+   (status ``lagging``; its reason names a joint braking for its limit where that is the bound).
+   Past an end of the path, or where a joint would pass its limit, it stops (status
+   ``holding``), and where no step from the measured pose lands it holds the measured sample;
 3. **the reference pose** q_r, with P(q_r) = R(s_c): the speed-ratio step from the measured pose
    along the path that leaves P_m and rejoins R at s_c (the corrective path C(τ) below, solved at
    q_m, with q_m + q̇_m Δt as its start where the velocity is measured, which keeps the branch
