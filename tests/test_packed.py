@@ -4,7 +4,7 @@ derivatives(), and speed_ratios' general route.
 
 They do the same operations on the same kernels, so wherever they answer they must give the
 methods' values to the last bit; where they cannot (a FrenetPath that must integrate further, a
-curvature law on a jet, a ParametricPath's polish) they must say so rather than answer."""
+curvature law on a jet, a ParametricPath's series past its table) they must say so rather than answer."""
 
 import math
 
@@ -14,7 +14,7 @@ from problems import PAPER_N, PAPER_T, paper_chain, random_frame
 
 import tracker as tk
 from tracker.paths import _packed, frenet
-from tracker.paths._packed import FALLBACK, OK, POLISH, packed, packed_closest, packed_derivatives
+from tracker.paths._packed import FALLBACK, OK, packed, packed_closest, packed_derivatives
 from tracker.tracking import _ratios_kernel, coordination
 
 
@@ -40,15 +40,9 @@ def _paths(point, t, n):
 
 
 def _same_closest(path, x, guess):
-    """packed_closest's answer, finished as speed_ratios finishes it (a ParametricPath's polish on
-    its function), beside path.closest's."""
-    blob = packed(path)
+    """packed_closest's answer beside path.closest's."""
     point = np.empty(3)
-    status, s, distance = packed_closest(blob, x, math.nan if guess is None else guess, point)
-    if status == POLISH:
-        t, point = path._polish(x, s)
-        d = point - x
-        s, distance = path._arc_length(t), math.sqrt(float(d @ d))
+    status, s, distance = packed_closest(packed(path), x, math.nan if guess is None else guess, point)
     return status, s, distance, point, path.closest(x, guess)
 
 
@@ -138,23 +132,13 @@ def test_speed_ratios_compiled_call_is_the_general_route(order, monkeypatch):
     point = chain.position(q0)
     taken = []
     original = _ratios_kernel.speed_ratios_path
-    polished = _ratios_kernel.polished_path  # a ParametricPath's polish steps, the last making the ratios
 
     def spy(*args):
         out = original(*args)
         taken.append(out[0])
         return out
 
-    def polish_spy(*args):
-        out = polished(*args)
-        taken.append(out[0])
-        return out
-
-    for path in _paths(point, PAPER_T, PAPER_N).values():  # the kernels compiled before the spies stand in:
-        if path.max_order is None or order <= path.max_order:  # polished_path calls speed_ratios_path, and
-            tk.speed_ratios(chain, q0, path, order)  # numba compiles the module global it finds then
     monkeypatch.setattr(_ratios_kernel, "speed_ratios_path", spy)
-    monkeypatch.setattr(_ratios_kernel, "polished_path", polish_spy)
     for name, path in _paths(point, PAPER_T, PAPER_N).items():
         if path.max_order is not None and order > path.max_order:
             continue

@@ -51,6 +51,33 @@ def test_arc_length_derivatives_from_the_table_equal_the_jet_route(name):
         assert np.all(error <= 1e-12 * np.linalg.norm(exact, axis=1))
 
 
+@pytest.mark.parametrize("name", CURVES)
+def test_closest_points_on_the_table_lie_on_the_users_curve(name):
+    """The table is the curve: a tabled path's closest point to random points near and far is the
+    user's function at its parameter, called on the number t, to 1e-13 of the curve's size, and
+    stationary (R'·(R − X) = 0 to 1e-10 of |R − X|), with no call of the function after the build."""
+    function, t_range = CURVES[name]
+    path = tk.ParametricPath(function, t_range)
+    calls = []
+
+    def counted(t):
+        calls.append(t)
+        return function(t)
+
+    path.function = counted
+    rng = np.random.default_rng(7)
+    size = max(np.linalg.norm(path.position(s)) for s in np.linspace(*path.s_range, 50))
+    for s in rng.uniform(*path.s_range, 30):
+        x = path.position(s) + rng.normal(size=3) * rng.choice([1e-4, 0.02, 0.3])
+        near = path.closest(x, s_guess=float(s) if rng.uniform() < 0.5 else None)
+        assert not calls
+        np.testing.assert_allclose(near.point, function(path.parameter(near.s)), rtol=0, atol=1e-13 * size)
+        d = path.derivatives(near.s, 1)
+        lo, hi = path.s_range
+        if lo + 1e-9 < near.s < hi - 1e-9:  # an end may be the closest point without being stationary
+            assert abs(d[1] @ (d[0] - x)) <= 1e-10 * max(near.distance, 1e-3)
+
+
 @pytest.mark.lowest
 def test_a_curve_too_rough_for_the_table_takes_jets(monkeypatch):
     """With fewer knots allowed than the curve needs, the path takes a jet at every t: its

@@ -194,9 +194,9 @@ def test_spline_taylor_coefficients_equal_scipys_derivatives(degree):
         assert np.all(c[:, degree + 1] == 0.0)
 
 
-def test_parametric_closest_point_is_polished_on_the_curve():
-    """ParametricPath's closest point is the user's function at its parameter (to 1e-13 m), with
-    R'·(R - X) = 0: the table only starts the search."""
+def test_parametric_closest_point_lies_on_the_curve():
+    """ParametricPath's closest point is the user's function at its parameter (to 1e-12 m), with
+    R'·(R - X) = 0, found from a guess on the knots' series alone."""
 
     def curve(u):
         return [u, np.sin(u), 0.2 * u * u]

@@ -54,6 +54,11 @@ def _ur5():
 
 
 def _paths(point, t, n):
+    b = np.cross(t, n)
+
+    def curve(u):  # a user's curve through point with tangent t
+        return [point[i] + t[i] * u + 0.6 * n[i] * u * u + 0.2 * b[i] * np.sin(u) * u for i in range(3)]
+
     return {
         "line": tk.Line(point, t, length=0.4),
         "circle": tk.Circle(point - 0.3 * n, 0.3, normal=np.cross(t, n), start=n),
@@ -61,6 +66,7 @@ def _paths(point, t, n):
         "frenet": tk.FrenetPath(point, t, n, [2.0, 0.5, -0.3], [0.5, 0.2]),
         "frenet κ(s)": tk.FrenetPath(point, t, n, lambda s: 2.0 + 0.3 * np.sin(s), [0.4]),
         "spline": tk.SplinePath(tk.Helix.from_frenet(point, t, n, 2.0, 0.4).positions(np.linspace(0.0, 1.2, 30))),
+        "parametric": tk.ParametricPath(curve, (0.0, 0.6)),
     }
 
 

@@ -28,7 +28,7 @@ def _point() -> None:
     speed_ratios(chain, q0, path, 3)
     point, tangent = chain.position(q0), path.derivatives(path.closest(chain.position(q0)).s, 1)[1]
     line = ParametricPath(lambda t: [point[i] + t * tangent[i] for i in range(3)], (-0.5, 0.5))
-    speed_ratios(chain, q0, line, 3)  # a ParametricPath's polish (tracker.tracking._ratios_kernel.polished_path)
+    speed_ratios(chain, q0, line, 3)  # a ParametricPath's packed table
     track(chain, q0, path, 3, error_limit=1e-3, length=0.01)
     Controller(chain, path, 3, 1e-3, RampedSpeed(0.05))
 

@@ -15,9 +15,8 @@ than its arithmetic. :func:`packed` lays them end to end behind a header of offs
 
 The functions here do what the classes' methods do, operation for operation, on the same
 kernels (:mod:`._kernels`); where a method needs Python — a FrenetPath integrating further, a
-curvature law evaluated on a jet, a parametric curve's Taylor series past its table, the polish
-of a parametric closest point on the user's function — they return FALLBACK (or POLISH) and the
-caller takes the method itself. tests/test_packed.py holds them to the methods.
+curvature law evaluated on a jet, a parametric curve's Taylor series past its table — they return
+FALLBACK and the caller takes the method itself. tests/test_packed.py holds them to the methods.
 """
 
 from __future__ import annotations
@@ -38,14 +37,13 @@ from ._kernels import (
     nearest_sample,
     newton_closest,
     parameter,
-    polish_step,
     sampled_minima,
     shifted_series,
     taylor_shift,
 )
 
 FRENET, SPLINE, PARAMETRIC = 3.0, 4.0, 5.0  # kinds after _kernels.LINE, HELIX
-OK, FALLBACK, POLISH = 0, 1, 2  # status of the packed functions
+OK, FALLBACK = 0, 1  # status of the packed functions
 HEADER = 32
 LAW_SIZE = 5  # tracker.paths.frenet.LAW_SIZE (checked equal in the tests)
 
@@ -367,9 +365,8 @@ def _frenet_closest(blob, x, guess, point):
 
 @njit
 def _reparameterized_closest(blob, x, guess, point):
-    """ReparameterizedPath._closest up to its polish: (status, s or t, distance). A SplinePath's
-    answer is final (OK, its arc length); a ParametricPath's is POLISH with the parameter t, for
-    the polish on the user's function (Python)."""
+    """ReparameterizedPath._closest of a SplinePath or a tabled ParametricPath (whose series are
+    the curve: no polish): (OK, s, distance)."""
     t_min, t_max = blob[_R_TMIN], blob[_R_TMAX]
     breaks, origins, pieces = _curve(blob)
     samples = int(blob[_R_SAMPLES])
@@ -397,8 +394,6 @@ def _reparameterized_closest(blob, x, guess, point):
                 best_t, best_d, found = t, d, True
                 best_p[:] = point
     point[:] = best_p
-    if blob[0] == PARAMETRIC:
-        return POLISH, best_t, best_d
     cumulative, _lengths, _tc, s_cheb, _vc = _arc_map(blob)
     return OK, arc_length(best_t, t_min, blob[_R_HALF], cumulative, s_cheb), best_d
 
@@ -407,8 +402,7 @@ def _reparameterized_closest(blob, x, guess, point):
 def packed_closest(blob, x, guess, point):
     """The closest point of the path to x, as ``path.closest(x, s_guess)`` (``guess`` NaN: None):
     (status, s, distance) with its position in ``point`` (3,). OK; FALLBACK where the path's
-    method is needed (a FrenetPath integrating further); POLISH for a ParametricPath, with its
-    parameter t in place of s (its polish calls the user's function)."""
+    method is needed (a FrenetPath integrating further)."""
     kind = blob[0]
     if kind <= HELIX:
         s, distance = analytic_closest(blob, x, guess, point)
@@ -426,17 +420,3 @@ def packed_closest_derivatives(blob, x, guess, order, point, out):
     if status != OK:
         return status, s, distance
     return packed_derivatives(blob, s, order, out), s, distance
-
-
-@njit
-def packed_polish(blob, x, t, exact):
-    """One step of ReparameterizedPath._polish of a ParametricPath's closest point to x at parameter
-    t, with ``exact`` = x(t) from the user's function: (t_new, done), and, once done, the arc
-    length s(t_new) (else NaN) — what the method's loop and ``_arc_length`` compute."""
-    breaks, origins, pieces = _curve(blob)
-    t_min, t_max = blob[_R_TMIN], blob[_R_TMAX]
-    t_new, done = polish_step(breaks, origins, pieces, x, t, exact, t_min, t_max, np.empty(3))
-    if not done:
-        return t_new, False, math.nan
-    cumulative, _lengths, _tc, s_cheb, _vc = _arc_map(blob)
-    return t_new, True, arc_length(t_new, t_min, blob[_R_HALF], cumulative, s_cheb)

@@ -11,6 +11,12 @@ used (as in :mod:`.frenet`), and the table is checked: half way between knots, w
 longest, both neighbours' series must agree with a jet evaluated there, order by order, to
 :data:`TABLE_TOLERANCE`; a knot is added where they do not. Orders above TABLE_ORDER, and a curve
 too rough for the table, take a jet at t.
+
+The table is the curve to that tolerance, position included (order 0 of the check), so a tabled
+path's closest points are Newton on the table alone: the point found lies on the user's curve to
+1e-13 of its size, no call of the function is needed after the build, and the compiled routes
+(:mod:`tracker.paths._packed`) answer a ParametricPath as they answer a spline. A curve too rough
+for the table keeps its closest points polished on the function (Newton steps with x(t) exact).
 """
 
 from __future__ import annotations
@@ -63,7 +69,9 @@ class ParametricPath(ReparameterizedPath):
         span = t_max - t_min
         check_follows_jet(function, t_min + span * np.array([0.013, 0.31, 0.5, 0.77, 0.987]), 3, span)
         self._tabled = self._build_table()
-        self._curve_exact = False  # closest points are polished on the function itself
+        # the knots' series are the curve to rounding (checked above): closest points need no polish on the
+        # function itself; a curve too rough for the table keeps the polish (ReparameterizedPath._closest)
+        self._curve_exact = self._tabled
         self._build_map()
 
     # -- the knots' series, built once -------------------------------------------------------

@@ -20,13 +20,13 @@ import numpy as np
 
 from ..compiling.jit import njit
 from ..kinematics._kernels import _jacobian, position
-from ..paths._packed import OK, POLISH, packed_closest, packed_derivatives, packed_polish
+from ..paths._packed import OK, packed_closest, packed_derivatives
 from . import _fast_solve
 from ._solve_kernels import SOLVED, _certified_volume, _lead_scores, _prepare, _solve, _workspace, speed_ratios_pose
 
 # the kernels the calls below repeat, bit for bit, with fewer products (tracker.tracking._fast_solve)
 SAME_AS = (speed_ratios_pose, _solve)
-REGULAR, BAD_Q, GENERAL, POLISHING = 0, 1, 2, 3  # status of speed_ratios_path
+REGULAR, BAD_Q, GENERAL = 0, 1, 2  # status of speed_ratios_path
 TOLS = 8  # constants: 5 tolerances of speed_ratios_pose, near-singular, near-dwell, spare; then i!
 
 
@@ -63,8 +63,7 @@ def speed_ratios_path(form, constants, blob, q0, s_given, order, lead):
     -2 a name the chain does not have (refused by the general route). Returns (status, s,
     distance |R(s) − P|, lead, condition, out (n + 2, order): ratios, arc-length rates,
     residuals). REGULAR: a regular 3-joint pose with no warning, the result in ``out``; BAD_Q:
-    q0 not finite or outside the limits; POLISHING: a ParametricPath's closest point wants its
-    polish (``s`` is then its parameter t); GENERAL: anything else, left to the general route."""
+    q0 not finite or outside the limits; GENERAL: anything else, left to the general route."""
     n, tensor, prismatic, scale, lower, upper, tolerance = chain_parts(form)
     empty = np.zeros((n + 2, order))
     if not inside_limits(q0, lower, upper, tolerance):
@@ -75,8 +74,6 @@ def speed_ratios_path(form, constants, blob, q0, s_given, order, lead):
     if math.isnan(s):
         near = np.empty(3)
         status, s, _ = packed_closest(blob, point, math.nan, near)
-        if status == POLISH:
-            return POLISHING, s, 0.0, lead, math.inf, empty
         if status != OK:
             return GENERAL, s, 0.0, lead, math.inf, empty
     derivatives = np.empty((order + 1, 3))
@@ -91,22 +88,6 @@ def speed_ratios_path(form, constants, blob, q0, s_given, order, lead):
     if regular and lead >= -1:
         return REGULAR, s, distance, used, condition, out
     return GENERAL, s, distance, used, condition, out
-
-
-@njit
-def polished_path(form, constants, blob, q0, t, exact, order, lead):
-    """:func:`speed_ratios_path` for a ParametricPath whose closest point it left at parameter t
-    (POLISHING): one step of the polish on the user's function (``exact`` = x(t), from Python),
-    then, once it is done, speed_ratios_path at its arc length (the same returns), the calls
-    :func:`tracker.coordination.speed_ratios` made in between (P, the polish step, s(t)) in this
-    one; until it is done POLISHING with the next t in place of s."""
-    n, tensor, prismatic, _scale, _lower, _upper, _tolerance = chain_parts(form)
-    point = np.empty(3)
-    position(tensor, prismatic, q0, np.empty((n, 3)), point)
-    t_new, done, s = packed_polish(blob, point, t, exact)
-    if not done:
-        return POLISHING, t_new, 0.0, lead, math.inf, np.zeros((n + 2, order))
-    return speed_ratios_path(form, constants, blob, q0, s, order, lead)
 
 
 @numba.njit(cache=True, parallel=True)

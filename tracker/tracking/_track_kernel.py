@@ -9,7 +9,7 @@ They are the same operations as the Python route, in the same order, on the same
 to the last bit (tests/test_track_kernel.py). Where the Python route would say something — a
 Stop (a dwell, the edge of the workspace, a joint limit, a fixed step that misses, a step that
 cannot keep the limit), a singular pose or a 2-joint chain, a path that needs Python (a
-FrenetPath integrating further, a ParametricPath's polish) — the kernel returns FALLBACK before
+FrenetPath integrating further, a ParametricPath's series past its table) — the kernel returns FALLBACK before
 touching that step, and the caller makes it by the Python route.
 
 ``state`` (float64, :data:`STATE_SIZE`) carries the tracker between calls: its leading joint,

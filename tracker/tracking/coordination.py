@@ -49,7 +49,6 @@ from ..kinematics.chain import Chain, check_order
 from ..kinematics.jets import factorials
 from ..paths import Path
 from ..paths._packed import packed
-from ..paths.arclength import ReparameterizedPath
 from ..paths.base import check_path, check_s
 from . import _ratios_kernel, _solve_kernels
 from .leading import (
@@ -395,8 +394,7 @@ def speed_ratios(
 
     A regular pose on a path kind with compiled geometry (Line, Circle, Helix, FrenetPath,
     SplinePath, a tabled ParametricPath) is one compiled call after the checks
-    (:func:`tracker.tracking._ratios_kernel.speed_ratios_path`; a ParametricPath's closest point is
-    polished on its function between two); anything else takes the general route
+    (:func:`tracker.tracking._ratios_kernel.speed_ratios_path`); anything else takes the general route
     (:func:`_speed_ratios_general`), which is also what says why a pose is refused.
     """
     if not (type(order) is int and 1 <= order <= MAX_ORDER):  # the usual case passes check_order at once
@@ -435,44 +433,9 @@ def speed_ratios(
     status, s_at, distance, lead_used, condition, out = kernel(*arguments)
     if status == 0 and distance <= tol:  # _ratios_kernel.REGULAR, the usual case, first
         return _regular_ratios(chain, q0, s_at, lead_used, out, condition)
-    # a ParametricPath (the one kind the kernel says it of): its closest point polished on its function; any
-    # other path goes the general route below
-    if status == _ratios_kernel.POLISHING and isinstance(path, ReparameterizedPath):
-        status, s_at, distance, lead_used, condition, out = _polished(chain, q0, path, blob, s_at, order, lead)
-    if status == _ratios_kernel.REGULAR and distance <= tol:
-        return _regular_ratios(chain, q0, s_at, lead_used, out, condition)
     if status == _ratios_kernel.BAD_Q:
         q0 = chain.check_q(q0, "q0", within_limits=True)  # says what is wrong
     return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
-
-
-_POLISH_STEPS = 8  # ReparameterizedPath._polish's Newton steps at most
-_POINT_TYPE = np.zeros(3)  # polished_path's argument types, for warm.ready
-
-
-def _polished(
-    chain: Chain, q0: np.ndarray, path: ReparameterizedPath, blob: np.ndarray, t: float, order: int, lead: int
-) -> tuple:
-    """speed_ratios_path at the arc length of a ParametricPath's closest point polished on its
-    function from parameter t (what ``path._polish`` then ``path._arc_length`` give): each polish
-    step one compiled call (:func:`tracker.tracking._ratios_kernel.polished_path`) after one call of the
-    user's function, the last one making the ratios too."""
-    form = chain.kernel_form
-    if not warm.ready(_ratios_kernel.polished_path, (form, _CONSTANTS, blob, q0, t, _POINT_TYPE, order, lead)):
-        point = kinematic_kernels.position_one(
-            chain.kinematics.tensor, chain.kinematics.prismatic, q0
-        )  # compiling elsewhere
-        t, _ = path._polish(point, t)
-        return _ratios_kernel.speed_ratios_path(form, _CONSTANTS, blob, q0, path._arc_length(t), order, lead)
-    for _ in range(_POLISH_STEPS):
-        exact = path._exact_position(t)
-        if not exact.flags.c_contiguous:  # the checked (jet) route's column
-            exact = np.ascontiguousarray(exact)
-        result = _ratios_kernel.polished_path(form, _CONSTANTS, blob, q0, t, exact, order, lead)
-        if result[0] != _ratios_kernel.POLISHING:
-            return result
-        t = result[1]
-    return _ratios_kernel.speed_ratios_path(form, _CONSTANTS, blob, q0, path._arc_length(t), order, lead)
 
 
 def _speed_ratios_general(
