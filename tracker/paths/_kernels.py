@@ -50,17 +50,19 @@ def locate(breaks, t):
 @njit
 def local_derivatives(coeffs, i, delta, order, column, out):
     """out[m, c] = d^m/dt^m of column ``column + c`` (c = 0, 1, 2) of piece i at offset delta,
-    m = 0..order (Horner on Σ j!/(j-m)! c_j Δ^(j-m))."""
+    m = 0..order (Horner on Σ j!/(j-m)! c_j Δ^(j-m)). The 3 (order + 1) sums run side by side,
+    term by term (independent chains, not one after another: the same operations on each)."""
     degree = coeffs.shape[1] - 1
     for m in range(order + 1):
         for c in range(3):
-            acc = 0.0
-            for j in range(degree, m - 1, -1):
-                fall = 1.0
-                for q in range(m):
-                    fall *= j - q
-                acc = acc * delta + fall * coeffs[i, j, column + c]
-            out[m, c] = acc
+            out[m, c] = 0.0
+    for j in range(degree, -1, -1):
+        fall = 1.0
+        for m in range(min(order, j) + 1):
+            if m > 0:
+                fall *= j - (m - 1)
+            for c in range(3):
+                out[m, c] = out[m, c] * delta + fall * coeffs[i, j, column + c]
 
 
 @njit
@@ -204,7 +206,7 @@ def taylor_shift(coefficients, s, size, out):
     (zero past its degree): repeated synthetic division, b_j = Σ_{m>=j} C(m, j) c_m s^(m-j)."""
     n = coefficients.shape[0]
     b = coefficients.copy()
-    for i in range(n):
+    for i in range(min(size, n)):  # pass i leaves b[i] final: the passes past size change no b[j] kept
         for k in range(n - 2, i - 1, -1):
             b[k] += s * b[k + 1]
     for j in range(size):
@@ -216,15 +218,17 @@ def shifted_series(coeffs, i, delta, size, out):
     """Normalized Taylor coefficients (3, size) of piece i at offset delta (zero past its
     degree): b_m = Σ_{p>=m} C(p, m) a_p Δ^(p-m), one synthetic division per coordinate."""
     n = coeffs.shape[1]
-    b = np.empty(n)
+    b = np.empty((n, 3))
+    for j in range(n):
+        for c in range(3):
+            b[j, c] = coeffs[i, j, c]
+    for q in range(min(size, n)):  # pass q leaves b[q] final: the passes past size change no b[j] kept
+        for k in range(n - 2, q - 1, -1):
+            for c in range(3):  # the coordinates side by side (the same operations on each)
+                b[k, c] += delta * b[k + 1, c]
     for c in range(3):
-        for j in range(n):
-            b[j] = coeffs[i, j, c]
-        for q in range(n):
-            for k in range(n - 2, q - 1, -1):
-                b[k] += delta * b[k + 1]
         for j in range(size):
-            out[c, j] = b[j] if j < n else 0.0
+            out[c, j] = b[j, c] if j < n else 0.0
 
 
 # -- the Frenet-Serret recursion -------------------------------------------------------------
@@ -239,12 +243,10 @@ def frenet_rows(table, delta, kappa, tau, order, out):
     β ← β' + κα − τγ, γ ← γ' + τβ from R' = T (α = 1), on the normalized Taylor series
     ``kappa``, ``tau`` (length >= order) of κ and τ at the point."""
     degree = table.shape[0] - 1
-    v = np.empty(12)
-    for c in range(12):
-        acc = 0.0
-        for j in range(degree, -1, -1):
-            acc = acc * delta + table[j, c]
-        v[c] = acc
+    v = np.zeros(12)
+    for j in range(degree, -1, -1):  # the 12 Horner sums side by side, term by term
+        for c in range(12):
+            v[c] = v[c] * delta + table[j, c]
     out[0, 0], out[0, 1], out[0, 2] = v[0], v[1], v[2]
     if order == 0:
         return
