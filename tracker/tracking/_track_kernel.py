@@ -291,3 +291,30 @@ def run_steps(form, constants, blob, state, q, count, rows):
             if _stalled(state, scale_here):
                 return k + 1, STALLED
     return count, COUNT
+
+
+@njit
+def unpack_rows(rows, at, fact, pose, step, q, points, s, errors, leading, lambdas, max_ratios, ratios, rates):
+    """The rows of :func:`run_steps` into a run's arrays, from pose ``pose`` and step ``step`` on:
+    per row the pose (q, P, s, distance) and the step (leading joint, λ, largest ratio, the ratios
+    a_{j,i} i! and the arc-length rates σ_i i! of orders i = 1..p, ``fact`` = (1!, …, p!)) —
+    what slicing the rows and multiplying by ``fact`` in numpy gives, the same products, in one
+    call instead of a dozen numpy calls."""
+    n = q.shape[1]
+    p = fact.shape[0]
+    a_at, sigma_at = at[R_A], at[R_SIGMA]
+    for k in range(rows.shape[0]):
+        row = rows[k]
+        i, t = pose + k, step + k
+        for j in range(n):
+            q[i, j] = row[at[R_Q] + j]
+        for c in range(3):
+            points[i, c] = row[at[R_POINT] + c]
+        s[i], errors[i] = row[at[R_S]], row[at[R_DIST]]
+        leading[t] = int(row[at[R_LEAD]])
+        lambdas[t], max_ratios[t] = row[at[R_LAM]], row[at[R_MAXR]]
+        for j in range(n):
+            for m in range(p):
+                ratios[t, j, m] = row[a_at + j * (p + 2) + m + 1] * fact[m]
+        for m in range(p):
+            rates[t, m] = row[sigma_at + 1 + m] * fact[m]

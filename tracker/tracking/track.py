@@ -47,7 +47,8 @@ from ..kinematics import _kernels as kinematic_kernels
 from ..kinematics.chain import Chain
 from ..kinematics.jets import factorials
 from ..paths import ClosestPoint, Path
-from ..paths._packed import packed
+from ..paths._packed import OK as PACKED_OK
+from ..paths._packed import packed, packed_closest
 from ..paths.base import check_path, check_point, check_s
 from . import _track_kernel as kernel
 from ._solve_kernels import equations_hold
@@ -532,6 +533,21 @@ def _stalled(advances: deque, scale: float = math.inf) -> bool:
 EDGE = "the edge of the workspace or a singular pose"
 
 
+def _start_closest(path: Path, point: np.ndarray, s_start: float | None) -> ClosestPoint:
+    """``path.closest(point, s_guess=s_start)``, by one compiled call where the path is packed (the
+    same kernels, the same numbers: tests/test_packed.py), without the method's Python around them."""
+    blob = packed(path) if COMPILED_STEPS else None
+    if blob is not None:
+        near_point = np.empty(3)
+        arguments = (blob, point, math.nan if s_start is None else s_start, near_point)
+        closest = warm.entry(packed_closest, arguments)
+        if closest is not None:
+            status, s, distance = closest(*arguments)
+            if status == PACKED_OK:
+                return unchecked(ClosestPoint, s=s, point=near_point, distance=distance)
+    return path.closest(point, s_guess=s_start)
+
+
 def _start_of_a_closed_curve(path: Path, point: np.ndarray, near: ClosestPoint, direction: int) -> ClosestPoint:
     """The start on a closed curve (its two ends at one point, a loop of spline points whose
     first is its last): P at that point is as near to both ends, and the search may find the end
@@ -623,7 +639,7 @@ def track(
             )
     kin = chain.kinematics
     point = kinematic_kernels.position_one(kin.tensor, kin.prismatic, q)  # positions(q)'s kernel, for one pose
-    near = path.closest(point, s_guess=s_start)
+    near = _start_closest(path, point, s_start)
     if s_start is None:
         near = _start_of_a_closed_curve(path, point, near, tracker.direction)
     if near.distance > tracker.error_limit:
@@ -785,81 +801,96 @@ STREAM_FILES = tuple(f"{name}.npy" for name in _COLUMNS)  # what track(..., stre
 
 
 class _Columns:
-    """A run's poses and steps as they are made, in blocks (the compiled steps' rows, a Python
-    step's values), joined once at the end: per pose q, P, s and the distance; per step the
-    leading joint, λ, the largest ratio, the ratios (n, p) and arc-length rates (p,), scaled by i!.
+    """A run's poses and steps as they are made (the start pose, the compiled steps' rows, a
+    Python step), laid into the run's arrays once at the end: per pose q, P, s and the distance;
+    per step the leading joint, λ, the largest ratio, the ratios (n, p) and arc-length rates (p,),
+    scaled by i!. Rows are unpacked by one compiled call (:func:`tracker.tracking._track_kernel.unpack_rows`).
 
-    With ``stream`` (a folder) each block is written to one .npy file per array there (q.npy,
-    points.npy, …) as it is made, and the run's arrays are read-only memory maps of those files: a
-    long run holds CHUNK steps in memory, not all of them."""
+    With ``stream`` (a folder) each part is laid into arrays of its own and written to one .npy
+    file per array there (q.npy, points.npy, …) as it is made, and the run's arrays are read-only
+    memory maps of those files: a long run holds CHUNK steps in memory, not all of them."""
 
     def __init__(self, n: int, p: int, stream: str | os.PathLike[str] | None = None) -> None:
         self.n, self.p = n, p
-        self.at, self.fact = _offsets(n, p)
-        self.blocks: dict = {name: [] for name in _COLUMNS}
+        at, self.fact = _offsets(n, p)
+        self.at = at
+        self._at = np.array(at, dtype=np.int64)
+        self.parts: list = []  # ("pose", q, P, near) | ("step", Step) | ("rows", rows)
+        self.poses = self.steps = 0
         self.files = None
         if stream is not None:
             folder = os.fspath(stream)
             os.makedirs(folder, exist_ok=True)
             self.files = {name: _NpyStream(os.path.join(folder, f"{name}.npy")) for name in _COLUMNS}
 
-    def _add(self, **blocks: np.ndarray) -> None:
-        for name, block in blocks.items():
-            if self.files is None:
-                self.blocks[name].append(block)
-            else:
-                self.files[name].write(block)
+    def _take(self, part: tuple, poses: int, steps: int) -> None:
+        if self.files is None:
+            self.parts.append(part)
+            self.poses += poses
+            self.steps += steps
+            return
+        out = self._empty(poses, steps)
+        self._lay(out, part, 0, 0)
+        for name, block in out.items():
+            self.files[name].write(block)
 
     def add_pose(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint) -> None:
-        self._add(q=q[None], points=point[None], s=np.array([near.s]), errors=np.array([near.distance]))
+        self._take(("pose", q, point, near), 1, 0)
 
     def add_step(self, made: Step) -> None:
-        self.add_pose(made.q, made.point, made.near)
-        self._add(
-            leading=np.array([made.lead]),
-            lambdas=np.array([made.lam]),
-            max_ratios=np.array([made.max_ratio]),
-            ratios=made.solution.a[None, :, 1 : self.p + 1] * self.fact,
-            arc_length_rates=made.solution.sigma[None, 1 : self.p + 1] * self.fact,
-        )
+        self._take(("step", made), 1, 1)
 
     def add_rows(self, rows: np.ndarray) -> list:
         """Rows of :func:`tracker.tracking._track_kernel.run_steps`; returns their offsets."""
-        at, n, p = self.at, self.n, self.p
-        a = rows[:, at[kernel.R_A] : at[kernel.R_A] + n * (p + 2)].reshape(-1, n, p + 2)[:, :, 1 : p + 1]
-        self._add(
-            q=rows[:, at[kernel.R_Q] : at[kernel.R_Q] + n],
-            points=rows[:, at[kernel.R_POINT] : at[kernel.R_POINT] + 3],
-            s=rows[:, at[kernel.R_S]],
-            errors=rows[:, at[kernel.R_DIST]],
-            leading=rows[:, at[kernel.R_LEAD]].astype(int),
-            lambdas=rows[:, at[kernel.R_LAM]],
-            max_ratios=rows[:, at[kernel.R_MAXR]],
-            ratios=a * self.fact,
-            arc_length_rates=rows[:, at[kernel.R_SIGMA] + 1 : at[kernel.R_SIGMA] + p + 1] * self.fact,
-        )
-        return at
+        self._take(("rows", rows), len(rows), len(rows))
+        return self.at
+
+    def _empty(self, poses: int, steps: int) -> dict:
+        n, p = self.n, self.p
+        return {
+            "q": np.empty((poses, n)), "points": np.empty((poses, 3)), "s": np.empty(poses),
+            "errors": np.empty(poses), "leading": np.empty(steps, dtype=int), "lambdas": np.empty(steps),
+            "max_ratios": np.empty(steps), "ratios": np.empty((steps, n, p)), "arc_length_rates": np.empty((steps, p)),
+        }  # fmt: skip
+
+    def _lay(self, out: dict, part: tuple, pose: int, step: int) -> tuple[int, int]:
+        """``part`` into ``out`` from pose ``pose`` and step ``step``; returns the next ones."""
+        kind = part[0]
+        if kind == "rows":
+            rows = part[1]
+            kernel.unpack_rows(rows, self._at, self.fact, pose, step, *(out[name] for name in _COLUMNS))
+            return pose + len(rows), step + len(rows)
+        if kind == "pose":
+            _, q, point, near = part
+        else:
+            made = part[1]
+            q, point, near = made.q, made.point, made.near
+            p = self.p
+            out["leading"][step] = made.lead
+            out["lambdas"][step] = made.lam
+            out["max_ratios"][step] = made.max_ratio
+            out["ratios"][step] = made.solution.a[:, 1 : p + 1] * self.fact
+            out["arc_length_rates"][step] = made.solution.sigma[1 : p + 1] * self.fact
+            step += 1
+        out["q"][pose] = q
+        out["points"][pose] = point
+        out["s"][pose] = near.s
+        out["errors"][pose] = near.distance
+        return pose + 1, step
 
     def arrays(self) -> dict:
-        n, p = self.n, self.p
-        shapes = {"q": (n,), "points": (3,), "ratios": (n, p), "arc_length_rates": (p,)}
-        out = {}
-        for name in _COLUMNS:
-            shape = shapes.get(name, ())
-            if self.files is not None:
-                out[name] = self.files[name].close(shape, int if name == "leading" else float)
-            elif len(self.blocks[name]) == 1 and _owned(self.blocks[name][0]):  # a product made for it (the ratios,
-                out[name] = self.blocks[name][0]  # the rates, the leading joints): what concatenate would copy
-            elif self.blocks[name]:
-                out[name] = np.concatenate(self.blocks[name])  # a new C-contiguous array
-            else:
-                out[name] = np.zeros((0, *shape), dtype=int if name == "leading" else float)
+        if self.files is not None:
+            n, p = self.n, self.p
+            shapes = {"q": (n,), "points": (3,), "ratios": (n, p), "arc_length_rates": (p,)}
+            return {
+                name: self.files[name].close(shapes.get(name, ()), int if name == "leading" else float)
+                for name in _COLUMNS
+            }
+        out = self._empty(self.poses, self.steps)
+        pose = step = 0
+        for part in self.parts:
+            pose, step = self._lay(out, part, pose, step)
         return out
-
-
-def _owned(block: np.ndarray) -> bool:
-    """A C-contiguous array holding its own memory (no view of a kernel's rows)."""
-    return block.base is None and block.flags.c_contiguous
 
 
 class _NpyStream:
