@@ -3,6 +3,8 @@ and the error-law measurement."""
 
 from __future__ import annotations
 
+import collections
+import importlib
 from pathlib import Path
 
 import numpy as np
@@ -266,3 +268,31 @@ def off_plane_paths(point, normal, rng):
         "tilted circle": tk.Circle(point - 0.4 * tilted, 0.4, normal=np.cross(t, tilted), start=tilted),
         "helix": tk.Helix.from_frenet(point, t, inward, 2.0, 0.8),
     }
+
+
+#: the arrays of a TrackResult, compared between the compiled and the Python route
+TRACK_FIELDS = ("q", "points", "s", "errors", "leading", "lambdas", "ratios", "arc_length_rates", "max_ratios")
+
+
+def both_routes(monkeypatch, *args, **kwargs):
+    """tk.track(*args, **kwargs) by the compiled steps and by the Python route: (compiled run,
+    Python run, counts), counts["compiled"] the steps the compiled kernel made and
+    counts["fallback"] the times it handed a step back."""
+    kernel = importlib.import_module("tracker.tracking._track_kernel")
+    track_module = importlib.import_module("tracker.tracking.track")
+    counts: collections.Counter = collections.Counter()
+    original = kernel.run_steps
+
+    def spy(*a):
+        made, outcome = original(*a)
+        counts["compiled"] += made
+        counts["fallback"] += outcome == kernel.FALLBACK
+        return made, outcome
+
+    monkeypatch.setattr(kernel, "run_steps", spy)
+    compiled = tk.track(*args, **kwargs)
+    monkeypatch.setattr(kernel, "run_steps", original)
+    monkeypatch.setattr(track_module, "COMPILED_STEPS", False)
+    python = tk.track(*args, **kwargs)
+    monkeypatch.setattr(track_module, "COMPILED_STEPS", True)
+    return compiled, python, counts

@@ -7,43 +7,20 @@ on every path kind it covers, with the tracker's options; the Python route must 
 the kernel hands back (stops, singular poses, a FrenetPath integrating further). And the kernel
 must be what a regular run actually takes, or the speed it buys is not there."""
 
-import collections
 import importlib
 
 import numpy as np
 import pytest
-from problems import PAPER_N, PAPER_T, paper_chain, random_frame, workspace_helix_start
+from problems import PAPER_N, PAPER_T, TRACK_FIELDS, both_routes, paper_chain, random_frame, workspace_helix_start
 
 import tracker as tk
-import tracker.tracking._track_kernel as kernel
 from tracker.paths.frenet import LAW_SIZE
 
 track_module = importlib.import_module("tracker.tracking.track")
-FIELDS = ("q", "points", "s", "errors", "leading", "lambdas", "ratios", "arc_length_rates", "max_ratios")
-
-
-def _both(monkeypatch, *args, **kwargs):
-    """The run by the compiled steps, with how many steps each route made, and by the Python route."""
-    counts = collections.Counter()
-    original = kernel.run_steps
-
-    def spy(*a):
-        made, outcome = original(*a)
-        counts["compiled"] += made
-        counts["fallback"] += outcome == kernel.FALLBACK
-        return made, outcome
-
-    monkeypatch.setattr(kernel, "run_steps", spy)
-    compiled = tk.track(*args, **kwargs)
-    monkeypatch.setattr(kernel, "run_steps", original)
-    monkeypatch.setattr(track_module, "COMPILED_STEPS", False)
-    python = tk.track(*args, **kwargs)
-    monkeypatch.setattr(track_module, "COMPILED_STEPS", True)
-    return compiled, python, counts
 
 
 def _assert_same_run(a, b):
-    for name in FIELDS:
+    for name in TRACK_FIELDS:
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
         assert getattr(a, name).dtype == getattr(b, name).dtype, name
     assert (a.stop_reason, a.message, a.retries, a.warnings) == (b.stop_reason, b.message, b.retries, b.warnings)
@@ -84,7 +61,7 @@ def test_compiled_runs_are_the_python_route(robot, order, monkeypatch):
     for name, path in _paths(point, t, n).items():
         if order > getattr(path, "smoothness", 99):
             continue
-        compiled, python, counts = _both(monkeypatch, chain, q0, path, order, error_limit=1e-6, length=0.4)
+        compiled, python, counts = both_routes(monkeypatch, chain, q0, path, order, error_limit=1e-6, length=0.4)
         _assert_same_run(compiled, python)
         assert compiled.n_steps >= 3, (name, compiled.summary())
         if name == "frenet κ(s)" and order + 1 > LAW_SIZE:  # its law's series past LAW_SIZE: a jet, in Python
@@ -111,7 +88,7 @@ def test_compiled_runs_with_the_tracker_options(options, monkeypatch):
     chain = paper_chain()
     q0 = np.radians([20.0, 35.0, 70.0])
     path = tk.Helix.from_frenet(chain.position(q0), PAPER_T, PAPER_N, 1.5, 0.5)
-    compiled, python, _ = _both(monkeypatch, chain, q0, path, 3, error_limit=1e-5, length=0.5, **options)
+    compiled, python, _ = both_routes(monkeypatch, chain, q0, path, 3, error_limit=1e-5, length=0.5, **options)
     _assert_same_run(compiled, python)
     assert compiled.n_steps >= 1 or compiled.stop_reason == "error limit"
 
@@ -126,7 +103,7 @@ def test_stops_are_the_python_route(monkeypatch):
     for _ in range(6):
         t, n = random_frame(rng)
         path = tk.Helix.from_frenet(point, t, n, rng.uniform(0.5, 3.0), rng.uniform(-1, 1))
-        compiled, python, _ = _both(monkeypatch, chain, q0, path, 3, error_limit=1e-4, length=30.0)
+        compiled, python, _ = both_routes(monkeypatch, chain, q0, path, 3, error_limit=1e-4, length=30.0)
         _assert_same_run(compiled, python)
         reasons.add(compiled.stop_reason)
     assert reasons - {"end of path"}, reasons
@@ -161,7 +138,7 @@ def test_progress_is_called_after_every_compiled_step(monkeypatch):
     q0 = np.radians([20.0, 35.0, 70.0])
     path = tk.Helix.from_frenet(chain.position(q0), PAPER_T, PAPER_N, 1.5, 0.5)
     calls = []
-    compiled, python, counts = _both(
+    compiled, python, counts = both_routes(
         monkeypatch, chain, q0, path, 3, error_limit=1e-6, length=0.5, progress=lambda d, t: calls.append(d)
     )
     _assert_same_run(compiled, python)
@@ -181,7 +158,7 @@ def test_streamed_run_is_the_held_run(tmp_path, monkeypatch):
     streamed = tk.track(chain, q0, path, 3, error_limit=1e-6, length=0.6, stream=tmp_path / "run")
     assert held.n_steps > 3 * 7
     _assert_same_run(streamed, held)
-    for name in FIELDS:
+    for name in TRACK_FIELDS:
         value = getattr(streamed, name)
         assert isinstance(value, np.memmap) and not value.flags.writeable, name
         np.testing.assert_array_equal(np.load(tmp_path / "run" / f"{name}.npy"), value)

@@ -8,15 +8,12 @@ compiled ones are ``speed_ratios``' one call and ``track``'s compiled steps."""
 
 from __future__ import annotations
 
-import collections
-
 import numpy as np
 import pytest
-from problems import in_plane_paths, off_plane_paths, planar_chain, regular_pose
+from problems import TRACK_FIELDS, both_routes, in_plane_paths, off_plane_paths, planar_chain, regular_pose
 
 import tracker as tk
 from tracker.exceptions import PathNotTrackableError
-from tracker.tracking import _track_kernel as kernel
 from tracker.tracking import coordination
 from tracker.tracking import track as track_module
 
@@ -76,37 +73,15 @@ def test_a_path_leaving_the_plane_is_refused_as_the_general_route_refuses_it(tmp
             assert f"leaves it at order {leaves}" in str(got.value), name
 
 
-def _both(monkeypatch, *args, **kwargs):
-    """track by the compiled steps (and how many steps they made) and by the Python route."""
-    counts = collections.Counter()
-    original = kernel.run_steps
-
-    def spy(*a):
-        made, outcome = original(*a)
-        counts["compiled"] += made
-        return made, outcome
-
-    monkeypatch.setattr(kernel, "run_steps", spy)
-    compiled = tk.track(*args, **kwargs)
-    monkeypatch.setattr(kernel, "run_steps", original)
-    monkeypatch.setattr(track_module, "COMPILED_STEPS", False)
-    python = tk.track(*args, **kwargs)
-    monkeypatch.setattr(track_module, "COMPILED_STEPS", True)
-    return compiled, python, counts
-
-
-FIELDS = ("q", "points", "s", "errors", "leading", "lambdas", "ratios", "arc_length_rates", "max_ratios")
-
-
 def test_a_planar_2r_is_tracked_by_the_compiled_steps_as_by_the_python_route(tmp_path, monkeypatch):
     rng = np.random.default_rng(22)
     for i in range(3):
         chain = planar_chain(tmp_path, rng, i)
         q0, normal, point = regular_pose(chain, rng)
         for name, path in in_plane_paths(point, normal, rng).items():
-            compiled, python, counts = _both(monkeypatch, chain, q0, path, 4, error_limit=1e-6, length=0.2)
+            compiled, python, counts = both_routes(monkeypatch, chain, q0, path, 4, error_limit=1e-6, length=0.2)
             assert compiled.n_steps > 3 and counts["compiled"] >= compiled.n_steps - 1, name
-            for field in FIELDS:
+            for field in TRACK_FIELDS:
                 a, b = getattr(compiled, field), getattr(python, field)
                 np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=f"{name}: {field}")
             assert (compiled.stop_reason, compiled.message) == (python.stop_reason, python.message)
