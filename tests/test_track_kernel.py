@@ -65,9 +65,27 @@ def test_compiled_runs_are_the_python_route(robot, order, monkeypatch):
         _assert_same_run(compiled, python)
         assert compiled.n_steps >= 3, (name, compiled.summary())
         if name == "frenet κ(s)" and order + 1 > LAW_SIZE:  # its law's series past LAW_SIZE: a jet, in Python
-            assert counts["compiled"] == 0
+            assert counts["compiled"] == counts["fallback"] == 0  # not even tried at each step
         else:
             assert counts["compiled"] >= compiled.n_steps - 2, (name, counts, compiled.summary())
+
+
+def test_orders_past_a_parametric_table_are_the_python_route_from_the_start(monkeypatch):
+    """A ParametricPath tracked at order 8 needs derivatives of order 9, past its table (a jet at
+    every step): the run is the Python route's, and the compiled steps are not tried (a FALLBACK
+    at every step cost a kernel call each); at order 7 they make it."""
+    chain = paper_chain()
+    q0 = np.radians([20.0, 35.0, 70.0])
+    point = chain.position(q0)
+    path = _paths(point, PAPER_T, PAPER_N)["parametric"]
+    for order, compiled_steps in ((8, False), (7, True)):
+        compiled, python, counts = both_routes(monkeypatch, chain, q0, path, order, error_limit=1e-6, length=0.3)
+        _assert_same_run(compiled, python)
+        assert compiled.n_steps >= 3
+        if compiled_steps:
+            assert counts["compiled"] >= compiled.n_steps - 2
+        else:
+            assert counts["compiled"] == counts["fallback"] == 0
 
 
 @pytest.mark.parametrize(

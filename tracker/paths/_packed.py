@@ -185,6 +185,19 @@ def packed(path) -> np.ndarray | None:
     return None if packer is None else packer(path)
 
 
+def packed_order(blob: np.ndarray) -> float:
+    """The highest derivative order :func:`packed_derivatives` gives for ``blob`` (past it,
+    FALLBACK: a jet in Python): a ParametricPath's table order, a FrenetPath's law series
+    (LAW_SIZE) where κ or τ is a function; else no bound (inf). A caller with a higher order to
+    ask takes the path's methods from the start rather than a FALLBACK at every call."""
+    kind = blob[0]
+    if kind == FRENET and (blob[_F_KFN] != 0.0 or blob[_F_TFN] != 0.0):
+        return float(LAW_SIZE)
+    if kind >= SPLINE and blob[_R_TABLE_ORDER] >= 0:
+        return float(blob[_R_TABLE_ORDER])
+    return math.inf
+
+
 # -- the arrays back, as views ---------------------------------------------------------------
 
 

@@ -48,7 +48,7 @@ from ..kinematics.chain import Chain
 from ..kinematics.jets import factorials
 from ..paths import ClosestPoint, Path
 from ..paths._packed import OK as PACKED_OK
-from ..paths._packed import packed, packed_closest
+from ..paths._packed import packed, packed_closest, packed_order
 from ..paths.base import check_path, check_point, check_s
 from . import _track_kernel as kernel
 from ._solve_kernels import equations_hold
@@ -219,15 +219,15 @@ class Tracker:
     # -- the compiled route ----------------------------------------------------------------
     def _kernel_path(self) -> np.ndarray | None:
         """The path packed for the compiled steps, or None where they do not apply (a path kind
-        without compiled geometry or too rough for its table, a 2-joint chain, an order past the
-        path's derivatives)."""
+        without compiled geometry or too rough for its table, an order past the path's derivatives
+        or past its packed tables: a ParametricPath's TABLE_ORDER, a curvature law's LAW_SIZE)."""
         if not COMPILED_STEPS:
             return None
         max_order = self.path.max_order
         if max_order is not None and self.order + 1 > max_order:
             return None
         blob = packed(self.path)
-        if blob is None:
+        if blob is None or self.order + 1 > packed_order(blob):  # a jet past the path's tables at every step
             return None
         arguments = (self.chain.kernel_form, _CONSTANTS, blob, _STATE_TYPE, _STATE_TYPE[:3], 1, _ROWS_TYPE)
         return blob if warm.ready(kernel.run_steps, arguments) else None  # None: compiling in the background
