@@ -161,10 +161,18 @@ def nearest_sample(samples, x):
 
 @njit
 def sample_distances(samples, x, out):
-    """out[k] = |samples[k] - x|."""
+    """out[k] = |samples[k] - x|²."""
     for k in range(samples.shape[0]):
         d0, d1, d2 = samples[k, 0] - x[0], samples[k, 1] - x[1], samples[k, 2] - x[2]
-        out[k] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        out[k] = d0 * d0 + d1 * d1 + d2 * d2
+
+
+@njit
+def _no_farther(qa, qb):
+    """√qa ≤ √qb as rounded (the distances' own comparison) from their squares: qa ≤ qb decides
+    it, and √ rounds two squares apart by more than a relative 2⁻⁵¹ apart too; nearer than that
+    (or NaN) the square roots are taken and compared."""
+    return qa <= qb or (not qa > qb * (1.0 + 1e-14) and math.sqrt(qa) == math.sqrt(qb))
 
 
 @njit
@@ -173,16 +181,19 @@ def sampled_minima(samples, x, count, ends, slack):
     the ``count`` nearest, and every other within ``slack`` of the nearest (at most MAX_STARTS in
     all: a coarse sampling ranks minima wrongly by up to half the arc length between samples, so
     with ``slack`` that long the nearest point's basin is among them); the two ends count too when
-    ``ends`` (a bounded path), and the nearest sample when there is no other."""
+    ``ends`` (a bounded path), and the nearest sample when there is no other.
+
+    The minima are found on the squared distances (:func:`_no_farther`: the same answers as on
+    the distances, ties included), and only the candidates' square roots are taken."""
     n = samples.shape[0]
-    dist = np.empty(n)
-    sample_distances(samples, x, dist)
+    squared = np.empty(n)
+    sample_distances(samples, x, squared)
     if n < 3:
-        return np.argsort(dist)[:count]
+        return np.argsort(np.sqrt(squared))[:count]
     candidates = np.empty(n, dtype=np.int64)
     size = 0
     for i in range(1, n - 1):
-        if dist[i] <= dist[i - 1] and dist[i] <= dist[i + 1]:
+        if _no_farther(squared[i], squared[i - 1]) and _no_farther(squared[i], squared[i + 1]):
             candidates[size] = i
             size += 1
     if ends:
@@ -190,12 +201,16 @@ def sampled_minima(samples, x, count, ends, slack):
         candidates[size + 1] = n - 1
         size += 2
     if size == 0:
-        candidates[0] = np.argmin(dist)
+        candidates[0] = np.argmin(np.sqrt(squared))
         size = 1
     chosen = candidates[:size]
-    ranked = chosen[np.argsort(dist[chosen])]
+    dist = np.empty(size)
+    for k in range(size):
+        dist[k] = math.sqrt(squared[chosen[k]])
+    order = np.argsort(dist)
+    ranked = chosen[order]
     keep = min(count, size)
-    while keep < min(size, MAX_STARTS) and dist[ranked[keep]] <= dist[ranked[0]] + slack:
+    while keep < min(size, MAX_STARTS) and dist[order[keep]] <= dist[order[0]] + slack:
         keep += 1
     return ranked[:keep]
 
