@@ -45,3 +45,24 @@ def test_batch_kernel_is_the_general_route(shared, order):
         np.testing.assert_array_equal(out.leading, leads)
         np.testing.assert_array_equal(out.rank, rank)
         assert (rank < 3).any() and (rank == 3).mean() > 0.7  # both routes were taken
+
+
+def test_ratios_that_overflow_are_named_pose_by_pose():
+    """Poses whose ratios overflow (R'' and R''' scaled by 1e200: the order-3 ratios grow like
+    their products, past 1e308) are refused by an InvalidConfigurationError naming exactly those
+    poses, whether one pose or every pose overflows; the other poses' geometry alone passes."""
+    from tracker.exceptions import InvalidConfigurationError
+
+    chain = paper_chain()
+    rng = np.random.default_rng(5)
+    q0 = rng.uniform(-1.5, 1.5, (12, 3)) + np.radians([20.0, 35.0, 70.0])
+    rows = np.vstack([np.zeros(3), frenet_derivatives(PAPER_T, PAPER_N, [0.5], [0.2], 3)])  # row 0 unused
+    derivs = np.broadcast_to(rows, (12, 4, 3)).copy()
+    batch.speed_ratios_batch(chain, q0, derivs, 3)  # finite everywhere
+    for bad in ([7], [2, 9], list(range(12))):
+        wild = derivs.copy()
+        wild[bad, 2] *= 1e200
+        wild[bad, 3] *= 1e200
+        with pytest.raises(InvalidConfigurationError) as caught:
+            batch.speed_ratios_batch(chain, q0, wild, 3)
+        assert f"at poses {bad[:10]}" in str(caught.value), (bad, str(caught.value))

@@ -138,7 +138,11 @@ def speed_ratios_batch(
             ratios[rest] = a[:, :, 1:] * fact[1:]
             rates[rest] = sigma[:, 1:] * fact[1:]
         residuals[rest], condition[rest], lead[rest] = res * fact[1:], cond, sub_lead
-    broken = np.flatnonzero(~(np.all(np.isfinite(ratios), axis=(1, 2)) & np.all(np.isfinite(rates), axis=1)))
+    # the whole arrays first (9 ns a pose); the poses, by a reduction over each one's axes (54 ns), only
+    # where one is not finite
+    broken = np.zeros(0, dtype=int)
+    if not (np.isfinite(ratios).all() and np.isfinite(rates).all()):
+        broken = np.flatnonzero(~(np.all(np.isfinite(ratios), axis=(1, 2)) & np.all(np.isfinite(rates), axis=1)))
     if broken.size:
         raise InvalidConfigurationError(
             f"the speed ratios are not finite at poses {broken[:10].tolist()} (order "
