@@ -183,3 +183,24 @@ def test_streamed_run_is_the_held_run(tmp_path, monkeypatch):
     monkeypatch.setattr(track_module, "COMPILED_STEPS", False)
     python = tk.track(chain, q0, path, 3, error_limit=1e-6, length=0.6, stream=tmp_path / "python")
     _assert_same_run(python, held)
+
+
+def test_a_stream_that_cannot_be_written_is_an_output_file_error(tmp_path):
+    """track(stream=...) to a file, a device, a folder under a file, a folder whose q.npy is a
+    folder, or a name that is not a path: an OutputFileError naming it, before any step (the
+    OSError or TypeError it was), and nothing written."""
+    from tracker.exceptions import OutputFileError
+
+    chain = paper_chain()
+    q0 = np.radians([20.0, 35.0, 70.0])
+    path = tk.Helix.from_frenet(chain.position(q0), PAPER_T, PAPER_N, 1.5, 0.5)
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    taken = tmp_path / "taken"
+    (taken / "q.npy").mkdir(parents=True)
+    for target in (a_file, "/dev/null", a_file / "sub", taken, 5, ""):
+        with pytest.raises(OutputFileError):
+            tk.track(chain, q0, path, 3, error_limit=1e-6, length=0.2, stream=target)
+    assert sorted(p.name for p in taken.iterdir()) == ["q.npy"] and a_file.read_text() == "x"
+    run = tk.track(chain, q0, path, 3, error_limit=1e-6, length=0.2, stream=tmp_path / "new" / "folder")
+    np.testing.assert_array_equal(np.load(tmp_path / "new" / "folder" / "q.npy"), run.q)

@@ -42,7 +42,14 @@ from numpy.typing import ArrayLike
 
 from ..checks import check_fraction, check_order, check_positive, unchecked
 from ..compiling import warm
-from ..exceptions import InvalidOrderError, InvalidParameterError, LeadingJointDwellError, PointNotOnPathError
+from ..exceptions import (
+    InvalidOrderError,
+    InvalidParameterError,
+    LeadingJointDwellError,
+    OutputFileError,
+    PointNotOnPathError,
+)
+from ..files import check_output_folder, check_output_path
 from ..kinematics import _kernels as kinematic_kernels
 from ..kinematics.chain import Chain
 from ..kinematics.jets import factorials
@@ -815,13 +822,19 @@ class _Columns:
         at, self.fact = _offsets(n, p)
         self.at = at
         self._at = np.array(at, dtype=np.int64)
-        self.parts: list = []  # ("pose", q, P, near) | ("step", Step) | ("rows", rows)
+        # ("pose", q, P, near) | ("step", q, P, near, lead, λ, largest ratio, ratios, rates) | ("rows", rows)
+        self.parts: list = []
         self.poses = self.steps = 0
         self.files = None
-        if stream is not None:
-            folder = os.fspath(stream)
-            os.makedirs(folder, exist_ok=True)
-            self.files = {name: _NpyStream(os.path.join(folder, f"{name}.npy")) for name in _COLUMNS}
+        if stream is not None:  # every file checked before any is made: a bad name is an OutputFileError
+            folder = check_output_folder(stream, "stream folder")
+            try:
+                os.makedirs(folder, exist_ok=True)
+                targets = [check_output_path(folder / f"{name}.npy", "stream file") for name in _COLUMNS]
+                self.files = {name: _NpyStream(str(target)) for name, target in zip(_COLUMNS, targets, strict=True)}
+            except OSError as e:
+                text = f"stream folder {folder} cannot be written: {e.strerror or e}"
+                raise OutputFileError(text, str(folder)) from e
 
     def _take(self, part: tuple, poses: int, steps: int) -> None:
         if self.files is None:
@@ -832,13 +845,21 @@ class _Columns:
         out = self._empty(poses, steps)
         self._lay(out, part, 0, 0)
         for name, block in out.items():
-            self.files[name].write(block)
+            try:
+                self.files[name].write(block)
+            except OSError as e:  # a disk full mid-run
+                target = self.files[name].name
+                raise OutputFileError(f"stream file {target} cannot be written: {e.strerror or e}", target) from e
 
     def add_pose(self, q: np.ndarray, point: np.ndarray, near: ClosestPoint) -> None:
         self._take(("pose", q, point, near), 1, 0)
 
     def add_step(self, made: Step) -> None:
-        self._take(("step", made), 1, 1)
+        # what the arrays keep of the step, not the Step (its solution, Jacobian and start pose: ~10x the bytes)
+        p = self.p
+        ratios = made.solution.a[:, 1 : p + 1] * self.fact
+        rates = made.solution.sigma[1 : p + 1] * self.fact
+        self._take(("step", made.q, made.point, made.near, made.lead, made.lam, made.max_ratio, ratios, rates), 1, 1)
 
     def add_rows(self, rows: np.ndarray) -> list:
         """Rows of :func:`tracker.tracking._track_kernel.run_steps`; returns their offsets."""
@@ -863,14 +884,12 @@ class _Columns:
         if kind == "pose":
             _, q, point, near = part
         else:
-            made = part[1]
-            q, point, near = made.q, made.point, made.near
-            p = self.p
-            out["leading"][step] = made.lead
-            out["lambdas"][step] = made.lam
-            out["max_ratios"][step] = made.max_ratio
-            out["ratios"][step] = made.solution.a[:, 1 : p + 1] * self.fact
-            out["arc_length_rates"][step] = made.solution.sigma[1 : p + 1] * self.fact
+            _, q, point, near, lead, lam, max_ratio, ratios, rates = part
+            out["leading"][step] = lead
+            out["lambdas"][step] = lam
+            out["max_ratios"][step] = max_ratio
+            out["ratios"][step] = ratios
+            out["arc_length_rates"][step] = rates
             step += 1
         out["q"][pose] = q
         out["points"][pose] = point
