@@ -66,6 +66,53 @@ def _coefficient(tensor, prismatic, a, cs, u, w, p, m, n):
 
 
 @njit
+def basis_change(prismatic, a, cs, j, y, m, lead):
+    """What coefficient m of joint j's basis series u_j[y] gains when a_{j,m} goes from 0 to
+    a[j, m] (the leading joint's coefficient is not solved: no change). It is the term k = m of
+    the recurrences: δs_m = a_m c_0, δc_m = −a_m s_0; a prismatic joint's δu_1 = a_m, δu_2 = 0;
+    u_j[0] is the constant 1."""
+    if y == 0 or j == lead:
+        return 0.0
+    delta = a[j, m]
+    if prismatic[j]:
+        return delta if y == 1 else 0.0
+    return -(delta * cs[j, 0, 1]) if y == 1 else delta * cs[j, 0, 0]
+
+
+@njit
+def _complete(tensor, prismatic, a, cs, u, w, p, m, n, lead):
+    """Coefficient m ≥ 1 of the series that later coefficients read, once a[:, m] is solved,
+    from :func:`_coefficient`'s with a_{j,m} = 0 for every joint j but ``lead``: the terms that
+    a_{j,m} enters, added. In the cos/sin recurrences that is the term k = m
+    (:func:`basis_change`); in a partial product w_j[m] = Σ_i w_{j-1}[i] u_j[m-i], the terms
+    i = 0 and i = m: δw_j = w_{j-1}[0] δu_j + δw_{j-1} u_j[0]. O(3^n) in place of
+    _coefficient's O(3^n m).
+
+    Only w_0 … w_{n-2} are completed: w_{n-1}[m] and P_m = C · w_{n-1}[m] are read at order m
+    only, before the solve. Written out for a chain's 2 or 3 joints (δw_0 = δu_0, then δw_1
+    from it); a longer chain has its coefficient made again whole by _coefficient."""
+    if n > 3:
+        _coefficient(tensor, prismatic, a, cs, u, w, p, m, n)
+        return
+    if n == 3:
+        for x in range(3):
+            dx = basis_change(prismatic, a, cs, 0, x, m, lead)
+            for y in range(3):
+                dy = basis_change(prismatic, a, cs, 1, y, m, lead)
+                w[1, 3 * x + y, m] += w[0, x, 0] * dy + dx * u[1, y, 0]
+    for j in range(n):
+        if prismatic[j]:
+            u[j, 1, m] = a[j, m]
+        else:
+            cs[j, m, 0] += basis_change(prismatic, a, cs, j, 1, m, lead)
+            cs[j, m, 1] += basis_change(prismatic, a, cs, j, 2, m, lead)
+            u[j, 1, m] = cs[j, m, 0]
+            u[j, 2, m] = cs[j, m, 1]
+    for b in range(3):
+        w[0, b, m] = u[0, b, m]
+
+
+@njit
 def _start(tensor, prismatic, q0, a, cs, u, w, p, n):
     a[:, :] = 0.0
     cs[:, :, :] = 0.0

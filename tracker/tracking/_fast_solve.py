@@ -17,6 +17,10 @@ and in round-to-nearest x + y is −0 only for x = y = −0) leaves it as it is.
 most in the sign of a zero, which only ever meets products and sums again (the same argument).
 What it needs is finite products: where a series grows past :func:`_limit` (an order that
 overflows), the solve is made again by :func:`tracker.tracking._solve_kernels._solve` itself.
+
+After each order's solve both complete the coefficient by the terms its new a_m enters
+(:func:`tracker.kinematics._kernels._complete`, O(3^n) rather than the O(3^n m) of making it
+again): here only on w_1's needed products, a copy adding the one term that is not an exact zero.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ import numba
 import numpy as np
 
 from ..compiling.jit import njit
-from ..kinematics._kernels import _jacobian
+from ..kinematics._kernels import _jacobian, basis_change
 from ._solve_kernels import (
     DWELL,
     LEAD_UNDECIDED,
@@ -170,6 +174,40 @@ def _coefficient(tensor, prismatic, a, cs, u, w, p, m, n, mode, terms, counts, l
 
 
 @_inline
+def _complete(tensor, prismatic, a, cs, u, w, p, m, n, lead, mode, terms, counts, limit):
+    """tracker.kinematics._kernels._complete by the plan: w_1's products that are not needed left
+    out, its copies copied; False where a basis coefficient is past ``limit`` or not finite."""
+    if n > 3:
+        return _coefficient(tensor, prismatic, a, cs, u, w, p, m, n, mode, terms, counts, limit)
+    if n == 3:
+        for x in range(3):
+            dx = basis_change(prismatic, a, cs, 0, x, m, lead)
+            for y in range(3):
+                e = 3 * x + y
+                how = mode[1, e]
+                if how == FULL:
+                    w[1, e, m] += w[0, x, 0] * basis_change(prismatic, a, cs, 1, y, m, lead) + dx * u[1, y, 0]
+                elif how == COPY_W:
+                    w[1, e, m] += dx
+                elif how == COPY_U:
+                    w[1, e, m] += basis_change(prismatic, a, cs, 1, y, m, lead)
+    fine = True
+    for j in range(n):
+        if prismatic[j]:
+            u[j, 1, m] = a[j, m]
+        else:
+            cs[j, m, 0] += basis_change(prismatic, a, cs, j, 1, m, lead)
+            cs[j, m, 1] += basis_change(prismatic, a, cs, j, 2, m, lead)
+            u[j, 1, m] = cs[j, m, 0]
+            u[j, 2, m] = cs[j, m, 1]
+        if not (abs(u[j, 1, m]) <= limit and abs(u[j, 2, m]) <= limit):
+            fine = False
+    for b in range(3):
+        w[0, b, m] = u[0, b, m]
+    return fine
+
+
+@_inline
 def _start(tensor, prismatic, q0, a, cs, u, w, p, n, mode, terms, counts, limit):
     a[:, :] = 0.0
     cs[:, :, :] = 0.0
@@ -193,7 +231,7 @@ def solve(
     tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, u, w, p, powers, rhs, x, plan
 ):
     """tracker.tracking._solve_kernels._solve with the products of ``plan`` (:func:`product_plan` of this
-    chain): the same a, σ, residuals (and p), bit for bit; made by tracker.tracking._solve_kernels._solve itself
+    chain): the same a, σ and residuals, bit for bit; made by tracker.tracking._solve_kernels._solve itself
     where a series grows past :func:`_limit`."""
     mode, terms, counts = plan
     n = q0.shape[0]
@@ -234,7 +272,7 @@ def solve(
                 col += 1
         sigma[m] = x[n - 1]
         powers[1, m] = x[n - 1]
-        fine &= _coefficient(tensor, prismatic, a, cs, u, w, p, m, n, mode, terms, counts, limit)
+        fine &= _complete(tensor, prismatic, a, cs, u, w, p, m, n, lead, mode, terms, counts, limit)
     if not fine:  # a product may have overflowed where _products would have made a NaN: its own route
         _solve(tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, u, w, p, powers, rhs, x)
 

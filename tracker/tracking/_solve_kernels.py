@@ -14,14 +14,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..compiling.jit import njit
-from ..kinematics._kernels import _coefficient, _jacobian, _start
+from ..kinematics._kernels import _coefficient, _complete, _jacobian, _start
 
 
 @njit
 def _solve(tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, u, w, p, powers, rhs, x):
     """The order-by-order solve of one pose into a (n, K+1), σ (K+1,) and residuals (K,):
     at each order the known part of P_m (with a_m = 0), the right-hand side R̃_m − P̃_m,
-    x = M⁺ rhs, then coefficient m again with the true a_m."""
+    x = M⁺ rhs, then the terms of coefficient m that the true a_m enters (_complete)."""
     n = q0.shape[0]
     size = order + 1
     _start(tensor, prismatic, q0, a, cs, u, w, p, n)
@@ -59,7 +59,7 @@ def _solve(tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, resi
                 col += 1
         sigma[m] = x[n - 1]
         powers[1, m] = x[n - 1]
-        _coefficient(tensor, prismatic, a, cs, u, w, p, m, n)
+        _complete(tensor, prismatic, a, cs, u, w, p, m, n, lead)
 
 
 @njit
