@@ -189,12 +189,13 @@ def test_entry_is_the_compiled_function_for_the_first_call_types_and_a_stand_in_
 
     chain, q0 = paper.paper_chain(), paper.paper_q0()
     blob = packed(Line(chain.position(q0), paper.TANGENT))
-    arguments = (chain.kernel_form, _CONSTANTS, blob, q0, math.nan, 3, -1)
+    expected_out, got_out = np.empty((5, 3)), np.empty((5, 3))
+    arguments = (chain.kernel_form, _CONSTANTS, blob, q0, math.nan, 3, -1, expected_out)
     kernel = _ratios_kernel.speed_ratios_path
     expected = kernel(*arguments)
     found = warm.entry(kernel, arguments)
-    got = found(*arguments)
-    assert got[:5] == expected[:5] and np.array_equal(got[5], expected[5])
+    got = found(*arguments[:-1], got_out)
+    assert got == expected and expected[0] == _ratios_kernel.REGULAR and np.array_equal(got_out, expected_out)
     if getattr(kernel, "overloads", None):  # compiled (not NUMBA_DISABLE_JIT)
         assert found is not kernel and warm.entry(kernel, arguments) is found
 

@@ -315,8 +315,11 @@ def solve_pose(tensor, prismatic, scale, q0, taylor, fixed, current, switch_shar
 
 
 @njit
-def speed_ratios_pose(tensor, prismatic, scale, q0, derivatives, point, fixed, order, tols, fact, plan):
-    """tracker.tracking._solve_kernels.speed_ratios_pose (the same operations and returns) with :func:`solve_pose`."""
+def speed_ratios_pose(tensor, prismatic, scale, q0, derivatives, point, fixed, order, tols, fact, plan, out):
+    """tracker.tracking._solve_kernels.speed_ratios_pose (the same operations) with :func:`solve_pose`,
+    its ``out`` (n + 2, order) the caller's: returns (status, distance, certified ratio, lead,
+    condition). A returned array costs its boxing into a numpy array (~0.6 µs), more than the
+    caller's np.empty."""
     gap = 0.0
     for r in range(3):
         gap += (derivatives[0, r] - point[r]) ** 2
@@ -327,11 +330,10 @@ def speed_ratios_pose(tensor, prismatic, scale, q0, derivatives, point, fixed, o
     if status == SOLVED and not equations_hold(a, sigma, residuals, fact, order):
         status = UNMATCHED
     n = q0.shape[0]
-    out = np.empty((n + 2, order))  # one array out (each array returned costs a boxing)
     for i in range(order):
         f = fact[i + 1]
         for j in range(n):
             out[j, i] = a[j, i + 1] * f
         out[n, i] = sigma[i + 1] * f
         out[n + 1, i] = residuals[i] * f
-    return status, np.sqrt(gap), certified, lead, condition, out
+    return status, np.sqrt(gap), certified, lead, condition

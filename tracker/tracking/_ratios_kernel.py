@@ -56,18 +56,18 @@ def inside_limits(q, lower, upper, tolerance):
 
 
 @njit
-def speed_ratios_path(form, constants, blob, q0, s_given, order, lead):
+def speed_ratios_path(form, constants, blob, q0, s_given, order, lead, out):
     """tracker.tracking.coordination.speed_ratios after its type checks, in one call.
 
     ``s_given`` NaN: s is the closest point of P; ``lead`` ≥ 0 the leading joint, -1 the best,
     -2 a name the chain does not have (refused by the general route). Returns (status, s,
-    distance |R(s) − P|, lead, condition, out (n + 2, order): ratios, arc-length rates,
-    residuals). REGULAR: a regular 3-joint pose with no warning, the result in ``out``; BAD_Q:
-    q0 not finite or outside the limits; GENERAL: anything else, left to the general route."""
+    distance |R(s) − P|, lead, condition) and fills ``out`` (n + 2, order): ratios, arc-length
+    rates, residuals. REGULAR: a regular 3-joint pose with no warning, the result in ``out``;
+    BAD_Q: q0 not finite or outside the limits; GENERAL: anything else, left to the general
+    route (``out`` then holds nothing to read)."""
     n, tensor, prismatic, scale, lower, upper, tolerance = chain_parts(form)
-    empty = np.zeros((n + 2, order))
     if not inside_limits(q0, lower, upper, tolerance):
-        return BAD_Q, 0.0, 0.0, lead, math.inf, empty
+        return BAD_Q, 0.0, 0.0, lead, math.inf
     point = np.empty(3)
     position(tensor, prismatic, q0, np.empty((n, 3)), point)
     s = s_given
@@ -75,19 +75,19 @@ def speed_ratios_path(form, constants, blob, q0, s_given, order, lead):
         near = np.empty(3)
         status, s, _ = packed_closest(blob, point, math.nan, near)
         if status != OK:
-            return GENERAL, s, 0.0, lead, math.inf, empty
+            return GENERAL, s, 0.0, lead, math.inf
     derivatives = np.empty((order + 1, 3))
     if packed_derivatives(blob, s, order, derivatives) != OK:
-        return GENERAL, s, 0.0, lead, math.inf, empty
+        return GENERAL, s, 0.0, lead, math.inf
     plan = _fast_solve.product_plan(tensor, prismatic, n)  # speed_ratios_pose's numbers, fewer products
-    status, distance, certified, used, condition, out = _fast_solve.speed_ratios_pose(
+    status, distance, certified, used, condition = _fast_solve.speed_ratios_pose(
         tensor, prismatic, scale, q0, derivatives, point, lead, order, constants[:5],
-        constants[TOLS : TOLS + order + 1], plan,
+        constants[TOLS : TOLS + order + 1], plan, out,
     )  # fmt: skip
     regular = status == SOLVED and certified >= constants[5] and condition <= constants[6]
     if regular and lead >= -1:
-        return REGULAR, s, distance, used, condition, out
-    return GENERAL, s, distance, used, condition, out
+        return REGULAR, s, distance, used, condition
+    return GENERAL, s, distance, used, condition
 
 
 @numba.njit(cache=True, parallel=True)

@@ -424,13 +424,14 @@ def speed_ratios(
     if blob is None or (path.max_order is not None and order > path.max_order):
         return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
     s_in = math.nan if s is None else check_s(s, "s")
-    arguments = (chain.kernel_form, _CONSTANTS, blob, q0, s_in, order, lead)
+    out = np.empty((chain._shape[0] + 2, order))  # filled by the kernel: cheaper than an array it returns
+    arguments = (chain.kernel_form, _CONSTANTS, blob, q0, s_in, order, lead, out)
     # every argument's type fixed by the checks above (float64 C arrays, a float, ints): the kernel's
     # compiled entry, without numba's look at each type (warm.entry)
     kernel = warm.entry(_ratios_kernel.speed_ratios_path, arguments)
     if kernel is None:  # compiling in the background
         return _speed_ratios_general(chain, q0, path, order, leading, s, tol, lead)
-    status, s_at, distance, lead_used, condition, out = kernel(*arguments)
+    status, s_at, distance, lead_used, condition = kernel(*arguments)
     if status == 0 and distance <= tol:  # _ratios_kernel.REGULAR, the usual case, first
         return _regular_ratios(chain, q0, s_at, lead_used, out, condition)
     if status == _ratios_kernel.BAD_Q:
