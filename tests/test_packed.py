@@ -173,3 +173,23 @@ def test_speed_ratios_compiled_call_refers_what_it_cannot_say():
     _assert_same_ratios(tk.speed_ratios(chain, strided, path, 3), tk.speed_ratios(chain, q0, path, 3))
     with pytest.raises(tk.JointSelectionError):
         tk.speed_ratios(chain, q0, path, 3, leading="nope")
+
+
+def test_the_newton_steps_second_derivatives_are_local_derivatives_bit_for_bit():
+    """tracker.paths._kernels.second_derivatives (x, x', x'' of a piece's series in nine registers,
+    what every Newton step of a closest point reads) is local_derivatives(…, 2, 0, …) to the last
+    bit, sign of zero included, on series of degree 0 to 24 whose sizes span 1e-5 to 1e5, at
+    offsets including 0."""
+    from tracker.paths._kernels import local_derivatives, second_derivatives
+
+    rng = np.random.default_rng(3)
+    for degree in (0, 1, 2, 3, 8, 24):
+        for trial in range(300):
+            coeffs = rng.normal(size=(4, degree + 1, 12)) * 10.0 ** rng.uniform(-5, 5)
+            coeffs[rng.random(coeffs.shape) < 0.1] = 0.0
+            delta = 0.0 if trial % 13 == 0 else rng.uniform(-0.4, 0.4)
+            expected, got = np.empty((3, 3)), np.empty((3, 3))
+            local_derivatives(coeffs, 2, delta, 2, 0, expected)
+            second_derivatives(coeffs, 2, delta, got)
+            np.testing.assert_array_equal(got, expected)
+            assert np.array_equal(np.signbit(got), np.signbit(expected))
