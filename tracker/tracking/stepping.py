@@ -71,14 +71,13 @@ def largest_step(coefficients: np.ndarray, budget: float, cap: float) -> float:
     for m in range(coefficients.shape[0]):
         if coefficients[m] > 0:
             x = min(x, (budget / coefficients[m]) ** (1.0 / (m + 1)))
-    for _ in range(30):
-        value = -budget
-        slope = 0.0
-        for m in range(coefficients.shape[0]):
-            c = coefficients[m]
-            if c > 0:
-                value += c * x ** (m + 1)
-                slope += (m + 1) * c * x**m
+    for _ in range(30):  # ε(x) − budget and ε'(x) by Horner (no powers: a power costs ~20 multiplies)
+        value = slope = 0.0
+        for m in range(coefficients.shape[0] - 1, -1, -1):
+            c = coefficients[m] if coefficients[m] > 0 else 0.0  # a coefficient not > 0 (0, NaN) adds nothing
+            value = value * x + c
+            slope = slope * x + (m + 1) * c
+        value = value * x - budget
         step = value / slope
         x -= step
         if abs(step) <= 1e-9 * x:
