@@ -100,6 +100,13 @@ def _complete(tensor, prismatic, a, cs, u, w, p, m, n, lead):
             for y in range(3):
                 dy = basis_change(prismatic, a, cs, 1, y, m, lead)
                 w[1, 3 * x + y, m] += w[0, x, 0] * dy + dx * u[1, y, 0]
+    complete_basis(prismatic, a, cs, u, w, m, n, lead)
+
+
+@njit
+def complete_basis(prismatic, a, cs, u, w, m, n, lead):
+    """The joints' cos/sin and basis series at coefficient m, and w_0 = u_0, completed by
+    :func:`basis_change` once a[:, m] is solved (:func:`_complete`)."""
     for j in range(n):
         if prismatic[j]:
             u[j, 1, m] = a[j, m]

@@ -29,7 +29,7 @@ import numba
 import numpy as np
 
 from ..compiling.jit import njit
-from ..kinematics._kernels import _jacobian, basis_change
+from ..kinematics._kernels import _jacobian, basis_change, complete_basis
 from ._solve_kernels import (
     DWELL,
     LEAD_UNDECIDED,
@@ -191,19 +191,11 @@ def _complete(tensor, prismatic, a, cs, u, w, p, m, n, lead, mode, terms, counts
                     w[1, e, m] += dx
                 elif how == COPY_U:
                     w[1, e, m] += basis_change(prismatic, a, cs, 1, y, m, lead)
+    complete_basis(prismatic, a, cs, u, w, m, n, lead)
     fine = True
     for j in range(n):
-        if prismatic[j]:
-            u[j, 1, m] = a[j, m]
-        else:
-            cs[j, m, 0] += basis_change(prismatic, a, cs, j, 1, m, lead)
-            cs[j, m, 1] += basis_change(prismatic, a, cs, j, 2, m, lead)
-            u[j, 1, m] = cs[j, m, 0]
-            u[j, 2, m] = cs[j, m, 1]
         if not (abs(u[j, 1, m]) <= limit and abs(u[j, 2, m]) <= limit):
             fine = False
-    for b in range(3):
-        w[0, b, m] = u[0, b, m]
     return fine
 
 
