@@ -168,6 +168,23 @@ def test_largest_step_meets_the_budget(seed):
         assert predicted_error(coef, cap) <= budget * (1 + 1e-12)
 
 
+@pytest.mark.parametrize(
+    "coef",
+    [[0.0, 0.0, np.nan], [np.nan], [0.0, -1.0, np.nan, 0.0], [np.nan, np.nan]],
+)
+def test_largest_step_with_no_coefficient_above_zero(coef):
+    """A coefficient not > 0 (zero, negative, NaN) adds nothing to the step's error: with none
+    left, every step up to the cap fits (the Newton slope is 0; it divided by it before)."""
+    assert largest_step(np.array(coef), 1e-6, 0.25) == 0.25
+
+
+def test_largest_step_ignores_a_nan_beside_a_positive_coefficient():
+    """A NaN beside c_2 > 0 gives the step of c_2 alone."""
+    alone = largest_step(np.array([0.0, 4.0]), 1e-6, 1.0)
+    assert largest_step(np.array([np.nan, 4.0]), 1e-6, 1.0) == pytest.approx(alone, rel=1e-12)
+    assert alone == pytest.approx(np.sqrt(1e-6 / 4.0), rel=1e-9)
+
+
 # -- regression cases: each broke the contract (or chattered) before ------------------------
 
 

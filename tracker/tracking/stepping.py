@@ -77,6 +77,8 @@ def largest_step(coefficients: np.ndarray, budget: float, cap: float) -> float:
             c = coefficients[m] if coefficients[m] > 0 else 0.0  # a coefficient not > 0 (0, NaN) adds nothing
             value = value * x + c
             slope = slope * x + (m + 1) * c
+        if slope <= 0.0:  # no coefficient > 0: ε ≡ 0 on the terms that count, every step fits
+            return cap
         value = value * x - budget
         step = value / slope
         x -= step
