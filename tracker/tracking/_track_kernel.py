@@ -14,7 +14,8 @@ touching that step, and the caller makes it by the Python route.
 
 ``state`` (float64, :data:`STATE_SIZE`) carries the tracker between calls: its leading joint,
 the last step's arc length and |λ| (NaN: None), its settings, the pose's P and closest point,
-and the run's last 64 advances. Each step made writes one row of ``rows`` (:func:`row_offsets`).
+the run's last 64 advances, and the sum of the made steps' retries (RETRIES, added to). Each
+step made writes one row of ``rows`` (:func:`row_offsets`).
 """
 
 from __future__ import annotations
@@ -38,8 +39,8 @@ SAME_AS = _solve  # the kernel solve_pose_into repeats, bit for bit, with fewer 
 (
     LEAD, FIXED, LAST_ARC, LAST_LAM, REJOIN, CORRECT_AT, LIMIT, STEP, MAX_STEP, DIRECTION, ORDER, END, NEAR_S,
     NEAR_D, NEAR_P, POINT, SAFETY, TARGET, DECAY_STEPS, MIN_DECAY, MAX_RETRIES, STALL_STEPS, STALL_SHARE,
-    STALL_GROWTH, RUN, LONGEST, ADVANCES,
-) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 17, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30)  # fmt: skip
+    STALL_GROWTH, RUN, LONGEST, ADVANCES, RETRIES,
+) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 17, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31)  # fmt: skip
 RING = 64  # the advances kept (track's deque)
 RING_AT = 32
 STATE_SIZE = RING_AT + RING
@@ -267,6 +268,7 @@ def run_steps(form, constants, blob, state, q, count, rows):
             return k, FALLBACK
         s_new = row[at[R_S]]
         advance = abs(s_new - state[NEAR_S])
+        state[RETRIES] += row[at[R_RETRIES]]  # the run's halvings, summed (whole numbers: exact)
         q[:] = row[at[R_Q] : at[R_Q] + n]
         for r in range(3):
             state[POINT + r] = row[at[R_POINT] + r]

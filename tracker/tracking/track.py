@@ -244,10 +244,11 @@ class Tracker:
     ) -> np.ndarray:
         """The tracker, the pose's P and closest point as :mod:`tracker.tracking._track_kernel`'s state;
         with ``advances`` (track's deque) the run's checks too."""
-        # the slots in order (_STATE_SLOTS checks the kernel's layout), made as one array from a list: each
-        # item set in a numpy array costs what the whole list does
+        # the slots in order (_STATE_SLOTS checks the kernel's layout), set from one list into zeros: each
+        # item set in a numpy array costs what the whole list does, and np.array of all 96 slots 2.5x this
         near_point = near.point
-        values = [
+        state = np.zeros(kernel.STATE_SIZE)
+        state[: kernel.RUN] = [
             -1 if self.lead is None else self.lead,
             self.fixed_leading,
             math.nan if self._last_arc is None else self._last_arc,
@@ -277,12 +278,12 @@ class Tracker:
             STALL_SHARE,
             STALL_GROWTH,
         ]
-        if advances is None:
-            values += _STATE_TAIL
-        else:
-            recent = list(advances)[-kernel.RING :]
-            values += [1.0, longest, len(advances), 0.0, *recent, *_STATE_TAIL[: kernel.RING - len(recent)]]
-        return np.array(values, dtype=float)
+        if advances is not None:  # RUN, LONGEST, ADVANCES, then RETRIES (0) and the ring, oldest first
+            state[kernel.RUN : kernel.RETRIES] = 1.0, longest, len(advances)
+            if advances:
+                recent = list(advances)[-kernel.RING :]
+                state[kernel.RING_AT : kernel.RING_AT + len(recent)] = recent
+        return state
 
     def _from_kernel_state(self, state: np.ndarray) -> None:
         """What a compiled step changed of the tracker: its leading joint, the last step."""
@@ -685,21 +686,24 @@ def track(
                 count = 1 if progress is not None else min(CHUNK, max_steps - made_steps)
                 state = tracker._kernel_state(point, near, end, advances, longest)
                 rows = np.empty((count, width))
-                made, outcome = kernel.run_steps(chain.kernel_form, _CONSTANTS, blob, state, q.copy(), count, rows)
+                q = q.copy()  # the kernel moves it to the last step's pose, and P and its closest point in state
+                made, outcome = kernel.run_steps(chain.kernel_form, _CONSTANTS, blob, state, q, count, rows)
+                if made:
+                    columns.add_rows(rows if made == count else rows[:made])
+                    retries += int(state[kernel.RETRIES])
+                    made_steps += made
+                if outcome == kernel.END_OF_PATH and progress is None:  # the usual end: nothing else is read
+                    stop, message = StopReason.END_OF_PATH, ""
+                    break
                 tracker._from_kernel_state(state)
                 if made:
-                    at = columns.add_rows(rows[:made])
-                    last = rows[made - 1]
-                    q = last[at[kernel.R_Q] : at[kernel.R_Q] + n].copy()
-                    point = last[at[kernel.R_POINT] : at[kernel.R_POINT] + 3].copy()
+                    point = state[kernel.POINT : kernel.POINT + 3].copy()
                     near = unchecked(
                         ClosestPoint,
-                        s=float(last[at[kernel.R_S]]),
-                        point=last[at[kernel.R_NEAR] : at[kernel.R_NEAR] + 3].copy(),
-                        distance=float(last[at[kernel.R_DIST]]),
+                        s=float(state[kernel.NEAR_S]),
+                        point=state[kernel.NEAR_P : kernel.NEAR_P + 3].copy(),
+                        distance=float(state[kernel.NEAR_D]),
                     )
-                    retries += int(sum(rows[:made, at[kernel.R_RETRIES]].tolist()))  # whole numbers: exact
-                    made_steps += made
                     kept = min(int(state[kernel.ADVANCES]), kernel.RING)
                     advances.extend(state[kernel.RING_AT : kernel.RING_AT + kept].tolist()[-made:])
                     longest = float(state[kernel.LONGEST])
@@ -779,27 +783,28 @@ def _row_width(n: int, p: int) -> int:
     return _offsets(n, p)[0][kernel.R_WIDTH]
 
 
-# Tracker._kernel_state's list, slot by slot: the kernel's slots 0..27, then RUN, LONGEST, ADVANCES, a spare
-# and the ring of advances (its tail: zeros)
+# Tracker._kernel_state's list, slot by slot: the kernel's slots 0..27, then RUN, LONGEST, ADVANCES, RETRIES
+# and the ring of advances
 _STATE_SLOTS = (
     kernel.LEAD, kernel.FIXED, kernel.LAST_ARC, kernel.LAST_LAM, kernel.REJOIN, kernel.CORRECT_AT, kernel.LIMIT,
     kernel.STEP, kernel.MAX_STEP, kernel.DIRECTION, kernel.ORDER, kernel.END, kernel.NEAR_S, kernel.NEAR_D,
     kernel.NEAR_P, kernel.NEAR_P + 1, kernel.NEAR_P + 2, kernel.POINT, kernel.POINT + 1, kernel.POINT + 2,
     kernel.SAFETY, kernel.TARGET, kernel.DECAY_STEPS, kernel.MIN_DECAY, kernel.MAX_RETRIES, kernel.STALL_STEPS,
-    kernel.STALL_SHARE, kernel.STALL_GROWTH, kernel.RUN, kernel.LONGEST, kernel.ADVANCES,
+    kernel.STALL_SHARE, kernel.STALL_GROWTH, kernel.RUN, kernel.LONGEST, kernel.ADVANCES, kernel.RETRIES,
 )  # fmt: skip
-if tuple(range(len(_STATE_SLOTS))) != _STATE_SLOTS or len(_STATE_SLOTS) + 1 != kernel.RING_AT:
+if tuple(range(len(_STATE_SLOTS))) != _STATE_SLOTS or len(_STATE_SLOTS) != kernel.RING_AT:
     raise ImportError("tracker.tracking._track_kernel's state slots moved: Tracker._kernel_state lays them in order")
-_STATE_TAIL = [0.0] * (kernel.STATE_SIZE - kernel.RUN)  # RUN, LONGEST, ADVANCES, the spare and the ring: zeros
-_OFFSETS: dict = {}  # (n, p) -> row_offsets(n, p) as a list, and i! for i = 1..p: _offsets
+_OFFSETS: dict = {}  # (n, p) -> row_offsets(n, p) as a list and an array, and i! for i = 1..p: _offsets
 
 
-def _offsets(n: int, p: int) -> tuple[list, np.ndarray]:
-    """:func:`tracker.tracking._track_kernel.row_offsets` (n, p) as a list and ``factorials(p + 1)[1:]``
-    (read-only), made once per (n, p): a run asked for each twice, ~3 µs of its fixed cost."""
+def _offsets(n: int, p: int) -> tuple[list, np.ndarray, np.ndarray]:
+    """:func:`tracker.tracking._track_kernel.row_offsets` (n, p) as a list and as an array (not to
+    be written), and ``factorials(p + 1)[1:]`` (read-only), made once per (n, p): a run asked for
+    each twice, ~3 µs of its fixed cost."""
     found = _OFFSETS.get((n, p))
     if found is None:
-        found = _OFFSETS[n, p] = (kernel.row_offsets(n, p).tolist(), factorials(p + 1)[1:])
+        at = kernel.row_offsets(n, p)  # writeable: a read-only array is another type to numba, another compile
+        found = _OFFSETS[n, p] = (at.tolist(), at, factorials(p + 1)[1:])
     return found
 
 
@@ -819,9 +824,7 @@ class _Columns:
 
     def __init__(self, n: int, p: int, stream: str | os.PathLike[str] | None = None) -> None:
         self.n, self.p = n, p
-        at, self.fact = _offsets(n, p)
-        self.at = at
-        self._at = np.array(at, dtype=np.int64)
+        self.at, self._at, self.fact = _offsets(n, p)
         # ("pose", q, P, near) | ("step", q, P, near, lead, λ, largest ratio, ratios, rates) | ("rows", rows)
         self.parts: list = []
         self.poses = self.steps = 0
