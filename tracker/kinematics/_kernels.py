@@ -165,12 +165,10 @@ def _jacobian(tensor, prismatic, q, out, u, du):
         else:
             u[j, 1], u[j, 2], du[j, 1], du[j, 2] = c, s, -s, c
     if n == 3:
-        column = np.zeros(3)
         for col in range(3):
-            column[:] = 0.0
-            _contract3(tensor, du if col == 0 else u, du if col == 1 else u, du if col == 2 else u, column)
-            for r in range(3):
-                out[r, col] = column[r]
+            out[0, col], out[1, col], out[2, col] = _contract3(
+                tensor, du if col == 0 else u, du if col == 1 else u, du if col == 2 else u
+            )
         return
     for col in range(n):
         for x in range(3**n):
@@ -197,8 +195,11 @@ def jacobian_batch(tensor, prismatic, q):
 
 
 @njit
-def _contract3(tensor, u0, u1, u2, out):
-    """out += C · (u0[0] ⊗ u1[1] ⊗ u2[2]) for a 3-joint form: row j of u_j is joint j's basis."""
+def _contract3(tensor, u0, u1, u2):
+    """C · (u0[0] ⊗ u1[1] ⊗ u2[2]) for a 3-joint form, as three numbers: row j of u_j is joint
+    j's basis. Summed in registers from +0.0, term by term, as a zeroed array would be (an
+    array made for it at each call costs more than the sums)."""
+    out0 = out1 = out2 = 0.0
     for a in range(3):
         wa = u0[0, a]
         if wa == 0.0:
@@ -210,9 +211,10 @@ def _contract3(tensor, u0, u1, u2, out):
             x = 9 * a + 3 * b
             for c in range(3):
                 w = wb * u2[2, c]
-                out[0] += tensor[0, x + c] * w
-                out[1] += tensor[1, x + c] * w
-                out[2] += tensor[2, x + c] * w
+                out0 += tensor[0, x + c] * w
+                out1 += tensor[1, x + c] * w
+                out2 += tensor[2, x + c] * w
+    return out0, out1, out2
 
 
 @njit
@@ -226,7 +228,7 @@ def position(tensor, prismatic, q, u, out):
         u[j, 2] = 0.0 if prismatic[j] else np.sin(q[j])
     out[:] = 0.0
     if n == 3:  # the usual chain: the products by nested loops (x = 9a + 3b + c), no digit arithmetic
-        _contract3(tensor, u, u, u, out)
+        out[0], out[1], out[2] = _contract3(tensor, u, u, u)
         return
     for x in range(3**n):
         prod = 1.0
