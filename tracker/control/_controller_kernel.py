@@ -166,7 +166,7 @@ def regular_rates(tensor, prismatic, q, jac, travel, first, second):
     surface P can reach)."""
     n = q.shape[0]
     inverse = np.empty((n, 3))
-    det = left_inverse(jac, n, np.empty((3, 3)), inverse)
+    det = left_inverse(jac, n, inverse)
     if not (det != 0.0 and math.isfinite(det)):
         return False
     _apply(inverse, travel[1], first)

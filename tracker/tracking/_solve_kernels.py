@@ -129,18 +129,23 @@ def _certified_volume(m, k, scale):
     columns scaled by ``scale``, over ‖·‖_F^k: a lower bound of σ_min/σ_max up to a constant
     (σ_min ≥ vol/σ_1^(k-1), σ_1 ≤ ‖·‖_F), so a vanishing column counts as singular (see
     tracker.tracking.leading)."""
-    return _volume(m, k, scale, np.empty((3, k)))
+    return _volume(m, k, scale)
 
 
 @njit
-def _volume(m, k, scale, c):
-    """:func:`_certified_volume` with the scaled columns in the scratch ``c`` (3, ≥ k)."""
-    frob = _scaled(m, k, scale, c)
+def _volume(m, k, scale):
+    """:func:`_certified_volume`: the columns scaled twice over (‖·‖_F, then the wedge), in
+    registers and not in a scratch array, the same products."""
+    frob = 0.0
+    for i in range(k):
+        for r in range(3):
+            frob += (m[r, i] * scale[i]) ** 2
+    frob = np.sqrt(frob)
     b0 = b1 = b2 = 0.0
     grade = 0
     power = 1.0
     for i in range(k):
-        b0, b1, b2, grade = _wedge(b0, b1, b2, grade, c[0, i], c[1, i], c[2, i])
+        b0, b1, b2, grade = _wedge(b0, b1, b2, grade, m[0, i] * scale[i], m[1, i] * scale[i], m[2, i] * scale[i])
         power *= frob
     return np.sqrt(b0 * b0 + b1 * b1 + b2 * b2) / max(power, 1e-300)
 
@@ -208,24 +213,23 @@ def lead_scores(jac, tangent, scale, dead_rtol, regular_rtol):
 
 
 @njit
-def left_inverse(mat, n, square, out):
+def left_inverse(mat, n, out):
     """M⁺ (n, 3) of the 3×n matrix M (n = 2 or 3) of full column rank into ``out``: the first n rows
-    of the inverse of M completed to a 3×3 matrix by the wedge of its columns (n = 2: c3 = c1 × c2,
-    orthogonal to them, so that those rows are the least-squares inverse (MᵀM)⁻¹Mᵀ; n = 3: M⁻¹).
-    The inverse's rows are (c2 × c3, c3 × c1, c1 × c2) / det; ``square`` is a 3×3 scratch.
+    of the inverse of M completed to a 3×3 matrix [c1 c2 c3] by the wedge of its columns (n = 2:
+    c3 = c1 × c2, orthogonal to them, so that those rows are the least-squares inverse
+    (MᵀM)⁻¹Mᵀ; n = 3: M⁻¹). The inverse's rows are (c2 × c3, c3 × c1, c1 × c2) / det.
     Returns det (0 or not finite: M is not of full rank, ``out`` then not finite)."""
-    square[:, :n] = mat[:, :n]
-    for col in range(n, 3):  # n = 2: c1 ∧ c2 (n = 1 is no chain)
-        square[0, col], square[1, col], square[2, col], _ = _wedge(
-            square[0, col - 2], square[1, col - 2], square[2, col - 2], 1,
-            square[0, col - 1], square[1, col - 1], square[2, col - 1],
-        )  # fmt: skip
-    for row in range(n):
-        i1, i2 = (row + 1) % 3, (row + 2) % 3
-        out[row, 0] = square[1, i1] * square[2, i2] - square[2, i1] * square[1, i2]
-        out[row, 1] = square[2, i1] * square[0, i2] - square[0, i1] * square[2, i2]
-        out[row, 2] = square[0, i1] * square[1, i2] - square[1, i1] * square[0, i2]
-    det = square[0, 0] * out[0, 0] + square[1, 0] * out[0, 1] + square[2, 0] * out[0, 2]
+    x0, x1, x2 = mat[0, 0], mat[1, 0], mat[2, 0]
+    y0, y1, y2 = mat[0, 1], mat[1, 1], mat[2, 1]
+    if n == 3:
+        z0, z1, z2 = mat[0, 2], mat[1, 2], mat[2, 2]
+    else:  # n = 2: c1 ∧ c2 (n = 1 is no chain)
+        z0, z1, z2, _ = _wedge(x0, x1, x2, 1, y0, y1, y2)
+    out[0, 0], out[0, 1], out[0, 2], _ = _wedge(y0, y1, y2, 1, z0, z1, z2)
+    out[1, 0], out[1, 1], out[1, 2], _ = _wedge(z0, z1, z2, 1, x0, x1, x2)
+    if n == 3:
+        out[2, 0], out[2, 1], out[2, 2], _ = _wedge(x0, x1, x2, 1, y0, y1, y2)
+    det = x0 * out[0, 0] + x1 * out[0, 1] + x2 * out[0, 2]
     for i in range(n):
         for r in range(3):
             out[i, r] /= det
@@ -251,10 +255,9 @@ def _prepare(jac, tangent, lead, scale, dwell_rtol, mat, pinv, column_scale):
         mat[r, n - 1] = -tangent[r]
     column_scale[n - 1] = 1.0
     pinv[:, :] = 0.0
-    square = np.empty((3, 3))  # the scaled columns, then the completed matrix (one scratch, as before)
-    if _volume(mat, n, column_scale, square) <= dwell_rtol:
+    if _volume(mat, n, column_scale) <= dwell_rtol:
         return False, np.inf
-    left_inverse(mat, n, square, pinv)
+    left_inverse(mat, n, pinv)
     norm_m = 0.0
     norm_p = 0.0
     for i in range(n):
