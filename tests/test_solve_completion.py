@@ -64,6 +64,9 @@ def test_the_planned_solve_is_the_reference_solve_bit_for_bit(n):
         problem = _problem(rng, n)
         tensor, prismatic = problem[1:3]
         reference = _solve(_solve_kernels._solve, *problem)
-        planned = _solve(_fast_solve.solve, *problem, _fast_solve.product_plan(tensor, prismatic, n))
+        q0 = problem[3]
+        basis = np.zeros((n, 3))  # the joints' bases at q0, as the Jacobian leaves them for the solve
+        kinematic_kernels._jacobian(tensor, prismatic, q0, np.zeros((3, n)), basis, np.zeros((n, 3)))
+        planned = _solve(_fast_solve.solve, *problem, basis, _fast_solve.product_plan(tensor, prismatic, n))
         for got, expected in zip(planned[:3], reference[:3], strict=True):
             np.testing.assert_array_equal(got, expected)

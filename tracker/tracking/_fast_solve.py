@@ -55,7 +55,8 @@ def product_plan(tensor, prismatic, n):
     """How each partial product w[j][e] (e = 3x + y: w[j-1][x] times u_j[y]) is made: ``mode``
     (n, 3^n) SKIP, FULL (the Cauchy product), COPY_W (u_j[y] is the constant 1: w[j-1][x]) or
     COPY_U (w[j-1][x] is the constant 1: u_j[y]); and for each row r of C the columns it reads,
-    ``terms`` (3, 3^n), ``counts`` (3,): C[r, x] not zero and w[n-1][x] not the zero series."""
+    ``terms`` (3, 3^n), ``counts`` (3,): C[r, x] not zero and w[n-1][x] not the zero series; and
+    the chain's :func:`_limit`."""
     width = 3**n
     kind = np.zeros((n, width), dtype=np.int64)  # _ZERO, _ONE or _GENERAL of each w[j][e]
     basis = np.zeros((n, 3), dtype=np.int64)
@@ -106,7 +107,7 @@ def product_plan(tensor, prismatic, n):
                 needed[j - 1, e // 3] = True
     for b in range(3):
         mode[0, b] = COPY_U  # w[0] = u_0, copied as _products copies it
-    return mode, terms, counts
+    return mode, terms, counts, _limit(n)
 
 
 @njit
@@ -174,18 +175,22 @@ def _coefficient(tensor, prismatic, a, cs, u, w, p, m, n, mode, terms, counts, l
 
 
 @_inline
-def _start(tensor, prismatic, q0, a, cs, u, w, p, n, mode, terms, counts, limit):
-    a[:, :] = 0.0
-    cs[:, :, :] = 0.0
-    u[:, :, :] = 0.0
+def _start(tensor, prismatic, q0, basis, a, cs, u, w, p, n, size, mode, terms, counts, limit):
+    """Coefficient 0 from the joints' bases ``basis`` (n, 3) at q0 (u[:, :, 0], as
+    tracker.kinematics._kernels._jacobian leaves them: cos and sin are not worked out again), and
+    a's coefficients 1 … size - 1 zeroed. Only a must start at zero: cs[:, m] and u[:, :, m] are
+    written at order m before they are read."""
     fine = True
     for j in range(n):
         a[j, 0] = q0[j]
-        cs[j, 0, 0] = np.cos(q0[j])
-        cs[j, 0, 1] = np.sin(q0[j])
-        u[j, 0, 0] = 1.0
-        u[j, 1, 0] = q0[j] if prismatic[j] else cs[j, 0, 0]
-        u[j, 2, 0] = 0.0 if prismatic[j] else cs[j, 0, 1]
+        for m in range(1, size):
+            a[j, m] = 0.0
+        for y in range(3):
+            u[j, y, 0] = basis[j, y]
+        if prismatic[j]:  # a prismatic joint's cos/sin series are never read
+            cs[j, 0, 0], cs[j, 0, 1] = 1.0, 0.0
+        else:
+            cs[j, 0, 0], cs[j, 0, 1] = basis[j, 1], basis[j, 2]
         if not (abs(u[j, 1, 0]) <= limit and abs(u[j, 2, 0]) <= limit):
             fine = False
     _products(tensor, u, w, p, 0, n, mode, terms, counts)
@@ -194,16 +199,16 @@ def _start(tensor, prismatic, q0, a, cs, u, w, p, n, mode, terms, counts, limit)
 
 @njit
 def solve(
-    tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, u, w, p, powers, rhs, x, plan
+    tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, u, w, p, powers, rhs, x, basis, plan
 ):
     """tracker.tracking._solve_kernels._solve with the products of ``plan`` (:func:`product_plan` of this
-    chain): the same a, σ and residuals, bit for bit; made by tracker.tracking._solve_kernels._solve itself
-    where a series grows past :func:`_limit`."""
-    mode, terms, counts = plan
+    chain) and the joints' bases at q0 ``basis`` (n, 3: the ``u`` that
+    tracker.kinematics._kernels._jacobian fills): the same a, σ and residuals, bit for bit; made by
+    tracker.tracking._solve_kernels._solve itself where a series grows past :func:`_limit`."""
+    mode, terms, counts, limit = plan
     n = q0.shape[0]
-    limit = _limit(n)
     size = order + 1
-    fine = _start(tensor, prismatic, q0, a, cs, u, w, p, n, mode, terms, counts, limit)
+    fine = _start(tensor, prismatic, q0, basis, a, cs, u, w, p, n, size, mode, terms, counts, limit)
     powers[:, :] = 0.0
     sigma[:] = 0.0
     a[lead, 1] = 1.0
@@ -297,8 +302,9 @@ def solve_pose(tensor, prismatic, scale, q0, taylor, fixed, current, switch_shar
     cs, ub, w, p = np.zeros((n, size, 2)), np.zeros((n, 3, size)), np.zeros((n, 3**n, size)), np.zeros((3, size))
     powers, rhs, x = np.zeros((size, size)), np.zeros(3), np.zeros(n)
     solve(
-        tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, ub, w, p, powers, rhs, x, plan
-    )
+        tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, ub, w, p, powers, rhs, x, u,
+        plan,
+    )  # fmt: skip
     return SOLVED, jac, certified, tangent, lead, a, sigma, residuals, condition
 
 

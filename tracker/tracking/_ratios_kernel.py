@@ -142,7 +142,7 @@ def batch_solve(tensor, prismatic, scale, q0, taylor, lead, order, constants, fa
                 continue
             _fast_solve.solve(
                 tensor, prismatic, q0[b], path, chosen, pinv, mat, order, a, sigma, residuals, cs, u, w, p, powers,
-                rhs, x, plan,
+                rhs, x, u3, plan,
             )  # fmt: skip
             for i in range(order):
                 f = fact[i + 1]

@@ -167,7 +167,7 @@ def solve_pose_into(tensor, prismatic, scale, q0, taylor, fixed, current, switch
     cs, ub, w, p, powers, rhs, x = solve
     # _solve's numbers, with the products of the chain's plan (tracker.tracking._fast_solve)
     _fast_solve.solve(
-        tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, ub, w, p, powers, rhs, x,
+        tensor, prismatic, q0, taylor, lead, pinv, mat, order, a, sigma, residuals, cs, ub, w, p, powers, rhs, x, u,
         products,
     )  # fmt: skip
     return True, jac, certified, tangent, lead, a, sigma, residuals, condition
