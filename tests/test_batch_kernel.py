@@ -66,3 +66,42 @@ def test_ratios_that_overflow_are_named_pose_by_pose():
         with pytest.raises(InvalidConfigurationError) as caught:
             batch.speed_ratios_batch(chain, q0, wild, 3)
         assert f"at poses {bad[:10]}" in str(caught.value), (bad, str(caught.value))
+
+
+@pytest.mark.parametrize(
+    "kinds", [("revolute", "prismatic", "revolute"), ("prismatic", "revolute", "continuous"), "planar"]
+)
+def test_batch_kernel_is_the_general_route_on_other_chains(tmp_path, kinds):
+    """The same, bit for bit, on random chains with a prismatic joint (whose basis the solve takes
+    from the Jacobian's, (1, q, 0), with no cos or sin) and on a random planar 2R (its tangents in
+    its plane of motion: regular poses), orders 1 to 6, the leading joint chosen per pose."""
+    from problems import planar_chain, write_random_chain
+
+    rng = np.random.default_rng(len(kinds))
+    if kinds == "planar":
+        chain = planar_chain(tmp_path, rng, 0)
+        columns = chain.kinematics.jacobian(np.zeros((1, 2)))[0]  # they span the plane P moves in
+        across = np.cross(columns[:, 0], columns[:, 1])
+        tangent = np.cross(across, rng.normal(size=3))
+        normal = np.cross(tangent, across)  # in the plane too
+        geometry = tangent / np.linalg.norm(tangent), normal / np.linalg.norm(normal), 0.8, 0.0
+    else:
+        chain = write_random_chain(tmp_path, rng, kinds=list(kinds))
+        geometry = PAPER_T, PAPER_N, 0.5, 0.3
+    n = chain.n_joints
+    q0 = rng.uniform(-2.0, 2.0, (300, n))
+    for order in (1, 3, 6):
+        t, normal, kappa, tau = geometry
+        frenet = np.vstack([np.zeros(3), frenet_derivatives(t, normal, [kappa], [tau], order)])
+        derivs = np.broadcast_to(frenet, (len(q0), order + 1, 3))
+        out = batch.speed_ratios_batch(chain, q0, frenet, order)
+        ratios, rates, residuals, condition, leads, rank = _general(
+            chain, q0, np.asarray(derivs), order, -np.ones(len(q0), int)
+        )
+        for got, expected in zip(
+            (out.ratios, out.arc_length_rates, out.residuals, out.condition, out.leading, out.rank),
+            (ratios, rates, residuals, condition, leads, rank),
+            strict=True,
+        ):
+            np.testing.assert_array_equal(got, expected)
+        assert np.isfinite(out.condition).mean() > 0.8, (kinds, order)  # mostly regular poses: the compiled route
