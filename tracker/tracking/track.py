@@ -824,7 +824,7 @@ class _Columns:
 
     def __init__(self, n: int, p: int, stream: str | os.PathLike[str] | None = None) -> None:
         self.n, self.p = n, p
-        self.at, self._at, self.fact = _offsets(n, p)
+        _, self._at, self.fact = _offsets(n, p)
         # ("pose", q, P, near) | ("step", q, P, near, lead, λ, largest ratio, ratios, rates) | ("rows", rows)
         self.parts: list = []
         self.poses = self.steps = 0
@@ -864,10 +864,9 @@ class _Columns:
         rates = made.solution.sigma[1 : p + 1] * self.fact
         self._take(("step", made.q, made.point, made.near, made.lead, made.lam, made.max_ratio, ratios, rates), 1, 1)
 
-    def add_rows(self, rows: np.ndarray) -> list:
-        """Rows of :func:`tracker.tracking._track_kernel.run_steps`; returns their offsets."""
+    def add_rows(self, rows: np.ndarray) -> None:
+        """Rows of :func:`tracker.tracking._track_kernel.run_steps`."""
         self._take(("rows", rows), len(rows), len(rows))
-        return self.at
 
     def _empty(self, poses: int, steps: int) -> dict:
         n, p = self.n, self.p
