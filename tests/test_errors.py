@@ -514,3 +514,16 @@ def test_too_many_joints_suggests_a_chain_for_the_frame():
     assert "e.g. [" in text and "tracker inspect so100" in text
     example = ast.literal_eval(text[text.index("e.g. ") + 5 : text.index("]", text.index("e.g. ")) + 1])
     assert tk.load_chain("so100", joints=example, frame="jaw").frame_name == "jaw"
+
+
+@pytest.mark.parametrize("order", [0, 41, 10**6, 2.5, True, "3", None])
+def test_bad_order_of_a_frenet_geometry(order):
+    """frenet_derivatives and workspace_map (which calls it first) refuse an order outside
+    1..MAX_ORDER by name; an order of 10⁶ ran its O(order²) recursion for minutes."""
+    from tracker.paths import frenet_derivatives
+    from tracker.tracking.batch import workspace_map
+
+    with pytest.raises(tk.InvalidOrderError, match=">= 1"):
+        frenet_derivatives(PAPER_T, PAPER_N, [0.5], [0.5], order)
+    with pytest.raises(tk.InvalidOrderError, match=">= 1"):
+        workspace_map(paper_chain(), np.zeros((4, 3)), PAPER_T, PAPER_N, 0.5, 0.5, order=order)

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..checks import check_order
 from ..exceptions import InvalidParameterError, InvalidPathError
 from . import _kernels
 from .base import ClosestPoint, Path, check_frame, perpendicular, sampled_starts, unit, vector
@@ -80,8 +81,11 @@ def frenet_derivatives(
     Writing R^{(k)} = α T + β N + γ B with α, β, γ functions of s, differentiation gives
     α ← α' − κβ, β ← β' + κα − τγ, γ ← γ' + τβ, starting from R' = T (α = 1). κ(s) and
     τ(s) are the Taylor series of the given derivatives ``curvature = [κ, κ', …]``,
-    ``torsion = [τ, τ', …]``, so the recursion is exact at s = 0.
+    ``torsion = [τ, τ', …]``, so the recursion is exact at s = 0. ``order`` is 1 … MAX_ORDER
+    (an InvalidOrderError otherwise: the recursion costs O(order²), and an order of 10⁶ ran for
+    minutes before a caller's own check could refuse it).
     """
+    order = check_order(order)
     t, n = check_frame(tangent, normal)
     kappa, tau = _derivative_list(curvature, "curvature"), _derivative_list(torsion, "torsion")
     return _frame_derivatives(t, n, np.cross(t, n), _series(kappa, order), _series(tau, order), order)
